@@ -1,0 +1,36 @@
+# The two commands a newcomer needs:  `make run`  and  `make test`.
+# Each creates ./.venv and installs the pinned requirements on first use.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+ROSENV := AMENT_PREFIX_PATH=$(abspath $(VENV)) ROS_HOME=$(abspath .ros_home) \
+          ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+
+.PHONY: run test test-slow bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -r requirements-test.txt
+	$(BIN)/python -m pip install -q --no-deps -e .
+	touch $(STAMP)
+
+## The main job: simulator + analyzer + recorder on the paper's rotor -> MCAP + summary.
+run: $(STAMP)
+	$(ROSENV) $(BIN)/rod-rotor-sim demo --out runs/demo
+
+## The whole default test suite (slow reproduction runs are opt-in: make test-slow).
+test: $(STAMP)
+	$(ROSENV) $(BIN)/python -m pytest -n 2 test
+
+test-slow: $(STAMP)
+	$(ROSENV) $(BIN)/python -m pytest -n 2 -m slow --run-slow test
+
+bench: $(STAMP)
+	$(ROSENV) $(BIN)/python -m benchmarks
+
+clean:
+	rm -rf $(VENV) build install log .ros_home .pytest_cache

@@ -1,0 +1,68 @@
+# The paper's rotor (Hei & Zheng, J. Low Freq. Noise Vib. Active Control 40(2), 2021), SI units.
+# ROS 2 params-file format: the simulator node loads it with --ros-args --params-file, the offline
+# tools with rod_rotor_sim.params.load_config().  Every key, its unit and range: README table /
+# rod_rotor_sim/params.py SCHEMA.  Values marked [D] in docs/MODEL_DECISIONS.md are our reading.
+/**/rotor_simulator:
+  ros__parameters:
+    speed_rpm: 2141.8
+    speed_ramp_rpm_per_s: 0.0
+    gravity: 9.81
+    shaft:
+      length: 3.0
+      disk_1:
+        position: 1.3
+        k14: -3773300.0
+      disk_2:
+        position: 1.7
+        k14: 3773300.0
+      k11: 10116000.0
+      k44: 2084700.0
+    journal_a:
+      mass: 206.75
+    journal_b:
+      mass: 206.75
+    disk_1:
+      mass: 250.93
+      polar_inertia: 3.2118
+      diametral_inertia: 1.6059
+    disk_2:
+      mass: 250.93
+      polar_inertia: 3.2118
+      diametral_inertia: 1.6059
+    unbalance:
+      disk_1:
+        eccentricity: 5.85e-05
+        phase_deg: 0.0
+      disk_2:
+        eccentricity: 5.85e-05
+        phase_deg: 0.0
+    contact:
+      kb: 16860000.0
+      kr: 443392504930966.5
+    bearing:
+      radius: 0.075
+      length: 0.15
+      clearance: 0.000195
+      viscosity: 0.02
+      model: paper
+      paper_zone: paper
+      n_terms: 30
+      film: periodic
+      eps_film_max: 0.98
+    model:
+      k_sign: -1
+      sigma_mode: speed
+      sigma_fixed: 0.0
+      shaft_stiffness_k11: 0.0
+      rotor_type: rod
+      integral_reading: kr_zero
+    rub:
+      clearance_ratio: 1.0
+      stiffness: 505800000.0
+      friction: 0.1
+    integration:
+      integrator: improved-newmark
+      steps_per_rev: 256
+      corrections: 1
+      gamma: 0.5
+      alpha: 0.25
