@@ -16,7 +16,7 @@
         position: 1.7
         k14: 3773300.0
       k11: 10116000.0
-      k44: 2084700.0
+      k44: 20847000.0   # beam theory; the paper's exponent is illegible (docs/MODEL_DECISIONS.md)
     journal_a:
       mass: 206.75
     journal_b:
@@ -54,6 +54,7 @@
       sigma_mode: speed
       sigma_fixed: 0.0
       shaft_stiffness_k11: 0.0
+      shaft_stiffness_mode: k11_only
       rotor_type: rod
       integral_reading: kr_zero
     rub:

@@ -102,8 +102,10 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('shaft.disk_1.k14', -3.7733e6, 'N', 'k14 = k23 coupling stiffness, segment A-O1',
        -1e12, 1e12),
     _p('shaft.disk_2.k14', 3.7733e6, 'N', "k'14 coupling stiffness, segment O2-B", -1e12, 1e12),
-    _p('shaft.k44', 2.0847e6, 'N m/rad',
-       'k33 = k44 tilt stiffness (paper prints 2.0847e?; 2.0847e7 is beam theory)', 1.0, 1e12),
+    _p('shaft.k44', 2.0847e7, 'N m/rad',
+       'k33 = k44 tilt stiffness (paper: 2.0847 x 10^?, exponent illegible; 2.0847e7 is what '
+       'beam theory gives for the shaft that yields k11 and k14; 2.0847e6 is MODEL.md\'s '
+       'reading)', 1.0, 1e12),
     # --- masses ---
     _p('journal_a.mass', 206.75, 'kg', 'mass lumped at journal A', 1e-6, 1e6),
     _p('journal_b.mass', 206.75, 'kg', 'mass lumped at journal B', 1e-6, 1e6),
@@ -147,8 +149,12 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        'model.sigma_fixed', choices=('speed', 'fixed')),
     _p('model.sigma_fixed', 0.0, '', 'sigma used when sigma_mode = fixed (0: sigma at the '
        'initial speed)', 0.0, 1e6),
-    _p('model.shaft_stiffness_k11', 0.0, '', 'dimensionless K11 override; scales k11, k14, k44 '
+    _p('model.shaft_stiffness_k11', 0.0, '', 'dimensionless shaft stiffness K override (see '
+       'model.shaft_stiffness_mode; '
        'together (0: physical value 0.439; the paper sweeps 3.0 to 6.0)', 0.0, 1e6),
+    _p('model.shaft_stiffness_mode', 'k11_only', '', 'what the K override changes: k11_only = '
+       'K11 = K22 only (paper: "K11 = K22 = K\'11 = K\'22 = K"); scale_all = k11, k14, k44 '
+       'scaled together', choices=('k11_only', 'scale_all')),
     _p('model.rotor_type', 'rod', '', 'rod fastening rotor or integral rotor',
        choices=('rod', 'integral')),
     _p('model.integral_reading', 'kr_zero', '', 'meaning of "integral rotor": kr_zero = no '
@@ -415,16 +421,20 @@ def to_dimensionless(params: RotorParams) -> DimensionlessModel:
     mg = m * g
     k11, k44 = v['shaft.k11'], v['shaft.k44']
     k14 = (v['shaft.disk_1.k14'], v['shaft.disk_2.k14'])
-    scale = 1.0
+    scale = 1.0          # applied to k14, k44 (and k11)
+    k11_scale = 1.0      # applied to k11 only
     if v['model.shaft_stiffness_k11'] > 0.0:
-        # The paper's stiffness sweep names one number K; scale the whole shaft matrix with it.
-        scale = v['model.shaft_stiffness_k11'] / (k11 * c / mg)
+        ratio = v['model.shaft_stiffness_k11'] / (k11 * c / mg)
+        if v['model.shaft_stiffness_mode'] == 'scale_all':
+            scale = ratio
+        else:  # the paper's sweep sets K11 = K22 = K'11 = K'22 = K and names nothing else
+            k11_scale = ratio
     kb, kr = contact_to_dimensionless(scales, v['contact.kb'], v['contact.kr'])
     if v['model.rotor_type'] == 'integral':
         if v['model.integral_reading'] == 'kr_zero':
             kr = 0.0
         else:  # rigid joint: no contact nonlinearity, joint as stiff as 1000 x the shaft
-            kr, kb = 0.0, 1000.0 * k11 * scale * c / mg
+            kr, kb = 0.0, 1000.0 * k11 * k11_scale * scale * c / mg
     R, B, mu = v['bearing.radius'], v['bearing.length'], v['bearing.viscosity']
     wbar = scales.wbar_from_rpm(v['speed_rpm'])
     return DimensionlessModel(
@@ -438,7 +448,7 @@ def to_dimensionless(params: RotorParams) -> DimensionlessModel:
                 v['disk_2.diametral_inertia'] / (m * c * c)),
         span=v['shaft.length'],
         disk_pos=(v['shaft.disk_1.position'], v['shaft.disk_2.position']),
-        k11=scale * k11 * c / mg,
+        k11=k11_scale * scale * k11 * c / mg,
         k14=(scale * k14[0] / mg, scale * k14[1] / mg),
         k44=scale * k44 / (mg * c),
         k_sign=int(v['model.k_sign']) if v['model.k_sign'] != 0 else -1,

@@ -21,7 +21,7 @@ def test_paper_config_matches_model_md_dimensionless_values():
     assert d.k11 == pytest.approx(0.43936, rel=1e-3)
     assert d.k14[0] == pytest.approx(-840.43, rel=1e-3)
     assert d.k14[1] == pytest.approx(+840.43, rel=1e-3)
-    assert d.k44 == pytest.approx(2.3812e6, rel=1e-3)
+    assert d.k44 == pytest.approx(2.3812e7, rel=1e-3)   # k44 = 2.0847e7 N m (beam theory)
     assert d.kb == pytest.approx(0.73227, rel=1e-3)
     assert d.kr == pytest.approx(0.73227, rel=1e-3)
     assert d.sigma1 == pytest.approx(1.6628, rel=1e-3)
@@ -61,17 +61,25 @@ def test_missing_config_names_where_it_looked():
 
 
 def test_set_options_parse_yaml_scalars_and_validate():
-    opts = P.parse_set_options(['shaft.k44=2.0847e7', 'bearing.model=fdm'])
-    assert opts == {'shaft.k44': 2.0847e7, 'bearing.model': 'fdm'}
+    opts = P.parse_set_options(['shaft.k44=2.0847e6', 'bearing.model=fdm'])
+    assert opts == {'shaft.k44': 2.0847e6, 'bearing.model': 'fdm'}
     p = P.load_config(overrides=opts)
-    assert P.to_dimensionless(p).k44 == pytest.approx(2.3812e7, rel=1e-3)
+    assert P.to_dimensionless(p).k44 == pytest.approx(2.3812e6, rel=1e-3)
     with pytest.raises(P.ConfigError, match='unknown parameter'):
         P.load_config(overrides={'no.such': 1.0})
 
 
-def test_shaft_stiffness_override_scales_the_whole_shaft_matrix():
+def test_shaft_stiffness_override_k11_only_is_the_paper_reading():
     base = P.to_dimensionless(P.load_config())
     d = P.to_dimensionless(P.load_config(overrides={'model.shaft_stiffness_k11': 3.0}))
+    assert d.k11 == pytest.approx(3.0)
+    assert d.k14 == base.k14 and d.k44 == base.k44
+
+
+def test_shaft_stiffness_override_can_scale_the_whole_shaft_matrix():
+    base = P.to_dimensionless(P.load_config())
+    d = P.to_dimensionless(P.load_config(overrides={'model.shaft_stiffness_k11': 3.0,
+                                                    'model.shaft_stiffness_mode': 'scale_all'}))
     ratio = 3.0 / base.k11
     assert d.k11 == pytest.approx(3.0)
     assert d.k14[0] == pytest.approx(base.k14[0] * ratio)
