@@ -1,0 +1,275 @@
+"""numba kernels of the oil-film force models (dimensionless, MODEL.md section 3).
+
+Every public kernel has the signature ``kernel(X, Y, Xd, Yd, args) -> (Fx, Fy)``:
+
+* ``X, Y`` journal centre in units of the radial clearance c (``(X, Y) = eps (sin th, cos th)``,
+  y down, th measured from +y towards +x = direction of rotation),
+* ``Xd, Yd`` = dX/dtau, dY/dtau with tau = omega t,
+* ``(Fx, Fy)`` the paper's force, positive in the **negative** x / y direction, in units of
+  mu omega R^3 B / c^2; the force on the journal is ``-(Fx, Fy)`` in those units
+  (``-sigma (Fx, Fy)`` in units of m g).
+
+Inside the kernels the state is used as (eps, th, vr, vt) with ``vr = eps'`` and
+``vt = eps th'`` (not th'), so that eps -> 0 is regular.  The Reynolds right-hand side is
+``R(phi) = -A sin(phi) + B cos(phi)`` with ``A = 3 (eps - 2 vt)``, ``B = 6 vr``, i.e.
+``R = -rho sin(phi - phi0)``, ``rho = hypot(A, B) >= 0``, ``phi0 = atan2(B, A)``.
+
+Beyond ``EPS_MAX`` the kernels evaluate the film at ``EPS_MAX`` along the same direction, so
+they stay finite; the caller (rotor) owns the contact (rub) model beyond its ``eps_film_max``.
+No kernel allocates: the paper kernel works on preallocated arrays passed in ``args``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+EPS_MAX = 0.995
+TWO_PI = 2.0 * math.pi
+
+ZONE_PAPER, ZONE_DYNAMIC, ZONE_GUMBEL = 0, 1, 2
+
+
+# --------------------------------------------------------------------------- kinematics
+@njit(cache=True)
+def polar_state(X, Y, Xd, Yd):
+    """(X, Y, X', Y') -> (eps, th, vr, vt), vr = eps', vt = eps th'; eps clamped to EPS_MAX.
+
+    At eps = 0 the line of centres is taken along the velocity (the limit of a journal leaving
+    the centre), so the force stays continuous in the squeeze velocity.
+    """
+    eps = math.hypot(X, Y)
+    if eps > 1e-12:
+        th = math.atan2(X, Y)
+        vr = (X * Xd + Y * Yd) / eps
+        vt = (Y * Xd - X * Yd) / eps
+    else:
+        v = math.hypot(Xd, Yd)
+        th = math.atan2(Xd, Yd) if v > 0.0 else 0.0
+        vr = v
+        vt = 0.0
+        eps = 0.0
+    if eps > EPS_MAX:
+        eps = EPS_MAX
+    return eps, th, vr, vt
+
+
+@njit(cache=True)
+def to_xy(Fr, Ft, th):
+    """Line-of-centres (Fr, Ft) -> (Fx, Fy), paper eq. 43."""
+    s = math.sin(th)
+    c = math.cos(th)
+    return Fr * s + Ft * c, Fr * c - Ft * s
+
+
+# --------------------------------------------------------------------------- primitives
+@njit(cache=True)
+def sommerfeld_alpha(eps, phi):
+    """Sommerfeld angle alpha(phi), continued so that alpha(phi + 2 pi n) = alpha(phi) + 2 pi n."""
+    n = math.floor((phi + math.pi) / TWO_PI)
+    pr = phi - TWO_PI * n
+    k = math.sqrt((1.0 - eps) / (1.0 + eps))
+    return 2.0 * math.atan2(k * math.sin(0.5 * pr), math.cos(0.5 * pr)) + TWO_PI * n
+
+
+@njit(cache=True)
+def prim(eps, phi):
+    """Antiderivatives from 0 of 1/H^3, cos/H^3 and cos^2/H^3 (H = 1 + eps cos phi)."""
+    a = sommerfeld_alpha(eps, phi)
+    sa = math.sin(a)
+    ca = math.cos(a)
+    q = (1.0 - eps * eps) ** 2.5
+    i0 = (a - 2.0 * eps * sa + 0.5 * eps * eps * (a + sa * ca)) / q
+    i1 = ((1.0 + eps * eps) * sa - 1.5 * eps * a - 0.5 * eps * sa * ca) / q
+    i2 = (0.5 * (a + sa * ca) - 2.0 * eps * sa + eps * eps * a) / q
+    return i0, i1, i2
+
+
+@njit(cache=True)
+def js(eps, pa, pb):
+    """int_pa^pb sin/H^3 = [1/(2 eps H^2)], written without the 1/eps cancellation."""
+    ha = 1.0 + eps * math.cos(pa)
+    hb = 1.0 + eps * math.cos(pb)
+    return (math.cos(pa) - math.cos(pb)) * (ha + hb) / (2.0 * hb * hb * ha * ha)
+
+
+@njit(cache=True)
+def jsc(eps, pa, pb):
+    """int_pa^pb sin cos/H^3 = [1/(eps^2) (1/H - 1/(2H^2))], cancellation-free form."""
+    ca = math.cos(pa)
+    cb = math.cos(pb)
+    ha = 1.0 + eps * ca
+    hb = 1.0 + eps * cb
+    return (ca - cb) * (ha * cb + hb * ca) / (2.0 * ha * ha * hb * hb)
+
+
+@njit(cache=True)
+def moments(eps, pa, pb):
+    """Integrals over [pa, pb] of (1, cos, sin, cos^2, sin cos, sin^2) / H^3."""
+    a0, a1, a2 = prim(eps, pa)
+    b0, b1, b2 = prim(eps, pb)
+    j0 = b0 - a0
+    jc = b1 - a1
+    jcc = b2 - a2
+    return j0, jc, js(eps, pa, pb), jcc, jsc(eps, pa, pb), j0 - jcc
+
+
+@njit(cache=True)
+def pp1(eps, A, B, c3, pa, phi):
+    """Long-bearing pressure Pp1(phi) with Pp1(pa) = 0 (MODEL.md eq. 17):
+    H^3 Pp1' = c3 + A cos(phi) + B sin(phi)."""
+    a0, a1, _ = prim(eps, pa)
+    b0, b1, _ = prim(eps, phi)
+    return c3 * (b0 - a0) + A * (b1 - a1) + B * js(eps, pa, phi)
+
+
+@njit(cache=True)
+def _reynolds_residual(eps, A, B, pa, pc):
+    # F(pc) = int_pa^pc (g(s) - g(pc))/H^3 ds; g = A cos + B sin; root gives P(pc) = P'(pc) = 0
+    j0, jc, jsn, _, _, _ = moments(eps, pa, pc)
+    g = A * math.cos(pc) + B * math.sin(pc)
+    return A * jc + B * jsn - g * j0
+
+
+@njit(cache=True)
+def zone(eps, A, B, mode):
+    """Pressure zone [pa, pc] and c3 of the long-bearing special solution (MODEL.md 3.3).
+
+    mode 0 'paper': pa = 0, Reynolds end pc; 1 'dynamic': pa = phi0, Reynolds end;
+    2 'gumbel': [phi0, phi0 + pi], P = 0 at both ends.  Returns (pa, pc, c3)."""
+    phi0 = math.atan2(B, A)
+    if mode == ZONE_GUMBEL:
+        pa = phi0
+        pc = phi0 + math.pi
+        j0, jc, jsn, _, _, _ = moments(eps, pa, pc)
+        c3 = -(A * jc + B * jsn) / j0
+        return pa, pc, c3
+    pa = 0.0 if mode == ZONE_PAPER else phi0
+    lo = phi0 + math.pi
+    hi = phi0 + TWO_PI
+    if hi > pa + TWO_PI:       # paper zone: never longer than one period [D]
+        hi = pa + TWO_PI
+    flo = _reynolds_residual(eps, A, B, pa, lo)
+    fhi = _reynolds_residual(eps, A, B, pa, hi)
+    if fhi >= 0.0:             # no sign change inside the period: film up to pa + 2 pi
+        pc = hi
+    else:
+        # F is monotone decreasing on the bracket: safeguarded secant (Illinois) iteration
+        for _ in range(60):
+            pc = hi - fhi * (hi - lo) / (fhi - flo)
+            f = _reynolds_residual(eps, A, B, pa, pc)
+            if abs(f) < 1e-13 * (1.0 + abs(flo)) or hi - lo < 1e-13:
+                break
+            if f > 0.0:
+                lo, flo = pc, f
+                fhi *= 0.5
+            else:
+                hi, fhi = pc, f
+                flo *= 0.5
+    c3 = -(A * math.cos(pc) + B * math.sin(pc))
+    return pa, pc, c3
+
+
+# --------------------------------------------------------------------------- classic models
+@njit(cache=True)
+def short_rt(eps, vr, vt, ld):
+    """Ocvirk short bearing with squeeze, dynamic pi film on (phi0, phi0 + pi) -> (Fr, Ft).
+    lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (MODEL.md 3.6)."""
+    A = 3.0 * (eps - 2.0 * vt)
+    B = 6.0 * vr
+    if A == 0.0 and B == 0.0:
+        return 0.0, 0.0
+    phi0 = math.atan2(B, A)
+    _, _, _, jcc, jscv, jss = moments(eps, phi0, phi0 + math.pi)
+    k = 2.0 / 3.0 * ld * ld
+    return -k * (A * jscv - B * jcc), -k * (A * jss - B * jscv)
+
+
+@njit(cache=True)
+def long_rt(eps, vr, vt, mode):
+    """Infinitely long bearing, P = Pp1 on the zone of ``mode`` -> (Fr, Ft).
+
+    With P = 0 at both zone ends, integration by parts gives
+    int P cos = -int (c3 + g) sin/H^3 and int P sin = int (c3 + g) cos/H^3; x2 for lambda."""
+    A = 3.0 * (eps - 2.0 * vt)
+    B = 6.0 * vr
+    if A == 0.0 and B == 0.0:
+        return 0.0, 0.0
+    pa, pc, c3 = zone(eps, A, B, mode)
+    _, jc, jsn, jcc, jscv, jss = moments(eps, pa, pc)
+    ipc = -(c3 * jsn + A * jscv + B * jss)
+    ips = c3 * jc + A * jcc + B * jscv
+    return -2.0 * ipc, -2.0 * ips
+
+
+@njit(cache=True)
+def short_kernel(X, Y, Xd, Yd, args):
+    """Short (Ocvirk) bearing; args = (ld,)."""
+    eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
+    Fr, Ft = short_rt(eps, vr, vt, args[0])
+    return to_xy(Fr, Ft, th)
+
+
+@njit(cache=True)
+def long_kernel(X, Y, Xd, Yd, args):
+    """Long (Sommerfeld) bearing; args = (zone_mode,) as a float (0 paper, 1 dynamic, 2 gumbel)."""
+    eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
+    Fr, Ft = long_rt(eps, vr, vt, int(args[0]))
+    return to_xy(Fr, Ft, th)
+
+
+# --------------------------------------------------------------------------- paper's solution
+@njit(cache=True)
+def paper_rt(eps, vr, vt, ld, mode, xi, w, S, ipi, work):
+    """Paper's analytical finite-bearing force (MODEL.md 3.4 vectorised algorithm) -> (Fr, Ft).
+
+    xi, w: Gauss-Legendre nodes/weights on [-1, 1] (n_q); S[i, j] = sin((i+1) pi (xi_j + 1)/2);
+    ipi[i] = (i+1) pi; work: scratch array (3, n_q), overwritten (no allocation per call).
+    P = Pp1 + sum_i r_i sin(i pi (phi - pa)/D) cosh(k_i lam)/cosh(k_i), k_i = ld i pi / D,
+    r_i = -(2/D) int Pp1 sin(i pi (phi - pa)/D) dphi, D = pc - pa.  Integrated over lam in
+    [-1, 1]: Pbar = 2 Pp1 + sum_i 2 r_i (tanh k_i / k_i) sin(...)."""
+    A = 3.0 * (eps - 2.0 * vt)
+    B = 6.0 * vr
+    if A == 0.0 and B == 0.0:
+        return 0.0, 0.0
+    pa, pc, c3 = zone(eps, A, B, mode)
+    half = 0.5 * (pc - pa)
+    a0, a1, _ = prim(eps, pa)
+    nq = xi.shape[0]
+    nt = S.shape[0]
+    fr = 0.0
+    ft = 0.0
+    for j in range(nq):
+        phi = pa + (xi[j] + 1.0) * half
+        b0, b1, _ = prim(eps, phi)
+        p = c3 * (b0 - a0) + A * (b1 - a1) + B * js(eps, pa, phi)
+        c = math.cos(phi)
+        s = math.sin(phi)
+        work[0, j] = w[j] * p
+        work[1, j] = w[j] * c
+        work[2, j] = w[j] * s
+        fr -= 2.0 * p * work[1, j]
+        ft -= 2.0 * p * work[2, j]
+    for i in range(nt):
+        bi = 0.0           # b_i = -r_i
+        mc = 0.0
+        ms = 0.0
+        for j in range(nq):
+            bi += work[0, j] * S[i, j]
+            mc += work[1, j] * S[i, j]
+            ms += work[2, j] * S[i, j]
+        k = ld * ipi[i] / (2.0 * half)
+        coef = -2.0 * bi * math.tanh(k) / k
+        fr -= coef * mc
+        ft -= coef * ms
+    return half * fr, half * ft
+
+
+@njit(cache=True)
+def paper_kernel(X, Y, Xd, Yd, args):
+    """Paper's analytical solution; args = (ld, mode, xi, w, S, ipi, work)."""
+    eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
+    Fr, Ft = paper_rt(eps, vr, vt, args[0], int(args[1]), args[2], args[3], args[4], args[5],
+                      args[6])
+    return to_xy(Fr, Ft, th)

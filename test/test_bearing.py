@@ -1,0 +1,119 @@
+"""Bearing film models against independent facts (textbook closed forms, quadrature, symmetry)."""
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+from scipy.integrate import quad
+
+from rod_rotor_sim.bearing import _kernels as K
+from rod_rotor_sim.bearing import film_force, film_force_si, make_kernel
+
+KERNEL_MODELS = ('short', 'long', 'paper')
+
+
+@pytest.mark.parametrize('eps', [0.05, 0.3, 0.7, 0.95])
+def test_short_matches_ocvirk_textbook(eps):
+    # Ocvirk: W c^2/(mu omega R L^3) = eps sqrt(pi^2 (1-eps^2) + 16 eps^2)/(4 (1-eps^2)^2),
+    # tan(attitude) = pi sqrt(1-eps^2)/(4 eps)
+    ld = 0.5
+    fx, fy = film_force('short', 0.0, eps, 0.0, 0.0, ld)
+    w = 4 * ld ** 2 * eps * math.sqrt(math.pi ** 2 * (1 - eps ** 2) + 16 * eps ** 2) / (
+        4 * (1 - eps ** 2) ** 2)
+    assert math.hypot(fx, fy) == pytest.approx(w, rel=1e-10)
+    att = math.atan2(-fx, fy)  # journal below the centre: angle of the load line from it
+    assert att == pytest.approx(math.atan(math.pi * math.sqrt(1 - eps ** 2) / (4 * eps)),
+                                rel=1e-10)
+
+
+@pytest.mark.parametrize('eps', [0.1, 0.5, 0.9])
+def test_long_matches_half_sommerfeld_textbook(eps):
+    # half-Sommerfeld long bearing (lambda in [-1, 1], P = p c^2/(2 mu omega R^2)):
+    # Fr = 12 eps^2/((2+eps^2)(1-eps^2)), Ft = -6 pi eps/((2+eps^2) sqrt(1-eps^2))
+    fx, fy = film_force('long', 0.0, eps, 0.0, 0.0, 1.0)
+    assert fy == pytest.approx(12 * eps ** 2 / ((2 + eps ** 2) * (1 - eps ** 2)), rel=1e-10)
+    assert fx == pytest.approx(-6 * math.pi * eps / ((2 + eps ** 2) * math.sqrt(1 - eps ** 2)),
+                               rel=1e-10)
+
+
+@pytest.mark.parametrize('eps', [0.0, 0.2, 0.8, 0.99])
+@pytest.mark.parametrize('pa,pb', [(0.3, 2.9), (-2.0, 4.0), (1.0, 7.5)])
+def test_closed_form_integrals_vs_quadrature(eps, pa, pb):
+    h = lambda p: 1 + eps * math.cos(p)
+    funcs = [lambda p: 1 / h(p) ** 3, lambda p: math.cos(p) / h(p) ** 3,
+             lambda p: math.sin(p) / h(p) ** 3, lambda p: math.cos(p) ** 2 / h(p) ** 3,
+             lambda p: math.sin(p) * math.cos(p) / h(p) ** 3,
+             lambda p: math.sin(p) ** 2 / h(p) ** 3]
+    got = K.moments(eps, pa, pb)
+    for f, g in zip(funcs, got):
+        ref = quad(f, pa, pb, limit=400, epsabs=1e-12, epsrel=1e-12)[0]
+        assert g == pytest.approx(ref, rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize('model', KERNEL_MODELS)
+def test_rotation_equivariance(model):
+    # rotating the state by beta rotates the force by beta (isotropic bearing)
+    state = np.array([0.3, 0.45, 0.12, -0.2])
+    f0 = np.array(film_force(model, *state, 0.8))
+    for beta in (0.7, 2.5, -1.9):
+        c, s = math.cos(beta), math.sin(beta)
+        rot = np.array([[c, s], [-s, c]])
+        st = np.concatenate([rot @ state[:2], rot @ state[2:]])
+        f1 = np.array(film_force(model, *st, 0.8))
+        assert np.allclose(f1, rot @ f0, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize('model', KERNEL_MODELS)
+@pytest.mark.parametrize('eps', [0.0, 0.3, 0.8])
+def test_pure_radial_squeeze_dissipates(model, eps):
+    # journal moving along the line of centres without rotation-induced wedge: the film
+    # force on the journal, -(Fx, Fy), must oppose the velocity.  Remove the wedge term by
+    # th' = 1/2 (A = 0): Xd, Yd = radial v + eps/2 tangential.
+    th = 0.4
+    er = np.array([math.sin(th), math.cos(th)])
+    et = np.array([math.cos(th), -math.sin(th)])
+    for v in (0.3, -0.3):
+        vel = v * er + 0.5 * eps * et
+        f = np.array(film_force(model, *(eps * er), *vel, 1.0))
+        assert -f @ (v * er) < 0.0
+
+
+def test_kernel_callable_from_njit_loop():
+    @njit
+    def loop(func, args, n):
+        sx = 0.0
+        for k in range(n):
+            fx, fy = func(0.3 * math.sin(k * 0.01), 0.3 * math.cos(k * 0.01), 0.01, 0.02, args)
+            sx += fx
+        return sx
+
+    for model in KERNEL_MODELS:
+        func, args = make_kernel(model, 1.0)
+        ref = sum(film_force(model, 0.3 * math.sin(k * 0.01), 0.3 * math.cos(k * 0.01),
+                             0.01, 0.02, 1.0)[0] for k in range(20))
+        assert loop(func, args, 20) == pytest.approx(ref, rel=1e-12)
+
+
+def test_kernel_saturates_beyond_eps_max():
+    func, args = make_kernel('short', 1.0)
+    f_in = func(0.0, K.EPS_MAX, 0.0, 0.0, args)
+    f_out = func(0.0, 1.2, 0.0, 0.0, args)
+    assert np.all(np.isfinite(f_out)) and np.allclose(f_in, f_out)
+
+
+@pytest.mark.parametrize('bad', [dict(y=1.0e-3), dict(y=float('nan')), dict(length=0.0)])
+def test_si_boundary_rejects_bad_input(bad):
+    kw = dict(x=0.0, y=0.5e-4, xd=0.0, yd=0.0, omega=200.0, radius=0.075, length=0.15,
+              clearance=1e-4, viscosity=0.02)
+    kw.update(bad)
+    with pytest.raises(ValueError):
+        film_force_si('short', **kw)
+
+
+def test_si_wrapper_scaling_and_direction():
+    # journal below the centre, static: film force on the journal points up (-y)
+    fx, fy = film_force_si('long', 0.0, 0.5e-4, 0.0, 0.0, 200.0, 0.075, 0.15, 1e-4, 0.02)
+    Fx, Fy = film_force('long', 0.0, 0.5, 0.0, 0.0, 1.0)
+    scale = 0.02 * 200.0 * 0.075 ** 3 * 0.15 / 1e-8
+    assert fy == pytest.approx(-scale * Fy) and fy < 0
+    assert fx == pytest.approx(-scale * Fx)
