@@ -1,0 +1,236 @@
+"""Motion classification of a settled rotor response.
+
+Three independent pieces of evidence are combined (docs/ANALYSIS.md, "Classification"):
+
+1. **Poincaré return test** (once-per-revolution points): the response is period-n if every
+   point returns to within ``tol`` of itself after n revolutions, n = 1 .. ``max_period``;
+   ``tol = rel_tol * orbit size`` so the test is independent of units and amplitude.  The n
+   cluster centres are returned as the period-n points.
+2. **Spectrum** of a continuous signal (optional ``x``): period-n has lines only at k/n orders;
+   quasi-periodic motion has discrete lines of which at least one is incommensurate with the
+   running speed (not k/n for n <= ``max_period``); chaos has a continuous spectrum
+   (low fraction of the power in discrete lines).
+3. **0-1 test** (:mod:`.chaos`) on the Poincaré coordinates: K ~ 0 regular, K ~ 1 chaotic; it
+   needs no tolerance and decides quasi-periodic vs chaotic when the return test fails.
+
+``contact=True`` (the caller saw journal-wall contact, e.g. ``ContactEvent`` or eps >= the wall
+clearance) makes the motion ``'rub'``; the underlying regime stays in ``details['underlying']``
+and ``period``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from .chaos import zero_one_test
+
+MOTIONS_NONPERIODIC = ('quasi-periodic', 'chaotic', 'rub')
+
+
+@dataclass
+class Classification:
+    """Result of :func:`classify_motion`.
+
+    ``motion``: ``'period-n'``, ``'quasi-periodic'``, ``'chaotic'`` or ``'rub'``;
+    ``period``: n for period-n (and rub on a period-n orbit), else 0;
+    ``confidence``: 0.5 (undecided) .. 1 (all evidence agrees);
+    ``dominant_order``: order (multiple of running speed) of the largest non-DC spectral line,
+    None without a continuous signal; ``points``: the n Poincaré cluster centres (n, d) for
+    period-n, else None; ``details``: the evidence (tolerance, return distances, K, line
+    fraction, incommensurate lines ...).
+    """
+
+    motion: str
+    period: int
+    confidence: float
+    dominant_order: float | None
+    details: dict = field(default_factory=dict)
+    points: np.ndarray | None = None
+
+    @property
+    def is_periodic(self) -> bool:
+        return self.period > 0
+
+
+def _points(poincare_xy) -> np.ndarray:
+    p = np.asarray(poincare_xy, dtype=float)
+    if p.ndim == 1:
+        p = p[:, None]
+    return p.reshape(p.shape[0], -1)
+
+
+def return_distances(pts: np.ndarray, max_period: int) -> np.ndarray:
+    """d[n-1] = max_j |p[j+n] - p[j]| for n = 1..max_period (inf where too few points)."""
+    d = np.full(max_period, np.inf)
+    for n in range(1, max_period + 1):
+        if pts.shape[0] >= 2 * n + 1:            # at least two full returns
+            d[n - 1] = np.sqrt(((pts[n:] - pts[:-n]) ** 2).sum(axis=1)).max()
+    return d
+
+
+def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
+    """Line position by a parabola through the log power of the peak bin and its neighbours
+    (accurate to a few hundredths of a bin for a Hann window)."""
+    if 0 < k < power.size - 1 and power[k - 1] > 0 and power[k + 1] > 0:
+        a, b, c = np.log(power[k - 1]), np.log(power[k]), np.log(power[k + 1])
+        den = a - 2 * b + c
+        delta = 0.5 * (a - c) / den if den < 0 else 0.0
+        return float(orders[k] + np.clip(delta, -0.5, 0.5) * (orders[1] - orders[0]))
+    return float(orders[k])
+
+
+def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
+                      n_lines: int = 12) -> dict:
+    """Line structure of the spectrum of ``x`` (any unit).
+
+    Returns the dominant order, ``line_fraction`` (share of the non-DC power in the
+    ``n_lines`` strongest discrete lines), ``async_line_fraction`` (the same share after the
+    synchronous lines at integer orders are removed -- chaos is broadband there, quasi-periodic
+    motion is not, while the 1X forced response dominates both), and the strong lines that are
+    not k/n orders for n <= ``max_period`` (``incommensurate``), judged against the record's
+    order resolution with interpolated line positions."""
+    x = np.asarray(x, dtype=float)
+    x = x - x.mean()
+    n = x.size
+    w = np.hanning(n)
+    power = np.abs(np.fft.rfft(x * w)) ** 2
+    orders = np.fft.rfftfreq(n, 1.0 / fs) / running_hz
+    res = orders[1] if n > 1 else 1.0                # order resolution of the record
+    power[:3] = 0.0                                 # DC and its window leakage
+    total = power.sum()
+    empty = {'dominant_order': None, 'line_fraction': 1.0, 'async_line_fraction': 1.0,
+             'incommensurate': [], 'lines': [], 'order_resolution': float(res)}
+    if total <= 0.0:
+        return empty
+    # local maxima, strongest first; a Hann line occupies +-2 bins
+    interior = np.nonzero((power[1:-1] >= power[:-2]) & (power[1:-1] > power[2:]))[0] + 1
+    peaks = interior[np.argsort(power[interior])[::-1]]
+    if peaks.size == 0:
+        return empty
+
+    def pick(mask_out):
+        taken = np.zeros(power.size, dtype=bool)
+        chosen = []
+        for k in peaks:
+            if len(chosen) >= n_lines or power[k] < 1e-8 * power[peaks[0]]:
+                break
+            if taken[k] or mask_out[k]:
+                continue
+            taken[max(k - 2, 0):min(k + 3, power.size)] = True
+            chosen.append(int(k))
+        return chosen, taken
+
+    lines, taken = pick(np.zeros(power.size, dtype=bool))
+    line_fraction = float(power[taken].sum() / total)
+    # synchronous band: +-2 bins around every integer order
+    sync = np.abs(orders - np.round(orders)) <= 2.5 * res
+    rest = power[~sync].sum()
+    if rest > 1e-6 * total:
+        _, taken_a = pick(sync)
+        async_fraction = float(power[taken_a & ~sync].sum() / rest)
+    else:
+        async_fraction = 1.0
+    amp = np.sqrt(power)
+    strong = [k for k in lines if amp[k] >= 0.05 * amp[lines[0]]]
+    rationals = np.asarray(sorted({float(Fraction(k, m)) for m in range(1, max_period + 1)
+                                   for k in range(0, int(orders[-1] * m) + 2)}))
+    line_orders = [_refined_order(power, k, orders) for k in strong]
+    incommensurate = [o for o in line_orders if np.abs(rationals - o).min() > 0.3 * res]
+    return {'dominant_order': line_orders[0], 'line_fraction': line_fraction,
+            'async_line_fraction': async_fraction, 'incommensurate': incommensurate,
+            'lines': [(o, float(amp[k] / amp[lines[0]])) for o, k in zip(line_orders, strong)],
+            'order_resolution': float(res)}
+
+
+def classify_motion(poincare_xy, x=None, fs: float | None = None,
+                    running_hz: float | None = None, contact: bool = False, *,
+                    orbit_size: float | None = None, rel_tol: float = 0.01,
+                    max_period: int = 8) -> Classification:
+    """Classify a settled response.
+
+    Parameters
+    ----------
+    poincare_xy : (m,) or (m, d) array
+        Once-per-revolution points (e.g. x, y of one station, m or dimensionless), oldest first.
+    x : (n,) array, optional
+        A continuous signal of the same response (same unit), sampled at ``fs`` [Hz] while the
+        shaft runs at ``running_hz`` [Hz]; enables the spectral evidence and the orbit size.
+    contact : bool
+        The caller observed journal-bearing wall contact during the record.
+    orbit_size : float, optional
+        Length scale for the tolerance (signal unit); default: peak-to-peak of ``x`` or, without
+        ``x``, of the Poincaré points (floored at 1e-6 of their magnitude).
+    rel_tol : float
+        Return tolerance relative to the orbit size (default 1 %).
+    max_period : int
+        Largest period n tested (>= 8 recommended; needs m >= 2 n + 1 points).
+    """
+    pts = _points(poincare_xy)
+    m = pts.shape[0]
+    if m < 3:
+        raise ValueError('need at least 3 Poincaré points')
+    spec = None
+    if x is not None and fs and running_hz:
+        spec = spectral_evidence(x, fs, running_hz, max_period)
+    if orbit_size is None:
+        if x is not None:
+            orbit_size = float(np.ptp(np.asarray(x, dtype=float)))
+        orbit_size = max(orbit_size or 0.0, float(np.ptp(pts, axis=0).max()))
+    floor = 1e-6 * max(float(np.abs(pts).max()), 1e-300)
+    tol = max(rel_tol * orbit_size, floor)
+    d = return_distances(pts, max_period)
+    details = {'tol': tol, 'orbit_size': orbit_size, 'return_distance': d.tolist(),
+               'n_points': m}
+    if spec is not None:
+        details.update({k: spec[k] for k in ('line_fraction', 'async_line_fraction',
+                                             'incommensurate', 'lines')})
+    dominant = spec['dominant_order'] if spec else None
+
+    periodic = np.nonzero(d <= tol)[0]
+    if periodic.size:
+        n = int(periodic[0] + 1)
+        start = m - n * ((m // n))                   # align to the last complete cycles
+        centres = np.stack([pts[start + j::n].mean(axis=0) for j in range(n)])
+        sep = np.inf
+        if n > 1:
+            diff = centres[:, None, :] - centres[None, :, :]
+            dist = np.sqrt((diff ** 2).sum(-1))
+            sep = float(dist[~np.eye(n, dtype=bool)].min())
+        details.update({'points': centres.tolist(), 'cluster_separation': sep})
+        # margin of the return test: 1 when the points return exactly, 0 at the tolerance
+        margin = 1.0 - d[n - 1] / tol
+        conf = 0.75 + 0.25 * margin
+        if spec is not None:
+            # spectral agreement: no strong line off the k/n grid
+            harmonic = all(abs(o * n - round(o * n)) <= 0.5 * spec['order_resolution'] * n
+                           for o, _ in spec['lines'])
+            conf = conf if harmonic else 0.5 + 0.5 * (conf - 0.5)
+            details['spectrum_harmonic'] = harmonic
+        motion = f'period-{n}'
+        out = Classification(motion, n, float(np.clip(conf, 0.5, 1.0)), dominant, details,
+                             centres)
+    else:
+        k_vals = [zero_one_test(pts[:, j]) for j in range(pts.shape[1])
+                  if m >= 20 and np.ptp(pts[:, j]) > 0]
+        k01 = float(np.median(k_vals)) if k_vals else None
+        details['zero_one_K'] = k01
+        votes = []                                    # each in [0, 1]: 1 = chaotic
+        if k01 is not None:
+            votes.append(float(np.clip(k01, 0.0, 1.0)))
+        if spec is not None:
+            # discrete asynchronous spectrum -> 0, continuous -> 1
+            lf = spec['async_line_fraction']
+            votes.append(float(np.clip((0.9 - lf) / 0.4, 0.0, 1.0)))
+        score = float(np.mean(votes)) if votes else 0.5
+        details['chaos_score'] = score
+        motion = 'chaotic' if score > 0.5 else 'quasi-periodic'
+        conf = 0.5 + abs(score - 0.5)
+        if motion == 'quasi-periodic' and spec is not None and not spec['incommensurate']:
+            conf = 0.5 + 0.5 * (conf - 0.5)           # no incommensurate line: weaker evidence
+        out = Classification(motion, 0, float(conf), dominant, details, None)
+    if contact:
+        out.details['underlying'] = out.motion
+        out.motion = 'rub'
+    return out
