@@ -1,0 +1,137 @@
+"""ROS plumbing of the nodes as pure functions: descriptors from SCHEMA, validation,
+resampling, keyphasor interpolation, pacing."""
+import math
+
+import numpy as np
+import pytest
+
+from rod_rotor_sim.nodes import ros_params as RP
+from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler
+from rod_rotor_sim.params import SCHEMA, load_config
+
+
+def test_descriptors_carry_range_unit_and_read_only():
+    from rcl_interfaces.msg import ParameterType
+    d = RP.descriptor(SCHEMA['contact.kb'])
+    assert d.type == ParameterType.PARAMETER_DOUBLE and not d.read_only
+    assert d.floating_point_range[0].from_value == 0.0
+    assert d.floating_point_range[0].to_value == 1e12
+    assert '[N/m]' in d.description
+    d = RP.descriptor(SCHEMA['integration.steps_per_rev'])
+    assert d.type == ParameterType.PARAMETER_INTEGER and d.read_only
+    assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (8, 100000)
+    d = RP.descriptor(SCHEMA['bearing.model'])
+    assert d.type == ParameterType.PARAMETER_STRING and 'fdm' in d.additional_constraints
+    assert RP.descriptor(RP.SIMULATOR_SCHEMA['publish_clock']).type == ParameterType.PARAMETER_BOOL
+
+
+def test_every_runtime_parameter_of_the_issue_is_runtime_and_fixed_ones_are_not():
+    specs = RP.simulator_specs()
+    for name in ['speed_rpm', 'speed_ramp_rpm_per_s', 'contact.kb', 'contact.kr',
+                 'unbalance.disk_1.eccentricity', 'unbalance.disk_2.phase_deg',
+                 'probes.noise_v', 'real_time_factor', 'publish_rate_hz']:
+        assert specs[name].runtime, name
+    for name in ['config_file', 'bearing.model', 'integration.integrator',
+                 'integration.steps_per_rev']:
+        assert not specs[name].runtime, name
+
+
+@pytest.mark.parametrize('changes, reason', [
+    ({'speed_rpm': -5.0}, 'below the minimum'),
+    ({'speed_rpm': float('nan')}, 'not finite'),
+    ({'contact.kr': float('inf')}, 'not finite'),
+    ({'contact.kb': 'stiff'}, 'expected a number'),
+    ({'speed_rpm': 1e9}, 'above the maximum'),
+    ({'integration.steps_per_rev': 512}, 'fixed at start'),
+    ({'bearing.model': 'fdm'}, 'fixed at start'),
+    ({'no.such': 1.0}, 'unknown parameter'),
+])
+def test_invalid_changes_are_rejected_with_a_reason(changes, reason):
+    current = {**{k: s.default for k, s in RP.SIMULATOR_SCHEMA.items()},
+               **load_config().values}
+    coerced, why = RP.validate_changes(RP.simulator_specs(), current, changes)
+    assert coerced == {} and reason in why
+
+
+def test_valid_changes_are_coerced():
+    current = {**{k: s.default for k, s in RP.SIMULATOR_SCHEMA.items()},
+               **load_config().values}
+    coerced, why = RP.validate_changes(RP.simulator_specs(), current,
+                                       {'speed_rpm': 3000, 'contact.kr': 1e14,
+                                        'use_sim_time': False})
+    assert why == '' and coerced == {'speed_rpm': 3000.0, 'contact.kr': 1e14}
+    assert isinstance(coerced['speed_rpm'], float)
+
+
+def test_parameter_table_is_generated_for_every_parameter():
+    text = RP.parameter_tables()
+    for name in list(SCHEMA) + list(RP.SIMULATOR_SCHEMA) + list(RP.ANALYZER_SCHEMA):
+        assert f'`{name}`' in text, name
+    assert 'Kb = kb c/(m g) = 0.73' in text
+
+
+def test_resampler_interpolates_across_blocks_onto_a_fixed_grid():
+    rs = Resampler(1000.0)
+    t = np.cumsum(np.full(3000, 1 / 9137.0))      # irregular w.r.t. the grid
+    t = np.concatenate(([0.0], t))
+    y = np.column_stack((np.sin(40 * t), t))
+    got_t, got_y = [], []
+    for lo in range(0, len(t), 257):               # blocks of arbitrary size
+        gt, gy = rs.push(t[lo:lo + 257], y[lo:lo + 257])
+        got_t.append(gt)
+        got_y.append(gy)
+    gt, gy = np.concatenate(got_t), np.vstack(got_y)
+    assert np.allclose(np.diff(gt), 1e-3) and gt[0] == 0.0
+    assert len(gt) == math.floor(t[-1] * 1000) + 1          # none missing, none duplicated
+    np.testing.assert_allclose(gy[:, 1], gt, atol=1e-12)     # linear channel exact
+    np.testing.assert_allclose(gy[:, 0], np.sin(40 * gt), atol=1e-4)
+
+
+def test_resampler_rate_change_continues_from_the_next_grid_time():
+    rs = Resampler(1000.0)
+    t = np.linspace(0, 0.01, 101)
+    gt, _ = rs.push(t, t[:, None])
+    rs.set_rate(250.0)
+    gt2, _ = rs.push(t + 0.01 + 1e-4, (t + 0.01)[:, None])
+    assert gt2[0] == pytest.approx(gt[-1] + 1e-3) and np.allclose(np.diff(gt2), 4e-3)
+
+
+def test_keyphasor_crossings_are_interpolated_and_numbered():
+    kp = KeyphasorDetector(mark_rad=math.radians(90))
+    omega = 2 * math.pi * 37.0                       # 37 rev/s
+    t = np.arange(0, 0.5, 1 / 9472.0)
+    out = []
+    for lo in range(0, len(t), 100):
+        out += kp.push(t[lo:lo + 100], omega * t[lo:lo + 100])
+    times = np.array([o[0] for o in out])
+    revs = [o[1] for o in out]
+    expected = (math.radians(90) + 2 * math.pi * np.arange(len(times))) / omega
+    np.testing.assert_allclose(times, expected, atol=1e-12)
+    assert revs == list(range(len(times))) and len(times) == 19
+
+
+def test_keyphasor_through_a_speed_step_keeps_angle_continuity():
+    kp = KeyphasorDetector()
+    t1 = np.linspace(0, 1, 1001)
+    a1 = 2 * math.pi * 10 * t1
+    t2 = 1 + np.linspace(0.001, 1, 1000)
+    a2 = a1[-1] + 2 * math.pi * 20 * (t2 - 1)
+    out = kp.push(t1, a1) + kp.push(t2, a2)
+    dt = np.diff([o[0] for o in out])
+    assert dt[:9] == pytest.approx(0.1) and dt[-5:] == pytest.approx(0.05)
+
+
+def test_pacer_targets_wall_time_times_factor_and_reports_slips():
+    p = Pacer(2.0, wall=100.0, sim=5.0, max_lag_wall=0.5)
+    assert p.target(101.0) == pytest.approx(7.0)
+    s = p.update(101.0, 7.0)
+    assert not s.behind and s.achieved == pytest.approx(2.0)
+    s = p.update(102.0, 7.5)                   # fell 1.5 s sim (0.75 s wall) behind: slip
+    assert s.slips == 1 and s.slipped_s == pytest.approx(1.5)
+    assert p.target(102.0) == pytest.approx(7.5)
+    s = p.update(103.0, 8.0)
+    assert s.behind and s.achieved < 1.9
+    p.set_rtf(0.0, 103.0, 8.0)
+    assert p.target(104.0) == math.inf
+    with pytest.raises(ValueError):
+        p.set_rtf(float('nan'), 0, 0)
