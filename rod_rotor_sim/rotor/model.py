@@ -1,0 +1,147 @@
+"""The 12-DOF rod fastening rotor in dimensionless form (MODEL.md sections 1-2).
+
+Everything here is dimensionless and comes from :class:`rod_rotor_sim.params.DimensionlessModel`
+(the only SI -> dimensionless conversion).  Lengths are in clearances ``c``, tilts in rad, forces
+in ``m g`` (moments in ``m g c``), and time is ``T = omega_ref t`` with the *constant*
+``omega_ref = sqrt(g/c)`` so that the speed ``wbar = omega/omega_ref`` may vary during a run::
+
+    Mbar q.. + wbar Gbar q. + Kbar q = -sigma(wbar) F(X, Y, X./wbar, Y./wbar)@A,B + Wbar
+                                       + mbar ebar (wbar^2 sin phi - wbar. cos phi,
+                                                    wbar^2 cos phi + wbar. sin phi)@O1,O2
+                                       + KR (XO2 - XO1)^3 terms + rub forces@A,B
+
+with ``. = d/dT`` and ``phi`` the shaft angle (d phi/dT = wbar).  At constant speed this is the
+paper's equation in ``tau = wbar T`` (``q' = q./wbar``) multiplied through by ``wbar^2``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import DimensionlessModel
+
+DOF_NAMES = ('xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2', 'thx2', 'thy2', 'xB', 'yB')
+N_DOF = 12
+#: DOFs that are lengths (scaled by c); the others are tilts in rad.
+TRANSLATION = np.array([1, 1, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1], dtype=bool)
+# index helpers
+XA, YA, XO1, YO1, TX1, TY1, XO2, YO2, TX2, TY2, XB, YB = range(12)
+
+
+def mass_matrix(dm: DimensionlessModel) -> np.ndarray:
+    """Mbar = S M S/(m c^2): masses / m and diametral inertias / (m c^2)."""
+    return np.diag([dm.m_a, dm.m_a, dm.m_disk[0], dm.m_disk[0], dm.j_diam[0], dm.j_diam[0],
+                    dm.m_disk[1], dm.m_disk[1], dm.j_diam[1], dm.j_diam[1], dm.m_b, dm.m_b])
+
+
+def gyro_matrix(dm: DimensionlessModel) -> np.ndarray:
+    """Gbar per unit wbar (the velocity term is wbar Gbar q.): skew, polar inertias / (m c^2)."""
+    g = np.zeros((N_DOF, N_DOF))
+    for (tx, ty), jz in zip(((TX1, TY1), (TX2, TY2)), dm.j_polar):
+        g[tx, ty] = -jz
+        g[ty, tx] = +jz
+    return g
+
+
+def stiffness_matrix(dm: DimensionlessModel, kb: float | None = None) -> np.ndarray:
+    """Kbar = d^2 U/dq^2 of the energy form of MODEL.md 1.3 (linear part; KR is separate).
+
+    Each disk is tied to the chord through the journals by [[K11, K14_j], [K14_j, K44]]; the
+    chord slope in clearance units is c/l (XB - XA), hence the ratio ``c/l`` below.  ``kb``
+    overrides the rod's linear bending stiffness Kb (dimensionless) for runtime changes.
+    """
+    kb = dm.kb if kb is None else kb
+    c_over_l = dm.scales.clearance / dm.span     # chord slope per clearance of journal offset
+    s = float(dm.k_sign)
+    k = np.zeros((N_DOF, N_DOF))
+    stations = ((XO1, YO1, TX1, TY1), (XO2, YO2, TX2, TY2))
+    for j, (xo, yo, tx, ty) in enumerate(stations):
+        a = dm.disk_pos[j] / dm.span
+        b = 1.0 - a
+        kj = np.array([[dm.k11, dm.k14[j]], [dm.k14[j], dm.k44]])
+        # x plane: u = XO - b XA - a XB,  phi = thy + c/l XA - c/l XB
+        tr = np.zeros((2, N_DOF))
+        tr[0, xo], tr[0, XA], tr[0, XB] = 1.0, -b, -a
+        tr[1, ty], tr[1, XA], tr[1, XB] = 1.0, c_over_l, -c_over_l
+        k += tr.T @ kj @ tr
+        # y plane: v = YO - b YA - a YB,  psi = s thx + c/l YA - c/l YB
+        tr = np.zeros((2, N_DOF))
+        tr[0, yo], tr[0, YA], tr[0, YB] = 1.0, -b, -a
+        tr[1, tx], tr[1, YA], tr[1, YB] = s, c_over_l, -c_over_l
+        k += tr.T @ kj @ tr
+    for p, q in ((XO1, XO2), (YO1, YO2)):
+        k[p, p] += kb
+        k[q, q] += kb
+        k[p, q] -= kb
+        k[q, p] -= kb
+    return 0.5 * (k + k.T)      # exact symmetry (round-off of the products)
+
+
+def gravity_vector(dm: DimensionlessModel) -> np.ndarray:
+    """Wbar: weights in units of m g, +y down."""
+    w = np.zeros(N_DOF)
+    w[YA], w[YO1], w[YO2], w[YB] = dm.m_a, dm.m_disk[0], dm.m_disk[1], dm.m_b
+    return w
+
+
+def si_scale(dm: DimensionlessModel) -> np.ndarray:
+    """Per-DOF factor dimensionless -> SI (c for translations [m], 1 for tilts [rad])."""
+    return np.where(TRANSLATION, dm.scales.clearance, 1.0)
+
+
+@dataclass
+class LinearModel:
+    """The linear matrices and the scalar data of the compiled force function."""
+
+    M: np.ndarray
+    G: np.ndarray          # per unit wbar
+    K: np.ndarray
+    W: np.ndarray
+
+    def eigenfrequencies(self, wbar: float = 0.0, pinned_journals: bool = False) -> np.ndarray:
+        """Undamped eigenfrequencies [in units of omega_ref, i.e. critical wbar] of
+        ``M q.. + wbar G q. + K q = 0``, sorted, positive imaginary parts only.
+
+        ``pinned_journals`` removes the journal DOFs (rigid bearings).  Without it the four
+        rigid-body modes give zeros.
+        """
+        keep = np.arange(N_DOF)
+        if pinned_journals:
+            keep = np.array([XO1, YO1, TX1, TY1, XO2, YO2, TX2, TY2])
+        m, g, k = (a[np.ix_(keep, keep)] for a in (self.M, self.G, self.K))
+        n = len(keep)
+        a = np.zeros((2 * n, 2 * n))
+        minv = np.linalg.inv(m)
+        a[:n, n:] = np.eye(n)
+        a[n:, :n] = -minv @ k
+        a[n:, n:] = -wbar * minv @ g
+        lam = np.linalg.eigvals(a)
+        w = np.sort(np.abs(lam.imag[lam.imag >= -1e-12]))
+        return w
+
+
+def build_linear(dm: DimensionlessModel) -> LinearModel:
+    return LinearModel(mass_matrix(dm), gyro_matrix(dm), stiffness_matrix(dm),
+                       gravity_vector(dm))
+
+
+def radius_over_clearance(params) -> float:
+    """R/c, a pure ratio of two SI lengths (friction slip speed omega R in clearance units)."""
+    return params['bearing.radius'] / params['bearing.clearance']
+
+
+def mechanical_energy(lin: LinearModel, kr: float, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """Kinetic + strain energy [m g c] incl. the cubic joint potential KR Delta^4/4.
+
+    ``q``, ``qdot`` (..., 12) with qdot = dq/dT.  Gyroscopic forces do no work, so with the film,
+    gravity, unbalance and rub removed this is conserved.
+    """
+    q = np.atleast_2d(q)
+    qdot = np.atleast_2d(qdot)
+    ke = 0.5 * np.einsum('ni,ij,nj->n', qdot, lin.M, qdot)
+    pe = 0.5 * np.einsum('ni,ij,nj->n', q, lin.K, q)
+    dx = q[:, XO2] - q[:, XO1]
+    dy = q[:, YO2] - q[:, YO1]
+    return ke + pe + 0.25 * kr * (dx ** 4 + dy ** 4)
+

@@ -1,0 +1,450 @@
+"""``Simulation``: the one stepping interface of the rotor (offline tools and the live node).
+
+Formulation (docs/ROTOR.md): the state is integrated in ``T = omega_ref t`` with the constant
+``omega_ref = sqrt(g/c)``; the speed ``wbar(T)`` is piecewise linear (steps and ramps) and the
+shaft angle ``phi`` is integrated exactly from it, so it stays continuous through every speed
+change and revolutions are counted from it.  The step is ``dT = 2 pi/(S wbar)`` at the speed at
+the start of each step, so there are always about ``S`` steps per revolution.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import SCHEMA, ConfigError, RotorParams, to_dimensionless
+from . import _kernels as K
+from .model import DOF_NAMES, N_DOF, build_linear, radius_over_clearance, si_scale, \
+    stiffness_matrix
+
+STATIONS = ('A', 'B')
+#: dimensionless step size never grows beyond that of this speed (slow-roll / stand-still)
+WBAR_DT_MIN = 0.25
+#: film squeeze velocity X' = X./wbar uses at least this speed (sigma F stays finite as wbar -> 0)
+WBAR_FILM_MIN = 1e-3
+#: |X| in clearances beyond which the state counts as diverged (bearing wall is at ~1)
+DIVERGE_LIMIT = 1.0e3
+#: friction regularisation: slip speed (clearances per T) below which friction fades linearly
+V_SLIP = 1.0e-2
+INTEGRATOR_NCORR = {'improved-newmark': None, 'newmark': 0}
+
+
+class SimulationDiverged(RuntimeError):
+    """The integration left the physical range (non-finite or > DIVERGE_LIMIT clearances).
+
+    ``time`` [s] and ``state`` (dimensionless q at the failed step) are attributes; the
+    simulation stays at the last good step.
+    """
+
+    def __init__(self, message: str, time: float, state: np.ndarray):
+        super().__init__(message)
+        self.time = time
+        self.state = state
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """Journal-bearing wall contact.  ``start``: values at the first step in contact; ``end``:
+    the peak values of the contact that just ended.  ``station`` is 'A' or 'B'."""
+
+    time: float               # s
+    station: str
+    eps: float                # journal eccentricity ratio
+    penetration_m: float      # m beyond the wall (eps - rub.clearance_ratio) c
+    normal_force_n: float     # N, wall penalty force
+    kind: str = 'start'
+
+
+@dataclass
+class Block:
+    """One ``advance()`` result.  Arrays are views into preallocated buffers: valid until the
+    next ``advance()`` call (copy to keep)."""
+
+    t: np.ndarray             # s, (n,)
+    angle: np.ndarray         # rad, continuous, (n,)
+    q: np.ndarray             # m / rad, (n, 12)
+    q_dimless: np.ndarray     # clearances / rad, (n, 12)
+    speed_rpm: np.ndarray     # rpm, (n,)
+    contact: np.ndarray       # bool (n,): any journal beyond the wall
+    events: list = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def _bearing_kernel(name: str, dm):
+    if name == 'none':
+        return K.null_film, (0.0,)
+    from ..bearing import make_kernel
+    opts = {}
+    if name == 'paper':
+        opts = {'zone': dm.paper_zone, 'n_terms': dm.n_terms}
+    elif name == 'fast':
+        opts = {'film': dm.film}
+    try:
+        return make_kernel(name, dm.ld, **opts)
+    except ValueError as exc:
+        raise ConfigError(f'bearing model {name!r}: {exc}') from exc
+
+
+class Simulation:
+    """Streaming simulation of the 12-DOF rotor.
+
+    ``bearing``: a model of :data:`params.BEARING_MODELS` with a compiled kernel, or ``'none'``
+    (no film: conservation tests).  ``integrator``: 'improved-newmark' | 'newmark' | 'rk'.
+    ``initial_state``: None (all zero: journals centred, at rest), ``'static'`` (gravity
+    equilibrium at the initial speed) or ``(q, q')`` dimensionless with ``' = d/dtau``.
+    ``rk_method``, ``rtol``, ``atol``: the SciPy reference (solve_ivp) settings.
+    """
+
+    def __init__(self, params: RotorParams, *, bearing: str | None = None,
+                 integrator: str | None = None, steps_per_rev: int | None = None,
+                 initial_state=None, rk_method: str = 'DOP853', rtol: float = 1e-10,
+                 atol: float = 1e-12, event_capacity: int = 4096):
+        self.params = params
+        dm = to_dimensionless(params)
+        self.dm = dm
+        self.scales = dm.scales
+        self.bearing = bearing or dm.bearing_model
+        self.integrator = integrator or dm.integrator
+        if self.integrator not in ('improved-newmark', 'newmark', 'rk'):
+            raise ConfigError(f'integrator {self.integrator!r} is not one of '
+                              "['improved-newmark', 'newmark', 'rk']")
+        self.steps_per_rev = int(steps_per_rev or dm.steps_per_rev)
+        SCHEMA['integration.steps_per_rev'].validate(self.steps_per_rev)
+        self.rk_method, self.rtol, self.atol = rk_method, rtol, atol
+        self._func, self._fargs = _bearing_kernel(self.bearing, dm)
+        lin = build_linear(dm)
+        self.linear = lin
+        self._M, self._G, self._K, self._W = lin.M, lin.G, lin.K.copy(), lin.W
+        self._minv = 1.0 / np.diag(lin.M)
+        self._scale = si_scale(dm)
+        par = np.zeros(K.N_PAR)
+        par[K.P_SIGMA1] = dm.sigma1
+        par[K.P_SIGMA_FIX] = dm.sigma(0.0) if dm.sigma_mode == 'fixed' else -1.0
+        par[K.P_MO1], par[K.P_MO2] = dm.m_disk
+        par[K.P_EPS_FILM] = dm.eps_film_max
+        par[K.P_RUB_EPS] = dm.rub_eps
+        par[K.P_KRUB] = dm.rub_stiffness
+        par[K.P_MU] = dm.rub_friction
+        par[K.P_R_C] = radius_over_clearance(params)
+        par[K.P_W_FILM_MIN] = WBAR_FILM_MIN
+        par[K.P_SPR] = self.steps_per_rev
+        par[K.P_GAMMA] = dm.gamma
+        par[K.P_ALPHA] = dm.alpha
+        ncorr = INTEGRATOR_NCORR.get(self.integrator)
+        par[K.P_NCORR] = dm.corrections if ncorr is None else ncorr
+        par[K.P_W_DT_MIN] = WBAR_DT_MIN
+        par[K.P_DIVERGE] = DIVERGE_LIMIT
+        par[K.P_VSLIP] = V_SLIP
+        par[K.P_GRAV] = 1.0
+        par[K.P_FILM_ON] = 0.0 if self.bearing == 'none' else 1.0
+        self._par = par
+        self._set_unbalance_par(dm)
+        par[K.P_KR] = dm.kr
+        clock = np.zeros(K.N_CLOCK)
+        clock[K.C_W] = clock[K.C_WT] = dm.wbar
+        clock[K.C_DT_LAST] = -1.0
+        clock[K.C_DIRTY] = 1.0
+        self._clock = clock
+        self._q = np.zeros(N_DOF)
+        self._v = np.zeros(N_DOF)
+        self._a = np.zeros(N_DOF)
+        self._Kt = np.zeros((N_DOF, N_DOF))
+        self._piv = np.zeros(N_DOF, dtype=np.int64)
+        self._ev = np.zeros((event_capacity, 5))
+        self._ev_kind = np.zeros(event_capacity, dtype=np.int64)
+        self._ev_n = np.zeros(1, dtype=np.int64)
+        self._cstate = np.zeros(2, dtype=np.int64)
+        self._cpeak = np.zeros((2, 3))
+        self._f = np.zeros(N_DOF)
+        self._cap = 0
+        self._alloc(1)
+        if isinstance(initial_state, str):
+            if initial_state != 'static':
+                raise ConfigError(f"initial_state: expected None, 'static' or (q, q'), "
+                                  f'got {initial_state!r}')
+            self.set_state(self.static_equilibrium(), np.zeros(N_DOF))
+        elif initial_state is not None:
+            q0, qp0 = initial_state
+            self.set_state(q0, qp0)
+
+    # ------------------------------------------------------------------ buffers
+    def _alloc(self, n: int) -> None:
+        if n <= self._cap:
+            return
+        self._cap = n
+        self._T = np.zeros(n)
+        self._t = np.zeros(n)
+        self._phi = np.zeros(n)
+        self._w = np.zeros(n)
+        self._rpm = np.zeros(n)
+        self._qd = np.zeros((n, N_DOF))
+        self._qs = np.zeros((n, N_DOF))
+        self._contact = np.zeros(n, dtype=bool)
+        self._eps_work = np.zeros(n)
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, n_steps: int) -> Block:
+        """Integrate ``n_steps`` steps and return them as a :class:`Block` (SI and
+        dimensionless).  Raises :class:`SimulationDiverged` if the state leaves the physical
+        range; the steps before it are kept in the state (not returned)."""
+        n = int(n_steps)
+        if n < 0:
+            raise ValueError('n_steps must be >= 0')
+        self._alloc(max(n, 1))
+        events: list[ContactEvent] = []
+        if self.integrator == 'rk':
+            self._advance_rk(n, events)
+        else:
+            done = 0
+            while done < n:
+                k, status = K.run_block(
+                    n - done, self._func, self._fargs, self._M, self._minv, self._G, self._K,
+                    self._W, self._par, self._clock, self._q, self._v, self._a, self._Kt,
+                    self._piv, self._T[done:n], self._phi[done:n], self._w[done:n],
+                    self._qd[done:n], self._ev, self._ev_kind, self._ev_n, self._cstate,
+                    self._cpeak)
+                done += k
+                self._collect_events(events)
+                if status == K.ST_DIVERGED:
+                    self._diverged(self._a.copy())
+        return self._finish(n, events)
+
+    def _finish(self, n: int, events) -> Block:
+        sc = self.scales
+        np.multiply(self._T[:n], 1.0 / sc.omega_ref, out=self._t[:n])
+        np.multiply(self._qd[:n], self._scale, out=self._qs[:n])
+        np.multiply(self._w[:n], sc.rpm_from_wbar(1.0), out=self._rpm[:n])
+        rub = self._par[K.P_RUB_EPS]
+        c = self._contact[:n]
+        c[:] = False
+        e = self._eps_work[:n]
+        for ix in (0, 10):
+            np.hypot(self._qd[:n, ix], self._qd[:n, ix + 1], out=e)
+            c |= e > rub
+        return Block(self._t[:n], self._phi[:n], self._qs[:n], self._qd[:n], self._rpm[:n],
+                     c, events)
+
+    def _collect_events(self, events: list) -> None:
+        sc = self.scales
+        for k in range(int(self._ev_n[0])):
+            T, s, eps, pen, fn = self._ev[k]
+            events.append(ContactEvent(T / sc.omega_ref, STATIONS[int(s)], float(eps),
+                                       float(pen) * sc.clearance, float(fn) * sc.force,
+                                       'start' if self._ev_kind[k] == 0 else 'end'))
+        self._ev_n[0] = 0
+
+    def _diverged(self, q_bad: np.ndarray):
+        t = self._clock[K.C_T] / self.scales.omega_ref
+        names = ', '.join(f'{nm}={val:.4g}' for nm, val in zip(DOF_NAMES, q_bad))
+        raise SimulationDiverged(
+            f'simulation diverged at t = {t:.6g} s (revolution {self.revolutions:.2f}, '
+            f'{self.speed_rpm:.1f} rpm, {self.integrator}, {self.bearing}): dimensionless '
+            f'state [{names}] is non-finite or beyond {DIVERGE_LIMIT:g} clearances', t, q_bad)
+
+    def _advance_rk(self, n: int, events: list) -> None:
+        from scipy.integrate import solve_ivp
+        clock, par = self._clock, self._par
+        # the step grid and the speed/angle profile follow the same rules as the Newmark loop
+        T0, phi0, w0 = clock[K.C_T], clock[K.C_PHI], clock[K.C_W]
+        wt, rate = clock[K.C_WT], clock[K.C_RATE]
+        Tg, phig, wg = self._T[:n], self._phi[:n], self._w[:n]
+        T, phi, w = T0, phi0, w0
+        for i in range(n):
+            dt = K.step_size(w, par)
+            w, dphi, _ = K.speed_profile(w, wt, rate, dt)
+            T += dt
+            phi += dphi
+            Tg[i], phig[i], wg[i] = T, phi, w
+        sg = 0.0 if (rate == 0.0 or w0 == wt) else math.copysign(1.0, wt - w0)
+        t_reach = abs(wt - w0) / rate if sg else 0.0
+
+        def profile(Tq):
+            s = Tq - T0
+            if sg and s < t_reach:
+                return w0 + sg * rate * s, sg * rate, phi0 + w0 * s + 0.5 * sg * rate * s * s
+            if sg:
+                return wt, 0.0, (phi0 + w0 * t_reach + 0.5 * sg * rate * t_reach ** 2
+                                 + wt * (s - t_reach))
+            return wt, 0.0, phi0 + wt * s
+
+        f, dy = self._f, np.zeros(2 * N_DOF)
+        fargs, func = self._fargs, self._func
+        minv, G, Km, W = self._minv, self._G, self._K, self._W
+
+        def fun(Tq, y):
+            wq, wd, ph = profile(Tq)
+            out = np.empty(2 * N_DOF)
+            K.rhs(y, wq, wd, ph, func, fargs, minv, G, Km, W, par, f, out)
+            return out
+
+        if n == 0:
+            return
+        y0 = np.concatenate([self._q, self._v])
+        sol = solve_ivp(fun, (T0, Tg[-1]), y0, method=self.rk_method, t_eval=Tg,
+                        rtol=self.rtol, atol=self.atol)
+        ok = sol.status == 0 and sol.y.shape[1] == n and np.all(np.isfinite(sol.y))
+        if ok:
+            ok = np.max(np.abs(sol.y[:N_DOF])) < DIVERGE_LIMIT
+        if not ok:
+            bad = sol.y[:N_DOF, -1] if sol.y.size else self._q
+            self._diverged(np.array(bad))
+        self._qd[:n] = sol.y[:N_DOF].T
+        self._q[:] = sol.y[:N_DOF, -1]
+        self._v[:] = sol.y[N_DOF:, -1]
+        clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
+        clock[K.C_WDOT] = profile(Tg[-1])[1]
+        K.rhs(np.ascontiguousarray(sol.y[:, -1]), wg[-1], clock[K.C_WDOT], phig[-1], func, fargs, minv, G,
+              Km, W, par, f, dy)
+        self._a[:] = dy[N_DOF:]
+        # contact events from the samples (the adaptive steps in between are not inspected)
+        for i in range(n):
+            K._track_contacts(self._qd[i], Tg[i], par, self._ev, self._ev_kind, self._ev_n,
+                              self._cstate, self._cpeak)
+            if self._ev_n[0] >= self._ev.shape[0] - 2:
+                self._collect_events(events)
+        self._collect_events(events)
+
+    # ------------------------------------------------------------------ runtime changes
+    def set_speed_rpm(self, rpm: float, ramp_rpm_per_s: float = 0.0) -> None:
+        """Step (``ramp_rpm_per_s = 0``) or linear ramp to ``rpm``; state and angle continuous."""
+        rpm = SCHEMA['speed_rpm'].validate(rpm)
+        ramp = SCHEMA['speed_ramp_rpm_per_s'].validate(ramp_rpm_per_s)
+        sc = self.scales
+        wt = sc.wbar_from_rpm(rpm)
+        c = self._clock
+        c[K.C_WT] = wt
+        if ramp == 0.0:
+            c[K.C_W] = wt
+            c[K.C_RATE] = 0.0
+            c[K.C_WDOT] = 0.0
+            c[K.C_DIRTY] = 1.0        # unbalance force jumps: q.. from the equation
+        else:
+            c[K.C_RATE] = sc.wbar_from_rpm(ramp) / sc.omega_ref    # d wbar/dT
+        self.params = self.params.with_updates({'speed_rpm': rpm})
+
+    def set_contact(self, kb_si: float | None = None, kr_si: float | None = None) -> None:
+        """Change the joint's kb [N/m] and/or kr [N/m^3] from the next step on."""
+        upd = {}
+        if kb_si is not None:
+            upd['contact.kb'] = kb_si
+        if kr_si is not None:
+            upd['contact.kr'] = kr_si
+        if not upd:
+            return
+        self.params = self.params.with_updates(upd)
+        dm = to_dimensionless(self.params)     # honours rotor_type / integral_reading
+        self._K[:] = stiffness_matrix(dm, kb=dm.kb)
+        self._par[K.P_KR] = dm.kr
+        self._clock[K.C_DIRTY] = 1.0
+
+    def set_unbalance(self, disk: int, eccentricity_m: float | None = None,
+                      phase_deg: float | None = None) -> None:
+        """Change disk ``disk`` (1 or 2) unbalance: eccentricity [m], phase [deg]."""
+        if disk not in (1, 2):
+            raise ConfigError(f'disk must be 1 or 2, got {disk!r}')
+        upd = {}
+        if eccentricity_m is not None:
+            upd[f'unbalance.disk_{disk}.eccentricity'] = eccentricity_m
+        if phase_deg is not None:
+            upd[f'unbalance.disk_{disk}.phase_deg'] = phase_deg
+        if not upd:
+            return
+        self.params = self.params.with_updates(upd)
+        self._set_unbalance_par(to_dimensionless(self.params))
+        self._clock[K.C_DIRTY] = 1.0
+
+    def _set_unbalance_par(self, dm) -> None:
+        self._par[K.P_ECC1], self._par[K.P_ECC2] = dm.ecc
+        self._par[K.P_PH1], self._par[K.P_PH2] = dm.phase
+
+    def set_state(self, q, q_prime) -> None:
+        """Set the dimensionless state: q [clearances / rad] and q' = dq/dtau."""
+        q = np.asarray(q, dtype=float).reshape(N_DOF)
+        qp = np.asarray(q_prime, dtype=float).reshape(N_DOF)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qp))):
+            raise ValueError('state must be finite')
+        self._q[:] = q
+        self._v[:] = qp * self._wbar_eff()
+        self._clock[K.C_DIRTY] = 1.0
+
+    def static_equilibrium(self) -> np.ndarray:
+        """Gravity equilibrium q (no unbalance, q' = 0) at the current speed, by Newton on the
+        compiled force; raises ``RuntimeError`` if it does not converge."""
+        from scipy.optimize import root
+        par = self._par.copy()
+        par[K.P_ECC1] = par[K.P_ECC2] = 0.0
+        w = self._clock[K.C_W]
+        zero = np.zeros(N_DOF)
+        f = np.zeros(N_DOF)
+
+        def res(q):
+            K.force(q, zero, w, 0.0, 0.0, self._func, self._fargs, self._W, par, f)
+            return f - self._K @ q
+
+        # start: journals at eps = 0.3 below centre, disks sagging on the pinned shaft
+        q0 = np.zeros(N_DOF)
+        q0[1] = q0[11] = 0.3
+        jr = [0, 1, 10, 11]
+        dr = [i for i in range(N_DOF) if i not in jr]
+        kdd = self._K[np.ix_(dr, dr)]
+        q0[dr] = np.linalg.solve(kdd, self._W[dr] - self._K[np.ix_(dr, jr)] @ q0[jr])
+        sol = root(res, q0, method='hybr', tol=1e-13)
+        if not sol.success or np.max(np.abs(res(sol.x))) > 1e-8:
+            raise RuntimeError(f'static equilibrium not found: {sol.message}')
+        return sol.x
+
+    # ------------------------------------------------------------------ properties
+    def _wbar_eff(self) -> float:
+        return max(self._clock[K.C_W], WBAR_FILM_MIN)
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return self._clock[K.C_T] / self.scales.omega_ref
+
+    @property
+    def angle(self) -> float:
+        """Shaft angle [rad], continuous (unwrapped)."""
+        return float(self._clock[K.C_PHI])
+
+    @property
+    def revolutions(self) -> float:
+        """Revolutions turned, from the angle."""
+        return self.angle / (2.0 * math.pi)
+
+    @property
+    def speed_rpm(self) -> float:
+        return self.scales.rpm_from_wbar(self._clock[K.C_W])
+
+    @property
+    def wbar(self) -> float:
+        """Current dimensionless speed omega sqrt(c/g)."""
+        return float(self._clock[K.C_W])
+
+    @property
+    def state(self):
+        """(q, q') dimensionless copies, q' = dq/dtau at the current speed."""
+        return self._q.copy(), self._v / self._wbar_eff()
+
+    @property
+    def state_T(self):
+        """(q, dq/dT, d2q/dT2) copies, T = omega_ref t (the integrator's own variables)."""
+        return self._q.copy(), self._v.copy(), self._a.copy()
+
+    @property
+    def dt(self) -> float:
+        """Physical length [s] of the next step."""
+        return K.step_size(self._clock[K.C_W], self._par) / self.scales.omega_ref
+
+    @property
+    def in_contact(self) -> tuple[bool, bool]:
+        return bool(self._cstate[0]), bool(self._cstate[1])
+
+    def set_gravity_enabled(self, on: bool) -> None:
+        """Test hook: switch the weight off/on (conservation tests)."""
+        self._par[K.P_GRAV] = 1.0 if on else 0.0
+        self._clock[K.C_DIRTY] = 1.0
+
