@@ -1,0 +1,312 @@
+"""Recorder throughput: messages/s and MB/s written against the publisher's output, same run.
+
+``python -m benchmarks.bench_recorder`` starts, in an isolated ROS domain, a recorder process and
+a publisher process, runs for a fixed time, stops the recorder with SIGINT and reads the MCAP
+back.  It prints what the publisher sent (messages/s, MB/s of serialized payload), what the file
+holds, and the loss.  Two sources are measured when available:
+
+- ``traffic``: this module's test publisher (``--publish``), real message types at configurable
+  rates: probes (Vector3Stamped), waveform blocks (PointCloud2), keyphasor (TimeReference),
+  /diagnostics, /clock.  Pushed up to a rate the recorder must sustain.
+- ``simulator``: the project's ``simulator`` node at its default output, if it is installed.
+
+The publisher half (``python -m benchmarks.bench_recorder --publish ...``) is also the test
+traffic source of ``test/test_recorder*.py``: every message carries its index so a test can
+check that exactly what was published is in the file.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+# --------------------------------------------------------------------------------------------
+# Traffic publisher (separate process)
+
+def publish_main(argv=None) -> int:
+    """Publish indexed test traffic; print one JSON line with counts and payload bytes."""
+    p = argparse.ArgumentParser(prog='bench_recorder --publish')
+    p.add_argument('--ns', default='/rotor')
+    p.add_argument('--duration', type=float, default=3.0, help='publishing time [s]')
+    p.add_argument('--probe-rate', type=float, default=1000.0, help='Vector3Stamped [Hz]')
+    p.add_argument('--probes', type=int, default=1, help='number of probe topics')
+    p.add_argument('--block-rate', type=float, default=50.0, help='PointCloud2 blocks [Hz]')
+    p.add_argument('--block-samples', type=int, default=256, help='points per block')
+    p.add_argument('--keyphasor-rate', type=float, default=35.0, help='TimeReference [Hz]')
+    p.add_argument('--diag-rate', type=float, default=1.0, help='/diagnostics [Hz]')
+    p.add_argument('--clock-rate', type=float, default=0.0, help='/clock [Hz] (0: none)')
+    p.add_argument('--late-after', type=float, default=-1.0,
+                   help='start topic `late` (Vector3Stamped, 20 Hz) this many s in (<0: never)')
+    p.add_argument('--wait-subscribers', type=int, default=1,
+                   help='wait until every publisher has this many subscribers before sending')
+    p.add_argument('--hold', action='store_true',
+                   help='after publishing keep running until SIGINT (for kill tests)')
+    a = p.parse_args(argv)
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import PointCloud2, PointField, TimeReference
+
+    rclpy.init()
+    node = rclpy.create_node('traffic_pub', namespace=a.ns)
+    rel = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+    def stamp(msg_header_or_time, t):
+        sec = int(t)
+        msg_header_or_time.sec, msg_header_or_time.nanosec = sec, int(round((t - sec) * 1e9))
+
+    def make_probe(i, t):
+        m = Vector3Stamped()
+        stamp(m.header.stamp, t)
+        m.header.frame_id = 'probe'
+        m.vector.x, m.vector.y, m.vector.z = float(i), 1e-6 * i, 0.0
+        return m
+
+    fields = [PointField(name=n, offset=8 * k, datatype=PointField.FLOAT64, count=1)
+              for k, n in enumerate(('t', 'angle', 'xA', 'yA'))]
+
+    def make_block(i, t):
+        import numpy as np
+        n = a.block_samples
+        m = PointCloud2()
+        stamp(m.header.stamp, t)
+        m.header.frame_id = 'rotor'
+        m.height, m.width, m.fields = 1, n, fields
+        m.point_step, m.row_step, m.is_dense = 32, 32 * n, True
+        arr = np.empty((n, 4))
+        arr[:, 0] = i
+        arr[:, 1] = np.arange(n)
+        arr[:, 2:] = 1e-6
+        m.data = arr.tobytes()
+        return m
+
+    def make_key(i, t):
+        m = TimeReference()
+        stamp(m.header.stamp, t)
+        stamp(m.time_ref, t)
+        m.source = str(i)
+        return m
+
+    def make_diag(i, t):
+        m = DiagnosticArray()
+        stamp(m.header.stamp, t)
+        m.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name='traffic_pub: seq',
+                                     message=str(i), hardware_id='bench',
+                                     values=[KeyValue(key='index', value=str(i))])]
+        return m
+
+    def make_clock(i, t):
+        m = Clock()
+        stamp(m.clock, t)
+        return m
+
+    streams = []   # [topic, publisher, factory, period, next_due, count, bytes, start_at]
+    for k in range(a.probes):
+        name = 'probe' if a.probes == 1 else f'probe_{k}'
+        streams.append([name, node.create_publisher(Vector3Stamped, name, rel), make_probe,
+                         a.probe_rate, 0.0])
+    specs = [('waveform', PointCloud2, make_block, a.block_rate, 0.0),
+             ('keyphasor', TimeReference, make_key, a.keyphasor_rate, 0.0),
+             ('/diagnostics', DiagnosticArray, make_diag, a.diag_rate, 0.0),
+             ('/clock', Clock, make_clock, a.clock_rate, 0.0),
+             ('late', Vector3Stamped, make_probe, 20.0 if a.late_after >= 0 else 0.0,
+              max(a.late_after, 0.0))]
+    for name, typ, factory, rate, start in specs:
+        if rate > 0:
+            # a late topic gets its publisher only when it starts, so it is new to the graph
+            pub = None if start > 0 else node.create_publisher(typ, name, rel)
+            streams.append([name, pub, factory, rate, start, typ])
+    state = {node.resolve_topic_name(s[0]): {'count': 0, 'bytes': 0} for s in streams}
+
+    deadline = time.monotonic() + 60.0
+    for s in streams:
+        if s[1] is None:
+            continue        # late topics are discovered after they start
+        while s[1].get_subscription_count() < a.wait_subscribers:
+            if time.monotonic() > deadline:
+                print(json.dumps({'error': f'no subscriber on {s[1].topic_name}'}), flush=True)
+                return 1
+            time.sleep(0.01)
+    print(json.dumps({'ready': True}), flush=True)
+
+    t0 = time.monotonic()
+    due = [s[4] for s in streams]
+    while True:
+        now = time.monotonic() - t0
+        if now >= a.duration:
+            break
+        k = min(range(len(streams)), key=lambda j: due[j])
+        if due[k] > now:
+            time.sleep(min(due[k] - now, 0.01))
+            continue
+        topic, pub, factory, rate = streams[k][:4]
+        if pub is None:
+            # a late topic only starts counting once a recorder has found it
+            pub = streams[k][1] = node.create_publisher(streams[k][5], topic, rel)
+            dl = time.monotonic() + 30.0
+            while pub.get_subscription_count() < a.wait_subscribers and time.monotonic() < dl:
+                time.sleep(0.01)
+        st = state[pub.topic_name]
+        msg = factory(st['count'], now)
+        data = serialize_message(msg)
+        pub.publish(data)
+        st['count'] += 1
+        st['bytes'] += len(data)
+        due[k] += 1.0 / rate
+        if due[k] < now - 0.5:
+            due[k] = now     # fell behind by a lot: do not burst to catch up
+    for s in streams:
+        if s[1] is not None:
+            s[1].wait_for_all_acked(Duration(seconds=5.0))
+    elapsed = time.monotonic() - t0
+    print(json.dumps({'elapsed': elapsed, 'topics': state}), flush=True)
+    if a.hold:
+        try:
+            signal.sigwait([signal.SIGINT, signal.SIGTERM])
+        except KeyboardInterrupt:
+            pass
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# Benchmark driver
+
+def _isolated_env(tmp: Path) -> dict:
+    env = dict(os.environ)
+    env.update({'ROS_DOMAIN_ID': str(150 + os.getpid() % 60),
+                'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                'ROS_HOME': str(tmp / 'ros_home'), 'ROS_LOG_DIR': str(tmp / 'ros_home' / 'log'),
+                'AMENT_PREFIX_PATH': env.get('AMENT_PREFIX_PATH', sys.prefix),
+                'PYTHONUNBUFFERED': '1'})
+    return env
+
+
+def _bin(name):
+    return str(Path(sys.executable).parent / name)
+
+
+def _read_back(path):
+    from rod_rotor_sim.tools.mcap_io import McapLog
+    log = McapLog(path)
+    counts, sizes = {}, {}
+    for ch, _, msg in log.messages():
+        counts[ch.topic] = counts.get(ch.topic, 0) + 1
+        sizes[ch.topic] = sizes.get(ch.topic, 0) + len(msg.data)
+    return counts, sizes
+
+
+def _report(label, sent, elapsed, counts, sizes, wall):
+    sent_msgs = sum(v['count'] for v in sent.values())
+    sent_bytes = sum(v['bytes'] for v in sent.values())
+    got = {t: counts.get(t, 0) for t in sent}
+    got_msgs = sum(got.values())
+    got_bytes = sum(sizes.get(t, 0) for t in sent)
+    print(f'[{label}] publisher: {sent_msgs} msgs in {elapsed:.2f} s = '
+          f'{sent_msgs / elapsed:,.0f} msg/s, {sent_bytes / elapsed / 1e6:.2f} MB/s payload')
+    print(f'[{label}] recorder : {got_msgs} msgs in file = {got_msgs / elapsed:,.0f} msg/s, '
+          f'{got_bytes / elapsed / 1e6:.2f} MB/s payload (file {wall["file_mb"]:.2f} MB)')
+    for t, v in sorted(sent.items()):
+        print(f'    {t:28s} sent {v["count"]:7d}  recorded {got[t]:7d}  lost {v["count"] - got[t]}')
+    print(f'[{label}] loss: {sent_msgs - got_msgs} of {sent_msgs} messages')
+
+
+def run_traffic(duration, probe_rate, block_rate, probes, tmp: Path, label):
+    env = _isolated_env(tmp)
+    out = tmp / f'{label}.mcap'
+    rec = subprocess.Popen([_bin('recorder'), '--ros-args', '-r', '__ns:=/rotor', '-p',
+                            f'output:={out}'], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.STDOUT)
+    pub = subprocess.run([sys.executable, '-m', 'benchmarks.bench_recorder', '--publish',
+                          '--duration', str(duration), '--probe-rate', str(probe_rate),
+                          '--probes', str(probes), '--block-rate', str(block_rate),
+                          '--clock-rate', '200'],
+                         env=env, cwd=REPO, capture_output=True, text=True, timeout=duration + 90)
+    rec.send_signal(signal.SIGINT)
+    rec.wait(timeout=30)
+    last = [json.loads(line) for line in pub.stdout.splitlines() if line.startswith('{')][-1]
+    if 'topics' not in last:
+        print(f'[{label}] publisher failed: {pub.stdout} {pub.stderr}')
+        return
+    counts, sizes = _read_back(out)
+    _report(label, last['topics'], last['elapsed'], counts, sizes,
+            {'file_mb': out.stat().st_size / 1e6})
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == '--publish':
+        sys.exit(publish_main(argv[1:]))
+    p = argparse.ArgumentParser(prog='python -m benchmarks.bench_recorder')
+    p.add_argument('--duration', type=float, default=10.0)
+    a, _ = p.parse_known_args(argv)
+    with tempfile.TemporaryDirectory(prefix='bench_recorder_') as d:
+        tmp = Path(d)
+        # the simulator's nominal mix (6 probe-like topics at 1 kHz would be 6k msg/s) is
+        # approximated by rising loads; each line says what was offered and what was kept
+        for label, probe_rate, probes, block_rate in (('light', 500, 2, 35),
+                                                       ('nominal', 1000, 2, 50),
+                                                       ('heavy', 1000, 4, 100)):
+            run_traffic(a.duration, probe_rate, block_rate, probes, tmp, label)
+        run_simulator(a.duration, tmp)
+
+
+def run_simulator(duration, tmp: Path):
+    """Record the real simulator for ``duration`` s; compare with what it says it published."""
+    if not Path(_bin('simulator')).exists():
+        print('[simulator] not installed; skipped')
+        return
+    try:
+        import importlib
+        importlib.import_module('rod_rotor_sim.nodes.simulator')
+    except ImportError:
+        print('[simulator] rod_rotor_sim.nodes.simulator not in this build; skipped')
+        return
+    env = _isolated_env(tmp)
+    out = tmp / 'simulator.mcap'
+    rec = subprocess.Popen([_bin('recorder'), '--ros-args', '-r', '__ns:=/rotor', '-p',
+                            f'output:={out}'], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.STDOUT)
+    sim = subprocess.Popen([_bin('simulator'), '--ros-args', '--params-file',
+                            str(REPO / 'config' / 'paper_rotor.yaml')], env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    time.sleep(duration)     # a benchmark window, not a synchronisation
+    sim.send_signal(signal.SIGINT)
+    sim.wait(timeout=30)
+    rec.send_signal(signal.SIGINT)
+    rec.wait(timeout=30)
+    counts, sizes = _read_back(out)
+    from rod_rotor_sim.tools.mcap_io import McapLog
+    log = McapLog(out)
+    span = {}
+    for ch, _, msg in log.messages():
+        lo, hi = span.get(ch.topic, (msg.log_time, msg.log_time))
+        span[ch.topic] = (min(lo, msg.log_time), max(hi, msg.log_time))
+    total = sum(counts.values())
+    secs = max((hi - lo) for lo, hi in span.values()) / 1e9 if span else 0.0
+    print(f'[simulator] recorded {total} msgs, {sum(sizes.values()) / 1e6:.2f} MB payload over '
+          f'{secs:.1f} s = {total / max(secs, 1e-9):,.0f} msg/s, '
+          f'{sum(sizes.values()) / max(secs, 1e-9) / 1e6:.2f} MB/s')
+    for t in sorted(counts):
+        lo, hi = span[t]
+        rate = (counts[t] - 1) / ((hi - lo) / 1e9) if counts[t] > 1 and hi > lo else 0.0
+        print(f'    {t:40s} {counts[t]:7d} msgs  {rate:8.1f} Hz')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,220 @@
+"""Recorder node ``rotor_recorder`` (executable ``recorder``): topics -> rosbag2-style MCAP.
+
+Subscribes with ``raw=True`` and writes the serialized CDR bytes as received (no
+deserialize/re-serialize) through :class:`rod_rotor_sim.tools.mcap_io.Rosbag2McapWriter`.
+
+Parameters (read at start):
+- ``output`` (string): MCAP file to write; default ``rotor_<YYYYmmdd_HHMMSS>.mcap`` in the working
+  folder.  Parent folders are created.
+- ``topics`` (string array): what to record.  Each entry is a regular expression matched against
+  the whole fully-qualified topic name; entries not starting with ``/`` or ``^`` are taken
+  relative to the node's namespace.  Plain names are therefore exact matches.  Empty (default):
+  everything under the node's namespace plus ``/clock``, ``/diagnostics`` and
+  ``/parameter_events`` (hidden topics and ``/rosout`` excluded).
+- ``poll_period`` (s, default 0.5): how often the graph is polled for new topics.
+- ``chunk_interval`` (s, default 0.5): a chunk is closed and written at least this often, so a
+  SIGKILL loses at most about this much data.
+- ``compression`` (``zstd`` | ``lz4`` | ``none``, default ``zstd``).
+- ``queue_depth`` (default 1000): subscription history depth (absorbs bursts of blocks).
+
+Command line shortcut: ``recorder [-o FILE] [TOPIC ...] [--ros-args ...]`` sets ``output`` and
+``topics``.  SIGINT / SIGTERM finish the file (summary, index, ``rosbag2`` metadata record).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+import time
+from datetime import datetime
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+
+from rod_rotor_sim.tools import mcap_io
+
+DEFAULT_EXTRA = ('/clock', '/diagnostics', '/parameter_events')
+
+
+def import_message_type(type_name: str):
+    """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if unknown)."""
+    pkg, name = mcap_io.split_type(type_name)
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def qos_to_dict(qos) -> dict:
+    """rclpy QoSProfile -> rosbag2's serialized form (see :func:`mcap_io.qos_dict`)."""
+    def enum_name(value, default):
+        try:
+            return value.name.lower()
+        except AttributeError:
+            return default
+
+    def ns(d):
+        try:
+            return int(d.nanoseconds)
+        except AttributeError:
+            return mcap_io.INFINITE_NS
+    return mcap_io.qos_dict(
+        history=enum_name(qos.history, 'unknown'), depth=qos.depth,
+        reliability=enum_name(qos.reliability, 'unknown'),
+        durability=enum_name(qos.durability, 'unknown'),
+        deadline_ns=ns(qos.deadline), lifespan_ns=ns(qos.lifespan),
+        liveliness=enum_name(qos.liveliness, 'unknown'),
+        lease_ns=ns(qos.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
+
+
+class Recorder(Node):
+    """Records selected topics to one MCAP file; see the module docstring for parameters."""
+
+    def __init__(self, **kwargs):
+        super().__init__('rotor_recorder', **kwargs)
+        ro = ParameterDescriptor(read_only=True)
+        self.declare_parameter('output', '', ro)
+        self.declare_parameter('topics', [''], ro)
+        self.declare_parameter('poll_period', 0.5, ro)
+        self.declare_parameter('chunk_interval', 0.5, ro)
+        self.declare_parameter('compression', 'zstd', ro)
+        self.declare_parameter('queue_depth', 1000, ro)
+        output = self.get_parameter('output').value or \
+            datetime.now().strftime('rotor_%Y%m%d_%H%M%S.mcap')
+        self._patterns = self._compile([t for t in self.get_parameter('topics').value if t])
+        self._depth = int(self.get_parameter('queue_depth').value)
+        self.writer = mcap_io.Rosbag2McapWriter(
+            output, chunk_interval=float(self.get_parameter('chunk_interval').value),
+            compression=str(self.get_parameter('compression').value))
+        self._subs = {}
+        self._skipped: set[str] = set()
+        self._started_ns = time.time_ns()
+        self.get_logger().info(f'recording to {self.writer.path}')
+        self._poll()
+        self.create_timer(float(self.get_parameter('poll_period').value), self._poll)
+        self.create_timer(0.1, self.writer.poll)
+
+    # topic selection ------------------------------------------------------------------------
+    def _compile(self, entries):
+        ns = self.get_namespace().rstrip('/')
+        pats = []
+        for entry in entries:
+            if not entry.startswith(('/', '^')):
+                entry = f'{ns}/{entry}'
+            try:
+                pats.append(re.compile(entry))
+            except re.error as exc:
+                raise ValueError(f'topics entry {entry!r} is not a valid regex: {exc}') from None
+        return pats
+
+    def wanted(self, topic: str) -> bool:
+        if self._patterns:
+            return any(p.fullmatch(topic) for p in self._patterns)
+        if topic in DEFAULT_EXTRA:
+            return True
+        if topic == '/rosout' or any(part.startswith('_') for part in topic.split('/')):
+            return False
+        ns = self.get_namespace().rstrip('/')
+        return topic.startswith(ns + '/')
+
+    # discovery ------------------------------------------------------------------------------
+    def _poll(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped or not self.wanted(topic):
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue        # QoS unknown until a publisher shows up; try again next poll
+            type_name = types[0]
+            if len(types) > 1:
+                self.get_logger().warning(f'{topic} has several types {types}; recording '
+                                          f'{type_name}')
+            try:
+                cls = import_message_type(type_name)
+                entry = self.writer.add_topic(topic, type_name, [qos_to_dict(p.qos_profile)
+                                                                 for p in pubs])
+            except (ImportError, AttributeError, mcap_io.SchemaNotFound) as exc:
+                self.get_logger().error(f'not recording {topic}: unknown type {type_name} '
+                                        f'({exc})')
+                self._skipped.add(topic)
+                continue
+            qos = self._subscription_qos(pubs)
+            self._subs[topic] = self.create_subscription(
+                cls, topic, self._make_callback(entry.topic), qos, raw=True)
+            self.get_logger().info(f'recording {topic} [{type_name}]')
+
+    def _subscription_qos(self, pubs) -> QoSProfile:
+        # Same rule as rosbag2: request the strongest policy every publisher offers.
+        reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+        latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+    def _make_callback(self, topic):
+        write = self.writer.write
+
+        def on_message(data, info):
+            # log time = reception (system clock, ns); publish time = the sender's stamp
+            recv = info.get('received_timestamp') or time.time_ns()
+            write(topic, data, recv, info.get('source_timestamp') or recv)
+        return on_message
+
+    @property
+    def recorded_topics(self):
+        return sorted(self._subs)
+
+    def close(self):
+        """Finish the MCAP file (idempotent)."""
+        if not self.writer.finished:
+            self.writer.finish({'recorder_node': self.get_fully_qualified_name(),
+                                'recorder_started_ns': self._started_ns})
+            # print, not the logger: after SIGINT the context (and /rosout) is already gone
+            print(f'[rotor_recorder] wrote {self.writer.message_count} messages on '
+                  f'{len(self.writer.topics)} topics to {self.writer.path}', file=sys.stderr,
+                  flush=True)
+
+
+def _parse_cli(argv):
+    from rclpy.utilities import remove_ros_args
+    rest = remove_ros_args(args=argv)
+    parser = argparse.ArgumentParser(prog=rest[0] if rest else 'recorder',
+                                     description='Record topics to a rosbag2-style MCAP file.')
+    parser.add_argument('-o', '--output', help='MCAP file (parameter output)')
+    parser.add_argument('topics', nargs='*', help='topic names or regexes (parameter topics)')
+    ns = parser.parse_args(rest[1:])
+    from rclpy.parameter import Parameter
+    overrides = []
+    if ns.output:
+        overrides.append(Parameter('output', Parameter.Type.STRING, ns.output))
+    if ns.topics:
+        overrides.append(Parameter('topics', Parameter.Type.STRING_ARRAY, ns.topics))
+    return overrides
+
+
+def main(args=None):
+    argv = list(sys.argv if args is None else args)
+    overrides = _parse_cli(argv)
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = Recorder(parameter_overrides=overrides)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, OSError) as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
