@@ -53,6 +53,10 @@ ANALYZER_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        'revolutions', 1, 4096),
     _p('poincare_points', 64, '', 'Poincare points per station used for the motion class',
        8, 4096),
+    _p('spectrum_max_order', 8.0, 'X', 'highest running-speed order kept in the published '
+       'spectra', 0.5, 1000.0, runtime=True),
+    _p('keyphasor.mark_deg', 0.0, 'deg', "shaft angle of the once-per-rev reference (keep equal "
+       "to the simulator's keyphasor.mark_deg)", -360.0, 360.0),
     _p('speed_change_tolerance', 0.01, '', 'relative speed change that restarts the windows',
        1e-4, 1.0, runtime=True),
 ]}

@@ -1,0 +1,450 @@
+"""The live virtual test rig: ``rotor_simulator`` (executable ``simulator``).
+
+A thin adapter over :class:`rod_rotor_sim.rotor.Simulation`: a wall-clock timer integrates up to
+the pacing target, resamples the integration samples onto the publish grid and publishes them
+stamped with simulation time.  Topics, parameters and diagnostics: docs/NODES.md.
+
+Divergence policy: a :class:`SimulationDiverged` from the core pauses the integration (no new
+samples, ``/clock`` stops), reports an ERROR on ``/diagnostics`` every period, and keeps the
+parameter services up.  Change the offending parameter, then call ``~/reset``
+(``std_srvs/srv/Trigger``) to continue from the last good state; stamps and the shaft angle stay
+continuous across the reset.
+"""
+from __future__ import annotations
+
+import os
+
+# One BLAS thread: on this 2-core machine OpenBLAS worker threads spinning against the other
+# node turned a 0.1 ms least-squares fit into 15 ms (measured).  Must precede numpy's import.
+for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import array
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, PointCloud2, PointField, TimeReference
+from std_srvs.srv import Trigger
+
+from rod_rotor_sim.nodes import ros_params as RP
+from rod_rotor_sim.nodes.probes import ProbePair
+from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler
+from rod_rotor_sim.params import SCHEMA, ConfigError, RotorParams, load_config
+
+NODE_NAME = 'rotor_simulator'
+DEFAULT_NAMESPACE = 'rotor'
+TICK_S = 0.002                 # wall period of the integration timer
+MAX_TICK_COMPUTE_S = 0.02      # integrate at most this much wall time per tick (services stay live)
+SPEED_RATE_HZ = 50.0           # rate of the `speed` topic (simulation time)
+DOF = ['xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2', 'thx2', 'thy2', 'xB', 'yB']
+# station -> (topic, column of x in q, column of y)
+DISPLACEMENT = [('bearing_a', 0, 1), ('disk_1', 2, 3), ('disk_2', 6, 7), ('bearing_b', 10, 11)]
+SWING = [('disk_1', 4, 5), ('disk_2', 8, 9)]
+BEARINGS = [('bearing_a', 0, 1), ('bearing_b', 10, 11)]
+WAVEFORM_FIELDS = ['t', 'angle', 'speed_rpm'] + DOF + ['contact']
+STATION_OF_EVENT = {'A': 'bearing_a', 'B': 'bearing_b'}
+
+
+def to_stamp(t: float) -> Time:
+    """Simulation time [s] -> builtin_interfaces/Time."""
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def set_stamp(stamp: Time, t: float) -> None:
+    ns = int(round(t * 1e9))
+    stamp.sec = ns // 1_000_000_000
+    stamp.nanosec = ns % 1_000_000_000
+
+
+def waveform_fields() -> list[PointField]:
+    return [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1)
+            for i, n in enumerate(WAVEFORM_FIELDS)]
+
+
+def kv(key: str, value) -> KeyValue:
+    if isinstance(value, float):
+        value = f'{value:.6g}'
+    return KeyValue(key=key, value=str(value))
+
+
+class SimulatorNode(Node):
+    """ROS adapter of the rotor core.  All physics is in ``Simulation``."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault('namespace', DEFAULT_NAMESPACE)
+        super().__init__(NODE_NAME, **kwargs)
+        from rod_rotor_sim.rotor import Simulation, SimulationDiverged
+        self._Simulation, self._Diverged = Simulation, SimulationDiverged
+
+        self.specs = RP.simulator_specs()
+        cfg_spec = RP.SIMULATOR_SCHEMA['config_file']
+        cfg_name = self.declare_parameter('config_file', cfg_spec.default,
+                                          RP.descriptor(cfg_spec)).value
+        config = load_config(cfg_name)                 # ConfigError -> main() exits with 2
+        self.values = RP.declare_all(self, self.specs, defaults=config.values)
+        self.params = RotorParams.from_mapping({k: self.values[k] for k in SCHEMA})
+        try:                       # start at the gravity equilibrium: no drop transient
+            self.sim = self._make_sim('static')
+        except RuntimeError:
+            self.sim = self._make_sim(None)
+        self._t_offset = 0.0          # simulation time of the core's t = 0 (moves on reset)
+        self._a_offset = 0.0          # shaft angle of the core's angle = 0
+        self._last_good = (self.sim.state, 0.0, 0.0)
+        self.paused_reason = ''
+
+        qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_disp = {s: self.create_publisher(Vector3Stamped, f'{s}/displacement', qos)
+                         for s, _, _ in DISPLACEMENT}
+        self.pub_swing = {s: self.create_publisher(Vector3Stamped, f'{s}/swing', qos)
+                          for s, _, _ in SWING}
+        self.pub_probe = {s: self.create_publisher(Vector3Stamped, f'{s}/probes', qos)
+                          for s, _, _ in BEARINGS}
+        self.pub_speed = self.create_publisher(JointState, 'speed', 50)
+        self.pub_key = self.create_publisher(TimeReference, 'keyphasor', 100)
+        self.pub_wave = self.create_publisher(PointCloud2, 'waveform', 50)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 50)
+        self.pub_clock = (self.create_publisher(Clock, '/clock', 10)
+                          if self.values['publish_clock'] else None)
+        # reusable messages: fields are overwritten before every publish
+        self._msg_disp = {s: Vector3Stamped() for s in self.pub_disp}
+        self._msg_swing = {s: Vector3Stamped() for s in self.pub_swing}
+        self._msg_probe = {s: Vector3Stamped() for s in self.pub_probe}
+        for group in (self._msg_disp, self._msg_swing):
+            for s, m in group.items():
+                m.header.frame_id = s
+        for s, m in self._msg_probe.items():
+            m.header.frame_id = f'{s}/probes'
+        self.probes = {s: ProbePair.from_params(self.values, seed_offset=i)
+                       for i, (s, _, _) in enumerate(BEARINGS)}
+
+        self.resampler = Resampler(self.values['publish_rate_hz'], 0.0)
+        self.keyphasor = KeyphasorDetector(math.radians(self.values['keyphasor.mark_deg']))
+        self._speed_every = max(1, round(self.values['publish_rate_hz'] / SPEED_RATE_HZ))
+        self._grid_count = 0
+        spr = self.values['integration.steps_per_rev']
+        self.block_samples = self.values['waveform.block_samples'] or spr
+        self._wave_rows: list[np.ndarray] = []
+        self._wave_n = 0
+        self._in_contact = False
+        self._contact_events = 0
+        self._last_contact: dict | None = None
+        self._pending_contact: list = []
+        self._last_contact_diag = 0.0
+        self._step_cost = 2e-5                         # wall s per step, learnt as we go
+
+        now = time.monotonic()
+        self.pacer = Pacer(self.values['real_time_factor'], now, 0.0)
+        self.pace = self.pacer.update(now, 0.0)
+        self._warm = False            # first advance compiles the kernels (seconds): not a lag
+        self._slips_reported = 0
+        self.published = 0
+
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self.timer = self.create_timer(TICK_S, self._tick)
+        self.diag_timer = self.create_timer(self.values['diagnostics_period_s'],
+                                            self._publish_diagnostics)
+        self.get_logger().info(
+            f'{self.get_fully_qualified_name()}: {cfg_name}, {self.values["speed_rpm"]:g} rpm, '
+            f'{self.params["bearing.model"]} bearings, {spr} steps/rev, publishing at '
+            f'{self.values["publish_rate_hz"]:g} Hz, real-time factor '
+            f'{self.values["real_time_factor"]:g}')
+
+    # ------------------------------------------------------------------ core
+    def _make_sim(self, initial_state):
+        return self._Simulation(self.params,
+                                steps_per_rev=self.values['integration.steps_per_rev'],
+                                initial_state=initial_state)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulation time [s] reached (continuous across resets)."""
+        return self._t_offset + self.sim.time
+
+    def _tick(self) -> None:
+        if self.paused_reason:
+            return
+        now = time.monotonic()
+        max_steps = int(min(max(MAX_TICK_COMPUTE_S / self._step_cost, 8),
+                            8 * self.block_samples)) if self._warm else 1
+        target = self.pacer.target(now)
+        if math.isinf(target):
+            n = max_steps
+        else:
+            dt = self.sim.dt
+            if not dt > 0.0:           # shaft at rest: the core cannot step by revolutions
+                return
+            n = min(max_steps, math.ceil((target - self.sim_time) / dt - 1e-9))
+        if n > 0:
+            good = (self.sim.state, self.sim.time, self.sim.angle)
+            t0 = time.perf_counter()
+            try:
+                block = self.sim.advance(n)
+            except self._Diverged as exc:
+                self._on_diverged(str(exc), good)
+                return
+            self._last_good = good
+            self._publish_block(block)
+            if not self._warm:
+                self._warm = True
+                self.pacer.set_rtf(self.pacer.rtf, time.monotonic(), self.sim_time)
+            else:
+                self._step_cost = (0.8 * self._step_cost
+                                   + 0.2 * (time.perf_counter() - t0) / n)
+        self.pace = self.pacer.update(time.monotonic(), self.sim_time)
+
+    def _on_diverged(self, message: str, good) -> None:
+        state, t_core, a_core = good
+        self._last_good = (state, self._t_offset + t_core, self._a_offset + a_core)
+        self.paused_reason = message
+        self.get_logger().error(f'simulation diverged, integration paused: {message} '
+                                f'(fix the parameters, then call {self.get_name()}/reset)')
+        self._publish_diagnostics()
+
+    def _on_reset(self, request, response):
+        try:
+            if self.paused_reason:
+                state, t_abs, a_abs = self._last_good
+            else:
+                state, t_abs, a_abs = self.sim.state, self.sim_time, self._a_offset + self.sim.angle
+            self.sim = self._make_sim(state)
+            self.sim.set_speed_rpm(self.values['speed_rpm'])
+            self._t_offset = t_abs - self.sim.time
+            self._a_offset = a_abs - self.sim.angle
+        except (ConfigError, ValueError, self._Diverged) as exc:
+            response.success, response.message = False, f'reset failed: {exc}'
+            return response
+        was = self.paused_reason
+        self.paused_reason = ''
+        self.pacer.set_rtf(self.values['real_time_factor'], time.monotonic(), self.sim_time)
+        response.success = True
+        response.message = (f'restarted from the last good state at t = {t_abs:.6f} s'
+                            + (f' (was: {was})' if was else ''))
+        self.get_logger().info(response.message)
+        return response
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_block(self, block) -> None:
+        t = np.asarray(block.t, dtype=float) + self._t_offset
+        angle = np.asarray(block.angle, dtype=float) + self._a_offset
+        q = np.asarray(block.q, dtype=float)
+        rpm = np.asarray(block.speed_rpm, dtype=float)
+        flags = np.asarray(block.contact, dtype=float)
+        self._in_contact = bool(flags[-1]) if len(flags) else self._in_contact
+        if block.events:
+            self._note_contact(block.events)
+
+        # per-sample topics on the publish grid
+        cols = np.column_stack((q, angle, rpm))
+        tg, yg = self.resampler.push(t, cols)
+        if len(tg):
+            self._publish_samples(tg, yg)
+
+        for t_key, rev in self.keyphasor.push(t, angle):
+            msg = TimeReference()
+            msg.header.stamp = to_stamp(t_key)
+            msg.header.frame_id = 'shaft'
+            msg.time_ref = to_stamp(t_key)
+            msg.source = str(rev)
+            self.pub_key.publish(msg)
+
+        self._wave_rows.append(np.column_stack((t, angle, rpm, q, flags)))
+        self._wave_n += len(t)
+        while self._wave_n >= self.block_samples:
+            self._publish_waveform()
+
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=to_stamp(float(t[-1]))))
+
+    def _publish_samples(self, tg: np.ndarray, yg: np.ndarray) -> None:
+        volts = {s: self.probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12])
+                 for s, ix, iy in BEARINGS}
+        rows = yg.tolist()
+        vrows = {s: (v[0].tolist(), v[1].tolist()) for s, v in volts.items()}
+        for k, tk in enumerate(tg.tolist()):
+            row = rows[k]
+            ns = int(round(tk * 1e9))
+            sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
+            for group, pubs, layout in ((self._msg_disp, self.pub_disp, DISPLACEMENT),
+                                        (self._msg_swing, self.pub_swing, SWING)):
+                for s, ix, iy in layout:
+                    m = group[s]
+                    m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+                    m.vector.x, m.vector.y = row[ix], row[iy]
+                    pubs[s].publish(m)
+            for s, _, _ in BEARINGS:
+                m = self._msg_probe[s]
+                m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+                m.vector.x, m.vector.y = vrows[s][0][k], vrows[s][1][k]
+                m.vector.z = self.probes[s].zero_voltage
+                self.pub_probe[s].publish(m)
+            if self._grid_count % self._speed_every == 0:
+                js = JointState(name=['shaft'], position=[row[12]],
+                                velocity=[row[13] * math.pi / 30.0])
+                js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+                js.header.frame_id = 'shaft'
+                self.pub_speed.publish(js)
+            self._grid_count += 1
+        self.published += len(tg)
+
+    def _publish_waveform(self) -> None:
+        data = np.vstack(self._wave_rows)
+        out, rest = data[:self.block_samples], data[self.block_samples:]
+        self._wave_rows = [rest] if len(rest) else []
+        self._wave_n = len(rest)
+        msg = PointCloud2()
+        msg.header.stamp = to_stamp(float(out[0, 0]))
+        msg.header.frame_id = 'rotor'
+        msg.height, msg.width = 1, len(out)
+        msg.fields = waveform_fields()
+        msg.is_bigendian = sys.byteorder == 'big'
+        msg.point_step = 8 * len(WAVEFORM_FIELDS)
+        msg.row_step = msg.point_step * len(out)
+        msg.is_dense = True
+        msg.data = array.array('B', np.ascontiguousarray(out, dtype=np.float64).tobytes())
+        self.pub_wave.publish(msg)
+
+    # ------------------------------------------------------------------ diagnostics
+    def _note_contact(self, events) -> None:
+        starts = [e for e in events if e.kind == 'start']
+        self._contact_events += len(starts)
+        if starts:
+            e = max(starts, key=lambda e: e.penetration_m)
+            self._last_contact = {'time': self._t_offset + e.time,
+                                  'station': STATION_OF_EVENT.get(e.station, e.station),
+                                  'eps': e.eps, 'penetration_m': e.penetration_m,
+                                  'normal_force_n': e.normal_force_n}
+            now = time.monotonic()
+            if now - self._last_contact_diag > 0.1:     # rate-limit event bursts to 10 Hz
+                self._last_contact_diag = now
+                self._publish_diagnostics(only_contact=True)
+
+    def _status(self, what: str, level, message: str, values: dict) -> DiagnosticStatus:
+        return DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}: {what}',
+                                hardware_id=self.get_fully_qualified_name(), message=message,
+                                values=[kv(k, v) for k, v in values.items()])
+
+    def _contact_status(self) -> DiagnosticStatus:
+        if self._in_contact or (self._last_contact and self._contact_events):
+            level = DiagnosticStatus.WARN if self._in_contact else DiagnosticStatus.OK
+            msg = ('journal at the bearing wall' if self._in_contact
+                   else 'no contact now (earlier contact events counted)')
+        else:
+            level, msg = DiagnosticStatus.OK, 'no bearing-wall contact'
+        values = {'in_contact': self._in_contact, 'events': self._contact_events}
+        if self._last_contact:
+            values.update({f'last_{k}': v for k, v in self._last_contact.items()})
+        return self._status('contact', level, msg, values)
+
+    def _publish_diagnostics(self, only_contact: bool = False) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = to_stamp(self.sim_time)
+        statuses = [self._contact_status()]
+        if not only_contact:
+            p = self.pace
+            if self.paused_reason:
+                level, msg = DiagnosticStatus.WARN, 'integration paused (diverged)'
+            elif p.behind or p.slips > self._slips_reported:
+                level = DiagnosticStatus.WARN
+                msg = (f'cannot keep up: achieved real-time factor {p.achieved:.3g} of '
+                       f'{p.requested:g} requested')
+            else:
+                level, msg = DiagnosticStatus.OK, 'keeping up'
+            statuses.append(self._status('pacing', level, msg, {
+                'requested_rtf': p.requested, 'achieved_rtf': p.achieved,
+                'lag_s': p.lag_s, 'slips': p.slips, 'slipped_sim_s': p.slipped_s,
+                'sim_time_s': self.sim_time, 'speed_rpm': self.sim.speed_rpm,
+                'revolutions': (self._a_offset + self.sim.angle) / (2 * math.pi),
+                'step_cost_us': self._step_cost * 1e6,
+                'published_samples': self.published}))
+            if self.paused_reason:
+                statuses.append(self._status('integration', DiagnosticStatus.ERROR,
+                                             'simulation diverged; integration paused, call '
+                                             'reset', {'reason': self.paused_reason}))
+            else:
+                statuses.append(self._status('integration', DiagnosticStatus.OK, 'running',
+                                             {'dt_s': self.sim.dt}))
+        if not only_contact:
+            self._slips_reported = self.pace.slips
+        arr.status = statuses
+        self.pub_diag.publish(arr)
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        coerced, reason = RP.validate_changes(self.specs, self.values, changes)
+        if reason:
+            self.get_logger().warning(f'rejected parameter change: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params) -> None:
+        changes = {p.name: self.specs[p.name].validate(p.value)
+                   for p in params if p.name in self.specs}
+        self.values.update(changes)
+        rotor = {k: v for k, v in changes.items() if k in SCHEMA}
+        if rotor:
+            self.params = self.params.with_updates(rotor)
+        if 'speed_rpm' in changes or 'speed_ramp_rpm_per_s' in changes:
+            if 'speed_rpm' in changes:
+                self.sim.set_speed_rpm(self.values['speed_rpm'],
+                                       ramp_rpm_per_s=self.values['speed_ramp_rpm_per_s'])
+        if 'contact.kb' in changes or 'contact.kr' in changes:
+            self.sim.set_contact(kb_si=changes.get('contact.kb'), kr_si=changes.get('contact.kr'))
+        for disk in (1, 2):
+            e = changes.get(f'unbalance.disk_{disk}.eccentricity')
+            ph = changes.get(f'unbalance.disk_{disk}.phase_deg')
+            if e is not None or ph is not None:
+                self.sim.set_unbalance(disk, eccentricity_m=e, phase_deg=ph)
+        if 'probes.noise_v' in changes or 'probes.runout_um' in changes:
+            for pr in self.probes.values():
+                pr.noise_v = self.values['probes.noise_v']
+                pr.runout_pp = self.values['probes.runout_um'] * 1e-6
+        if 'publish_rate_hz' in changes:
+            self.resampler.set_rate(self.values['publish_rate_hz'])
+            self._speed_every = max(1, round(self.values['publish_rate_hz'] / SPEED_RATE_HZ))
+        if 'real_time_factor' in changes:
+            self.pacer.set_rtf(self.values['real_time_factor'], time.monotonic(), self.sim_time)
+        self.get_logger().info('parameters changed: ' + ', '.join(
+            f'{k} = {v}' for k, v in changes.items()))
+
+
+def run_node(node_cls, args=None) -> int:
+    """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a config error."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_cls()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f'{node_cls.__name__}: configuration error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main(args=None) -> int:
+    """Entry point of ``simulator`` / ``ros2 run rod_rotor_sim simulator`` (argv incl. name)."""
+    return run_node(SimulatorNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
