@@ -173,6 +173,15 @@ def test_period_tolerance_is_relative_to_orbit_size():
     assert classify.classify_motion(pts, orbit_size=3e-3).motion == 'period-1'
 
 
+def test_drifting_points_are_flagged_as_settling():
+    # each return is within 1 % of the orbit but the point drifts by 20 % over the record
+    pts = np.c_[np.linspace(0.0, 0.2, 60), np.zeros(60)]
+    c = classify.classify_motion(pts, orbit_size=1.0)
+    assert c.motion == 'period-1' and c.details['settling'] and c.confidence < 0.6
+    assert not classify.classify_motion(pts[:1] * np.ones((60, 1)), orbit_size=1.0
+                                        ).details['settling']
+
+
 def test_multitone_period_4_with_spectrum():
     spr = 64
     th = TWO_PI * np.arange(200 * spr) / spr

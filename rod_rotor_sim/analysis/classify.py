@@ -5,7 +5,9 @@ Three independent pieces of evidence are combined (docs/ANALYSIS.md, "Classifica
 1. **Poincaré return test** (once-per-revolution points): the response is period-n if every
    point returns to within ``tol`` of itself after n revolutions, n = 1 .. ``max_period``;
    ``tol = rel_tol * orbit size`` so the test is independent of units and amplitude.  The n
-   cluster centres are returned as the period-n points.
+   cluster centres are returned as the period-n points.  If the returns pass but a cluster is
+   wider than ``tol`` (the points drift: a transient that has not settled) the result is still
+   period-n, with ``details['settling'] = True`` and confidence 0.55.
 2. **Spectrum** of a continuous signal (optional ``x``): period-n has lines only at k/n orders;
    quasi-periodic motion has discrete lines of which at least one is incommensurate with the
    running speed (not k/n for n <= ``max_period``); chaos has a continuous spectrum
@@ -198,10 +200,16 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
             diff = centres[:, None, :] - centres[None, :, :]
             dist = np.sqrt((diff ** 2).sum(-1))
             sep = float(dist[~np.eye(n, dtype=bool)].min())
-        details.update({'points': centres.tolist(), 'cluster_separation': sep})
+        # cluster spread: every point of a cluster within tol of its centre.  Consecutive
+        # returns can pass while the points still drift (a slowly settling transient).
+        spread = max(float(np.sqrt(((pts[start + j::n] - centres[j]) ** 2).sum(-1)).max())
+                     for j in range(n))
+        settling = spread > tol
+        details.update({'points': centres.tolist(), 'cluster_separation': sep,
+                        'cluster_spread': spread, 'settling': settling})
         # margin of the return test: 1 when the points return exactly, 0 at the tolerance
-        margin = 1.0 - d[n - 1] / tol
-        conf = 0.75 + 0.25 * margin
+        margin = 1.0 - max(d[n - 1], min(spread, tol)) / tol
+        conf = 0.75 + 0.25 * margin if not settling else 0.55
         if spec is not None:
             # spectral agreement: no strong line off the k/n grid
             harmonic = all(abs(o * n - round(o * n)) <= 0.5 * spec['order_resolution'] * n
