@@ -273,3 +273,39 @@ def paper_kernel(X, Y, Xd, Yd, args):
     Fr, Ft = paper_rt(eps, vr, vt, args[0], int(args[1]), args[2], args[3], args[4], args[5],
                       args[6])
     return to_xy(Fr, Ft, th)
+
+
+# --------------------------------------------------------------------------- FDM helper
+@njit(cache=True)
+def band_cholesky_solve(band, b):
+    """Solve S x = b for SPD S in lower band storage band[i, k] = S[i, i - k], k = 0..u.
+
+    Used by the FDM active-set iteration (single-threaded, so it does not fight over the CPU
+    with BLAS threads).  ``band`` is overwritten by its Cholesky factor; returns x."""
+    n, w = band.shape
+    u = w - 1
+    for i in range(n):
+        for k in range(min(i, u), 0, -1):
+            j = i - k
+            s = band[i, k]
+            # sum_p L[i, p] L[j, p] over p in [max(i - u, 0), j)
+            for q in range(k + 1, min(i, u) + 1):
+                p = i - q
+                s -= band[i, q] * band[j, j - p]
+            band[i, k] = s / band[j, 0]
+        s = band[i, 0]
+        for q in range(1, min(i, u) + 1):
+            s -= band[i, q] * band[i, q]
+        band[i, 0] = math.sqrt(s)
+    x = b.copy()
+    for i in range(n):                     # L y = b
+        s = x[i]
+        for q in range(1, min(i, u) + 1):
+            s -= band[i, q] * x[i - q]
+        x[i] = s / band[i, 0]
+    for i in range(n - 1, -1, -1):         # L^T x = y
+        s = x[i]
+        for q in range(1, min(n - 1 - i, u) + 1):
+            s -= band[i + q, q] * x[i + q]
+        x[i] = s / band[i, 0]
+    return x

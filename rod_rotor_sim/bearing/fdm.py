@@ -30,7 +30,6 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import solveh_banded
 from scipy.sparse.linalg import splu
 
 from . import _kernels as K
@@ -147,12 +146,12 @@ class FDMGrid:
             pos[sel] = np.arange(sel.size)
             r, c, v = self._coo
             pr, pc = pos[r], pos[c]
-            keep = (pr >= 0) & (pc >= 0) & (pr <= pc)
+            keep = (pr >= 0) & (pc >= 0) & (pr >= pc)
             pr, pc, v = pr[keep], pc[keep], v[keep]
-            u = int((pc - pr).max()) if pr.size else 0
-            ab = np.zeros((u + 1, sel.size))
-            ab[u + pr - pc, pc] = v
-            P[sel] = solveh_banded(ab, f[sel], check_finite=False)
+            u = int((pr - pc).max()) if pr.size else 0
+            band = np.zeros((sel.size, u + 1))
+            band[pr, pr - pc] = v
+            P[sel] = K.band_cholesky_solve(band, f[sel])
             return P
         sub = self.A[free][:, free].tocsc()
         P[free] = splu(sub).solve(f[free])
@@ -165,7 +164,14 @@ class FDMGrid:
             free = ~self.fixed
             P = self._solve_sub(free, f)
             return np.maximum(P, 0.0), free
-        free = (f > 0) & ~self.fixed if warm is None else warm.copy()
+        if warm is None:
+            # cold start: the long-bearing Reynolds zone (phi0, phi_c) in every lam row
+            A, B = 3.0 * math.cos(phi0), 3.0 * math.sin(phi0)
+            pa, pc, _ = K.zone(self.eps, A, B, K.ZONE_DYNAMIC)
+            inz = ((self.phi - pa) % (2 * np.pi)) < (pc - pa)
+            free = (np.repeat(inz, self.m) | (f > 0)) & ~self.fixed
+        else:
+            free = warm.copy()
         for _ in range(max_iter):
             P = self._solve_sub(free, f)
             w = self.A @ P - f
