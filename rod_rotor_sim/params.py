@@ -174,6 +174,9 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('integration.corrections', 1, '', 'improved-Newmark correction passes (0 = plain)', 0, 20),
     _p('integration.gamma', 0.5, '', 'Newmark gamma (>= 0.5)', 0.5, 1.0),
     _p('integration.alpha', 0.25, '', 'Newmark alpha (>= 0.25 (0.5 + gamma)^2)', 0.0, 1.0),
+    _p('integration.force_treatment', 'tangent', '', 'Newmark bearing forces: tangent = film '
+       'and rub linearised into K~ every step (robust); explicit = the paper: forces at t, '
+       'constant K~', choices=('tangent', 'explicit')),
 ]}
 
 

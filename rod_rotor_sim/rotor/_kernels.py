@@ -37,7 +37,9 @@ P_DIVERGE = 20      # |X| beyond this (clearances) = diverged
 P_VSLIP = 21        # friction regularisation speed (clearances per T)
 P_GRAV = 22         # gravity factor (1 = on)
 P_FILM_ON = 23      # 1 = film forces on
-N_PAR = 24
+P_TANGENT = 24      # 1 = journal forces linearised into K~ every step; 0 = explicit (paper)
+P_RUB_C = 25        # wall contact damping [m g/(c omega_ref)] on the radial penetration rate
+N_PAR = 26
 
 # --- indices into the clock vector -------------------------------------------------------------
 C_T = 0             # time T
@@ -56,9 +58,14 @@ ST_DIVERGED = 1
 ST_EVENTS_FULL = 2
 
 N = 12
+# Functions taking the bearing kernel (a numba dispatcher) as an argument are not cached: numba
+# 0.68's cache index keys them by dispatcher type and loading an index written by another
+# process can fail with "ReferenceError: underlying object has vanished".  They compile in a few
+# seconds per bearing model and process; everything else is cached.
+_CACHE_DISPATCH = False
 
 
-@njit(cache=True, inline='always')
+@njit(cache=_CACHE_DISPATCH, inline='always')
 def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
     """Force on one journal [m g] in +x/+y: film (frozen beyond eps_film_max) + wall rub."""
     eps = math.sqrt(X * X + Y * Y)
@@ -66,7 +73,8 @@ def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
     fy = 0.0
     if par[P_FILM_ON] > 0.0:
         wf = max(wbar, par[P_W_FILM_MIN])
-        sig = par[P_SIGMA_FIX] if par[P_SIGMA_FIX] > 0.0 else par[P_SIGMA1] * wbar
+        # sigma F(X, Y, X./wf, Y./wf) with sigma = sigma1 wf keeps the squeeze film at rest
+        sig = par[P_SIGMA_FIX] if par[P_SIGMA_FIX] > 0.0 else par[P_SIGMA1] * wf
         xf = X
         yf = Y
         emax = par[P_EPS_FILM]
@@ -81,7 +89,8 @@ def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
     if pen > 0.0 and par[P_KRUB] > 0.0:
         nx = X / eps
         ny = Y / eps
-        fn = par[P_KRUB] * pen
+        # penalty + damping on the penetration rate; the wall only pushes (no adhesion)
+        fn = max(0.0, par[P_KRUB] * pen + par[P_RUB_C] * (Xd * nx + Yd * ny))
         # unit vector of the surface motion of a journal spinning about -z (from +y to +x)
         tx = ny
         ty = -nx
@@ -92,7 +101,7 @@ def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
     return fx, fy
 
 
-@njit(cache=True)
+@njit(cache=_CACHE_DISPATCH)
 def force(q, v, wbar, wdot, phi, func, fargs, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
     g = par[P_GRAV]
@@ -202,7 +211,7 @@ def step_size(wbar, par):
     return 2.0 * math.pi / (par[P_SPR] * max(wbar, par[P_W_DT_MIN]))
 
 
-@njit(cache=True)
+@njit(cache=_CACHE_DISPATCH)
 def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
               t_out, phi_out, w_out, q_out, ev, ev_kind, ev_n, cstate, cpeak):
     """Integrate ``n`` steps of (improved) Newmark; writes outputs row by row.
@@ -222,7 +231,8 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     alp = par[P_ALPHA]
     ncorr = int(par[P_NCORR])
     lim = par[P_DIVERGE]
-    cap = ev.shape[0]
+    tangent = par[P_TANGENT] > 0.0
+    jac = np.zeros((2, 2, 4))
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], func, fargs, W, par, f)
@@ -238,7 +248,19 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
         c3 = 0.5 / alp - 1.0
         c4 = gam / alp - 1.0
         c5 = dt * (0.5 * gam / alp - 1.0)
-        if dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
+        if tangent:
+            _journal_jacobian(q, v, w1, func, fargs, par, jac)
+            for r in range(N):
+                for c in range(N):
+                    Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
+            for s in range(2):
+                o = 10 * s
+                for r in range(2):
+                    for c in range(2):
+                        Kt[o + r, o + c] -= jac[s, r, c] + c1 * jac[s, r, 2 + c]
+            lu_factor(Kt, piv)
+            clock[C_DIRTY] = 0.0
+        elif dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
             for r in range(N):
                 for c in range(N):
                     Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
@@ -255,6 +277,18 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
             for c in range(N):
                 s += G[r, c] * (c1 * q[c] + c4 * v[c] + c5 * a[c])
             pt[r] += f[r] + w1 * s
+        if tangent:
+            # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
+            for s_ in range(2):
+                o = 10 * s_
+                for r in range(2):
+                    acc = 0.0
+                    for c in range(2):
+                        jq = jac[s_, r, c]
+                        jv = jac[s_, r, 2 + c]
+                        acc += -(jq + c1 * jv) * q[o + c] \
+                            - jv * ((c4 + 1.0) * v[o + c] + c5 * a[o + c])
+                    pt[o + r] += acc
         lu_solve(Kt, piv, pt)
         for r in range(N):
             q1[r] = pt[r]
@@ -299,6 +333,38 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     return n, ST_OK
 
 
+@njit(cache=_CACHE_DISPATCH)
+def _journal_jacobian(q, v, wbar, func, fargs, par, jac):
+    """Forward-difference Jacobian d(fx, fy)/d(X, Y, X., Y.) of both journals' film + rub
+    forces; jac[s, i, j].  The step only affects convergence, not the converged result."""
+    for s in range(2):
+        o = 10 * s
+        x0 = q[o]
+        y0 = q[o + 1]
+        u0 = v[o]
+        w0 = v[o + 1]
+        fx0, fy0 = _station(x0, y0, u0, w0, wbar, func, fargs, par)
+        for j in range(4):
+            st0 = x0
+            if j == 1:
+                st0 = y0
+            elif j == 2:
+                st0 = u0
+            elif j == 3:
+                st0 = w0
+            h = 1e-7 * (1.0 + abs(st0))
+            if j == 0:
+                fx, fy = _station(x0 + h, y0, u0, w0, wbar, func, fargs, par)
+            elif j == 1:
+                fx, fy = _station(x0, y0 + h, u0, w0, wbar, func, fargs, par)
+            elif j == 2:
+                fx, fy = _station(x0, y0, u0 + h, w0, wbar, func, fargs, par)
+            else:
+                fx, fy = _station(x0, y0, u0, w0 + h, wbar, func, fargs, par)
+            jac[s, 0, j] = (fx - fx0) / h
+            jac[s, 1, j] = (fy - fy0) / h
+
+
 @njit(cache=True)
 def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
     """Record wall-contact start/end events of both journals; True when the buffer is full."""
@@ -339,7 +405,7 @@ def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
     return ev_n[0] >= cap - 2
 
 
-@njit(cache=True)
+@njit(cache=_CACHE_DISPATCH)
 def rhs(y, wbar, wdot, phi, func, fargs, minv, G, K, W, par, f, dy):
     """First-order form for the SciPy integrators: y = [q, q.], dy = [q., q..]."""
     q = y[:N]

@@ -20,13 +20,16 @@ from .model import DOF_NAMES, N_DOF, build_linear, radius_over_clearance, si_sca
 
 STATIONS = ('A', 'B')
 #: dimensionless step size never grows beyond that of this speed (slow-roll / stand-still)
-WBAR_DT_MIN = 0.25
+WBAR_DT_MIN = 0.5
 #: film squeeze velocity X' = X./wbar uses at least this speed (sigma F stays finite as wbar -> 0)
 WBAR_FILM_MIN = 1e-3
 #: |X| in clearances beyond which the state counts as diverged (bearing wall is at ~1)
 DIVERGE_LIMIT = 1.0e3
 #: friction regularisation: slip speed (clearances per T) below which friction fades linearly
 V_SLIP = 1.0e-2
+#: damping ratio of a journal on the wall spring (impact restitution < 1; Hertz-type rub models
+#: use 0.05-0.3); a constant, not a SCHEMA parameter (yet)
+RUB_DAMPING_RATIO = 0.2
 INTEGRATOR_NCORR = {'improved-newmark': None, 'newmark': 0}
 
 
@@ -128,6 +131,7 @@ class Simulation:
         par[K.P_RUB_EPS] = dm.rub_eps
         par[K.P_KRUB] = dm.rub_stiffness
         par[K.P_MU] = dm.rub_friction
+        par[K.P_RUB_C] = 2.0 * RUB_DAMPING_RATIO * math.sqrt(dm.rub_stiffness * min(dm.m_a, dm.m_b))
         par[K.P_R_C] = radius_over_clearance(params)
         par[K.P_W_FILM_MIN] = WBAR_FILM_MIN
         par[K.P_SPR] = self.steps_per_rev
@@ -140,6 +144,8 @@ class Simulation:
         par[K.P_VSLIP] = V_SLIP
         par[K.P_GRAV] = 1.0
         par[K.P_FILM_ON] = 0.0 if self.bearing == 'none' else 1.0
+        self.force_treatment = params.values.get('integration.force_treatment', 'tangent')
+        par[K.P_TANGENT] = 1.0 if self.force_treatment == 'tangent' else 0.0
         self._par = par
         self._set_unbalance_par(dm)
         par[K.P_KR] = dm.kr
@@ -231,7 +237,7 @@ class Simulation:
         sc = self.scales
         for k in range(int(self._ev_n[0])):
             T, s, eps, pen, fn = self._ev[k]
-            events.append(ContactEvent(T / sc.omega_ref, STATIONS[int(s)], float(eps),
+            events.append(ContactEvent(float(T) / sc.omega_ref, STATIONS[int(s)], float(eps),
                                        float(pen) * sc.clearance, float(fn) * sc.force,
                                        'start' if self._ev_kind[k] == 0 else 'end'))
         self._ev_n[0] = 0
