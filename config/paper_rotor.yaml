@@ -67,3 +67,4 @@
       corrections: 1
       gamma: 0.5
       alpha: 0.25
+      force_treatment: tangent
