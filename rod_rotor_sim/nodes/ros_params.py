@@ -89,6 +89,9 @@ def descriptor(spec: ParamSpec):
                                             step=1)]
     elif isinstance(spec.default, float):
         d.type = ParameterType.PARAMETER_DOUBLE
+        # accept `speed_rpm 3000` (an integer on the command line) for a double parameter;
+        # the set-parameters callback still rejects every non-number with a reason
+        d.dynamic_typing = True
         if spec.low is not None and spec.high is not None:
             d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
                                                          to_value=float(spec.high), step=0.0)]

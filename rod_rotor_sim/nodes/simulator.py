@@ -30,6 +30,8 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -429,11 +431,16 @@ def run_node(node_cls, args=None) -> int:
     try:
         node = node_cls()
         rclpy.spin(node)
-    except ConfigError as exc:
+    except (ConfigError, ParameterException) as exc:
         print(f'{node_cls.__name__}: configuration error: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGTERM shuts the context down from the signal handler; a publish that was under
+        # way then fails with "context is invalid": that is the shutdown, not an error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
