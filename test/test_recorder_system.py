@@ -1,0 +1,114 @@
+"""Recorder with the real simulator/analyzer nodes: several rigs at once, long accelerated runs."""
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+
+from conftest import console_script, wait_for
+from rod_rotor_sim.tools.mcap_cli import decoded_messages
+from rod_rotor_sim.tools.mcap_io import McapLog
+
+pytestmark = pytest.mark.ros
+
+
+def _stamps(path, topic_suffix):
+    """Per topic: list of header stamps [ns] of Vector3Stamped topics ending in the suffix."""
+    out = {}
+    for ch, _, _, m in decoded_messages(
+            path, lambda t, ty: t.endswith(topic_suffix)
+            and ty == 'geometry_msgs/msg/Vector3Stamped'):
+        out.setdefault(ch.topic, []).append(m.header.stamp.sec * 1_000_000_000
+                                            + m.header.stamp.nanosec)
+    return out
+
+
+def _node_names(node):
+    return {f'{ns.rstrip("/")}/{n}' for n, ns in node.get_node_names_and_namespaces()}
+
+
+@pytest.mark.slow      # four simulator start-ups (kernel compilation) on a shared 2-core box
+def test_four_simulators_one_recorder_lose_nothing(spawn, rclpy_context, tmp_path):
+    import rclpy
+    out = tmp_path / 'four.mcap'
+    rate = 200.0
+    rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-p',
+                'topics:=["/rig[0-3]/.*/displacement", "/rig[0-3]/speed", "/parameter_events"]')
+    sims = [spawn(console_script('simulator'), '--ros-args', '-r', f'__ns:=/rig{k}', '-p',
+                  f'publish_rate_hz:={rate}', '-p', f'publish_clock:={"true" if k == 0 else "false"}')
+            for k in range(4)]
+    node = rclpy.create_node('watch', context=rclpy_context)
+    try:
+        wait_for(lambda: all(node.count_publishers(f'/rig{k}/disk_1/displacement') >= 1
+                             and node.count_subscribers(f'/rig{k}/disk_1/displacement') >= 1
+                             for k in range(4)), timeout=600, what='4 rigs recorded')
+        # record until every rig has produced a few seconds of data in the file
+        wait_for(lambda: out.stat().st_size > 400_000, timeout=600, what='data in the file')
+    finally:
+        node.destroy_node()
+    for s in sims:
+        rc, text = s.stop(signal.SIGINT, timeout=30)
+        assert rc == 0, text[-2000:]
+    rc, text = rec.stop(signal.SIGINT, timeout=30)
+    assert rc == 0, text
+    log = McapLog(out)
+    list(log.messages())
+    assert log.scan.complete
+    stamps = _stamps(out, '/displacement')
+    assert sorted({t.split('/')[1] for t in stamps}) == ['rig0', 'rig1', 'rig2', 'rig3']
+    step = int(round(1e9 / rate))
+    for topic, ts in stamps.items():
+        assert len(ts) > 50, topic
+        gaps = [(a, b) for a, b in zip(ts, ts[1:]) if abs((b - a) - step) > step // 10]
+        # from the first recorded sample on, every sample of the publish grid is there
+        assert not gaps, f'{topic}: {len(gaps)} gaps, first {gaps[:3]}'
+
+
+@pytest.mark.slow
+def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
+    """>= 10 simulated minutes as fast as possible; RSS of every node must stop growing."""
+    import psutil
+    import rclpy
+    from sensor_msgs.msg import JointState
+    out = tmp_path / 'long.mcap'
+    rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-r', '__ns:=/rotor')
+    sim = spawn(console_script('simulator'), '--ros-args', '-r', '__ns:=/rotor',
+                '-p', 'real_time_factor:=0.0', '-p', 'publish_rate_hz:=50.0',
+                '-p', 'integration.steps_per_rev:=64')
+    ana = spawn(console_script('analyzer'), '--ros-args', '-r', '__ns:=/rotor')
+    node = rclpy.create_node('watch', context=rclpy_context)
+    latest = {'t': 0.0}
+
+    def on_speed(m):
+        latest['t'] = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+    node.create_subscription(JointState, '/rotor/speed', on_speed, 10)
+    from rclpy.executors import SingleThreadedExecutor
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    procs = {'recorder': psutil.Process(rec.proc.pid), 'simulator': psutil.Process(sim.proc.pid),
+             'analyzer': psutil.Process(ana.proc.pid)}
+    samples = {k: [] for k in procs}
+    try:
+        target = 600.0
+        deadline = time.monotonic() + 3600
+        while latest['t'] < target and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.5)
+            frac = latest['t'] / target
+            for k, p in procs.items():
+                samples[k].append((frac, p.memory_info().rss))
+        assert latest['t'] >= target, f'only {latest["t"]:.0f} s simulated'
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+    for p in (ana, sim, rec):
+        rc, text = p.stop(signal.SIGINT, timeout=60)
+        assert rc == 0, text[-2000:]
+    for k, series in samples.items():
+        warm = [r for f, r in series if 0.25 <= f <= 0.35]
+        end = [r for f, r in series if f >= 0.9]
+        assert warm and end, k
+        growth = (max(end) - max(warm)) / 1e6
+        print(f'{k}: RSS {max(warm) / 1e6:.1f} MB at 30 % -> {max(end) / 1e6:.1f} MB at end')
+        assert growth < 25.0, f'{k} grew {growth:.1f} MB over the last 2/3 of the run'
+    assert McapLog(out).path.exists()
