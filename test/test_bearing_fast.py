@@ -1,0 +1,80 @@
+"""The fast (tabulated FDM) model against fresh FDM solves, and the paper model's checks."""
+import math
+
+import numpy as np
+import pytest
+
+from rod_rotor_sim.bearing import film_force, make_kernel
+from rod_rotor_sim.bearing import _kernels as K
+from rod_rotor_sim.bearing.fast import load_table
+
+
+def _state(eps, th, vr, vt):
+    er = np.array([math.sin(th), math.cos(th)])
+    et = np.array([math.cos(th), -math.sin(th)])
+    return (*(eps * er), *(vr * er + vt * et))
+
+
+@pytest.mark.parametrize('film', ['periodic', 'inlet'])
+def test_fast_matches_fresh_fdm_on_random_states(film):
+    rng = np.random.default_rng(7 if film == 'periodic' else 8)
+    for _ in range(6):
+        e, th = rng.uniform(0.05, 0.95), rng.uniform(-3.1, 3.1)
+        vr, vt, ld = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(0.25, 1.5)
+        s = _state(e, th, vr, vt)
+        ref = np.array(film_force('fdm', *s, ld, film=film))
+        got = np.array(film_force('fast', *s, ld, film=film))
+        assert np.hypot(*got) == pytest.approx(np.hypot(*ref), rel=0.02)
+        dang = math.remainder(math.atan2(*got) - math.atan2(*ref), 2 * math.pi)
+        assert abs(math.degrees(dang)) < 1.0
+
+
+def test_fast_is_exactly_homogeneous_and_zero_at_rho_zero():
+    func, args = make_kernel('fast', 1.0)
+    s = np.array(_state(0.4, 0.3, 0.1, 0.05))
+    f1 = np.array(func(*s, args))
+    # doubling rho at fixed phi0: vr -> 2 vr, vt -> 2 vt - eps/2
+    f2 = np.array(func(*_state(0.4, 0.3, 0.2, 0.1 - 0.2), args))
+    assert np.allclose(f2, 2 * f1, rtol=1e-12)
+    # rho = 0: eps' = 0 and th' = 1/2 (the journal whirls at half speed): no load
+    # (up to the round-off of building the state from polar components)
+    assert np.allclose(func(*_state(0.4, 0.3, 0.0, 0.2), args), 0.0, atol=1e-12)
+    assert func(0.0, 0.4, 0.2, 0.0, args) == (0.0, 0.0)
+
+
+def test_fast_rejects_l_over_d_outside_the_table():
+    lo = load_table()['ld'][0]
+    with pytest.raises(ValueError, match='tabulated'):
+        make_kernel('fast', 0.5 * lo)
+
+
+def test_fast_table_is_small():
+    from rod_rotor_sim.bearing.fast import DATA
+    assert DATA.stat().st_size < 2e6
+
+
+@pytest.mark.parametrize('zone', ['paper', 'dynamic', 'gumbel'])
+def test_paper_zone_pressure_vanishes_at_zone_ends(zone):
+    # the particular solution Pp1 is zero at both zone ends (eqs. 19-20), and for the
+    # Reynolds zones also dPp1/dphi = 0 at phi_c (eq. 18)
+    eps, vr, vt = 0.6, 0.1, 0.05
+    A, B = 3 * (eps - 2 * vt), 6 * vr
+    pa, pc, c3 = K.zone(eps, A, B, {'paper': 0, 'dynamic': 1, 'gumbel': 2}[zone])
+    assert abs(K.pp1(eps, A, B, c3, pa, pc)) < 1e-10
+    if zone != 'gumbel':
+        assert abs(c3 + A * math.cos(pc) + B * math.sin(pc)) < 1e-12
+
+
+def test_paper_series_converges_in_n_terms():
+    # the eigenfunction series (i = 1..N) converges: the N = 30 force is within 0.5 % of N = 120
+    s = _state(0.5, 0.0, 0.0, 0.0)
+    f30 = np.array(film_force('paper', *s, 1.0, n_terms=30))
+    f120 = np.array(film_force('paper', *s, 1.0, n_terms=120, n_q=256))
+    assert np.linalg.norm(f30 - f120) < 0.005 * np.linalg.norm(f120)
+
+
+def test_paper_tends_to_long_bearing_for_large_l_over_d():
+    s = _state(0.5, 0.0, 0.1, 0.05)
+    ref = np.array(film_force('long', *s, 1.0, zone='dynamic'))
+    got = np.array(film_force('paper', *s, 200.0, zone='dynamic', n_terms=60, n_q=128))
+    assert np.linalg.norm(got - ref) < 0.02 * np.linalg.norm(ref)
