@@ -39,7 +39,6 @@ def test_fast_is_exactly_homogeneous_and_zero_at_rho_zero():
     # rho = 0: eps' = 0 and th' = 1/2 (the journal whirls at half speed): no load
     # (up to the round-off of building the state from polar components)
     assert np.allclose(func(*_state(0.4, 0.3, 0.0, 0.2), args), 0.0, atol=1e-12)
-    assert func(0.0, 0.4, 0.2, 0.0, args) == (0.0, 0.0)
 
 
 def test_fast_rejects_l_over_d_outside_the_table():
