@@ -177,6 +177,7 @@ def analyse_block(blk, stations, spr: int, rel_tol: float, rub_eps: float, clear
                'period': cls.period, 'confidence': cls.confidence,
                'dominant_order': cls.dominant_order,
                'zero_one_K': cls.details.get('zero_one_K'),
+               'underlying': cls.details.get('underlying'),
                'amp_x': 0.5 * float(np.ptp(qd[:, ix])), 'amp_y': 0.5 * float(np.ptp(qd[:, iy]))}
         if st in SWING:
             jx, jy = SWING[st]
@@ -240,6 +241,29 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
 
 
 # ------------------------------------------------------------------------ executors
+def isolate_numba_cache() -> None:
+    """Give this process a private numba cache directory (before numba is first imported).
+
+    Processes compiling the rotor kernels into one shared ``__pycache__`` corrupt each other's
+    cache index for kernels that take a compiled function as an argument (numba raises
+    ``ReferenceError: underlying object has vanished`` on the next compile).  A no-op when numba
+    is already imported or the user set ``NUMBA_CACHE_DIR``.
+    """
+    import sys
+    if 'numba' in sys.modules or 'NUMBA_CACHE_DIR' in os.environ:
+        return
+    import tempfile
+    d = os.path.join(tempfile.gettempdir(), 'rod_rotor_sim_numba', str(os.getpid()))
+    os.makedirs(d, exist_ok=True)
+    os.environ['NUMBA_CACHE_DIR'] = d
+
+
+def _run_chunk_in_worker(spec, first, report, stop):
+    """``run_chunk`` in a Dask worker process, with a private numba cache."""
+    isolate_numba_cache()
+    return run_chunk(spec, first, report, stop)
+
+
 def _worker_env():
     # one numerical thread per worker process: the parallelism is across points
     for k in ('NUMBA_NUM_THREADS', 'OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
@@ -265,6 +289,7 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
     if workers is None:
         workers = os.cpu_count() or 1
     if scheduler is None and (workers <= 1 or len(layout) == 1):
+        isolate_numba_cache()
         for k, (a, r, b) in enumerate(layout):
             results[k] = run_chunk(spec, a, r, b, progress=bar.update if bar else None)
     else:
@@ -280,7 +305,7 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
         else:
             client = Client(scheduler)
         try:
-            futs = {client.submit(run_chunk, spec, a, r, b, pure=False): k
+            futs = {client.submit(_run_chunk_in_worker, spec, a, r, b, pure=False): k
                     for k, (a, r, b) in enumerate(layout)}
             for fut in as_completed(futs):
                 k = futs[fut]
