@@ -162,13 +162,13 @@ class AnalyzerNode(Node):
             if t[0] - self.last_t > 1.5 * max(dt, self.dt or dt):
                 self.stats['gaps'] += 1
                 self._restart('gap in the samples (dropped block)')
-        block_rpm = float(np.mean(rpm))
-        if w.ref_rpm is None:
-            w.ref_rpm = block_rpm
-        elif abs(block_rpm - w.ref_rpm) > self.values['speed_change_tolerance'] * max(
-                w.ref_rpm, 1.0):
+        # the window's operating point is the speed when it (re)started; any sample off it by
+        # more than the tolerance restarts the window at the speed of the block's end
+        if w.ref_rpm is not None and float(np.max(np.abs(rpm - w.ref_rpm))) > \
+                self.values['speed_change_tolerance'] * max(w.ref_rpm, 1.0):
             self._restart('speed change')
-            w.ref_rpm = block_rpm
+        if w.ref_rpm is None:
+            w.ref_rpm = float(rpm[-1])
         # keep 3 earlier samples so the crossing between two blocks is interpolated too
         prev = w.tail(3) if w.blocks else None
         w.append(t.copy(), angle.copy(), rpm.copy(), q.copy(), contact.copy())

@@ -1,0 +1,116 @@
+"""The nodes' behaviour in bad situations, driven in-process (callbacks called directly):
+a diverging core pauses the simulator and ``reset`` resumes it with continuous stamps; the
+analyzer copes with dropped, late and speed-changed waveform blocks and reproduces the offline
+Poincaré section."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def nodes(rclpy_context):
+    from rod_rotor_sim.nodes.analyzer import AnalyzerNode
+    from rod_rotor_sim.nodes.simulator import SimulatorNode
+    from rclpy.parameter import Parameter
+    sim = SimulatorNode(context=rclpy_context,
+                        parameter_overrides=[Parameter('bearing.model', value='short')])
+    ana = AnalyzerNode(context=rclpy_context)
+    sim.pacer.set_rtf(0.0, 0.0, 0.0)          # as fast as possible: every tick integrates
+    yield sim, ana
+    ana.destroy_node()
+    sim.destroy_node()
+
+
+def capture(pub, sink, stamp_only=False):
+    def publish(msg):
+        if stamp_only:
+            sink.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        else:
+            sink.append(msg)
+    pub.publish = publish
+
+
+def test_divergence_pauses_reports_error_and_reset_resumes_continuously(nodes):
+    from std_srvs.srv import Trigger
+    from rod_rotor_sim.rotor import SimulationDiverged
+    sim, _ = nodes
+    diags, stamps = [], []
+    capture(sim.pub_diag, diags)
+    capture(sim.pub_disp['bearing_a'], stamps, stamp_only=True)
+    for _ in range(3):
+        sim._tick()
+    assert stamps and not sim.paused_reason
+    t_good = sim.sim_time
+
+    def explode(n):
+        raise SimulationDiverged('diverged at t = 1 s (test)', 1.0, np.zeros(12))
+    sim.sim.advance = explode
+    sim._tick()
+    assert 'test' in sim.paused_reason
+    err = [st for arr in diags for st in arr.status if st.name.endswith(': integration')]
+    assert err[-1].level == err[-1].ERROR and 'test' in err[-1].values[0].value
+    n = len(stamps)
+    sim._tick()
+    assert len(stamps) == n, 'paused: no new samples'
+
+    res = sim._on_reset(Trigger.Request(), Trigger.Response())
+    assert res.success, res.message
+    assert sim.sim_time == pytest.approx(t_good)
+    for _ in range(3):
+        sim._tick()
+    assert len(stamps) > n and not sim.paused_reason
+    assert all(b - a == pytest.approx(1e-3, abs=1e-9) for a, b in zip(stamps, stamps[1:]))
+
+
+def waveform_blocks(sim, n_blocks):
+    """The next ``n_blocks`` waveform messages (a tick may publish several: keep the rest)."""
+    if not hasattr(sim, 'test_waveforms'):
+        sim.test_waveforms = []
+        capture(sim.pub_wave, sim.test_waveforms)
+    while len(sim.test_waveforms) < n_blocks:
+        sim._tick()
+    out = sim.test_waveforms[:n_blocks]
+    del sim.test_waveforms[:n_blocks]
+    return out
+
+
+def test_analyzer_handles_dropped_late_and_speed_changed_blocks(nodes):
+    from rod_rotor_sim.analysis import poincare
+    from rod_rotor_sim.nodes.analyzer import parse_waveform
+    sim, ana = nodes
+    points, diags = [], []
+    capture(ana.pub_poincare, points)
+    capture(ana.pub_diag, diags)
+    blocks = waveform_blocks(sim, 60)
+    for b in blocks[:20]:
+        ana._on_waveform(b)
+    assert ana.stats['restarts'] == 0 and ana.stats['revolutions'] == 20
+
+    # the live section equals the offline one on the same samples
+    cols = [parse_waveform(b) for b in blocks[:20]]
+    angle = np.concatenate([c['angle'] for c in cols])
+    x = np.concatenate([c['xO1'] for c in cols])
+    offline = poincare.from_angle(angle, x)
+    live = [p.point.x for p in points if p.header.frame_id == 'disk_1']
+    np.testing.assert_allclose(live, offline[-len(live):], rtol=0, atol=1e-12)
+
+    ana._on_waveform(blocks[10])                # late / duplicate: dropped
+    assert ana.stats['late_blocks'] == 1
+    ana._on_waveform(blocks[22])                # 20, 21 lost: gap -> windows restart
+    assert ana.stats['gaps'] == 1 and ana.stats['restarts'] == 1
+    for b in blocks[23:60]:
+        ana._on_waveform(b)
+    motion = [st for arr in diags for st in arr.status if st.name.endswith('disk_1 motion')]
+    assert motion, 'motion class published after the restart'
+
+    sim.sim.set_speed_rpm(2600.0)
+    for b in waveform_blocks(sim, 30):
+        ana._on_waveform(b)
+    assert ana.stats['restart: speed change'] == 1
+    assert ana.window.ref_rpm == pytest.approx(2600.0)
+    inp = [st for arr in diags for st in arr.status if st.name.endswith(': input')][-1]
+    values = {v.key: v.value for v in inp.values}
+    assert values['gaps'] == '1' and values['late_blocks'] == '1'
