@@ -1,0 +1,180 @@
+"""Rotor integrator benchmark: accuracy vs DOP853, throughput per bearing model, streamed RSS.
+
+Run: ``python -m benchmarks.bench_rotor [--quick]``.  All numbers are measured in this process;
+throughputs are also printed as ratios to a baseline run (short bearing, paper's explicit
+improved Newmark) measured in the same process, so that machine load cancels.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from rod_rotor_sim.params import load_config
+from rod_rotor_sim.rotor import Simulation
+
+CFG = 'config/paper_rotor.yaml'
+REVS = 30           # accuracy run: static start with unbalance, transient + orbit
+TAIL = 10           # compare over the last TAIL revolutions
+OUT_PER_REV = 8     # common comparison instants per revolution
+
+
+def _rss_mb() -> float:
+    with open('/proc/self/status') as fh:
+        for line in fh:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    return float('nan')
+
+
+def _params(**upd):
+    return load_config(CFG, upd)
+
+
+def _run(params, bearing, integrator, spr, revs, **kw):
+    sim = Simulation(params, bearing=bearing, integrator=integrator, steps_per_rev=spr,
+                     initial_state='static', **kw)
+    n = spr * revs
+    t0 = time.process_time()
+    b = sim.advance(n)
+    cpu = time.process_time() - t0
+    stride = spr // OUT_PER_REV
+    q = b.q_dimless[stride - 1::stride, :].copy()
+    return q, cpu
+
+
+def accuracy(bearing='short', wbar=1.0, quick=False):
+    """Steps/rev for 1 % of the journal orbit's peak-to-peak vs DOP853 (rtol 1e-10)."""
+    p = _params()
+    p = p.with_updates({'speed_rpm': Simulation(p, bearing='none').scales.rpm_from_wbar(wbar)})
+    ref, cpu_ref = _run(p, bearing, 'rk', OUT_PER_REV, REVS, rk_method='DOP853', rtol=1e-10,
+                        atol=1e-12)
+    tail = slice(-TAIL * OUT_PER_REV, None)
+    ppx = np.ptp(ref[tail, 0])
+    ppy = np.ptp(ref[tail, 1])
+
+    def err(q):
+        return max(np.max(np.abs(q[tail, 0] - ref[tail, 0])) / ppx,
+                   np.max(np.abs(q[tail, 1] - ref[tail, 1])) / ppy)
+
+    print(f'\n== accuracy at wbar = {wbar}, bearing {bearing}: journal A orbit over revs '
+          f'{REVS - TAIL}-{REVS}, p-p x {ppx:.4f} y {ppy:.4f} c; reference DOP853 rtol 1e-10 '
+          f'({cpu_ref:.2f} s CPU)')
+    sprs = [16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024, 1536, 2048]
+    if quick:
+        sprs = [32, 64, 128, 256, 512, 1024]
+    variants = [('improved-newmark', 'tangent', 1), ('improved-newmark', 'explicit', 1),
+                ('newmark', 'tangent', 0), ('newmark', 'explicit', 0),
+                ('improved-newmark', 'explicit', 3)]
+    results = {}
+    for integ, ft, nc in variants:
+        pv = p.with_updates({'integration.force_treatment': ft, 'integration.corrections': nc})
+        name = f'{integ}/{ft}/ncorr={nc}'
+        # warm the compile for this bearing outside the timing
+        try:
+            _run(pv, bearing, integ, 256, 1)
+        except Exception:
+            pass
+        row = []
+        found = None
+        for spr in sprs:
+            try:
+                q, cpu = _run(pv, bearing, integ, spr, REVS)
+                e = err(q)
+            except Exception:          # diverged: unstable at this step size
+                e, cpu = math.inf, math.nan
+            row.append(f'{spr}:{e:.2g}')
+            if found is None and e <= 0.01:
+                found = (spr, cpu, e)
+                break
+        results[name] = found
+        tag = (f'{found[0]} steps/rev, {found[1]:.3f} s CPU (err {found[2]:.3g})' if found
+               else 'not reached')
+        print(f'  {name:38s} 1 % at {tag}   [{" ".join(row)}]')
+    for method in ('RK45', 'DOP853'):
+        found = None
+        row = []
+        for rtol in (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6):
+            q, cpu = _run(p, bearing, 'rk', OUT_PER_REV, REVS, rk_method=method, rtol=rtol,
+                          atol=rtol * 1e-3)
+            e = err(q)
+            row.append(f'{rtol:g}:{e:.2g}')
+            if e <= 0.01:
+                found = (rtol, cpu, e)
+                break
+        results[method] = found
+        tag = (f'rtol {found[0]:g}, {found[1]:.3f} s CPU (err {found[2]:.3g})' if found
+               else 'not reached')
+        print(f'  {method + " (scipy, numba rhs)":38s} 1 % at {tag}   [{" ".join(row)}]')
+    base = results.get('RK45')
+    if base:
+        print('  CPU time at 1 % relative to scipy RK45: ' + ', '.join(
+            f'{k} {v[1] / base[1]:.2f}' for k, v in results.items() if v))
+    return results
+
+
+def throughput(quick=False):
+    """Steps per second at 256 steps/rev, wbar = 1.18, per bearing model; real-time factor."""
+    p = _params()
+    rpm = Simulation(p, bearing='none').scales.rpm_from_wbar(1.18)
+    p = p.with_updates({'speed_rpm': rpm})
+    steps_per_s_real = 256 * rpm / 60.0
+    print(f'\n== throughput at wbar = 1.18 ({rpm:.0f} rpm, {rpm / 60:.1f} rev/s), 256 steps/rev:'
+          f' real time = {steps_per_s_real:.0f} steps/s')
+    cases = [('short', 'explicit'), ('short', 'tangent'), ('long', 'tangent'),
+             ('fast', 'explicit'), ('fast', 'tangent'), ('paper', 'tangent'),
+             ('paper', 'explicit')]
+    base = None
+    for bearing, ft in cases:
+        pv = p.with_updates({'integration.force_treatment': ft})
+        sim = Simulation(pv, bearing=bearing, steps_per_rev=256, initial_state='static')
+        t0 = time.perf_counter()
+        sim.advance(256)                   # compile (uncached: dispatcher argument)
+        t_compile = time.perf_counter() - t0
+        n = 2560 if bearing == 'paper' else (20000 if quick else 100000)
+        t0 = time.perf_counter()
+        sim.advance(n)
+        rate = n / (time.perf_counter() - t0)
+        if base is None:
+            base = rate
+        print(f'  {bearing:6s} {ft:9s} {rate:10.0f} steps/s  real-time x{rate / steps_per_s_real:7.2f}'
+              f'  ratio to baseline {rate / base:5.2f}  (first block incl. compile '
+              f'{t_compile:.1f} s)')
+
+
+def memory(n_total=1_000_000, block=10_000):
+    """RSS over a streamed 10^6-step run with the fast bearing (blocks of 10^4 steps)."""
+    sim = Simulation(_params(), bearing='fast', steps_per_rev=256, initial_state='static')
+    sim.advance(block)
+    rss = [_rss_mb()]
+    t0 = time.perf_counter()
+    for k in range(n_total // block):
+        b = sim.advance(block)
+        float(b.q[-1, 0])
+        if k % 10 == 9:
+            rss.append(_rss_mb())
+    dt = time.perf_counter() - t0
+    print(f'\n== memory: {n_total} steps streamed in blocks of {block} ({dt:.1f} s, '
+          f'{n_total / dt:.0f} steps/s, {sim.revolutions:.0f} rev): RSS MB '
+          + ' '.join(f'{r:.1f}' for r in rss)
+          + f'  -> growth {rss[-1] - rss[1]:+.2f} MB after the first 10^5 steps')
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--quick', action='store_true', help='fewer step sizes and shorter runs')
+    ap.add_argument('--only', choices=('accuracy', 'throughput', 'memory'), default=None)
+    args = ap.parse_args(argv)
+    if args.only in (None, 'throughput'):
+        throughput(args.quick)
+    if args.only in (None, 'accuracy'):
+        accuracy(quick=args.quick)
+    if args.only in (None, 'memory'):
+        memory()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
