@@ -61,6 +61,7 @@ class FDMGrid:
 
     def __init__(self, eps, ld, n_phi=DEFAULT_N_PHI, n_lam=DEFAULT_N_LAM, film='periodic',
                  cavitation='reynolds', stretch=DEFAULT_STRETCH, full_lambda=False):
+        self._args = (eps, ld, n_phi, n_lam, film, cavitation, stretch, full_lambda)
         if film not in ('inlet', 'periodic'):
             raise ValueError(f"film must be 'inlet' or 'periodic', got {film!r}")
         if cavitation not in ('reynolds', 'gumbel'):
@@ -157,13 +158,20 @@ class FDMGrid:
         P[free] = splu(sub).solve(f[free])
         return P
 
-    def pressure(self, phi0, warm=None, max_iter=60):
+    def pressure(self, phi0, warm=None, max_iter=400):
         """Unit-rho pressure field (flattened, n_phi x n_lam) and the final free set."""
         f = math.cos(phi0) * self.fs - math.sin(phi0) * self.fc
         if self.cavitation == 'gumbel':
             free = ~self.fixed
             P = self._solve_sub(free, f)
             return np.maximum(P, 0.0), free
+        if warm is None and self.n > DEFAULT_N_PHI and not self.full:
+            # fine grids: the active set moves ~one node per iteration, so start from the
+            # solution of the half grid (coarse-to-fine), interpolated onto this grid
+            eps, ld, n_phi, n_lam, film, cav, stretch, full = self._args
+            coarse = FDMGrid(eps, ld, n_phi // 2, max(n_lam // 2, 4), film, cav, stretch)
+            Pc, _ = coarse.pressure(phi0)
+            warm = self._interp_free(coarse, Pc)
         if warm is None:
             # cold start: the long-bearing Reynolds zone (phi0, phi_c) in every lam row
             A, B = 3.0 * math.cos(phi0), 3.0 * math.sin(phi0)
@@ -180,6 +188,17 @@ class FDMGrid:
                 return np.maximum(P, 0.0), free
             free = new
         raise RuntimeError(f'active-set LCP did not converge (eps={self.eps}, phi0={phi0})')
+
+    def _interp_free(self, coarse, Pc):
+        Pc = Pc.reshape(coarse.n, coarse.m)
+        lam_c = np.append(coarse.lam, 1.0)
+        Pc = np.hstack([Pc, np.zeros((coarse.n, 1))])
+        rows = np.array([np.interp(self.lam, lam_c, Pc[i]) for i in range(coarse.n)])
+        src = np.concatenate([coarse.phi - 2 * np.pi, coarse.phi, coarse.phi + 2 * np.pi])
+        out = np.empty((self.n, self.m))
+        for j in range(self.m):
+            out[:, j] = np.interp(self.phi, src, np.tile(rows[:, j], 3))
+        return (out.ravel() > 0.0) & ~self.fixed
 
     def solve(self, phi0, warm=None):
         """(Fr, Ft, free) per unit rho for source -sin(phi - phi0)."""
@@ -231,7 +250,8 @@ def fdm_force(X, Y, Xd, Yd, ld, cavitation='reynolds', film='periodic', n_phi=DE
         raise ValueError(f'L/D must be > 0, got {ld}')
     eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
     if math.hypot(X, Y) >= 1.0:
-        raise ValueError('eps >= 1')
+        raise ValueError(f'eps = {math.hypot(X, Y):.6g} >= 1: journal touches the bearing')
+    eps = math.hypot(X, Y) if eps > 0.0 else 0.0   # no EPS_MAX clamp for the reference
     fr, ft = fdm_rt(eps, vr, vt, ld, cavitation, film, n_phi, n_lam, stretch)
     fx, fy = K.to_xy(fr, ft, th)
     return float(fx), float(fy)
