@@ -1,0 +1,245 @@
+"""Benchmark of the live rig: simulator + analyzer together, against a plain rclpy baseline.
+
+``python -m benchmarks.bench_nodes [seconds]`` (default 10 s per measurement).
+
+1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
+   Python node can do here).
+2. The rig: ``simulator`` (``short`` bearings, real_time_factor 1, 1 kHz) and ``analyzer`` in
+   their own processes; this process subscribes to ``bearing_a/displacement``, ``keyphasor``,
+   ``analysis/poincare`` and ``/diagnostics`` like a monitoring tool.
+3. The achievable real-time factor of each bearing model (``real_time_factor:=0``).
+
+Metrics: delivered rate [msg/s wall], loss (missing stamps on the 1 ms grid / missing sequence
+numbers), latency = receive wall time minus the sample's due time; the due time is fitted as the
+smallest offset (so it includes the batching of the 2 ms pacing tick, not clock offsets), p50 and
+p99; achieved real-time factor = simulation seconds per wall second at the subscriber; analyzer
+lag = arrival of the Poincaré point minus arrival of the same revolution's keyphasor.  The rig's
+figures are printed as ratios against the baseline of the same run.
+"""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+BIN = Path(sys.executable).parent
+BASELINE = r'''
+import sys, time, rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.executors import ExternalShutdownException
+rclpy.init()
+node = rclpy.create_node('bench_baseline')
+pub = node.create_publisher(Vector3Stamped, '/bench/baseline', 500)
+msg = Vector3Stamped()
+seq = [0]
+def tick():
+    ns = time.time_ns()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 10**9, ns % 10**9
+    msg.vector.x = float(seq[0]); seq[0] += 1
+    pub.publish(msg)
+node.create_timer(0.001, tick)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+rclpy.try_shutdown()
+'''
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(150, 200)))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='bench_nodes_log_'))
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    return env
+
+
+def _stamp(s) -> float:
+    return s.sec + 1e-9 * s.nanosec
+
+
+class Probe:
+    """The monitoring side: one node in this process, arrival times per topic."""
+
+    def __init__(self):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped, Vector3Stamped
+        from sensor_msgs.msg import TimeReference
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node('bench_probe')
+        self.rx = {k: [] for k in ('baseline', 'disp', 'key', 'poincare')}
+        self.diag = {}
+        self.recording = False
+
+        def rec(key, value_of):
+            def cb(msg):
+                if self.recording:
+                    self.rx[key].append((time.time(), *value_of(msg)))
+            return cb
+        self.node.create_subscription(Vector3Stamped, '/bench/baseline', rec(
+            'baseline', lambda m: (_stamp(m.header.stamp), m.vector.x)), 2000)
+        self.node.create_subscription(Vector3Stamped, '/rotor/bearing_a/displacement', rec(
+            'disp', lambda m: (_stamp(m.header.stamp), 0.0)), 2000)
+        self.node.create_subscription(TimeReference, '/rotor/keyphasor', rec(
+            'key', lambda m: (_stamp(m.time_ref), float(m.source))), 200)
+        self.node.create_subscription(PointStamped, '/rotor/analysis/poincare', rec(
+            'poincare', lambda m: (_stamp(m.header.stamp), 0.0) if m.header.frame_id ==
+            'disk_1' else (None, None)), 500)
+
+        def diag(msg):
+            for st in msg.status:
+                self.diag[st.name] = {v.key: v.value for v in st.values}
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
+
+    def spin_for(self, seconds: float, until=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+            if until is not None and until():
+                return
+
+    def record(self, seconds: float) -> None:
+        for v in self.rx.values():
+            v.clear()
+        self.recording = True
+        self.spin_for(seconds)
+        self.recording = False
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def stream_stats(rows, seconds, grid=None, seq=False) -> dict:
+    """Rate, loss and latency of (recv_wall, stamp, seq) rows; ``grid`` [s] = sample spacing."""
+    a = np.array([r[:3] for r in rows if r[1] is not None], dtype=float)
+    if len(a) < 3:
+        return {'rate': 0.0, 'loss': 1.0, 'p50_ms': float('nan'), 'p99_ms': float('nan'),
+                'rtf': float('nan'), 'n': len(a)}
+    recv, stamp = a[:, 0], a[:, 1]
+    if seq:
+        expected = a[-1, 2] - a[0, 2] + 1
+    else:
+        expected = round((stamp[-1] - stamp[0]) / grid) + 1
+    offset = recv - stamp
+    lat = offset - offset.min()
+    return {'rate': len(a) / seconds, 'loss': 1.0 - len(a) / expected,
+            'p50_ms': 1e3 * float(np.percentile(lat, 50)),
+            'p99_ms': 1e3 * float(np.percentile(lat, 99)),
+            'rtf': (stamp[-1] - stamp[0]) / (recv[-1] - recv[0]), 'n': len(a)}
+
+
+def _start(args, env):
+    return subprocess.Popen([str(a) for a in args], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.STDOUT)
+
+
+def _stop(*procs):
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process [s] (Linux /proc)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    seconds = float(argv[0]) if argv and argv[0].replace('.', '').isdigit() else 10.0
+    env = _env()
+    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                           'ROS_LOG_DIR')})
+    probe = Probe()
+    print(f'bench_nodes: {seconds:g} s per measurement, ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}, '
+          f'{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}', flush=True)
+    try:
+        # 1. baseline
+        base = _start([sys.executable, '-c', BASELINE], env)
+        probe.spin_for(30.0, until=lambda: probe.node.count_publishers('/bench/baseline') > 0)
+        probe.spin_for(1.0)
+        probe.record(seconds)
+        _stop(base)
+        b = stream_stats(probe.rx['baseline'], seconds, seq=True)
+
+        # 2. simulator + analyzer
+        sim = _start([BIN / 'simulator', '--ros-args', '-p', 'bearing.model:=short'], env)
+        ana = _start([BIN / 'analyzer'], env)
+        probe.spin_for(120.0, until=lambda: len(probe.diag) > 0 and any(
+            k.endswith('motion') for k in probe.diag))
+        probe.spin_for(1.0)
+        cpu0 = (_cpu_seconds(sim.pid), _cpu_seconds(ana.pid))
+        probe.record(seconds)
+        cpu1 = (_cpu_seconds(sim.pid), _cpu_seconds(ana.pid))
+        diag = dict(probe.diag)
+        _stop(sim, ana)
+        s = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
+        probe.rx['poincare'] = [r for r in probe.rx['poincare'] if r[1] is not None]
+        keys = {round(r[1], 6): r[0] for r in probe.rx['key']}
+        lags = [r[0] - keys[round(r[1], 6)] for r in probe.rx['poincare']
+                if round(r[1], 6) in keys]
+        revs = [r[2] for r in probe.rx['key']]
+        key_loss = 1.0 - len(revs) / (revs[-1] - revs[0] + 1) if len(revs) > 1 else 1.0
+        pts_per_key = len(probe.rx['poincare']) / max(len(revs), 1)
+
+        print('\n| metric | baseline (bare 1 kHz timer) | simulator + analyzer | ratio |')
+        print('|---|---|---|---|')
+        print(f"| delivered rate, msg/s | {b['rate']:.1f} | {s['rate']:.1f} | "
+              f"{s['rate'] / b['rate']:.3f} |")
+        print(f"| loss | {b['loss']:.2%} | {s['loss']:.2%} | – |")
+        print(f"| latency p50, ms | {b['p50_ms']:.2f} | {s['p50_ms']:.2f} | "
+              f"{s['p50_ms'] / max(b['p50_ms'], 1e-6):.2f} |")
+        print(f"| latency p99, ms | {b['p99_ms']:.2f} | {s['p99_ms']:.2f} | "
+              f"{s['p99_ms'] / max(b['p99_ms'], 1e-6):.2f} |")
+        print(f"| real-time factor (stamps / wall) | {b['rtf']:.4f} | {s['rtf']:.4f} | "
+              f"{s['rtf'] / b['rtf']:.4f} |")
+        pace = diag.get('/rotor/rotor_simulator: pacing', {})
+        inp = diag.get('/rotor/rotor_analyzer: input', {})
+        print(f"\nsimulator: achieved_rtf {pace.get('achieved_rtf')} (own report), slips "
+              f"{pace.get('slips')}, CPU {(cpu1[0] - cpu0[0]) / seconds:.0%} of a core")
+        print(f"analyzer: keyphasor loss {key_loss:.2%}, Poincaré points per revolution "
+              f"(disk_1) {pts_per_key:.3f}, lag behind the keyphasor p50 "
+              f"{1e3 * np.median(lags) if lags else float('nan'):.1f} ms, p99 "
+              f"{1e3 * np.percentile(lags, 99) if lags else float('nan'):.1f} ms, gaps "
+              f"{inp.get('gaps', '0')}, late {inp.get('late_blocks', '0')}, CPU "
+              f"{(cpu1[1] - cpu0[1]) / seconds:.0%} of a core")
+
+        # 3. achievable real-time factor per bearing model (as fast as possible)
+        print('\n| bearing.model | achievable real-time factor (real_time_factor:=0) |')
+        print('|---|---|')
+        for model in ('short', 'fast', 'paper'):
+            p = _start([BIN / 'simulator', '--ros-args', '-p', f'bearing.model:={model}',
+                        '-p', 'real_time_factor:=0.0', '-p', 'publish_rate_hz:=100.0'], env)
+            probe.diag.clear()
+            name = '/rotor/rotor_simulator: pacing'
+            probe.spin_for(120.0, until=lambda: float(
+                probe.diag.get(name, {}).get('sim_time_s', 0)) > 0.5)
+            probe.spin_for(min(seconds, 5.0))
+            rtf = probe.diag.get(name, {}).get('achieved_rtf', 'n/a')
+            rc = p.poll()
+            _stop(p)
+            print(f'| {model} | {rtf if rc is None else f"exited ({rc})"} |', flush=True)
+    finally:
+        probe.close()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
