@@ -42,6 +42,7 @@ def _run(params, bearing, integrator, spr, revs, **kw):
     cpu = time.process_time() - t0
     stride = spr // OUT_PER_REV
     q = b.q_dimless[stride - 1::stride, :].copy()
+    _run.nfev_per_rev = sim.rk_nfev / revs
     return q, cpu
 
 
@@ -90,8 +91,9 @@ def accuracy(bearing='short', wbar=1.0, quick=False):
                 found = (spr, cpu, e)
                 break
         results[name] = found
-        tag = (f'{found[0]} steps/rev, {found[1]:.3f} s CPU (err {found[2]:.3g})' if found
-               else 'not reached')
+        evals = found[0] * (1 + nc) if found else 0      # force evaluations per revolution
+        tag = (f'{found[0]} steps/rev = {evals} force evals/rev, {found[1]:.3f} s CPU '
+               f'(err {found[2]:.3g})' if found else 'not reached')
         print(f'  {name:38s} 1 % at {tag}   [{" ".join(row)}]')
     for method in ('RK45', 'DOP853'):
         found = None
@@ -102,11 +104,11 @@ def accuracy(bearing='short', wbar=1.0, quick=False):
             e = err(q)
             row.append(f'{rtol:g}:{e:.2g}')
             if e <= 0.01:
-                found = (rtol, cpu, e)
+                found = (rtol, cpu, e, _run.nfev_per_rev)
                 break
         results[method] = found
-        tag = (f'rtol {found[0]:g}, {found[1]:.3f} s CPU (err {found[2]:.3g})' if found
-               else 'not reached')
+        tag = (f'rtol {found[0]:g}, {found[1]:.3f} s CPU, {found[3]:.0f} rhs evals/rev '
+               f'(err {found[2]:.3g})' if found else 'not reached')
         print(f'  {method + " (scipy, numba rhs)":38s} 1 % at {tag}   [{" ".join(row)}]')
     base = results.get('RK45')
     if base:

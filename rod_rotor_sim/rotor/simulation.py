@@ -117,6 +117,7 @@ class Simulation:
         self.steps_per_rev = int(steps_per_rev or dm.steps_per_rev)
         SCHEMA['integration.steps_per_rev'].validate(self.steps_per_rev)
         self.rk_method, self.rtol, self.atol = rk_method, rtol, atol
+        self.rk_nfev = 0      # right-hand-side evaluations of the 'rk' integrator so far
         self._func, self._fargs = _bearing_kernel(self.bearing, dm)
         lin = build_linear(dm)
         self.linear = lin
@@ -291,6 +292,7 @@ class Simulation:
         y0 = np.concatenate([self._q, self._v])
         sol = solve_ivp(fun, (T0, Tg[-1]), y0, method=self.rk_method, t_eval=Tg,
                         rtol=self.rtol, atol=self.atol)
+        self.rk_nfev += int(sol.nfev)
         ok = sol.status == 0 and sol.y.shape[1] == n and np.all(np.isfinite(sol.y))
         if ok:
             ok = np.max(np.abs(sol.y[:N_DOF])) < DIVERGE_LIMIT
