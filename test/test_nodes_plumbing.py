@@ -135,3 +135,10 @@ def test_pacer_targets_wall_time_times_factor_and_reports_slips():
     assert p.target(104.0) == math.inf
     with pytest.raises(ValueError):
         p.set_rtf(float('nan'), 0, 0)
+
+
+def test_docs_nodes_md_has_the_current_generated_tables():
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parent.parent / 'docs' / 'NODES.md').read_text()
+    assert RP.parameter_tables() in doc, \
+        'docs/NODES.md is stale: python -m rod_rotor_sim.nodes.ros_params --write'
