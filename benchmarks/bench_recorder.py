@@ -185,7 +185,59 @@ def publish_main(argv=None) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# Baseline: the recorder's previous data path (one rclpy executor callback per message)
+
+def baseline_recorder_main(argv=None) -> int:
+    """``recorder`` as it was before the wait-set data path: same file side, same selection,
+    but every message goes through ``rclpy.spin`` and a subscription callback.  Only here so
+    the benchmark can print after/before ratios measured in the same run."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rod_rotor_sim.nodes import recorder as R
+
+    class ExecutorRecorder(R.Recorder):
+        def __init__(self, **kw):
+            self._rclpy_subs = []
+            super().__init__(**kw)
+            self.create_timer(self._poll_period, self._poll)
+            self.create_timer(0.1, self.writer.poll)
+
+        def _subscribe(self, topic, cls, mcap_topic, qos):
+            write = self.writer.write
+
+            def on_message(data, info):
+                recv = info.get('received_timestamp') or time.time_ns()
+                write(mcap_topic, data, recv, info.get('source_timestamp') or recv)
+            self._subs[topic] = None
+            self._rclpy_subs.append(self.create_subscription(cls, topic, on_message, qos,
+                                                             raw=True))
+
+        def destroy_node(self):
+            self._subs.clear()
+            return super().destroy_node()
+
+    argv = ['baseline_recorder'] + list(argv or [])
+    overrides = R._parse_cli(argv)
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = ExecutorRecorder(parameter_overrides=overrides)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # Benchmark driver
+
+RECORDERS = ('before', 'after')       # before: executor callbacks (baseline); after: wait set
+
 
 def _isolated_env(tmp: Path) -> dict:
     env = dict(os.environ)
@@ -201,6 +253,15 @@ def _bin(name):
     return str(Path(sys.executable).parent / name)
 
 
+def _recorder_cmd(which, out):
+    ros = ['--ros-args', '-r', '__ns:=/rotor', '-p', f'output:={out}']
+    if which == 'before':
+        # the previous defaults: executor path, history depth 1000
+        return [sys.executable, '-m', 'benchmarks.bench_recorder', '--baseline-recorder',
+                *ros, '-p', 'queue_depth:=1000']
+    return [_bin('recorder'), *ros]
+
+
 def _read_back(path):
     from rod_rotor_sim.tools.mcap_io import McapLog
     log = McapLog(path)
@@ -211,7 +272,7 @@ def _read_back(path):
     return counts, sizes
 
 
-def _report(label, sent, elapsed, counts, sizes, wall):
+def _report(label, sent, elapsed, counts, sizes, wall, verbose=True):
     sent_msgs = sum(v['count'] for v in sent.values())
     sent_bytes = sum(v['bytes'] for v in sent.values())
     got = {t: counts.get(t, 0) for t in sent}
@@ -221,17 +282,20 @@ def _report(label, sent, elapsed, counts, sizes, wall):
           f'{sent_msgs / elapsed:,.0f} msg/s, {sent_bytes / elapsed / 1e6:.2f} MB/s payload')
     print(f'[{label}] recorder : {got_msgs} msgs in file = {got_msgs / elapsed:,.0f} msg/s, '
           f'{got_bytes / elapsed / 1e6:.2f} MB/s payload (file {wall["file_mb"]:.2f} MB)')
-    for t, v in sorted(sent.items()):
-        print(f'    {t:28s} sent {v["count"]:7d}  recorded {got[t]:7d}  lost {v["count"] - got[t]}')
+    if verbose:
+        for t, v in sorted(sent.items()):
+            print(f'    {t:28s} sent {v["count"]:7d}  recorded {got[t]:7d}  '
+                  f'lost {v["count"] - got[t]}')
     print(f'[{label}] loss: {sent_msgs - got_msgs} of {sent_msgs} messages')
+    return {'sent': sent_msgs, 'got': got_msgs, 'rate': got_msgs / elapsed,
+            'mb_s': got_bytes / elapsed / 1e6, 'offered': sent_msgs / elapsed}
 
 
-def run_traffic(duration, probe_rate, block_rate, probes, tmp: Path, label):
+def run_traffic(duration, probe_rate, block_rate, probes, tmp: Path, label, which='after'):
     env = _isolated_env(tmp)
-    out = tmp / f'{label}.mcap'
-    rec = subprocess.Popen([_bin('recorder'), '--ros-args', '-r', '__ns:=/rotor', '-p',
-                            f'output:={out}'], env=env, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.STDOUT)
+    out = tmp / f'{label}_{which}.mcap'
+    rec = subprocess.Popen(_recorder_cmd(which, out), env=env, cwd=REPO,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     pub = subprocess.run([sys.executable, '-m', 'benchmarks.bench_recorder', '--publish',
                           '--duration', str(duration), '--probe-rate', str(probe_rate),
                           '--probes', str(probes), '--block-rate', str(block_rate),
@@ -241,71 +305,148 @@ def run_traffic(duration, probe_rate, block_rate, probes, tmp: Path, label):
     rec.wait(timeout=30)
     last = [json.loads(line) for line in pub.stdout.splitlines() if line.startswith('{')][-1]
     if 'topics' not in last:
-        print(f'[{label}] publisher failed: {pub.stdout} {pub.stderr}')
-        return
+        print(f'[{label}/{which}] publisher failed: {pub.stdout} {pub.stderr}')
+        return None
     counts, sizes = _read_back(out)
-    _report(label, last['topics'], last['elapsed'], counts, sizes,
-            {'file_mb': out.stat().st_size / 1e6})
+    res = _report(f'{label}/{which}', last['topics'], last['elapsed'], counts, sizes,
+                  {'file_mb': out.stat().st_size / 1e6}, verbose=(which == 'after'))
+    out.unlink()
+    return res
+
+
+def _ratio_line(label, before, after):
+    if not before or not after:
+        return
+    lost_b, lost_a = before['sent'] - before['got'], after['sent'] - after['got']
+    print(f'[{label}] after/before: recorded msg/s {after["rate"]:,.0f} / {before["rate"]:,.0f}'
+          f' = {after["rate"] / max(before["rate"], 1e-9):.2f}x; offered '
+          f'{after["offered"]:,.0f} / {before["offered"]:,.0f} msg/s; lost {lost_a} '
+          f'({100 * lost_a / max(after["sent"], 1):.2f} %) vs {lost_b} '
+          f'({100 * lost_b / max(before["sent"], 1):.2f} %)')
+
+
+# (label, probe rate [Hz], probe topics, block rate [Hz]) plus /clock 200 Hz, keyphasor 35 Hz,
+# /diagnostics 1 Hz.  'simulator' is about the simulator's real-time output (8 per-sample
+# topics at 1 kHz); 'overload' is more than that, as when it runs faster than real time.
+LOADS = (('light', 500, 2, 35), ('nominal', 1000, 2, 50), ('heavy', 1000, 4, 100),
+         ('sim-mix', 1000, 8, 100), ('overload', 1000, 12, 200))
 
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == '--publish':
         sys.exit(publish_main(argv[1:]))
+    if argv and argv[0] == '--baseline-recorder':
+        sys.exit(baseline_recorder_main(argv[1:]))
     p = argparse.ArgumentParser(prog='python -m benchmarks.bench_recorder')
     p.add_argument('--duration', type=float, default=10.0)
+    p.add_argument('--loads', default=','.join(x[0] for x in LOADS) + ',simulator',
+                   help='comma-separated subset of ' + ', '.join(x[0] for x in LOADS)
+                   + ', simulator')
     a, _ = p.parse_known_args(argv)
+    chosen = a.loads.split(',')
     with tempfile.TemporaryDirectory(prefix='bench_recorder_') as d:
         tmp = Path(d)
-        # the simulator's nominal mix (6 probe-like topics at 1 kHz would be 6k msg/s) is
-        # approximated by rising loads; each line says what was offered and what was kept
-        for label, probe_rate, probes, block_rate in (('light', 500, 2, 35),
-                                                       ('nominal', 1000, 2, 50),
-                                                       ('heavy', 1000, 4, 100)):
-            run_traffic(a.duration, probe_rate, block_rate, probes, tmp, label)
-        run_simulator(a.duration, tmp)
+        summary = []
+        for label, probe_rate, probes, block_rate in LOADS:
+            if label not in chosen:
+                continue
+            res = {w: run_traffic(a.duration, probe_rate, block_rate, probes, tmp, label, w)
+                   for w in RECORDERS}
+            _ratio_line(label, res['before'], res['after'])
+            summary.append((label, res))
+        if 'simulator' in chosen:
+            res = {w: run_simulator(a.duration, tmp, w) for w in RECORDERS}
+            _ratio_line('simulator', res['before'], res['after'])
+            summary.append(('simulator', res))
+        print('\nsummary (same run): recorder after/before')
+        for label, res in summary:
+            b, f = res['before'], res['after']
+            if b and f:
+                print(f'  {label:10s} offered {f["offered"]:8,.0f} msg/s  recorded '
+                      f'{f["rate"]:8,.0f} vs {b["rate"]:8,.0f} msg/s  ratio '
+                      f'{f["rate"] / max(b["rate"], 1e-9):5.2f}x  lost {f["sent"] - f["got"]} '
+                      f'vs {b["sent"] - b["got"]}')
 
 
-def run_simulator(duration, tmp: Path):
-    """Record the real simulator for ``duration`` s; compare with what it says it published."""
+def _wait_first(env, topic, timeout):
+    """Block (in a child process) until one message arrives on ``topic``; True if it did."""
+    code = ('import sys, rclpy, time\n'
+            'from sensor_msgs.msg import JointState\n'
+            'rclpy.init(); n = rclpy.create_node("bench_wait"); got = []\n'
+            f'n.create_subscription(JointState, "{topic}", lambda m: got.append(1), 10)\n'
+            f'dl = time.monotonic() + {timeout}\n'
+            'while not got and time.monotonic() < dl: rclpy.spin_once(n, timeout_sec=0.1)\n'
+            'sys.exit(0 if got else 1)\n')
+    return subprocess.run([sys.executable, '-c', code], env=env, timeout=timeout + 30
+                          ).returncode == 0
+
+
+def run_simulator(duration, tmp: Path, which='after'):
+    """Record the real simulator for ``duration`` s of its output (timed from its first
+    sample, after the kernel compilation); loss = holes in the per-sample publish grid."""
     if not Path(_bin('simulator')).exists():
         print('[simulator] not installed; skipped')
-        return
+        return None
     try:
         import importlib
         importlib.import_module('rod_rotor_sim.nodes.simulator')
     except ImportError:
         print('[simulator] rod_rotor_sim.nodes.simulator not in this build; skipped')
-        return
+        return None
     env = _isolated_env(tmp)
-    out = tmp / 'simulator.mcap'
-    rec = subprocess.Popen([_bin('recorder'), '--ros-args', '-r', '__ns:=/rotor', '-p',
-                            f'output:={out}'], env=env, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.STDOUT)
+    out = tmp / f'simulator_{which}.mcap'
+    rec = subprocess.Popen(_recorder_cmd(which, out), env=env, cwd=REPO,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     sim = subprocess.Popen([_bin('simulator'), '--ros-args', '--params-file',
                             str(REPO / 'config' / 'paper_rotor.yaml')], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    time.sleep(duration)     # a benchmark window, not a synchronisation
+    label = f'simulator/{which}'
+    if not _wait_first(env, '/rotor/speed', 180):
+        print(f'[{label}] no output from the simulator within 180 s; skipped')
+    time.sleep(duration)     # the benchmark window, from the first sample on
     sim.send_signal(signal.SIGINT)
     sim.wait(timeout=30)
     rec.send_signal(signal.SIGINT)
     rec.wait(timeout=30)
-    counts, sizes = _read_back(out)
+    from rclpy.serialization import deserialize_message
+    from geometry_msgs.msg import Vector3Stamped
     from rod_rotor_sim.tools.mcap_io import McapLog
-    log = McapLog(out)
-    span = {}
-    for ch, _, msg in log.messages():
-        lo, hi = span.get(ch.topic, (msg.log_time, msg.log_time))
-        span[ch.topic] = (min(lo, msg.log_time), max(hi, msg.log_time))
+    counts, sizes, span, grid = {}, {}, {}, {}
+    for ch, schema, msg in McapLog(out).messages():
+        t = ch.topic
+        counts[t] = counts.get(t, 0) + 1
+        sizes[t] = sizes.get(t, 0) + len(msg.data)
+        lo, hi = span.get(t, (msg.log_time, msg.log_time))
+        span[t] = (min(lo, msg.log_time), max(hi, msg.log_time))
+        if schema is not None and schema.name == 'geometry_msgs/msg/Vector3Stamped':
+            m = deserialize_message(msg.data, Vector3Stamped)
+            grid.setdefault(t, []).append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
     total = sum(counts.values())
     secs = max((hi - lo) for lo, hi in span.values()) / 1e9 if span else 0.0
-    print(f'[simulator] recorded {total} msgs, {sum(sizes.values()) / 1e6:.2f} MB payload over '
+    # per-sample topics: every grid point between the first and the last recorded one
+    expected = got = 0
+    for t, ts in grid.items():
+        ts.sort()
+        if len(ts) < 3:
+            continue
+        step = min(b - a for a, b in zip(ts, ts[1:]) if b > a)
+        expected += int(round((ts[-1] - ts[0]) / step)) + 1
+        got += len(set(ts))
+    print(f'[{label}] recorded {total} msgs, {sum(sizes.values()) / 1e6:.2f} MB payload over '
           f'{secs:.1f} s = {total / max(secs, 1e-9):,.0f} msg/s, '
           f'{sum(sizes.values()) / max(secs, 1e-9) / 1e6:.2f} MB/s')
-    for t in sorted(counts):
-        lo, hi = span[t]
-        rate = (counts[t] - 1) / ((hi - lo) / 1e9) if counts[t] > 1 and hi > lo else 0.0
-        print(f'    {t:40s} {counts[t]:7d} msgs  {rate:8.1f} Hz')
+    if which == 'after':
+        for t in sorted(counts):
+            lo, hi = span[t]
+            rate = (counts[t] - 1) / ((hi - lo) / 1e9) if counts[t] > 1 and hi > lo else 0.0
+            print(f'    {t:40s} {counts[t]:7d} msgs  {rate:8.1f} Hz')
+    print(f'[{label}] per-sample topics: {got} of {expected} grid samples '
+          f'(loss {expected - got})')
+    out.unlink()
+    return {'sent': expected, 'got': got, 'rate': total / max(secs, 1e-9),
+            'mb_s': sum(sizes.values()) / max(secs, 1e-9) / 1e6,
+            'offered': total / max(secs, 1e-9)}
 
 
 if __name__ == '__main__':

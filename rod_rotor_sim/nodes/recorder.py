@@ -15,7 +15,8 @@ Parameters (read at start):
 - ``chunk_interval`` (s, default 0.5): a chunk is closed and written at least this often, so a
   SIGKILL loses at most about this much data.
 - ``compression`` (``zstd`` | ``lz4`` | ``none``, default ``zstd``).
-- ``queue_depth`` (default 1000): subscription history depth (absorbs bursts of blocks).
+- ``queue_depth`` (default 5000): subscription history depth (KEEP_LAST; at least the deepest
+  publisher's), absorbs bursts while the recorder is busy.
 
 Command line shortcut: ``recorder [-o FILE] [TOPIC ...] [--ros-args ...]`` sets ``output`` and
 ``topics``.  SIGINT / SIGTERM finish the file (summary, index, ``rosbag2`` metadata record).
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
+import signal
 import sys
 import time
 from datetime import datetime
@@ -32,8 +34,11 @@ from datetime import datetime
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.signals import SignalHandlerOptions
+from rclpy.type_support import check_is_valid_msg_type
 
 from rod_rotor_sim.tools import mcap_io
 
@@ -69,8 +74,28 @@ def qos_to_dict(qos) -> dict:
         avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
 
 
+class _Sub:
+    """One recorded topic: the bare rcl subscription, its message class and MCAP topic."""
+    __slots__ = ('topic', 'cls', 'handle')
+
+    def __init__(self, topic, cls, handle):
+        self.topic, self.cls, self.handle = topic, cls, handle
+
+
 class Recorder(Node):
-    """Records selected topics to one MCAP file; see the module docstring for parameters."""
+    """Records selected topics to one MCAP file; see the module docstring for parameters.
+
+    The data path bypasses the rclpy executor (whose per-callback overhead limits a Python
+    subscriber to ~3k messages/s): every recorded topic is a bare ``rcl`` subscription that the
+    node does not register with itself, so no executor sees it.  :meth:`run` waits on them with
+    an rclpy ``WaitSet`` and, for every ready one, takes raw (serialized) messages with
+    ``take_message(cls, raw=True)`` until its queue is empty, writing each straight into the
+    MCAP writer.  The node's own entities (parameter services) are served by an executor with
+    ``spin_once(0)`` in the same loop; the graph is polled there too.
+    """
+
+    #: at most this many messages are taken from one topic before the others get a turn
+    BATCH = 2000
 
     def __init__(self, **kwargs):
         super().__init__('rotor_recorder', **kwargs)
@@ -80,21 +105,22 @@ class Recorder(Node):
         self.declare_parameter('poll_period', 0.5, ro)
         self.declare_parameter('chunk_interval', 0.5, ro)
         self.declare_parameter('compression', 'zstd', ro)
-        self.declare_parameter('queue_depth', 1000, ro)
+        self.declare_parameter('queue_depth', 5000, ro)
         output = self.get_parameter('output').value or \
             datetime.now().strftime('rotor_%Y%m%d_%H%M%S.mcap')
         self._patterns = self._compile([t for t in self.get_parameter('topics').value if t])
         self._depth = int(self.get_parameter('queue_depth').value)
+        self._poll_period = float(self.get_parameter('poll_period').value)
         self.writer = mcap_io.Rosbag2McapWriter(
             output, chunk_interval=float(self.get_parameter('chunk_interval').value),
             compression=str(self.get_parameter('compression').value))
-        self._subs = {}
+        self._subs: dict[str, _Sub] = {}
         self._skipped: set[str] = set()
         self._started_ns = time.time_ns()
+        self._stop = False
+        self._wait_set = None
         self.get_logger().info(f'recording to {self.writer.path}')
         self._poll()
-        self.create_timer(float(self.get_parameter('poll_period').value), self._poll)
-        self.create_timer(0.1, self.writer.poll)
 
     # topic selection ------------------------------------------------------------------------
     def _compile(self, entries):
@@ -133,39 +159,110 @@ class Recorder(Node):
                                           f'{type_name}')
             try:
                 cls = import_message_type(type_name)
+                check_is_valid_msg_type(cls)
                 entry = self.writer.add_topic(topic, type_name, [qos_to_dict(p.qos_profile)
                                                                  for p in pubs])
-            except (ImportError, AttributeError, mcap_io.SchemaNotFound) as exc:
+            except (ImportError, AttributeError, RuntimeError, mcap_io.SchemaNotFound) as exc:
                 self.get_logger().error(f'not recording {topic}: unknown type {type_name} '
                                         f'({exc})')
                 self._skipped.add(topic)
                 continue
-            qos = self._subscription_qos(pubs)
-            self._subs[topic] = self.create_subscription(
-                cls, topic, self._make_callback(entry.topic), qos, raw=True)
+            self._subscribe(topic, cls, entry.topic, self._subscription_qos(pubs))
             self.get_logger().info(f'recording {topic} [{type_name}]')
 
+    def _subscribe(self, topic, cls, mcap_topic, qos) -> None:
+        """A bare rcl subscription (not registered with the node: no executor takes from it)."""
+        with self.handle:
+            handle = _rclpy.Subscription(self.handle, cls, topic, qos.get_c_qos_profile())
+        self._subs[topic] = _Sub(mcap_topic, cls, handle)
+        self._wait_set = None           # rebuilt with the new subscription
+
     def _subscription_qos(self, pubs) -> QoSProfile:
-        # Same rule as rosbag2: request the strongest policy every publisher offers.
+        # Same rule as rosbag2: request the strongest policy every publisher offers.  The
+        # history is at least as deep as every publisher's, so a burst a publisher could hold
+        # also fits in the recorder's queue while it is busy.
         reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
         latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+        depth = max([self._depth] + [int(p.qos_profile.depth) for p in pubs
+                                     if p.qos_profile.history == HistoryPolicy.KEEP_LAST])
         return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            history=HistoryPolicy.KEEP_LAST, depth=depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-
-    def _make_callback(self, topic):
-        write = self.writer.write
-
-        def on_message(data, info):
-            # log time = reception (system clock, ns); publish time = the sender's stamp
-            recv = info.get('received_timestamp') or time.time_ns()
-            write(topic, data, recv, info.get('source_timestamp') or recv)
-        return on_message
 
     @property
     def recorded_topics(self):
         return sorted(self._subs)
+
+    # data path ------------------------------------------------------------------------------
+    def drain(self, sub: _Sub, limit: int | None = None) -> int:
+        """Take up to ``limit`` queued messages of one topic into the file; returns the count."""
+        take = sub.handle.take_message
+        write = self.writer.write
+        cls, topic = sub.cls, sub.topic
+        n = 0
+        limit = self.BATCH if limit is None else limit
+        while n < limit:
+            got = take(cls, True)
+            if got is None:
+                break
+            data, info = got
+            # log time = reception (system clock, ns); publish time = the sender's stamp
+            recv = info.get('received_timestamp') or time.time_ns()
+            write(topic, data, recv, info.get('source_timestamp') or recv)
+            n += 1
+        return n
+
+    def spin_data_once(self, timeout_sec: float) -> int:
+        """Wait up to ``timeout_sec`` for data; drain every ready topic; returns messages taken."""
+        subs = list(self._subs.values())
+        if not subs:
+            time.sleep(timeout_sec)
+            return 0
+        ws = self._wait_set
+        if ws is None:
+            ws = self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
+        ws.clear_entities()
+        for s in subs:
+            ws.add_subscription(s.handle)
+        ws.wait(int(timeout_sec * 1e9))
+        ready = set(ws.get_ready_entities('subscription'))
+        n = 0
+        for s in subs:
+            if s.handle.pointer in ready:
+                n += self.drain(s)
+        return n
+
+    def request_stop(self, *_):
+        """Ask :meth:`run` to drain what is queued, finish the file and return."""
+        self._stop = True
+
+    def run(self, executor=None) -> None:
+        """Record until :meth:`request_stop` (signal) or context shutdown, then drain."""
+        from rclpy.executors import SingleThreadedExecutor
+        if executor is None:
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(self)
+        next_poll = time.monotonic() + self._poll_period
+        next_exec = 0.0
+        try:
+            while not self._stop and self.context.ok():
+                self.spin_data_once(0.05)
+                now = time.monotonic()
+                if now >= next_poll:
+                    self._poll()
+                    next_poll = now + self._poll_period
+                if now >= next_exec:            # parameter services of this node
+                    executor.spin_once(timeout_sec=0.0)
+                    next_exec = now + 0.05
+                self.writer.poll()
+            if self.context.ok():
+                # stop requested: take what DDS has already delivered (bounded)
+                deadline = time.monotonic() + 2.0
+                while time.monotonic() < deadline and self.spin_data_once(0.02):
+                    pass
+        finally:
+            executor.remove_node(self)
 
     def close(self):
         """Finish the MCAP file (idempotent)."""
@@ -176,6 +273,16 @@ class Recorder(Node):
             print(f'[rotor_recorder] wrote {self.writer.message_count} messages on '
                   f'{len(self.writer.topics)} topics to {self.writer.path}', file=sys.stderr,
                   flush=True)
+
+    def destroy_node(self):
+        for s in self._subs.values():
+            try:
+                s.handle.destroy_when_not_in_use()
+            except Exception:       # already gone with the context
+                pass
+        self._subs.clear()
+        self._wait_set = None
+        return super().destroy_node()
 
 
 def _parse_cli(argv):
@@ -198,11 +305,23 @@ def _parse_cli(argv):
 def main(args=None):
     argv = list(sys.argv if args is None else args)
     overrides = _parse_cli(argv)
-    rclpy.init(args=argv)
+    # Own signal handlers: SIGINT/SIGTERM only ask the loop to stop, so the messages DDS has
+    # already delivered are still taken (the context stays valid) before the file is finished.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    stop = {'requested': False}
+
+    def on_signal(signum, frame):
+        stop['requested'] = True
+        if node is not None:
+            node.request_stop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
     try:
         node = Recorder(parameter_overrides=overrides)
-        rclpy.spin(node)
+        if stop['requested']:
+            node.request_stop()
+        node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError) as exc:
