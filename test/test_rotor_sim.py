@@ -257,3 +257,26 @@ def test_streaming_blocks_continue_and_are_views():
     assert b2.t[0] > t_end
     assert np.shares_memory(b1.q, b2.q)          # preallocated buffer reused
     np.testing.assert_allclose(b2.q[:, :4], b2.q_dimless[:, :4] * sim.scales.clearance)
+
+
+def test_improved_newmark_orbit_matches_dop853_within_one_percent():
+    p = _params()
+    ref = Simulation(p, bearing='short', integrator='rk', steps_per_rev=64,
+                     initial_state='static').advance(64 * 12).q_dimless[-64 * 4:].copy()
+    sim = Simulation(p, bearing='short', steps_per_rev=256, initial_state='static')
+    q = sim.advance(256 * 12).q_dimless[3::4][-64 * 4:]      # same instants as the reference
+    for ix in (0, 1, 2, 3):
+        pp = np.ptp(ref[:, ix])
+        assert np.max(np.abs(q[:, ix] - ref[:, ix])) < 0.01 * pp
+
+
+def test_sigma_fixed_equals_speed_mode_until_the_speed_changes():
+    runs = []
+    for mode in ('speed', 'fixed'):
+        sim = Simulation(_params(model__sigma_mode=mode), bearing='short', steps_per_rev=64)
+        a = sim.advance(200).q_dimless.copy()
+        sim.set_speed_rpm(2400.0)
+        b = sim.advance(200).q_dimless.copy()
+        runs.append((a, b))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert np.max(np.abs(runs[0][1] - runs[1][1])) > 1e-4

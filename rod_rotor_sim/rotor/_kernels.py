@@ -248,8 +248,10 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
         c3 = 0.5 / alp - 1.0
         c4 = gam / alp - 1.0
         c5 = dt * (0.5 * gam / alp - 1.0)
+        # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
+        force(q, v, w1, wdot, phi1, func, fargs, W, par, f)
         if tangent:
-            _journal_jacobian(q, v, w1, func, fargs, par, jac)
+            _journal_jacobian(q, v, w1, func, fargs, par, jac, f, W)
             for r in range(N):
                 for c in range(N):
                     Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
@@ -268,8 +270,6 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
             clock[C_DT_LAST] = dt
             clock[C_W_LAST] = w1
             clock[C_DIRTY] = 0.0
-        # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
-        force(q, v, w1, wdot, phi1, func, fargs, W, par, f)
         for r in range(N):
             pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
         for r in range(N):
@@ -334,7 +334,7 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
 
 
 @njit(cache=_CACHE_DISPATCH)
-def _journal_jacobian(q, v, wbar, func, fargs, par, jac):
+def _journal_jacobian(q, v, wbar, func, fargs, par, jac, f, W):
     """Forward-difference Jacobian d(fx, fy)/d(X, Y, X., Y.) of both journals' film + rub
     forces; jac[s, i, j].  The step only affects convergence, not the converged result."""
     for s in range(2):
@@ -343,7 +343,9 @@ def _journal_jacobian(q, v, wbar, func, fargs, par, jac):
         y0 = q[o + 1]
         u0 = v[o]
         w0 = v[o + 1]
-        fx0, fy0 = _station(x0, y0, u0, w0, wbar, func, fargs, par)
+        # base value = journal rows of the force vector minus their weight (nothing else acts)
+        fx0 = f[o] - par[P_GRAV] * W[o]
+        fy0 = f[o + 1] - par[P_GRAV] * W[o + 1]
         for j in range(4):
             st0 = x0
             if j == 1:
