@@ -323,3 +323,12 @@ def test_a_bad_start_parameter_exits_with_a_reason(spawn, ros_env):
     q.proc.wait(timeout=60)
     rc, out = q.stop(signal.SIGINT)
     assert rc == 2 and 'not found' in out, out
+
+
+def test_the_front_end_runs_the_same_node(spawn, ros_env):
+    """`rod-rotor-sim simulator ...` hands its argv to the node's main (argv list)."""
+    p = spawn(console_script('rod-rotor-sim'), 'simulator', '--ros-args', '-p',
+              'integration.steps_per_rev:=3')
+    p.proc.wait(timeout=60)
+    rc, out = p.stop(signal.SIGINT)
+    assert rc == 2 and 'steps_per_rev' in out and 'out of range' in out, out

@@ -114,3 +114,33 @@ def test_analyzer_handles_dropped_late_and_speed_changed_blocks(nodes):
     inp = [st for arr in diags for st in arr.status if st.name.endswith(': input')][-1]
     values = {v.key: v.value for v in inp.values}
     assert values['gaps'] == '1' and values['late_blocks'] == '1'
+
+
+def test_bearing_wall_contact_is_reported_on_diagnostics(rclpy_context):
+    """A wall moved in to eps = 0.5 (rub.clearance_ratio) and a large unbalance: the core's
+    contact events become a WARN contact status and the waveform's contact channel."""
+    from rclpy.parameter import Parameter
+    from rod_rotor_sim.nodes.analyzer import parse_waveform
+    from rod_rotor_sim.nodes.simulator import SimulatorNode
+    sim = SimulatorNode(context=rclpy_context, parameter_overrides=[
+        Parameter('bearing.model', value='short'), Parameter('rub.clearance_ratio', value=0.5),
+        Parameter('unbalance.disk_1.eccentricity', value=2e-3),
+        Parameter('unbalance.disk_2.eccentricity', value=2e-3)])
+    try:
+        sim.pacer.set_rtf(0.0, 0.0, 0.0)
+        diags, waves = [], []
+        capture(sim.pub_diag, diags)
+        capture(sim.pub_wave, waves)
+        while sim._contact_events == 0 and sim.sim_time < 2.0:
+            sim._tick()
+        assert sim._contact_events > 0, 'no contact event from the core'
+        sim._publish_diagnostics()
+        st = [s for arr in diags for s in arr.status if s.name.endswith(': contact')]
+        values = {v.key: v.value for v in st[-1].values}
+        assert int(values['events']) > 0
+        assert values['last_station'] in ('bearing_a', 'bearing_b')
+        assert float(values['last_eps']) > 0.5
+        assert any(s.level == s.WARN for s in st)
+        assert any(parse_waveform(w)['contact'].max() == 1.0 for w in waves)
+    finally:
+        sim.destroy_node()
