@@ -28,7 +28,10 @@ def _node_names(node):
     return {f'{ns.rstrip("/")}/{n}' for n, ns in node.get_node_names_and_namespaces()}
 
 
-@pytest.mark.slow      # four simulator start-ups (kernel compilation) on a shared 2-core box
+# Slow: four simulator start-ups compile the numba kernels at once (each ~10 s of CPU) on a
+# shared 2-core machine; the whole test took ~2 min there (passes with --run-slow).
+@pytest.mark.slow
+@pytest.mark.timeout(1000)
 def test_four_simulators_one_recorder_lose_nothing(spawn, rclpy_context, tmp_path):
     import rclpy
     out = tmp_path / 'four.mcap'
@@ -38,14 +41,32 @@ def test_four_simulators_one_recorder_lose_nothing(spawn, rclpy_context, tmp_pat
     sims = [spawn(console_script('simulator'), '--ros-args', '-r', f'__ns:=/rig{k}', '-p',
                   f'publish_rate_hz:={rate}', '-p', f'publish_clock:={"true" if k == 0 else "false"}')
             for k in range(4)]
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
     node = rclpy.create_node('watch', context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    speed_msgs = {k: 0 for k in range(4)}
+    for k in range(4):
+        node.create_subscription(JointState, f'/rig{k}/speed',
+                                 lambda m, k=k: speed_msgs.__setitem__(k, speed_msgs[k] + 1), 50)
+    t0 = time.monotonic()
     try:
+        # four start-ups compile the kernels at once on a shared machine: allow for that
         wait_for(lambda: all(node.count_publishers(f'/rig{k}/disk_1/displacement') >= 1
                              and node.count_subscribers(f'/rig{k}/disk_1/displacement') >= 1
-                             for k in range(4)), timeout=600, what='4 rigs recorded')
-        # record until every rig has produced a few seconds of data in the file
-        wait_for(lambda: out.stat().st_size > 400_000, timeout=600, what='data in the file')
+                             for k in range(4)), timeout=400, interval=0.2,
+                 what='4 rigs recorded')
+        t_found = time.monotonic() - t0
+        # then until every rig has output >= 3 s of simulation time (speed is 50 Hz sim time)
+        base = dict(speed_msgs)
+        wait_for(lambda: all(speed_msgs[k] - base[k] >= 150 for k in range(4)), timeout=400,
+                 spin=lambda: ex.spin_once(timeout_sec=0.05),
+                 what='3 s of output from every rig')
+        print(f'four rigs: found after {t_found:.0f} s, 3 s of output each after '
+              f'{time.monotonic() - t0:.0f} s')
     finally:
+        ex.remove_node(node)
         node.destroy_node()
     for s in sims:
         rc, text = s.stop(signal.SIGINT, timeout=30)
@@ -66,6 +87,7 @@ def test_four_simulators_one_recorder_lose_nothing(spawn, rclpy_context, tmp_pat
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(4000)     # ~30 min wall on a busy 2-core machine (RTF ~0.35)
 def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
     """>= 10 simulated minutes as fast as possible; RSS of every node must stop growing."""
     import psutil
@@ -74,8 +96,9 @@ def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
     out = tmp_path / 'long.mcap'
     rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-r', '__ns:=/rotor')
     sim = spawn(console_script('simulator'), '--ros-args', '-r', '__ns:=/rotor',
-                '-p', 'real_time_factor:=0.0', '-p', 'publish_rate_hz:=50.0',
-                '-p', 'integration.steps_per_rev:=64')
+                '-p', 'real_time_factor:=0.0', '-p', 'publish_rate_hz:=50.0')
+    # (the default 256 steps/rev: at 64 the improved-Newmark run diverges within 3 revolutions
+    # and the simulator pauses, so nothing would be simulated)
     ana = spawn(console_script('analyzer'), '--ros-args', '-r', '__ns:=/rotor')
     node = rclpy.create_node('watch', context=rclpy_context)
     latest = {'t': 0.0}
@@ -92,8 +115,14 @@ def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
     try:
         target = 600.0
         deadline = time.monotonic() + 3600
+        progress = (0.0, time.monotonic())
         while latest['t'] < target and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.5)
+            if latest['t'] > progress[0]:
+                progress = (latest['t'], time.monotonic())
+            # a paused (diverged) or hung simulator: fail now, not after the deadline
+            assert time.monotonic() - progress[1] < 120, \
+                f'simulation time stuck at {latest["t"]:.1f} s for 120 s'
             frac = latest['t'] / target
             for k, p in procs.items():
                 samples[k].append((frac, p.memory_info().rss))
@@ -109,6 +138,7 @@ def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
         end = [r for f, r in series if f >= 0.9]
         assert warm and end, k
         growth = (max(end) - max(warm)) / 1e6
-        print(f'{k}: RSS {max(warm) / 1e6:.1f} MB at 30 % -> {max(end) / 1e6:.1f} MB at end')
+        print(f'{k}: RSS {series[0][1] / 1e6:.1f} MB at start, {max(warm) / 1e6:.1f} MB at '
+              f'30 %, {max(end) / 1e6:.1f} MB at end ({target:.0f} s simulated)')
         assert growth < 25.0, f'{k} grew {growth:.1f} MB over the last 2/3 of the run'
     assert McapLog(out).path.exists()
