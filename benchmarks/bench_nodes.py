@@ -4,7 +4,7 @@
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
-2. The rig: ``simulator`` (``short`` bearings, real_time_factor 1, 1 kHz) and ``analyzer`` in
+2. The rig: ``simulator`` alone, then (``short`` bearings, real_time_factor 1, 1 kHz) and ``analyzer`` in
    their own processes; this process subscribes to ``bearing_a/displacement``, ``keyphasor``,
    ``analysis/poincare`` and ``/diagnostics`` like a monitoring tool.
 3. The achievable real-time factor of each bearing model (``real_time_factor:=0``).
@@ -179,7 +179,16 @@ def main(argv=None) -> int:
         _stop(base)
         b = stream_stats(probe.rx['baseline'], seconds, seq=True)
 
-        # 2. simulator + analyzer
+        # 2a. simulator alone (separates the analyzer's share of the latency)
+        sim = _start([BIN / 'simulator', '--ros-args', '-p', 'bearing.model:=short'], env)
+        probe.spin_for(120.0, until=lambda: len(probe.diag) > 0)
+        probe.spin_for(1.0)
+        probe.record(seconds)
+        _stop(sim)
+        alone = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
+        probe.diag.clear()
+
+        # 2b. simulator + analyzer
         sim = _start([BIN / 'simulator', '--ros-args', '-p', 'bearing.model:=short'], env)
         ana = _start([BIN / 'analyzer'], env)
         probe.spin_for(120.0, until=lambda: len(probe.diag) > 0 and any(
@@ -199,17 +208,21 @@ def main(argv=None) -> int:
         key_loss = 1.0 - len(revs) / (revs[-1] - revs[0] + 1) if len(revs) > 1 else 1.0
         pts_per_key = len(probe.rx['poincare']) / max(len(revs), 1)
 
-        print('\n| metric | baseline (bare 1 kHz timer) | simulator + analyzer | ratio |')
-        print('|---|---|---|---|')
-        print(f"| delivered rate, msg/s | {b['rate']:.1f} | {s['rate']:.1f} | "
-              f"{s['rate'] / b['rate']:.3f} |")
-        print(f"| loss | {b['loss']:.2%} | {s['loss']:.2%} | – |")
-        print(f"| latency p50, ms | {b['p50_ms']:.2f} | {s['p50_ms']:.2f} | "
-              f"{s['p50_ms'] / max(b['p50_ms'], 1e-6):.2f} |")
-        print(f"| latency p99, ms | {b['p99_ms']:.2f} | {s['p99_ms']:.2f} | "
-              f"{s['p99_ms'] / max(b['p99_ms'], 1e-6):.2f} |")
-        print(f"| real-time factor (stamps / wall) | {b['rtf']:.4f} | {s['rtf']:.4f} | "
-              f"{s['rtf'] / b['rtf']:.4f} |")
+        print('\n| metric | baseline (bare 1 kHz timer) | simulator alone | ratio | '
+              'simulator + analyzer | ratio |')
+        print('|---|---|---|---|---|---|')
+
+        def row(label, key, fmt, ratio=True):
+            cells = [label, format(b[key], fmt)]
+            for x in (alone, s):
+                cells += [format(x[key], fmt),
+                          f'{x[key] / b[key]:.3f}' if ratio and b[key] else '–']
+            print('| ' + ' | '.join(cells) + ' |')
+        row('delivered rate, msg/s (bearing_a/displacement)', 'rate', '.1f')
+        row('loss', 'loss', '.2%', ratio=False)
+        row('latency p50, ms', 'p50_ms', '.2f')
+        row('latency p99, ms', 'p99_ms', '.2f')
+        row('real-time factor (stamps / wall)', 'rtf', '.4f')
         pace = diag.get('/rotor/rotor_simulator: pacing', {})
         inp = diag.get('/rotor/rotor_analyzer: input', {})
         print(f"\nsimulator: achieved_rtf {pace.get('achieved_rtf')} (own report), slips "

@@ -106,7 +106,8 @@ class SimulatorNode(Node):
         self._last_good = (self.sim.state, 0.0, 0.0)
         self.paused_reason = ''
 
-        qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+        # a subscriber stalled for up to ~2 s (loaded machine) still gets every sample
+        qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_disp = {s: self.create_publisher(Vector3Stamped, f'{s}/displacement', qos)
                          for s, _, _ in DISPLACEMENT}
         self.pub_swing = {s: self.create_publisher(Vector3Stamped, f'{s}/swing', qos)
