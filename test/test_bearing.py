@@ -117,3 +117,22 @@ def test_si_wrapper_scaling_and_direction():
     scale = 0.02 * 200.0 * 0.075 ** 3 * 0.15 / 1e-8
     assert fy == pytest.approx(-scale * Fy) and fy < 0
     assert fx == pytest.approx(-scale * Fx)
+
+
+@pytest.mark.parametrize('eps', [0.05, 0.2, 0.4, 0.6, 0.9])
+@pytest.mark.parametrize('vr,vt', [(0.0, 0.0), (0.2, 0.1), (-0.3, 0.4)])
+def test_reynolds_zone_end_matches_quadrature_root(eps, vr, vt):
+    # phi_c of the Reynolds zone: root of int_pa^pc (g - g(pc))/H^3 = 0, by brentq + quad
+    from scipy.optimize import brentq
+    A, B = 3 * (eps - 2 * vt), 6 * vr
+    phi0 = math.atan2(B, A)
+    g = lambda s: A * math.cos(s) + B * math.sin(s)
+    for mode, pa in ((K.ZONE_DYNAMIC, phi0), (K.ZONE_PAPER, 0.0)):
+        F = lambda pc: quad(lambda s: (g(s) - g(pc)) / (1 + eps * math.cos(s)) ** 3, pa, pc,
+                            limit=200)[0]
+        hi = min(phi0 + 2 * math.pi, pa + 2 * math.pi)
+        got = K.zone(eps, A, B, mode)[1]
+        if F(hi) >= 0:
+            assert got == pytest.approx(hi)
+        else:
+            assert got == pytest.approx(brentq(F, phi0 + math.pi, hi, xtol=1e-13), abs=1e-9)

@@ -74,16 +74,29 @@ def sommerfeld_alpha(eps, phi):
 
 
 @njit(cache=True)
-def prim(eps, phi):
-    """Antiderivatives from 0 of 1/H^3, cos/H^3 and cos^2/H^3 (H = 1 + eps cos phi)."""
-    a = sommerfeld_alpha(eps, phi)
-    sa = math.sin(a)
-    ca = math.cos(a)
-    q = (1.0 - eps * eps) ** 2.5
+def prim_c(eps, se, q, c, s, phi):
+    """prim() with se = sqrt(1 - eps^2), q = (1 - eps^2)^2.5, c, s = cos, sin(phi) given.
+
+    sin/cos of the Sommerfeld angle come algebraically from phi (paper eq. 16), so only one
+    atan2 is needed; the branch is the one closest to phi (|alpha - phi| < pi/2 for eps < 1)."""
+    h = 1.0 + eps * c
+    sa = se * s / h
+    ca = (eps + c) / h
+    a = math.atan2(sa, ca)
+    a += TWO_PI * math.floor((phi - a) / TWO_PI + 0.5)
     i0 = (a - 2.0 * eps * sa + 0.5 * eps * eps * (a + sa * ca)) / q
     i1 = ((1.0 + eps * eps) * sa - 1.5 * eps * a - 0.5 * eps * sa * ca) / q
     i2 = (0.5 * (a + sa * ca) - 2.0 * eps * sa + eps * eps * a) / q
     return i0, i1, i2
+
+
+@njit(cache=True)
+def prim(eps, phi):
+    """Antiderivatives from 0 of 1/H^3, cos/H^3 and cos^2/H^3 (H = 1 + eps cos phi), via the
+    Sommerfeld substitution (MODEL.md 3.2), continued across branches."""
+    e2 = 1.0 - eps * eps
+    return prim_c(eps, math.sqrt(e2), e2 * e2 * math.sqrt(e2), math.cos(phi), math.sin(phi),
+                  phi)
 
 
 @njit(cache=True)
@@ -150,23 +163,48 @@ def zone(eps, A, B, mode):
     hi = phi0 + TWO_PI
     if hi > pa + TWO_PI:       # paper zone: never longer than one period [D]
         hi = pa + TWO_PI
-    flo = _reynolds_residual(eps, A, B, pa, lo)
-    fhi = _reynolds_residual(eps, A, B, pa, hi)
-    if fhi >= 0.0:             # no sign change inside the period: film up to pa + 2 pi
-        pc = hi
-    else:
-        # F is monotone decreasing on the bracket: safeguarded secant (Illinois) iteration
-        for _ in range(60):
-            pc = hi - fhi * (hi - lo) / (fhi - flo)
-            f = _reynolds_residual(eps, A, B, pa, pc)
-            if abs(f) < 1e-13 * (1.0 + abs(flo)) or hi - lo < 1e-13:
-                break
+    e2 = 1.0 - eps * eps
+    se = math.sqrt(e2)
+    q = e2 * e2 * se
+    cpa = math.cos(pa)
+    a0, a1, _ = prim_c(eps, se, q, cpa, math.sin(pa), pa)
+    ha = 1.0 + eps * cpa
+    rho = math.hypot(A, B)
+    # F(pc) = A Jc + B Js - g(pc) J0 is decreasing on [lo, hi] (F' = -g'(pc) J0, g' > 0)
+    pc = hi
+    c = math.cos(hi)
+    s = math.sin(hi)
+    b0, b1, _ = prim_c(eps, se, q, c, s, hi)
+    h = 1.0 + eps * c
+    fhi = A * (b1 - a1) + B * (cpa - c) * (ha + h) / (2.0 * h * h * ha * ha) \
+        - (A * c + B * s) * (b0 - a0)
+    if fhi < 0.0:
+        pc = lo + 0.4 * (hi - lo)
+        for _it in range(60):
+            c = math.cos(pc)
+            s = math.sin(pc)
+            b0, b1, b2 = prim_c(eps, se, q, c, s, pc)
+            h = 1.0 + eps * c
+            j0 = b0 - a0
+            f = A * (b1 - a1) + B * (cpa - c) * (ha + h) / (2.0 * h * h * ha * ha) \
+                - (A * c + B * s) * j0
             if f > 0.0:
-                lo, flo = pc, f
-                fhi *= 0.5
+                lo = pc
             else:
-                hi, fhi = pc, f
-                flo *= 0.5
+                hi = pc
+            if abs(f) <= 1e-14 * rho * j0 or hi - lo < 1e-13:
+                break
+            dg = -A * s + B * c                     # g'(pc) > 0 on the bracket
+            if dg * j0 > 0.0:
+                new = pc + f / (dg * j0)            # Newton: F' = -g'(pc) J0
+                if not (lo < new < hi):
+                    new = 0.5 * (lo + hi)           # bisection safeguard
+            else:
+                new = 0.5 * (lo + hi)
+            if abs(new - pc) < 1e-13:
+                pc = new
+                break
+            pc = new
     c3 = -(A * math.cos(pc) + B * math.sin(pc))
     return pa, pc, c3
 
@@ -235,17 +273,23 @@ def paper_rt(eps, vr, vt, ld, mode, xi, w, S, ipi, work):
         return 0.0, 0.0
     pa, pc, c3 = zone(eps, A, B, mode)
     half = 0.5 * (pc - pa)
-    a0, a1, _ = prim(eps, pa)
+    e2 = 1.0 - eps * eps
+    se = math.sqrt(e2)
+    q = e2 * e2 * se
+    cpa = math.cos(pa)
+    a0, a1, _ = prim_c(eps, se, q, cpa, math.sin(pa), pa)
+    ha = 1.0 + eps * cpa
     nq = xi.shape[0]
     nt = S.shape[0]
     fr = 0.0
     ft = 0.0
     for j in range(nq):
         phi = pa + (xi[j] + 1.0) * half
-        b0, b1, _ = prim(eps, phi)
-        p = c3 * (b0 - a0) + A * (b1 - a1) + B * js(eps, pa, phi)
         c = math.cos(phi)
         s = math.sin(phi)
+        b0, b1, _ = prim_c(eps, se, q, c, s, phi)
+        h = 1.0 + eps * c
+        p = c3 * (b0 - a0) + A * (b1 - a1) + B * (cpa - c) * (ha + h) / (2.0 * h * h * ha * ha)
         work[0, j] = w[j] * p
         work[1, j] = w[j] * c
         work[2, j] = w[j] * s
