@@ -136,3 +136,31 @@ def test_reynolds_zone_end_matches_quadrature_root(eps, vr, vt):
             assert got == pytest.approx(hi)
         else:
             assert got == pytest.approx(brentq(F, phi0 + math.pi, hi, xtol=1e-13), abs=1e-9)
+
+
+@pytest.mark.parametrize('argv', [['--eps', '1.0'], ['--eps', 'nan'], ['--eps', '0.3', '--ld', '0'],
+                                  ['--eps', '-0.1']])
+def test_cli_bad_input_is_one_line_error_exit_2(argv, capsys):
+    import argparse
+    from rod_rotor_sim.tools import bearing_cli
+    p = argparse.ArgumentParser()
+    bearing_cli.add_arguments(p)
+    base = ['--model', 'short', '--ld', '1']
+    args = p.parse_args(base + argv)
+    assert bearing_cli.run(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith('rod-rotor-sim bearing: error:') and '\n' not in err
+
+
+def test_cli_json_static_sommerfeld(capsys):
+    import argparse
+    import json
+    from rod_rotor_sim.tools import bearing_cli
+    p = argparse.ArgumentParser()
+    bearing_cli.add_arguments(p)
+    assert bearing_cli.run(p.parse_args(['--model', 'short', '--ld', '0.5', '--eps', '0.3',
+                                         '--json'])) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['sommerfeld'] == pytest.approx(1 / (math.pi * out['F']))
+    assert out['attitude_deg'] == pytest.approx(
+        math.degrees(math.atan(math.pi * math.sqrt(1 - 0.09) / 1.2)))

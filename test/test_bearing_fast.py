@@ -7,6 +7,7 @@ import pytest
 from rod_rotor_sim.bearing import film_force, make_kernel
 from rod_rotor_sim.bearing import _kernels as K
 from rod_rotor_sim.bearing.fast import load_table
+from rod_rotor_sim.bearing.models import paper_args
 
 
 def _state(eps, th, vr, vt):
@@ -77,3 +78,20 @@ def test_paper_tends_to_long_bearing_for_large_l_over_d():
     ref = np.array(film_force('long', *s, 1.0, zone='dynamic'))
     got = np.array(film_force('paper', *s, 200.0, zone='dynamic', n_terms=60, n_q=128))
     assert np.linalg.norm(got - ref) < 0.02 * np.linalg.norm(ref)
+
+
+def test_paper_pressure_field_meets_edge_condition_and_is_even_in_lambda():
+    from rod_rotor_sim.bearing.paper import paper_pressure
+    eps, vr, vt, ld = 0.5, 0.1, 0.05, 1.0
+    A, B = 3 * (eps - 2 * vt), 6 * vr
+    pa, pc, _ = K.zone(eps, A, B, 0)
+    phi = np.linspace(pa + 0.05, pc - 0.05, 41)
+    lam = np.linspace(-1, 1, 21)
+    P = paper_pressure(eps, vr, vt, ld, phi[:, None], lam[None, :], n_terms=60, n_q=128)
+    assert np.allclose(P, P[:, ::-1])
+    # the eigen-expansion cancels Pp1 at the bearing edges lam = +-1 (up to the series' Gibbs
+    # error near the zone ends), and the field integrates to the kernel's force
+    assert np.abs(P[5:-5, [0, -1]]).max() < 0.02 * P.max()
+    fr_q = -np.trapezoid(np.trapezoid(P * np.cos(phi)[:, None], lam, axis=1), phi)
+    fr_k, _ = K.paper_rt(eps, vr, vt, ld, 0, *paper_args(ld, 'paper', 60, 128)[2:])
+    assert fr_q == pytest.approx(fr_k, rel=0.03)
