@@ -4,17 +4,19 @@
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
-2. The rig: ``simulator`` alone, then (``short`` bearings, real_time_factor 1, 1 kHz) and ``analyzer`` in
-   their own processes; this process subscribes to ``bearing_a/displacement``, ``keyphasor``,
-   ``analysis/poincare`` and ``/diagnostics`` like a monitoring tool.
+2. The rig: ``simulator`` alone, then ``simulator`` + ``analyzer`` (``short`` bearings,
+   real_time_factor 1, 1 kHz), each in its own process; this process subscribes to
+   ``bearing_a/displacement``, ``keyphasor``, ``analysis/poincare`` and ``/diagnostics`` like a
+   monitoring tool.
 3. The achievable real-time factor of each bearing model (``real_time_factor:=0``).
 
-Metrics: delivered rate [msg/s wall], loss (missing stamps on the 1 ms grid / missing sequence
-numbers), latency = receive wall time minus the sample's due time; the due time is fitted as the
-smallest offset (so it includes the batching of the 2 ms pacing tick, not clock offsets), p50 and
-p99; achieved real-time factor = simulation seconds per wall second at the subscriber; analyzer
-lag = arrival of the Poincaré point minus arrival of the same revolution's keyphasor.  The rig's
-figures are printed as ratios against the baseline of the same run.
+Metrics: delivered rate [msg/s wall]; loss (missing stamps on the 1 ms grid / missing sequence
+numbers); latency = receive wall time minus the sample's due time, the due time being the
+smallest receive-minus-stamp offset within each second (so latency includes the batching of the
+2 ms pacing tick and scheduling stalls, while a pacing slip shows in the real-time factor),
+p50/p99; achieved real-time factor = simulation seconds per wall second at the subscriber;
+analyzer lag = arrival of the Poincaré point minus arrival of the same revolution's keyphasor.
+The rig's figures are printed as ratios against the baseline of the same run.
 """
 from __future__ import annotations
 
@@ -132,7 +134,13 @@ def stream_stats(rows, seconds, grid=None, seq=False) -> dict:
     else:
         expected = round((stamp[-1] - stamp[0]) / grid) + 1
     offset = recv - stamp
-    lat = offset - offset.min()
+    # due time = the best offset within each 1 s of wall time: a pacing slip shifts the offset
+    # for good (it shows in the real-time factor), it is not latency
+    lat = np.empty_like(offset)
+    win = np.floor((recv - recv[0]) / 1.0)
+    for w in np.unique(win):
+        sel = win == w
+        lat[sel] = offset[sel] - offset[sel].min()
     return {'rate': len(a) / seconds, 'loss': 1.0 - len(a) / expected,
             'p50_ms': 1e3 * float(np.percentile(lat, 50)),
             'p99_ms': 1e3 * float(np.percentile(lat, 99)),

@@ -10,7 +10,6 @@ from __future__ import annotations
 import collections
 import math
 import signal
-import time
 
 import pytest
 from conftest import console_script, wait_for
