@@ -89,12 +89,14 @@ def fast_vs_fdm(n):
 def paper_vs_fdm(n):
     from rod_rotor_sim.bearing import film_force
     print('\n-- paper (i = 30) vs FDM (periodic) --')
-    for ld in (1.0, 0.5):
-        line = f'static L/D {ld}: '
-        for e in (0.1, 0.3, 0.5, 0.7, 0.9):
-            a, b = _cmp(film_force('fdm', 0, e, 0, 0, ld), film_force('paper', 0, e, 0, 0, ld))
-            line += f'eps {e}: {100 * a:+.1f}% {b:+.1f}deg; '
-        print(line)
+    for film in ('periodic', 'inlet'):
+        for ld in (1.0, 0.5):
+            line = f'static L/D {ld} vs fdm {film}: '
+            for e in (0.1, 0.3, 0.5, 0.7, 0.9):
+                a, b = _cmp(film_force('fdm', 0, e, 0, 0, ld, film=film),
+                            film_force('paper', 0, e, 0, 0, ld))
+                line += f'eps {e}: {100 * a:+.1f}% {b:+.1f}deg; '
+            print(line)
     for zone in ('paper', 'dynamic', 'gumbel'):
         dm, da = [], []
         for e, th, vr, vt, ld in random_states(n, seed=3):
