@@ -95,3 +95,20 @@ def test_paper_pressure_field_meets_edge_condition_and_is_even_in_lambda():
     fr_q = -np.trapezoid(np.trapezoid(P * np.cos(phi)[:, None], lam, axis=1), phi)
     fr_k, _ = K.paper_rt(eps, vr, vt, ld, 0, *paper_args(ld, 'paper', 60, 128)[2:])
     assert fr_q == pytest.approx(fr_k, rel=0.03)
+
+
+def test_shipped_table_is_the_fdm_at_its_nodes():
+    # the versioned data is what generate_table computes: spot-check nodes with fresh solves
+    from rod_rotor_sim.bearing.fdm import FDMGrid
+    t = load_table()
+    rng = np.random.default_rng(3)
+    for film in ('periodic', 'inlet'):
+        for _ in range(3):
+            a, b, c = (rng.integers(len(t['ld'])), rng.integers(1, len(t['eps'])),
+                       rng.integers(len(t['phi0'])))
+            g = FDMGrid(t['eps'][b], t['ld'][a], int(t['n_phi']), int(t['n_lam']), film,
+                        stretch=float(t['stretch']))
+            fr, ft, _ = g.solve(t['phi0'][c])
+            stored = t[f'F_{film}'][a, b, c]
+            scale = np.hypot(fr, ft)
+            assert abs(stored[0] - fr) < 1e-5 * scale and abs(stored[1] - ft) < 1e-5 * scale

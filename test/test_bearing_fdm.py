@@ -40,7 +40,7 @@ def test_short_bearing_limit(state):
     ref = np.array(film_force('short', X, Y, Xd, Yd, 0.05))
     for model in ('fdm', 'fdm-gumbel'):
         got = np.array(film_force(model, X, Y, Xd, Yd, 0.05, n_lam=16))
-        assert np.linalg.norm(got - ref) < 0.03 * np.linalg.norm(ref)
+        assert np.linalg.norm(got - ref) < 0.012 * np.linalg.norm(ref)   # measured <= 0.65 %
 
 
 def test_long_bearing_limit_converges():
