@@ -137,8 +137,9 @@ def test_pacer_targets_wall_time_times_factor_and_reports_slips():
         p.set_rtf(float('nan'), 0, 0)
 
 
-def test_docs_nodes_md_has_the_current_generated_tables():
+@pytest.mark.parametrize('doc_name', ['docs/NODES.md', 'README.md'])
+def test_docs_have_the_current_generated_tables(doc_name):
     from pathlib import Path
-    doc = (Path(__file__).resolve().parent.parent / 'docs' / 'NODES.md').read_text()
+    doc = (Path(__file__).resolve().parent.parent / doc_name).read_text()
     assert RP.parameter_tables() in doc, \
-        'docs/NODES.md is stale: python -m rod_rotor_sim.nodes.ros_params --write'
+        f'{doc_name} is stale: python -m rod_rotor_sim.nodes.ros_params --write'

@@ -239,7 +239,7 @@ END_MARK = '<!-- end of generated parameter tables -->'
 
 
 def update_doc(path) -> bool:
-    """Replace the generated section of ``path`` (docs/NODES.md); True if it changed."""
+    """Replace the generated section of ``path`` (docs/NODES.md, README.md); True if changed."""
     from pathlib import Path
     path = Path(path)
     text = path.read_text()
@@ -252,13 +252,15 @@ def update_doc(path) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the parameter tables; ``--write [docs/NODES.md]`` updates the doc in place."""
+    """Print the parameter tables; ``--write [FILE ...]`` updates the generated section in place
+    (default: docs/NODES.md and README.md, which both carry the tables)."""
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == '--write':
         from pathlib import Path
-        target = argv[1] if len(argv) > 1 else Path(__file__).resolve().parents[2] / 'docs' \
-            / 'NODES.md'
-        print(f'{target}: {"updated" if update_doc(target) else "up to date"}')
+        root = Path(__file__).resolve().parents[2]
+        targets = argv[1:] or [root / 'docs' / 'NODES.md', root / 'README.md']
+        for target in targets:
+            print(f'{target}: {"updated" if update_doc(target) else "up to date"}')
         return 0
     print(parameter_tables())
     return 0
