@@ -29,6 +29,7 @@ import numpy as np
 from .chaos import zero_one_test
 
 MOTIONS_NONPERIODIC = ('quasi-periodic', 'chaotic', 'rub')
+ZERO_ONE_DECISIVE_POINTS = 100   # Poincaré points from which a decisive K (<= 0.2, >= 0.8) decides
 
 
 @dataclass
@@ -232,6 +233,15 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
             lf = spec['async_line_fraction']
             votes.append(float(np.clip((0.9 - lf) / 0.4, 0.0, 1.0)))
         score = float(np.mean(votes)) if votes else 0.5
+        # The 0-1 test decides on its own when it is decisive on enough points: the
+        # asynchronous line fraction depends on the record length (a 100-revolution record of
+        # the chaotic Duffing attractor puts 96 % of its asynchronous power into 12 "lines",
+        # 400 revolutions 83 %), and averaging it in labelled that attractor quasi-periodic
+        # with K = 0.95.  Quasi-periodic sequences give K < 0.2 from 100 points on (K is
+        # unreliable below that, so short records keep the average).
+        if k01 is not None and m >= ZERO_ONE_DECISIVE_POINTS and (k01 >= 0.8 or k01 <= 0.2):
+            score = float(np.clip(k01, 0.0, 1.0))
+            details['zero_one_decisive'] = True
         details['chaos_score'] = score
         motion = 'chaotic' if score > 0.5 else 'quasi-periodic'
         conf = 0.5 + abs(score - 0.5)

@@ -1,62 +1,113 @@
 """The paper's figure set and a claim-by-claim reproduction report.
 
-:func:`reproduce` writes PNGs and ``REPRODUCTION.md`` into ``out_dir``.  Every claim of
-docs/MODEL.md section 5 is computed with the paper's reading (the config ``paper_rotor.yaml``)
-and with the documented variants of MODEL.md section 7.1 (:data:`VARIANTS`); the report says for
-each claim which variant, if any, reproduces it, and shows the evidence (the motion classified
-at every sample value).  The ``quick`` settings are for CI: coarse sweeps, short transients,
-128 steps/rev; their verdicts are indicative only and the report says so.
+:func:`reproduce` writes a few PNGs and ``REPRODUCTION.md`` into ``out_dir``.  Every claim of
+docs/MODEL.md section 5 is computed
 
-Sections (``only=`` selects some): ``bearing`` (Figs. 4-5, delegated to
-``rod_rotor_sim.tools.bearing_figures.write_figures`` when that module exists), ``integrator``
-(Figs. 6-7), ``integral`` (Fig. 8), ``speed`` (Figs. 9-17), ``stiffness`` (Figs. 18-26),
-``eccentricity`` (Figs. 27-32), ``contact`` (Figs. 33-34).
+* with the accurate ``fast`` bearing model (tabulated converged FDM) as dense continuation
+  sweeps, for the config as shipped and every documented variant that applies
+  (:data:`VARIANTS`: k44 = 2.0847e6, K11 = 3.0 / 4.3, sigma fixed, integral-rotor readings);
+* with the paper's own oil-film solution (``paper`` model, ~30x slower) only at the paper's
+  sample values (a continuation through those values alone), for the shipped config, k44 =
+  2.0847e6 and the ``dynamic`` / ``gumbel`` pressure zones (which exist only in that model).
+
+All runs of all sections are independent *jobs* (one exact serial continuation each), run on a
+pool of ``workers`` processes; the result does not depend on the worker count.  Every job point
+also records the mirror asymmetry ``max |O2 - O1|`` (clearances) at the Poincaré instants, so the
+report shows whether the joint terms kb/kR can act at all (MODEL.md section 7.2).
+
+Sections (``only=`` selects some): ``bearing`` (Figs. 4-5, via
+``rod_rotor_sim.tools.bearing_figures.write_figures``), ``integrator`` (Figs. 6-7),
+``integral`` (Fig. 8), ``speed`` (Figs. 9-17), ``stiffness`` (Figs. 18-26), ``eccentricity``
+(Figs. 27-32), ``contact`` (Figs. 33-34 and the symmetry question).
 """
 from __future__ import annotations
 
+import datetime as _dt
 import importlib
 import math
+import os
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import classify, poincare, spectra, sweep
+from . import classify, spectra, sweep
 
 SECTIONS = ('bearing', 'integrator', 'integral', 'speed', 'stiffness', 'eccentricity',
             'contact')
 
-# Documented option sets (docs/MODEL.md 2.5 and 7.1); 'paper' is the config as shipped.
+_E6 = {'shaft.k44': 2.0847e6}
+SIGMA1 = 1.6627313222986537          # sigma at wbar = 1 (MODEL_DECISIONS #7); checked in tests
+
+# Documented option sets (docs/MODEL_DECISIONS.md, MODEL.md 7.1); 'shipped' = config as shipped.
 VARIANTS = {
-    'paper': {},
-    'k44=2.0847e6': {'shaft.k44': 2.0847e6},
+    'shipped': {},
+    'k44=2.0847e6': dict(_E6),
     'K11=3.0': {'model.shaft_stiffness_k11': 3.0},
-    'k44=e6,dynamic zone': {'shaft.k44': 2.0847e6, 'bearing.paper_zone': 'dynamic'},
-    'k44=e6,sigma fixed': {'shaft.k44': 2.0847e6, 'model.sigma_mode': 'fixed'},
+    'K11=4.3': {'model.shaft_stiffness_k11': 4.3},
+    'sigma fixed': {'model.sigma_mode': 'fixed', 'model.sigma_fixed': SIGMA1},
+    'k44=e6+sigma fixed': {**_E6, 'model.sigma_mode': 'fixed', 'model.sigma_fixed': SIGMA1},
+    'K scale_all': {'model.shaft_stiffness_mode': 'scale_all'},
+    'k44=e6+K scale_all': {**_E6, 'model.shaft_stiffness_mode': 'scale_all'},
+    # pressure zones of the paper's solution: only meaningful with bearing 'paper'
+    'dynamic zone': {'bearing.paper_zone': 'dynamic'},
+    'k44=e6+dynamic zone': {**_E6, 'bearing.paper_zone': 'dynamic'},
+    'k44=e6+gumbel zone': {**_E6, 'bearing.paper_zone': 'gumbel'},
 }
-QUICK_VARIANTS = ('paper', 'k44=2.0847e6')
 
 ABBREV = {'P1': 'period-1', 'P2': 'period-2', 'P4': 'period-4', 'P6': 'period-6',
           'QP': 'quasi-periodic', 'chaos': 'chaotic'}
+STATIONS = ('bearing_a', 'disk_1', 'disk_2')
+KEEP_SPR = 64            # kept time series: samples per revolution
+KEEP_REVS = 40           # kept time series: last revolutions
 
 
 @dataclass
 class Settings:
-    """Run lengths of one reproduction (revolutions, points per sweep, steps/rev)."""
+    """Run lengths and model choices of one reproduction."""
 
     transient: int = 300
     samples: int = 100
     spr: int = 256
-    points: int = 46
-    workers: int | None = None
-    bearing: str | None = None          # None: the config's bearing.model
-    variants: tuple = tuple(VARIANTS)
+    points: int = 31
+    workers: int | None = 2
+    bearing: str | None = 'fast'        # model of the dense sweeps
+    paper_points: bool = True           # also the 'paper' model at the paper's sample values
+    quick: bool = False
+    variants: tuple = ()                # restrict the fast variants (empty: all that apply)
+    paper_variants: tuple = ()          # restrict the paper-model variants (empty: all)
+    paper_sections: tuple = ()          # sections with paper-model runs (empty: all)
 
     @classmethod
-    def quick(cls) -> 'Settings':
-        return cls(transient=80, samples=40, spr=128, points=8, workers=1,
-                   variants=QUICK_VARIANTS)
+    def quick_settings(cls) -> 'Settings':
+        return cls(transient=60, samples=40, spr=128, points=6, workers=2, quick=True,
+                   variants=('shipped', 'k44=2.0847e6'), paper_variants=('shipped',),
+                   paper_sections=('speed',))
+
+    def paper_in(self, section: str) -> bool:
+        return self.paper_points and (not self.paper_sections or section in self.paper_sections)
+
+    def describe(self) -> str:
+        return (f'{self.transient} transient + {self.samples} sampled revolutions per point '
+                f'(a sweep\'s first point: 2 x transient), {self.spr} steps/rev, {self.points} '
+                f'grid points per sweep plus the paper\'s sample values, sweeps with bearing '
+                f'`{self.bearing}`, `paper` model at the sample values: '
+                f'{"yes" if self.paper_points else "no"}, {self.workers} worker(s)')
+
+
+@dataclass
+class Job:
+    """One continuation run: ``param`` through ``values`` with fixed ``overrides``."""
+
+    key: str
+    param: str
+    values: list
+    overrides: dict
+    bearing: str
+    keep: tuple = ()                 # values whose time series are kept for figures
+    perturb: float = 1e-3            # antisymmetric initial disk offset (clearances)
+    seed: int = 0
 
 
 @dataclass
@@ -67,10 +118,99 @@ class Claim:
     figure: str
     statement: str
     expected: dict = field(default_factory=dict)        # sample value -> expected motion
-    computed: dict = field(default_factory=dict)        # variant -> {value: motion}
+    computed: dict = field(default_factory=dict)        # row label -> {value: motion}
     notes: list = field(default_factory=list)
     verdict: str = 'not evaluated'
     figures: list = field(default_factory=list)
+
+
+# ------------------------------------------------------------------ running jobs
+def run_job(job: Job, st: Settings) -> list[dict]:
+    """Exact serial continuation of ``job``; one record per value (sweep-record layout plus
+    ``asym`` and, for ``job.keep`` values, ``series``)."""
+    from rod_rotor_sim.params import load_config, to_dimensionless
+    from rod_rotor_sim.rotor import Simulation, SimulationDiverged
+    base = load_config('paper_rotor.yaml', job.overrides or None)
+    spr = st.spr
+    sim = None
+    out = []
+    keep = {round(float(v), 6) for v in job.keep}
+    for v in job.values:
+        v = float(v)
+        upd = sweep.si_updates(job.param, v, base)
+        p = base.with_updates(upd)
+        fresh = sim is None
+        if not fresh and not sweep._apply_runtime(sim, job.param, upd):
+            sim = Simulation(p, bearing=job.bearing, steps_per_rev=spr, initial_state=sim.state)
+        if fresh:
+            probe = sweep._probe(Simulation, p, job.bearing, spr)
+            sim = Simulation(p, bearing=job.bearing, steps_per_rev=spr,
+                             initial_state=sweep._initial_state(probe, job.perturb, job.seed))
+        trans = st.transient * (2 if fresh else 1)
+        t_start = time.process_time()
+        rec = {'value': v, 'wbar': to_dimensionless(p).wbar, 'status': 'ok',
+               'running_hz': p['speed_rpm'] / 60.0}
+        try:
+            sim.advance(trans * spr)
+            blk = sim.advance(st.samples * spr)
+            res, eps_max, contact = sweep.analyse_block(blk, STATIONS, spr, 0.01,
+                                                        p['rub.clearance_ratio'],
+                                                        p['bearing.clearance'])
+            d1, d2 = res['disk_1'], res['disk_2']
+            asym = float(np.hypot(np.subtract(d2['px'], d1['px']),
+                                  np.subtract(d2['py'], d1['py'])).max())
+            rec.update({'stations': res, 'eps_max': eps_max, 'contact': contact,
+                        'asym': asym})
+            if round(v, 6) in keep:
+                dec = max(1, spr // KEEP_SPR)
+                n = KEEP_REVS * spr
+                qd = np.asarray(blk.q_dimless)[-n::dec]
+                q = np.asarray(blk.q)[-n::dec]
+                rec['series'] = {'angle': np.asarray(blk.angle)[-n::dec].copy(),
+                                 'qd': qd[:, [0, 1, 2, 3, 6, 7]].copy(),
+                                 'swing': q[:, [4, 5]].copy(), 'spr': spr // dec}
+        except SimulationDiverged as exc:
+            rec.update({'status': f'diverged: {str(exc)[:80]}', 'stations': {},
+                        'eps_max': float('nan'), 'contact': True, 'asym': float('nan')})
+            sim = None
+        rec['cpu_s'] = time.process_time() - t_start
+        out.append(rec)
+    return out
+
+
+def _worker_init():
+    sweep.isolate_numba_cache()
+    sweep._worker_env()
+
+
+def _job_cost(job: Job) -> float:
+    return len(job.values) * (30.0 if job.bearing == 'paper' else 1.0) * (
+        3.0 if job.param == 'shaft-stiffness' else 1.0)
+
+
+def run_jobs(jobs: list[Job], st: Settings, log=print) -> dict[str, list[dict]]:
+    """Run every job (the largest first) on ``st.workers`` processes; ``{key: records}``."""
+    jobs = sorted(jobs, key=_job_cost, reverse=True)
+    keys = [j.key for j in jobs]
+    assert len(set(keys)) == len(keys), 'duplicate job keys'
+    res: dict[str, list[dict]] = {}
+    workers = st.workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    if workers <= 1 or len(jobs) <= 1:
+        sweep.isolate_numba_cache()
+        for j in jobs:
+            res[j.key] = run_job(j, st)
+        return res
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context('spawn'),
+                             initializer=_worker_init) as ex:
+        futs = {ex.submit(run_job, j, st): j.key for j in jobs}
+        for k, f in enumerate(as_completed(futs), 1):
+            res[futs[f]] = f.result()
+            if k % 10 == 0 or k == len(jobs):
+                log(f'reproduce: {k}/{len(jobs)} runs done ({time.perf_counter() - t0:.0f} s)')
+    return res
 
 
 # ------------------------------------------------------------------ helpers
@@ -81,22 +221,25 @@ def _motion_of(rec: dict, station: str = 'bearing_a') -> str:
     return s['motion'] + (f"({s['underlying']})" if s.get('underlying') else '')
 
 
-def _sweep(param, values, overrides, st: Settings, stations=('bearing_a', 'disk_1')):
-    spec = sweep.SweepSpec(param=param, values=[float(v) for v in values],
-                           overrides=dict(overrides), stations=tuple(stations),
-                           transient_revs=st.transient, sample_revs=st.samples,
-                           steps_per_rev=st.spr, bearing=st.bearing)
-    return sweep.run_sweep(spec, workers=st.workers)
+def _short(m: str) -> str:
+    inv = {v: k for k, v in ABBREV.items()}
+    for full, ab in inv.items():
+        m = m.replace(full, ab)
+    return m.replace('period-', 'P')
 
 
-def _grid(start, stop, st: Settings, samples=()):
-    vals = set(np.round(np.linspace(start, stop, st.points), 6).tolist())
-    vals |= {float(v) for v in samples}
+def _slug(s: str) -> str:
+    return ''.join(c if c.isalnum() else '_' for c in s).strip('_')
+
+
+def _grid(start, stop, n, samples=()):
+    vals = set(np.round(np.linspace(start, stop, n), 6).tolist())
+    vals |= {round(float(v), 6) for v in samples}
     return sorted(vals)
 
 
 def _verdict(expected: dict, computed: dict) -> tuple[str, list[str]]:
-    """Per variant: number of sample values whose classified motion matches the paper."""
+    """Per row: number of sample values whose classified motion matches the paper."""
     lines, best = [], (0, None)
     for var, got in computed.items():
         hits = sum(1 for v, m in expected.items() if got.get(v, '').startswith(ABBREV.get(m, m)))
@@ -111,26 +254,55 @@ def _verdict(expected: dict, computed: dict) -> tuple[str, list[str]]:
     return f'not reproduced; best partial match `{best[1]}` ({best[0]}/{n})', lines
 
 
-def run_point(overrides, st: Settings, revs_keep: int | None = None):
-    """One settled point from the static start: returns a dict of copied arrays (last
-    ``revs_keep`` sampled revolutions) and its classification at bearing A and disk 1."""
-    from rod_rotor_sim.params import load_config
-    from rod_rotor_sim.rotor import Simulation, SimulationDiverged
-    p = load_config('paper_rotor.yaml', overrides)
-    sim = sweep._probe(Simulation, p, st.bearing, st.spr)
-    try:
-        sim.advance(2 * st.transient * st.spr)
-        blk = sim.advance(st.samples * st.spr)
-    except SimulationDiverged as exc:
-        return {'status': f'diverged: {exc}'}
-    out = {'status': 'ok', 't': blk.t.copy(), 'angle': blk.angle.copy(), 'q': blk.q.copy(),
-           'qd': blk.q_dimless.copy(), 'events': list(blk.events)}
-    st_res, eps_max, contact = sweep.analyse_block(blk, ('bearing_a', 'disk_1'), st.spr, 0.01,
-                                                   p['rub.clearance_ratio'],
-                                                   p['bearing.clearance'])
-    out.update({'stations': st_res, 'eps_max': eps_max, 'contact': contact,
-                'running_hz': p['speed_rpm'] / 60.0})
+def route_summary(recs: list[dict], station: str = 'bearing_a') -> str:
+    """Runs of equal motion along a sweep: ``a-b: P1; c-d: QP ...``."""
+    runs = []
+    for r in recs:
+        m = _short(_motion_of(r, station))
+        if runs and runs[-1][0] == m:
+            runs[-1][2] = r['value']
+        else:
+            runs.append([m, r['value'], r['value']])
+    return '; '.join(f'{a:.4g}' + (f'-{b:.4g}' if b != a else '') + f': {m}'
+                     for m, a, b in runs)
+
+
+def crosscheck(rec: dict, station: str = 'bearing_a') -> dict:
+    """Independent evidence for the classifier's label: Poincaré clusters counted by
+    single-linkage at 2 % of the orbit size and the 0.5X / 1X amplitude ratio of Y."""
+    s = rec['stations'][station]
+    pts = np.c_[s['px'], s['py']]
+    size = max(2 * s['amp_x'], 2 * s['amp_y'], 1e-12)
+    n_cl = _count_clusters(pts, 0.02 * size)
+    out = {'clusters': n_cl, 'half_ratio': float('nan')}
+    ser = rec.get('series')
+    if ser is not None:
+        iy = {'bearing_a': 1, 'disk_1': 3}[station]
+        sp = spectra.amplitude_spectrum(ser['qd'][:, iy], ser['spr'], running_hz=1.0)
+        a1 = sp.at_order(1.0)
+        out['half_ratio'] = float(sp.at_order(0.5) / a1) if a1 > 0 else float('nan')
     return out
+
+
+def _count_clusters(pts: np.ndarray, tol: float, cap: int = 20) -> int:
+    """Single-linkage clusters of ``pts`` at distance ``tol``; ``cap + 1`` means 'many'."""
+    n = len(pts)
+    label = -np.ones(n, dtype=int)
+    k = 0
+    for i in range(n):
+        if label[i] >= 0:
+            continue
+        stack = [i]
+        label[i] = k
+        while stack:
+            j = stack.pop()
+            near = np.nonzero((label < 0) & (np.hypot(*(pts - pts[j]).T) <= tol))[0]
+            label[near] = k
+            stack.extend(near.tolist())
+        k += 1
+        if k > cap:
+            return cap + 1
+    return k
 
 
 # ------------------------------------------------------------------ figures
@@ -141,123 +313,178 @@ def _plt():
     return plt
 
 
-def detail_figure(pt: dict, path: Path, title: str, spr: int) -> None:
-    """Time series, orbit, Poincaré map, spectrum (orders) and disk-1 swing angle of one point."""
+def detail_figure(recs: list[dict], path: Path, title: str, param_name: str) -> None:
+    """One column per kept point: orbit, Poincaré map (bearing A and disk 1) and the Y
+    spectrum of bearing A in orders of the running speed."""
     plt = _plt()
-    fig, ax = plt.subplots(2, 3, figsize=(11, 6))
-    if pt['status'] != 'ok':
-        fig.text(0.5, 0.5, pt['status'][:120], ha='center')
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        return
-    qd, ang = pt['qd'], pt['angle']
-    n_show = min(len(ang), 20 * spr)
-    rev = ang[-n_show:] / (2 * math.pi)
-    for name, (ix, iy) in (('bearing A', (0, 1)), ('disk 1', (2, 3))):
-        ax[0, 0].plot(rev, qd[-n_show:, iy], lw=0.7, label=name)
-        ax[0, 1].plot(qd[:, ix], qd[:, iy], lw=0.4, label=name)
-        px, py = poincare.from_angle(ang, qd[:, ix], qd[:, iy])
-        ax[0, 2].plot(px, py, '.', ms=3, label=name)
-    ax[0, 0].set(xlabel='revolutions', ylabel='Y (y/c)', title='time series')
-    ax[0, 1].set(xlabel='X', ylabel='Y', title='orbit')
-    ax[0, 2].set(xlabel='X', ylabel='Y', title='Poincaré map')
-    ax[0, 0].legend(fontsize=7)
-    fs = spr * pt['running_hz']
-    for name, iy in (('bearing A', 1), ('disk 1', 3)):
-        s = spectra.amplitude_spectrum(qd[:, iy], fs, running_hz=pt['running_hz'])
-        sel = s.orders <= 3
-        ax[1, 0].plot(s.orders[sel], s.amp[sel], lw=0.8, label=name)
-    ax[1, 0].set(xlabel='order (x running speed)', ylabel='amplitude Y (/c)', title='spectrum')
-    fsp = spectra.full_spectrum(qd[:, 0], qd[:, 1], fs, running_hz=pt['running_hz'])
-    sel = np.abs(fsp.orders) <= 3
-    ax[1, 1].plot(fsp.orders[sel], fsp.amp[sel], lw=0.8)
-    ax[1, 1].set(xlabel='order (<0 reverse, >0 forward)', ylabel='radius (/c)',
-                 title='full spectrum, bearing A')
-    q = pt['q']
-    ax[1, 2].plot(rev, q[-n_show:, 4] * 1e3, lw=0.7, label='theta_x')
-    ax[1, 2].plot(rev, q[-n_show:, 5] * 1e3, lw=0.7, label='theta_y')
-    ax[1, 2].set(xlabel='revolutions', ylabel='mrad', title='disk 1 swing angle')
-    ax[1, 2].legend(fontsize=7)
-    m = pt['stations']['bearing_a']
-    fig.suptitle(f"{title}: bearing A {m['motion']} (conf {m['confidence']:.2f}), "
-                 f"eps_max {pt['eps_max']:.2f}", fontsize=10)
+    recs = [r for r in recs if r.get('series') is not None or r['status'] != 'ok']
+    n = max(1, len(recs))
+    fig, ax = plt.subplots(3, n, figsize=(2.3 * n + 0.6, 6.2), squeeze=False)
+    for j, r in enumerate(recs):
+        a0, a1, a2 = ax[0, j], ax[1, j], ax[2, j]
+        head = r.get('label') or f'{param_name} = {r["value"]:g}'
+        if r['status'] != 'ok':
+            a0.set_title(head + '\ndiverged', fontsize=8)
+            continue
+        qd = r['series']['qd']
+        for name, (ix, iy), c in (('A', (0, 1), 'C0'), ('disk 1', (2, 3), 'C1')):
+            a0.plot(qd[:, ix], qd[:, iy], lw=0.4, color=c, label=name)
+            s = r['stations']['bearing_a' if name == 'A' else 'disk_1']
+            a1.plot(s['px'], s['py'], '.', ms=2.5, color=c, label=name)
+        a0.invert_yaxis()
+        a1.invert_yaxis()
+        sp = spectra.amplitude_spectrum(qd[:, 1], r['series']['spr'], running_hz=1.0)
+        sel = (sp.orders > 0.05) & (sp.orders <= 2.6)
+        a2.semilogy(sp.orders[sel], np.maximum(sp.amp[sel], 1e-7), lw=0.7)
+        a2.set_ylim(1e-6, None)
+        cc = crosscheck(r)
+        a0.set_title(f'{head}\nA: {_short(_motion_of(r))}, eps_max {r["eps_max"]:.2f}',
+                     fontsize=7)
+        a1.set_title(f'{cc["clusters"] if cc["clusters"] <= 20 else ">20"} clusters, '
+                     f'|O2-O1| {r["asym"]:.1e}', fontsize=7)
+        a2.set_title(f'0.5X/1X = {cc["half_ratio"]:.2g}', fontsize=7)
+        for a in (a0, a1, a2):
+            a.tick_params(labelsize=6)
+        if j == 0:
+            a0.set_ylabel('orbit Y (/c, down)', fontsize=7)
+            a1.set_ylabel('Poincaré Y', fontsize=7)
+            a2.set_ylabel('|Y_A| spectrum (/c)', fontsize=7)
+            a0.legend(fontsize=6)
+        a2.set_xlabel('order (x running speed)', fontsize=7)
+    fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=72)
     plt.close(fig)
 
 
-# ------------------------------------------------------------------ sections
-def _sweep_claim(claim: Claim, param, start, stop, fixed, st: Settings, out: Path, stem: str,
-                 detail_values=()):
-    vals = _grid(start, stop, st, claim.expected)
-    for var in st.variants:
-        ov = dict(VARIANTS[var])
-        ov.update(fixed)
-        t0 = time.perf_counter()
-        recs = _sweep(param, vals, ov, st)
-        dt = time.perf_counter() - t0
-        got = {}
+def bifurcation_panels(rows: dict[str, list[dict]], path: Path, param: str, title: str,
+                       marks=(), ncol: int = 3) -> None:
+    """Bifurcation diagrams (bearing-A Poincaré Y versus the parameter), one panel per row."""
+    plt = _plt()
+    n = len(rows)
+    ncol = min(ncol, n)
+    nrow = math.ceil(n / ncol)
+    fig, axs = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow), squeeze=False)
+    for ax in axs.flat[n:]:
+        ax.axis('off')
+    for ax, (label, recs) in zip(axs.flat, rows.items()):
+        seen = set()
         for r in recs:
-            got[round(r['value'], 6)] = _motion_of(r)
-        claim.computed[var] = {v: got.get(round(v, 6), '?') for v in claim.expected}
-        route = ', '.join(f'{r["value"]:.3g}:{_short(_motion_of(r))}' for r in recs)
-        claim.notes.append(f'`{var}` route ({len(recs)} points, {dt:.0f} s): {route}')
-        png = out / f'{stem}_{_slug(var)}.png'
-        sweep.plot_diagram(recs, png, param, ['bearing_a', 'disk_1'],
-                           title=f'{claim.figure} {param} sweep, variant {var}')
+            if r['status'] != 'ok':
+                ax.plot([r['value']], [0], 'x', color='grey', ms=3)
+                continue
+            s = r['stations']['bearing_a']
+            col = sweep.MOTION_COLOURS.get(s['motion'], 'tab:purple')
+            lab = s['motion'] if s['motion'] not in seen else None
+            seen.add(s['motion'])
+            ax.plot(np.full(len(s['py']), r['value']), s['py'], '.', ms=1.2, color=col,
+                    label=lab)
+        for m in marks:
+            ax.axvline(m, color='grey', lw=0.4, ls=':')
+        ax.set_title(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=5, markerscale=5, loc='best')
+        ax.set_xlabel(param, fontsize=7)
+        ax.set_ylabel('bearing A Poincaré Y (/c)', fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------ sweep claims
+def _fast_label(var):
+    return f'fast, {var}'
+
+
+def _paper_label(var):
+    return f'paper, {var}'
+
+
+def _plan_sweep(tag, param, start, stop, fixed, samples, fast_vars, paper_vars, st,
+                keep_fast=('shipped', 'k44=2.0847e6'), section=''):
+    jobs = []
+    grid = _grid(start, stop, st.points, samples)
+    for var in fast_vars:
+        if st.variants and var not in st.variants:
+            continue
+        jobs.append(Job(f'{tag}|fast|{var}', param, grid, {**VARIANTS[var], **fixed},
+                        st.bearing, keep=tuple(samples) if var in keep_fast else ()))
+    if st.paper_in(section):
+        for var in paper_vars:
+            if st.paper_variants and var not in st.paper_variants:
+                continue
+            jobs.append(Job(f'{tag}|paper|{var}', param, sorted(samples),
+                            {**VARIANTS[var], **fixed}, 'paper', keep=tuple(samples)))
+    return jobs
+
+
+def _rows(res, tag):
+    """{row label: records} for every job of ``tag``, fast rows first."""
+    out = {}
+    for model in ('fast', 'paper'):
+        for k, recs in res.items():
+            parts = k.split('|', 2)
+            if len(parts) == 3 and parts[0] == tag and parts[1] == model:
+                var = parts[2]
+                out[f'{model}, {var}'] = recs
+    return out
+
+
+def _build_sweep(claim, tag, param, res, out, st, marks, symbol):
+    rows = _rows(res, tag)
+    for label, recs in rows.items():
+        got = {round(r['value'], 6): _motion_of(r) for r in recs}
+        claim.computed[label] = {v: got.get(round(v, 6), '?') for v in claim.expected}
+        if label.startswith('fast'):
+            claim.notes.append(f'`{label}` route ({len(recs)} points): {route_summary(recs)}')
+        for r in recs:
+            if r.get('series') is not None and r['status'] == 'ok':
+                cc = crosscheck(r)
+                m = r['stations']['bearing_a']
+                flag = _disagreement(m['motion'], m.get('underlying'), cc)
+                if flag:
+                    claim.notes.append(f'classifier cross-check, `{label}` at {symbol} = '
+                                       f'{r["value"]:g}: label {_short(_motion_of(r))}, '
+                                       f'{cc["clusters"]} Poincaré clusters, 0.5X/1X = '
+                                       f'{cc["half_ratio"]:.2g}: {flag}')
+    fast = {k: v for k, v in rows.items() if k.startswith('fast')}
+    if fast:
+        png = out / f'{tag}_bifurcation.png'
+        bifurcation_panels({k[6:]: v for k, v in fast.items()}, png, symbol,
+                           f'{claim.figure}: {param} sweep, bearing `{st.bearing}` '
+                           '(continuation)', marks=marks)
         claim.figures.append(png.name)
-    for v in detail_values:
-        ov = dict(VARIANTS['paper'])
-        ov.update(fixed)
-        from rod_rotor_sim.params import load_config
-        ov.update(sweep.si_updates(param, v, load_config('paper_rotor.yaml', ov)))
-        pt = run_point(ov, st)
-        png = out / f'{stem}_detail_{v:g}.png'
-        detail_figure(pt, png, f'{claim.figure} {param} = {v:g} (paper variant)', st.spr)
-        claim.figures.append(png.name)
+    for label, recs in rows.items():
+        if any(r.get('series') is not None for r in recs):
+            png = out / f'{tag}_samples_{_slug(label)}.png'
+            detail_figure(recs, png, f'{claim.figure} at the paper\'s sample values, {label}',
+                          symbol)
+            claim.figures.append(png.name)
     claim.verdict, lines = _verdict(claim.expected, claim.computed)
     claim.notes[:0] = lines
 
 
-def _short(m: str) -> str:
-    inv = {v: k for k, v in ABBREV.items()}
-    for full, ab in inv.items():
-        m = m.replace(full, ab)
-    return m.replace('period-', 'P')
+def _disagreement(motion, underlying, cc) -> str:
+    m = underlying or motion
+    n = cc['clusters']
+    if m.startswith('period-'):
+        p = int(m.split('-')[1])
+        if n != p:
+            return f'cluster count {n} differs from the period {p}'
+        if p == 2 and not cc['half_ratio'] > 1e-3:
+            return 'period-2 without a 0.5X line'
+    elif n <= 8:
+        return f'non-periodic label but only {n} tight clusters'
+    return ''
 
 
-def _slug(s: str) -> str:
-    return ''.join(c if c.isalnum() else '_' for c in s).strip('_')
-
-
-def section_speed(st, out):
-    c = Claim('speed', 'Figs. 9-17', 'speed sweep wbar 0.9 -> 1.35: P1 at 0.9, P2 (half-frequency '
-              'whirl) at 1.1, P4 at 1.18, chaos at 1.26',
-              {0.9: 'P1', 1.1: 'P2', 1.18: 'P4', 1.26: 'chaos'})
-    _sweep_claim(c, 'speed', 0.9, 1.35, {}, st, out, 'fig09_speed',
-                 detail_values=(0.9, 1.1, 1.18, 1.26))
-    return [c]
-
-
-def section_stiffness(st, out):
-    c = Claim('stiffness', 'Figs. 18-26', 'shaft stiffness K 3.0 -> 6.0 at wbar = 1.18: 3.0 P4, '
-              '3.5 P2, 3.8 P1, 4.3 QP, 4.5 P6, 4.7 QP, 6.0 P1',
-              {3.0: 'P4', 3.5: 'P2', 3.8: 'P1', 4.3: 'QP', 4.5: 'P6', 4.7: 'QP', 6.0: 'P1'})
-    st2 = replace(st, variants=tuple(v for v in st.variants if v != 'K11=3.0'))
-    _sweep_claim(c, 'shaft-stiffness', 3.0, 6.0, _speed_ov(1.18), st2, out, 'fig18_stiffness',
-                 detail_values=(3.0, 4.3) if st.points <= 10 else (3.0, 3.5, 3.8, 4.3, 4.5,
-                                                                    4.7, 6.0))
-    return [c]
-
-
-def section_eccentricity(st, out):
-    c = Claim('eccentricity', 'Figs. 27-32', 'eccentricity e/c 0.01 -> 0.47 at wbar = 1.18: 0.01 '
-              'QP, 0.08 P1, 0.15 P2, 0.30 P4, 0.42 P2, 0.46 P1',
-              {0.01: 'QP', 0.08: 'P1', 0.15: 'P2', 0.30: 'P4', 0.42: 'P2', 0.46: 'P1'})
-    _sweep_claim(c, 'eccentricity', 0.01, 0.47, _speed_ov(1.18), st, out, 'fig27_eccentricity',
-                 detail_values=(0.15, 0.30) if st.points <= 10 else (0.01, 0.08, 0.15, 0.30,
-                                                                      0.42, 0.46))
-    return [c]
+SPEED_EXPECTED = {0.9: 'P1', 1.1: 'P2', 1.18: 'P4', 1.26: 'chaos'}
+STIFF_EXPECTED = {3.0: 'P4', 3.5: 'P2', 3.8: 'P1', 4.3: 'QP', 4.5: 'P6', 4.7: 'QP', 6.0: 'P1'}
+ECC_EXPECTED = {0.01: 'QP', 0.08: 'P1', 0.15: 'P2', 0.30: 'P4', 0.42: 'P2', 0.46: 'P1'}
+FAST_SPEED_VARS = ('shipped', 'k44=2.0847e6', 'K11=3.0', 'K11=4.3', 'sigma fixed',
+                   'k44=e6+sigma fixed')
+PAPER_SPEED_VARS = ('shipped', 'k44=2.0847e6', 'k44=e6+dynamic zone')
 
 
 def _speed_ov(wbar):
@@ -265,165 +492,364 @@ def _speed_ov(wbar):
     return sweep.si_updates('speed', wbar, load_config('paper_rotor.yaml'))
 
 
-def section_contact(st, out):
-    claims = []
-    kvals = (0.1, 0.7, 2.0, 20.0) if st.points > 10 else (0.1, 20.0)
-    c = Claim('contact', 'Fig. 33', 'Kb = KR in {0.1, 0.7, 2, 20}: similar P1/P2/P4 below '
-              'wbar 1.195, chaos from 1.195; the chaos window 1.25-1.29 shrinks as K grows',
-              {})
-    c2 = Claim('rub', 'Fig. 34', 'for Kb = KR = 0.1 the journal hits the bearing wall for wbar '
-               '1.21-1.245 (sudden growth of the disk-1 swing angle at 1.24); the rub range '
-               'shrinks as K grows and is gone at K = 20', {})
-    from rod_rotor_sim.params import load_config
-    base = load_config('paper_rotor.yaml')
-    vals = _grid(1.15, 1.3, st, (1.24,))
-    swing = {}
-    for k in kvals:
-        ov = sweep.si_updates('contact-stiffness', k, base)
-        recs = _sweep('speed', vals, ov, st)
-        route = ', '.join(f'{r["value"]:.3g}:{_short(_motion_of(r))}' for r in recs)
-        c.notes.append(f'K = {k:g} (paper variant): {route}')
-        rub = [r['value'] for r in recs if r['contact']]
-        c2.notes.append(f'K = {k:g}: wall contact at wbar = '
-                        f'{", ".join(f"{v:.3g}" for v in rub) or "none"}')
-        swing[k] = [(r['value'], r['stations'].get('disk_1', {}).get('swing_max_rad', np.nan))
-                    for r in recs]
-        png = out / f'fig33_contact_K{k:g}.png'
-        sweep.plot_diagram(recs, png, 'speed', ['bearing_a', 'disk_1'],
-                           title=f'Fig. 33 speed sweep, Kb = KR = {k:g}')
-        c.figures.append(png.name)
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    for k, pts in swing.items():
-        a = np.array(pts, dtype=float)
-        ax.plot(a[:, 0], a[:, 1] * 1e3, 'o-', ms=3, label=f'K = {k:g}')
-    ax.set(xlabel='wbar', ylabel='max disk-1 swing angle [mrad]', title='Fig. 34: swing angle')
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / 'fig34_swing.png', dpi=110)
-    plt.close(fig)
-    c2.figures.append('fig34_swing.png')
-    # the claims are about differences between the K values: does K change anything at all?
-    routes = [n.split(': ', 1)[1] for n in c.notes]
-    same = all(r == routes[0] for r in routes)
-    c.verdict = ('not reproduced: the route is identical for every K (the joint terms do not '
-                 'act)' if same else 'K changes the route; compare the routes below with the paper')
-    rubs = [n for n in c2.notes if not n.endswith('none')]
-    c2.verdict = ('not reproduced: no wall contact near wbar 1.21-1.245' if not rubs else
-                  'wall contact found; see which K below')
-    claims += [c, c2]
-    return claims
+def plan_speed(st):
+    return _plan_sweep('fig09_speed', 'speed', 0.9, 1.35, {}, tuple(SPEED_EXPECTED),
+                       FAST_SPEED_VARS, PAPER_SPEED_VARS, st, section='speed')
 
 
-def section_integral(st, out):
-    c = Claim('integral', 'Fig. 8', 'at wbar 1.0 both rod and integral rotor are periodic and the '
-              'rod rotor amplitude is smaller; at 1.1 the rod rotor is periodic and the integral '
-              'rotor is not ("rod fastening is more stable")', {})
-    rows = []
-    from rod_rotor_sim.params import load_config
-    base = load_config('paper_rotor.yaml')
-    res = {}
-    for w in (1.0, 1.1):
-        for label, ov in (('rod', {}),
-                          ('integral kr_zero', {'model.rotor_type': 'integral'}),
-                          ('integral rigid_joint', {'model.rotor_type': 'integral',
-                                                    'model.integral_reading': 'rigid_joint'})):
-            o = dict(ov)
-            o.update(sweep.si_updates('speed', w, base))
-            pt = run_point(o, st)
-            if pt['status'] != 'ok':
-                rows.append((w, label, 'diverged', float('nan')))
-                continue
-            m = pt['stations']['disk_1']
-            amp = 0.5 * float(np.ptp(pt['qd'][:, 3]))
-            rows.append((w, label, m['motion'], amp))
-            res[(w, label)] = (m['motion'], amp)
-            if label != 'integral rigid_joint':
-                png = out / f'fig08_{_slug(label)}_{w:g}.png'
-                detail_figure(pt, png, f'Fig. 8 {label}, wbar = {w:g}', st.spr)
-                c.figures.append(png.name)
-    for w, label, m, amp in rows:
-        c.notes.append(f'wbar {w:g}, {label}: disk 1 {m}, Y amplitude {amp:.4g} c')
-    ok = []
-    try:
-        rod1, int1 = res[(1.0, 'rod')], res[(1.0, 'integral kr_zero')]
-        rod2, int2 = res[(1.1, 'rod')], res[(1.1, 'integral kr_zero')]
-        ok.append(rod1[1] < int1[1])
-        ok.append(rod2[0].startswith('period') and not int2[0].startswith('period'))
-    except KeyError:
-        pass
-    c.verdict = ('reproduced (kr_zero reading)' if ok and all(ok) else
-                 'not reproduced with the kr_zero reading' + (
-                     f': amplitude smaller for rod = {ok[0]}, rod periodic & integral not at '
-                     f'1.1 = {ok[1]}' if len(ok) == 2 else ''))
+def build_speed(st, res, out):
+    c = Claim('speed', 'Figs. 9-17', 'speed sweep wbar 0.9 -> 1.35: P1 at 0.9, P2 (half-frequency '
+              'whirl) at 1.1, P4 at 1.18, chaos at 1.26 (a period-doubling route)',
+              dict(SPEED_EXPECTED))
+    _build_sweep(c, 'fig09_speed', 'speed', res, out, st, tuple(SPEED_EXPECTED), 'wbar')
+    # the transitions: does any row show a period-doubling P1 -> P2 -> P4 ?
+    pd = []
+    for label, recs in _rows(res, 'fig09_speed').items():
+        if not label.startswith('fast'):
+            continue
+        seq = [_short(_motion_of(r)) for r in recs]
+        if 'P2' in seq and 'P4' in seq and seq.index('P2') < len(seq) - 1 - seq[::-1].index('P4'):
+            pd.append(label)
+    c.notes.append('period-doubling P2 -> P4 along a fast sweep: '
+                   + (', '.join(f'`{x}`' for x in pd) if pd else 'in no row'))
     return [c]
 
 
+def plan_stiffness(st):
+    return _plan_sweep('fig18_stiffness', 'shaft-stiffness', 3.0, 6.0, _speed_ov(1.18),
+                       tuple(STIFF_EXPECTED),
+                       ('shipped', 'k44=2.0847e6', 'K scale_all', 'k44=e6+K scale_all',
+                        'sigma fixed'),
+                       ('shipped',), st, section='stiffness')
+
+
+def build_stiffness(st, res, out):
+    c = Claim('stiffness', 'Figs. 18-26', 'shaft stiffness K 3.0 -> 6.0 at wbar = 1.18: 3.0 P4, '
+              '3.5 P2, 3.8 P1, 4.3 QP, 4.5 P6, 4.7 QP, 6.0 P1', dict(STIFF_EXPECTED))
+    _build_sweep(c, 'fig18_stiffness', 'shaft-stiffness', res, out, st, tuple(STIFF_EXPECTED),
+                 'K11')
+    return [c]
+
+
+def plan_eccentricity(st):
+    return _plan_sweep('fig27_eccentricity', 'eccentricity', 0.01, 0.47, _speed_ov(1.18),
+                       tuple(ECC_EXPECTED),
+                       ('shipped', 'k44=2.0847e6', 'K11=3.0', 'K11=4.3', 'sigma fixed'),
+                       ('shipped',), st, section='eccentricity')
+
+
+def build_eccentricity(st, res, out):
+    c = Claim('eccentricity', 'Figs. 27-32', 'eccentricity e/c 0.01 -> 0.47 at wbar = 1.18: 0.01 '
+              'QP, 0.08 P1, 0.15 P2, 0.30 P4, 0.42 P2, 0.46 P1', dict(ECC_EXPECTED))
+    _build_sweep(c, 'fig27_eccentricity', 'eccentricity', res, out, st, tuple(ECC_EXPECTED),
+                 'e/c')
+    return [c]
+
+
+# ------------------------------------------------------------------ contact and symmetry
+def _contact_k(st):
+    return (0.1, 20.0) if st.quick else (0.1, 0.7, 2.0, 20.0)
+
+
+CONTACT_CASES = {            # label -> overrides (phase of disk 2; the paper: in phase)
+    'in phase': {},
+    'disk 2 at 90 deg': {'unbalance.disk_2.phase_deg': 90.0},
+}
+
+
+def plan_contact(st):
+    from rod_rotor_sim.params import load_config
+    base = load_config('paper_rotor.yaml')
+    jobs = []
+    grid = _grid(1.15, 1.30, max(4, int(st.points * 0.7)), (1.195, 1.24))
+    for var in ('shipped', 'k44=2.0847e6'):
+        if st.variants and var not in st.variants:
+            continue
+        for case, cov in CONTACT_CASES.items():
+            for k in _contact_k(st):
+                ov = {**VARIANTS[var], **cov,
+                      **sweep.si_updates('contact-stiffness', k, base)}
+                jobs.append(Job(f'contact|{var}|{case}|{k:g}', 'speed', grid, ov, st.bearing))
+    # the perfectly symmetric start: no perturbation at all
+    jobs.append(Job('contact|symmetric start', 'speed', [1.0, 1.24],
+                    {**VARIANTS['k44=2.0847e6']}, st.bearing, perturb=0.0))
+    return jobs
+
+
+def build_contact(st, res, out):
+    c = Claim('contact', 'Fig. 33', 'Kb = KR in {0.1, 0.7, 2, 20}: similar P1/P2/P4 below '
+              'wbar 1.195, chaos from 1.195; for 0.1 chaos is followed by P4 and P2 in '
+              'wbar 1.25-1.29, a window that shrinks as K grows', {})
+    c2 = Claim('rub', 'Fig. 34', 'for Kb = KR = 0.1 the journal hits the bearing wall for wbar '
+               '1.21-1.245 with a sudden growth of the disk-1 swing angle (at 1.24); the rub '
+               'range shrinks as K grows and is gone at K = 20', {})
+    c3 = Claim('symmetry', 'MODEL.md 7.2', 'does an antisymmetric perturbation make the joint '
+               'terms kb/kR act, and does the Kb = KR sweep then change anything?', {})
+    groups: dict[tuple, dict[float, list[dict]]] = {}
+    for key, recs in res.items():
+        parts = key.split('|')
+        if parts[0] != 'contact' or len(parts) != 4:
+            continue
+        groups.setdefault((parts[1], parts[2]), {})[float(parts[3])] = recs
+    changed = {}
+    rub_any = {}
+    plt = _plt()
+    fig, axs = plt.subplots(1, max(1, len(groups)), figsize=(3.4 * max(1, len(groups)), 3),
+                            squeeze=False)
+    for ax, ((var, case), byk) in zip(axs[0], sorted(groups.items())):
+        routes = {k: route_summary(r) for k, r in sorted(byk.items())}
+        for k, rt in routes.items():
+            c.notes.append(f'`{var}`, unbalance {case}, K = {k:g}: {rt}')
+        changed[(var, case)] = len(set(routes.values())) > 1
+        ampdiff = _max_rel_diff([[_amp(r) for r in recs] for recs in byk.values()])
+        asym = [np.nanmax([r['asym'] for r in recs]) for recs in byk.values()]
+        c3.notes.append(f'`{var}`, unbalance {case}: max |O2 - O1| at the Poincaré instants '
+                        f'{min(asym):.2e} .. {max(asym):.2e} c over the K values; routes '
+                        f'{"differ" if changed[(var, case)] else "identical"} between K values; '
+                        f'largest relative change of the bearing-A amplitude between K values '
+                        f'{ampdiff:.2e}')
+        for k, recs in sorted(byk.items()):
+            rub = [r['value'] for r in recs if r['contact']]
+            rub_any[(var, case, k)] = rub
+            c2.notes.append(f'`{var}`, {case}, K = {k:g}: wall contact at wbar = '
+                            + (f'{min(rub):.4g} .. {max(rub):.4g} ({len(rub)} points)'
+                               if rub else 'none'))
+            w = [r['value'] for r in recs]
+            sw = [r['stations'].get('disk_1', {}).get('swing_max_rad', np.nan) * 1e3
+                  if r['status'] == 'ok' else np.nan for r in recs]
+            ax.plot(w, sw, 'o-', ms=2, lw=0.8, label=f'K = {k:g}')
+        ax.set_title(f'{var}, {case}', fontsize=8)
+        ax.set_xlabel('wbar', fontsize=7)
+        ax.set_ylabel('max disk-1 swing [mrad]', fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.legend(fontsize=6)
+    fig.suptitle('Fig. 34: disk-1 swing angle versus speed for Kb = KR', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / 'fig34_swing.png', dpi=72)
+    plt.close(fig)
+    c2.figures.append('fig34_swing.png')
+    # one bifurcation panel per (variant, case) for K = 0.1 and the largest K
+    rows = {}
+    for (var, case), byk in sorted(groups.items()):
+        for k in (min(byk), max(byk)):
+            rows[f'{var}, {case}, K = {k:g}'] = byk[k]
+    if rows:
+        bifurcation_panels(rows, out / 'fig33_contact_bifurcation.png', 'wbar',
+                           f'Fig. 33: speed sweeps for Kb = KR, bearing `{st.bearing}`',
+                           marks=(1.195, 1.24), ncol=4)
+        c.figures.append('fig33_contact_bifurcation.png')
+    sym = res.get('contact|symmetric start')
+    if sym:
+        c3.notes.insert(0, 'no perturbation at all (`k44=2.0847e6`): max |O2 - O1| = '
+                        + ', '.join(f'{r["asym"]:.1e} c at wbar {r["value"]:g}' for r in sym
+                                    if r['status'] == 'ok')
+                        + ' -- the symmetric start stays symmetric and kb/kR never act')
+    inph = [v for (var, case), v in changed.items() if case == 'in phase']
+    asph = [v for (var, case), v in changed.items() if case != 'in phase']
+    c.verdict = ('not reproduced: with in-phase unbalance the route is '
+                 + ('identical for every K' if inph and not any(inph) else
+                    'K-dependent in some variant (see notes)')
+                 + '; with disk 2 at 90 deg the route '
+                 + ('changes with K' if any(asph) else 'is still identical for every K')
+                 + ' (compare with the paper below)')
+    k01 = [v for (var, case, k), v in rub_any.items() if case == 'in phase' and k == min(
+        _contact_k(st))]
+    c2.verdict = ('wall contact with in-phase unbalance and K = 0.1 in '
+                  + ', '.join(f'`{var}`' for (var, case, k), v in rub_any.items()
+                              if case == 'in phase' and k == min(_contact_k(st)) and v)
+                  if any(k01) else 'not reproduced: no wall contact with in-phase unbalance '
+                  'and K = 0.1 in the shipped or k44=2.0847e6 variant')
+    c3.verdict = ('the symmetric orbit keeps |O2 - O1| at the size of the seeded perturbation '
+                  'or below with in-phase unbalance; unequal phases force it (see the numbers)')
+    return [c, c2, c3]
+
+
+def _amp(r):
+    return r['stations']['bearing_a']['amp_y'] if r['status'] == 'ok' else np.nan
+
+
+def _max_rel_diff(cols):
+    a = np.array(cols, dtype=float)
+    if a.shape[0] < 2:
+        return 0.0
+    ref = np.nanmax(np.abs(a), axis=0)
+    d = (np.nanmax(a, axis=0) - np.nanmin(a, axis=0)) / np.where(ref > 0, ref, 1.0)
+    return float(np.nanmax(d))
+
+
+# ------------------------------------------------------------------ rod versus integral
+INTEGRAL_READINGS = {'rod': {}, 'integral kr_zero': {'model.rotor_type': 'integral'},
+                     'integral rigid_joint': {'model.rotor_type': 'integral',
+                                              'model.integral_reading': 'rigid_joint'}}
+
+
+def plan_integral(st):
+    jobs = []
+    for var in ('shipped', 'k44=2.0847e6'):
+        if st.variants and var not in st.variants:
+            continue
+        for lab, ov in INTEGRAL_READINGS.items():
+            o = {**VARIANTS[var], **ov}
+            jobs.append(Job(f'integral|fast|{var}|{lab}', 'speed', [1.0, 1.1], o, st.bearing,
+                            keep=(1.0, 1.1) if var == 'k44=2.0847e6' else ()))
+            if not st.quick:
+                jobs.append(Job(f'integral-sweep|{var}|{lab}', 'speed',
+                                _grid(0.9, 1.35, st.points, ()), o, st.bearing))
+            if st.paper_in('integral') and var == 'shipped':
+                jobs.append(Job(f'integral|paper|{var}|{lab}', 'speed', [1.0, 1.1], o,
+                                'paper'))
+    return jobs
+
+
+def build_integral(st, res, out):
+    c = Claim('integral', 'Fig. 8', 'at wbar 1.0 both rod and integral rotor are periodic and the '
+              'rod rotor amplitude is smaller; at 1.1 the rod rotor is periodic and the integral '
+              'rotor is not ("rod fastening is more stable")', {})
+    verdicts = []
+    fig_rows = []
+    for model in ('fast', 'paper'):
+        for var in ('shipped', 'k44=2.0847e6'):
+            got = {}
+            for lab in INTEGRAL_READINGS:
+                recs = res.get(f'integral|{model}|{var}|{lab}')
+                if not recs:
+                    continue
+                for r in recs:
+                    m = _motion_of(r, 'disk_1')
+                    amp = r['stations']['disk_1']['amp_y'] if r['status'] == 'ok' else np.nan
+                    got[(r['value'], lab)] = (m, amp)
+                    c.notes.append(f'`{model}, {var}`, wbar {r["value"]:g}, {lab}: disk 1 '
+                                   f'{_short(m)}, Y amplitude {amp:.4g} c, max |O2-O1| '
+                                   f'{r["asym"]:.1e} c')
+                if model == 'fast' and any(r.get('series') is not None for r in recs):
+                    fig_rows.append((f'{var}, {lab}', recs))
+            for reading in ('integral kr_zero', 'integral rigid_joint'):
+                try:
+                    r1, i1 = got[(1.0, 'rod')], got[(1.0, reading)]
+                    r2, i2 = got[(1.1, 'rod')], got[(1.1, reading)]
+                except KeyError:
+                    continue
+                ok1 = r1[1] < i1[1] * (1 - 1e-3)
+                ok2 = r2[0].startswith('period') and not i2[0].startswith('period')
+                verdicts.append((f'{model}, {var}, {reading}', ok1 and ok2,
+                                 f'rod amplitude smaller at 1.0: {ok1} ({r1[1]:.4g} vs '
+                                 f'{i1[1]:.4g} c); rod periodic and integral not at 1.1: {ok2} '
+                                 f'({_short(r2[0])} vs {_short(i2[0])})'))
+    for lab, ok, why in verdicts:
+        c.notes.append(f'{lab}: {"REPRODUCED" if ok else "not reproduced"} -- {why}')
+    for var in ('shipped', 'k44=2.0847e6'):
+        rows = {lab: res[f'integral-sweep|{var}|{lab}'] for lab in INTEGRAL_READINGS
+                if f'integral-sweep|{var}|{lab}' in res}
+        if rows:
+            same = len({route_summary(r) for r in rows.values()}) == 1
+            for lab, r in rows.items():
+                c.notes.append(f'`fast, {var}` speed route, {lab}: {route_summary(r)}')
+            c.notes.append(f'`fast, {var}`: the three readings give '
+                           f'{"the same" if same else "different"} speed routes; largest '
+                           'relative bearing-A amplitude difference rod vs integral '
+                           f'{_max_rel_diff([[_amp(x) for x in r] for r in rows.values()]):.2e}')
+    if fig_rows:
+        recs = [{**r, 'label': f'{lab.split(", ", 1)[1]}, wbar {r["value"]:g}'}
+                for lab, rr in fig_rows for r in rr]
+        detail_figure(recs, out / 'fig08_rod_vs_integral.png',
+                      'Fig. 8 rod vs integral, fast, k44=2.0847e6: columns = (rod, kr_zero, '
+                      'rigid_joint) x wbar (1.0, 1.1)', 'wbar')
+        c.figures.append('fig08_rod_vs_integral.png')
+    good = [lab for lab, ok, _ in verdicts if ok]
+    c.verdict = (f'reproduced in {", ".join(good)}' if good else
+                 'not reproduced in any model/variant/reading' if verdicts else 'not evaluated')
+    return [c]
+
+
+# ------------------------------------------------------------------ integrators
 def section_integrator(st, out):
+    """Figs. 6-7 on the paper rotor at wbar = 1 (fast bearing): orbit deviation from DOP853
+    versus steps/rev for the paper's scheme (explicit force, 1 correction) and plain Newmark
+    (explicit, 0 corrections), and the project's tangent default; CPU time per revolution."""
     c = Claim('integrator', 'Figs. 6-7', 'the improved Newmark method is close to Runge-Kutta '
               'where plain Newmark is not, and faster than Runge-Kutta', {})
     from rod_rotor_sim.params import load_config
     from rod_rotor_sim.rotor import Simulation
-    p = load_config('paper_rotor.yaml')
-    revs, show = (20, 3) if st.points <= 10 else (60, 5)
-    spr_list = (64, 256) if st.points <= 10 else (64, 128, 256, 512)
-    ref_spr = 256
+    revs, show = (12, 2) if st.quick else (40, 4)
+    spr_list = (64, 256) if st.quick else (64, 128, 256, 512, 1024)
+    bearing = st.bearing or 'fast'
+    schemes = {'improved Newmark (paper: explicit, 1 corr.)':
+               ('improved-newmark', {'integration.force_treatment': 'explicit'}),
+               'plain Newmark (explicit, 0 corr.)':
+               ('newmark', {'integration.force_treatment': 'explicit'}),
+               'improved Newmark, tangent (project default)': ('improved-newmark', {})}
     plt = _plt()
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
 
-    def orbit(integ, spr):
-        sim = Simulation(p, bearing=st.bearing, integrator=integ, steps_per_rev=spr,
+    def orbit(integ, ov, spr):
+        p = load_config('paper_rotor.yaml', ov or None)
+        sim = Simulation(p, bearing=bearing, integrator=integ, steps_per_rev=spr,
                          initial_state='static')
-        t0 = time.perf_counter()
-        sim.advance(1)
-        t1 = time.perf_counter()
+        sim.advance(1)                                # compile outside the timing
+        t1 = time.process_time()
         blk = sim.advance(revs * spr - 1)
-        t2 = time.perf_counter()
-        a = blk.q_dimless[-show * spr:, :2].copy()
-        return a[::max(1, spr // 64)], (t2 - t1) / (revs * spr) * spr, t1 - t0
+        dt = time.process_time() - t1
+        a = np.asarray(blk.q_dimless)[-show * spr:, :2]
+        # 64 samples per revolution, aligned on the last step (a whole revolution)
+        return a[::-1][::max(1, spr // 64)][::-1].copy(), dt / revs
 
-    ref, t_rk, _ = orbit('rk', ref_spr)
-    ax[0].plot(ref[:, 0], ref[:, 1], 'k-', lw=1.5, label='RK (DOP853)')
+    ref, t_rk = orbit('rk', {}, 256)
+    size = float(np.ptp(ref, axis=0).max())
+    ax[0].plot(ref[:, 0], ref[:, 1], 'k-', lw=1.6, label='RK (DOP853, rtol 1e-10)')
     errs = {}
-    for integ in ('improved-newmark', 'newmark'):
+    for name, (integ, ov) in schemes.items():
         for spr in spr_list:
             try:
-                a, t_rev, _ = orbit(integ, spr)
+                a, t_rev = orbit(integ, ov, spr)
             except Exception as exc:                     # divergence is a result here
-                c.notes.append(f'{integ} at {spr} steps/rev: {exc.__class__.__name__}')
+                c.notes.append(f'{name} at {spr} steps/rev: {exc.__class__.__name__}')
                 continue
-            # resample the orbit to the reference grid (64 points per revolution)
-            err = float(np.sqrt(((a[-len(ref):] - ref[-len(a):]) ** 2).sum(-1)).max())
-            errs[(integ, spr)] = (err, t_rev)
-            c.notes.append(f'{integ} at {spr} steps/rev: max orbit deviation from RK '
-                           f'{err:.3g} c, {t_rev * 1e3:.2f} ms per revolution')
-            if spr == 256 or spr == spr_list[0]:
-                ax[0].plot(a[:, 0], a[:, 1], lw=0.8, label=f'{integ} {spr}')
-    c.notes.append(f'RK (SciPy DOP853, rtol 1e-10): {t_rk * 1e3:.2f} ms per revolution')
-    ax[0].set(xlabel='X', ylabel='Y', title='bearing A orbit, wbar = 1 (paper config)')
-    ax[0].legend(fontsize=7)
-    for integ in ('improved-newmark', 'newmark'):
-        xs = [s for (i, s) in errs if i == integ]
-        ax[1].loglog(xs, [errs[(integ, s)][0] for s in xs], 'o-', label=integ)
-    ax[1].set(xlabel='steps per revolution', ylabel='max deviation from RK (/c)')
-    ax[1].legend(fontsize=7)
+            m = min(len(a), len(ref))
+            err = float(np.sqrt(((a[-m:] - ref[-m:]) ** 2).sum(-1)).max()) / size
+            errs[(name, spr)] = (err, t_rev)
+            c.notes.append(f'{name} at {spr} steps/rev: max orbit deviation from RK '
+                           f'{100 * err:.3g} % of the orbit size, {t_rev * 1e3:.2f} ms CPU per '
+                           'revolution')
+            if spr == spr_list[0]:
+                ax[0].plot(a[:, 0], a[:, 1], lw=0.8, label=f'{name[:22]} {spr}')
+    c.notes.append(f'RK (SciPy DOP853, rtol 1e-10, numba right-hand side, Python driver): '
+                   f'{t_rk * 1e3:.2f} ms CPU per revolution')
+    ax[0].set(xlabel='X', ylabel='Y', title=f'bearing A orbit, wbar = 1, {spr_list[0]} steps/rev')
+    ax[0].invert_yaxis()
+    ax[0].legend(fontsize=6)
+    for name in schemes:
+        xs = [s for (i, s) in errs if i == name]
+        if xs:
+            ax[1].loglog(xs, [100 * errs[(name, s)][0] for s in xs], 'o-', label=name)
+    ax[1].axhline(1.0, color='grey', lw=0.5, ls=':')
+    ax[1].set(xlabel='steps per revolution', ylabel='max deviation from RK [% orbit]')
+    ax[1].legend(fontsize=6)
+    for a in ax:
+        a.tick_params(labelsize=7)
     fig.tight_layout()
-    fig.savefig(out / 'fig06_07_integrators.png', dpi=110)
+    fig.savefig(out / 'fig06_07_integrators.png', dpi=80)
     plt.close(fig)
     c.figures.append('fig06_07_integrators.png')
-    lo = spr_list[0]
-    imp, pl = errs.get(('improved-newmark', lo)), errs.get(('newmark', lo))
+    imp_n, pl_n = list(schemes)[:2]
     parts = []
-    if imp and pl:
-        parts.append(f'at {lo} steps/rev improved Newmark is '
-                     f'{"closer to" if imp[0] < pl[0] else "not closer to"} RK than plain Newmark '
-                     f'({imp[0]:.3g} vs {pl[0]:.3g} c)')
-        fastest = min(v[1] for v in errs.values())
-        parts.append(f'{"faster" if errs[("improved-newmark", 256)][1] < t_rk else "slower"} '
-                     f'than RK at 256 steps/rev' if ('improved-newmark', 256) in errs else '')
-    c.verdict = '; '.join(p for p in parts if p) or 'not evaluated'
-    c.notes.append('The paper\'s own verification rotor (sigma = 0.2662) is not in this '
-                   'project\'s configs; this comparison uses the paper rotor at wbar = 1.')
+    for spr in spr_list:
+        a, b = errs.get((imp_n, spr)), errs.get((pl_n, spr))
+        if a and b:
+            parts.append(f'{spr}: {100 * a[0]:.2g} % vs {100 * b[0]:.2g} %')
+    first_1pc = {n: min([s for (i, s), (e, _) in errs.items() if i == n and e <= 0.01],
+                        default=None) for n in schemes}
+    c.verdict = ('accuracy: improved vs plain Newmark deviation from RK at steps/rev '
+                 + '; '.join(parts) + '. Steps/rev for 1 %: '
+                 + ', '.join(f'{n} {v if v else "> " + str(spr_list[-1])}'
+                             for n, v in first_1pc.items())
+                 + f'. Speed: RK {t_rk * 1e3:.2f} ms/rev vs improved Newmark '
+                 + (f'{errs[(imp_n, 256)][1] * 1e3:.2f} ms/rev at 256 steps/rev'
+                    if (imp_n, 256) in errs else 'n/a')
+                 + ' (compiled loop vs Python-driven solver; see the notes)')
+    c.notes.append('The paper\'s verification rotor (sigma = 0.2662, k = 4.3) is not in this '
+                   'project\'s configs; this comparison uses the paper rotor at wbar = 1 with '
+                   'the fast bearing. docs/ROTOR.md compares force evaluations per revolution '
+                   '(the algorithmic cost), which the CPU time here does not isolate.')
     return [c]
 
 
@@ -435,31 +861,69 @@ def section_bearing(st, out):
     except ModuleNotFoundError:
         c.verdict = 'not evaluated: rod_rotor_sim.tools.bearing_figures is not in this build'
         return [c]
-    before = set(out.iterdir())
-    res = mod.write_figures(out, quick=st.points <= 10)
-    c.figures += sorted(p.name for p in set(out.iterdir()) - before if p.suffix == '.png')
-    if isinstance(res, dict):
-        for k, v in res.items():
-            c.notes.append(f'{k}: {v}')
-    c.verdict = 'see the bearing figures and numbers (computed by the bearing module)'
+    paths = mod.write_figures(out, quick=st.quick)
+    c.figures += [Path(p).name for p in paths]
+    nums = getattr(mod, 'LAST_NUMBERS', {})
+    errs = nums.get('errors_vs_fdm', {})
+    for k, v in errs.items():
+        c.notes.append(f'{k} vs FDM over theta (Fig. 4 state): |F| error '
+                       f'{100 * v["min_mag_err"]:+.0f} .. {100 * v["max_mag_err"]:+.0f} %, '
+                       f'direction up to {v["max_angle_err_deg"]:.0f} deg')
+    t = nums.get('us_per_eval', {})
+    if t:
+        c.notes.append('time per evaluation [us]: ' + ', '.join(f'{k} {v:.3g}'
+                                                               for k, v in t.items()))
+    ok_acc = 'paper' in errs and abs(errs['paper']['min_mag_err']) < 0.05 and \
+        abs(errs['paper']['max_mag_err']) < 0.05
+    faster = bool(t) and t.get('paper', 1e9) < t.get('fdm', 0)
+    long_off = 'long' in errs and max(abs(errs['long']['min_mag_err']),
+                                      abs(errs['long']['max_mag_err'])) > 0.3
+    c.verdict = (f'accuracy "agrees well": {"reproduced" if ok_acc else "NOT reproduced"} '
+                 f'(paper model vs FDM |F| {100 * errs["paper"]["min_mag_err"]:+.0f} .. '
+                 f'{100 * errs["paper"]["max_mag_err"]:+.0f} %); long bearing far off: '
+                 f'{"yes" if long_off else "no"}; faster than FDM: '
+                 f'{"reproduced" if faster else "not reproduced"}'
+                 + (f' ({t["fdm"] / t["paper"]:.0f}x), but {t["paper"] / t["fast"]:.0f}x slower '
+                    'than the tabulated FDM (`fast`)' if faster and 'fast' in t else '')
+                 ) if 'paper' in errs else 'see the bearing figures'
     return [c]
 
 
 # ------------------------------------------------------------------ report
-def write_report(claims, out: Path, st: Settings, quick: bool, wall: float) -> Path:
+PLANS = {'integral': plan_integral, 'speed': plan_speed, 'stiffness': plan_stiffness,
+         'eccentricity': plan_eccentricity, 'contact': plan_contact}
+BUILDS = {'integral': build_integral, 'speed': build_speed, 'stiffness': build_stiffness,
+          'eccentricity': build_eccentricity, 'contact': build_contact}
+DIRECT = {'bearing': section_bearing, 'integrator': section_integrator}
+
+
+def write_report(claims, out: Path, st: Settings, wall: float, command: str | None = None,
+                 n_runs: int = 0) -> Path:
+    cmd = command or ('rod-rotor-sim reproduce --out ' + str(out)
+                      + (' --quick' if st.quick else ''))
     lines = ['# Reproduction of Hei & Zheng (2021) with rod_rotor_sim', '',
-             f'Generated by `rod-rotor-sim reproduce{" --quick" if quick else ""}` in '
-             f'{wall:.0f} s: {st.transient} transient + {st.samples} sampled revolutions per '
-             f'point, {st.spr} steps/rev, {st.points} grid points per sweep (plus the paper\'s '
-             f'sample values), bearing `{st.bearing or "config"}`, continuation sweeps.', '']
-    if quick:
+             f'Generated by `{cmd}` on {_dt.date.today().isoformat()} in {wall / 60:.1f} min '
+             f'wall time ({n_runs} continuation runs).', '',
+             f'Settings: {st.describe()}.', '']
+    if st.quick:
         lines += ['**Quick mode**: coarse grids and short transients for CI. Verdicts are '
-                  'indicative; run without `--quick` for the evidence.', '']
-    lines += ['Variants (docs/MODEL.md 2.5, 7.1): ' + '; '.join(
-        f'`{k}` = {v or "config as shipped"}' for k, v in VARIANTS.items()
-        if k in st.variants), '',
-        'Classification: Poincaré return test with 1 % of the orbit size, spectrum, 0-1 test '
-        '(docs/ANALYSIS.md); motion shown is bearing A.', '',
+                  'indicative only; run without `--quick` for the evidence.', '']
+    lines += [
+        'How to read this report:',
+        '- Rows `fast, <variant>` are dense continuation sweeps with the accurate `fast` '
+        'bearing (tabulated converged FDM, docs/BEARING.md); rows `paper, <variant>` use the '
+        'paper\'s own oil-film solution (config as shipped) only at the paper\'s sample values, '
+        'continuing through those values alone (the `paper` model is ~30x slower). The '
+        '`dynamic`/`gumbel` pressure zones exist only in the `paper` model.',
+        '- Variants: ' + '; '.join(f'`{k}` = {v or "config as shipped"}'
+                                   for k, v in VARIANTS.items()) + '.',
+        '- Every run starts from the static equilibrium of its first point plus an '
+        'antisymmetric disk offset of 1e-3 c (seed 0), then continues point to point '
+        '(docs/ANALYSIS.md). Motion is classified at bearing A: Poincaré return test at 1 % of '
+        'the orbit size, spectrum, 0-1 test; `rub(...)` = journal-wall contact, the regime in '
+        'brackets. The sample-value figures show orbit, Poincaré map and spectrum; their '
+        'titles give an independent cluster count and the 0.5X/1X ratio, and disagreements with '
+        'the label are listed as "classifier cross-check".', '',
         '| claim | paper | verdict |', '|---|---|---|']
     for c in claims:
         lines.append(f'| {c.figure} | {c.statement} | {c.verdict} |')
@@ -469,8 +933,8 @@ def write_report(claims, out: Path, st: Settings, quick: bool, wall: float) -> P
                   f'**Verdict: {c.verdict}.**', '']
         if c.expected and c.computed:
             vals = list(c.expected)
-            lines.append('| variant | ' + ' | '.join(f'{v:g} (paper {c.expected[v]})'
-                                                     for v in vals) + ' |')
+            lines.append('| model, variant | ' + ' | '.join(f'{v:g} (paper {c.expected[v]})'
+                                                            for v in vals) + ' |')
             lines.append('|---' * (len(vals) + 1) + '|')
             for var, got in c.computed.items():
                 lines.append(f'| {var} | ' + ' | '.join(_short(got.get(v, '?'))
@@ -479,6 +943,7 @@ def write_report(claims, out: Path, st: Settings, quick: bool, wall: float) -> P
         lines += [f'- {n}' for n in c.notes]
         if c.figures:
             lines += ['', 'Figures: ' + ', '.join(f'[{f}]({f})' for f in c.figures)]
+            lines += [''] + [f'![{f}]({f})' for f in c.figures if f.endswith('.png')]
         lines.append('')
     path = out / 'REPRODUCTION.md'
     path.write_text('\n'.join(lines))
@@ -486,22 +951,37 @@ def write_report(claims, out: Path, st: Settings, quick: bool, wall: float) -> P
 
 
 def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None = None,
-              log=print) -> tuple[Path, list[Claim]]:
+              log=print, command: str | None = None,
+              runs=None) -> tuple[Path, list[Claim]]:
     """Run the sections (all by default) and write the PNGs and ``REPRODUCTION.md``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    st = settings or (Settings.quick() if quick else Settings())
+    st = settings or (Settings.quick_settings() if quick else Settings())
     only = tuple(only or SECTIONS)
     unknown = set(only) - set(SECTIONS)
     if unknown:
         raise ValueError(f'unknown sections {sorted(unknown)}; choose from {SECTIONS}')
-    claims: list[Claim] = []
     t0 = time.perf_counter()
+    jobs = [j for name in SECTIONS if name in only and name in PLANS for j in PLANS[name](st)]
+    log(f'reproduce: {len(jobs)} continuation runs on {st.workers} worker(s)')
+    if runs is not None:                               # rebuild the report from saved runs
+        import pickle
+        with open(runs, 'rb') as fh:
+            res = pickle.load(fh)
+        res = {j.key: res[j.key] for j in jobs}
+    else:
+        res = run_jobs(jobs, st, log=log) if jobs else {}
+    log(f'reproduce: runs done in {time.perf_counter() - t0:.0f} s')
+    if res and runs is None:
+        import pickle
+        with open(out / 'runs.pkl', 'wb') as fh:       # every record, for inspection
+            pickle.dump(res, fh)
+    claims: list[Claim] = []
     for name in SECTIONS:
         if name not in only:
             continue
         t1 = time.perf_counter()
-        claims += globals()[f'section_{name}'](st, out)
+        claims += DIRECT[name](st, out) if name in DIRECT else BUILDS[name](st, res, out)
         log(f'reproduce: {name} done in {time.perf_counter() - t1:.0f} s')
-    path = write_report(claims, out, st, quick, time.perf_counter() - t0)
+    path = write_report(claims, out, st, time.perf_counter() - t0, command, len(jobs))
     return path, claims

@@ -1,10 +1,13 @@
 """``rod-rotor-sim reproduce``: regenerate the paper's figure set and ``REPRODUCTION.md``.
 
-    rod-rotor-sim reproduce --out report/            # full run (long: many sweeps)
+    rod-rotor-sim reproduce --out report/            # full run (~30 min on 2 shared cores)
     rod-rotor-sim reproduce --out report/ --quick    # CI-sized run, indicative verdicts
     rod-rotor-sim reproduce --out report/ --only speed --only integral
 """
 from __future__ import annotations
+
+import shlex
+import sys
 
 from rod_rotor_sim.analysis import reproduce
 
@@ -16,20 +19,28 @@ def add_arguments(parser) -> None:
     parser.add_argument('--only', action='append', choices=reproduce.SECTIONS,
                         help='run only these sections (repeatable)')
     parser.add_argument('--workers', type=int, default=None,
-                        help='sweep worker processes (default: all cores; quick: 1)')
-    parser.add_argument('--bearing', default=None, help='bearing model for every run')
+                        help='worker processes for the runs (default 2)')
+    parser.add_argument('--bearing', default=None,
+                        help="bearing model of the dense sweeps (default 'fast')")
     parser.add_argument('--points', type=int, default=None, help='grid points per sweep')
+    parser.add_argument('--no-paper-points', action='store_true',
+                        help="skip the 'paper' bearing model runs at the sample values")
 
 
 def run(args) -> int:
-    st = reproduce.Settings.quick() if args.quick else reproduce.Settings()
+    st = reproduce.Settings.quick_settings() if args.quick else reproduce.Settings()
     if args.workers is not None:
         st.workers = args.workers
     if args.bearing:
         st.bearing = args.bearing
     if args.points:
         st.points = args.points
-    path, claims = reproduce.reproduce(args.out, quick=args.quick, only=args.only, settings=st)
+    if args.no_paper_points:
+        st.paper_points = False
+    argv = sys.argv[1:] if sys.argv and 'reproduce' in sys.argv[1:] else None
+    cmd = ('rod-rotor-sim ' + shlex.join(argv)) if argv else None
+    path, claims = reproduce.reproduce(args.out, quick=args.quick, only=args.only, settings=st,
+                                       command=cmd)
     for c in claims:
         print(f'{c.figure:12s} {c.verdict}')
     print(f'report: {path}')
