@@ -86,19 +86,23 @@ def test_four_simulators_one_recorder_lose_nothing(spawn, rclpy_context, tmp_pat
         assert not gaps, f'{topic}: {len(gaps)} gaps, first {gaps[:3]}'
 
 
+# Slow: 600 s simulated took 141 s wall (150 s with start-up) on the shared 2-core machine.
 @pytest.mark.slow
-@pytest.mark.timeout(4000)     # ~30 min wall on a busy 2-core machine (RTF ~0.35)
+@pytest.mark.timeout(1200)
 def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
-    """>= 10 simulated minutes as fast as possible; RSS of every node must stop growing."""
+    """>= 10 simulated minutes as fast as possible; RSS of every node must stop growing.
+
+    ``bearing.model:=fast`` (the table model, well above real time) at ``real_time_factor:=0``
+    and a 100 Hz sample grid, so the recorder and analyzer keep up with the simulator; the
+    waveform blocks (32 KB per revolution) still carry the full integration output."""
     import psutil
     import rclpy
     from sensor_msgs.msg import JointState
     out = tmp_path / 'long.mcap'
     rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-r', '__ns:=/rotor')
     sim = spawn(console_script('simulator'), '--ros-args', '-r', '__ns:=/rotor',
-                '-p', 'real_time_factor:=0.0', '-p', 'publish_rate_hz:=50.0')
-    # (the default 256 steps/rev: at 64 the improved-Newmark run diverges within 3 revolutions
-    # and the simulator pauses, so nothing would be simulated)
+                '-p', 'bearing.model:=fast', '-p', 'real_time_factor:=0.0',
+                '-p', 'publish_rate_hz:=100.0')
     ana = spawn(console_script('analyzer'), '--ros-args', '-r', '__ns:=/rotor')
     node = rclpy.create_node('watch', context=rclpy_context)
     latest = {'t': 0.0}
@@ -112,12 +116,13 @@ def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
     procs = {'recorder': psutil.Process(rec.proc.pid), 'simulator': psutil.Process(sim.proc.pid),
              'analyzer': psutil.Process(ana.proc.pid)}
     samples = {k: [] for k in procs}
+    target = 600.0
+    t_wall = time.monotonic()
     try:
-        target = 600.0
-        deadline = time.monotonic() + 3600
+        deadline = time.monotonic() + 1000
         progress = (0.0, time.monotonic())
         while latest['t'] < target and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.5)
+            ex.spin_once(timeout_sec=0.2)
             if latest['t'] > progress[0]:
                 progress = (latest['t'], time.monotonic())
             # a paused (diverged) or hung simulator: fail now, not after the deadline
@@ -127,18 +132,24 @@ def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
             for k, p in procs.items():
                 samples[k].append((frac, p.memory_info().rss))
         assert latest['t'] >= target, f'only {latest["t"]:.0f} s simulated'
+        wall = time.monotonic() - t_wall
     finally:
         ex.remove_node(node)
         node.destroy_node()
-    for p in (ana, sim, rec):
+    for p in (sim, ana, rec):
         rc, text = p.stop(signal.SIGINT, timeout=60)
         assert rc == 0, text[-2000:]
+    print(f'\n{latest["t"]:.0f} s simulated in {wall:.0f} s wall')
     for k, series in samples.items():
-        warm = [r for f, r in series if 0.25 <= f <= 0.35]
+        warm = [r for f, r in series if 0.2 <= f <= 0.3]
         end = [r for f, r in series if f >= 0.9]
         assert warm and end, k
         growth = (max(end) - max(warm)) / 1e6
         print(f'{k}: RSS {series[0][1] / 1e6:.1f} MB at start, {max(warm) / 1e6:.1f} MB at '
-              f'30 %, {max(end) / 1e6:.1f} MB at end ({target:.0f} s simulated)')
-        assert growth < 25.0, f'{k} grew {growth:.1f} MB over the last 2/3 of the run'
-    assert McapLog(out).path.exists()
+              f'20-30 %, {max(end) / 1e6:.1f} MB at the end, growth {growth:+.1f} MB')
+        assert growth < 20.0, f'{k} grew {growth:.1f} MB over the last 70 % of the run'
+    log = McapLog(out)
+    n = sum(1 for ch, _, _ in log.messages() if ch.topic == '/rotor/waveform')
+    assert log.scan.complete and not log.scan.problems
+    assert n > 0.9 * target * 2141.8 / 60, f'{n} waveform blocks recorded'
+    out.unlink()            # ~400 MB: do not leave it in pytest's kept temp folders

@@ -3,22 +3,40 @@ summary read back from the MCAP log.
 
 ``rod-rotor-sim demo --out runs/demo`` (what ``make run`` calls):
 
-1. starts ``simulator``, ``analyzer`` and ``recorder`` as separate processes in namespace
-   ``/rotor``, in an isolated ROS 2 environment of its own (a free ``ROS_DOMAIN_ID`` it locks,
-   localhost-only discovery, ``ROS_HOME`` under the output folder), so it never sees or disturbs
-   other ROS processes or tests;
-2. runs a scripted session of ``--duration`` s wall time through parameter service calls: speed
-   plateaus (``--speeds``, ramped at ``--ramp`` rpm/s; defaults step through the onset of oil
-   whirl) and, on the last plateau, one change of the joint's contact stiffness
-   ``contact.kb`` (× ``--kb-factor``);
+1. starts ``simulator`` (``bearing.model:=fast``, the table model that runs well above real time),
+   ``analyzer`` and ``recorder`` as separate processes in namespace ``/rotor``, in an isolated
+   ROS 2 environment of its own (a free ``ROS_DOMAIN_ID`` it locks, localhost-only discovery,
+   ``ROS_HOME`` under the output folder), so it never sees or disturbs other ROS processes;
+2. runs a scripted session through parameter service calls.  Every hold is measured in
+   *simulation* time (the ``speed`` topic's stamps), so a slow machine gives the same number of
+   revolutions per plateau, only later.  Default (shipped config, k44 = 2.0847e7, ``fast``):
+
+   - ω̄ = 1.0 (2141.8 rpm), 10 s: stable synchronous (period-1) unbalance response;
+   - ramp at 300 rpm/s through the film's stability threshold (between ω̄ ≈ 1.3 and 1.5 for
+     this rotor) to ω̄ = 1.6 (3427 rpm), 18 s there: the half-frequency oil whip grows out of the
+     1X orbit within ~150 revolutions and locks in period-2 (dominant order 0.5);
+   - on that plateau the joint's bending stiffness ``contact.kb`` is halved, 14 s more.
+
+   Measured offline for this schedule (``rod_rotor_sim.rotor.Simulation`` + the classifier):
+   period-1 up to ω̄ = 1.4 from a settled orbit, whirl at 1.5 (slow growth, ~650 rev) and 1.6
+   (~150 rev), contact with the bearing wall by ω̄ ≈ 1.7.
 3. stops every node with SIGINT (recorder last, so it finishes the file);
-4. reads ``<out>/demo.mcap`` back and prints, from the file only: messages per topic and achieved
-   rates, the motion class the analyzer reported on each plateau, the parameter changes seen,
-   and the plots it wrote (``rod-rotor-sim mcap plot``).
+4. reads ``<out>/demo.mcap`` back and prints, from the file only: messages per topic and
+   achieved rates, sample completeness (publish grid, keyphasor revolution numbers, waveform
+   blocks), the simulator's achieved real-time factor, the parameter changes seen, per plateau
+   the motion class the analyzer reported *after the plateau settled* and the 1X / 0.5X
+   amplitudes, the time the sub-synchronous component overtook 1X, and the plots it wrote.
+
+Why settle: from the gravity equilibrium (and after every speed change) the unbalance response
+needs ~90 revolutions to build up, and the analyzer's class covers its last 64 Poincaré points;
+reports inside that transient say "quasi-periodic"/"chaotic" at speeds where the settled motion
+is period-1.  Only reports from the second half of a plateau, and at least ``SETTLE_REVS`` after
+its start, count.
 """
 from __future__ import annotations
 
 import fcntl
+import math
 import os
 import signal
 import subprocess
@@ -26,33 +44,47 @@ import sys
 import tempfile
 import time
 from collections import Counter, defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from rod_rotor_sim.tools import mcap_cli, mcap_io
 
 NAMESPACE = '/rotor'
 SIM_NODE = f'{NAMESPACE}/rotor_simulator'
-# Paper rotor: 2141.8 rpm is wbar = 1; the film loses stability between wbar 2 and 3 for it, so
-# these plateaus go from synchronous motion into the oil-whirl region.
-DEFAULT_SPEEDS = (2141.8, 4283.6, 6425.4)
+ANALYZER_NODE = f'{NAMESPACE}/rotor_analyzer'
+WBAR1_RPM = 2141.8            # wbar = 1 of the paper rotor (config/paper_rotor.yaml)
+# wbar 1.0 (period-1) and wbar 1.6 (oil whip, period-2 at 0.5X), see the module docstring
+DEFAULT_SPEEDS = (2141.8, 3427.0)
+DEFAULT_BEARING = 'fast'
+# hold weights of the phases (first plateau, each later plateau, the stiffness change)
+W_FIRST, W_PLATEAU, W_KB = 10.0, 18.0, 14.0
+SETTLE_REVS = 160             # transient (~90 rev) + most of the analyzer's 64-point window
+STATIONS = ('bearing_a', 'bearing_b', 'disk_1', 'disk_2')
+SESSION_STATUS = f'{NAMESPACE}/demo_script: session'
 
 
 def add_arguments(parser):
     parser.add_argument('--out', default='runs/demo', help='output folder (MCAP, plots, logs)')
-    parser.add_argument('--duration', type=float, default=60.0,
-                        help='scripted session length [s wall time] (default 60)')
+    parser.add_argument('--duration', type=float, default=42.0,
+                        help='sum of the holds [s simulation time; = wall time at real-time '
+                             'factor 1], ramps come on top (default 42)')
     parser.add_argument('--speeds', default=','.join(f'{s:g}' for s in DEFAULT_SPEEDS),
-                        help='comma-separated speed plateaus [rpm]')
-    parser.add_argument('--ramp', type=float, default=3000.0,
+                        help='comma-separated speed plateaus [rpm] (default: wbar 1.0 and 1.6)')
+    parser.add_argument('--ramp', type=float, default=300.0,
                         help='speed ramp between plateaus [rpm/s] (0: steps)')
     parser.add_argument('--kb-factor', type=float, default=0.5,
                         help='contact.kb multiplier applied on the last plateau (1: no change)')
+    parser.add_argument('--bearing', default=DEFAULT_BEARING,
+                        help='bearing.model of the live simulator (default fast; paper runs '
+                             'below real time on a small machine)')
     parser.add_argument('--config', default=None,
                         help='rotor params file (default: the paper rotor, config/paper_rotor.yaml)')
     parser.add_argument('--startup-timeout', type=float, default=240.0,
                         help='how long to wait for the nodes to come up [s]')
     parser.add_argument('--sim-arg', action='append', default=[],
-                        help='extra -p NAME:=VALUE for the simulator (repeatable)')
+                        help='extra -p NAME:=VALUE for the simulator (repeatable), e.g. '
+                             'real_time_factor:=4')
+    parser.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
 
 
 # --------------------------------------------------------------------------------------------
@@ -128,41 +160,73 @@ class Session:
         self.ex.add_node(self.node)
         self.client = AsyncParameterClient(self.node, SIM_NODE)
         self.rpm = None
+        self.sim_t = None                   # simulation time of the newest speed sample [s]
+        self.procs = {}
         self.node.create_subscription(JointState, f'{NAMESPACE}/speed', self._on_speed, 10)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.pub_diag = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+
+    def publish_status(self, values: dict, message: str):
+        """A ``demo_script: session`` status on /diagnostics, so the log itself says what ran
+        (the simulator's read-only settings are fetched from it, not assumed)."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{SESSION_STATUS}',
+                              hardware_id=self.node.get_fully_qualified_name(), message=message,
+                              values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        arr = DiagnosticArray(status=[st])
+        if self.sim_t is not None:
+            arr.header.stamp.sec = int(self.sim_t)
+            arr.header.stamp.nanosec = int(round((self.sim_t % 1.0) * 1e9)) % 1_000_000_000
+        self.pub_diag.publish(arr)
 
     def _on_speed(self, msg):
         if msg.velocity:
-            self.rpm = msg.velocity[0] * 30.0 / 3.141592653589793
+            self.rpm = msg.velocity[0] * 30.0 / math.pi
+            self.sim_t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
-
-    def wait(self, predicate, timeout, what, procs):
+    def wait(self, predicate, timeout, what):
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.05)
             if predicate():
                 return
-            for name, p in procs.items():
+            for name, p in self.procs.items():
                 if p.poll() is not None:
                     raise RuntimeError(f'{name} exited with code {p.returncode} while waiting '
                                        f'for {what}')
         raise RuntimeError(f'timed out after {timeout:.0f} s waiting for {what}')
 
-    def set(self, **values):
-        from rclpy.parameter import Parameter
-        params = [Parameter(k.replace('__', '.'), value=v) for k, v in values.items()]
-        fut = self.client.set_parameters(params)
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.05)
+
+    def hold(self, sim_seconds, what):
+        """Spin until the simulation has advanced ``sim_seconds`` (speed topic stamps)."""
+        t_end = self.sim_t + sim_seconds
+        # generous wall limit: a simulator 5x slower than real time still finishes
+        self.wait(lambda: self.sim_t >= t_end, 5.0 * sim_seconds + 60.0, what)
+
+    def _call(self, fut, what):
         end = time.monotonic() + 20.0
         while not fut.done() and time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.05)
         if not fut.done():
-            raise RuntimeError(f'no answer from {SIM_NODE}/set_parameters')
-        for p, r in zip(params, fut.result().results):
+            raise RuntimeError(f'no answer from {SIM_NODE} ({what})')
+        return fut.result()
+
+    def set(self, **values):
+        from rclpy.parameter import Parameter
+        params = [Parameter(k.replace('__', '.'), value=v) for k, v in values.items()]
+        res = self._call(self.client.set_parameters(params), 'set_parameters')
+        for p, r in zip(params, res.results):
             if not r.successful:
                 raise RuntimeError(f'{SIM_NODE} rejected {p.name}={p.value}: {r.reason}')
+
+    def get(self, name):
+        from rclpy.parameter import parameter_value_to_python
+        res = self._call(self.client.get_parameters([name]), 'get_parameters')
+        return parameter_value_to_python(res.values[0])
 
     def close(self):
         self.ex.remove_node(self.node)
@@ -183,16 +247,31 @@ def _stop(name, proc, timeout=20.0):
         return None
 
 
+def schedule(speeds, duration, kb_factor):
+    """[(kind, value, hold_s)]: the first plateau, later plateaus, the stiffness change."""
+    phases = [('speed_rpm', speeds[0], W_FIRST)]
+    phases += [('speed_rpm', s, W_PLATEAU) for s in speeds[1:]]
+    if kb_factor != 1.0:
+        phases.append(('contact.kb', kb_factor, W_KB))
+    total = sum(w for _, _, w in phases)
+    return [(k, v, duration * w / total) for k, v, w in phases]
+
+
 def run(args) -> int:
+    wall0 = time.monotonic()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(exist_ok=True)
     mcap_path = out / 'demo.mcap'
     if mcap_path.exists():
         mcap_path.unlink()
-    speeds = [float(s) for s in str(args.speeds).split(',') if s.strip()]
-    if not speeds:
-        print('demo: error: --speeds is empty', file=sys.stderr)
+    try:
+        speeds = [float(s) for s in str(args.speeds).split(',') if s.strip()]
+    except ValueError:
+        speeds = []
+    if not speeds or args.duration <= 0:
+        print('demo: error: --speeds must list at least one speed [rpm], --duration > 0',
+              file=sys.stderr)
         return 2
     domain, lock = claim_domain()
     env = isolated_env(out.resolve(), domain)
@@ -200,6 +279,7 @@ def run(args) -> int:
     sim_cmd = _exe('simulator') + ['--ros-args', '-r', f'__ns:={NAMESPACE}']
     if cfg is not None:
         sim_cmd += ['--params-file', str(cfg)]
+    sim_cmd += ['-p', f'bearing.model:={args.bearing}', '-p', f'speed_rpm:={speeds[0]}']
     for extra in args.sim_arg:
         sim_cmd += ['-p', extra]
     cmds = {
@@ -208,7 +288,10 @@ def run(args) -> int:
         'simulator': sim_cmd,
         'analyzer': _exe('analyzer') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
     }
+    phases = schedule(speeds, args.duration, args.kb_factor)
     print(f'demo: ROS_DOMAIN_ID={domain} (localhost only), logs in {out / "logs"}', flush=True)
+    print(f'demo: starting recorder, simulator (bearing.model={args.bearing}), analyzer; '
+          f'the first start compiles the numba kernels (~10 s)', flush=True)
     procs = {}
     session = None
     code = 0
@@ -218,128 +301,354 @@ def run(args) -> int:
             procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                                            cwd=out)
         session = Session(env)
+        session.procs = procs
         session.wait(lambda: session.client.services_are_ready(), args.startup_timeout,
-                     'the simulator parameter services', procs)
+                     'the simulator parameter services')
         node = session.node
         session.wait(lambda: node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
                      and node.count_subscribers(f'{NAMESPACE}/speed') >= 2,
-                     args.startup_timeout, 'recorder and analyzer subscriptions', procs)
-        session.wait(lambda: session.rpm is not None, args.startup_timeout,
-                     'the first simulator output', procs)
-        print(f'demo: rig up; session of {args.duration:g} s: plateaus {speeds} rpm, '
-              f'contact.kb x{args.kb_factor:g} on the last', flush=True)
-        phases = [('speed_rpm', s) for s in speeds]
-        if args.kb_factor != 1.0:
-            phases.append(('contact.kb', args.kb_factor))
-        phase_s = args.duration / len(phases)
+                     args.startup_timeout, 'recorder and analyzer subscriptions')
+        session.wait(lambda: session.sim_t is not None, args.startup_timeout,
+                     'the first simulator output')
+        plan = ', '.join(f'{v:g} rpm for {h:.0f} s' if k == 'speed_rpm' else
+                         f'contact.kb x{v:g} for {h:.0f} s' for k, v, h in phases)
+        print(f'demo: rig up after {time.monotonic() - wall0:.0f} s; session (simulation '
+              f'time): {plan}; ramps at {args.ramp:g} rpm/s', flush=True)
+        settings = {k: session.get(k) for k in ('bearing.model', 'integration.integrator',
+                                                 'integration.steps_per_rev', 'contact.kb',
+                                                 'contact.kr', 'publish_rate_hz',
+                                                 'real_time_factor')}
         session.set(speed_ramp_rpm_per_s=float(args.ramp))
-        kb0 = None
-        t_start = time.monotonic()
-        for what, value in phases:
-            if what == 'speed_rpm':
+        session.publish_status(dict(settings, plan=plan), 'session started')
+        t_sim0 = session.sim_t
+        for kind, value, hold in phases:
+            stamp = f'demo: sim {session.sim_t - t_sim0:6.1f} s'
+            if kind == 'speed_rpm':
                 session.set(speed_rpm=float(value))
-                print(f'demo: +{time.monotonic() - t_start:5.1f} s  speed_rpm -> {value:g}',
+                print(f'{stamp}  speed_rpm -> {value:g} (wbar {value / WBAR1_RPM:.3f})',
                       flush=True)
+                tol = max(1.0, 1e-4 * value)
+                session.wait(lambda: session.rpm is not None and abs(session.rpm - value) <= tol,
+                             5.0 * abs(value - (session.rpm or value)) / max(args.ramp, 1.0)
+                             + 60.0, f'the speed to reach {value:g} rpm')
             else:
-                if kb0 is None:
-                    kb0 = _get_param(session, 'contact.kb')
+                kb0 = float(session.get('contact.kb'))
                 session.set(contact__kb=float(kb0 * value))
-                print(f'demo: +{time.monotonic() - t_start:5.1f} s  contact.kb -> '
-                      f'{kb0 * value:.4g} N/m', flush=True)
-            session.spin_for(phase_s)
+                print(f'{stamp}  contact.kb -> {kb0 * value:.4g} N/m (x{value:g})', flush=True)
+            session.hold(hold, f'{hold:.0f} s of simulation after {kind}')
+        session.publish_status(dict(settings, plan=plan), 'session done')
+        session.spin_for(0.3)
+        print(f'demo: session done (sim {session.sim_t - t_sim0:.1f} s); stopping the nodes',
+              flush=True)
     except (RuntimeError, OSError) as exc:
         print(f'demo: error: {exc}', file=sys.stderr)
         code = 1
     finally:
         if session is not None:
             session.close()
-        for name in ('analyzer', 'simulator', 'recorder'):     # recorder last
+        # the source first; the analyzer gets a moment to work off its queue; recorder last
+        for name in ('simulator', 'analyzer', 'recorder'):
+            if name == 'analyzer' and 'simulator' in procs:
+                time.sleep(1.5)
             if name in procs:
                 rc = _stop(name, procs[name])
                 if rc not in (0, None, -signal.SIGINT):
                     print(f'demo: {name} exited with code {rc} (see {out}/logs/{name}.log)',
                           file=sys.stderr)
+                    code = code or 1
         lock.close()
     if not mcap_path.exists():
         print(f'demo: no recording at {mcap_path}', file=sys.stderr)
         return 1
-    print_summary(mcap_path, out / 'plots')
-    return code
-
-
-def _get_param(session, name):
-    fut = session.client.get_parameters([name])
-    end = time.monotonic() + 20.0
-    while not fut.done() and time.monotonic() < end:
-        session.ex.spin_once(timeout_sec=0.05)
-    from rclpy.parameter import parameter_value_to_python
-    return float(parameter_value_to_python(fut.result().values[0]))
+    ok = print_summary(mcap_path, None if args.no_plots else out / 'plots',
+                       bearing=args.bearing)
+    print(f'demo: total wall time {time.monotonic() - wall0:.0f} s')
+    return code or (0 if ok else 1)
 
 
 # --------------------------------------------------------------------------------------------
 # summary from the file
 
-def motion_reports(path):
-    """(log_ns, station, motion) from the analyzer's ``/diagnostics`` in the log."""
+def _stamp(h):
+    return h.stamp.sec + h.stamp.nanosec * 1e-9
+
+
+@dataclass
+class Recorded:
+    """What the summary needs, from one decoding pass over the log."""
+    speed: list = field(default_factory=list)          # (sim_s, rpm, log_ns)
+    motion: list = field(default_factory=list)         # (sim_s, station, motion, order)
+    orders: dict = field(default_factory=lambda: defaultdict(list))   # station: (sim_s, {n: a})
+    pacing: dict = field(default_factory=dict)         # last simulator pacing values
+    contact: dict = field(default_factory=dict)        # last simulator contact values
+    grid: dict = field(default_factory=lambda: defaultdict(list))     # topic: stamps [ns]
+    revs: list = field(default_factory=list)           # keyphasor revolution numbers
+    wave: list = field(default_factory=list)           # (first stamp, width, last t) per block
+    declared: dict = field(default_factory=dict)       # (node, name): value, from 'new' events
+    session: dict = field(default_factory=dict)        # the demo's own session status
+    analyzer_input: dict = field(default_factory=dict)  # last analyzer input status
+
+
+def read_back(path) -> Recorded:
+    import numpy as np
+    r = Recorded()
+
+    def wanted(topic, ty):
+        return topic == '/diagnostics' or topic == '/parameter_events' \
+            or topic == f'{NAMESPACE}/speed' or topic == f'{NAMESPACE}/keyphasor' \
+            or topic == f'{NAMESPACE}/waveform' \
+            or (topic.startswith(f'{NAMESPACE}/') and topic.endswith('/displacement')) \
+            or (topic.startswith(f'{NAMESPACE}/analysis/') and topic.endswith('/orders'))
+
+    for ch, schema, msg, m in mcap_cli.decoded_messages(path, wanted):
+        topic = ch.topic
+        if topic == f'{NAMESPACE}/speed':
+            if m.velocity:
+                r.speed.append((_stamp(m.header), m.velocity[0] * 30.0 / math.pi, msg.log_time))
+        elif topic.endswith('/displacement'):
+            r.grid[topic].append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+        elif topic == f'{NAMESPACE}/keyphasor':
+            try:
+                r.revs.append(int(m.source))
+            except ValueError:
+                pass
+        elif topic == f'{NAMESPACE}/waveform':
+            n = m.width * m.height
+            data = np.frombuffer(bytes(m.data), '<f8').reshape(n, -1) if n else None
+            if data is not None:
+                r.wave.append((float(data[0, 0]), n, float(data[-1, 0])))
+        elif topic.endswith('/orders'):
+            station = topic.split('/')[-2]
+            r.orders[station].append((_stamp(m.header), dict(zip(m.name, m.position))))
+        elif topic == '/diagnostics':
+            for st in m.status:
+                values = {kv.key: kv.value for kv in st.values}
+                name = st.name.rsplit(':', 1)[-1].strip()
+                if name.endswith(' motion'):
+                    order = values.get('dominant_order') or ''
+                    r.motion.append((_stamp(m.header), name[: -len(' motion')],
+                                     values.get('motion', st.message),
+                                     float(order) if order else None))
+                elif st.name == f'{ANALYZER_NODE}: input':
+                    r.analyzer_input = values
+                elif st.name == SESSION_STATUS:
+                    r.session = values
+                elif st.name.startswith(f'{SIM_NODE}:') and name == 'pacing':
+                    r.pacing = values
+                elif st.name.startswith(f'{SIM_NODE}:') and name == 'contact':
+                    r.contact = values
+        elif topic == '/parameter_events':
+            for p in m.new_parameters:
+                r.declared[(m.node, p.name)] = mcap_cli.parameter_value(p.value)
+    return r
+
+
+@dataclass
+class Plateau:
+    t0: float
+    t1: float
+    rpm: float
+    label: str
+
+
+def split_plateaus(rec: Recorded, changes) -> list[Plateau]:
+    """Constant-speed intervals (sim time) of the speed topic, split at recorded changes of the
+    simulator's contact stiffness (log time mapped to sim time through the speed samples)."""
+    import bisect
+    if not rec.speed:
+        return []
+    t = [s[0] for s in rec.speed]
+    rpm = [s[1] for s in rec.speed]
+    logs = [s[2] for s in rec.speed]
+    cuts = []
+    for c in changes:
+        if c.node == SIM_NODE and c.name in ('contact.kb', 'contact.kr'):
+            i = min(bisect.bisect_left(logs, c.log_ns), len(t) - 1)
+            cuts.append((t[i], f'{c.name} {mcap_cli._fmt_value(c.value)}'))
     out = []
-    for _, _, msg, arr in mcap_cli.decoded_messages(
-            path, lambda t, ty: t == '/diagnostics'
-            and ty == 'diagnostic_msgs/msg/DiagnosticArray'):
-        for st in arr.status:
-            if not st.name.endswith(' motion'):
-                continue
-            values = {kv.key: kv.value for kv in st.values}
-            station = st.name.rsplit(':', 1)[-1].strip()[: -len(' motion')]
-            out.append((msg.log_time, station, values.get('motion', st.message)))
+    for a, b, mean_rpm in mcap_cli.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
+                                            min_len_s=0.5):
+        edges = [a] + [tc for tc, _ in cuts if a < tc < b] + [b]
+        for k, (x0, x1) in enumerate(zip(edges, edges[1:])):
+            label = ', '.join(lbl for tc, lbl in cuts if tc <= x0) or 'initial contact stiffness'
+            out.append(Plateau(x0, x1, mean_rpm, label))
     return out
 
 
-def print_summary(path, plot_dir):
+def plateau_report(p: Plateau, rec: Recorded):
+    """Settled analyzer classes of one plateau: (settle_from_s, {station: Counter}, orders)."""
+    f = p.rpm / 60.0
+    settle = p.t0 + max(0.5 * (p.t1 - p.t0), SETTLE_REVS / f)
+    per = defaultdict(Counter)
+    dom = defaultdict(list)
+    for ts, station, motion, order in rec.motion:
+        if settle <= ts <= p.t1 + 1e-6:
+            per[station][motion] += 1
+            if order is not None:
+                dom[station].append(order)
+    last = {}
+    for station, series in rec.orders.items():
+        inside = [v for ts, v in series if settle <= ts <= p.t1 + 1e-6]
+        if inside:
+            last[station] = inside[-1]
+    return settle, per, dom, last
+
+
+def whirl_onset(rec: Recorded, station='bearing_a'):
+    """First analyzer order fit where the 0.5X amplitude exceeds 1X (radial, x and y)."""
+    for ts, v in rec.orders.get(station, []):
+        half = math.hypot(v.get('x_0.5X', 0.0), v.get('y_0.5X', 0.0))
+        one = math.hypot(v.get('x_1X', 0.0), v.get('y_1X', 0.0))
+        if half > one:
+            return ts, half, one
+    return None
+
+
+def _rpm_at(rec, ts):
+    best = min(rec.speed, key=lambda s: abs(s[0] - ts)) if rec.speed else (ts, float('nan'), 0)
+    return best[1]
+
+
+def print_summary(path, plot_dir, bearing=None) -> bool:
+    """Print the summary from the file; True if the file is finished and every plateau got a
+    settled class."""
     s = mcap_cli.summarize(path)
+    rec = read_back(path)
+    changes = mcap_cli.parameter_changes(path)
+    intact = s.complete and not s.problems
     print()
     print(f'=== summary read back from {path} ===')
-    state = 'finished, intact' if s.complete and not s.problems else \
-        f'DAMAGED: {"; ".join(map(str, s.problems))}'
-    print(f'file: {s.size / 1e6:.2f} MB, {state}; {s.messages} messages on {len(s.topics)} '
-          f'topics over {s.duration_s:.1f} s')
+    state = 'finished, intact' if intact else f'DAMAGED: {"; ".join(map(str, s.problems))}'
+    print(f'file: {s.size / 1e6:.2f} MB, {state} (profile {s.profile or "?"}, rosbag2 metadata '
+          f'{"yes" if s.has_rosbag2_metadata else "no"}); {s.messages} messages on '
+          f'{len(s.topics)} topics over {s.duration_s:.1f} s')
+    model = rec.session.get('bearing.model') or rec.declared.get((SIM_NODE, 'bearing.model'))
+    if model is None:
+        model = f'{bearing or "?"} (as started; not in the log)'
+    extra = ''
+    if rec.session:
+        extra = (f', {rec.session.get("integration.integrator", "?")} '
+                 f'{rec.session.get("integration.steps_per_rev", "?")} steps/rev, publishing at '
+                 f'{rec.session.get("publish_rate_hz", "?")} Hz')
+    pace = rec.pacing
+    if pace:
+        print(f'simulator: bearing.model = {model}{extra}; achieved real-time factor '
+              f'{float(pace.get("achieved_rtf", "nan")):.2f} of {float(pace.get("requested_rtf", "nan")):g} '
+              f'requested, {pace.get("slips", "?")} slips, '
+              f'{float(pace.get("revolutions", "nan")):.0f} revolutions, sim time '
+              f'{float(pace.get("sim_time_s", "nan")):.1f} s')
+    else:
+        print(f'simulator: bearing.model = {model}{extra}; no pacing status in the log')
+    if rec.contact:
+        print(f'bearing-wall contact: {rec.contact.get("events", "?")} events '
+              f'(in contact at the end: {rec.contact.get("in_contact", "?")})')
     print(f'  {"topic":34s} {"type":36s} {"messages":>9s} {"rate Hz":>9s}')
     for t in sorted(s.topics.values(), key=lambda x: x.topic):
         print(f'  {t.topic:34s} {t.type_name:36s} {t.count:9d} {t.rate_hz:9.1f}')
 
-    changes = mcap_cli.parameter_changes(path)
+    # completeness: the sample grid, revolution numbers and waveform blocks have no holes
+    print('completeness (from the first recorded sample on):')
+    for topic, st in sorted(rec.grid.items()):
+        st = sorted(st)
+        steps = sorted(b - a for a, b in zip(st, st[1:]))
+        step = steps[len(steps) // 2] if steps else 0
+        missing = sum(round((b - a) / step) - 1 for a, b in zip(st, st[1:])
+                      if step and b - a > 1.5 * step)
+        print(f'  {topic}: {len(st)} samples, grid {1e9 / step if step else 0:.0f} Hz, '
+              f'{missing} missing')
+    if rec.revs:
+        gaps = sum(1 for a, b in zip(rec.revs, rec.revs[1:]) if b != a + 1)
+        print(f'  {NAMESPACE}/keyphasor: revolutions {rec.revs[0]}..{rec.revs[-1]}, '
+              f'{gaps} gaps')
+    if rec.wave:
+        gaps = 0
+        for (a0, n0, e0), (a1, n1, e1) in zip(rec.wave, rec.wave[1:]):
+            dt = (e1 - a1) / max(n1 - 1, 1)
+            gaps += a1 - e0 > 1.5 * dt
+        print(f'  {NAMESPACE}/waveform: {len(rec.wave)} blocks, '
+              f'{sum(n for _, n, _ in rec.wave)} samples, {gaps} gaps between blocks')
+
+    a = rec.analyzer_input
+    if a:
+        print(f'  analyzer input: {a.get("blocks", "?")} of {len(rec.wave)} recorded waveform '
+              f'blocks analysed, {a.get("gaps", "?")} gaps (blocks it missed), '
+              f'{a.get("late_blocks", 0)} late, {a.get("restarts", "?")} window restarts '
+              f'({a.get("restart: speed change", 0)} for speed changes), compute '
+              f'{float(a.get("compute_s_total", "nan")):.1f} s')
     print(f'parameter changes seen ({len(changes)}):')
     for c in changes:
         print(f'  +{(c.log_ns - s.start_ns) / 1e9:7.2f} s  {c.node}  {c.name} = '
               f'{mcap_cli._fmt_value(c.value)}')
 
-    # plateaus = the intervals between the recorded speed / stiffness changes of the simulator
-    marks = [c for c in changes if c.node.endswith('rotor_simulator')
-             and c.name in ('speed_rpm', 'contact.kb')]
-    reports = motion_reports(path)
-    print('motion class per plateau (analyzer /diagnostics, second half of each plateau):')
-    if not marks:
-        print('  (no speed or stiffness change in the log)')
-    state = {}
-    for i, c in enumerate(marks):
-        state[c.name] = c.value
-        t0 = c.log_ns
-        t1 = marks[i + 1].log_ns if i + 1 < len(marks) else s.end_ns
-        mid = t0 + (t1 - t0) // 2
-        per = defaultdict(Counter)
-        for t, station, motion in reports:
-            if mid <= t <= t1:
-                per[station][motion] += 1
-        label = ', '.join(f'{k}={mcap_cli._fmt_value(v)}' for k, v in state.items())
-        found = '; '.join(f'{st}: {cnt.most_common(1)[0][0]}' for st, cnt in sorted(per.items()))
-        print(f'  [{(t0 - s.start_ns) / 1e9:6.1f} .. {(t1 - s.start_ns) / 1e9:6.1f} s] {label}: '
-              f'{found or "no analyzer report yet"}')
-    try:
-        paths = mcap_cli.plot_log(path, plot_dir)
-    except mcap_io.LogError as exc:
-        print(f'plots: not written ({exc})')
-        paths = []
-    print('plots:')
-    for p in paths:
-        print(f'  {p}')
+    plats = split_plateaus(rec, changes)
+    print(f'plateaus (sim time; motion = analyzer /diagnostics reports after the plateau '
+          f'settled: second half, >= {SETTLE_REVS} rev in):')
+    all_classed = bool(plats)
+    prev = None
+    for i, p in enumerate(plats, 1):
+        f = p.rpm / 60.0
+        settle, per, dom, last = plateau_report(p, rec)
+        if prev is not None and abs(prev[0].rpm - p.rpm) > 1.0:
+            q = prev[0]
+            print(f'  --> ramp {q.rpm:.1f} -> {p.rpm:.1f} rpm, sim {q.t1:.1f}-{p.t0:.1f} s '
+                  f'(every analyzer window restarts while the speed moves: no class)')
+        print(f'  [{i}] {p.rpm:.1f} rpm (wbar {p.rpm / WBAR1_RPM:.3f}), {p.label}: sim '
+              f'{p.t0:.1f}-{p.t1:.1f} s, {(p.t1 - p.t0) * f:.0f} rev')
+        if not per:
+            all_classed = False
+            print(f'      motion: no settled report (settles from {settle:.1f} s)')
+        else:
+            n_rep = max(sum(c.values()) for c in per.values())
+            cls = {st: c.most_common(1)[0] for st, c in per.items()}
+            orders = {st: sorted(v)[len(v) // 2] for st, v in dom.items() if v}
+            names = {m for m, _ in cls.values()}
+            if len(names) == 1 and all(n == sum(per[st].values()) for st, (_, n) in cls.items()):
+                o = sorted(orders.values())
+                o_txt = f', dominant order {o[len(o) // 2]:.2f}' if o else ''
+                print(f'      motion: {names.pop()} at all {len(cls)} stations{o_txt} '
+                      f'({n_rep} settled reports each)')
+            else:
+                txt = '; '.join(
+                    f'{st} {m} {n}/{sum(per[st].values())}'
+                    + (f' ({orders[st]:.2f}X)' if st in orders else '')
+                    for st, (m, n) in sorted(cls.items()))
+                print(f'      motion: {txt}')
+        for st in ('bearing_a', 'disk_1'):
+            v = last.get(st)
+            if v:
+                one = math.hypot(v.get('x_1X', 0.0), v.get('y_1X', 0.0)) * 1e6
+                half = math.hypot(v.get('x_0.5X', 0.0), v.get('y_0.5X', 0.0)) * 1e6
+                rel = ''
+                pv = prev[3].get(st) if prev is not None and abs(prev[0].rpm - p.rpm) <= 1.0 \
+                    else None
+                if pv:
+                    one0 = math.hypot(pv.get('x_1X', 0.0), pv.get('y_1X', 0.0)) * 1e6
+                    half0 = math.hypot(pv.get('x_0.5X', 0.0), pv.get('y_0.5X', 0.0)) * 1e6
+                    rel = (f'; vs [{i - 1}]: 1X {100 * (one / one0 - 1) if one0 else 0:+.2f} %, '
+                           f'0.5X {100 * (half / half0 - 1) if half0 else 0:+.2f} %')
+                print(f'      {st}: 1X {one:.1f} um, 0.5X {half:.1f} um (0-peak, radial){rel}')
+        prev = (p, settle, per, last)
+    onset = whirl_onset(rec)
+    if onset:
+        ts, half, one = onset
+        rpm = _rpm_at(rec, ts)
+        arrived = [p for p in plats if p.t0 <= ts and abs(p.rpm - rpm) <= 1.0]
+        after = (f', {(ts - arrived[0].t0) * rpm / 60:.0f} rev after reaching that speed'
+                 if arrived else '')
+        print(f'sub-synchronous whirl: bearing_a 0.5X ({half * 1e6:.1f} um) first exceeded 1X '
+              f'({one * 1e6:.1f} um) at sim {ts:.1f} s, {rpm:.0f} rpm (wbar '
+              f'{rpm / WBAR1_RPM:.2f}){after}')
+    else:
+        print('sub-synchronous whirl: 0.5X never exceeded 1X at bearing_a')
+    paths = []
+    if plot_dir is not None:
+        try:
+            paths = mcap_cli.plot_log(path, plot_dir)
+        except mcap_io.LogError as exc:
+            print(f'plots: not written ({exc})')
+        print('plots:')
+        for p in paths:
+            print(f'  {p}')
     print(f'recording: {path}   (inspect: rod-rotor-sim mcap info {path}; '
           f'replay: replay {path})')
+    return intact and all_classed
