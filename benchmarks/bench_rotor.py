@@ -1,13 +1,19 @@
-"""Rotor integrator benchmark: accuracy vs DOP853, throughput per bearing model, streamed RSS.
+"""Rotor integrator benchmark: start-up (cold vs warm numba cache), accuracy vs DOP853,
+throughput per bearing model, streamed RSS.
 
-Run: ``python -m benchmarks.bench_rotor [--quick]``.  All numbers are measured in this process;
-throughputs are also printed as ratios to a baseline run (short bearing, paper's explicit
-improved Newmark) measured in the same process, so that machine load cancels.
+Run: ``python -m benchmarks.bench_rotor [--quick]``.  All numbers are measured in this process
+(start-up: in fresh child processes); throughputs are also printed as ratios to a baseline run
+(short bearing, paper's explicit improved Newmark) measured in the same process, so that machine
+load cancels.
 """
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -117,6 +123,36 @@ def accuracy(bearing='short', wbar=1.0, quick=False):
     return results
 
 
+_START_CHILD = r"""
+import time
+t0 = time.perf_counter()
+from rod_rotor_sim.params import load_config
+from rod_rotor_sim.rotor import Simulation
+t1 = time.perf_counter()
+sim = Simulation(load_config('config/paper_rotor.yaml'), bearing=%r, steps_per_rev=256)
+t2 = time.perf_counter()
+sim.advance(256)
+t3 = time.perf_counter()
+print(t1 - t0, t3 - t2, t3 - t0)
+"""
+
+
+def startup(bearings=('fast', 'paper')):
+    """Fresh processes: import, then the first ``Simulation.advance(256)`` -- with an empty numba
+    cache (cold: everything compiles) and again with the cache the cold run wrote (warm)."""
+    print('\n== start-up of a fresh process (import; first Simulation.advance(256), incl. '
+          'loading or compiling the kernels)')
+    for bearing in bearings:
+        with tempfile.TemporaryDirectory(prefix='bench_rotor_numba_') as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            for label in ('cold', 'warm', 'warm'):
+                out = subprocess.run([sys.executable, '-c', _START_CHILD % bearing], env=env,
+                                     capture_output=True, text=True, check=True).stdout
+                t_imp, t_adv, t_all = (float(x) for x in out.split())
+                print(f'  {bearing:6s} {label}: import {t_imp:5.2f} s  first advance '
+                      f'{t_adv:6.2f} s  total {t_all:6.2f} s')
+
+
 def throughput(quick=False):
     """Steps per second at 256 steps/rev, wbar = 1.18, per bearing model; real-time factor."""
     p = _params()
@@ -133,7 +169,7 @@ def throughput(quick=False):
         pv = p.with_updates({'integration.force_treatment': ft})
         sim = Simulation(pv, bearing=bearing, steps_per_rev=256, initial_state='static')
         t0 = time.perf_counter()
-        sim.advance(256)                   # compile (uncached: dispatcher argument)
+        sim.advance(256)                   # first block: loads the cached kernels
         t_compile = time.perf_counter() - t0
         n = 2560 if bearing == 'paper' else (20000 if quick else 100000)
         t0 = time.perf_counter()
@@ -142,8 +178,7 @@ def throughput(quick=False):
         if base is None:
             base = rate
         print(f'  {bearing:6s} {ft:9s} {rate:10.0f} steps/s  real-time x{rate / steps_per_s_real:7.2f}'
-              f'  ratio to baseline {rate / base:5.2f}  (first block incl. compile '
-              f'{t_compile:.1f} s)')
+              f'  ratio to baseline {rate / base:5.2f}  (first block {t_compile:.2f} s)')
 
 
 def memory(n_total=1_000_000, block=10_000):
@@ -167,8 +202,11 @@ def memory(n_total=1_000_000, block=10_000):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--quick', action='store_true', help='fewer step sizes and shorter runs')
-    ap.add_argument('--only', choices=('accuracy', 'throughput', 'memory'), default=None)
+    ap.add_argument('--only', choices=('startup', 'accuracy', 'throughput', 'memory'),
+                    default=None)
     args = ap.parse_args(argv)
+    if args.only in (None, 'startup', 'throughput'):
+        startup()
     if args.only in (None, 'throughput'):
         throughput(args.quick)
     if args.only in (None, 'accuracy'):

@@ -94,6 +94,25 @@ def test_kernel_callable_from_njit_loop():
         assert loop(func, args, 20) == pytest.approx(ref, rel=1e-12)
 
 
+@pytest.mark.parametrize('model,opts', [('short', {}), ('long', {}), ('long', {'zone': 'paper'}),
+                                        ('paper', {}), ('paper', {'zone': 'dynamic'}),
+                                        ('paper', {'zone': 'gumbel', 'n_terms': 7}),
+                                        ('fast', {}), ('fast', {'film': 'inlet'})])
+def test_packed_force_is_bit_identical_to_the_model_kernel(model, opts):
+    # the rotor's one compiled entry point (integer model id, fixed argument types)
+    from rod_rotor_sim.bearing import make_packed
+    from rod_rotor_sim.bearing._dispatch import packed_force
+    func, args = make_kernel(model, 0.8, **opts)
+    mid, pack = make_packed(model, 0.8, **opts)
+    rng = np.random.default_rng(3)
+    states = [(0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.1, -0.2), (0.0, 1.2, 0.0, 0.0)]
+    states += [tuple(v) for v in rng.uniform(-0.7, 0.7, (40, 4))]
+    for st in states:
+        assert packed_force(mid, *st, pack) == func(*st, args)
+    mid0, pack0 = make_packed('none', 0.8)
+    assert packed_force(mid0, 0.3, 0.2, 0.1, 0.0, pack0) == (0.0, 0.0)
+
+
 def test_kernel_saturates_beyond_eps_max():
     func, args = make_kernel('short', 1.0)
     f_in = func(0.0, K.EPS_MAX, 0.0, 0.0, args)

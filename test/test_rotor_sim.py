@@ -259,6 +259,18 @@ def test_streaming_blocks_continue_and_are_views():
     np.testing.assert_allclose(b2.q[:, :4], b2.q_dimless[:, :4] * sim.scales.clearance)
 
 
+def test_one_compiled_loop_signature_for_every_bearing_model():
+    # the loop is cacheable on disk because its argument types do not depend on the model
+    from rod_rotor_sim.rotor import _kernels as RK
+    sigs = set()
+    for bearing in ('short', 'long', 'paper', 'fast', 'none'):
+        sim = Simulation(_params(), bearing=bearing, steps_per_rev=64)
+        sim.advance(2)
+        sigs |= {s for s in RK.run_block.signatures}
+    assert len(sigs) == 1
+    assert RK.run_block._cache.__class__.__name__ == '_DepsFunctionCache'
+
+
 def test_improved_newmark_orbit_matches_dop853_within_one_percent():
     p = _params()
     ref = Simulation(p, bearing='short', integrator='rk', steps_per_rev=64,

@@ -242,25 +242,14 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
 
 # ------------------------------------------------------------------------ executors
 def isolate_numba_cache() -> None:
-    """Give this process a private numba cache directory (before numba is first imported).
-
-    Processes compiling the rotor kernels into one shared ``__pycache__`` corrupt each other's
-    cache index for kernels that take a compiled function as an argument (numba raises
-    ``ReferenceError: underlying object has vanished`` on the next compile).  A no-op when numba
-    is already imported or the user set ``NUMBA_CACHE_DIR``.
-    """
-    import sys
-    if 'numba' in sys.modules or 'NUMBA_CACHE_DIR' in os.environ:
-        return
-    import tempfile
-    d = os.path.join(tempfile.gettempdir(), 'rod_rotor_sim_numba', str(os.getpid()))
-    os.makedirs(d, exist_ok=True)
-    os.environ['NUMBA_CACHE_DIR'] = d
+    """No-op, kept for existing callers.  It used to give each process a private numba cache
+    directory because kernels taking a compiled function as an argument corrupted a shared
+    cache index; the rotor kernels no longer take one (docs/ROTOR.md, "Hot path") and all
+    processes share the on-disk cache, so workers load instead of compiling."""
 
 
 def _run_chunk_in_worker(spec, first, report, stop):
-    """``run_chunk`` in a Dask worker process, with a private numba cache."""
-    isolate_numba_cache()
+    """``run_chunk`` in a Dask worker process (loads the rotor kernels from numba's disk cache)."""
     return run_chunk(spec, first, report, stop)
 
 
@@ -289,7 +278,6 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
     if workers is None:
         workers = os.cpu_count() or 1
     if scheduler is None and (workers <= 1 or len(layout) == 1):
-        isolate_numba_cache()
         for k, (a, r, b) in enumerate(layout):
             results[k] = run_chunk(spec, a, r, b, progress=bar.update if bar else None)
     else:

@@ -1,7 +1,8 @@
 """Oil-film force of the finite journal bearing (Hei & Zheng, MODEL.md section 3).
 
 No ROS here.  Public API (docs/INTERFACES.md): :func:`film_force`, :func:`make_kernel`,
-:func:`film_force_si`; see docs/BEARING.md for the models and their accuracy.
+:func:`film_force_si`, :func:`make_packed` (for ``_dispatch.packed_force``); see docs/BEARING.md
+for the models and their accuracy.
 """
 from .models import (MODELS, film_force, film_force_si, make_kernel,  # noqa: F401
-                     sommerfeld_attitude)
+                     make_packed, sommerfeld_attitude)

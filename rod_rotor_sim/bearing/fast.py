@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit
-from scipy.interpolate import CubicSpline
 
+from .._jit import njit_cached
 from . import _kernels as K
 
 DATA = Path(__file__).with_name('data') / 'fast_table.npz'
@@ -45,6 +45,7 @@ def load_table(path=str(DATA)):
 
 @lru_cache(maxsize=16)
 def _coefficients(ld, film, path=str(DATA)):
+    from scipy.interpolate import CubicSpline      # here: importing the kernels stays light
     t = load_table(path)
     key = f'F_{film}'
     if key not in t:
@@ -127,7 +128,7 @@ def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
     return scale * out0, scale * out1
 
 
-@njit(cache=True)
+@njit_cached(K.__file__)
 def fast_kernel(X, Y, Xd, Yd, args):
     """Tabulated FDM; args = (coef, du, dphi, eps_max) from :func:`make_fast_kernel`."""
     eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)

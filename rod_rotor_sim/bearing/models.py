@@ -65,6 +65,40 @@ def make_kernel(model, ld, **options):
     raise ValueError(f'unknown bearing model {model!r}; choose one of {list(MODELS)}')
 
 
+def _f64c(a):
+    """C-contiguous, writable float64 copy-if-needed (the fixed array types of a pack)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
+def make_packed(model, ld, **options):
+    """Return ``(model_id, pack)`` for :func:`._dispatch.packed_force`, the one compiled entry
+    point for all kernel models (``'none'`` too: no film).  Same options and errors as
+    :func:`make_kernel`; ``packed_force(model_id, X, Y, Xd, Yd, pack)`` is bit-identical to
+    ``func(X, Y, Xd, Yd, args)``.  Argument types are the same for every model, so compiled
+    callers are compiled once for all models and can be cached on disk."""
+    from . import _dispatch as D
+    fp = np.zeros(D.N_FP)
+    one = np.zeros(1)
+    xi = w = ipi = one
+    S = work = np.zeros((1, 1))
+    coef = np.zeros((1, 1, 2, 4, 4))
+    if model == 'none':
+        return D.MODEL_NONE, (fp, xi, w, S, ipi, work, coef)
+    func, args = make_kernel(model, ld, **options)
+    if model == 'short':
+        fp[0] = args[0]
+    elif model == 'long':
+        fp[1] = args[0]
+    elif model == 'paper':
+        fp[0], fp[1] = args[0], args[1]
+        xi, w, S, ipi, work = (_f64c(a) for a in args[2:7])
+    elif model == 'fast':
+        coef = _f64c(args[0])
+        fp[2], fp[3], fp[4] = args[1], args[2], args[3]
+    return D.MODEL_IDS[model], (fp, xi, w, S, ipi, work, coef)
+
+
 def _check_state(X, Y, Xd, Yd):
     vals = [float(v) for v in (X, Y, Xd, Yd)]
     if not all(math.isfinite(v) for v in vals):

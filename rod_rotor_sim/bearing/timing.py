@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 import time
 
-from numba import njit
+from .._jit import njit_cached
+from ._dispatch import SOURCES, packed_force
+from .models import film_force, make_packed
 
-from .models import film_force, make_kernel
 
-
-@njit(cache=True)
-def _orbit_loop(func, args, n, eps):
+@njit_cached(*SOURCES)
+def _orbit_loop(mid, pack, n, eps):
     # a whirling, breathing orbit so that every call sees a different state
     acc = 0.0
     for k in range(n):
@@ -19,13 +19,15 @@ def _orbit_loop(func, args, n, eps):
         e = eps * (1.0 + 0.1 * math.sin(7.0 * a))
         X = e * math.sin(a)
         Y = e * math.cos(a)
-        fx, fy = func(X, Y, 0.05 * math.cos(3.0 * a), -0.04 * math.sin(5.0 * a), args)
+        fx, fy = packed_force(mid, X, Y, 0.05 * math.cos(3.0 * a), -0.04 * math.sin(5.0 * a),
+                              pack)
         acc += fx + fy
     return acc
 
 
 def us_per_eval(model, ld=1.0, n=200_000, eps=0.5, repeat=3, **options):
-    """Best-of-``repeat`` microseconds per evaluation.  Kernel models: inside an njit loop;
+    """Best-of-``repeat`` microseconds per evaluation.  Kernel models: inside an njit loop,
+    through ``packed_force`` (the entry point the rotor's compiled loop uses);
     ``fdm``/``fdm-gumbel``: one Python call (a full sparse LCP solve) per evaluation."""
     if model in ('fdm', 'fdm-gumbel'):
         best = math.inf
@@ -34,11 +36,11 @@ def us_per_eval(model, ld=1.0, n=200_000, eps=0.5, repeat=3, **options):
             film_force(model, 0.1 * r, eps, 0.05, -0.04, ld, **options)
             best = min(best, time.perf_counter() - t0)
         return best * 1e6
-    func, args = make_kernel(model, ld, **options)
-    _orbit_loop(func, args, 10, eps)      # compile / load from cache
+    mid, pack = make_packed(model, ld, **options)
+    _orbit_loop(mid, pack, 10, eps)      # compile / load from cache
     best = math.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        _orbit_loop(func, args, n, eps)
+        _orbit_loop(mid, pack, n, eps)
         best = min(best, time.perf_counter() - t0)
     return best / n * 1e6

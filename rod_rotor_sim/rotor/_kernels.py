@@ -2,8 +2,11 @@
 right-hand side for the SciPy reference.  All quantities dimensionless (see ``model.py``);
 time is ``T = omega_ref t``.
 
-The bearing kernel ``func(X, Y, X', Y', fargs) -> (Fx, Fy)`` (paper sign, ``' = d/dtau``) is
-passed in as an argument; numba specialises ``run_block`` once per kernel and caches it.
+The film force is ``bearing._dispatch.packed_force(mid, X, Y, X', Y', pack) -> (Fx, Fy)``
+(paper sign, ``' = d/dtau``): the bearing model is an integer id ``mid`` and its data a tuple of
+arrays whose types are the same for every model (``bearing.make_packed``).  So every function
+here has one signature for all bearing models, is compiled once and cached on disk
+(``cache=True``); a fresh process loads it instead of compiling.
 """
 from __future__ import annotations
 
@@ -11,6 +14,10 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .._jit import njit_cached
+from ..bearing import _dispatch as BD
+from ..bearing._dispatch import packed_force
 
 # --- indices into the float parameter vector ``par`` -----------------------------------------
 P_SIGMA1 = 0        # sigma at wbar = 1 (sigma = sigma1 wbar in 'speed' mode)
@@ -58,15 +65,13 @@ ST_DIVERGED = 1
 ST_EVENTS_FULL = 2
 
 N = 12
-# Functions taking the bearing kernel (a numba dispatcher) as an argument are not cached: numba
-# 0.68's cache index keys them by dispatcher type and loading an index written by another
-# process can fail with "ReferenceError: underlying object has vanished".  They compile in a few
-# seconds per bearing model and process; everything else is cached.
-_CACHE_DISPATCH = False
+# Functions that call the film force: cached, and recompiled when any bearing source changes
+# (numba itself only watches this file).
+_FILM_SOURCES = BD.SOURCES
 
 
-@njit(cache=_CACHE_DISPATCH, inline='always')
-def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
+@njit_cached(*_FILM_SOURCES, inline='always')
+def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     """Force on one journal [m g] in +x/+y: film (frozen beyond eps_film_max) + wall rub."""
     eps = math.sqrt(X * X + Y * Y)
     fx = 0.0
@@ -82,7 +87,7 @@ def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
             s = emax / eps
             xf = X * s
             yf = Y * s
-        Fx, Fy = func(xf, yf, Xd / wf, Yd / wf, fargs)
+        Fx, Fy = packed_force(mid, xf, yf, Xd / wf, Yd / wf, pk)
         fx = -sig * Fx
         fy = -sig * Fy
     pen = eps - par[P_RUB_EPS]
@@ -101,8 +106,8 @@ def _station(X, Y, Xd, Yd, wbar, func, fargs, par):
     return fx, fy
 
 
-@njit(cache=_CACHE_DISPATCH)
-def force(q, v, wbar, wdot, phi, func, fargs, W, par, f):
+@njit_cached(*_FILM_SOURCES)
+def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
     g = par[P_GRAV]
     for i in range(N):
@@ -127,10 +132,10 @@ def force(q, v, wbar, wdot, phi, func, fargs, W, par, f):
         f[3] += fy
         f[6] -= fx
         f[7] -= fy
-    fx, fy = _station(q[0], q[1], v[0], v[1], wbar, func, fargs, par)
+    fx, fy = _station(q[0], q[1], v[0], v[1], wbar, mid, pk, par)
     f[0] += fx
     f[1] += fy
-    fx, fy = _station(q[10], q[11], v[10], v[11], wbar, func, fargs, par)
+    fx, fy = _station(q[10], q[11], v[10], v[11], wbar, mid, pk, par)
     f[10] += fx
     f[11] += fy
 
@@ -211,8 +216,8 @@ def step_size(wbar, par):
     return 2.0 * math.pi / (par[P_SPR] * max(wbar, par[P_W_DT_MIN]))
 
 
-@njit(cache=_CACHE_DISPATCH)
-def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
+@njit_cached(*_FILM_SOURCES)
+def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
               t_out, phi_out, w_out, q_out, ev, ev_kind, ev_n, cstate, cpeak):
     """Integrate ``n`` steps of (improved) Newmark; writes outputs row by row.
 
@@ -235,7 +240,7 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     jac = np.zeros((2, 2, 4))
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
-        force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], func, fargs, W, par, f)
+        force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
         _residual_acc(q, v, clock[C_W], f, minv, G, K, a)
     for i in range(n):
         w0 = clock[C_W]
@@ -249,9 +254,9 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
         c4 = gam / alp - 1.0
         c5 = dt * (0.5 * gam / alp - 1.0)
         # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
-        force(q, v, w1, wdot, phi1, func, fargs, W, par, f)
+        force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
         if tangent:
-            _journal_jacobian(q, v, w1, func, fargs, par, jac, f, W)
+            _journal_jacobian(q, v, w1, mid, pk, par, jac, f, W)
             for r in range(N):
                 for c in range(N):
                     Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
@@ -297,7 +302,7 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
             v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
         # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
         for _k in range(ncorr):
-            force(q1, v1, w1, wdot, phi1, func, fargs, W, par, f)
+            force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
             _residual_acc(q1, v1, w1, f, minv, G, K, dq)
             for r in range(N):
                 dq[r] = (dq[r] - a1[r]) * M[r, r]
@@ -333,8 +338,8 @@ def run_block(n, func, fargs, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     return n, ST_OK
 
 
-@njit(cache=_CACHE_DISPATCH)
-def _journal_jacobian(q, v, wbar, func, fargs, par, jac, f, W):
+@njit_cached(*_FILM_SOURCES)
+def _journal_jacobian(q, v, wbar, mid, pk, par, jac, f, W):
     """Forward-difference Jacobian d(fx, fy)/d(X, Y, X., Y.) of both journals' film + rub
     forces; jac[s, i, j].  The step only affects convergence, not the converged result."""
     for s in range(2):
@@ -356,13 +361,13 @@ def _journal_jacobian(q, v, wbar, func, fargs, par, jac, f, W):
                 st0 = w0
             h = 1e-7 * (1.0 + abs(st0))
             if j == 0:
-                fx, fy = _station(x0 + h, y0, u0, w0, wbar, func, fargs, par)
+                fx, fy = _station(x0 + h, y0, u0, w0, wbar, mid, pk, par)
             elif j == 1:
-                fx, fy = _station(x0, y0 + h, u0, w0, wbar, func, fargs, par)
+                fx, fy = _station(x0, y0 + h, u0, w0, wbar, mid, pk, par)
             elif j == 2:
-                fx, fy = _station(x0, y0, u0 + h, w0, wbar, func, fargs, par)
+                fx, fy = _station(x0, y0, u0 + h, w0, wbar, mid, pk, par)
             else:
-                fx, fy = _station(x0, y0, u0, w0 + h, wbar, func, fargs, par)
+                fx, fy = _station(x0, y0, u0, w0 + h, wbar, mid, pk, par)
             jac[s, 0, j] = (fx - fx0) / h
             jac[s, 1, j] = (fy - fy0) / h
 
@@ -407,18 +412,12 @@ def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
     return ev_n[0] >= cap - 2
 
 
-@njit(cache=_CACHE_DISPATCH)
-def rhs(y, wbar, wdot, phi, func, fargs, minv, G, K, W, par, f, dy):
+@njit_cached(*_FILM_SOURCES)
+def rhs(y, wbar, wdot, phi, mid, pk, minv, G, K, W, par, f, dy):
     """First-order form for the SciPy integrators: y = [q, q.], dy = [q., q..]."""
     q = y[:N]
     v = y[N:]
-    force(q, v, wbar, wdot, phi, func, fargs, W, par, f)
+    force(q, v, wbar, wdot, phi, mid, pk, W, par, f)
     for i in range(N):
         dy[i] = v[i]
     _residual_acc(q, v, wbar, f, minv, G, K, dy[N:])
-
-
-@njit(cache=True)
-def null_film(X, Y, Xd, Yd, args):
-    """No oil film (bearing='none'): used for conservation and linear tests."""
-    return 0.0, 0.0

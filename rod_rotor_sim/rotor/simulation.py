@@ -76,17 +76,16 @@ class Block:
         return len(self.t)
 
 
-def _bearing_kernel(name: str, dm):
-    if name == 'none':
-        return K.null_film, (0.0,)
-    from ..bearing import make_kernel
+def _bearing_pack(name: str, dm):
+    """(model id, pack) of the bearing model for the compiled loop (``bearing.make_packed``)."""
+    from ..bearing import make_packed
     opts = {}
     if name == 'paper':
         opts = {'zone': dm.paper_zone, 'n_terms': dm.n_terms}
     elif name == 'fast':
         opts = {'film': dm.film}
     try:
-        return make_kernel(name, dm.ld, **opts)
+        return make_packed(name, dm.ld, **opts)
     except ValueError as exc:
         raise ConfigError(f'bearing model {name!r}: {exc}') from exc
 
@@ -118,7 +117,7 @@ class Simulation:
         SCHEMA['integration.steps_per_rev'].validate(self.steps_per_rev)
         self.rk_method, self.rtol, self.atol = rk_method, rtol, atol
         self.rk_nfev = 0      # right-hand-side evaluations of the 'rk' integrator so far
-        self._func, self._fargs = _bearing_kernel(self.bearing, dm)
+        self._mid, self._pack = _bearing_pack(self.bearing, dm)
         lin = build_linear(dm)
         self.linear = lin
         self._M, self._G, self._K, self._W = lin.M, lin.G, lin.K.copy(), lin.W
@@ -208,7 +207,7 @@ class Simulation:
             done = 0
             while done < n:
                 k, status = K.run_block(
-                    n - done, self._func, self._fargs, self._M, self._minv, self._G, self._K,
+                    n - done, self._mid, self._pack, self._M, self._minv, self._G, self._K,
                     self._W, self._par, self._clock, self._q, self._v, self._a, self._Kt,
                     self._piv, self._T[done:n], self._phi[done:n], self._w[done:n],
                     self._qd[done:n], self._ev, self._ev_kind, self._ev_n, self._cstate,
@@ -278,13 +277,13 @@ class Simulation:
             return wt, 0.0, phi0 + wt * s
 
         f, dy = self._f, np.zeros(2 * N_DOF)
-        fargs, func = self._fargs, self._func
+        mid, pack = self._mid, self._pack
         minv, G, Km, W = self._minv, self._G, self._K, self._W
 
         def fun(Tq, y):
             wq, wd, ph = profile(Tq)
             out = np.empty(2 * N_DOF)
-            K.rhs(y, wq, wd, ph, func, fargs, minv, G, Km, W, par, f, out)
+            K.rhs(y, wq, wd, ph, mid, pack, minv, G, Km, W, par, f, out)
             return out
 
         if n == 0:
@@ -304,8 +303,8 @@ class Simulation:
         self._v[:] = sol.y[N_DOF:, -1]
         clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
         clock[K.C_WDOT] = profile(Tg[-1])[1]
-        K.rhs(np.ascontiguousarray(sol.y[:, -1]), wg[-1], clock[K.C_WDOT], phig[-1], func, fargs, minv, G,
-              Km, W, par, f, dy)
+        K.rhs(np.ascontiguousarray(sol.y[:, -1]), wg[-1], clock[K.C_WDOT], phig[-1], mid, pack,
+              minv, G, Km, W, par, f, dy)
         self._a[:] = dy[N_DOF:]
         # contact events from the samples (the adaptive steps in between are not inspected)
         for i in range(n):
@@ -389,7 +388,7 @@ class Simulation:
         f = np.zeros(N_DOF)
 
         def res(q):
-            K.force(q, zero, w, 0.0, 0.0, self._func, self._fargs, self._W, par, f)
+            K.force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f)
             return f - self._K @ q
 
         # start: journals at eps = 0.3 below centre, disks sagging on the pinned shaft

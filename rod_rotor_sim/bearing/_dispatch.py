@@ -1,0 +1,56 @@
+"""One compiled entry point for every kernel model, selected by an integer id.
+
+``packed_force(model_id, X, Y, Xd, Yd, pack) -> (Fx, Fy)`` computes exactly what the model's
+own kernel (:func:`.models.make_kernel`) computes, with the same operations in the same order
+(bit-identical).  Its argument types are the same for every model, so compiled callers (the
+rotor's Newmark loop) are compiled once for all models and cached on disk, which is impossible
+when the kernel itself is passed as a first-class function argument (see ``rod_rotor_sim._jit``).
+
+``pack`` = ``(fp, xi, w, S, ipi, work, coef)``, all C-contiguous writable float64 arrays
+(:func:`.models.make_packed` builds it; unused entries are small dummies):
+
+* ``fp`` (8,): ``[ld, zone_mode, du, dphi, eps_max, 0, 0, 0]`` (short: ld; long: zone_mode;
+  paper: ld, zone_mode; fast: du, dphi, eps_max of its table),
+* ``xi, w, S, ipi, work``: the paper model's Gauss nodes/weights, sine table, i pi, scratch,
+* ``coef`` (n_u - 1, n_phi0, 2, 4, 4): the fast model's bicubic patches.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .._jit import njit_cached
+from . import _kernels as K
+from .fast import fast_rt
+
+MODEL_NONE, MODEL_SHORT, MODEL_LONG, MODEL_PAPER, MODEL_FAST = 0, 1, 2, 3, 4
+MODEL_IDS = {'none': MODEL_NONE, 'short': MODEL_SHORT, 'long': MODEL_LONG,
+             'paper': MODEL_PAPER, 'fast': MODEL_FAST}
+N_FP = 8
+
+_HERE = Path(__file__).parent
+#: source files whose compiled code ``packed_force`` (and its compiled callers) contain
+SOURCES = (str(_HERE / '_dispatch.py'), str(_HERE / '_kernels.py'), str(_HERE / 'fast.py'))
+
+
+@njit_cached(*SOURCES[1:])
+def packed_force(mid, X, Y, Xd, Yd, pack):
+    """Film force of model ``mid`` (``MODEL_*``); ``(0, 0)`` for ``MODEL_NONE``/unknown ids."""
+    fp = pack[0]
+    if mid == MODEL_FAST:
+        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        Fr, Ft = fast_rt(eps, vr, vt, pack[6], fp[2], fp[3], fp[4])
+        return K.to_xy(Fr, Ft, th)
+    if mid == MODEL_SHORT:
+        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        Fr, Ft = K.short_rt(eps, vr, vt, fp[0])
+        return K.to_xy(Fr, Ft, th)
+    if mid == MODEL_LONG:
+        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        Fr, Ft = K.long_rt(eps, vr, vt, int(fp[1]))
+        return K.to_xy(Fr, Ft, th)
+    if mid == MODEL_PAPER:
+        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        Fr, Ft = K.paper_rt(eps, vr, vt, fp[0], int(fp[1]), pack[1], pack[2], pack[3],
+                            pack[4], pack[5])
+        return K.to_xy(Fr, Ft, th)
+    return 0.0, 0.0
