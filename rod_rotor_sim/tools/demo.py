@@ -571,8 +571,8 @@ def print_summary(path, plot_dir, bearing=None) -> bool:
     a = rec.analyzer_input
     if a:
         print(f'  analyzer input: {a.get("blocks", "?")} of {len(rec.wave)} recorded waveform '
-              f'blocks analysed, {a.get("gaps", "?")} gaps (blocks it missed), '
-              f'{a.get("late_blocks", 0)} late, {a.get("restarts", "?")} window restarts '
+              f'blocks analysed, {a.get("gaps", 0)} gaps (blocks it missed), '
+              f'{a.get("late_blocks", 0)} late, {a.get("restarts", 0)} window restarts '
               f'({a.get("restart: speed change", 0)} for speed changes), compute '
               f'{float(a.get("compute_s_total", "nan")):.1f} s')
     print(f'parameter changes seen ({len(changes)}):')
