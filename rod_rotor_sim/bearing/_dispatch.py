@@ -6,12 +6,13 @@ own kernel (:func:`.models.make_kernel`) computes, with the same operations in t
 rotor's Newmark loop) are compiled once for all models and cached on disk, which is impossible
 when the kernel itself is passed as a first-class function argument (see ``rod_rotor_sim._jit``).
 
-``pack`` = ``(fp, xi, w, S, ipi, work, coef)``, all C-contiguous writable float64 arrays
+``pack`` = ``(fp, xi, w, ST, ipi, work, coef)``, all C-contiguous writable float64 arrays
 (:func:`.models.make_packed` builds it; unused entries are small dummies):
 
 * ``fp`` (8,): ``[ld, zone_mode, du, dphi, eps_max, 0, 0, 0]`` (short: ld; long: zone_mode;
   paper: ld, zone_mode; fast: du, dphi, eps_max of its table),
-* ``xi, w, S, ipi, work``: the paper model's Gauss nodes/weights, sine table, i pi, scratch,
+* ``xi, w, ST, ipi, work``: the paper model's Gauss nodes/weights, transposed sine table,
+  i pi, scratch,
 * ``coef`` (n_u - 1, n_phi0, 2, 4, 4): the fast model's bicubic patches.
 """
 from __future__ import annotations

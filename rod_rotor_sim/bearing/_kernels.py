@@ -258,55 +258,104 @@ def long_kernel(X, Y, Xd, Yd, args):
 
 
 # --------------------------------------------------------------------------- paper's solution
+@njit(cache=True, inline='always')
+def _pp1_node(eps, se, iq, c3, A, B, a0, a1, cpa, ha, k2, c, s, phi):
+    """Pp1(phi) with Pp1(pa) = 0 from cos/sin(phi) (the integrand of paper_rt; see pp1)."""
+    h = 1.0 + eps * c
+    ih = 1.0 / h
+    sa = se * s * ih
+    ca = (eps + c) * ih
+    a = math.atan2(sa, ca)
+    a += TWO_PI * math.floor((phi - a) / TWO_PI + 0.5)
+    i0 = (a - 2.0 * eps * sa + 0.5 * eps * eps * (a + sa * ca)) * iq
+    i1 = ((1.0 + eps * eps) * sa - 1.5 * eps * a - 0.5 * eps * sa * ca) * iq
+    return c3 * (i0 - a0) + A * (i1 - a1) + B * (cpa - c) * (ha + h) * (k2 * ih * ih)
+
+
 @njit(cache=True)
-def paper_rt(eps, vr, vt, ld, mode, xi, w, S, ipi, work):
+def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
     """Paper's analytical finite-bearing force (MODEL.md 3.4 vectorised algorithm) -> (Fr, Ft).
 
-    xi, w: Gauss-Legendre nodes/weights on [-1, 1] (n_q); S[i, j] = sin((i+1) pi (xi_j + 1)/2);
-    ipi[i] = (i+1) pi; work: scratch array (3, n_q), overwritten (no allocation per call).
+    xi, w: Gauss-Legendre nodes/weights on [-1, 1] (n_q, symmetric: xi[n_q-1-j] = -xi[j]);
+    ST[j, i] = sin((i+1) pi (xi_j + 1)/2) (n_q, n_terms); ipi[i] = (i+1) pi; work: scratch
+    (7, max(n_q, n_terms)), overwritten (no allocation per call).
     P = Pp1 + sum_i r_i sin(i pi (phi - pa)/D) cosh(k_i lam)/cosh(k_i), k_i = ld i pi / D,
     r_i = -(2/D) int Pp1 sin(i pi (phi - pa)/D) dphi, D = pc - pa.  Integrated over lam in
-    [-1, 1]: Pbar = 2 Pp1 + sum_i 2 r_i (tanh k_i / k_i) sin(...)."""
+    [-1, 1]: Pbar = 2 Pp1 + sum_i 2 r_i (tanh k_i / k_i) sin(...).
+
+    Cost (docs/BEARING.md): one cos/sin pair per *pair* of symmetric nodes (angle addition about
+    the zone centre), one atan2 per node, the three sine-series projections as contiguous
+    inner loops over i (vectorised), and tanh k_i = (1 - E_i)/(1 + E_i) with
+    E_i = exp(-2 k_i) from one exp (k_i = (i+1) k_0).  Same sums as the direct form; results
+    agree with it to ~1e-13 relative."""
     A = 3.0 * (eps - 2.0 * vt)
     B = 6.0 * vr
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
     pa, pc, c3 = zone(eps, A, B, mode)
     half = 0.5 * (pc - pa)
+    mid = pa + half
     e2 = 1.0 - eps * eps
     se = math.sqrt(e2)
     q = e2 * e2 * se
     cpa = math.cos(pa)
     a0, a1, _ = prim_c(eps, se, q, cpa, math.sin(pa), pa)
+    iq = 1.0 / q
     ha = 1.0 + eps * cpa
+    k2 = 0.5 / (ha * ha)
+    cm = math.cos(mid)
+    sm = math.sin(mid)
     nq = xi.shape[0]
-    nt = S.shape[0]
+    nt = ST.shape[1]
+    for j in range((nq + 1) // 2):
+        jj = nq - 1 - j                  # xi[jj] = -xi[j] >= 0
+        d = half * xi[jj]
+        cd = math.cos(d)
+        sd = math.sin(d)
+        c = cm * cd - sm * sd            # phi = mid + d
+        s = sm * cd + cm * sd
+        p = _pp1_node(eps, se, iq, c3, A, B, a0, a1, cpa, ha, k2, c, s, mid + d)
+        work[0, jj] = w[jj] * p
+        work[1, jj] = w[jj] * c
+        work[2, jj] = w[jj] * s
+        work[3, jj] = p
+        if jj != j:
+            c = cm * cd + sm * sd        # phi = mid - d
+            s = sm * cd - cm * sd
+            p = _pp1_node(eps, se, iq, c3, A, B, a0, a1, cpa, ha, k2, c, s, mid - d)
+            work[0, j] = w[j] * p
+            work[1, j] = w[j] * c
+            work[2, j] = w[j] * s
+            work[3, j] = p
     fr = 0.0
     ft = 0.0
-    for j in range(nq):
-        phi = pa + (xi[j] + 1.0) * half
-        c = math.cos(phi)
-        s = math.sin(phi)
-        b0, b1, _ = prim_c(eps, se, q, c, s, phi)
-        h = 1.0 + eps * c
-        p = c3 * (b0 - a0) + A * (b1 - a1) + B * (cpa - c) * (ha + h) / (2.0 * h * h * ha * ha)
-        work[0, j] = w[j] * p
-        work[1, j] = w[j] * c
-        work[2, j] = w[j] * s
-        fr -= 2.0 * p * work[1, j]
-        ft -= 2.0 * p * work[2, j]
+    bs = work[4]           # b_i = -r_i
+    mc = work[5]
+    ms = work[6]
     for i in range(nt):
-        bi = 0.0           # b_i = -r_i
-        mc = 0.0
-        ms = 0.0
-        for j in range(nq):
-            bi += work[0, j] * S[i, j]
-            mc += work[1, j] * S[i, j]
-            ms += work[2, j] * S[i, j]
+        bs[i] = 0.0
+        mc[i] = 0.0
+        ms[i] = 0.0
+    for j in range(nq):
+        u0 = work[0, j]
+        u1 = work[1, j]
+        u2 = work[2, j]
+        fr -= 2.0 * work[3, j] * u1
+        ft -= 2.0 * work[3, j] * u2
+        for i in range(nt):
+            st = ST[j, i]
+            bs[i] += u0 * st
+            mc[i] += u1 * st
+            ms[i] += u2 * st
+    k0 = ld * ipi[0] / (2.0 * half)
+    e0 = math.exp(-2.0 * k0)
+    ek = 1.0
+    for i in range(nt):
         k = ld * ipi[i] / (2.0 * half)
-        coef = -2.0 * bi * math.tanh(k) / k
-        fr -= coef * mc
-        ft -= coef * ms
+        ek *= e0
+        coef = -2.0 * bs[i] * ((1.0 - ek) / (1.0 + ek)) / k
+        fr -= coef * mc[i]
+        ft -= coef * ms[i]
     return half * fr, half * ft
 
 

@@ -26,7 +26,8 @@ def _check_ld(ld):
 
 
 def paper_args(ld, zone='paper', n_terms=30, n_q=64):
-    """Argument tuple of :func:`_kernels.paper_kernel` (Gauss nodes, sine table, scratch)."""
+    """Argument tuple of :func:`_kernels.paper_kernel` (Gauss nodes, transposed sine table
+    ST[j, i], i pi, scratch)."""
     if zone not in ZONES:
         raise ValueError(f'zone must be one of {list(ZONES)}, got {zone!r}')
     n_terms = int(n_terms)
@@ -34,10 +35,12 @@ def paper_args(ld, zone='paper', n_terms=30, n_q=64):
     if n_terms < 1 or n_q < 2:
         raise ValueError('n_terms >= 1 and n_q >= 2 required')
     xi, w = np.polynomial.legendre.leggauss(n_q)
+    xi = 0.5 * (xi - xi[::-1])              # exactly symmetric (paper_rt pairs the nodes)
+    w = 0.5 * (w + w[::-1])
     ipi = np.pi * np.arange(1, n_terms + 1, dtype=float)
-    S = np.sin(np.outer(ipi, (xi + 1.0) / 2.0))
-    work = np.zeros((3, n_q))
-    return (float(ld), float(ZONES[zone]), xi, w, S, ipi, work)
+    ST = np.ascontiguousarray(np.sin(np.outer(ipi, (xi + 1.0) / 2.0)).T)   # (n_q, n_terms)
+    work = np.zeros((7, max(n_q, n_terms)))
+    return (float(ld), float(ZONES[zone]), xi, w, ST, ipi, work)
 
 
 def make_kernel(model, ld, **options):
