@@ -22,7 +22,7 @@ and ``period``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 
@@ -84,6 +84,17 @@ def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
     return float(orders[k])
 
 
+@lru_cache(maxsize=64)
+def _rationals(max_period: int, top: float) -> np.ndarray:
+    """Sorted distinct k/m, m = 1..max_period, k = 0..int(top m) + 1 (read-only; cached: the
+    grid depends only on the record's sampling, and building it per call cost ~7 ms).  IEEE
+    division is correctly rounded, so k/m equals float(Fraction(k, m))."""
+    out = np.unique(np.concatenate([np.arange(0, int(top * m) + 2) / m
+                                    for m in range(1, max_period + 1)]))
+    out.setflags(write=False)
+    return out
+
+
 def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
                       n_lines: int = 12) -> dict:
     """Line structure of the spectrum of ``x`` (any unit).
@@ -137,8 +148,7 @@ def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
         async_fraction = 1.0
     amp = np.sqrt(power)
     strong = [k for k in lines if amp[k] >= 0.05 * amp[lines[0]]]
-    rationals = np.asarray(sorted({float(Fraction(k, m)) for m in range(1, max_period + 1)
-                                   for k in range(0, int(orders[-1] * m) + 2)}))
+    rationals = _rationals(max_period, float(orders[-1]))
     line_orders = [_refined_order(power, k, orders) for k in strong]
     incommensurate = [o for o in line_orders if np.abs(rationals - o).min() > 0.3 * res]
     return {'dominant_order': line_orders[0], 'line_fraction': line_fraction,
