@@ -7,9 +7,18 @@ executables ``simulator`` ... that ``ros2 run rod_rotor_sim <node>`` starts.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
+import os
+
+# One BLAS/OpenMP thread unless the user chose otherwise: the tools' linear algebra is small
+# (a 12x12 solve, a least-squares fit of a few columns), where a thread pool on this kind of
+# 2-core machine made a fit 100x slower (15 ms vs 0.13 ms); sweeps parallelise over processes.
+# Must run before numpy is first imported (this module imports no numpy).
+for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import sys  # noqa: E402
 
 # subcommand -> (module, one-line help).  Modules are imported only when their command runs.
 TOOLS = {

@@ -35,3 +35,21 @@ def test_simulate_config_errors_exit_2(capsys):
     assert cli.main(['simulate', '--set', 'shaft.k44=-1', '--revs', '1']) == 2
     assert 'shaft.k44' in capsys.readouterr().err
     assert cli.main(['simulate', '--config', 'nonexistent.yaml']) == 2
+
+
+def test_front_end_defaults_to_one_blas_thread_unless_set():
+    import os
+    import subprocess
+    import sys
+    code = ('import sys, os, rod_rotor_sim.cli; '
+            'print(os.environ["OPENBLAS_NUM_THREADS"], os.environ["OMP_NUM_THREADS"], '
+            '"numpy" in sys.modules)')
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS')}
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ['1', '1', 'False']          # set before numpy is imported
+    env['OPENBLAS_NUM_THREADS'] = '2'
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[0] == '2'                       # the user's choice wins

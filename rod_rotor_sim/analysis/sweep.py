@@ -254,7 +254,10 @@ def _run_chunk_in_worker(spec, first, report, stop):
 
 
 def _worker_env():
-    # one numerical thread per worker process: the parallelism is across points
+    # one numerical thread per worker process: the parallelism is across points.  Set in this
+    # process before the LocalCluster spawns its workers (they inherit it); Dask's nanny also
+    # sets OMP/MKL/OPENBLAS_NUM_THREADS=1 by default (distributed.nanny.pre-spawn-environ),
+    # which covers workers of a remote --scheduler too.
     for k in ('NUMBA_NUM_THREADS', 'OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
         os.environ.setdefault(k, '1')
 
