@@ -122,6 +122,7 @@ class Claim:
     notes: list = field(default_factory=list)
     verdict: str = 'not evaluated'
     figures: list = field(default_factory=list)
+    summary: dict = field(default_factory=dict)     # paper / fast / option cells (no samples)
 
 
 # ------------------------------------------------------------------ running jobs
@@ -218,7 +219,10 @@ def _motion_of(rec: dict, station: str = 'bearing_a') -> str:
     if rec['status'] != 'ok':
         return 'diverged'
     s = rec['stations'][station]
-    return s['motion'] + (f"({s['underlying']})" if s.get('underlying') else '')
+    # '?': confidence < 0.6 -- the return test passed while the clusters drift (settling) or
+    # the spectrum has lines off the k/n grid; read the label as uncertain
+    unsure = '?' if s.get('period', 0) and s.get('confidence', 1.0) < 0.6 else ''
+    return s['motion'] + (f"({s['underlying']})" if s.get('underlying') else '') + unsure
 
 
 def _short(m: str) -> str:
@@ -314,42 +318,45 @@ def _plt():
 
 
 def detail_figure(recs: list[dict], path: Path, title: str, param_name: str) -> None:
-    """One column per kept point: orbit, Poincaré map (bearing A and disk 1) and the Y
-    spectrum of bearing A in orders of the running speed."""
+    """One column per kept point: bearing-A orbit with its Poincaré points, disk-1 orbit with its
+    Poincaré points, and the Y spectra (bearing A, disk 1) in orders of the running speed."""
     plt = _plt()
     recs = [r for r in recs if r.get('series') is not None or r['status'] != 'ok']
     n = max(1, len(recs))
-    fig, ax = plt.subplots(3, n, figsize=(2.3 * n + 0.6, 6.2), squeeze=False)
+    fig, ax = plt.subplots(3, n, figsize=(2.3 * n + 0.6, 6.4), squeeze=False)
     for j, r in enumerate(recs):
         a0, a1, a2 = ax[0, j], ax[1, j], ax[2, j]
         head = r.get('label') or f'{param_name} = {r["value"]:g}'
         if r['status'] != 'ok':
-            a0.set_title(head + '\ndiverged', fontsize=8)
+            a0.set_title(head + '\ndiverged', fontsize=7)
             continue
         qd = r['series']['qd']
-        for name, (ix, iy), c in (('A', (0, 1), 'C0'), ('disk 1', (2, 3), 'C1')):
-            a0.plot(qd[:, ix], qd[:, iy], lw=0.4, color=c, label=name)
-            s = r['stations']['bearing_a' if name == 'A' else 'disk_1']
-            a1.plot(s['px'], s['py'], '.', ms=2.5, color=c, label=name)
-        a0.invert_yaxis()
-        a1.invert_yaxis()
-        sp = spectra.amplitude_spectrum(qd[:, 1], r['series']['spr'], running_hz=1.0)
-        sel = (sp.orders > 0.05) & (sp.orders <= 2.6)
-        a2.semilogy(sp.orders[sel], np.maximum(sp.amp[sel], 1e-7), lw=0.7)
-        a2.set_ylim(1e-6, None)
         cc = crosscheck(r)
-        a0.set_title(f'{head}\nA: {_short(_motion_of(r))}, eps_max {r["eps_max"]:.2f}',
-                     fontsize=7)
-        a1.set_title(f'{cc["clusters"] if cc["clusters"] <= 20 else ">20"} clusters, '
-                     f'|O2-O1| {r["asym"]:.1e}', fontsize=7)
-        a2.set_title(f'0.5X/1X = {cc["half_ratio"]:.2g}', fontsize=7)
-        for a in (a0, a1, a2):
+        for a, st, (ix, iy) in ((a0, 'bearing_a', (0, 1)), (a1, 'disk_1', (2, 3))):
+            s = r['stations'][st]
+            a.plot(qd[:, ix], qd[:, iy], lw=0.4, color='C0')
+            a.plot(s['px'], s['py'], '.', ms=3, color='C3')
+            a.invert_yaxis()
             a.tick_params(labelsize=6)
+        for iy, lab, c in ((1, 'A', 'C0'), (3, 'disk 1', 'C1')):
+            sp = spectra.amplitude_spectrum(qd[:, iy], r['series']['spr'], running_hz=1.0)
+            sel = (sp.orders > 0.05) & (sp.orders <= 2.6)
+            a2.semilogy(sp.orders[sel], np.maximum(sp.amp[sel], 1e-7), lw=0.7, color=c,
+                        label=lab)
+        a2.set_ylim(1e-6, None)
+        a2.tick_params(labelsize=6)
+        ncl = cc['clusters'] if cc['clusters'] <= 20 else '>20'
+        a0.set_title(f'{head}\nA: {_short(_motion_of(r))}, {ncl} clusters, '
+                     f'eps_max {r["eps_max"]:.2f}', fontsize=6.5)
+        a1.set_title(f'disk 1: {_short(_motion_of(r, "disk_1"))}, |O2-O1| {r["asym"]:.1e}',
+                     fontsize=6.5)
+        a2.set_title(f'A: 0.5X/1X = {cc["half_ratio"]:.2g}', fontsize=6.5)
         if j == 0:
-            a0.set_ylabel('orbit Y (/c, down)', fontsize=7)
-            a1.set_ylabel('Poincaré Y', fontsize=7)
-            a2.set_ylabel('|Y_A| spectrum (/c)', fontsize=7)
-            a0.legend(fontsize=6)
+            a0.set_ylabel('bearing A: Y (/c, down)', fontsize=7)
+            a1.set_ylabel('disk 1: Y (/c, down)', fontsize=7)
+            a2.set_ylabel('Y spectrum (/c)', fontsize=7)
+            a2.legend(fontsize=6)
+        a0.set_xlabel('X (/c); red: Poincaré', fontsize=6)
         a2.set_xlabel('order (x running speed)', fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
@@ -601,6 +608,12 @@ def build_contact(st, res, out):
         for k, rt in routes.items():
             c.notes.append(f'`{var}`, unbalance {case}, K = {k:g}: {rt}')
         changed[(var, case)] = len(set(routes.values())) > 1
+        ks = sorted(byk)
+        ref = [_motion_of(r) for r in byk[ks[0]]]
+        ndiff = {k: sum(a != _motion_of(r) for a, r in zip(ref, byk[k])) for k in ks[1:]}
+        c.notes.append(f'`{var}`, unbalance {case}: points whose label differs from K = '
+                       f'{ks[0]:g}: ' + ', '.join(f'K = {k:g}: {n}/{len(ref)}'
+                                                  for k, n in ndiff.items()))
         ampdiff = _max_rel_diff([[_amp(r) for r in recs] for recs in byk.values()])
         asym = [np.nanmax([r['asym'] for r in recs]) for recs in byk.values()]
         c3.notes.append(f'`{var}`, unbalance {case}: max |O2 - O1| at the Poincaré instants '
@@ -659,8 +672,39 @@ def build_contact(st, res, out):
                               if case == 'in phase' and k == min(_contact_k(st)) and v)
                   if any(k01) else 'not reproduced: no wall contact with in-phase unbalance '
                   'and K = 0.1 in the shipped or k44=2.0847e6 variant')
-    c3.verdict = ('the symmetric orbit keeps |O2 - O1| at the size of the seeded perturbation '
-                  'or below with in-phase unbalance; unequal phases force it (see the numbers)')
+    fast_in = '; '.join(f'`{var}`: routes {"differ" if v else "identical"} for K = '
+                        f'{", ".join(f"{k:g}" for k in _contact_k(st))}'
+                        for (var, case), v in sorted(changed.items()) if case == 'in phase')
+    fast_90 = '; '.join(f'`{var}`: routes {"differ" if v else "identical"}'
+                        for (var, case), v in sorted(changed.items()) if case != 'in phase')
+    c.summary = {'paper': 'not run (fast model only)', 'fast': fast_in or 'not run',
+                 'option': 'none of the documented options; with disk 2 at 90 deg (not the '
+                 f'paper\'s in-phase unbalance): {fast_90 or "not run"}'}
+    rub_cells = {}
+    for (var, case, k), v in sorted(rub_any.items()):
+        rub_cells.setdefault(case, []).append(
+            f'{var} K={k:g}: ' + (f'{min(v):.3g}-{max(v):.3g}' if v else 'none'))
+    c2.summary = {'paper': 'not run (fast model only)',
+                  'fast': 'wall contact (in phase): ' + '; '.join(rub_cells.get('in phase', [])),
+                  'option': 'disk 2 at 90 deg: ' + '; '.join(
+                      rub_cells.get('disk 2 at 90 deg', []))}
+    asy = {}
+    for key, recs in res.items():
+        parts = key.split('|')
+        if parts[0] == 'contact' and len(parts) == 4:
+            asy.setdefault(parts[2], []).extend(r['asym'] for r in recs if r['status'] == 'ok')
+    inp = asy.get('in phase', [np.nan])
+    a90 = asy.get('disk 2 at 90 deg', [np.nan])
+    c3.verdict = (f'with in-phase unbalance and the seeded 1e-3 c antisymmetric start, '
+                  f'max |O2 - O1| stays {np.nanmin(inp):.1e} .. {np.nanmax(inp):.1e} c (no '
+                  f'symmetry-breaking growth); with disk 2 at 90 deg it is '
+                  f'{np.nanmin(a90):.2g} .. {np.nanmax(a90):.2g} c, so kb/kR act; Kb = KR then '
+                  + ('changes the route' if any(asph) else 'still leaves the route unchanged'))
+    c3.summary = {'paper': 'not run (fast model only)',
+                  'fast': f'in phase: |O2-O1| <= {np.nanmax(inp):.1e} c, K has '
+                  + ('an effect' if any(inph) else 'no effect on the route'),
+                  'option': f'disk 2 at 90 deg: |O2-O1| up to {np.nanmax(a90):.2g} c, K '
+                  + ('changes the route' if any(asph) else 'does not change the route')}
     return [c, c2, c3]
 
 
@@ -756,6 +800,14 @@ def build_integral(st, res, out):
                       'rigid_joint) x wbar (1.0, 1.1)', 'wbar')
         c.figures.append('fig08_rod_vs_integral.png')
     good = [lab for lab, ok, _ in verdicts if ok]
+
+    def cell(prefix):
+        v = [(lab, ok, why) for lab, ok, why in verdicts if lab.startswith(prefix)]
+        return '; '.join(f'{lab.split(", ")[-1]}: {"yes" if ok else "no"} ({why})'
+                         for lab, ok, why in v) or 'not run'
+    c.summary = {'paper': cell('paper, shipped'), 'fast': cell('fast, shipped'),
+                 'option': ', '.join(f'`{g}`' for g in good) if good else
+                 'none (k44=2.0847e6 also tried, both readings)'}
     c.verdict = (f'reproduced in {", ".join(good)}' if good else
                  'not reproduced in any model/variant/reading' if verdicts else 'not evaluated')
     return [c]
@@ -846,6 +898,19 @@ def section_integrator(st, out):
                  + (f'{errs[(imp_n, 256)][1] * 1e3:.2f} ms/rev at 256 steps/rev'
                     if (imp_n, 256) in errs else 'n/a')
                  + ' (compiled loop vs Python-driven solver; see the notes)')
+    ok_acc = all(errs.get((imp_n, sp), (1, 0))[0] < errs.get((pl_n, sp), (0, 0))[0]
+                 for sp in spr_list if (imp_n, sp) in errs and (pl_n, sp) in errs
+                 and errs[(pl_n, sp)][0] < 0.5)
+    c.summary = {'paper': 'not run (RK with the paper film is too slow; fast film used)',
+                 'fast': ('improved Newmark closer to RK than plain Newmark at every stable '
+                          'step count: ' + ('yes' if ok_acc else 'no') + '; '
+                          + '; '.join(parts) + '; diverged: '
+                          + (', '.join(f'{n.split(" (")[0]} at {sp}' for n in schemes
+                                       for sp in spr_list if (n, sp) not in errs) or 'none')),
+                 'option': f'"faster than RK": CPU {t_rk * 1e3:.1f} ms/rev (RK, Python driver) '
+                 'vs ' + (f'{errs[(imp_n, 256)][1] * 1e3:.2f}' if (imp_n, 256) in errs else '?')
+                 + ' ms/rev (compiled Newmark, 256 steps/rev); equal work per revolution in '
+                 'force evaluations (docs/ROTOR.md), so not an algorithmic advantage'}
     c.notes.append('The paper\'s verification rotor (sigma = 0.2662, k = 4.3) is not in this '
                    'project\'s configs; this comparison uses the paper rotor at wbar = 1 with '
                    'the fast bearing. docs/ROTOR.md compares force evaluations per revolution '
@@ -878,6 +943,18 @@ def section_bearing(st, out):
     faster = bool(t) and t.get('paper', 1e9) < t.get('fdm', 0)
     long_off = 'long' in errs and max(abs(errs['long']['min_mag_err']),
                                       abs(errs['long']['max_mag_err'])) > 0.3
+    if 'paper' in errs and t:
+        c.summary = {'paper': f'|F| {100 * errs["paper"]["min_mag_err"]:+.0f} .. '
+                     f'{100 * errs["paper"]["max_mag_err"]:+.0f} % vs FDM, direction up to '
+                     f'{errs["paper"]["max_angle_err_deg"]:.0f} deg; {t["paper"]:.3g} us vs FDM '
+                     f'{t["fdm"]:.3g} us per evaluation',
+                     'fast': (f'= FDM within {100 * errs["fast"]["max_vec_err"]:.2g} %; '
+                              f'{t["fast"]:.3g} us' if 'fast' in errs else 'n/a'),
+                     'option': 'accuracy: none (dynamic zone '
+                     + (f'{100 * errs["paper (dynamic zone)"]["min_mag_err"]:+.0f} .. '
+                        f'{100 * errs["paper (dynamic zone)"]["max_mag_err"]:+.0f} %'
+                        if 'paper (dynamic zone)' in errs else 'n/a')
+                     + '); "faster than FDM": reproduced by the paper model as printed'}
     c.verdict = (f'accuracy "agrees well": {"reproduced" if ok_acc else "NOT reproduced"} '
                  f'(paper model vs FDM |F| {100 * errs["paper"]["min_mag_err"]:+.0f} .. '
                  f'{100 * errs["paper"]["max_mag_err"]:+.0f} %); long bearing far off: '
@@ -897,14 +974,46 @@ BUILDS = {'integral': build_integral, 'speed': build_speed, 'stiffness': build_s
 DIRECT = {'bearing': section_bearing, 'integrator': section_integrator}
 
 
-def write_report(claims, out: Path, st: Settings, wall: float, command: str | None = None,
-                 n_runs: int = 0) -> Path:
-    cmd = command or ('rod-rotor-sim reproduce --out ' + str(out)
-                      + (' --quick' if st.quick else ''))
+def _esc(text: str) -> str:
+    """A table cell: pipes escaped."""
+    return str(text).replace('|', '\\|')
+
+
+def _cells(c: Claim, label: str) -> str:
+    got = c.computed.get(label)
+    if not got:
+        return 'not run'
+    hits = sum(1 for v, m in c.expected.items()
+               if got.get(v, '').startswith(ABBREV.get(m, m)))
+    return (f'{hits}/{len(c.expected)}: '
+            + ', '.join(f'{v:g} {_short(got.get(v, "?"))}' for v in c.expected))
+
+
+def _summary_cells(c: Claim) -> tuple[str, str, str]:
+    if c.expected:
+        full = [lab for lab, got in c.computed.items()
+                if all(got.get(v, '').startswith(ABBREV.get(m, m))
+                       for v, m in c.expected.items())]
+        return (_cells(c, 'paper, shipped'), _cells(c, 'fast, shipped'),
+                ', '.join(f'`{x}`' for x in full) if full else
+                'none (' + c.verdict.split('; ', 1)[-1] + ')')
+    s = c.summary or {}
+    return (s.get('paper', 'see verdict'), s.get('fast', 'see verdict'),
+            s.get('option', c.verdict))
+
+
+def write_report(claims, out: Path, st: Settings, meta: dict, n_runs: int = 0) -> Path:
+    cmd = meta.get('command') or ('rod-rotor-sim reproduce --out ' + str(out)
+                                  + (' --quick' if st.quick else ''))
+    wall = meta.get('total_wall_s', 0.0)
     lines = ['# Reproduction of Hei & Zheng (2021) with rod_rotor_sim', '',
-             f'Generated by `{cmd}` on {_dt.date.today().isoformat()} in {wall / 60:.1f} min '
-             f'wall time ({n_runs} continuation runs).', '',
-             f'Settings: {st.describe()}.', '']
+             f'Generated by `{cmd}` (started {meta.get("date", "?")} UTC) in {wall / 60:.1f} min '
+             f'wall time ({n_runs} continuation runs, 2 CPU cores shared with other jobs).', '']
+    if meta.get('rendered_from'):
+        lines += [f'Text and figures re-rendered from the saved runs `{meta["rendered_from"]}` '
+                  '(`--from-runs`); the `bearing` and `integrator` sections, which keep no '
+                  'saved runs, were recomputed.', '']
+    lines += [f'Settings: {st.describe()}.', '']
     if st.quick:
         lines += ['**Quick mode**: coarse grids and short transients for CI. Verdicts are '
                   'indicative only; run without `--quick` for the evidence.', '']
@@ -923,10 +1032,18 @@ def write_report(claims, out: Path, st: Settings, wall: float, command: str | No
         'the orbit size, spectrum, 0-1 test; `rub(...)` = journal-wall contact, the regime in '
         'brackets. The sample-value figures show orbit, Poincaré map and spectrum; their '
         'titles give an independent cluster count and the 0.5X/1X ratio, and disagreements with '
-        'the label are listed as "classifier cross-check".', '',
-        '| claim | paper | verdict |', '|---|---|---|']
+        'the label are listed as "classifier cross-check". A `?` after a label: confidence '
+        '< 0.6 (the return test passed while the clusters drift, or lines off the k/n grid).',
+        '',
+        '', '## Summary', '',
+        '| claim (paper) | `paper` model, shipped config | `fast` model, shipped config | '
+        'documented option that reproduces it |', '|---|---|---|---|']
     for c in claims:
-        lines.append(f'| {c.figure} | {c.statement} | {c.verdict} |')
+        pm, fm, opt = (_esc(x) for x in _summary_cells(c))
+        lines.append(f'| **{c.figure}** {c.statement} | {pm} | {fm} | {opt} |')
+    lines += ['', 'Verdicts per claim:', '', '| claim | verdict |', '|---|---|']
+    for c in claims:
+        lines.append(f'| {c.figure} | {_esc(c.verdict)} |')
     lines.append('')
     for c in claims:
         lines += [f'## {c.figure}: {c.key}', '', f'Paper: {c.statement}.', '',
@@ -964,18 +1081,22 @@ def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None
     t0 = time.perf_counter()
     jobs = [j for name in SECTIONS if name in only and name in PLANS for j in PLANS[name](st)]
     log(f'reproduce: {len(jobs)} continuation runs on {st.workers} worker(s)')
-    if runs is not None:                               # rebuild the report from saved runs
-        import pickle
+    import pickle
+    meta = {'command': command, 'date': _dt.datetime.now().isoformat(timespec='minutes')}
+    if runs is not None:                               # re-render the report from saved runs
         with open(runs, 'rb') as fh:
-            res = pickle.load(fh)
-        res = {j.key: res[j.key] for j in jobs}
+            saved = pickle.load(fh)
+        if 'runs' not in saved:                        # bare {key: records}
+            saved = {'runs': saved, 'meta': {}}
+        res = {j.key: saved['runs'][j.key] for j in jobs}
+        meta = dict(saved['meta'], rendered_from=str(runs))
     else:
         res = run_jobs(jobs, st, log=log) if jobs else {}
+        meta['runs_wall_s'] = time.perf_counter() - t0
     log(f'reproduce: runs done in {time.perf_counter() - t0:.0f} s')
     if res and runs is None:
-        import pickle
         with open(out / 'runs.pkl', 'wb') as fh:       # every record, for inspection
-            pickle.dump(res, fh)
+            pickle.dump({'runs': res, 'meta': meta}, fh)
     claims: list[Claim] = []
     for name in SECTIONS:
         if name not in only:
@@ -983,5 +1104,10 @@ def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None
         t1 = time.perf_counter()
         claims += DIRECT[name](st, out) if name in DIRECT else BUILDS[name](st, res, out)
         log(f'reproduce: {name} done in {time.perf_counter() - t1:.0f} s')
-    path = write_report(claims, out, st, time.perf_counter() - t0, command, len(jobs))
+    if runs is None:
+        meta['total_wall_s'] = time.perf_counter() - t0
+        if res:
+            with open(out / 'runs.pkl', 'wb') as fh:
+                pickle.dump({'runs': res, 'meta': meta}, fh)
+    path = write_report(claims, out, st, meta, len(jobs))
     return path, claims

@@ -23,6 +23,8 @@ def add_arguments(parser) -> None:
     parser.add_argument('--bearing', default=None,
                         help="bearing model of the dense sweeps (default 'fast')")
     parser.add_argument('--points', type=int, default=None, help='grid points per sweep')
+    parser.add_argument('--from-runs', default=None,
+                        help='re-render the report from a saved runs.pkl (no computation)')
     parser.add_argument('--no-paper-points', action='store_true',
                         help="skip the 'paper' bearing model runs at the sample values")
 
@@ -40,7 +42,7 @@ def run(args) -> int:
     argv = sys.argv[1:] if sys.argv and 'reproduce' in sys.argv[1:] else None
     cmd = ('rod-rotor-sim ' + shlex.join(argv)) if argv else None
     path, claims = reproduce.reproduce(args.out, quick=args.quick, only=args.only, settings=st,
-                                       command=cmd)
+                                       command=cmd, runs=args.from_runs)
     for c in claims:
         print(f'{c.figure:12s} {c.verdict}')
     print(f'report: {path}')
