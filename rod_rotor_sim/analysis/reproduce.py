@@ -576,7 +576,9 @@ def plan_contact(st):
             for k in _contact_k(st):
                 ov = {**VARIANTS[var], **cov,
                       **sweep.si_updates('contact-stiffness', k, base)}
-                jobs.append(Job(f'contact|{var}|{case}|{k:g}', 'speed', grid, ov, st.bearing))
+                keep = (1.24,) if k in (min(_contact_k(st)), max(_contact_k(st))) else ()
+                jobs.append(Job(f'contact|{var}|{case}|{k:g}', 'speed', grid, ov, st.bearing,
+                                keep=keep))
     # the perfectly symmetric start: no perturbation at all
     jobs.append(Job('contact|symmetric start', 'speed', [1.0, 1.24],
                     {**VARIANTS['k44=2.0847e6']}, st.bearing, perturb=0.0))
@@ -651,6 +653,18 @@ def build_contact(st, res, out):
                            f'Fig. 33: speed sweeps for Kb = KR, bearing `{st.bearing}`',
                            marks=(1.195, 1.24), ncol=4)
         c.figures.append('fig33_contact_bifurcation.png')
+    det = []
+    for (var, case), byk in sorted(groups.items()):
+        for k in (min(byk), max(byk)):
+            for r in byk[k]:
+                if r.get('series') is not None or (r['status'] != 'ok' and
+                                                   round(r['value'], 6) == 1.24):
+                    det.append({**r, 'label': f'{var}, {case},\nK = {k:g}, wbar {r["value"]:g}'})
+    if det:
+        detail_figure(det, out / 'fig34_contact_samples.png',
+                      'Fig. 34 at wbar 1.24 (fast): in-phase vs disk 2 at 90 deg, '
+                      'K = 0.1 vs 20', 'wbar')
+        c2.figures.append('fig34_contact_samples.png')
     sym = res.get('contact|symmetric start')
     if sym:
         c3.notes.insert(0, 'no perturbation at all (`k44=2.0847e6`): max |O2 - O1| = '
