@@ -292,8 +292,10 @@ def test_two_simulators_in_different_namespaces_do_not_interfere(spawn, rclpy_co
     ka, kb = col.msgs['/rig_a/keyphasor'], col.msgs['/rig_b/keyphasor']
     col.wait(lambda: len(ka) >= 5 and len(kb) >= 5, STARTUP_S, 'both keyphasors')
 
-    names = set(col.node.get_node_names_and_namespaces())
-    assert {('rotor_simulator', '/rig_a'), ('rotor_simulator', '/rig_b')} <= names
+    # node names travel on their own discovery topic and may lag the first data
+    want = {('rotor_simulator', '/rig_a'), ('rotor_simulator', '/rig_b')}
+    col.wait(lambda: want <= set(col.node.get_node_names_and_namespaces()), STARTUP_S,
+             'both simulator nodes in the graph')
     topics = dict(col.node.get_topic_names_and_types())
     assert '/rig_a/bearing_a/displacement' in topics and '/rig_b/disk_2/swing' in topics
 

@@ -71,7 +71,9 @@ def test_replay_loops_until_stopped(spawn, rclpy_context, tmp_path):
         node.destroy_node()
     assert rc == 0, out
     xs = [m.vector.x for _, m in got[TOPIC]]
-    assert xs[:100] == [float(i % 50) for i in range(100)]
+    # contiguous and wrapping 49 -> 0: the loop replays the whole log again and again
+    first = int(xs[0])
+    assert xs[:100] == [float((first + i) % 50) for i in range(100)]
 
 
 def _run_replay(*args, timeout=60):

@@ -17,7 +17,9 @@ Parameters:
 - ``allow_partial`` (bool, default false): play what is readable of a truncated or damaged file
   (and skip topics of unknown types) instead of refusing it.
 - ``wait_for_subscribers`` (int, default 0): before playing, wait until every publisher has at
-  least this many subscribers (up to ``wait_timeout`` s, default 30).
+  least this many subscribers (up to ``wait_timeout`` s, default 30), then ``start_delay`` s
+  more (default 0.5): the publisher sees a match before the subscriber's side of the DDS match
+  is complete, and a reader that has not matched the writer yet drops the first samples.
 
 A missing, truncated or corrupt file, or a message type that is not installed, ends the node
 with a one-paragraph error on stderr and exit code 1 (never a traceback).
@@ -82,6 +84,7 @@ class Replay(Node):
         self.declare_parameter('topics', [''])
         self.declare_parameter('allow_partial', False)
         self.declare_parameter('wait_for_subscribers', 0)
+        self.declare_parameter('start_delay', 0.5)
         self.declare_parameter('wait_timeout', 30.0)
         self.rate = float(self.get_parameter('rate').value)
         if self.rate <= 0:
@@ -193,6 +196,7 @@ class Replay(Node):
         deadline = time.monotonic() + float(self.get_parameter('wait_timeout').value)
         while not stop.is_set() and time.monotonic() < deadline:
             if all(p.get_subscription_count() >= want for p in self.pubs.values()):
+                stop.wait(max(0.0, float(self.get_parameter('start_delay').value)))
                 return
             time.sleep(0.02)
         if not stop.is_set():
