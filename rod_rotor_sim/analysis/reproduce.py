@@ -180,7 +180,6 @@ def run_job(job: Job, st: Settings) -> list[dict]:
 
 
 def _worker_init():
-    sweep.isolate_numba_cache()
     sweep._worker_env()
 
 
@@ -198,7 +197,6 @@ def run_jobs(jobs: list[Job], st: Settings, log=print) -> dict[str, list[dict]]:
     workers = st.workers or os.cpu_count() or 1
     t0 = time.perf_counter()
     if workers <= 1 or len(jobs) <= 1:
-        sweep.isolate_numba_cache()
         for j in jobs:
             res[j.key] = run_job(j, st)
         return res

@@ -191,11 +191,7 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
     """Run points ``first .. stop-1`` of ``spec`` (continuing inside the chunk); return the
     records of ``report .. stop-1``.  Pure function of its arguments (deterministic)."""
     from rod_rotor_sim.params import load_config
-    from rod_rotor_sim.rotor import Simulation
-    try:
-        from rod_rotor_sim.rotor import SimulationDiverged
-    except ImportError:                               # pragma: no cover - older rotor API
-        SimulationDiverged = RuntimeError
+    from rod_rotor_sim.rotor import Simulation, SimulationDiverged
 
     base = load_config(spec.config, spec.overrides or None)
     spr = int(spec.steps_per_rev or base['integration.steps_per_rev'])
@@ -241,13 +237,6 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
 
 
 # ------------------------------------------------------------------------ executors
-def isolate_numba_cache() -> None:
-    """No-op, kept for existing callers.  It used to give each process a private numba cache
-    directory because kernels taking a compiled function as an argument corrupted a shared
-    cache index; the rotor kernels no longer take one (docs/ROTOR.md, "Hot path") and all
-    processes share the on-disk cache, so workers load instead of compiling."""
-
-
 def _run_chunk_in_worker(spec, first, report, stop):
     """``run_chunk`` in a Dask worker process (loads the rotor kernels from numba's disk cache)."""
     return run_chunk(spec, first, report, stop)
