@@ -8,20 +8,16 @@ graph with :func:`wait_for` instead of sleeping.
 """
 from __future__ import annotations
 
-import fcntl
 import os
-import random
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-_DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / 'rod_rotor_sim_domains'
 
 
 def pytest_addoption(parser):
@@ -45,18 +41,8 @@ def pytest_collection_modifyitems(config, items):
 
 def _claim_domain_id():
     """Lock a free ROS_DOMAIN_ID in 1..100 for this process; returns (id, open lock file)."""
-    _DOMAIN_LOCK_DIR.mkdir(exist_ok=True)
-    ids = list(range(1, 101))
-    random.Random(os.getpid() ^ time.time_ns()).shuffle(ids)
-    for domain in ids:
-        fh = open(_DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        return domain, fh
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100')
+    from rod_rotor_sim.tools.ros_isolation import claim_domain_id
+    return claim_domain_id(1, 100)
 
 
 @pytest.fixture(scope='session')

@@ -35,19 +35,18 @@ its start, count.
 """
 from __future__ import annotations
 
-import fcntl
 import math
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from rod_rotor_sim.tools import mcap_cli, mcap_io
+from rod_rotor_sim.tools.ros_isolation import claim_domain_id
 
 NAMESPACE = '/rotor'
 SIM_NODE = f'{NAMESPACE}/rotor_simulator'
@@ -90,27 +89,9 @@ def add_arguments(parser):
 # --------------------------------------------------------------------------------------------
 # isolated environment
 
-_LOCK_DIR = Path(tempfile.gettempdir()) / 'rod_rotor_sim_domains'
-
-
 def claim_domain():
     """Lock a free ROS_DOMAIN_ID in 101..200 (tests use 1..100 with the same lock folder)."""
-    _LOCK_DIR.mkdir(exist_ok=True)
-    for domain in range(101 + os.getpid() % 100, 201):
-        fh = open(_LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain, fh
-        except OSError:
-            fh.close()
-    for domain in range(101, 201):
-        fh = open(_LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain, fh
-        except OSError:
-            fh.close()
-    raise RuntimeError('no free ROS_DOMAIN_ID in 101..200')
+    return claim_domain_id(101, 200)
 
 
 def isolated_env(out: Path, domain: int) -> dict:
