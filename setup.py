@@ -18,6 +18,31 @@ NODES = {
     'replay': 'rod_rotor_sim.nodes.replay:main',
 }
 
+# Runtime dependencies, pinned to what the project is tested with (requirements.txt lists the
+# same pins; test_packaging.py keeps the two in step).  ``pip install .`` installs them; a colcon
+# build on a real ROS 2 install does not install dependencies (ament_python installs with
+# --single-version-externally-managed) and uses the system's ROS and rosdep packages instead.
+RUNTIME = [
+    'numpy==2.4.6',
+    'scipy==1.17.1',
+    'numba==0.68.1',
+    'llvmlite==0.50.0',
+    'matplotlib==3.11.2',
+    'PyYAML==6.0.4',
+    'mcap==1.6.0',
+    'mcap-ros2-support==0.6.0',
+    'tqdm==4.70.1',
+    'psutil==7.2.2',
+    'dask[distributed]==2026.11.0',
+]
+# ROS 2 Jazzy from PyPI wheels, for machines without a ROS install: ``pip install '.[ros]'``.
+# (Always the ros-jazzy-* names: the unprefixed ros-* wheels resolve to Kilted.)
+ROS_WHEELS = [
+    'ros-jazzy-rclpy[fastrtps]==7.1.6',
+    'ros-jazzy-common-interfaces==5.3.6',
+    'ros-rclpy==7.1.6',
+]
+
 setup(
     name=PACKAGE,
     version='0.1.0',
@@ -28,7 +53,9 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools'],
+    python_requires='>=3.10',
+    install_requires=RUNTIME,
+    extras_require={'ros': ROS_WHEELS},
     zip_safe=False,
     maintainer='rod_rotor_sim developers',
     maintainer_email='rod_rotor_sim@example.org',

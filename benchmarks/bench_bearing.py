@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-RB = Path('/work/shared/reference/raimondi_boyd_LD1.csv')
+RB = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'raimondi_boyd_LD1.csv'
 
 
 def _state(eps, th, vr, vt):
@@ -31,7 +31,7 @@ def _cmp(ref, got):
 def raimondi_boyd():
     from rod_rotor_sim.bearing.fdm import fdm_rt
     print('\n-- FDM (default grid 180x24) vs Raimondi & Boyd, L/D = 1 --')
-    rows = np.loadtxt(RB, delimiter=',', comments='#', skiprows=3)
+    rows = np.genfromtxt(RB, delimiter=',', comments='#', skip_header=4)
     print(f"{'eps':>5} {'S_ref':>8} | {'inlet dS%':>9} {'datt':>6} | {'periodic dS%':>12} {'datt':>6}")
     worst = {'inlet': [0, 0], 'periodic': [0, 0]}
     for ld, e, S, att in rows:
@@ -110,7 +110,7 @@ def paper_vs_fdm(n):
               f'{np.median(da):+.1f}, range [{da.min():+.1f}, {da.max():+.1f}] deg')
     e, ld = 0.5, 1.0
     print('Fig. 4 state (eps 0.5, X\' 0.1, Y\' 0.2, L/D 1), theta sweep:')
-    from rod_rotor_sim.tools.bearing_figures import _errors, fig4_data
+    from rod_rotor_sim.analysis.bearing_figures import _errors, fig4_data
     th, data = fig4_data(37)
     for k, got in data.items():
         if k == 'fdm':

@@ -263,7 +263,7 @@ def _recorder_cmd(which, out):
 
 
 def _read_back(path):
-    from rod_rotor_sim.tools.mcap_io import McapLog
+    from rod_rotor_sim.recording import McapLog
     log = McapLog(path)
     counts, sizes = {}, {}
     for ch, _, msg in log.messages():
@@ -411,7 +411,7 @@ def run_simulator(duration, tmp: Path, which='after'):
     rec.wait(timeout=30)
     from rclpy.serialization import deserialize_message
     from geometry_msgs.msg import Vector3Stamped
-    from rod_rotor_sim.tools.mcap_io import McapLog
+    from rod_rotor_sim.recording import McapLog
     counts, sizes, span, grid = {}, {}, {}, {}
     for ch, schema, msg in McapLog(out).messages():
         t = ch.topic

@@ -41,7 +41,7 @@ def pytest_collection_modifyitems(config, items):
 
 def _claim_domain_id():
     """Lock a free ROS_DOMAIN_ID in 1..100 for this process; returns (id, open lock file)."""
-    from rod_rotor_sim.tools.ros_isolation import claim_domain_id
+    from rod_rotor_sim.nodes.isolation import claim_domain_id
     return claim_domain_id(1, 100)
 
 

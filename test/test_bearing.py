@@ -161,7 +161,7 @@ def test_reynolds_zone_end_matches_quadrature_root(eps, vr, vt):
                                   ['--eps', '-0.1']])
 def test_cli_bad_input_is_one_line_error_exit_2(argv, capsys):
     import argparse
-    from rod_rotor_sim.tools import bearing_cli
+    from rod_rotor_sim.cli import bearing as bearing_cli
     p = argparse.ArgumentParser()
     bearing_cli.add_arguments(p)
     base = ['--model', 'short', '--ld', '1']
@@ -174,7 +174,7 @@ def test_cli_bad_input_is_one_line_error_exit_2(argv, capsys):
 def test_cli_json_static_sommerfeld(capsys):
     import argparse
     import json
-    from rod_rotor_sim.tools import bearing_cli
+    from rod_rotor_sim.cli import bearing as bearing_cli
     p = argparse.ArgumentParser()
     bearing_cli.add_arguments(p)
     assert bearing_cli.run(p.parse_args(['--model', 'short', '--ld', '0.5', '--eps', '0.3',

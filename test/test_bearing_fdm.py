@@ -8,16 +8,12 @@ import pytest
 from rod_rotor_sim.bearing import film_force
 from rod_rotor_sim.bearing.fdm import FDMGrid, fdm_rt
 
-RB = Path('/work/shared/reference/raimondi_boyd_LD1.csv')
+#: Raimondi & Boyd (1958), L/D = 1, Swift-Stieber film from h_max (source in the file's header)
+RB = Path(__file__).with_name('data') / 'raimondi_boyd_LD1.csv'
 
 
 def _rb_rows():
-    if RB.exists():
-        return np.loadtxt(RB, delimiter=',', comments='#', skiprows=3)
-    # same numbers as the shared table (Raimondi & Boyd 1958, L/D = 1) if it is not mounted
-    return np.array([[1, 0.1, 1.33, 79.5], [1, 0.2, 0.631, 74.02], [1, 0.4, 0.264, 63.10],
-                     [1, 0.6, 0.121, 50.58], [1, 0.8, 0.0446, 36.24], [1, 0.9, 0.0188, 26.45],
-                     [1, 0.97, 0.00474, 15.47]])
+    return np.genfromtxt(RB, delimiter=',', comments='#', skip_header=4)
 
 
 @pytest.mark.parametrize('row', list(_rb_rows()), ids=lambda r: f'eps={r[1]}')

@@ -8,7 +8,7 @@ import subprocess
 import pytest
 
 from conftest import console_script
-from rod_rotor_sim.tools.mcap_io import McapLog
+from rod_rotor_sim.recording import McapLog
 
 pytestmark = pytest.mark.ros
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rod_rotor_sim.tools import mcap_io
-from rod_rotor_sim.tools.mcap_io import LogError, McapLog, Rosbag2McapWriter
+from rod_rotor_sim import recording
+from rod_rotor_sim.recording import LogError, McapLog, Rosbag2McapWriter
 
 from conftest import console_script
 
@@ -39,14 +39,14 @@ def write_log(path, n=400, per_chunk=50, extra=True):
     clock = FakeClock()
     w = Rosbag2McapWriter(path, chunk_interval=0.049, monotonic=clock)
     w.add_topic('/rotor/bearing_a/displacement', 'geometry_msgs/msg/Vector3Stamped',
-                [mcap_io.qos_dict(depth=1000)])
+                [recording.qos_dict(depth=1000)])
     t0 = 1_700_000_000_000_000_000
     for i in range(n):
         clock.t = (i // per_chunk) * 0.05
         w.write('/rotor/bearing_a/displacement', serialize_message(_probe(i)), t0 + i * 1_000_000)
     if extra:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', [mcap_io.qos_dict()])
+        w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', [recording.qos_dict()])
         d = DiagnosticArray(status=[DiagnosticStatus(name='x: motion', message='period-1')])
         w.write('/diagnostics', serialize_message(d), t0 + n * 1_000_000)
     w.finish()
@@ -54,13 +54,13 @@ def write_log(path, n=400, per_chunk=50, extra=True):
 
 
 def test_schema_text_has_dependencies_depth_first_once():
-    text = mcap_io.ros2msg_schema('sensor_msgs/msg/PointCloud2')
+    text = recording.ros2msg_schema('sensor_msgs/msg/PointCloud2')
     deps = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
     assert deps == ['std_msgs/Header', 'builtin_interfaces/Time', 'sensor_msgs/PointField']
     assert text.count('=' * 80) == 3
-    assert mcap_io.type_hash('sensor_msgs/msg/PointCloud2').startswith('RIHS01_')
-    with pytest.raises(mcap_io.SchemaNotFound, match='no_such_msgs/msg/Nope'):
-        mcap_io.ros2msg_schema('no_such_msgs/msg/Nope')
+    assert recording.type_hash('sensor_msgs/msg/PointCloud2').startswith('RIHS01_')
+    with pytest.raises(recording.SchemaNotFound, match='no_such_msgs/msg/Nope'):
+        recording.ros2msg_schema('no_such_msgs/msg/Nope')
 
 
 def test_written_file_is_rosbag2_layout_and_decodes_with_two_readers(tmp_path):
@@ -78,7 +78,7 @@ def test_written_file_is_rosbag2_layout_and_decodes_with_two_readers(tmp_path):
             assert ch.message_encoding == 'cdr'
             qos = yaml.safe_load(ch.metadata['offered_qos_profiles'])
             assert qos[0]['reliability'] == 'reliable'
-            assert ch.metadata['topic_type_hash'] == mcap_io.type_hash(
+            assert ch.metadata['topic_type_hash'] == recording.type_hash(
                 summary.schemas[ch.schema_id].name)
         xs = [m.vector.x for _, _, _, m in reader.iter_decoded_messages(
             topics=['/rotor/bearing_a/displacement'])]
@@ -126,11 +126,11 @@ def test_truncated_file_clear_error_and_recover_keeps_complete_chunks(tmp_path):
     with pytest.raises(LogError, match='truncated'):
         list(McapLog(bad).messages())
     out = tmp_path / 'rec.mcap'
-    r = mcap_io.recover(bad, out)
+    r = recording.recover(bad, out)
     assert r.messages == survivors and r.chunks_ok == 4 and not r.complete
     assert 195 <= survivors <= 205
     assert len(list(McapLog(out).messages())) == survivors   # strict read: output intact
-    from rod_rotor_sim.tools.mcap_cli import decoded_messages
+    from rod_rotor_sim.recording.inspect import decoded_messages
     xs = [m.vector.x for *_, m in decoded_messages(out, lambda t, ty: True)]
     assert xs == [float(i) for i in range(survivors)]
     assert log.scan.complete                            # the source of the cut was finished

@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO, console_script, wait_for
-from rod_rotor_sim.tools import mcap_io
-from rod_rotor_sim.tools.mcap_io import LogError, McapLog
+from rod_rotor_sim import recording
+from rod_rotor_sim.recording import LogError, McapLog
 
 pytestmark = pytest.mark.ros
 
@@ -95,7 +95,7 @@ def test_everything_published_is_recorded_and_reads_back_independently(spawn, tm
     for ch in log.channels.values():
         schema = log.schemas[ch.schema_id]
         assert schema.encoding == 'ros2msg' and ch.message_encoding == 'cdr'
-        assert ch.metadata['topic_type_hash'] == mcap_io.type_hash(schema.name)
+        assert ch.metadata['topic_type_hash'] == recording.type_hash(schema.name)
         assert 'reliability: reliable' in ch.metadata['offered_qos_profiles']
     meta = log.rosbag2_metadata()['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
@@ -172,7 +172,7 @@ def test_parameter_changes_are_recorded_and_sigterm_finishes_the_file(spawn, rcl
         ex.remove_node(node)
         node.destroy_node()
     assert rc == 0, rec_out
-    from rod_rotor_sim.tools.mcap_cli import parameter_changes
+    from rod_rotor_sim.recording.inspect import parameter_changes
     log = McapLog(out)
     list(log.messages())
     assert log.scan.complete and 'rosbag2' in log.metadata     # SIGTERM finished the file

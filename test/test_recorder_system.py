@@ -7,8 +7,8 @@ import time
 import pytest
 
 from conftest import console_script, wait_for
-from rod_rotor_sim.tools.mcap_cli import decoded_messages
-from rod_rotor_sim.tools.mcap_io import McapLog
+from rod_rotor_sim.recording.inspect import decoded_messages
+from rod_rotor_sim.recording import McapLog
 
 pytestmark = pytest.mark.ros
 

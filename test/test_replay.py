@@ -8,7 +8,7 @@ import time
 import pytest
 
 from conftest import console_script, wait_for
-from rod_rotor_sim.tools import mcap_io
+from rod_rotor_sim import recording
 from test_mcap_io import write_log
 
 pytestmark = pytest.mark.ros
@@ -113,8 +113,8 @@ def test_damaged_missing_and_foreign_files_give_clear_errors(ros_env, tmp_path):
     assert f'published {401 - in_chunk} messages' in res.stderr
 
     foreign = tmp_path / 'foreign.mcap'
-    w = mcap_io.Rosbag2McapWriter(foreign)
-    w.add_topic('/thing', 'no_such_msgs/msg/Thing', [mcap_io.qos_dict()],
+    w = recording.Rosbag2McapWriter(foreign)
+    w.add_topic('/thing', 'no_such_msgs/msg/Thing', [recording.qos_dict()],
                 schema_text='float64 x\n', hash_string='')
     w.write('/thing', b'\x00\x01\x00\x00' + b'\x00' * 8, 1_000_000_000)
     w.finish()

@@ -31,12 +31,12 @@ def test_report_for_the_rod_versus_integral_claim(tmp_path):
 
 def test_sample_value_verdicts():
     expected = {0.9: 'P1', 1.1: 'P2'}
-    v, lines = reproduce._verdict(expected, {'a': {0.9: 'period-1', 1.1: 'period-2'},
+    v, lines = reproduce.verdict(expected, {'a': {0.9: 'period-1', 1.1: 'period-2'},
                                              'b': {0.9: 'period-1', 1.1: 'chaotic'}})
     assert v == 'reproduced with variant `a`'
-    v, _ = reproduce._verdict(expected, {'b': {0.9: 'quasi-periodic', 1.1: 'chaotic'}})
+    v, _ = reproduce.verdict(expected, {'b': {0.9: 'quasi-periodic', 1.1: 'chaotic'}})
     assert v.startswith('not reproduced')
-    v, _ = reproduce._verdict(expected, {'b': {0.9: 'period-1', 1.1: 'rub(period-2)'}})
+    v, _ = reproduce.verdict(expected, {'b': {0.9: 'period-1', 1.1: 'rub(period-2)'}})
     assert 'partial' in v
 
 
@@ -46,9 +46,9 @@ def test_route_summary_and_cluster_count():
                          (1.2, 'quasi-periodic'))]
     assert reproduce.route_summary(recs) == '0.9-1: P1; 1.1: P2; 1.2: QP'
     pts = np.r_[np.zeros((10, 2)), np.ones((10, 2))] + 1e-4 * np.arange(20)[:, None]
-    assert reproduce._count_clusters(pts, 0.01) == 2
+    assert reproduce.count_clusters(pts, 0.01) == 2
     ring = np.c_[np.cos(np.arange(100)), np.sin(np.arange(100))]
-    assert reproduce._count_clusters(ring, 0.01) > 20
+    assert reproduce.count_clusters(ring, 0.01) > 20
 
 
 def test_sigma1_constant_matches_the_model():

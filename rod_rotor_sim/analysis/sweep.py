@@ -42,14 +42,16 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import asdict, dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .._threads import limit_native_threads
+from ..params.vocabulary import DISPLACEMENT_STATIONS, SWING_STATIONS, XO1, XO2, YO1, YO2
 from . import classify, poincare
 
-STATIONS = {'bearing_a': (0, 1), 'disk_1': (2, 3), 'disk_2': (6, 7), 'bearing_b': (10, 11)}
-SWING = {'disk_1': (4, 5), 'disk_2': (8, 9)}
+STATIONS = DISPLACEMENT_STATIONS
+SWING = SWING_STATIONS
 SWEEP_PARAMS = ('speed', 'speed-rpm', 'shaft-stiffness', 'eccentricity', 'contact-stiffness')
 SPEC_SAMPLES_PER_REV = 32      # the continuous signal for the spectral evidence is decimated to this
 
@@ -140,8 +142,8 @@ def _initial_state(sim, perturb: float, seed: int):
         d = np.random.default_rng(seed).standard_normal(2)
         d *= perturb / max(np.linalg.norm(d), 1e-300)
         # antisymmetric disk displacement: O1 moves by +d, O2 by -d (dimensionless X/c)
-        q[2:4] += d
-        q[6:8] -= d
+        q[[XO1, YO1]] += d
+        q[[XO2, YO2]] -= d
     return q, qd
 
 
@@ -186,11 +188,13 @@ def analyse_block(blk, stations, spr: int, rel_tol: float, rub_eps: float, clear
     return out, eps_max, contact
 
 
-def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
-              progress: Callable[[int], None] | None = None) -> list[dict]:
-    """Run points ``first .. stop-1`` of ``spec`` (continuing inside the chunk); return the
-    records of ``report .. stop-1``.  Pure function of its arguments (deterministic)."""
-    from rod_rotor_sim.params import load_config
+def iter_points(spec: SweepSpec, first: int = 0, stop: int | None = None):
+    """Run points ``first .. stop-1`` of ``spec`` (continuing from point to point unless
+    ``spec.mode == 'restart'``) and yield ``(record, block, params)`` per point: the sweep
+    record, the sampled :class:`~rod_rotor_sim.rotor.Block` (None if the point diverged) and the
+    point's :class:`~rod_rotor_sim.params.RotorParams`.  Deterministic: a pure function of
+    its arguments.  :func:`run_chunk` and the reproduction's jobs are built on it."""
+    from rod_rotor_sim.params import load_config, to_dimensionless
     from rod_rotor_sim.rotor import Simulation, SimulationDiverged
 
     base = load_config(spec.config, spec.overrides or None)
@@ -198,7 +202,7 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
     rub_eps = base['rub.clearance_ratio']
     c = base['bearing.clearance']
     values = list(spec.values)
-    records = []
+    stop = len(values) if stop is None else stop
     sim = None
     for i in range(first, stop):
         v = float(values[i])
@@ -216,7 +220,9 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
                              initial_state=_initial_state(probe, spec.perturb, spec.seed))
         trans = int(round(spec.transient_revs * (spec.start_factor if fresh else 1.0)))
         rec = {'index': i, 'value': v, 'speed_rpm': params_i['speed_rpm'],
-               'wbar': None, 'status': 'ok', 'transient_revs': trans}
+               'wbar': to_dimensionless(params_i).wbar, 'status': 'ok',
+               'transient_revs': trans}
+        blk = None
         try:
             sim.advance(trans * spr)
             blk = sim.advance(spec.sample_revs * spr)
@@ -226,29 +232,32 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
         except SimulationDiverged as exc:
             rec.update({'status': f'diverged: {exc}', 'stations': {}, 'eps_max': float('nan'),
                         'contact': True})
+            blk = None
             sim = None                                # next point restarts from the start
-        from rod_rotor_sim.params import to_dimensionless
-        rec['wbar'] = to_dimensionless(params_i).wbar
-        if i >= report:
+        yield rec, blk, params_i
+
+
+def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
+              progress: Callable[[int], None] | None = None) -> list[dict]:
+    """Run points ``first .. stop-1`` of ``spec`` (continuing inside the chunk); return the
+    records of ``report .. stop-1``.  Pure function of its arguments (deterministic)."""
+    records = []
+    for rec, _blk, _params in iter_points(spec, first, stop):
+        if rec['index'] >= report:
             records.append(rec)
         if progress is not None:
-            progress(1 if i >= report else 0)
+            progress(1 if rec['index'] >= report else 0)
     return records
 
 
-# ------------------------------------------------------------------------ executors
+def worker_init() -> None:
+    """Initializer of a sweep worker process: one native thread (parallelism is across points)."""
+    limit_native_threads()
+
+
 def _run_chunk_in_worker(spec, first, report, stop):
     """``run_chunk`` in a Dask worker process (loads the rotor kernels from numba's disk cache)."""
     return run_chunk(spec, first, report, stop)
-
-
-def _worker_env():
-    # one numerical thread per worker process: the parallelism is across points.  Set in this
-    # process before the LocalCluster spawns its workers (they inherit it); Dask's nanny also
-    # sets OMP/MKL/OPENBLAS_NUM_THREADS=1 by default (distributed.nanny.pre-spawn-environ),
-    # which covers workers of a remote --scheduler too.
-    for k in ('NUMBA_NUM_THREADS', 'OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
-        os.environ.setdefault(k, '1')
 
 
 def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None = None,
@@ -276,7 +285,7 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
         from dask.distributed import Client, LocalCluster, as_completed
         cluster = None
         if scheduler is None:
-            _worker_env()
+            limit_native_threads()   # inherited by the LocalCluster's worker processes
             import logging
             cluster = LocalCluster(n_workers=min(workers, len(layout)), threads_per_worker=1,
                                    processes=True, dashboard_address=None,

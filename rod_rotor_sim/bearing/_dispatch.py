@@ -20,17 +20,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from .._jit import njit_cached
+from ..params.vocabulary import MODEL_FAST, MODEL_LONG, MODEL_PAPER, MODEL_SHORT
 from . import _kernels as K
 from .fast import fast_rt
-
-MODEL_NONE, MODEL_SHORT, MODEL_LONG, MODEL_PAPER, MODEL_FAST = 0, 1, 2, 3, 4
-MODEL_IDS = {'none': MODEL_NONE, 'short': MODEL_SHORT, 'long': MODEL_LONG,
-             'paper': MODEL_PAPER, 'fast': MODEL_FAST}
 N_FP = 8
 
 _HERE = Path(__file__).parent
 #: source files whose compiled code ``packed_force`` (and its compiled callers) contain
-SOURCES = (str(_HERE / '_dispatch.py'), str(_HERE / '_kernels.py'), str(_HERE / 'fast.py'))
+SOURCES = (str(_HERE / '_dispatch.py'), str(_HERE / '_kernels.py'), str(_HERE / 'fast.py'),
+           str(_HERE.parent / 'params' / 'vocabulary.py'))
 
 
 @njit_cached(*SOURCES[1:])

@@ -1,9 +1,11 @@
-"""Model registry: :func:`make_kernel` (numba kernels for the compiled rotor stepper) and
+"""The bearing model registry (:data:`REGISTRY`): :func:`make_kernel` (numba kernels for the
+compiled rotor stepper), :func:`make_packed` (the same as one integer id + fixed-type pack) and
 :func:`film_force` (Python API), dimensionless, paper sign convention (see ``_kernels``).
 
-Models (``params.BEARING_MODELS``): ``paper`` (the paper's analytical solution), ``fdm`` /
-``fdm-gumbel`` (finite-difference reference, Python/scipy only), ``short`` (Ocvirk),
-``long`` (Sommerfeld/Guembel), ``fast`` (interpolated FDM table).
+Model names and compiled ids are the vocabulary's (``params.vocabulary.BEARING_MODELS``,
+``BEARING_MODEL_IDS``): ``paper`` (the paper's analytical solution), ``fdm`` / ``fdm-gumbel``
+(finite-difference reference, Python/scipy only), ``short`` (Ocvirk), ``long``
+(Sommerfeld/Guembel), ``fast`` (interpolated FDM table).
 """
 from __future__ import annotations
 
@@ -11,11 +13,38 @@ import math
 
 import numpy as np
 
+from dataclasses import dataclass
+
+from ..params.vocabulary import BEARING_FILMS, BEARING_MODEL_IDS, BEARING_MODELS, PAPER_ZONES
 from . import _kernels as K
 
-MODELS = ('paper', 'fdm', 'fdm-gumbel', 'short', 'long', 'fast')
-ZONES = {'paper': K.ZONE_PAPER, 'dynamic': K.ZONE_DYNAMIC, 'gumbel': K.ZONE_GUMBEL}
-FILMS = ('inlet', 'periodic')
+
+@dataclass(frozen=True)
+class BearingModel:
+    """One oil-film model: its name, compiled-kernel id (None: no kernel), accepted options."""
+
+    name: str
+    model_id: int | None
+    options: tuple[str, ...]
+    description: str
+
+
+REGISTRY: dict[str, BearingModel] = {m.name: m for m in (
+    BearingModel('paper', BEARING_MODEL_IDS['paper'], ('zone', 'n_terms', 'n_q'),
+                 "the paper's analytic solution (separation of variables + Sturm-Liouville)"),
+    BearingModel('fdm', None, ('film', 'n_phi', 'n_lam'),
+                 'finite-volume Reynolds solver, Swift-Stieber cavitation (reference)'),
+    BearingModel('fdm-gumbel', None, ('film', 'n_phi', 'n_lam'),
+                 'finite-volume Reynolds solver, Guembel (half-film) cavitation'),
+    BearingModel('short', BEARING_MODEL_IDS['short'], (), 'Ocvirk short bearing'),
+    BearingModel('long', BEARING_MODEL_IDS['long'], ('zone',), 'Sommerfeld/Guembel long bearing'),
+    BearingModel('fast', BEARING_MODEL_IDS['fast'], ('film',),
+                 'tabulated FDM (Swift-Stieber), bicubic in (eps, phi0), exact in the rest'),
+)}
+assert tuple(REGISTRY) == BEARING_MODELS, 'the registry must list exactly the vocabulary'
+MODELS = BEARING_MODELS
+ZONES = dict(zip(PAPER_ZONES, (K.ZONE_PAPER, K.ZONE_DYNAMIC, K.ZONE_GUMBEL)))
+FILMS = BEARING_FILMS
 
 
 def _check_ld(ld):
@@ -87,7 +116,7 @@ def make_packed(model, ld, **options):
     S = work = np.zeros((1, 1))
     coef = np.zeros((1, 1, 2, 4, 4))
     if model == 'none':
-        return D.MODEL_NONE, (fp, xi, w, S, ipi, work, coef)
+        return BEARING_MODEL_IDS['none'], (fp, xi, w, S, ipi, work, coef)
     func, args = make_kernel(model, ld, **options)
     if model == 'short':
         fp[0] = args[0]
@@ -99,7 +128,7 @@ def make_packed(model, ld, **options):
     elif model == 'fast':
         coef = _f64c(args[0])
         fp[2], fp[3], fp[4] = args[1], args[2], args[3]
-    return D.MODEL_IDS[model], (fp, xi, w, S, ipi, work, coef)
+    return REGISTRY[model].model_id, (fp, xi, w, S, ipi, work, coef)
 
 
 def _check_state(X, Y, Xd, Yd):

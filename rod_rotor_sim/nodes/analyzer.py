@@ -14,12 +14,9 @@ window, so no spectrum or class mixes two operating points or straddles missing 
 """
 from __future__ import annotations
 
-import os
+from rod_rotor_sim._threads import limit_native_threads
 
-# One BLAS thread: on this 2-core machine OpenBLAS worker threads spinning against the other
-# node turned a 0.1 ms least-squares fit into 15 ms (measured).  Must precede numpy's import.
-for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
-    os.environ.setdefault(_var, '1')
+limit_native_threads()          # before numpy is imported (see rod_rotor_sim._threads)
 
 import collections
 import math
@@ -35,7 +32,10 @@ from sensor_msgs.msg import JointState, PointCloud2
 
 from rod_rotor_sim.analysis import classify, poincare, spectra
 from rod_rotor_sim.nodes import ros_params as RP
-from rod_rotor_sim.nodes.simulator import DEFAULT_NAMESPACE, DISPLACEMENT, kv, run_node, to_stamp
+from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, kv, run_node, to_stamp
+from rod_rotor_sim.params.vocabulary import DISPLACEMENT_STATIONS
+
+DISPLACEMENT = [(s, ix, iy) for s, (ix, iy) in DISPLACEMENT_STATIONS.items()]
 
 NODE_NAME = 'rotor_analyzer'
 ORDERS = (0.5, 1.0, 2.0)

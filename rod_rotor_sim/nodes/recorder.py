@@ -1,7 +1,7 @@
 """Recorder node ``rotor_recorder`` (executable ``recorder``): topics -> rosbag2-style MCAP.
 
 Subscribes with ``raw=True`` and writes the serialized CDR bytes as received (no
-deserialize/re-serialize) through :class:`rod_rotor_sim.tools.mcap_io.Rosbag2McapWriter`.
+deserialize/re-serialize) through :class:`rod_rotor_sim.recording.Rosbag2McapWriter`.
 
 Parameters (read at start):
 - ``output`` (string): MCAP file to write; default ``rotor_<YYYYmmdd_HHMMSS>.mcap`` in the working
@@ -40,19 +40,19 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
-from rod_rotor_sim.tools import mcap_io
+from rod_rotor_sim import recording
 
 DEFAULT_EXTRA = ('/clock', '/diagnostics', '/parameter_events')
 
 
 def import_message_type(type_name: str):
     """The Python class of ``pkg/msg/Type`` (raises ImportError/AttributeError if unknown)."""
-    pkg, name = mcap_io.split_type(type_name)
+    pkg, name = recording.split_type(type_name)
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 def qos_to_dict(qos) -> dict:
-    """rclpy QoSProfile -> rosbag2's serialized form (see :func:`mcap_io.qos_dict`)."""
+    """rclpy QoSProfile -> rosbag2's serialized form (see :func:`recording.qos_dict`)."""
     def enum_name(value, default):
         try:
             return value.name.lower()
@@ -63,8 +63,8 @@ def qos_to_dict(qos) -> dict:
         try:
             return int(d.nanoseconds)
         except AttributeError:
-            return mcap_io.INFINITE_NS
-    return mcap_io.qos_dict(
+            return recording.INFINITE_NS
+    return recording.qos_dict(
         history=enum_name(qos.history, 'unknown'), depth=qos.depth,
         reliability=enum_name(qos.reliability, 'unknown'),
         durability=enum_name(qos.durability, 'unknown'),
@@ -111,7 +111,7 @@ class Recorder(Node):
         self._patterns = self._compile([t for t in self.get_parameter('topics').value if t])
         self._depth = int(self.get_parameter('queue_depth').value)
         self._poll_period = float(self.get_parameter('poll_period').value)
-        self.writer = mcap_io.Rosbag2McapWriter(
+        self.writer = recording.Rosbag2McapWriter(
             output, chunk_interval=float(self.get_parameter('chunk_interval').value),
             compression=str(self.get_parameter('compression').value))
         self._subs: dict[str, _Sub] = {}
@@ -162,7 +162,7 @@ class Recorder(Node):
                 check_is_valid_msg_type(cls)
                 entry = self.writer.add_topic(topic, type_name, [qos_to_dict(p.qos_profile)
                                                                  for p in pubs])
-            except (ImportError, AttributeError, RuntimeError, mcap_io.SchemaNotFound) as exc:
+            except (ImportError, AttributeError, RuntimeError, recording.SchemaNotFound) as exc:
                 self.get_logger().error(f'not recording {topic}: unknown type {type_name} '
                                         f'({exc})')
                 self._skipped.add(topic)

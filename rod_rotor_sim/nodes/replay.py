@@ -43,7 +43,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import SetParametersResult
 
-from rod_rotor_sim.tools import mcap_io
+from rod_rotor_sim import recording
 
 
 class ReplayError(Exception):
@@ -51,12 +51,12 @@ class ReplayError(Exception):
 
 
 def _message_class(type_name: str):
-    pkg, name = mcap_io.split_type(type_name)
+    pkg, name = recording.split_type(type_name)
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 def _qos_from_channel(channel) -> QoSProfile:
-    profiles = mcap_io.parse_qos_yaml(channel.metadata.get('offered_qos_profiles', ''))
+    profiles = recording.parse_qos_yaml(channel.metadata.get('offered_qos_profiles', ''))
     reliable, latched = True, False
     if profiles:
         rel = str(profiles[0].get('reliability', 'reliable')).lower()
@@ -126,13 +126,13 @@ class Replay(Node):
         self.partial = bool(self.get_parameter('allow_partial').value)
         pats = [re.compile(t) for t in self.get_parameter('topics').value if t]
         try:
-            self.log = mcap_io.McapLog(path)
+            self.log = recording.McapLog(path)
             counts, first, last = {}, None, None
             for channel, schema, msg in self.log.messages(partial=self.partial):
                 counts[channel.id] = counts.get(channel.id, 0) + 1
                 first = msg.log_time if first is None else min(first, msg.log_time)
                 last = msg.log_time if last is None else max(last, msg.log_time)
-        except mcap_io.LogError as exc:
+        except recording.LogError as exc:
             raise ReplayError(str(exc)) from None
         for problem in self.log.scan.problems:
             self.get_logger().warning(f'{self.log.path}: {problem} (playing what is readable)')
@@ -154,7 +154,7 @@ class Replay(Node):
                 if channel.message_encoding != 'cdr':
                     raise ValueError(f'message encoding {channel.message_encoding!r}')
                 cls = _message_class(type_name)
-            except (ImportError, AttributeError, ValueError, mcap_io.SchemaNotFound) as exc:
+            except (ImportError, AttributeError, ValueError, recording.SchemaNotFound) as exc:
                 unknown.append(f'{channel.topic} [{type_name or "no schema"}]: {exc}')
                 continue
             self.pubs[cid] = self.create_publisher(cls, channel.topic, _qos_from_channel(channel))
@@ -232,7 +232,7 @@ class Replay(Node):
                     return
                 pub.publish(msg.data)
                 self.published += 1
-        except mcap_io.LogError as exc:       # the file changed under us since prepare()
+        except recording.LogError as exc:       # the file changed under us since prepare()
             raise ReplayError(str(exc)) from None
         finally:
             self.playing = False
@@ -290,7 +290,7 @@ def main(args=None):
         node.play(stop)
         print(f'[rotor_replay] published {node.published} messages in {node.passes} '
               f'pass(es)', file=sys.stderr, flush=True)
-    except (ReplayError, mcap_io.LogError) as exc:
+    except (ReplayError, recording.LogError) as exc:
         print(f'replay: error: {exc}', file=sys.stderr, flush=True)
         code = 1
     except re.error as exc:

@@ -12,12 +12,9 @@ continuous across the reset.
 """
 from __future__ import annotations
 
-import os
+from rod_rotor_sim._threads import limit_native_threads
 
-# One BLAS thread: on this 2-core machine OpenBLAS worker threads spinning against the other
-# node turned a 0.1 ms least-squares fit into 15 ms (measured).  Must precede numpy's import.
-for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
-    os.environ.setdefault(_var, '1')
+limit_native_threads()          # before numpy is imported (see rod_rotor_sim._threads)
 
 import array
 import math
@@ -25,14 +22,9 @@ import sys
 import time
 
 import numpy as np
-import rclpy
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -40,45 +32,27 @@ from sensor_msgs.msg import JointState, PointCloud2, PointField, TimeReference
 from std_srvs.srv import Trigger
 
 from rod_rotor_sim.nodes import ros_params as RP
+from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, kv, run_node, to_stamp
 from rod_rotor_sim.nodes.probes import ProbePair
 from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler
 from rod_rotor_sim.params import SCHEMA, ConfigError, RotorParams, load_config
+from rod_rotor_sim.params.vocabulary import (BEARING_STATIONS, DISPLACEMENT_STATIONS, DOF_NAMES,
+                                             STATION_OF_BEARING, SWING_STATIONS)
 
 NODE_NAME = 'rotor_simulator'
-DEFAULT_NAMESPACE = 'rotor'
 TICK_S = 0.002                 # wall period of the integration timer
 MAX_TICK_COMPUTE_S = 0.02      # integrate at most this much wall time per tick (services stay live)
 SPEED_RATE_HZ = 50.0           # rate of the `speed` topic (simulation time)
-DOF = ['xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2', 'thx2', 'thy2', 'xB', 'yB']
 # station -> (topic, column of x in q, column of y)
-DISPLACEMENT = [('bearing_a', 0, 1), ('disk_1', 2, 3), ('disk_2', 6, 7), ('bearing_b', 10, 11)]
-SWING = [('disk_1', 4, 5), ('disk_2', 8, 9)]
-BEARINGS = [('bearing_a', 0, 1), ('bearing_b', 10, 11)]
-WAVEFORM_FIELDS = ['t', 'angle', 'speed_rpm'] + DOF + ['contact']
-STATION_OF_EVENT = {'A': 'bearing_a', 'B': 'bearing_b'}
-
-
-def to_stamp(t: float) -> Time:
-    """Simulation time [s] -> builtin_interfaces/Time."""
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def set_stamp(stamp: Time, t: float) -> None:
-    ns = int(round(t * 1e9))
-    stamp.sec = ns // 1_000_000_000
-    stamp.nanosec = ns % 1_000_000_000
+DISPLACEMENT = [(s, ix, iy) for s, (ix, iy) in DISPLACEMENT_STATIONS.items()]
+SWING = [(s, ix, iy) for s, (ix, iy) in SWING_STATIONS.items()]
+BEARINGS = [(s, ix, iy) for s, (ix, iy) in BEARING_STATIONS.items()]
+WAVEFORM_FIELDS = ['t', 'angle', 'speed_rpm'] + list(DOF_NAMES) + ['contact']
 
 
 def waveform_fields() -> list[PointField]:
     return [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1)
             for i, n in enumerate(WAVEFORM_FIELDS)]
-
-
-def kv(key: str, value) -> KeyValue:
-    if isinstance(value, float):
-        value = f'{value:.6g}'
-    return KeyValue(key=key, value=str(value))
 
 
 class SimulatorNode(Node):
@@ -327,7 +301,7 @@ class SimulatorNode(Node):
         if starts:
             e = max(starts, key=lambda e: e.penetration_m)
             self._last_contact = {'time': self._t_offset + e.time,
-                                  'station': STATION_OF_EVENT.get(e.station, e.station),
+                                  'station': STATION_OF_BEARING.get(e.station, e.station),
                                   'eps': e.eps, 'penetration_m': e.penetration_m,
                                   'normal_force_n': e.normal_force_n}
             now = time.monotonic()
@@ -423,30 +397,6 @@ class SimulatorNode(Node):
             self.pacer.set_rtf(self.values['real_time_factor'], time.monotonic(), self.sim_time)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{k} = {v}' for k, v in changes.items()))
-
-
-def run_node(node_cls, args=None) -> int:
-    """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a config error."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = node_cls()
-        rclpy.spin(node)
-    except (ConfigError, ParameterException) as exc:
-        print(f'{node_cls.__name__}: configuration error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        # SIGTERM shuts the context down from the signal handler; a publish that was under
-        # way then fails with "context is invalid": that is the shutdown, not an error.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
 
 
 def main(args=None) -> int:

@@ -5,5 +5,4 @@ Public API (docs/INTERFACES.md, docs/ROTOR.md): :class:`Simulation`, :class:`Blo
 :class:`ContactEvent`, :class:`SimulationDiverged`, :data:`DOF_NAMES`.
 """
 from .model import DOF_NAMES, build_linear, mechanical_energy  # noqa: F401
-from .simulation import (Block, ContactEvent, Simulation, SimulationDiverged,  # noqa: F401
-                         STATIONS)
+from .simulation import Block, ContactEvent, Simulation, SimulationDiverged  # noqa: F401

@@ -20,13 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import DimensionlessModel
+from ..params.vocabulary import (DOF_NAMES, IS_TRANSLATION, N_DOF, TX1, TX2,  # noqa: F401
+                                 TY1, TY2, XA, XB, XO1, XO2, YA, YB, YO1, YO2)
 
-DOF_NAMES = ('xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2', 'thx2', 'thy2', 'xB', 'yB')
-N_DOF = 12
 #: DOFs that are lengths (scaled by c); the others are tilts in rad.
-TRANSLATION = np.array([1, 1, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1], dtype=bool)
-# index helpers
-XA, YA, XO1, YO1, TX1, TY1, XO2, YO2, TX2, TY2, XB, YB = range(12)
+TRANSLATION = np.array(IS_TRANSLATION, dtype=bool)
 
 
 def mass_matrix(dm: DimensionlessModel) -> np.ndarray:

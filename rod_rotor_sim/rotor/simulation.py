@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..params import SCHEMA, ConfigError, RotorParams, to_dimensionless
+from ..params.vocabulary import BEARING_LETTERS
 from . import _kernels as K
 from .model import DOF_NAMES, N_DOF, build_linear, radius_over_clearance, si_scale, \
     stiffness_matrix
 
-STATIONS = ('A', 'B')
 #: dimensionless step size never grows beyond that of this speed (slow-roll / stand-still)
 WBAR_DT_MIN = 0.5
 #: film squeeze velocity X' = X./wbar uses at least this speed (sigma F stays finite as wbar -> 0)
@@ -237,7 +237,7 @@ class Simulation:
         sc = self.scales
         for k in range(int(self._ev_n[0])):
             T, s, eps, pen, fn = self._ev[k]
-            events.append(ContactEvent(float(T) / sc.omega_ref, STATIONS[int(s)], float(eps),
+            events.append(ContactEvent(float(T) / sc.omega_ref, BEARING_LETTERS[int(s)], float(eps),
                                        float(pen) * sc.clearance, float(fn) * sc.force,
                                        'start' if self._ev_kind[k] == 0 else 'end'))
         self._ev_n[0] = 0

@@ -1,20 +1,15 @@
 """The one front end: ``rod-rotor-sim <subcommand> ...``.
 
-Offline tools are ``argparse`` subcommands implemented in ``rod_rotor_sim.tools.*`` modules,
+Offline tools are ``argparse`` subcommands implemented in ``rod_rotor_sim.cli.*`` modules,
 each exposing ``add_arguments(parser)`` and ``run(args) -> int``.  The ROS nodes are reachable
 as ``rod-rotor-sim simulator|analyzer|recorder|replay [--ros-args ...]`` and, identically, as the
 executables ``simulator`` ... that ``ros2 run rod_rotor_sim <node>`` starts.
 """
 from __future__ import annotations
 
-import os
+from rod_rotor_sim._threads import limit_native_threads
 
-# One BLAS/OpenMP thread unless the user chose otherwise: the tools' linear algebra is small
-# (a 12x12 solve, a least-squares fit of a few columns), where a thread pool on this kind of
-# 2-core machine made a fit 100x slower (15 ms vs 0.13 ms); sweeps parallelise over processes.
-# Must run before numpy is first imported (this module imports no numpy).
-for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS'):
-    os.environ.setdefault(_var, '1')
+limit_native_threads()          # before numpy is imported (see rod_rotor_sim._threads)
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402
@@ -22,14 +17,14 @@ import sys  # noqa: E402
 
 # subcommand -> (module, one-line help).  Modules are imported only when their command runs.
 TOOLS = {
-    'bearing': ('rod_rotor_sim.tools.bearing_cli', 'oil-film force of one bearing state'),
-    'bearing-figures': ('rod_rotor_sim.tools.bearing_figures',
+    'bearing': ('rod_rotor_sim.cli.bearing', 'oil-film force of one bearing state'),
+    'bearing-figures': ('rod_rotor_sim.cli.bearing_figures',
                         "the paper's Fig. 4/5 oil-film comparison and timing"),
-    'simulate': ('rod_rotor_sim.tools.simulate_cli', 'offline run of the 12-DOF rotor'),
-    'bifurcation': ('rod_rotor_sim.tools.bifurcation_cli', 'parameter sweep / bifurcation diagram'),
-    'reproduce': ('rod_rotor_sim.tools.reproduce_cli', "regenerate the paper's figure set"),
-    'mcap': ('rod_rotor_sim.tools.mcap_cli', 'inspect, plot and recover MCAP logs'),
-    'demo': ('rod_rotor_sim.tools.demo', 'the main job: simulator + analyzer + recorder session'),
+    'simulate': ('rod_rotor_sim.cli.simulate', 'offline run of the 12-DOF rotor'),
+    'bifurcation': ('rod_rotor_sim.cli.bifurcation', 'parameter sweep / bifurcation diagram'),
+    'reproduce': ('rod_rotor_sim.cli.reproduce', "regenerate the paper's figure set"),
+    'mcap': ('rod_rotor_sim.cli.mcap', 'inspect, plot and recover MCAP logs'),
+    'demo': ('rod_rotor_sim.cli.demo', 'the main job: simulator + analyzer + recorder session'),
 }
 NODES = {
     'simulator': 'rod_rotor_sim.nodes.simulator',

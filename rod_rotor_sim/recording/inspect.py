@@ -1,13 +1,6 @@
-"""``rod-rotor-sim mcap info|plot|recover``: look into, plot and salvage MCAP logs.
-
-- ``info FILE``: topics, types, message counts, rates (from the log times) and the time span;
-  whether the file was finished; the parameter changes recorded on ``/parameter_events``.
-- ``plot FILE --out DIR``: orbits, Poincaré maps, amplitude spectra and the speed profile of the
-  simulator's topics (docs/NODES.md) found in the log; PNG files, paths printed.
-- ``recover IN OUT``: copy every complete, intact chunk of an unfinished or damaged file into a
-  finished, indexed file.
-
-All reading goes through :class:`rod_rotor_sim.tools.mcap_io.McapLog` (no ROS needed).
+"""What is in a log: topic statistics, recorded parameter changes, the simulator's series and
+the standard plots (orbits, Poincaré maps, spectra, speed profile).  The logic behind
+``rod-rotor-sim mcap info|plot`` and the demo summary; no ROS needed (mcap_ros2 decodes CDR).
 """
 from __future__ import annotations
 
@@ -17,46 +10,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rod_rotor_sim.tools import mcap_io
-
-
-def add_arguments(parser):
-    sub = parser.add_subparsers(dest='mcap_command', metavar='<info|plot|recover>')
-    sub.required = True
-    p = sub.add_parser('info', help='topics, types, counts, rates and time span of a log')
-    p.add_argument('file')
-    p.add_argument('--params', action=argparse_bool(), default=True,
-                   help='list parameter changes (default on; --no-params to skip)')
-    p = sub.add_parser('plot', help='orbits, Poincaré maps, spectra and speed profile')
-    p.add_argument('file')
-    p.add_argument('--out', required=True, help='folder for the PNG files')
-    p.add_argument('--window', type=float, default=2.0,
-                   help='orbit / spectrum window at the end of each speed plateau [s sim time]')
-    p = sub.add_parser('recover', help='salvage the complete chunks of an unfinished file')
-    p.add_argument('input')
-    p.add_argument('output')
-
-
-def argparse_bool():
-    import argparse
-    return argparse.BooleanOptionalAction
-
-
-def run(args) -> int:
-    try:
-        if args.mcap_command == 'info':
-            return cmd_info(args.file, params=args.params)
-        if args.mcap_command == 'plot':
-            paths = plot_log(args.file, args.out, window_s=args.window)
-            for p in paths:
-                print(p)
-            return 0 if paths else 1
-        if args.mcap_command == 'recover':
-            return cmd_recover(args.input, args.output)
-    except mcap_io.LogError as exc:
-        print(f'rod-rotor-sim mcap {args.mcap_command}: error: {exc}', file=sys.stderr)
-        return 1
-    return 2
+from .reader import McapLog
 
 
 # --------------------------------------------------------------------------------------------
@@ -102,7 +56,7 @@ class LogSummary:
 
 def summarize(path) -> LogSummary:
     """Counts, rates and span of every topic (reads what is readable, notes problems)."""
-    log = mcap_io.McapLog(path)
+    log = McapLog(path)
     topics: dict[str, TopicStats] = {}
     lo = hi = None
     for ch, schema, msg in log.messages(partial=True):
@@ -149,7 +103,7 @@ def decoded_messages(path, wanted):
     """Yield ``(channel, schema, message, decoded)`` for channels where ``wanted(topic, type)``."""
     from mcap_ros2.decoder import DecoderFactory
     factory = DecoderFactory()
-    log = mcap_io.McapLog(path)
+    log = McapLog(path)
     cache = {}
     for ch, schema, msg in log.messages(partial=True):
         ok = cache.get(ch.id)
@@ -180,68 +134,17 @@ def parameter_changes(path, include_new=False) -> list[ParamChange]:
     return out
 
 
-def _fmt_value(v):
+def format_value(v) -> str:
+    """A parameter value as the logs and summaries print it (6 significant digits)."""
     if isinstance(v, float):
         return f'{v:.6g}'
     return repr(v) if isinstance(v, str) else str(v)
 
 
-def cmd_info(path, params=True) -> int:
-    s = summarize(path)
-    print(f'file      : {s.path} ({s.size / 1e6:.2f} MB)')
-    print(f'profile   : {s.profile or "?"}   library: {s.library or "?"}   '
-          f'rosbag2 metadata: {"yes" if s.has_rosbag2_metadata else "no"}')
-    state = 'finished' if s.complete and not s.problems else 'NOT finished / damaged'
-    print(f'status    : {state}')
-    for p in s.problems:
-        print(f'  problem : {p}')
-    if s.problems:
-        print(f'  (salvage with: rod-rotor-sim mcap recover {s.path} recovered.mcap)')
-    if s.start_ns is not None:
-        print(f'time span : {_utc(s.start_ns)} .. {_utc(s.end_ns)}  ({s.duration_s:.3f} s)')
-    print(f'messages  : {s.messages} on {len(s.topics)} topics')
-    width = max([len(t) for t in s.topics] + [5])
-    print(f'  {"topic":{width}s}  {"type":36s} {"count":>8s} {"rate Hz":>9s} {"MB":>8s}')
-    for t in sorted(s.topics.values(), key=lambda x: x.topic):
-        print(f'  {t.topic:{width}s}  {t.type_name:36s} {t.count:8d} {t.rate_hz:9.1f} '
-              f'{t.bytes / 1e6:8.3f}')
-    if params:
-        changes = parameter_changes(path)
-        if changes:
-            print(f'parameter changes ({len(changes)}):')
-            for c in changes:
-                print(f'  {(c.log_ns - s.start_ns) / 1e9:8.3f} s  {c.node}  {c.name} = '
-                      f'{_fmt_value(c.value)}' + ('' if c.kind == 'changed' else f' ({c.kind})'))
-    return 0 if not s.problems else 3
-
-
-def _utc(ns):
-    from datetime import datetime, timezone
-    return datetime.fromtimestamp(ns / 1e9, tz=timezone.utc).strftime('%Y-%m-%d %H:%M:%S.%f')[:-3]
-
-
-def cmd_recover(src, dst) -> int:
-    r = mcap_io.recover(src, dst)
-    print(f'recovered {r.messages} messages from {r.chunks_ok} complete chunk(s) of {src}'
-          f' -> {dst}')
-    if r.start_ns is not None:
-        print(f'  time span {(r.end_ns - r.start_ns) / 1e9:.3f} s '
-              f'({_utc(r.start_ns)} .. {_utc(r.end_ns)})')
-    for topic, n in sorted(r.per_topic.items()):
-        print(f'  {topic}: {n}')
-    if r.chunks_bad:
-        print(f'  skipped {r.chunks_bad} damaged chunk(s)')
-    for p in r.problems:
-        print(f'  {p}')
-    if r.complete and not r.problems:
-        print('  (the input was already a finished, intact file)')
-    return 0
-
-
 # --------------------------------------------------------------------------------------------
 # Plots
 
-STATIONS = ('bearing_a', 'bearing_b', 'disk_1', 'disk_2')
+
 
 
 @dataclass
@@ -416,7 +319,7 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
             for log_ns, node, name, value in changes:
                 ts = float(np.interp(float(log_ns), lg, st))
                 ax.axvline(ts, color='0.6', ls='--', lw=0.8)
-                ax.annotate(f'{name}={_fmt_value(value)}', (ts, ax.get_ylim()[1]),
+                ax.annotate(f'{name}={format_value(value)}', (ts, ax.get_ylim()[1]),
                             rotation=90, va='top', ha='right', fontsize=7)
         ax.set_xlabel('simulation time [s]')
         ax.set_ylabel('speed [rpm]')

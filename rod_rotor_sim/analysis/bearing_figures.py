@@ -1,19 +1,16 @@
-"""``rod-rotor-sim bearing-figures --out DIR``: the paper's Fig. 4 (film force along the attitude
+"""The paper's Fig. 4 (film force along the attitude
 angle, B/d = 1, eps = 0.5, X' = 0.1, Y' = 0.2, i = 30) for paper / fdm / long / fast, and Fig. 5
 (time per evaluation of each model), as PNG, with the numbers printed.
 
-:func:`write_figures` is the entry point for the reproduction tool; it returns the PNG paths and
-stores the measured numbers in :data:`LAST_NUMBERS`.
+:func:`write_figures` returns the PNG paths and the measured numbers; ``rod-rotor-sim
+bearing-figures`` and the reproduction report call it.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
-
-LAST_NUMBERS: dict = {}
 
 FIG4 = dict(ld=1.0, eps=0.5, Xd=0.1, Yd=0.2, n_terms=30)
 
@@ -46,8 +43,9 @@ def _errors(ref, got):
                 max_angle_err_deg=float(np.abs(dang).max()))
 
 
-def write_figures(out_dir, quick=False):
-    """Write fig4_film_force.png and fig5_timing.png into ``out_dir``; return their paths."""
+def write_figures(out_dir, quick=False) -> tuple[list[Path], dict]:
+    """Write fig4_film_force.png and fig5_timing.png into ``out_dir``; return their paths and
+    the numbers behind them (errors against the FDM, microseconds per evaluation)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -91,19 +89,4 @@ def write_figures(out_dir, quick=False):
     p5 = out / 'fig5_timing.png'
     fig.savefig(p5, dpi=120)
     plt.close(fig)
-    LAST_NUMBERS.clear()
-    LAST_NUMBERS.update(nums)
-    return [p4, p5]
-
-
-def add_arguments(parser):
-    parser.add_argument('--out', type=Path, required=True, help='output directory')
-    parser.add_argument('--quick', action='store_true', help='coarser curves and timing')
-
-
-def run(args) -> int:
-    paths = write_figures(args.out, quick=args.quick)
-    print(json.dumps(LAST_NUMBERS, indent=1, default=float))
-    for p in paths:
-        print(f'wrote {p}')
-    return 0
+    return [p4, p5], nums

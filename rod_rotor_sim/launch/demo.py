@@ -45,8 +45,9 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rod_rotor_sim.tools import mcap_cli, mcap_io
-from rod_rotor_sim.tools.ros_isolation import claim_domain_id
+from rod_rotor_sim import recording
+from rod_rotor_sim.recording import inspect
+from rod_rotor_sim.nodes.isolation import claim_domain_id
 
 NAMESPACE = '/rotor'
 SIM_NODE = f'{NAMESPACE}/rotor_simulator'
@@ -58,32 +59,7 @@ DEFAULT_BEARING = 'fast'
 # hold weights of the phases (first plateau, each later plateau, the stiffness change)
 W_FIRST, W_PLATEAU, W_KB = 10.0, 18.0, 14.0
 SETTLE_REVS = 160             # transient (~90 rev) + most of the analyzer's 64-point window
-STATIONS = ('bearing_a', 'bearing_b', 'disk_1', 'disk_2')
 SESSION_STATUS = f'{NAMESPACE}/demo_script: session'
-
-
-def add_arguments(parser):
-    parser.add_argument('--out', default='runs/demo', help='output folder (MCAP, plots, logs)')
-    parser.add_argument('--duration', type=float, default=42.0,
-                        help='sum of the holds [s simulation time; = wall time at real-time '
-                             'factor 1], ramps come on top (default 42)')
-    parser.add_argument('--speeds', default=','.join(f'{s:g}' for s in DEFAULT_SPEEDS),
-                        help='comma-separated speed plateaus [rpm] (default: wbar 1.0 and 1.6)')
-    parser.add_argument('--ramp', type=float, default=300.0,
-                        help='speed ramp between plateaus [rpm/s] (0: steps)')
-    parser.add_argument('--kb-factor', type=float, default=0.5,
-                        help='contact.kb multiplier applied on the last plateau (1: no change)')
-    parser.add_argument('--bearing', default=DEFAULT_BEARING,
-                        help='bearing.model of the live simulator (default fast; paper runs '
-                             'below real time on a small machine)')
-    parser.add_argument('--config', default=None,
-                        help='rotor params file (default: the paper rotor, config/paper_rotor.yaml)')
-    parser.add_argument('--startup-timeout', type=float, default=240.0,
-                        help='how long to wait for the nodes to come up [s]')
-    parser.add_argument('--sim-arg', action='append', default=[],
-                        help='extra -p NAME:=VALUE for the simulator (repeatable), e.g. '
-                             'real_time_factor:=4')
-    parser.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
 
 
 # --------------------------------------------------------------------------------------------
@@ -238,7 +214,8 @@ def schedule(speeds, duration, kb_factor):
     return [(k, v, duration * w / total) for k, v, w in phases]
 
 
-def run(args) -> int:
+def run_demo(args) -> int:
+    """Run the demo session with the options of ``rod-rotor-sim demo`` (:mod:`rod_rotor_sim.cli.demo`)."""
     wall0 = time.monotonic()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -381,7 +358,7 @@ def read_back(path) -> Recorded:
             or (topic.startswith(f'{NAMESPACE}/') and topic.endswith('/displacement')) \
             or (topic.startswith(f'{NAMESPACE}/analysis/') and topic.endswith('/orders'))
 
-    for ch, schema, msg, m in mcap_cli.decoded_messages(path, wanted):
+    for ch, schema, msg, m in inspect.decoded_messages(path, wanted):
         topic = ch.topic
         if topic == f'{NAMESPACE}/speed':
             if m.velocity:
@@ -420,7 +397,7 @@ def read_back(path) -> Recorded:
                     r.contact = values
         elif topic == '/parameter_events':
             for p in m.new_parameters:
-                r.declared[(m.node, p.name)] = mcap_cli.parameter_value(p.value)
+                r.declared[(m.node, p.name)] = inspect.parameter_value(p.value)
     return r
 
 
@@ -445,9 +422,9 @@ def split_plateaus(rec: Recorded, changes) -> list[Plateau]:
     for c in changes:
         if c.node == SIM_NODE and c.name in ('contact.kb', 'contact.kr'):
             i = min(bisect.bisect_left(logs, c.log_ns), len(t) - 1)
-            cuts.append((t[i], f'{c.name} {mcap_cli._fmt_value(c.value)}'))
+            cuts.append((t[i], f'{c.name} {inspect.format_value(c.value)}'))
     out = []
-    for a, b, mean_rpm in mcap_cli.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
+    for a, b, mean_rpm in inspect.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
                                             min_len_s=0.5):
         edges = [a] + [tc for tc, _ in cuts if a < tc < b] + [b]
         for k, (x0, x1) in enumerate(zip(edges, edges[1:])):
@@ -493,9 +470,9 @@ def _rpm_at(rec, ts):
 def print_summary(path, plot_dir, bearing=None) -> bool:
     """Print the summary from the file; True if the file is finished and every plateau got a
     settled class."""
-    s = mcap_cli.summarize(path)
+    s = inspect.summarize(path)
     rec = read_back(path)
-    changes = mcap_cli.parameter_changes(path)
+    changes = inspect.parameter_changes(path)
     intact = s.complete and not s.problems
     print()
     print(f'=== summary read back from {path} ===')
@@ -559,7 +536,7 @@ def print_summary(path, plot_dir, bearing=None) -> bool:
     print(f'parameter changes seen ({len(changes)}):')
     for c in changes:
         print(f'  +{(c.log_ns - s.start_ns) / 1e9:7.2f} s  {c.node}  {c.name} = '
-              f'{mcap_cli._fmt_value(c.value)}')
+              f'{inspect.format_value(c.value)}')
 
     plats = split_plateaus(rec, changes)
     print(f'plateaus (sim time; motion = analyzer /diagnostics reports after the plateau '
@@ -624,8 +601,8 @@ def print_summary(path, plot_dir, bearing=None) -> bool:
     paths = []
     if plot_dir is not None:
         try:
-            paths = mcap_cli.plot_log(path, plot_dir)
-        except mcap_io.LogError as exc:
+            paths = inspect.plot_log(path, plot_dir)
+        except recording.LogError as exc:
             print(f'plots: not written ({exc})')
         print('plots:')
         for p in paths:

@@ -1,419 +1,33 @@
-"""The paper's figure set and a claim-by-claim reproduction report.
-
-:func:`reproduce` writes a few PNGs and ``REPRODUCTION.md`` into ``out_dir``.  Every claim of
-docs/MODEL.md section 5 is computed
-
-* with the accurate ``fast`` bearing model (tabulated converged FDM) as dense continuation
-  sweeps, for the config as shipped and every documented variant that applies
-  (:data:`VARIANTS`: k44 = 2.0847e6, K11 = 3.0 / 4.3, sigma fixed, integral-rotor readings);
-* with the paper's own oil-film solution (``paper`` model, ~30x slower) only at the paper's
-  sample values (a continuation through those values alone), for the shipped config, k44 =
-  2.0847e6 and the ``dynamic`` / ``gumbel`` pressure zones (which exist only in that model).
-
-All runs of all sections are independent *jobs* (one exact serial continuation each), run on a
-pool of ``workers`` processes; the result does not depend on the worker count.  Every job point
-also records the mirror asymmetry ``max |O2 - O1|`` (clearances) at the Poincaré instants, so the
-report shows whether the joint terms kb/kR can act at all (MODEL.md section 7.2).
-
-Sections (``only=`` selects some): ``bearing`` (Figs. 4-5, via
-``rod_rotor_sim.tools.bearing_figures.write_figures``), ``integrator`` (Figs. 6-7),
-``integral`` (Fig. 8), ``speed`` (Figs. 9-17), ``stiffness`` (Figs. 18-26), ``eccentricity``
-(Figs. 27-32), ``contact`` (Figs. 33-34 and the symmetry question).
-"""
+"""The report's sections: for each, the jobs it needs (``plan_*``) and how its claims are built
+from their records (``build_*``), plus the sections computed directly (bearing, integrator)."""
 from __future__ import annotations
 
-import datetime as _dt
-import importlib
-import math
-import os
-import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import classify, spectra, sweep
-
-SECTIONS = ('bearing', 'integrator', 'integral', 'speed', 'stiffness', 'eccentricity',
-            'contact')
-
-_E6 = {'shaft.k44': 2.0847e6}
-SIGMA1 = 1.6627313222986537          # sigma at wbar = 1 (MODEL_DECISIONS #7); checked in tests
-
-# Documented option sets (docs/MODEL_DECISIONS.md, MODEL.md 7.1); 'shipped' = config as shipped.
-VARIANTS = {
-    'shipped': {},
-    'k44=2.0847e6': dict(_E6),
-    'K11=3.0': {'model.shaft_stiffness_k11': 3.0},
-    'K11=4.3': {'model.shaft_stiffness_k11': 4.3},
-    'sigma fixed': {'model.sigma_mode': 'fixed', 'model.sigma_fixed': SIGMA1},
-    'k44=e6+sigma fixed': {**_E6, 'model.sigma_mode': 'fixed', 'model.sigma_fixed': SIGMA1},
-    'K scale_all': {'model.shaft_stiffness_mode': 'scale_all'},
-    'k44=e6+K scale_all': {**_E6, 'model.shaft_stiffness_mode': 'scale_all'},
-    # pressure zones of the paper's solution: only meaningful with bearing 'paper'
-    'dynamic zone': {'bearing.paper_zone': 'dynamic'},
-    'k44=e6+dynamic zone': {**_E6, 'bearing.paper_zone': 'dynamic'},
-    'k44=e6+gumbel zone': {**_E6, 'bearing.paper_zone': 'gumbel'},
-}
-
-ABBREV = {'P1': 'period-1', 'P2': 'period-2', 'P4': 'period-4', 'P6': 'period-6',
-          'QP': 'quasi-periodic', 'chaos': 'chaotic'}
-STATIONS = ('bearing_a', 'disk_1', 'disk_2')
-KEEP_SPR = 64            # kept time series: samples per revolution
-KEEP_REVS = 40           # kept time series: last revolutions
-
-
-@dataclass
-class Settings:
-    """Run lengths and model choices of one reproduction."""
-
-    transient: int = 300
-    samples: int = 100
-    spr: int = 256
-    points: int = 31
-    workers: int | None = 2
-    bearing: str | None = 'fast'        # model of the dense sweeps
-    paper_points: bool = True           # also the 'paper' model at the paper's sample values
-    quick: bool = False
-    variants: tuple = ()                # restrict the fast variants (empty: all that apply)
-    paper_variants: tuple = ()          # restrict the paper-model variants (empty: all)
-    paper_sections: tuple = ()          # sections with paper-model runs (empty: all)
-
-    @classmethod
-    def quick_settings(cls) -> 'Settings':
-        return cls(transient=60, samples=40, spr=128, points=6, workers=2, quick=True,
-                   variants=('shipped', 'k44=2.0847e6'), paper_variants=('shipped',),
-                   paper_sections=('speed',))
-
-    def paper_in(self, section: str) -> bool:
-        return self.paper_points and (not self.paper_sections or section in self.paper_sections)
-
-    def describe(self) -> str:
-        return (f'{self.transient} transient + {self.samples} sampled revolutions per point '
-                f'(a sweep\'s first point: 2 x transient), {self.spr} steps/rev, {self.points} '
-                f'grid points per sweep plus the paper\'s sample values, sweeps with bearing '
-                f'`{self.bearing}`, `paper` model at the sample values: '
-                f'{"yes" if self.paper_points else "no"}, {self.workers} worker(s)')
-
-
-@dataclass
-class Job:
-    """One continuation run: ``param`` through ``values`` with fixed ``overrides``."""
-
-    key: str
-    param: str
-    values: list
-    overrides: dict
-    bearing: str
-    keep: tuple = ()                 # values whose time series are kept for figures
-    perturb: float = 1e-3            # antisymmetric initial disk offset (clearances)
-    seed: int = 0
-
-
-@dataclass
-class Claim:
-    """One paper claim and what was computed for it."""
-
-    key: str
-    figure: str
-    statement: str
-    expected: dict = field(default_factory=dict)        # sample value -> expected motion
-    computed: dict = field(default_factory=dict)        # row label -> {value: motion}
-    notes: list = field(default_factory=list)
-    verdict: str = 'not evaluated'
-    figures: list = field(default_factory=list)
-    summary: dict = field(default_factory=dict)     # paper / fast / option cells (no samples)
-
-
-# ------------------------------------------------------------------ running jobs
-def run_job(job: Job, st: Settings) -> list[dict]:
-    """Exact serial continuation of ``job``; one record per value (sweep-record layout plus
-    ``asym`` and, for ``job.keep`` values, ``series``)."""
-    from rod_rotor_sim.params import load_config, to_dimensionless
-    from rod_rotor_sim.rotor import Simulation, SimulationDiverged
-    base = load_config('paper_rotor.yaml', job.overrides or None)
-    spr = st.spr
-    sim = None
-    out = []
-    keep = {round(float(v), 6) for v in job.keep}
-    for v in job.values:
-        v = float(v)
-        upd = sweep.si_updates(job.param, v, base)
-        p = base.with_updates(upd)
-        fresh = sim is None
-        if not fresh and not sweep._apply_runtime(sim, job.param, upd):
-            sim = Simulation(p, bearing=job.bearing, steps_per_rev=spr, initial_state=sim.state)
-        if fresh:
-            probe = sweep._probe(Simulation, p, job.bearing, spr)
-            sim = Simulation(p, bearing=job.bearing, steps_per_rev=spr,
-                             initial_state=sweep._initial_state(probe, job.perturb, job.seed))
-        trans = st.transient * (2 if fresh else 1)
-        t_start = time.process_time()
-        rec = {'value': v, 'wbar': to_dimensionless(p).wbar, 'status': 'ok',
-               'running_hz': p['speed_rpm'] / 60.0}
-        try:
-            sim.advance(trans * spr)
-            blk = sim.advance(st.samples * spr)
-            res, eps_max, contact = sweep.analyse_block(blk, STATIONS, spr, 0.01,
-                                                        p['rub.clearance_ratio'],
-                                                        p['bearing.clearance'])
-            d1, d2 = res['disk_1'], res['disk_2']
-            asym = float(np.hypot(np.subtract(d2['px'], d1['px']),
-                                  np.subtract(d2['py'], d1['py'])).max())
-            rec.update({'stations': res, 'eps_max': eps_max, 'contact': contact,
-                        'asym': asym})
-            if round(v, 6) in keep:
-                dec = max(1, spr // KEEP_SPR)
-                n = KEEP_REVS * spr
-                qd = np.asarray(blk.q_dimless)[-n::dec]
-                q = np.asarray(blk.q)[-n::dec]
-                rec['series'] = {'angle': np.asarray(blk.angle)[-n::dec].copy(),
-                                 'qd': qd[:, [0, 1, 2, 3, 6, 7]].copy(),
-                                 'swing': q[:, [4, 5]].copy(), 'spr': spr // dec}
-        except SimulationDiverged as exc:
-            rec.update({'status': f'diverged: {str(exc)[:80]}', 'stations': {},
-                        'eps_max': float('nan'), 'contact': True, 'asym': float('nan')})
-            sim = None
-        rec['cpu_s'] = time.process_time() - t_start
-        out.append(rec)
-    return out
-
-
-def _worker_init():
-    sweep._worker_env()
-
-
-def _job_cost(job: Job) -> float:
-    return len(job.values) * (30.0 if job.bearing == 'paper' else 1.0) * (
-        3.0 if job.param == 'shaft-stiffness' else 1.0)
-
-
-def run_jobs(jobs: list[Job], st: Settings, log=print) -> dict[str, list[dict]]:
-    """Run every job (the largest first) on ``st.workers`` processes; ``{key: records}``."""
-    jobs = sorted(jobs, key=_job_cost, reverse=True)
-    keys = [j.key for j in jobs]
-    assert len(set(keys)) == len(keys), 'duplicate job keys'
-    res: dict[str, list[dict]] = {}
-    workers = st.workers or os.cpu_count() or 1
-    t0 = time.perf_counter()
-    if workers <= 1 or len(jobs) <= 1:
-        for j in jobs:
-            res[j.key] = run_job(j, st)
-        return res
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context('spawn'),
-                             initializer=_worker_init) as ex:
-        futs = {ex.submit(run_job, j, st): j.key for j in jobs}
-        for k, f in enumerate(as_completed(futs), 1):
-            res[futs[f]] = f.result()
-            if k % 10 == 0 or k == len(jobs):
-                log(f'reproduce: {k}/{len(jobs)} runs done ({time.perf_counter() - t0:.0f} s)')
-    return res
-
-
-# ------------------------------------------------------------------ helpers
-def _motion_of(rec: dict, station: str = 'bearing_a') -> str:
-    if rec['status'] != 'ok':
-        return 'diverged'
-    s = rec['stations'][station]
-    # '?': confidence < 0.6 -- the return test passed while the clusters drift (settling) or
-    # the spectrum has lines off the k/n grid; read the label as uncertain
-    unsure = '?' if s.get('period', 0) and s.get('confidence', 1.0) < 0.6 else ''
-    return s['motion'] + (f"({s['underlying']})" if s.get('underlying') else '') + unsure
-
-
-def _short(m: str) -> str:
-    inv = {v: k for k, v in ABBREV.items()}
-    for full, ab in inv.items():
-        m = m.replace(full, ab)
-    return m.replace('period-', 'P')
-
-
-def _slug(s: str) -> str:
-    return ''.join(c if c.isalnum() else '_' for c in s).strip('_')
-
-
-def _grid(start, stop, n, samples=()):
-    vals = set(np.round(np.linspace(start, stop, n), 6).tolist())
-    vals |= {round(float(v), 6) for v in samples}
-    return sorted(vals)
-
-
-def _verdict(expected: dict, computed: dict) -> tuple[str, list[str]]:
-    """Per row: number of sample values whose classified motion matches the paper."""
-    lines, best = [], (0, None)
-    for var, got in computed.items():
-        hits = sum(1 for v, m in expected.items() if got.get(v, '').startswith(ABBREV.get(m, m)))
-        lines.append(f'{var}: {hits}/{len(expected)} sample values match')
-        if hits > best[0]:
-            best = (hits, var)
-    n = len(expected)
-    if best[1] is None:
-        return 'not reproduced (no variant matches any sample value)', lines
-    if best[0] == n:
-        return f'reproduced with variant `{best[1]}`', lines
-    return f'not reproduced; best partial match `{best[1]}` ({best[0]}/{n})', lines
-
-
-def route_summary(recs: list[dict], station: str = 'bearing_a') -> str:
-    """Runs of equal motion along a sweep: ``a-b: P1; c-d: QP ...``."""
-    runs = []
-    for r in recs:
-        m = _short(_motion_of(r, station))
-        if runs and runs[-1][0] == m:
-            runs[-1][2] = r['value']
-        else:
-            runs.append([m, r['value'], r['value']])
-    return '; '.join(f'{a:.4g}' + (f'-{b:.4g}' if b != a else '') + f': {m}'
-                     for m, a, b in runs)
-
-
-def crosscheck(rec: dict, station: str = 'bearing_a') -> dict:
-    """Independent evidence for the classifier's label: Poincaré clusters counted by
-    single-linkage at 2 % of the orbit size and the 0.5X / 1X amplitude ratio of Y."""
-    s = rec['stations'][station]
-    pts = np.c_[s['px'], s['py']]
-    size = max(2 * s['amp_x'], 2 * s['amp_y'], 1e-12)
-    n_cl = _count_clusters(pts, 0.02 * size)
-    out = {'clusters': n_cl, 'half_ratio': float('nan')}
-    ser = rec.get('series')
-    if ser is not None:
-        iy = {'bearing_a': 1, 'disk_1': 3}[station]
-        sp = spectra.amplitude_spectrum(ser['qd'][:, iy], ser['spr'], running_hz=1.0)
-        a1 = sp.at_order(1.0)
-        out['half_ratio'] = float(sp.at_order(0.5) / a1) if a1 > 0 else float('nan')
-    return out
-
-
-def _count_clusters(pts: np.ndarray, tol: float, cap: int = 20) -> int:
-    """Single-linkage clusters of ``pts`` at distance ``tol``; ``cap + 1`` means 'many'."""
-    n = len(pts)
-    label = -np.ones(n, dtype=int)
-    k = 0
-    for i in range(n):
-        if label[i] >= 0:
-            continue
-        stack = [i]
-        label[i] = k
-        while stack:
-            j = stack.pop()
-            near = np.nonzero((label < 0) & (np.hypot(*(pts - pts[j]).T) <= tol))[0]
-            label[near] = k
-            stack.extend(near.tolist())
-        k += 1
-        if k > cap:
-            return cap + 1
-    return k
-
-
-# ------------------------------------------------------------------ figures
-def _plt():
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def detail_figure(recs: list[dict], path: Path, title: str, param_name: str) -> None:
-    """One column per kept point: bearing-A orbit with its Poincaré points, disk-1 orbit with its
-    Poincaré points, and the Y spectra (bearing A, disk 1) in orders of the running speed."""
-    plt = _plt()
-    recs = [r for r in recs if r.get('series') is not None or r['status'] != 'ok']
-    n = max(1, len(recs))
-    fig, ax = plt.subplots(3, n, figsize=(2.3 * n + 0.6, 6.4), squeeze=False)
-    for j, r in enumerate(recs):
-        a0, a1, a2 = ax[0, j], ax[1, j], ax[2, j]
-        head = r.get('label') or f'{param_name} = {r["value"]:g}'
-        if r['status'] != 'ok':
-            a0.set_title(head + '\ndiverged', fontsize=7)
-            continue
-        qd = r['series']['qd']
-        cc = crosscheck(r)
-        for a, st, (ix, iy) in ((a0, 'bearing_a', (0, 1)), (a1, 'disk_1', (2, 3))):
-            s = r['stations'][st]
-            a.plot(qd[:, ix], qd[:, iy], lw=0.4, color='C0')
-            a.plot(s['px'], s['py'], '.', ms=3, color='C3')
-            a.invert_yaxis()
-            a.tick_params(labelsize=6)
-        for iy, lab, c in ((1, 'A', 'C0'), (3, 'disk 1', 'C1')):
-            sp = spectra.amplitude_spectrum(qd[:, iy], r['series']['spr'], running_hz=1.0)
-            sel = (sp.orders > 0.05) & (sp.orders <= 2.6)
-            a2.semilogy(sp.orders[sel], np.maximum(sp.amp[sel], 1e-7), lw=0.7, color=c,
-                        label=lab)
-        a2.set_ylim(1e-6, None)
-        a2.tick_params(labelsize=6)
-        ncl = cc['clusters'] if cc['clusters'] <= 20 else '>20'
-        a0.set_title(f'{head}\nA: {_short(_motion_of(r))}, {ncl} clusters, '
-                     f'eps_max {r["eps_max"]:.2f}', fontsize=6.5)
-        a1.set_title(f'disk 1: {_short(_motion_of(r, "disk_1"))}, |O2-O1| {r["asym"]:.1e}',
-                     fontsize=6.5)
-        a2.set_title(f'A: 0.5X/1X = {cc["half_ratio"]:.2g}', fontsize=6.5)
-        if j == 0:
-            a0.set_ylabel('bearing A: Y (/c, down)', fontsize=7)
-            a1.set_ylabel('disk 1: Y (/c, down)', fontsize=7)
-            a2.set_ylabel('Y spectrum (/c)', fontsize=7)
-            a2.legend(fontsize=6)
-        a0.set_xlabel('X (/c); red: Poincaré', fontsize=6)
-        a2.set_xlabel('order (x running speed)', fontsize=7)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=72)
-    plt.close(fig)
-
-
-def bifurcation_panels(rows: dict[str, list[dict]], path: Path, param: str, title: str,
-                       marks=(), ncol: int = 3) -> None:
-    """Bifurcation diagrams (bearing-A Poincaré Y versus the parameter), one panel per row."""
-    plt = _plt()
-    n = len(rows)
-    ncol = min(ncol, n)
-    nrow = math.ceil(n / ncol)
-    fig, axs = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow), squeeze=False)
-    for ax in axs.flat[n:]:
-        ax.axis('off')
-    for ax, (label, recs) in zip(axs.flat, rows.items()):
-        seen = set()
-        for r in recs:
-            if r['status'] != 'ok':
-                ax.plot([r['value']], [0], 'x', color='grey', ms=3)
-                continue
-            s = r['stations']['bearing_a']
-            col = sweep.MOTION_COLOURS.get(s['motion'], 'tab:purple')
-            lab = s['motion'] if s['motion'] not in seen else None
-            seen.add(s['motion'])
-            ax.plot(np.full(len(s['py']), r['value']), s['py'], '.', ms=1.2, color=col,
-                    label=lab)
-        for m in marks:
-            ax.axvline(m, color='grey', lw=0.4, ls=':')
-        ax.set_title(label, fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.legend(fontsize=5, markerscale=5, loc='best')
-        ax.set_xlabel(param, fontsize=7)
-        ax.set_ylabel('bearing A Poincaré Y (/c)', fontsize=7)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=72)
-    plt.close(fig)
-
-
-# ------------------------------------------------------------------ sweep claims
-def _fast_label(var):
+def fast_label(var):
     return f'fast, {var}'
+import time
+from .. import sweep
+from ..bearing_figures import write_figures as write_bearing_figures
+from .claims import Claim, ECC_EXPECTED, FAST_SPEED_VARS, PAPER_SPEED_VARS, SPEED_EXPECTED, STIFF_EXPECTED, crosscheck, disagreement, grid, motion_of, route_summary, short_label, slug, verdict
+from .figures import bifurcation_panels, detail_figure, pyplot
+from .jobs import Job, VARIANTS
 
 
-def _paper_label(var):
+def paper_label(var):
     return f'paper, {var}'
 
 
 def _plan_sweep(tag, param, start, stop, fixed, samples, fast_vars, paper_vars, st,
                 keep_fast=('shipped', 'k44=2.0847e6'), section=''):
     jobs = []
-    grid = _grid(start, stop, st.points, samples)
+    values = grid(start, stop, st.points, samples)
     for var in fast_vars:
         if st.variants and var not in st.variants:
             continue
-        jobs.append(Job(f'{tag}|fast|{var}', param, grid, {**VARIANTS[var], **fixed},
+        jobs.append(Job(f'{tag}|fast|{var}', param, values, {**VARIANTS[var], **fixed},
                         st.bearing, keep=tuple(samples) if var in keep_fast else ()))
     if st.paper_in(section):
         for var in paper_vars:
@@ -439,7 +53,7 @@ def _rows(res, tag):
 def _build_sweep(claim, tag, param, res, out, st, marks, symbol):
     rows = _rows(res, tag)
     for label, recs in rows.items():
-        got = {round(r['value'], 6): _motion_of(r) for r in recs}
+        got = {round(r['value'], 6): motion_of(r) for r in recs}
         claim.computed[label] = {v: got.get(round(v, 6), '?') for v in claim.expected}
         if label.startswith('fast'):
             claim.notes.append(f'`{label}` route ({len(recs)} points): {route_summary(recs)}')
@@ -447,10 +61,10 @@ def _build_sweep(claim, tag, param, res, out, st, marks, symbol):
             if r.get('series') is not None and r['status'] == 'ok':
                 cc = crosscheck(r)
                 m = r['stations']['bearing_a']
-                flag = _disagreement(m['motion'], m.get('underlying'), cc)
+                flag = disagreement(m['motion'], m.get('underlying'), cc)
                 if flag:
                     claim.notes.append(f'classifier cross-check, `{label}` at {symbol} = '
-                                       f'{r["value"]:g}: label {_short(_motion_of(r))}, '
+                                       f'{r["value"]:g}: label {short_label(motion_of(r))}, '
                                        f'{cc["clusters"]} Poincaré clusters, 0.5X/1X = '
                                        f'{cc["half_ratio"]:.2g}: {flag}')
     fast = {k: v for k, v in rows.items() if k.startswith('fast')}
@@ -462,34 +76,12 @@ def _build_sweep(claim, tag, param, res, out, st, marks, symbol):
         claim.figures.append(png.name)
     for label, recs in rows.items():
         if any(r.get('series') is not None for r in recs):
-            png = out / f'{tag}_samples_{_slug(label)}.png'
+            png = out / f'{tag}_samples_{slug(label)}.png'
             detail_figure(recs, png, f'{claim.figure} at the paper\'s sample values, {label}',
                           symbol)
             claim.figures.append(png.name)
-    claim.verdict, lines = _verdict(claim.expected, claim.computed)
+    claim.verdict, lines = verdict(claim.expected, claim.computed)
     claim.notes[:0] = lines
-
-
-def _disagreement(motion, underlying, cc) -> str:
-    m = underlying or motion
-    n = cc['clusters']
-    if m.startswith('period-'):
-        p = int(m.split('-')[1])
-        if n != p:
-            return f'cluster count {n} differs from the period {p}'
-        if p == 2 and not cc['half_ratio'] > 1e-3:
-            return 'period-2 without a 0.5X line'
-    elif n <= 8:
-        return f'non-periodic label but only {n} tight clusters'
-    return ''
-
-
-SPEED_EXPECTED = {0.9: 'P1', 1.1: 'P2', 1.18: 'P4', 1.26: 'chaos'}
-STIFF_EXPECTED = {3.0: 'P4', 3.5: 'P2', 3.8: 'P1', 4.3: 'QP', 4.5: 'P6', 4.7: 'QP', 6.0: 'P1'}
-ECC_EXPECTED = {0.01: 'QP', 0.08: 'P1', 0.15: 'P2', 0.30: 'P4', 0.42: 'P2', 0.46: 'P1'}
-FAST_SPEED_VARS = ('shipped', 'k44=2.0847e6', 'K11=3.0', 'K11=4.3', 'sigma fixed',
-                   'k44=e6+sigma fixed')
-PAPER_SPEED_VARS = ('shipped', 'k44=2.0847e6', 'k44=e6+dynamic zone')
 
 
 def _speed_ov(wbar):
@@ -512,7 +104,7 @@ def build_speed(st, res, out):
     for label, recs in _rows(res, 'fig09_speed').items():
         if not label.startswith('fast'):
             continue
-        seq = [_short(_motion_of(r)) for r in recs]
+        seq = [short_label(motion_of(r)) for r in recs]
         if 'P2' in seq and 'P4' in seq and seq.index('P2') < len(seq) - 1 - seq[::-1].index('P4'):
             pd.append(label)
     c.notes.append('period-doubling P2 -> P4 along a fast sweep: '
@@ -566,7 +158,7 @@ def plan_contact(st):
     from rod_rotor_sim.params import load_config
     base = load_config('paper_rotor.yaml')
     jobs = []
-    grid = _grid(1.15, 1.30, max(4, int(st.points * 0.7)), (1.195, 1.24))
+    values = grid(1.15, 1.30, max(4, int(st.points * 0.7)), (1.195, 1.24))
     for var in ('shipped', 'k44=2.0847e6'):
         if st.variants and var not in st.variants:
             continue
@@ -575,7 +167,7 @@ def plan_contact(st):
                 ov = {**VARIANTS[var], **cov,
                       **sweep.si_updates('contact-stiffness', k, base)}
                 keep = (1.24,) if k in (min(_contact_k(st)), max(_contact_k(st))) else ()
-                jobs.append(Job(f'contact|{var}|{case}|{k:g}', 'speed', grid, ov, st.bearing,
+                jobs.append(Job(f'contact|{var}|{case}|{k:g}', 'speed', values, ov, st.bearing,
                                 keep=keep))
     # the perfectly symmetric start: no perturbation at all
     jobs.append(Job('contact|symmetric start', 'speed', [1.0, 1.24],
@@ -600,7 +192,7 @@ def build_contact(st, res, out):
         groups.setdefault((parts[1], parts[2]), {})[float(parts[3])] = recs
     changed = {}
     rub_any = {}
-    plt = _plt()
+    plt = pyplot()
     fig, axs = plt.subplots(1, max(1, len(groups)), figsize=(3.4 * max(1, len(groups)), 3),
                             squeeze=False)
     for ax, ((var, case), byk) in zip(axs[0], sorted(groups.items())):
@@ -609,8 +201,8 @@ def build_contact(st, res, out):
             c.notes.append(f'`{var}`, unbalance {case}, K = {k:g}: {rt}')
         changed[(var, case)] = len(set(routes.values())) > 1
         ks = sorted(byk)
-        ref = [_motion_of(r) for r in byk[ks[0]]]
-        ndiff = {k: sum(a != _motion_of(r) for a, r in zip(ref, byk[k])) for k in ks[1:]}
+        ref = [motion_of(r) for r in byk[ks[0]]]
+        ndiff = {k: sum(a != motion_of(r) for a, r in zip(ref, byk[k])) for k in ks[1:]}
         c.notes.append(f'`{var}`, unbalance {case}: points whose label differs from K = '
                        f'{ks[0]:g}: ' + ', '.join(f'K = {k:g}: {n}/{len(ref)}'
                                                   for k, n in ndiff.items()))
@@ -750,7 +342,7 @@ def plan_integral(st):
                             keep=(1.0, 1.1) if var == 'k44=2.0847e6' else ()))
             if not st.quick:
                 jobs.append(Job(f'integral-sweep|{var}|{lab}', 'speed',
-                                _grid(0.9, 1.35, st.points, ()), o, st.bearing))
+                                grid(0.9, 1.35, st.points, ()), o, st.bearing))
             if st.paper_in('integral') and var == 'shipped':
                 jobs.append(Job(f'integral|paper|{var}|{lab}', 'speed', [1.0, 1.1], o,
                                 'paper'))
@@ -771,11 +363,11 @@ def build_integral(st, res, out):
                 if not recs:
                     continue
                 for r in recs:
-                    m = _motion_of(r, 'disk_1')
+                    m = motion_of(r, 'disk_1')
                     amp = r['stations']['disk_1']['amp_y'] if r['status'] == 'ok' else np.nan
                     got[(r['value'], lab)] = (m, amp)
                     c.notes.append(f'`{model}, {var}`, wbar {r["value"]:g}, {lab}: disk 1 '
-                                   f'{_short(m)}, Y amplitude {amp:.4g} c, max |O2-O1| '
+                                   f'{short_label(m)}, Y amplitude {amp:.4g} c, max |O2-O1| '
                                    f'{r["asym"]:.1e} c')
                 if model == 'fast' and any(r.get('series') is not None for r in recs):
                     fig_rows.append((f'{var}, {lab}', recs))
@@ -790,7 +382,7 @@ def build_integral(st, res, out):
                 verdicts.append((f'{model}, {var}, {reading}', ok1 and ok2,
                                  f'rod amplitude smaller at 1.0: {ok1} ({r1[1]:.4g} vs '
                                  f'{i1[1]:.4g} c); rod periodic and integral not at 1.1: {ok2} '
-                                 f'({_short(r2[0])} vs {_short(i2[0])})'))
+                                 f'({short_label(r2[0])} vs {short_label(i2[0])})'))
     for lab, ok, why in verdicts:
         c.notes.append(f'{lab}: {"REPRODUCED" if ok else "not reproduced"} -- {why}')
     for var in ('shipped', 'k44=2.0847e6'):
@@ -842,7 +434,7 @@ def section_integrator(st, out):
                'plain Newmark (explicit, 0 corr.)':
                ('newmark', {'integration.force_treatment': 'explicit'}),
                'improved Newmark, tangent (project default)': ('improved-newmark', {})}
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
 
     def orbit(integ, ov, spr):
@@ -933,14 +525,8 @@ def section_integrator(st, out):
 def section_bearing(st, out):
     c = Claim('bearing', 'Figs. 4-5', 'analytic oil-film force agrees well with the FDM, the '
               'infinitely long bearing is far off; the analytic method is faster than the FDM', {})
-    try:
-        mod = importlib.import_module('rod_rotor_sim.tools.bearing_figures')
-    except ModuleNotFoundError:
-        c.verdict = 'not evaluated: rod_rotor_sim.tools.bearing_figures is not in this build'
-        return [c]
-    paths = mod.write_figures(out, quick=st.quick)
+    paths, nums = write_bearing_figures(out, quick=st.quick)
     c.figures += [Path(p).name for p in paths]
-    nums = getattr(mod, 'LAST_NUMBERS', {})
     errs = nums.get('errors_vs_fdm', {})
     for k, v in errs.items():
         c.notes.append(f'{k} vs FDM over theta (Fig. 4 state): |F| error '
@@ -978,148 +564,8 @@ def section_bearing(st, out):
     return [c]
 
 
-# ------------------------------------------------------------------ report
 PLANS = {'integral': plan_integral, 'speed': plan_speed, 'stiffness': plan_stiffness,
          'eccentricity': plan_eccentricity, 'contact': plan_contact}
 BUILDS = {'integral': build_integral, 'speed': build_speed, 'stiffness': build_stiffness,
           'eccentricity': build_eccentricity, 'contact': build_contact}
 DIRECT = {'bearing': section_bearing, 'integrator': section_integrator}
-
-
-def _esc(text: str) -> str:
-    """A table cell: pipes escaped."""
-    return str(text).replace('|', '\\|')
-
-
-def _cells(c: Claim, label: str) -> str:
-    got = c.computed.get(label)
-    if not got:
-        return 'not run'
-    hits = sum(1 for v, m in c.expected.items()
-               if got.get(v, '').startswith(ABBREV.get(m, m)))
-    return (f'{hits}/{len(c.expected)}: '
-            + ', '.join(f'{v:g} {_short(got.get(v, "?"))}' for v in c.expected))
-
-
-def _summary_cells(c: Claim) -> tuple[str, str, str]:
-    if c.expected:
-        full = [lab for lab, got in c.computed.items()
-                if all(got.get(v, '').startswith(ABBREV.get(m, m))
-                       for v, m in c.expected.items())]
-        return (_cells(c, 'paper, shipped'), _cells(c, 'fast, shipped'),
-                ', '.join(f'`{x}`' for x in full) if full else
-                'none (' + c.verdict.split('; ', 1)[-1] + ')')
-    s = c.summary or {}
-    return (s.get('paper', 'see verdict'), s.get('fast', 'see verdict'),
-            s.get('option', c.verdict))
-
-
-def write_report(claims, out: Path, st: Settings, meta: dict, n_runs: int = 0) -> Path:
-    cmd = meta.get('command') or ('rod-rotor-sim reproduce --out ' + str(out)
-                                  + (' --quick' if st.quick else ''))
-    wall = meta.get('total_wall_s', 0.0)
-    lines = ['# Reproduction of Hei & Zheng (2021) with rod_rotor_sim', '',
-             f'Generated by `{cmd}` (started {meta.get("date", "?")} UTC) in {wall / 60:.1f} min '
-             f'wall time ({n_runs} continuation runs, 2 CPU cores shared with other jobs).', '']
-    if meta.get('rendered_from'):
-        lines += [f'Text and figures re-rendered from the saved runs `{meta["rendered_from"]}` '
-                  '(`--from-runs`); the `bearing` and `integrator` sections, which keep no '
-                  'saved runs, were recomputed.', '']
-    lines += [f'Settings: {st.describe()}.', '']
-    if st.quick:
-        lines += ['**Quick mode**: coarse grids and short transients for CI. Verdicts are '
-                  'indicative only; run without `--quick` for the evidence.', '']
-    lines += [
-        'How to read this report:',
-        '- Rows `fast, <variant>` are dense continuation sweeps with the accurate `fast` '
-        'bearing (tabulated converged FDM, docs/BEARING.md); rows `paper, <variant>` use the '
-        'paper\'s own oil-film solution (config as shipped) only at the paper\'s sample values, '
-        'continuing through those values alone (the `paper` model is ~30x slower). The '
-        '`dynamic`/`gumbel` pressure zones exist only in the `paper` model.',
-        '- Variants: ' + '; '.join(f'`{k}` = {v or "config as shipped"}'
-                                   for k, v in VARIANTS.items()) + '.',
-        '- Every run starts from the static equilibrium of its first point plus an '
-        'antisymmetric disk offset of 1e-3 c (seed 0), then continues point to point '
-        '(docs/ANALYSIS.md). Motion is classified at bearing A: Poincaré return test at 1 % of '
-        'the orbit size, spectrum, 0-1 test; `rub(...)` = journal-wall contact, the regime in '
-        'brackets. The sample-value figures show orbit, Poincaré map and spectrum; their '
-        'titles give an independent cluster count and the 0.5X/1X ratio, and disagreements with '
-        'the label are listed as "classifier cross-check". A `?` after a label: confidence '
-        '< 0.6 (the return test passed while the clusters drift, or lines off the k/n grid).',
-        '',
-        '', '## Summary', '',
-        '| claim (paper) | `paper` model, shipped config | `fast` model, shipped config | '
-        'documented option that reproduces it |', '|---|---|---|---|']
-    for c in claims:
-        pm, fm, opt = (_esc(x) for x in _summary_cells(c))
-        lines.append(f'| **{c.figure}** {c.statement} | {pm} | {fm} | {opt} |')
-    lines += ['', 'Verdicts per claim:', '', '| claim | verdict |', '|---|---|']
-    for c in claims:
-        lines.append(f'| {c.figure} | {_esc(c.verdict)} |')
-    lines.append('')
-    for c in claims:
-        lines += [f'## {c.figure}: {c.key}', '', f'Paper: {c.statement}.', '',
-                  f'**Verdict: {c.verdict}.**', '']
-        if c.expected and c.computed:
-            vals = list(c.expected)
-            lines.append('| model, variant | ' + ' | '.join(f'{v:g} (paper {c.expected[v]})'
-                                                            for v in vals) + ' |')
-            lines.append('|---' * (len(vals) + 1) + '|')
-            for var, got in c.computed.items():
-                lines.append(f'| {var} | ' + ' | '.join(_short(got.get(v, '?'))
-                                                       for v in vals) + ' |')
-            lines.append('')
-        lines += [f'- {n}' for n in c.notes]
-        if c.figures:
-            lines += ['', 'Figures: ' + ', '.join(f'[{f}]({f})' for f in c.figures)]
-            lines += [''] + [f'![{f}]({f})' for f in c.figures if f.endswith('.png')]
-        lines.append('')
-    path = out / 'REPRODUCTION.md'
-    path.write_text('\n'.join(lines))
-    return path
-
-
-def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None = None,
-              log=print, command: str | None = None,
-              runs=None) -> tuple[Path, list[Claim]]:
-    """Run the sections (all by default) and write the PNGs and ``REPRODUCTION.md``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    st = settings or (Settings.quick_settings() if quick else Settings())
-    only = tuple(only or SECTIONS)
-    unknown = set(only) - set(SECTIONS)
-    if unknown:
-        raise ValueError(f'unknown sections {sorted(unknown)}; choose from {SECTIONS}')
-    t0 = time.perf_counter()
-    jobs = [j for name in SECTIONS if name in only and name in PLANS for j in PLANS[name](st)]
-    log(f'reproduce: {len(jobs)} continuation runs on {st.workers} worker(s)')
-    import pickle
-    meta = {'command': command, 'date': _dt.datetime.now().isoformat(timespec='minutes')}
-    if runs is not None:                               # re-render the report from saved runs
-        with open(runs, 'rb') as fh:
-            saved = pickle.load(fh)
-        if 'runs' not in saved:                        # bare {key: records}
-            saved = {'runs': saved, 'meta': {}}
-        res = {j.key: saved['runs'][j.key] for j in jobs}
-        meta = dict(saved['meta'], rendered_from=str(runs))
-    else:
-        res = run_jobs(jobs, st, log=log) if jobs else {}
-        meta['runs_wall_s'] = time.perf_counter() - t0
-    log(f'reproduce: runs done in {time.perf_counter() - t0:.0f} s')
-    if res and runs is None:
-        with open(out / 'runs.pkl', 'wb') as fh:       # every record, for inspection
-            pickle.dump({'runs': res, 'meta': meta}, fh)
-    claims: list[Claim] = []
-    for name in SECTIONS:
-        if name not in only:
-            continue
-        t1 = time.perf_counter()
-        claims += DIRECT[name](st, out) if name in DIRECT else BUILDS[name](st, res, out)
-        log(f'reproduce: {name} done in {time.perf_counter() - t1:.0f} s')
-    if runs is None:
-        meta['total_wall_s'] = time.perf_counter() - t0
-        if res:
-            with open(out / 'runs.pkl', 'wb') as fh:
-                pickle.dump({'runs': res, 'meta': meta}, fh)
-    path = write_report(claims, out, st, meta, len(jobs))
-    return path, claims

@@ -13,7 +13,7 @@ import math
 import sys
 import time
 
-MODELS = ('paper', 'fdm', 'fdm-gumbel', 'short', 'long', 'fast')
+from rod_rotor_sim.params.vocabulary import BEARING_MODELS as MODELS
 
 
 def add_arguments(parser):

@@ -1,0 +1,43 @@
+"""The project's vocabulary, each name defined once: degrees of freedom, measurement stations,
+bearing models and their compiled ids, integrators.
+
+Bottom of the layers (docs/ARCHITECTURE.md): plain Python, imports nothing, used everywhere from
+the numba kernels up to the ROS nodes and the command line.
+"""
+
+# --- degrees of freedom (docs/MODEL.md section 1.1) ---------------------------------------------
+#: The 12 DOFs in state-vector order: journal A, disk 1 (translation + swing), disk 2, journal B.
+DOF_NAMES = ('xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2', 'thx2', 'thy2', 'xB', 'yB')
+N_DOF = len(DOF_NAMES)
+XA, YA, XO1, YO1, TX1, TY1, XO2, YO2, TX2, TY2, XB, YB = range(N_DOF)
+#: True for DOFs that are lengths (scaled by the clearance c); the others are tilts in rad.
+IS_TRANSLATION = tuple(not name.startswith('th') for name in DOF_NAMES)
+
+# --- measurement stations: name -> (DOF of x, DOF of y) -----------------------------------------
+#: Displacement probes (journals and disks), in the order the topics and tables list them.
+DISPLACEMENT_STATIONS = {'bearing_a': (XA, YA), 'disk_1': (XO1, YO1), 'disk_2': (XO2, YO2),
+                         'bearing_b': (XB, YB)}
+#: Swing (tilt) angles of the disks.
+SWING_STATIONS = {'disk_1': (TX1, TY1), 'disk_2': (TX2, TY2)}
+#: The two journal bearings; the rotor names them 'A' and 'B' in its contact events.
+BEARING_STATIONS = {'bearing_a': (XA, YA), 'bearing_b': (XB, YB)}
+BEARING_LETTERS = ('A', 'B')
+STATION_OF_BEARING = {'A': 'bearing_a', 'B': 'bearing_b'}
+STATIONS = tuple(DISPLACEMENT_STATIONS)
+
+# --- bearing models (docs/BEARING.md) ---------------------------------------------------------
+#: Every oil-film model a config may name (``bearing.model``).
+BEARING_MODELS = ('paper', 'fdm', 'fdm-gumbel', 'short', 'long', 'fast')
+#: Integer ids of the models with a compiled kernel (the rotor's numba loop dispatches on them).
+#: ``fdm``/``fdm-gumbel`` have none: they are sparse solves, tabulated as ``fast``.
+MODEL_NONE, MODEL_SHORT, MODEL_LONG, MODEL_PAPER, MODEL_FAST = 0, 1, 2, 3, 4
+BEARING_MODEL_IDS = {'none': MODEL_NONE, 'short': MODEL_SHORT, 'long': MODEL_LONG,
+                     'paper': MODEL_PAPER, 'fast': MODEL_FAST}
+#: Pressure zones of the paper's analytic film (``bearing.paper_zone``) and the long bearing.
+PAPER_ZONES = ('paper', 'dynamic', 'gumbel')
+#: Film boundary conditions of the FDM / ``fast`` film (``bearing.film``).
+BEARING_FILMS = ('inlet', 'periodic')
+
+# --- integration --------------------------------------------------------------------------------
+INTEGRATORS = ('improved-newmark', 'newmark', 'rk')
+FORCE_TREATMENTS = ('tangent', 'explicit')
