@@ -37,7 +37,7 @@ def test_setup_pins_are_the_requirements_pins():
 
 
 def test_wheel_declares_the_dependencies_and_carries_the_data(tmp_path):
-    subprocess.run([sys.executable, '-m', 'pip', 'wheel', '--no-deps', '--no-build-isolation',
+    subprocess.run([sys.executable, '-m', 'pip', 'wheel', '--no-deps',
                     '-q', '-w', str(tmp_path), str(ROOT)], check=True, capture_output=True,
                    cwd=tmp_path)
     wheel = next(tmp_path.glob('rod_rotor_sim-*.whl'))

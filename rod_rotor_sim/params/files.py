@@ -7,6 +7,7 @@ flatten to dotted ROS parameter names (``contact.kb``).  :func:`load_config` ret
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -22,19 +23,24 @@ NODE_KEY = '/**/rotor_simulator'
 def find_config(name: str = DEFAULT_CONFIG) -> Path:
     """Locate a config file: a path as given, else the installed share dir, else the source tree.
 
-    The share dir is the ament index location (``share/rod_rotor_sim/config``), which is what a
-    colcon install or ``pip install .`` provides; the source tree covers an editable install.
+    The share dir is the ament index location (``share/rod_rotor_sim/config``), which a colcon
+    install provides, or ``<prefix>/share/rod_rotor_sim/config`` of this interpreter, which
+    ``pip install .`` provides; the source tree covers an editable install.  A name such as
+    ``config/paper_rotor.yaml`` that does not exist relative to the working directory is looked
+    up by its file name.
     """
     p = Path(name).expanduser()
     if p.is_file():
         return p
+    base = p.name
     candidates = []
     try:
         from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / name)
+        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / base)
     except Exception:  # package not in the ament index (editable install, no AMENT_PREFIX_PATH)
         pass
-    candidates.append(Path(__file__).resolve().parents[2] / 'config' / name)
+    candidates.append(Path(sys.prefix) / 'share' / PACKAGE / 'config' / base)
+    candidates.append(Path(__file__).resolve().parents[2] / 'config' / base)
     for c in candidates:
         if c.is_file():
             return c
