@@ -47,7 +47,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .._threads import limit_native_threads
-from ..params.vocabulary import DISPLACEMENT_STATIONS, SWING_STATIONS, XO1, XO2, YO1, YO2
+from ..params.vocabulary import BEARING_STATIONS, DISPLACEMENT_STATIONS, SWING_STATIONS, XO1, XO2, YO1, YO2
 from . import classify, poincare
 
 STATIONS = DISPLACEMENT_STATIONS
@@ -161,8 +161,7 @@ def analyse_block(blk, stations, spr: int, rel_tol: float, rub_eps: float, clear
     qd = np.asarray(blk.q_dimless)
     q = np.asarray(blk.q)
     contact = bool([e for e in getattr(blk, 'events', []) or []])
-    eps = np.sqrt(qd[:, 0] ** 2 + qd[:, 1] ** 2)
-    eps = np.maximum(eps, np.sqrt(qd[:, 10] ** 2 + qd[:, 11] ** 2))
+    eps = np.max([np.hypot(qd[:, ix], qd[:, iy]) for ix, iy in BEARING_STATIONS.values()], axis=0)
     eps_max = float(eps.max())
     contact = contact or eps_max >= rub_eps
     dec = max(1, spr // SPEC_SAMPLES_PER_REV)

@@ -28,6 +28,14 @@ from numba import njit
 EPS_MAX = 0.995
 TWO_PI = 2.0 * math.pi
 
+
+@njit(cache=True, inline='always')
+def reynolds_source(eps, vr, vt):
+    """Coefficients (A, B) of the Reynolds right-hand side R(phi) = -A sin(phi) + B cos(phi):
+    A = 3 (eps - 2 vt) (wedge, with the whirl term), B = 6 vr (squeeze); docs/MODEL.md 3.1.
+    The one place this is written: every film model (paper, short, long, fdm, fast) uses it."""
+    return 3.0 * (eps - 2.0 * vt), 6.0 * vr
+
 ZONE_PAPER, ZONE_DYNAMIC, ZONE_GUMBEL = 0, 1, 2
 
 
@@ -214,8 +222,7 @@ def zone(eps, A, B, mode):
 def short_rt(eps, vr, vt, ld):
     """Ocvirk short bearing with squeeze, dynamic pi film on (phi0, phi0 + pi) -> (Fr, Ft).
     lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (MODEL.md 3.6)."""
-    A = 3.0 * (eps - 2.0 * vt)
-    B = 6.0 * vr
+    A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
     phi0 = math.atan2(B, A)
@@ -230,8 +237,7 @@ def long_rt(eps, vr, vt, mode):
 
     With P = 0 at both zone ends, integration by parts gives
     int P cos = -int (c3 + g) sin/H^3 and int P sin = int (c3 + g) cos/H^3; x2 for lambda."""
-    A = 3.0 * (eps - 2.0 * vt)
-    B = 6.0 * vr
+    A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
     pa, pc, c3 = zone(eps, A, B, mode)
@@ -288,8 +294,7 @@ def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
     inner loops over i (vectorised), and tanh k_i = (1 - E_i)/(1 + E_i) with
     E_i = exp(-2 k_i) from one exp (k_i = (i+1) k_0).  Same sums as the direct form; results
     agree with it to ~1e-13 relative."""
-    A = 3.0 * (eps - 2.0 * vt)
-    B = 6.0 * vr
+    A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
     pa, pc, c3 = zone(eps, A, B, mode)

@@ -233,8 +233,7 @@ class FDMGrid:
 def fdm_rt(eps, vr, vt, ld, cavitation='reynolds', film='periodic', n_phi=DEFAULT_N_PHI,
            n_lam=DEFAULT_N_LAM, stretch=DEFAULT_STRETCH):
     """(Fr, Ft) in the line-of-centres frame for eps, vr = eps', vt = eps th'."""
-    A = 3.0 * (eps - 2.0 * vt)
-    B = 6.0 * vr
+    A, B = K.reynolds_source(eps, vr, vt)
     rho = math.hypot(A, B)
     if rho == 0.0:
         return 0.0, 0.0

@@ -46,7 +46,7 @@ from .models import ZONES
 def paper_pressure(eps, vr, vt, ld, phi, lam, zone='paper', n_terms=30, n_q=64):
     """Pressure P(phi, lam) of the paper's solution on its zone (zero outside), for arrays
     ``phi`` (rad, from h_max) and ``lam`` (= 2z/B), broadcast against each other."""
-    A, B = 3.0 * (eps - 2.0 * vt), 6.0 * vr
+    A, B = K.reynolds_source(eps, vr, vt)
     phi, lam = np.broadcast_arrays(np.asarray(phi, float), np.asarray(lam, float))
     if A == 0.0 and B == 0.0:
         return np.zeros(phi.shape)

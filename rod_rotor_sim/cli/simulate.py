@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params.vocabulary import DISPLACEMENT_STATIONS
 from ..params import BEARING_MODELS, INTEGRATORS, ConfigError, load_config, parse_set_options, \
     to_dimensionless
 
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     # summary over the last half of the run (transient excluded)
     tail = slice(done // 2, done)
     pp = {}
-    for st, (ix, iy) in (('A', (0, 1)), ('O1', (2, 3)), ('O2', (6, 7)), ('B', (10, 11))):
+    for st, (ix, iy) in zip(('A', 'O1', 'O2', 'B'), DISPLACEMENT_STATIONS.values()):
         if done:
             pp[st] = (np.ptp(q[tail, ix]) * 1e6, np.ptp(q[tail, iy]) * 1e6)
     eps = np.hypot(qd[:, [0, 10]], qd[:, [1, 11]]) if done else np.zeros((1, 2))

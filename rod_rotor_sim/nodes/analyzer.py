@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState, PointCloud2
 from rod_rotor_sim.analysis import classify, poincare, spectra
 from rod_rotor_sim.nodes import ros_params as RP
 from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, kv, run_node, to_stamp
-from rod_rotor_sim.params.vocabulary import DISPLACEMENT_STATIONS
+from rod_rotor_sim.params.vocabulary import DISPLACEMENT_STATIONS, DOF_NAMES
 
 DISPLACEMENT = [(s, ix, iy) for s, (ix, iy) in DISPLACEMENT_STATIONS.items()]
 
@@ -138,9 +138,7 @@ class AnalyzerNode(Node):
         try:
             cols = parse_waveform(msg)
             t, angle, rpm = cols['t'], cols['angle'], cols['speed_rpm']
-            q = np.column_stack([cols[n] for n in
-                                 ('xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2',
-                                  'thx2', 'thy2', 'xB', 'yB')])
+            q = np.column_stack([cols[n] for n in DOF_NAMES])
             contact = cols.get('contact', np.zeros(len(t)))
         except (KeyError, ValueError) as exc:
             self.stats['malformed'] += 1
