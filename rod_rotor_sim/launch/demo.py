@@ -36,9 +36,6 @@ its start, count.
 from __future__ import annotations
 
 import math
-import os
-import signal
-import subprocess
 import sys
 import time
 from collections import Counter, defaultdict
@@ -46,162 +43,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rod_rotor_sim import recording
+from rod_rotor_sim.launch.rig import (ANALYZER_NODE, NAMESPACE, SESSION_STATUS, SIM_NODE,
+                                      WBAR1_RPM, Rig)
 from rod_rotor_sim.recording import inspect
-from rod_rotor_sim.nodes.isolation import claim_domain_id
-
-NAMESPACE = '/rotor'
-SIM_NODE = f'{NAMESPACE}/rotor_simulator'
-ANALYZER_NODE = f'{NAMESPACE}/rotor_analyzer'
-WBAR1_RPM = 2141.8            # wbar = 1 of the paper rotor (config/paper_rotor.yaml)
 # wbar 1.0 (period-1) and wbar 1.6 (oil whip, period-2 at 0.5X), see the module docstring
 DEFAULT_SPEEDS = (2141.8, 3427.0)
 DEFAULT_BEARING = 'fast'
 # hold weights of the phases (first plateau, each later plateau, the stiffness change)
 W_FIRST, W_PLATEAU, W_KB = 10.0, 18.0, 14.0
 SETTLE_REVS = 160             # transient (~90 rev) + most of the analyzer's 64-point window
-SESSION_STATUS = f'{NAMESPACE}/demo_script: session'
-
-
-# --------------------------------------------------------------------------------------------
-# isolated environment
-
-def claim_domain():
-    """Lock a free ROS_DOMAIN_ID in 101..200 (tests use 1..100 with the same lock folder)."""
-    return claim_domain_id(101, 200)
-
-
-def isolated_env(out: Path, domain: int) -> dict:
-    env = dict(os.environ)
-    env.update({'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-                'ROS_HOME': str(out / 'ros_home'), 'ROS_LOG_DIR': str(out / 'ros_home' / 'log'),
-                'PYTHONUNBUFFERED': '1', 'RCUTILS_LOGGING_BUFFERED_STREAM': '0'})
-    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    env.pop('ROS_LOCALHOST_ONLY', None)
-    return env
-
-
-def _exe(name):
-    path = Path(sys.executable).parent / name
-    return [str(path)] if path.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli', name]
-
-
-def _config_path(arg):
-    if arg:
-        return Path(arg)
-    repo = Path(__file__).resolve().parents[2] / 'config' / 'paper_rotor.yaml'
-    if repo.exists():
-        return repo
-    share = Path(sys.prefix) / 'share' / 'rod_rotor_sim' / 'config' / 'paper_rotor.yaml'
-    return share if share.exists() else None
-
-
-# --------------------------------------------------------------------------------------------
-# session
-
-class Session:
-    """The demo's own rclpy node: waits for the rig, sets parameters, watches the speed."""
-
-    def __init__(self, env):
-        for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_HOME', 'ROS_LOG_DIR'):
-            os.environ[k] = env[k]          # our own participant joins the same isolated domain
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.parameter_client import AsyncParameterClient
-        from sensor_msgs.msg import JointState
-        self.rclpy = rclpy
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('demo_script', namespace=NAMESPACE, context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self.client = AsyncParameterClient(self.node, SIM_NODE)
-        self.rpm = None
-        self.sim_t = None                   # simulation time of the newest speed sample [s]
-        self.procs = {}
-        self.node.create_subscription(JointState, f'{NAMESPACE}/speed', self._on_speed, 10)
-        from diagnostic_msgs.msg import DiagnosticArray
-        self.pub_diag = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
-
-    def publish_status(self, values: dict, message: str):
-        """A ``demo_script: session`` status on /diagnostics, so the log itself says what ran
-        (the simulator's read-only settings are fetched from it, not assumed)."""
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{SESSION_STATUS}',
-                              hardware_id=self.node.get_fully_qualified_name(), message=message,
-                              values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        arr = DiagnosticArray(status=[st])
-        if self.sim_t is not None:
-            arr.header.stamp.sec = int(self.sim_t)
-            arr.header.stamp.nanosec = int(round((self.sim_t % 1.0) * 1e9)) % 1_000_000_000
-        self.pub_diag.publish(arr)
-
-    def _on_speed(self, msg):
-        if msg.velocity:
-            self.rpm = msg.velocity[0] * 30.0 / math.pi
-            self.sim_t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-    def wait(self, predicate, timeout, what):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.05)
-            if predicate():
-                return
-            for name, p in self.procs.items():
-                if p.poll() is not None:
-                    raise RuntimeError(f'{name} exited with code {p.returncode} while waiting '
-                                       f'for {what}')
-        raise RuntimeError(f'timed out after {timeout:.0f} s waiting for {what}')
-
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.05)
-
-    def hold(self, sim_seconds, what):
-        """Spin until the simulation has advanced ``sim_seconds`` (speed topic stamps)."""
-        t_end = self.sim_t + sim_seconds
-        # generous wall limit: a simulator 5x slower than real time still finishes
-        self.wait(lambda: self.sim_t >= t_end, 5.0 * sim_seconds + 60.0, what)
-
-    def _call(self, fut, what):
-        end = time.monotonic() + 20.0
-        while not fut.done() and time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.05)
-        if not fut.done():
-            raise RuntimeError(f'no answer from {SIM_NODE} ({what})')
-        return fut.result()
-
-    def set(self, **values):
-        from rclpy.parameter import Parameter
-        params = [Parameter(k.replace('__', '.'), value=v) for k, v in values.items()]
-        res = self._call(self.client.set_parameters(params), 'set_parameters')
-        for p, r in zip(params, res.results):
-            if not r.successful:
-                raise RuntimeError(f'{SIM_NODE} rejected {p.name}={p.value}: {r.reason}')
-
-    def get(self, name):
-        from rclpy.parameter import parameter_value_to_python
-        res = self._call(self.client.get_parameters([name]), 'get_parameters')
-        return parameter_value_to_python(res.values[0])
-
-    def close(self):
-        self.ex.remove_node(self.node)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.ctx)
-
-
-def _stop(name, proc, timeout=20.0):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        return proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-        print(f'demo: {name} did not stop on SIGINT within {timeout:.0f} s; killed',
-              file=sys.stderr)
-        return None
 
 
 def schedule(speeds, duration, kb_factor):
@@ -231,43 +81,17 @@ def run_demo(args) -> int:
         print('demo: error: --speeds must list at least one speed [rpm], --duration > 0',
               file=sys.stderr)
         return 2
-    domain, lock = claim_domain()
-    env = isolated_env(out.resolve(), domain)
-    cfg = _config_path(args.config)
-    sim_cmd = _exe('simulator') + ['--ros-args', '-r', f'__ns:={NAMESPACE}']
-    if cfg is not None:
-        sim_cmd += ['--params-file', str(cfg)]
-    sim_cmd += ['-p', f'bearing.model:={args.bearing}', '-p', f'speed_rpm:={speeds[0]}']
-    for extra in args.sim_arg:
-        sim_cmd += ['-p', extra]
-    cmds = {
-        'recorder': _exe('recorder') + ['--ros-args', '-r', f'__ns:={NAMESPACE}',
-                                        '-p', f'output:={mcap_path.resolve()}'],
-        'simulator': sim_cmd,
-        'analyzer': _exe('analyzer') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
-    }
+    rig = Rig(out, mcap_path, config=args.config, bearing=args.bearing,
+              sim_params=[f'speed_rpm:={speeds[0]}'] + list(args.sim_arg),
+              startup_timeout=args.startup_timeout)
     phases = schedule(speeds, args.duration, args.kb_factor)
-    print(f'demo: ROS_DOMAIN_ID={domain} (localhost only), logs in {out / "logs"}', flush=True)
-    print(f'demo: starting recorder, simulator (bearing.model={args.bearing}), analyzer; '
-          f'the first start compiles the numba kernels (~10 s)', flush=True)
-    procs = {}
+    print(f'demo: starting recorder, simulator (bearing.model={args.bearing}), analyzer in a '
+          f'private ROS domain (localhost only), logs in {out / "logs"}; the first start '
+          f'compiles the numba kernels', flush=True)
     session = None
     code = 0
     try:
-        for name, cmd in cmds.items():       # recorder first: it sees every topic appear
-            log = open(out / 'logs' / f'{name}.log', 'w')
-            procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                           cwd=out)
-        session = Session(env)
-        session.procs = procs
-        session.wait(lambda: session.client.services_are_ready(), args.startup_timeout,
-                     'the simulator parameter services')
-        node = session.node
-        session.wait(lambda: node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
-                     and node.count_subscribers(f'{NAMESPACE}/speed') >= 2,
-                     args.startup_timeout, 'recorder and analyzer subscriptions')
-        session.wait(lambda: session.sim_t is not None, args.startup_timeout,
-                     'the first simulator output')
+        session = rig.start()
         plan = ', '.join(f'{v:g} rpm for {h:.0f} s' if k == 'speed_rpm' else
                          f'contact.kb x{v:g} for {h:.0f} s' for k, v, h in phases)
         print(f'demo: rig up after {time.monotonic() - wall0:.0f} s; session (simulation '
@@ -302,19 +126,7 @@ def run_demo(args) -> int:
         print(f'demo: error: {exc}', file=sys.stderr)
         code = 1
     finally:
-        if session is not None:
-            session.close()
-        # the source first; the analyzer gets a moment to work off its queue; recorder last
-        for name in ('simulator', 'analyzer', 'recorder'):
-            if name == 'analyzer' and 'simulator' in procs:
-                time.sleep(1.5)
-            if name in procs:
-                rc = _stop(name, procs[name])
-                if rc not in (0, None, -signal.SIGINT):
-                    print(f'demo: {name} exited with code {rc} (see {out}/logs/{name}.log)',
-                          file=sys.stderr)
-                    code = code or 1
-        lock.close()
+        code = rig.stop() or code
     if not mcap_path.exists():
         print(f'demo: no recording at {mcap_path}', file=sys.stderr)
         return 1
