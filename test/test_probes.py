@@ -69,3 +69,18 @@ def test_from_params_units():
             'probes.seed': 0}
     p = ProbePair.from_params(vals)
     assert p.sensitivity == 7870.0 and p.gap == 1e-3 and p.runout_pp == pytest.approx(2e-6)
+
+
+def test_glitches_are_single_sample_spikes_at_the_requested_rate():
+    p = ProbePair(glitch_rate=50.0, glitch_v=2.0, seed=3)
+    n, dt = 200_000, 1e-3                     # 200 s at 1 kHz -> ~10,000 spikes per probe
+    vx, vy = p.voltages(np.zeros(n), np.zeros(n), np.zeros(n), dt)
+    for v in (vx, vy):
+        dev = v - p.zero_voltage
+        hits = np.abs(dev) > 1.0
+        assert np.allclose(np.abs(dev[hits]), 2.0)              # the spike size, both signs
+        assert 0.3 < np.mean(dev[hits] > 0) < 0.7
+        assert hits.sum() == pytest.approx(50.0 * n * dt, rel=0.05)
+        assert np.allclose(dev[~hits], 0.0)                     # nothing else changes
+    # no sample spacing given (a single reading): no glitches
+    assert ProbePair(glitch_rate=1e3).voltages(0.0, 0.0, 0.0)[0] == pytest.approx(-9.9949)

@@ -10,11 +10,14 @@ proportional to the gap (API 670: -7.87 V/mm, i.e. -200 mV/mil), so it becomes *
 as the shaft approaches::
 
     gap = gap0 - (x ux + y uy) + runout(surface angle)
-    V   = -S gap + noise
+    V   = -S gap + noise + glitches
 
 Runout is a fixed once-and-twice-per-revolution surface pattern of the shaft (scaled to the
 requested peak-to-peak value), read at the body angle under the probe, so the X and Y probes see
-it 90 degrees apart as on a real machine.
+it 90 degrees apart as on a real machine.  Glitches are single-sample spikes of random sign
+(a loose connector, a scratch on the target) at a mean rate per probe (Poisson in the samples).
+The displacement topics stay the true shaft motion: these faults exist in the probe voltages
+only, which makes them a ground truth for CM algorithms.
 """
 from __future__ import annotations
 
@@ -39,7 +42,8 @@ class ProbePair:
 
     Attributes: ``sensitivity`` [V/m], ``gap`` [m] with the journal centred, probe positions
     ``x_angle``/``y_angle`` [rad from top dead centre, toward +x], ``noise_v`` [V rms],
-    ``runout_pp`` [m peak to peak], ``seed`` for the noise generator.
+    ``runout_pp`` [m peak to peak], ``glitch_rate`` [1/s per probe] and ``glitch_v`` [V] of the
+    single-sample spikes, ``seed`` for the noise generator.
     """
 
     sensitivity: float = 7.87e3
@@ -48,6 +52,8 @@ class ProbePair:
     y_angle: float = math.radians(-45.0)
     noise_v: float = 0.0
     runout_pp: float = 0.0
+    glitch_rate: float = 0.0
+    glitch_v: float = 2.0
     seed: int = 0
     _rng: np.random.Generator = field(init=False, repr=False)
 
@@ -63,6 +69,8 @@ class ProbePair:
                    y_angle=math.radians(values['probes.y_angle_deg']),
                    noise_v=values['probes.noise_v'],
                    runout_pp=values['probes.runout_um'] * 1e-6,
+                   glitch_rate=values.get('probes.glitch_rate_hz', 0.0),
+                   glitch_v=values.get('probes.glitch_v', 2.0),
                    seed=values['probes.seed'] + seed_offset)
 
     @staticmethod
@@ -89,15 +97,24 @@ class ProbePair:
             out.append(g)
         return out[0], out[1]
 
-    def voltages(self, x, y, shaft_angle) -> tuple[np.ndarray, np.ndarray]:
-        """X and Y probe output [V] (negative, API 670 sign) including runout and noise."""
+    def voltages(self, x, y, shaft_angle, dt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """X and Y probe output [V] (negative, API 670 sign) including runout and noise, and
+        glitches when the sample spacing ``dt`` [s] is given."""
         gx, gy = self.gaps(x, y, shaft_angle)
         vx = -self.sensitivity * gx
         vy = -self.sensitivity * gy
         if self.noise_v > 0.0:
             vx = vx + self._rng.normal(0.0, self.noise_v, np.shape(vx))
             vy = vy + self._rng.normal(0.0, self.noise_v, np.shape(vy))
+        if self.glitch_rate > 0.0 and dt > 0.0 and np.ndim(vx):
+            p = min(1.0, self.glitch_rate * dt)          # per-sample spike probability
+            vx = vx + self._spikes(np.shape(vx), p)
+            vy = vy + self._spikes(np.shape(vy), p)
         return vx, vy
+
+    def _spikes(self, shape, p: float) -> np.ndarray:
+        hit = self._rng.random(shape) < p
+        return np.where(hit, self.glitch_v * self._rng.choice((-1.0, 1.0), shape), 0.0)
 
     def displacement(self, vx, vy) -> tuple[np.ndarray, np.ndarray]:
         """Invert noise/runout-free voltages back to the centre displacement (x, y) [m]."""
