@@ -52,6 +52,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/scenarios', glob('scenarios/*.yaml')),
     ],
     python_requires='>=3.10',
     install_requires=RUNTIME,

@@ -311,8 +311,16 @@ def run_scenario(path, out, *, startup_timeout: float = 240.0, plots: bool = Tru
     (out / 'phases.json').write_text(json.dumps({'scenario': scenario.name,
                                                  'phases': records}, indent=1))
     from rod_rotor_sim.launch.demo import print_summary
-    ok = print_summary(mcap_path, out / 'plots' if plots else None, bearing=scenario.bearing)
+    cuts = [(p.sim_s, f'[{p.values.get("phase")}] {p.values.get("label")}')
+            for p in phase_changes(read_labels(mcap_path)) if p.values.get('phase') != 'end']
+    print_summary(mcap_path, out / 'plots' if plots else None, bearing=scenario.bearing,
+                  phases=cuts)
     print_ground_truth(mcap_path)
+    from rod_rotor_sim.recording import McapLog
+    log_ = McapLog(mcap_path)
+    for _ in log_.messages(partial=True):
+        pass
+    ok = log_.scan.complete and not log_.scan.problems
     log(f'scenario: total wall time {time.monotonic() - wall0:.0f} s')
     return code or (0 if ok else 1)
 
