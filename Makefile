@@ -18,9 +18,12 @@ $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install -q --no-deps -e .
 	touch $(STAMP)
 
-## The main job: simulator + analyzer + recorder on the paper's rotor -> MCAP + summary.
+## The main job: the default scenario (scenarios/demo.yaml) on simulator + analyzer + recorder
+## -> runs/demo-<time>/demo.mcap + a summary read back from it (runs/latest points there).
+RUN_DIR := runs/demo-$(shell date -u +%Y%m%d-%H%M%S)
 run: $(STAMP)
-	$(ROSENV) $(BIN)/rod-rotor-sim demo --out runs/demo
+	$(ROSENV) $(BIN)/rod-rotor-sim scenario run demo --out $(RUN_DIR)
+	ln -sfn $(notdir $(RUN_DIR)) runs/latest
 
 ## The whole default test suite (slow reproduction runs are opt-in: make test-slow).
 test: $(STAMP)

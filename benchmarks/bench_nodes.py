@@ -1,6 +1,7 @@
 """Benchmark of the live rig: simulator + analyzer together, against a plain rclpy baseline.
 
-``python -m benchmarks.bench_nodes [seconds]`` (default 10 s per measurement).
+``python -m benchmarks.bench_nodes [seconds] [--publishing]`` (default 10 s per measurement;
+``--publishing``: only section 4).
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
@@ -9,6 +10,9 @@
    ``bearing_a/displacement``, ``keyphasor``, ``analysis/poincare`` and ``/diagnostics`` like a
    monitoring tool.
 3. The achievable real-time factor of each bearing model (``real_time_factor:=0``).
+4. Publishing cost: the simulator alone with its defaults, CPU share at 1x real time and the
+   achievable real-time factor, with the former typed publishing of the sample topics (patched
+   in, same run) against the pre-serialised CDR publishing (nodes/fast_publish.py).
 
 Metrics: delivered rate [msg/s wall]; loss (missing stamps on the 1 ms grid / missing sequence
 numbers); latency = receive wall time minus the sample's due time, the due time being the
@@ -53,6 +57,87 @@ except (KeyboardInterrupt, ExternalShutdownException):
     pass
 rclpy.try_shutdown()
 '''
+
+# the former typed publishing of the sample topics (before nodes/fast_publish.py), patched
+# into the same simulator for a same-run baseline of the publishing cost
+LEGACY_SIM = r'''
+import math, sys
+from sensor_msgs.msg import JointState
+from rod_rotor_sim.nodes import simulator as S
+
+
+def _publish_samples(self, tg, yg):
+    dt = 1.0 / self.values['publish_rate_hz']
+    volts = {s: self.probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12], dt)
+             for s, ix, iy in S.BEARINGS}
+    rows = yg.tolist()
+    vrows = {s: (v[0].tolist(), v[1].tolist()) for s, v in volts.items()}
+    for k, tk in enumerate(tg.tolist()):
+        row = rows[k]
+        ns = int(round(tk * 1e9))
+        sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
+        for group, pubs, layout in ((self._msg_disp, self.pub_disp, S.DISPLACEMENT),
+                                    (self._msg_swing, self.pub_swing, S.SWING)):
+            for s, ix, iy in layout:
+                m = group[s]
+                m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+                m.vector.x, m.vector.y = row[ix], row[iy]
+                pubs[s].publish(m)
+        for s, _, _ in S.BEARINGS:
+            m = self._msg_probe[s]
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+            m.vector.x, m.vector.y = vrows[s][0][k], vrows[s][1][k]
+            m.vector.z = self.probes[s].zero_voltage
+            self.pub_probe[s].publish(m)
+        if self._grid_count % self._speed_every == 0:
+            js = JointState(name=['shaft'], position=[row[12]],
+                            velocity=[row[13] * math.pi / 30.0])
+            js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+            js.header.frame_id = 'shaft'
+            self.pub_speed.publish(js)
+        self._grid_count += 1
+    self.published += len(tg)
+
+
+S.SimulatorNode._publish_samples = _publish_samples
+sys.exit(S.main(['simulator'] + sys.argv[1:]))
+'''
+
+
+def publishing_cost(probe, env, seconds) -> None:
+    """The simulator alone with its defaults (every default topic at its rate): CPU share at
+    real_time_factor 1 and the achievable factor at real_time_factor 0, for the former typed
+    publishing and the pre-serialised CDR publishing, in the same run."""
+    print('\n| simulator alone, defaults | CPU at 1x real time, % of a core | '
+          'delivered bearing_a/displacement, msg/s | achievable real-time factor (RTF 0) |')
+    print('|---|---|---|---|')
+    res = {}
+    for label, cmd in (('typed messages (before)', [sys.executable, '-c', LEGACY_SIM]),
+                       ('pre-serialised CDR (now)', [BIN / 'simulator'])):
+        row = [label]
+        for rtf in ('1.0', '0.0'):
+            p = _start(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}'], env)
+            probe.diag.clear()
+            name = '/rotor/rotor_simulator: pacing'
+            probe.spin_for(120.0, until=lambda: float(
+                probe.diag.get(name, {}).get('sim_time_s', 0)) > 1.0)
+            probe.spin_for(1.0)
+            c0 = _cpu_seconds(p.pid)
+            w0 = time.monotonic()
+            probe.record(seconds)
+            c1 = _cpu_seconds(p.pid)
+            w1 = time.monotonic()
+            ach = probe.diag.get(name, {}).get('achieved_rtf', 'n/a')
+            st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
+            _stop(p)
+            if rtf == '1.0':
+                res[label] = (c1 - c0) / (w1 - w0)
+                row += [f'{res[label]:.0%}', f"{st['rate']:.0f}"]
+            else:
+                row.append(str(ach))
+        print('| ' + ' | '.join(row) + ' |', flush=True)
+    a, b = res.values()
+    print(f'CPU ratio at 1x (pre-serialised / typed, same run): {b / a:.2f}')
 
 
 def _env() -> dict:
@@ -171,6 +256,8 @@ def _cpu_seconds(pid: int) -> float:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    only_pub = '--publishing' in argv
+    argv = [a for a in argv if a != '--publishing']
     seconds = float(argv[0]) if argv and argv[0].replace('.', '').isdigit() else 10.0
     env = _env()
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
@@ -179,6 +266,9 @@ def main(argv=None) -> int:
     print(f'bench_nodes: {seconds:g} s per measurement, ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}, '
           f'{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.2f}', flush=True)
     try:
+        if only_pub:
+            publishing_cost(probe, env, seconds)
+            return 0
         # 1. baseline
         base = _start([sys.executable, '-c', BASELINE], env)
         probe.spin_for(30.0, until=lambda: probe.node.count_publishers('/bench/baseline') > 0)
@@ -257,6 +347,8 @@ def main(argv=None) -> int:
             rc = p.poll()
             _stop(p)
             print(f'| {model} | {rtf if rc is None else f"exited ({rc})"} |', flush=True)
+        # 4. the cost of publishing the sample topics
+        publishing_cost(probe, env, seconds)
     finally:
         probe.close()
     return 0

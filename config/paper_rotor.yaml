@@ -17,6 +17,10 @@
         k14: 3773300.0
       k11: 10116000.0
       k44: 20847000.0   # beam theory; the paper's exponent is illegible (docs/MODEL_DECISIONS.md)
+      model: paper      # the paper's springs; beam = continuous shaft (config/rig.yaml)
+      youngs_modulus: 206000000000.0
+      diameter: 0.15
+      joint_position: 1.5
     journal_a:
       mass: 206.75
     journal_b:
@@ -44,7 +48,7 @@
       length: 0.15
       clearance: 0.000195
       viscosity: 0.02
-      model: paper
+      model: fast
       paper_zone: paper
       n_terms: 30
       film: periodic
@@ -61,6 +65,7 @@
       clearance_ratio: 1.0
       stiffness: 505800000.0
       friction: 0.1
+      seal_clearance: 0.0
     integration:
       integrator: improved-newmark
       steps_per_rev: 256

@@ -1,27 +1,30 @@
-# The main job (`make run`): the paper's rotor through the oil-film stability threshold into
-# half-frequency whip, then the joint's bending stiffness halved.
+# The main job (`make run`): the paper's rotor with a couple component in its unbalance, the
+# joint loosened (and it shows), then run through the oil-film stability threshold into whip.
 scenario:
   name: demo
   description: >
-    The paper's rotor (config/paper_rotor.yaml, fast film) at wbar 1.0, a 300 rpm/s ramp through
-    the film's stability threshold (linear threshold wbar 1.51, 3235 rpm) to wbar 1.6, where the
-    half-frequency whip grows out of the 1X orbit and locks at 0.5X, then contact.kb halved.
-    On this mirror-symmetric rotor with in-phase unbalance the joint is never loaded, so the
-    last step changes nothing (see scenarios/joint_loosening.yaml for a rotor where it does).
+    The paper's rotor (config/paper_rotor.yaml, fast film) with one deviation a real rotor has:
+    disk 2's unbalance at 180 deg instead of in phase, so the unbalance has a couple component
+    that bends the rod-fastened joint. At wbar 1.0 (2141.8 rpm) the steady 1X response; then
+    the joint's bending stiffness contact.kb halved (a loosening joint): the disks' 1X grows by
+    ~70 % and turns; then a 300 rpm/s ramp through the film's stability threshold (linear
+    threshold wbar 1.51, 3235 rpm) to wbar 1.6, where the half-frequency whip grows out of the
+    1X orbit and locks at 0.5X.
   config: paper_rotor.yaml
   bearing: fast
   simulator:
     speed_rpm: 2141.8
+    unbalance.disk_2.phase_deg: 180.0
   phases:
-    - label: steady 1X unbalance response at wbar 1.0
+    - label: steady 1X unbalance response at wbar 1.0 (static + couple unbalance)
       fault: none
       set: {speed_ramp_rpm_per_s: 300.0}
       hold_s: 10
+    - label: joint loosening, contact.kb halved
+      fault: joint_loosening
+      scale: {contact.kb: 0.5}
+      hold_s: 12
     - label: run-up through the stability threshold into oil whip at wbar 1.6
       fault: oil_whip
       set: {speed_rpm: 3427.0}
       hold_s: 18
-    - label: joint bending stiffness halved (inert on the symmetric rotor)
-      fault: joint_loosening
-      scale: {contact.kb: 0.5}
-      hold_s: 14

@@ -146,7 +146,11 @@ def test_reynolds_zone_end_matches_quadrature_root(eps, vr, vt):
     A, B = 3 * (eps - 2 * vt), 6 * vr
     phi0 = math.atan2(B, A)
     g = lambda s: A * math.cos(s) + B * math.sin(s)
-    for mode, pa in ((K.ZONE_DYNAMIC, phi0), (K.ZONE_PAPER, 0.0)):
+    # paper zone: pa = 0, moved on to 4 phi0 - 2 pi where no Reynolds end exists from 0
+    # (phi0 > pi/2, the force jump of issue 13)
+    pa_paper = 0.0 if phi0 <= math.pi / 2 else 4 * phi0 - 2 * math.pi
+    for mode, pa in ((K.ZONE_DYNAMIC, phi0), (K.ZONE_PAPER, pa_paper)):
+        assert K.zone(eps, A, B, mode)[0] == pytest.approx(pa)
         F = lambda pc: quad(lambda s: (g(s) - g(pc)) / (1 + eps * math.cos(s)) ** 3, pa, pc,
                             limit=200)[0]
         hi = min(phi0 + 2 * math.pi, pa + 2 * math.pi)

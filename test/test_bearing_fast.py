@@ -112,3 +112,91 @@ def test_shipped_table_is_the_fdm_at_its_nodes():
             stored = t[f'F_{film}'][a, b, c]
             scale = np.hypot(fr, ft)
             assert abs(stored[0] - fr) < 1e-5 * scale and abs(stored[1] - ft) < 1e-5 * scale
+
+
+def _central_jac(func, s, h=1e-6):
+    s = np.asarray(s, float)
+    J = np.zeros((2, 4))
+    for j in range(4):
+        d = np.zeros(4)
+        d[j] = h
+        J[:, j] = (np.array(func(*(s + d))) - np.array(func(*(s - d)))) / (2 * h)
+    return J
+
+
+@pytest.mark.parametrize('film', ['periodic', 'inlet'])
+def test_fast_analytic_jacobian_matches_central_differences(film):
+    # the analytic derivative of the interpolant (fast_xy_jac) against central differences of
+    # the force kernel itself, on random states over the whole table incl. near the wall
+    from rod_rotor_sim.bearing.fast import fast_xy_jac
+    rng = np.random.default_rng(11)
+    for ld in (0.3, 1.0, 1.6):
+        func, args = make_kernel('fast', ld, film=film)
+        for _ in range(40):
+            e, th = rng.uniform(0.02, 0.97), rng.uniform(-3.1, 3.1)
+            vr, vt = rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6)
+            s = _state(e, th, vr, vt)
+            out = fast_xy_jac(*s, *args)
+            f = np.array(func(*s, args))
+            assert np.array(out[:2]) == pytest.approx(f, rel=1e-12, abs=1e-15)
+            J = np.array(out[2:]).reshape(2, 4)
+            ref = _central_jac(lambda *z: func(*z, args), s, h=1e-6 * max(1e-2, 1 - e))
+            scale = np.abs(ref).max()
+            assert np.abs(J - ref).max() < 1e-5 * scale, (e, th, vr, vt, J, ref)
+
+
+def test_fast_jacobian_at_cell_edges_and_rho_zero_directions():
+    # on a table node line (C1 patches: the derivative is continuous across it) and the
+    # one-sided derivative at the cone point rho = 0 (F = 0) along +A
+    from rod_rotor_sim.bearing.fast import fast_rt, fast_rt_jac, fast_xy_jac
+    func, args = make_kernel('fast', 1.0)
+    coef, du, dph, emax = args
+    u = 5 * du
+    e = emax * (1 - (1 - u) ** 2)
+    s = _state(e, 0.4, 0.05, 0.1)
+    J = np.array(fast_xy_jac(*s, *args)[2:]).reshape(2, 4)
+    ref = _central_jac(lambda *z: func(*z, args), s, h=1e-7)
+    assert np.abs(J - ref).max() < 1e-5 * np.abs(ref).max()
+    e, vr, vt = 0.5, 0.0, 0.25          # A = 3 (eps - 2 vt) = 0, B = 0
+    out = fast_rt_jac(e, vr, vt, *args)
+    assert out[0] == out[1] == 0.0
+    h = 1e-7                            # d/dvt = -6 dF/dA: one-sided along A > 0 (vt down)
+    fr, ft = fast_rt(e, vr, vt - h, *args)
+    assert out[6] == pytest.approx(-fr / h, rel=1e-6)
+    assert out[7] == pytest.approx(-ft / h, rel=1e-6)
+
+
+@pytest.mark.parametrize('model', ['fast', 'short', 'paper'])
+def test_packed_force_jac_matches_packed_force(model):
+    from rod_rotor_sim.bearing import make_packed
+    from rod_rotor_sim.bearing._dispatch import packed_force, packed_force_jac
+    mid, pack = make_packed(model, 1.0)
+    s = _state(0.55, 1.2, 0.07, -0.03)
+    out = packed_force_jac(mid, *s, pack)
+    assert np.allclose(out[:2], packed_force(mid, *s, pack), rtol=1e-12, atol=1e-15)
+    ref = _central_jac(lambda *z: packed_force(mid, *z, pack), s, h=1e-6)
+    J = np.array(out[2:]).reshape(2, 4)
+    assert np.abs(J - ref).max() < 1e-5 * np.abs(ref).max()
+    # the origin (polar frame undefined): the fallback still gives the force
+    o = packed_force_jac(mid, 0.0, 0.0, 0.01, 0.02, pack)
+    assert np.allclose(o[:2], packed_force(mid, 0.0, 0.0, 0.01, 0.02, pack), rtol=1e-12)
+
+
+def test_fast_coefficients_disk_cache_is_exact_and_keyed(tmp_path, monkeypatch):
+    # a warm start loads the bicubic patches from disk (no SciPy import, no splining): the
+    # loaded patches are the computed ones bit for bit; another L/D is another entry
+    from rod_rotor_sim.bearing import fast
+    monkeypatch.setenv('NUMBA_CACHE_DIR', str(tmp_path))
+    compute = fast._coefficients.__wrapped__
+    a = compute(0.8, 'periodic')
+    files = list(tmp_path.glob('fast_coef_*.npz'))
+    assert len(files) == 1
+    b = compute(0.8, 'periodic')                 # from the file
+    assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
+    t = fast.load_table()
+    ref = fast._compute_coefficients(t, 'F_periodic', 0.8)
+    assert np.array_equal(ref[0], b[0]) and ref[1:] == b[1:]
+    compute(1.2, 'periodic')
+    assert len(list(tmp_path.glob('fast_coef_*.npz'))) == 2
+    with pytest.raises(ValueError, match='tabulated'):      # validated before the cache
+        compute(0.01, 'periodic')

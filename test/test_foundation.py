@@ -16,7 +16,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def test_paper_config_matches_model_md_dimensionless_values():
-    """MODEL.md 2.3 derived values are reproduced from the SI file (independent table)."""
+    """docs/MODEL.md 2.3 derived values are reproduced from the SI file (independent table)."""
     d = P.to_dimensionless(P.load_config('paper_rotor.yaml'))
     assert d.k11 == pytest.approx(0.43936, rel=1e-3)
     assert d.k14[0] == pytest.approx(-840.43, rel=1e-3)

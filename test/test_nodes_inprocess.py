@@ -26,6 +26,9 @@ def nodes(rclpy_context):
 
 def capture(pub, sink, stamp_only=False):
     def publish(msg):
+        if isinstance(msg, bytes):          # pre-serialised CDR (nodes/fast_publish.py)
+            from rclpy.serialization import deserialize_message
+            msg = deserialize_message(msg, pub.msg_type)
         if stamp_only:
             sink.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
         else:
@@ -33,7 +36,8 @@ def capture(pub, sink, stamp_only=False):
     pub.publish = publish
 
 
-def test_divergence_pauses_reports_error_and_reset_resumes_continuously(nodes):
+def test_divergence_retries_then_pauses_reports_error_and_reset_resumes_continuously(
+        nodes, monkeypatch):
     from std_srvs.srv import Trigger
     from rod_rotor_sim.rotor import SimulationDiverged
     sim, _ = nodes
@@ -43,11 +47,20 @@ def test_divergence_pauses_reports_error_and_reset_resumes_continuously(nodes):
     for _ in range(3):
         sim._tick()
     assert stamps and not sim.paused_reason
-    t_good = sim.sim_time
 
-    def explode(n):
+    def explode(*_):
         raise SimulationDiverged('diverged at t = 1 s (test)', 1.0, np.zeros(12))
+
+    # a divergence of this core only: retried by itself with finer steps, no pause
     sim.sim.advance = explode
+    n = len(stamps)
+    sim._tick()
+    assert not sim.paused_reason and sim._retries == 1 and sim._spr_factor == 2
+    assert len(stamps) > n, 'the retried span is published'
+
+    # a divergence that every retry meets: paused with an ERROR
+    t_good = sim.sim_time
+    monkeypatch.setattr(sim._Simulation, 'advance', explode)
     sim._tick()
     assert 'test' in sim.paused_reason
     err = [st for arr in diags for st in arr.status if st.name.endswith(': integration')]
@@ -56,8 +69,13 @@ def test_divergence_pauses_reports_error_and_reset_resumes_continuously(nodes):
     sim._tick()
     assert len(stamps) == n, 'paused: no new samples'
 
+    # reset while the state still fails its trial: static equilibrium, and it says so
     res = sim._on_reset(Trigger.Request(), Trigger.Response())
-    assert res.success, res.message
+    assert res.success and 'static equilibrium' in res.message, res.message
+    monkeypatch.undo()
+    sim.paused_reason = 'diverged (test, again)'
+    res = sim._on_reset(Trigger.Request(), Trigger.Response())
+    assert res.success and 'last good state' in res.message, res.message
     assert sim.sim_time == pytest.approx(t_good)
     for _ in range(3):
         sim._tick()

@@ -63,7 +63,7 @@ def test_quick_reproduction_runs_every_section(tmp_path):
     wall = time.perf_counter() - t0
     text = (tmp_path / 'REPRODUCTION.md').read_text()
     for fig in ('Figs. 4-5', 'Figs. 6-7', 'Fig. 8', 'Figs. 9-17', 'Figs. 18-26', 'Figs. 27-32',
-                'Fig. 33', 'Fig. 34', 'MODEL.md 7.2'):
+                'Fig. 33', 'Fig. 34', 'docs/MODEL.md 7.2'):
         assert f'## {fig}' in text
     assert 'Quick mode' in text
     pngs = list(tmp_path.glob('*.png'))

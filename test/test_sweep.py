@@ -68,6 +68,29 @@ def test_lightly_forced_sweep_is_period_1(serial_records):
 def test_sweep_identical_for_one_and_two_workers(serial_records):
     parallel = sweep.run_sweep(_small_spec(), workers=2)
     assert parallel == serial_records
+    # the local pool is kept warm: a second sweep reuses the same worker processes
+    ex = sweep._POOL['ex']
+    pids = set(ex._processes)
+    assert sweep.run_sweep(_small_spec(), workers=2) == serial_records
+    assert sweep._POOL['ex'] is ex and set(ex._processes) == pids
+
+
+def test_sweep_on_a_dask_scheduler_is_identical(serial_records):
+    # the --scheduler path (a real cluster in use; here a local one at its address)
+    import logging
+
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None, worker_dashboard_address=None,
+                      silence_logs=logging.ERROR) as cl:
+        try:
+            got = sweep.run_sweep(_small_spec(), scheduler=cl.scheduler_address)
+            again = sweep.run_sweep(_small_spec(), scheduler=cl.scheduler_address)
+        finally:
+            client = sweep._CLIENTS.pop(cl.scheduler_address, None)
+            if client is not None:
+                client.close()
+    assert got == serial_records and again == serial_records
 
 
 def test_restart_mode_is_independent_of_chunking():

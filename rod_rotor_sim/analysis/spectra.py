@@ -107,7 +107,7 @@ def full_spectrum(x, y, fs: float, running_hz: float | None = None, *, window: s
     """Full spectrum of an orbit ``(x(t), y(t))``: ``freq_hz`` runs from negative (reverse whirl)
     to positive (forward whirl); ``amp`` is the radius of each whirl component (signal unit).
 
-    ``rotation`` is the direction of rotation in the x-y frame: ``'y_to_x'`` (this rotor, MODEL.md
+    ``rotation`` is the direction of rotation in the x-y frame: ``'y_to_x'`` (this rotor, docs/MODEL.md
     section 0) or ``'x_to_y'``.
     """
     x = np.asarray(x, dtype=float)

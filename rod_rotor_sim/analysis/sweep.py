@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -250,60 +251,127 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
 
 
 def worker_init() -> None:
-    """Initializer of a sweep worker process: one native thread (parallelism is across points)."""
+    """Initializer of a sweep worker process: one native thread (parallelism is across points);
+    on Linux the worker also ends with its parent (a kept pool must not outlive a killed
+    sweep)."""
     limit_native_threads()
+    if sys.platform.startswith('linux'):
+        try:
+            import ctypes
+            import signal
+            ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, int(signal.SIGTERM))  # PDEATHSIG
+        except (OSError, AttributeError):
+            pass
 
 
 def _run_chunk_in_worker(spec, first, report, stop):
-    """``run_chunk`` in a Dask worker process (loads the rotor kernels from numba's disk cache)."""
+    """``run_chunk`` in a worker process (a forked pool worker already has the kernels
+    loaded; a Dask worker loads them from numba's disk cache on its first chunk)."""
     return run_chunk(spec, first, report, stop)
+
+
+#: the warm local worker pool, reused by every ``run_sweep`` of this process
+_POOL: dict = {'ex': None, 'n': 0, 'method': None}
+#: Dask clients by scheduler address, reused (their workers stay warm between sweeps)
+_CLIENTS: dict = {}
+
+
+def _warm_kernels(spec: SweepSpec) -> None:
+    """Load the compiled rotor kernels (and the analysis imports) in this process, so that
+    forked workers inherit them instead of each loading them from the disk cache."""
+    from rod_rotor_sim.params import load_config
+    from rod_rotor_sim.rotor import Simulation
+    try:
+        Simulation(load_config(spec.config, spec.overrides or None),
+                   bearing=spec.bearing).advance(2)
+    except Exception:       # a bad spec fails in the worker with its own message
+        pass
+
+
+def local_pool(workers: int, spec: SweepSpec | None = None):
+    """The process pool of ``workers`` local sweep workers, created on first use and kept
+    warm (see docs/ANALYSIS.md "Executors").  Forked (Linux) after the kernels are loaded
+    here: a worker costs ~10 ms to start and steps at the speed of a plain process."""
+    import atexit
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    ex = _POOL['ex']
+    if ex is not None and _POOL['n'] == workers and not getattr(ex, '_broken', False):
+        return ex
+    shutdown_pool()
+    method = 'fork' if 'fork' in mp.get_all_start_methods() else 'spawn'
+    limit_native_threads()          # inherited by the workers (spawn: before numpy there)
+    if method == 'fork' and spec is not None:
+        _warm_kernels(spec)
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
+                             initializer=worker_init)
+    if _POOL['method'] is None:
+        atexit.register(shutdown_pool)
+    _POOL.update(ex=ex, n=workers, method=method)
+    return ex
+
+
+def shutdown_pool() -> None:
+    """Stop the warm local pool (at exit, or to free its processes earlier)."""
+    ex = _POOL['ex']
+    if ex is not None:
+        ex.shutdown(wait=True, cancel_futures=True)
+    _POOL.update(ex=None, n=0)
+
+
+def _dask_client(scheduler: str):
+    from dask.distributed import Client
+    c = _CLIENTS.get(scheduler)
+    if c is None or c.status not in ('running', 'connecting'):
+        c = _CLIENTS[scheduler] = Client(scheduler)
+    return c
 
 
 def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None = None,
               progress: bool = False) -> list[dict]:
     """Run the sweep; return one record per value, in order.
 
-    ``scheduler``: a ``tcp://host:port`` Dask scheduler address, or None for a
-    ``LocalCluster`` with ``workers`` processes (default: all local cores); ``workers=1``
-    without a scheduler runs in this process (no Dask).  The result does not depend on either.
+    ``scheduler``: a ``tcp://host:port`` Dask scheduler address (a real cluster; the client
+    is kept for later sweeps), or None for this machine: ``workers`` local processes (default:
+    all local cores) from a warm process pool kept for the next sweep (:func:`local_pool`);
+    ``workers=1`` without a scheduler runs in this process.  The result depends on neither.
     """
     n = len(spec.values)
     chunks = spec.chunks or default_chunks(n, spec.mode)
     layout = chunk_layout(n, chunks, spec.lead_in if spec.mode == 'continuation' else 0)
+    results: dict[int, list[dict]] = {}
+    if workers is None:
+        workers = os.cpu_count() or 1
+    serial = scheduler is None and (workers <= 1 or len(layout) == 1)
+    ex = None
+    if not serial and scheduler is None:
+        ex = local_pool(min(workers, len(layout)), spec)   # before any thread (tqdm) starts
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=n, unit='pt', desc=f'{spec.param} sweep')
-    results: dict[int, list[dict]] = {}
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if scheduler is None and (workers <= 1 or len(layout) == 1):
+    if serial:
         for k, (a, r, b) in enumerate(layout):
             results[k] = run_chunk(spec, a, r, b, progress=bar.update if bar else None)
+    elif ex is not None:
+        from concurrent.futures import as_completed
+        futs = {ex.submit(_run_chunk_in_worker, spec, a, r, b): k
+                for k, (a, r, b) in enumerate(layout)}
+        for fut in as_completed(futs):
+            k = futs[fut]
+            results[k] = fut.result()
+            if bar:
+                bar.update(layout[k][2] - layout[k][1])
     else:
-        from dask.distributed import Client, LocalCluster, as_completed
-        cluster = None
-        if scheduler is None:
-            limit_native_threads()   # inherited by the LocalCluster's worker processes
-            import logging
-            cluster = LocalCluster(n_workers=min(workers, len(layout)), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
-                                   worker_dashboard_address=None, silence_logs=logging.ERROR)
-            client = Client(cluster)
-        else:
-            client = Client(scheduler)
-        try:
-            futs = {client.submit(_run_chunk_in_worker, spec, a, r, b, pure=False): k
-                    for k, (a, r, b) in enumerate(layout)}
-            for fut in as_completed(futs):
-                k = futs[fut]
-                results[k] = fut.result()
-                if bar:
-                    bar.update(layout[k][2] - layout[k][1])
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        from dask.distributed import as_completed
+        client = _dask_client(scheduler)
+        futs = {client.submit(_run_chunk_in_worker, spec, a, r, b, pure=False): k
+                for k, (a, r, b) in enumerate(layout)}
+        for fut in as_completed(futs):
+            k = futs[fut]
+            results[k] = fut.result()
+            if bar:
+                bar.update(layout[k][2] - layout[k][1])
     if bar:
         bar.close()
     out = [rec for k in range(len(layout)) for rec in results[k]]

@@ -14,15 +14,22 @@ when the kernel itself is passed as a first-class function argument (see ``rod_r
 * ``xi, w, ST, ipi, work``: the paper model's Gauss nodes/weights, transposed sine table,
   i pi, scratch,
 * ``coef`` (n_u - 1, n_phi0, 2, 4, 4): the fast model's bicubic patches.
+
+``packed_force_jac(model_id, X, Y, Xd, Yd, pack) -> (Fx, Fy, dFx/dX, dFx/dY, dFx/dX', dFx/dY',
+dFy/dX, ..., dFy/dY')``: the force and its Jacobian in one call; analytic for ``fast``
+(:func:`.fast.fast_xy_jac`, the exact derivative of its interpolant), central differences of
+:func:`packed_force` for the others.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from .._jit import njit_cached
 from ..params.vocabulary import MODEL_FAST, MODEL_LONG, MODEL_PAPER, MODEL_SHORT
 from . import _kernels as K
-from .fast import fast_rt
+from .fast import fast_rt, fast_xy_jac
 N_FP = 8
 
 _HERE = Path(__file__).parent
@@ -53,3 +60,25 @@ def packed_force(mid, X, Y, Xd, Yd, pack):
                             pack[4], pack[5])
         return K.to_xy(Fr, Ft, th)
     return 0.0, 0.0
+
+
+@njit_cached(*SOURCES[1:])
+def packed_force_jac(mid, X, Y, Xd, Yd, pack):
+    """(Fx, Fy, J) of model ``mid`` as 10 floats (see the module docstring)."""
+    if mid == MODEL_FAST:
+        fp = pack[0]
+        return fast_xy_jac(X, Y, Xd, Yd, pack[6], fp[2], fp[3], fp[4])
+    Fx, Fy = packed_force(mid, X, Y, Xd, Yd, pack)
+    j = np.zeros(8)
+    st = np.array([X, Y, Xd, Yd])
+    for k in range(4):
+        h = 1e-6 * (1.0 + abs(st[k]))
+        sp = st.copy()
+        sm = st.copy()
+        sp[k] += h
+        sm[k] -= h
+        xp, yp = packed_force(mid, sp[0], sp[1], sp[2], sp[3], pack)
+        xm, ym = packed_force(mid, sm[0], sm[1], sm[2], sm[3], pack)
+        j[k] = (xp - xm) / (2.0 * h)
+        j[4 + k] = (yp - ym) / (2.0 * h)
+    return (Fx, Fy, j[0], j[1], j[2], j[3], j[4], j[5], j[6], j[7])

@@ -1,4 +1,4 @@
-"""numba kernels of the oil-film force models (dimensionless, MODEL.md section 3).
+"""numba kernels of the oil-film force models (dimensionless, docs/MODEL.md section 3).
 
 Every public kernel has the signature ``kernel(X, Y, Xd, Yd, args) -> (Fx, Fy)``:
 
@@ -27,6 +27,7 @@ from numba import njit
 
 EPS_MAX = 0.995
 TWO_PI = 2.0 * math.pi
+HALF_PI = 0.5 * math.pi
 
 
 @njit(cache=True, inline='always')
@@ -101,7 +102,7 @@ def prim_c(eps, se, q, c, s, phi):
 @njit(cache=True)
 def prim(eps, phi):
     """Antiderivatives from 0 of 1/H^3, cos/H^3 and cos^2/H^3 (H = 1 + eps cos phi), via the
-    Sommerfeld substitution (MODEL.md 3.2), continued across branches."""
+    Sommerfeld substitution (docs/MODEL.md 3.2), continued across branches."""
     e2 = 1.0 - eps * eps
     return prim_c(eps, math.sqrt(e2), e2 * e2 * math.sqrt(e2), math.cos(phi), math.sin(phi),
                   phi)
@@ -138,7 +139,7 @@ def moments(eps, pa, pb):
 
 @njit(cache=True)
 def pp1(eps, A, B, c3, pa, phi):
-    """Long-bearing pressure Pp1(phi) with Pp1(pa) = 0 (MODEL.md eq. 17):
+    """Long-bearing pressure Pp1(phi) with Pp1(pa) = 0 (docs/MODEL.md eq. 17):
     H^3 Pp1' = c3 + A cos(phi) + B sin(phi)."""
     a0, a1, _ = prim(eps, pa)
     b0, b1, _ = prim(eps, phi)
@@ -155,7 +156,7 @@ def _reynolds_residual(eps, A, B, pa, pc):
 
 @njit(cache=True)
 def zone(eps, A, B, mode):
-    """Pressure zone [pa, pc] and c3 of the long-bearing special solution (MODEL.md 3.3).
+    """Pressure zone [pa, pc] and c3 of the long-bearing special solution (docs/MODEL.md 3.3).
 
     mode 0 'paper': pa = 0, Reynolds end pc; 1 'dynamic': pa = phi0, Reynolds end;
     2 'gumbel': [phi0, phi0 + pi], P = 0 at both ends.  Returns (pa, pc, c3)."""
@@ -167,6 +168,13 @@ def zone(eps, A, B, mode):
         c3 = -(A * jc + B * jsn) / j0
         return pa, pc, c3
     pa = 0.0 if mode == ZONE_PAPER else phi0
+    if mode == ZONE_PAPER and phi0 > HALF_PI:
+        # No Reynolds end exists from pa = 0 when phi0 > pi/2 (the full-period fallback had
+        # P discontinuous at pa and a force jump at phi0 = +-pi, docs/BEARING.md).  Move the
+        # zone start on with phi0 instead: pa = 4 phi0 - 2 pi, 0 at pi/2 (continuous with the
+        # root reaching 2 pi there) and the zone collapsing at phi0 = pi exactly as it does
+        # at phi0 -> -pi+.  A root then always exists in the bracket below [D].
+        pa = 4.0 * phi0 - TWO_PI
     lo = phi0 + math.pi
     hi = phi0 + TWO_PI
     if hi > pa + TWO_PI:       # paper zone: never longer than one period [D]
@@ -221,7 +229,7 @@ def zone(eps, A, B, mode):
 @njit(cache=True)
 def short_rt(eps, vr, vt, ld):
     """Ocvirk short bearing with squeeze, dynamic pi film on (phi0, phi0 + pi) -> (Fr, Ft).
-    lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (MODEL.md 3.6)."""
+    lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (docs/MODEL.md 3.6)."""
     A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
@@ -280,7 +288,7 @@ def _pp1_node(eps, se, iq, c3, A, B, a0, a1, cpa, ha, k2, c, s, phi):
 
 @njit(cache=True)
 def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
-    """Paper's analytical finite-bearing force (MODEL.md 3.4 vectorised algorithm) -> (Fr, Ft).
+    """Paper's analytical finite-bearing force (docs/MODEL.md 3.4 vectorised algorithm) -> (Fr, Ft).
 
     xi, w: Gauss-Legendre nodes/weights on [-1, 1] (n_q, symmetric: xi[n_q-1-j] = -xi[j]);
     ST[j, i] = sin((i+1) pi (xi_j + 1)/2) (n_q, n_terms); ipi[i] = (i+1) pi; work: scratch

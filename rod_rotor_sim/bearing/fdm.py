@@ -2,7 +2,7 @@
 
     d/dphi(H^3 dP/dphi) + (D/B)^2 d/dlam(H^3 dP/dlam) = -rho sin(phi - phi0),   H = 1 + eps cos phi
 
-(MODEL.md 3.1; phi from the maximum film thickness in the direction of rotation, lam = 2z/B,
+(docs/MODEL.md 3.1; phi from the maximum film thickness in the direction of rotation, lam = 2z/B,
 P = p psi^2/(2 mu omega), P(phi, +-1) = 0).  Forces in units of mu omega R^3 B / c^2.
 
 Discretisation [D]

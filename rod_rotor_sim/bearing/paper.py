@@ -1,4 +1,4 @@
-"""The paper's approximate analytical film force (Hei & Zheng, eqs. 6-43; MODEL.md 3.2-3.4).
+"""The paper's approximate analytical film force (Hei & Zheng, eqs. 6-43; docs/MODEL.md 3.2-3.4).
 
 The compiled kernel is :func:`._kernels.paper_kernel` (``make_kernel('paper', ld, zone=...,
 n_terms=30, n_q=64)``); this module documents the reading and gives the pressure field for
@@ -14,11 +14,17 @@ Reading of the paper, step by step ([R] read, [D] decided here)
 3. Pressure zone [pa, pc] (eqs. 18-20).  The extracted eq. 18 reads "phi = phi_a = 0,
    Pp1(phi_a) = 0; phi = phi_c = pi, dPp1/dphi = 0", and eq. 20 fixes c3 from Pp1(phi_c) = 0.
    With phi_c = pi fixed these are three conditions for two constants, so phi_c is read as the
-   unknown Reynolds (Swift-Stieber) end: Pp1(pc) = Pp1'(pc) = 0 [R?/D, as MODEL.md 3.3].
+   unknown Reynolds (Swift-Stieber) end: Pp1(pc) = Pp1'(pc) = 0 [R?/D, as docs/MODEL.md 3.3].
    Zones: ``paper`` pa = 0 (default, the paper's eq. 19); ``dynamic`` pa = phi0 (the phase where
    the source changes sign; = paper when static); ``gumbel`` [phi0, phi0 + pi] with
-   Pp1 = 0 at both ends.  For ``paper`` the end is searched in (phi0 + pi, min(phi0 + 2 pi, 2 pi))
-   and, if the residual has no root there, the zone is the full period [D].
+   Pp1 = 0 at both ends.  For ``paper`` the end is searched in (phi0 + pi, min(phi0 + 2 pi, 2 pi)).
+   It has a root there exactly when phi0 <= pi/2 (A > 0 or B < 0: the residual at 2 pi is
+   rho cos(phi0) (Jc - J0)).  For phi0 > pi/2 no zone from pa = 0 can end with P = P' = 0; the
+   former fallback (the full period, P discontinuous at pa) made the force jump by O(100) at
+   phi0 = +-pi, where the zone on the other side collapses to zero length, and diverged the
+   rotor (issue 13).  There the zone start moves on with phi0: pa = 4 phi0 - 2 pi (0 at pi/2,
+   where the root reaches 2 pi; the collapsed zone at pi, as at -pi+), for which a root always
+   exists; the force is continuous in (eps, A, B) everywhere [D].
 4. Homogeneous part Ph = Ph1(phi) Ph2(lam), Ph2 = cosh(k lam)/cosh k (eq. 31-32) [R].  The
    paper's transformation (33) reduces Ph1 to the Sturm-Liouville problem f'' + mu f = 0 with
    p = 1, q = 0, weight 1 (eq. 36) [R]: f_i = sin(i pi (phi - pa)/(pc - pa)) (eq. 38) [R].

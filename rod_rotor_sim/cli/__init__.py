@@ -24,7 +24,11 @@ TOOLS = {
     'bifurcation': ('rod_rotor_sim.cli.bifurcation', 'parameter sweep / bifurcation diagram'),
     'reproduce': ('rod_rotor_sim.cli.reproduce', "regenerate the paper's figure set"),
     'mcap': ('rod_rotor_sim.cli.mcap', 'inspect, plot and recover MCAP logs'),
+    'plot': ('rod_rotor_sim.cli.plot', 'standard CM displays (Bode, polar, cascade, ...) of a '
+                                       'run or log'),
     'demo': ('rod_rotor_sim.cli.demo', 'the main job: simulator + analyzer + recorder session'),
+    'scenario': ('rod_rotor_sim.cli.scenario',
+                 'play a fault scenario on the live rig and record it with ground truth'),
 }
 NODES = {
     'simulator': 'rod_rotor_sim.nodes.simulator',
@@ -72,6 +76,53 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f'rod-rotor-sim {name}: error: {exc}', file=sys.stderr)
         return 2
+    except BrokenPipeError:         # `... | head`: the reader left; not an error of ours
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except OSError as exc:          # a file the user named: unreadable, unwritable, disk full
+        where = f' ({exc.filename})' if getattr(exc, 'filename', None) else ''
+        print(f'rod-rotor-sim {name}: error: {exc.strerror or exc}{where}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f'rod-rotor-sim {name}: interrupted', file=sys.stderr)
+        return 130
+
+
+def check_output(path, force: bool = False, flag: str = '--out', folder: bool = False):
+    """Check an output path before any computation; raise ConfigError with one clear line.
+
+    A file output must not exist (unless ``force``: the documented ``--force``), its folder
+    must exist and be writable.  ``folder=True``: the path is a folder that may exist (it is
+    created with its parents by the tool).  Returns the path as a :class:`pathlib.Path`.
+    """
+    import os
+    from pathlib import Path
+
+    from rod_rotor_sim.params import ConfigError
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path('.')
+    if folder:
+        # the folder and missing parents are created by the tool; the first existing ancestor
+        # must be a writable folder
+        target = p
+        while not target.exists() and target != target.parent:
+            target = target.parent
+        if not target.is_dir():
+            raise ConfigError(f'{flag} {p}: {target} exists and is not a folder')
+        if not os.access(target, os.W_OK | os.X_OK):
+            raise ConfigError(f'{flag} {p}: folder {target} is not writable')
+        return p
+    if p.is_dir():
+        raise ConfigError(f'{flag} {p}: is a folder, give a file name')
+    if not parent.is_dir():
+        raise ConfigError(f'{flag} {p}: folder {parent} does not exist (create it first)')
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f'{flag} {p}: folder {parent} is not writable')
+    if p.exists() and not force:
+        raise ConfigError(f'{flag} {p}: file exists; choose another name or pass --force to '
+                          'replace it')
+    return p
 
 
 if __name__ == '__main__':

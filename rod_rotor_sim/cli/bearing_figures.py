@@ -14,6 +14,9 @@ def add_arguments(parser):
 
 def run(args) -> int:
     from rod_rotor_sim.analysis.bearing_figures import write_figures
+
+    from . import check_output
+    check_output(args.out, flag='--out', folder=True)     # before the (long) timing runs
     paths, numbers = write_figures(args.out, quick=args.quick)
     print(json.dumps(numbers, indent=1, default=float))
     for p in paths:

@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from rod_rotor_sim.analysis import sweep
-from rod_rotor_sim.params import load_config, parse_set_options
+from rod_rotor_sim.params import ConfigError, load_config, parse_set_options
 
 
 def add_arguments(parser) -> None:
@@ -55,6 +55,8 @@ def add_arguments(parser) -> None:
     parser.add_argument('--perturb', type=float, default=1e-3,
                         help='antisymmetric initial disk perturbation [clearances]')
     parser.add_argument('--no-progress', action='store_true')
+    parser.add_argument('--force', action='store_true',
+                        help='replace existing --out / --plot files (refused otherwise)')
 
 
 def spec_from_args(args) -> sweep.SweepSpec:
@@ -69,6 +71,36 @@ def spec_from_args(args) -> sweep.SweepSpec:
         chunks=args.chunks, lead_in=args.lead_in, seed=args.seed, perturb=args.perturb)
 
 
+#: Poincaré sections needed per point for a motion class (classify needs >= 3; margin for the
+#: section phase)
+MIN_SECTIONS = 4
+
+
+def _check_speeds(spec, args) -> None:
+    """Refuse speeds whose sample window holds too few shaft revolutions for a Poincaré map.
+
+    The rotor core floors the time step at ``WBAR_DT_MIN`` (dt = 2 pi / (steps_per_rev
+    max(wbar, WBAR_DT_MIN)) in T = omega_ref t), so below that speed ``--samples``
+    "revolutions" of steps cover only ``samples * wbar / WBAR_DT_MIN`` real revolutions.
+    """
+    if spec.param not in ('speed', 'speed-rpm'):
+        return
+    from rod_rotor_sim.params import load_config, to_dimensionless
+    from rod_rotor_sim.rotor.simulation import WBAR_DT_MIN
+    base = load_config(spec.config, spec.overrides or None)
+    for v in spec.values:
+        p = base.with_updates(sweep.si_updates(spec.param, v, base))
+        wbar = to_dimensionless(p).wbar
+        revs = spec.sample_revs * min(1.0, wbar / WBAR_DT_MIN)
+        if not revs >= MIN_SECTIONS:
+            need = MIN_SECTIONS * WBAR_DT_MIN / spec.sample_revs
+            raise ConfigError(
+                f'--param {spec.param}: at {v:g} (wbar {wbar:.3g}) the {spec.sample_revs} '
+                f'sampled revolutions of time steps cover only {revs:.2g} shaft revolutions '
+                f'(the time step is sized for wbar >= {WBAR_DT_MIN:g}); a Poincaré map needs '
+                f'>= {MIN_SECTIONS}: start at wbar >= {need:.3g} or raise --samples')
+
+
 def run(args) -> int:
     if args.num < 1:
         print('rod-rotor-sim bifurcation: --num must be >= 1', file=sys.stderr)
@@ -78,10 +110,24 @@ def run(args) -> int:
         if args.param not in SCHEMA:
             print(f'rod-rotor-sim bifurcation: unknown --param {args.param!r}', file=sys.stderr)
             return 2
+    # every output path is checked before a single point is computed
+    from . import check_output
+    check_output(args.out, force=args.force, flag='--out')
+    if args.plot:
+        check_output(args.plot, force=args.force, flag='--plot')
+    for flag in ('transient', 'samples'):
+        if getattr(args, flag) < 1:
+            raise ConfigError(f'--{flag} must be >= 1 (got {getattr(args, flag)})')
+    if not all(np.isfinite([args.start, args.stop])):
+        raise ConfigError('--start and --stop must be finite numbers')
     spec = spec_from_args(args)
+    _check_speeds(spec, args)
     t0 = time.perf_counter()
-    records = sweep.run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
-                              progress=not args.no_progress)
+    try:
+        records = sweep.run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
+                                  progress=not args.no_progress)
+    except ValueError as exc:       # an analysis that cannot run on these points: say why
+        raise ConfigError(f'the sweep could not be analysed: {exc}') from None
     wall = time.perf_counter() - t0
     base = load_config(args.config, spec.overrides or None)
     sweep.write_csv(records, args.out, args.param, base['bearing.clearance'])

@@ -21,7 +21,8 @@ def add_arguments(parser):
                         help='bearing.model of the live simulator (default fast; paper runs '
                              'below real time on a small machine)')
     parser.add_argument('--config', default=None,
-                        help='rotor params file (default: the paper rotor, config/paper_rotor.yaml)')
+                        help='rotor params file (default: the paper rotor, '
+                             'config/paper_rotor.yaml)')
     parser.add_argument('--startup-timeout', type=float, default=240.0,
                         help='how long to wait for the nodes to come up [s]')
     parser.add_argument('--sim-arg', action='append', default=[],
@@ -31,4 +32,26 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    keep_earlier_recording(args.out)
     return run_demo(args)
+
+
+def keep_earlier_recording(out_dir) -> None:
+    """Never lose an earlier session: an existing ``<out>/demo.mcap`` is renamed
+    ``demo-<its modification time>.mcap`` (printed) before the new session records."""
+    import datetime as dt
+    from pathlib import Path
+
+    from . import check_output
+    out = check_output(out_dir, flag='--out', folder=True)
+    old = Path(out) / 'demo.mcap'
+    if not old.exists():
+        return
+    stamp = dt.datetime.fromtimestamp(old.stat().st_mtime).strftime('%Y%m%d_%H%M%S')
+    new = old.with_name(f'demo-{stamp}.mcap')
+    k = 1
+    while new.exists():
+        new = old.with_name(f'demo-{stamp}-{k}.mcap')
+        k += 1
+    old.rename(new)
+    print(f'demo: kept the earlier recording as {new}')

@@ -12,6 +12,7 @@ The logic is in :mod:`rod_rotor_sim.recording` (no ROS needed); this is its comm
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from rod_rotor_sim import recording
 from rod_rotor_sim.recording.inspect import format_value, parameter_changes, plot_log, summarize
@@ -31,7 +32,8 @@ def add_arguments(parser):
                    help='orbit / spectrum window at the end of each speed plateau [s sim time]')
     p = sub.add_parser('recover', help='salvage the complete chunks of an unfinished file')
     p.add_argument('input')
-    p.add_argument('output')
+    p.add_argument('output', help='finished file to write (refused if it exists, unless --force)')
+    p.add_argument('--force', action='store_true', help='replace an existing output file')
 
 
 def argparse_bool():
@@ -44,12 +46,15 @@ def run(args) -> int:
         if args.mcap_command == 'info':
             return cmd_info(args.file, params=args.params)
         if args.mcap_command == 'plot':
+            from . import check_output
+            check_output(args.out, flag='--out', folder=True)
+            recording.McapLog(args.file)            # a missing / non-MCAP file: say so first
             paths = plot_log(args.file, args.out, window_s=args.window)
             for p in paths:
                 print(p)
             return 0 if paths else 1
         if args.mcap_command == 'recover':
-            return cmd_recover(args.input, args.output)
+            return cmd_recover(args.input, args.output, force=args.force)
     except recording.LogError as exc:
         print(f'rod-rotor-sim mcap {args.mcap_command}: error: {exc}', file=sys.stderr)
         return 1
@@ -90,10 +95,16 @@ def _utc(ns):
     return datetime.fromtimestamp(ns / 1e9, tz=timezone.utc).strftime('%Y-%m-%d %H:%M:%S.%f')[:-3]
 
 
-def cmd_recover(src, dst) -> int:
-    r = recording.recover(src, dst)
+def cmd_recover(src, dst, force=False) -> int:
+    from rod_rotor_sim.params import ConfigError
+    if Path(dst).exists() and not force:
+        raise ConfigError(f'{dst}: file exists; choose another output name or pass --force to '
+                          'replace it')
+    r = recording.recover(src, dst, overwrite=force)
     print(f'recovered {r.messages} messages from {r.chunks_ok} complete chunk(s) of {src}'
           f' -> {dst}')
+    if r.chunks_partial:
+        print(f'  plus {r.partial_messages} intact message(s) of the incomplete last chunk')
     if r.start_ns is not None:
         print(f'  time span {(r.end_ns - r.start_ns) / 1e9:.3f} s '
               f'({_utc(r.start_ns)} .. {_utc(r.end_ns)})')

@@ -12,8 +12,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..params.vocabulary import DISPLACEMENT_STATIONS
 from ..params import BEARING_MODELS, INTEGRATORS, ConfigError, load_config, parse_set_options, \
     to_dimensionless
@@ -37,32 +35,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='override a parameter (repeatable), e.g. --set shaft.k44=2.0847e6')
     parser.add_argument('--initial', choices=('zero', 'static'), default='zero',
                         help='initial state: journals centred at rest, or gravity equilibrium')
-    parser.add_argument('--out', default=None, help='output file run.npz or run.csv')
-
-
-def _write(path: Path, data: dict, events: list) -> None:
-    if path.suffix == '.npz':
-        ev = np.array([(e.time, e.station, e.kind, e.eps, e.penetration_m, e.normal_force_n)
-                       for e in events],
-                      dtype=[('time', 'f8'), ('station', 'U1'), ('kind', 'U5'), ('eps', 'f8'),
-                             ('penetration_m', 'f8'), ('normal_force_n', 'f8')])
-        np.savez_compressed(path, events=ev, **data)
-    elif path.suffix == '.csv':
-        cols = list(data)
-        table = np.column_stack([data[c] for c in cols])
-        with open(path, 'w') as fh:
-            for e in events:      # contact events as comment lines: the table stays numeric
-                fh.write(f'# event time={e.time:.9g} station={e.station} kind={e.kind} '
-                         f'eps={e.eps:.6g} penetration_m={e.penetration_m:.6g} '
-                         f'normal_force_n={e.normal_force_n:.6g}\n')
-            np.savetxt(fh, table, delimiter=',', header=','.join(cols), comments='',
-                       fmt='%.10g')
-    else:
-        raise ConfigError(f'--out {path}: use a .npz or .csv file name')
+    parser.add_argument('--out', default=None, help='output file run.npz or run.csv (an '
+                        'existing file is refused unless --force)')
+    parser.add_argument('--force', action='store_true', help='replace an existing --out file')
+    parser.add_argument('--compress', action='store_true',
+                        help='deflate the .npz (smaller, ~10x slower to write; default: stored)')
+    parser.add_argument('--float32', action='store_true',
+                        help='.npz displacement/speed columns as float32 (t, angle stay float64)')
 
 
 def run(args: argparse.Namespace) -> int:
     from ..rotor import DOF_NAMES, Simulation, SimulationDiverged
+    if args.out is not None:        # before any computation: a bad path must not cost a run
+        if Path(args.out).suffix not in ('.npz', '.csv'):
+            raise ConfigError(f'--out {args.out}: use a .npz or .csv file name')
+        from . import check_output
+        check_output(args.out, force=getattr(args, 'force', False))
     overrides = parse_set_options(args.set)
     params = load_config(args.config, overrides)
     scales = to_dimensionless(params).scales
@@ -79,49 +67,66 @@ def run(args: argparse.Namespace) -> int:
                      initial_state='static' if args.initial == 'static' else None)
     n = int(round(args.revs * sim.steps_per_rev))
     block = 65536
-    t = np.empty(n)
-    ang = np.empty(n)
-    rpm = np.empty(n)
-    q = np.empty((n, 12))
-    qd = np.empty((n, 12))
+    # history streamed to disk block by block (memory flat); summary accumulated on the fly
+    from .run_output import RunSummary, RunWriter
+    summary = RunSummary(n, {st: ij for st, ij in zip(('A', 'O1', 'O2', 'B'),
+                                                      DISPLACEMENT_STATIONS.values())},
+                         ((0, 1), (10, 11)))
+    writer = (RunWriter(args.out, DOF_NAMES, compress=getattr(args, 'compress', False),
+                        float32=getattr(args, 'float32', False)) if args.out else None)
     events = []
     t0 = time.perf_counter()
     done = 0
     status = 0
+    warned: set = set()
     try:
         while done < n:
             k = min(block, n - done)
             b = sim.advance(k)
-            sl = slice(done, done + k)
-            t[sl], ang[sl], rpm[sl], q[sl], qd[sl] = b.t, b.angle, b.speed_rpm, b.q, b.q_dimless
+            if writer is not None:
+                writer.append(b.t, b.angle, b.speed_rpm, b.q, b.q_dimless)
+            summary.add(b.q, b.q_dimless)
             events += b.events
+            for w in b.warnings:          # model validity: say so once per kind, with the value
+                kind = w.split(' ', 2)[:2]
+                if tuple(kind) not in warned:
+                    warned.add(tuple(kind))
+                    print(f'rod-rotor-sim simulate: warning (by t = {b.t[-1]:.4g} s): {w}',
+                          file=sys.stderr)
             done += k
     except SimulationDiverged as exc:
         print(f'rod-rotor-sim simulate: {exc}', file=sys.stderr)
         status = 1
+    except BaseException:
+        if writer is not None:
+            writer.discard()
+        raise
     cpu = time.perf_counter() - t0
-    t, ang, rpm, q, qd = t[:done], ang[:done], rpm[:done], q[:done], qd[:done]
-    if args.out:
-        data = {'t': t, 'angle': ang, 'speed_rpm': rpm}
-        for i, name in enumerate(DOF_NAMES):
-            data[name] = q[:, i]
-        for i, name in enumerate(DOF_NAMES):
-            data[name + '_dimless'] = qd[:, i]
-        _write(Path(args.out), data, events)
+    if writer is not None:
+        writer.close(events)
     # summary over the last half of the run (transient excluded)
-    tail = slice(done // 2, done)
-    pp = {}
-    for st, (ix, iy) in zip(('A', 'O1', 'O2', 'B'), DISPLACEMENT_STATIONS.values()):
-        if done:
-            pp[st] = (np.ptp(q[tail, ix]) * 1e6, np.ptp(q[tail, iy]) * 1e6)
-    eps = np.hypot(qd[:, [0, 10]], qd[:, [1, 11]]) if done else np.zeros((1, 2))
+    pp = {st: (x * 1e6, y * 1e6) for st, (x, y) in summary.peak_to_peak().items()}
+    eps = summary.eps_max[None, :]
     starts = sum(1 for e in events if e.kind == 'start')
     print(f'{sim.revolutions:.1f} rev at {sim.speed_rpm:.1f} rpm (wbar {sim.wbar:.4f}), '
           f'{sim.integrator}/{sim.bearing}, {done} steps in {cpu:.2f} s | p-p x/y [um] (last '
           f'half): ' + ' '.join(f'{k} {v[0]:.2f}/{v[1]:.2f}' for k, v in pp.items())
           + f' | max eps A {eps[:, 0].max():.4f} B {eps[:, 1].max():.4f} | contacts {starts}'
+          + _step_control_note(sim)
           + (f' | wrote {args.out}' if args.out else ''))
     return status
+
+
+def _step_control_note(sim) -> str:
+    sc = sim.step_control
+    if not sc['refined_steps']:
+        return ''
+    return (f" | step control: {sc['refined_steps']} steps sub-stepped (up to "
+            f"{sc['peak_substeps']}x, {sc['rejected']} retries"
+            + (f", {sc['tangent_fallback_steps']} with the tangent treatment (stiff)"
+               if sc['tangent_fallback_steps'] else '')
+            + (f", {sc['above_tolerance']} above tolerance" if sc['above_tolerance'] else '')
+            + ')')
 
 
 def main(argv=None) -> int:

@@ -221,16 +221,17 @@ class Plateau:
     label: str
 
 
-def split_plateaus(rec: Recorded, changes) -> list[Plateau]:
+def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
     """Constant-speed intervals (sim time) of the speed topic, split at recorded changes of the
-    simulator's contact stiffness (log time mapped to sim time through the speed samples)."""
+    simulator's contact stiffness (log time mapped to sim time through the speed samples) and at
+    ``phases``, a scenario's ``(sim_s, label)`` phase changes."""
     import bisect
     if not rec.speed:
         return []
     t = [s[0] for s in rec.speed]
     rpm = [s[1] for s in rec.speed]
     logs = [s[2] for s in rec.speed]
-    cuts = []
+    cuts = list(phases)                 # (sim_s, label) of a scenario's phase changes
     for c in changes:
         if c.node == SIM_NODE and c.name in ('contact.kb', 'contact.kr'):
             i = min(bisect.bisect_left(logs, c.log_ns), len(t) - 1)
@@ -240,7 +241,13 @@ def split_plateaus(rec: Recorded, changes) -> list[Plateau]:
                                             min_len_s=0.5):
         edges = [a] + [tc for tc, _ in cuts if a < tc < b] + [b]
         for k, (x0, x1) in enumerate(zip(edges, edges[1:])):
-            label = ', '.join(lbl for tc, lbl in cuts if tc <= x0) or 'initial contact stiffness'
+            before = [(tc, lbl) for tc, lbl in cuts if tc <= x0]
+            if phases:              # a scenario: the phase label (and a later kb change)
+                label = max(before)[1] if before else 'before the first phase'
+            else:
+                label = ', '.join(lbl for _, lbl in before) or 'initial contact stiffness'
+            if phases and not before:
+                continue            # the rig settling before the scenario's first phase
             out.append(Plateau(x0, x1, mean_rpm, label))
     return out
 
@@ -279,7 +286,7 @@ def _rpm_at(rec, ts):
     return best[1]
 
 
-def print_summary(path, plot_dir, bearing=None) -> bool:
+def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     """Print the summary from the file; True if the file is finished and every plateau got a
     settled class."""
     s = inspect.summarize(path)
@@ -350,7 +357,7 @@ def print_summary(path, plot_dir, bearing=None) -> bool:
         print(f'  +{(c.log_ns - s.start_ns) / 1e9:7.2f} s  {c.node}  {c.name} = '
               f'{inspect.format_value(c.value)}')
 
-    plats = split_plateaus(rec, changes)
+    plats = split_plateaus(rec, changes, phases)
     print(f'plateaus (sim time; motion = analyzer /diagnostics reports after the plateau '
           f'settled: second half, >= {SETTLE_REVS} rev in):')
     all_classed = bool(plats)
@@ -394,8 +401,10 @@ def print_summary(path, plot_dir, bearing=None) -> bool:
                 if pv:
                     one0 = math.hypot(pv.get('x_1X', 0.0), pv.get('y_1X', 0.0)) * 1e6
                     half0 = math.hypot(pv.get('x_0.5X', 0.0), pv.get('y_0.5X', 0.0)) * 1e6
-                    rel = (f'; vs [{i - 1}]: 1X {100 * (one / one0 - 1) if one0 else 0:+.2f} %, '
-                           f'0.5X {100 * (half / half0 - 1) if half0 else 0:+.2f} %')
+                    # a relative change of a component below 0.5 um is noise, not a change
+                    rel = (f'; vs [{i - 1}]: 1X {100 * (one / one0 - 1) if one0 else 0:+.2f} %'
+                           + (f', 0.5X {100 * (half / half0 - 1):+.2f} %' if half0 > 0.5
+                              else ''))
                 print(f'      {st}: 1X {one:.1f} um, 0.5X {half:.1f} um (0-peak, radial){rel}')
         prev = (p, settle, per, last)
     onset = whirl_onset(rec)

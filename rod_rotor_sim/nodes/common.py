@@ -3,13 +3,17 @@ the node life cycle (:func:`run_node`).  Nodes import this, never each other.
 """
 from __future__ import annotations
 
+import re
 import sys
+import time
+from pathlib import Path
 
 import rclpy
+import rclpy.clock
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import KeyValue
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 
 from rod_rotor_sim.params import ConfigError
@@ -35,15 +39,135 @@ def kv(key: str, value) -> KeyValue:
     return KeyValue(key=key, value=str(value))
 
 
+class StartupError(Exception):
+    """A user error at start (arguments, params files, names): one line, exit code 2."""
+
+    def __str__(self):
+        return ' '.join(super().__str__().split())
+
+
+_RCL_LOCATION = re.compile(r',? at /[^,]*?\.c:\d+')
+
+
+def init_ros(args=None, **kwargs) -> None:
+    """``rclpy.init`` that turns rcl's argument errors into :class:`StartupError`.
+
+    A missing or malformed ``--params-file`` or an invalid remap (``-r __ns:=bad//ns``) fail
+    inside rcl with a long message and source locations; this keeps the sentence.
+    """
+    check_ros_args(sys.argv if args is None else args)
+    try:
+        rclpy.init(args=args, **kwargs)
+    except RCLError as exc:
+        text = _RCL_LOCATION.sub('', str(exc)).replace('failed to initialize rcl: ', '')
+        raise StartupError(' '.join(text.split())) from None
+
+
+def check_ros_args(args) -> None:
+    """Check the ``--ros-args`` part of a command line before rcl sees it.
+
+    Raises :class:`StartupError` (one line) for a missing, unreadable, binary or malformed
+    ``--params-file`` and an invalid namespace or node-name remap; queues a start-up warning
+    for a params file that applies nothing (a bare scalar, no ``<node>: ros__parameters:``).
+    rcl would refuse the first kind with a multi-line log and silently ignore the second.
+    """
+    import yaml
+    from rclpy.validate_namespace import validate_namespace
+    from rclpy.validate_node_name import validate_node_name
+
+    from rod_rotor_sim.params import load_params_file
+    argv = [str(a) for a in args]
+    ros, inside = [], False
+    for a in argv:                       # only what follows --ros-args (until --)
+        if a == '--ros-args':
+            inside = True
+        elif a == '--' and inside:
+            inside = False
+        elif inside:
+            ros.append(a)
+    for i, a in enumerate(ros):
+        nxt = ros[i + 1] if i + 1 < len(ros) else None
+        if a in ('-r', '--remap') and nxt is not None and ':=' in nxt:
+            key, value = nxt.split(':=', 1)
+            key = key.split(':', 1)[-1] if key.count(':') == 1 else key   # node:__ns
+            try:
+                if key == '__ns':
+                    validate_namespace(value if value.startswith('/') else '/' + value)
+                elif key in ('__node', '__name'):
+                    validate_node_name(value)
+            except NameValidationException as exc:
+                raise StartupError(f'invalid remap {nxt!r}: {_first_line(exc)}') from None
+        if a in ('-p', '--param') and nxt is not None and ':=' not in nxt:
+            raise StartupError(f'-p {nxt!r}: expected NAME:=VALUE')
+    files = [ros[i + 1] for i, a in enumerate(ros[:-1]) if a == '--params-file']
+    for name in files:
+        path = Path(name)
+        if not path.is_file():
+            raise StartupError(f'--params-file {name}: no such file')
+        try:
+            raw = path.read_bytes()
+            raw.decode('utf-8')
+        except OSError as exc:
+            raise StartupError(f'--params-file {name}: cannot read ({exc.strerror})') from None
+        except UnicodeDecodeError as exc:
+            raise StartupError(f'--params-file {name}: not a text (UTF-8) YAML file '
+                               f'(byte {exc.start})') from None
+        try:
+            yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, 'problem_mark', None)
+            where = f' (line {mark.line + 1})' if mark is not None else ''
+            raise StartupError(f'--params-file {name}: malformed YAML{where}: '
+                               f'{getattr(exc, "problem", None) or exc}') from None
+        try:
+            load_params_file(path)
+        except ConfigError as exc:
+            # rcl ignores a file without a node section (e.g. a bare scalar): say so at start
+            _WARNINGS.append(f'{exc}; nothing in it is applied')
+
+
+_WARNINGS: list[str] = []
+
+
+def warn_startup(node, known=None) -> None:
+    """Log the start-up warnings: params files that apply nothing, and parameter names given
+    with ``-p`` / ``--params-file`` that the node does not have (with the closest known name)."""
+    from rod_rotor_sim.nodes.ros_params import unknown_names
+    log = node.get_logger()
+    while _WARNINGS:
+        log.warning(_WARNINGS.pop(0))
+    given = list(getattr(node, '_parameter_overrides', {}) or {})
+    if known is None:                       # every parameter the node has declared
+        known = list(getattr(node, '_parameters', {}) or {})
+    for name, close in unknown_names(given, known):
+        hint = f'; closest known name: {close!r}' if close else ''
+        log.warning(f'unknown parameter {name!r} ignored (this node has no such '
+                    f'parameter{hint})')
+
+
 def run_node(node_cls, args=None) -> int:
-    """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a config error."""
-    rclpy.init(args=args)
+    """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a start-up error."""
+    name = node_cls.__name__
+    try:
+        init_ros(args)
+    except StartupError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr)
+        return 2
     node = None
     try:
-        node = node_cls()
+        try:
+            node = node_cls()
+        except (ConfigError, ParameterException, StartupError, NameValidationException,
+                ValueError, OSError) as exc:
+            print(f'{name}: configuration error: {_one_line(exc)}', file=sys.stderr)
+            return 2
+        except RCLError as exc:
+            print(f'{name}: error: {_one_line(exc)}', file=sys.stderr)
+            return 2
+        warn_startup(node)
         rclpy.spin(node)
-    except (ConfigError, ParameterException) as exc:
-        print(f'{node_cls.__name__}: configuration error: {exc}', file=sys.stderr)
+    except StartupError as exc:     # raised from a callback early in the node's life
+        print(f'{name}: error: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -57,3 +181,106 @@ def run_node(node_cls, args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _first_line(exc) -> str:
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+def _one_line(exc) -> str:
+    return ' '.join(_RCL_LOCATION.sub('', str(exc)).split()) or type(exc).__name__
+
+
+# --------------------------------------------------------------------------------------------
+# The simulator is the clock source and the only one of its namespace
+
+CLASH_WAIT_S = 0.5             # discovery time granted at start to see an older simulator
+CLASH_CHECK_PERIOD_S = 2.0     # later checks (two simulators started at the same time)
+CLASH_YOUNG_S = 6.0            # a clash seen this soon after start (slow discovery): refuse
+
+
+def _endpoints(node, topic: str) -> list:
+    try:
+        return list(node.get_publishers_info_by_topic(topic))
+    except Exception:           # graph query during shutdown
+        return []
+
+
+def _clash(node, topic: str) -> list[str]:
+    """Other publishers of ``topic`` (fully qualified) than this node's own."""
+    infos = _endpoints(node, topic)
+    mine = sum(1 for p in node.publishers if p.topic_name == topic)
+    if len(infos) <= mine:
+        return []
+    me = node.get_fully_qualified_name()
+    names = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos]
+    others = list(names)
+    for _ in range(mine):       # drop our own entries (same name if the clash is a twin)
+        if me in others:
+            others.remove(me)
+    return others or names
+
+
+def guard_clock_source(node, probe_topic: str = 'speed') -> None:
+    """Start-up guard of the simulator: refuse ``use_sim_time`` and a second simulator.
+
+    * ``use_sim_time:=true`` would make the simulator's timers wait for a ``/clock`` that only
+      it publishes (a silent stall): refused at start (:class:`StartupError`, exit 2) and at
+      run time (the parameter change is rejected with the reason).
+    * Another publisher of ``<namespace>/<probe_topic>`` (a simulator already running in this
+      namespace): refused at start, after up to :data:`CLASH_WAIT_S` of discovery, or at the
+      first later check if that comes within :data:`CLASH_YOUNG_S` of the start (discovery
+      is slower on a loaded machine: the newcomer refuses, exit 2); a clash seen later than
+      that (two simulators started at once) is logged as an ERROR every
+      :data:`CLASH_CHECK_PERIOD_S` naming the other node.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    reason = ('the simulator is the clock source: it publishes /clock from its own simulation '
+              'time and paces itself on the wall clock, so use_sim_time:=true would stall it '
+              'waiting for itself; set use_sim_time only on the other nodes')
+    if node.get_parameter('use_sim_time').value:
+        raise StartupError(f'use_sim_time:=true refused: {reason}')
+
+    def refuse_sim_time(params):
+        for p in params:
+            if p.name == 'use_sim_time' and p.value:
+                node.get_logger().warning(f'rejected use_sim_time:=true: {reason}')
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+    node.add_on_set_parameters_callback(refuse_sim_time)
+
+    topic = node.resolve_topic_name(probe_topic)
+    deadline = time.monotonic() + CLASH_WAIT_S
+    while True:
+        others = _clash(node, topic)
+        if others:
+            raise StartupError(
+                f'another simulator already runs in namespace {node.get_namespace()} '
+                f'({", ".join(sorted(set(others)))} publishes {topic}); start this one in its '
+                'own namespace, e.g. --ros-args -r __ns:=/rig2')
+        if time.monotonic() >= deadline:
+            break
+        time.sleep(0.05)
+
+    reported = set()
+    born = time.monotonic()
+
+    def check():
+        others = set(_clash(node, topic))
+        if others and time.monotonic() - born < CLASH_YOUNG_S:
+            # discovery was slower than CLASH_WAIT_S (a loaded machine): this node is the
+            # newcomer, so it is the one that refuses, still before its first minute of data
+            raise StartupError(
+                f'another simulator already runs in namespace {node.get_namespace()} '
+                f'({", ".join(sorted(others))} publishes {topic}); start this one in its '
+                'own namespace, e.g. --ros-args -r __ns:=/rig2')
+        if others and others != reported:
+            node.get_logger().error(
+                f'CLASH: {len(others)} other publisher(s) of {topic} in this namespace '
+                f'({", ".join(sorted(others))}): subscribers see two interleaved streams; '
+                'stop one of them or move it with -r __ns:=/other')
+        reported.clear()
+        reported.update(others)
+    node.create_timer(CLASH_CHECK_PERIOD_S, check,
+                      clock=rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME))

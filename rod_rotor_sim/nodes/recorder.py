@@ -4,8 +4,11 @@ Subscribes with ``raw=True`` and writes the serialized CDR bytes as received (no
 deserialize/re-serialize) through :class:`rod_rotor_sim.recording.Rosbag2McapWriter`.
 
 Parameters (read at start):
-- ``output`` (string): MCAP file to write; default ``rotor_<YYYYmmdd_HHMMSS>.mcap`` in the working
-  folder.  Parent folders are created.
+- ``output`` (string): MCAP file to write; default (parameter not given)
+  ``rotor_<YYYYmmdd_HHMMSS>.mcap`` in the working folder.  Parent folders are created.  An
+  explicitly empty ``output:=''`` is a start-up error (exit code 2).
+- ``overwrite`` (bool, default false): an existing ``output`` file is refused (start-up error,
+  exit code 2, the file untouched) unless this is true.  The recorder never destroys data.
 - ``topics`` (string array): what to record.  Each entry is a regular expression matched against
   the whole fully-qualified topic name; entries not starting with ``/`` or ``^`` are taken
   relative to the node's namespace.  Plain names are therefore exact matches.  Empty (default):
@@ -30,9 +33,12 @@ import signal
 import sys
 import time
 from datetime import datetime
+from pathlib import Path
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -41,6 +47,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
 from rod_rotor_sim import recording
+from rod_rotor_sim.nodes.common import StartupError, check_ros_args, init_ros, warn_startup
 
 DEFAULT_EXTRA = ('/clock', '/diagnostics', '/parameter_events')
 
@@ -106,14 +113,25 @@ class Recorder(Node):
         self.declare_parameter('chunk_interval', 0.5, ro)
         self.declare_parameter('compression', 'zstd', ro)
         self.declare_parameter('queue_depth', 5000, ro)
-        output = self.get_parameter('output').value or \
-            datetime.now().strftime('rotor_%Y%m%d_%H%M%S.mcap')
+        self.declare_parameter('overwrite', False, ro)
+        output = self.get_parameter('output').value
+        if not output:
+            if 'output' in (getattr(self, '_parameter_overrides', None) or {}):
+                raise StartupError("output:='' is empty: give a file name, or leave the "
+                                   'parameter out for the default rotor_<date_time>.mcap')
+            output = datetime.now().strftime('rotor_%Y%m%d_%H%M%S.mcap')
+        overwrite = bool(self.get_parameter('overwrite').value)
+        if Path(output).is_dir():
+            raise StartupError(f'output {output} is a folder; give a file name')
+        if Path(output).exists() and not overwrite:
+            raise StartupError(f'output {output} exists; the recorder does not overwrite data: '
+                               'choose another name or set -p overwrite:=true')
         self._patterns = self._compile([t for t in self.get_parameter('topics').value if t])
         self._depth = int(self.get_parameter('queue_depth').value)
         self._poll_period = float(self.get_parameter('poll_period').value)
         self.writer = recording.Rosbag2McapWriter(
             output, chunk_interval=float(self.get_parameter('chunk_interval').value),
-            compression=str(self.get_parameter('compression').value))
+            compression=str(self.get_parameter('compression').value), overwrite=overwrite)
         self._subs: dict[str, _Sub] = {}
         self._skipped: set[str] = set()
         self._started_ns = time.time_ns()
@@ -304,10 +322,19 @@ def _parse_cli(argv):
 
 def main(args=None):
     argv = list(sys.argv if args is None else args)
-    overrides = _parse_cli(argv)
+    try:
+        check_ros_args(argv)            # before rclpy parses them: one line, exit code 2
+        overrides = _parse_cli(argv)
+    except (StartupError, RCLError) as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr, flush=True)
+        return 2
     # Own signal handlers: SIGINT/SIGTERM only ask the loop to stop, so the messages DDS has
     # already delivered are still taken (the context stays valid) before the file is finished.
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        init_ros(argv, signal_handler_options=SignalHandlerOptions.NO)
+    except StartupError as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        return 2
     node = None
     stop = {'requested': False}
 
@@ -319,12 +346,18 @@ def main(args=None):
         signal.signal(sig, on_signal)
     try:
         node = Recorder(parameter_overrides=overrides)
+        warn_startup(node)
         if stop['requested']:
             node.request_stop()
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, OSError) as exc:
+    except FileExistsError as exc:          # created between the check and the open
+        print(f'recorder: error: output {exc.filename} exists; the recorder does not '
+              'overwrite data (-p overwrite:=true to replace it)', file=sys.stderr)
+        return 2
+    except (ValueError, OSError, StartupError, ParameterException, NameValidationException) \
+            as exc:
         print(f'recorder: error: {exc}', file=sys.stderr)
         return 2
     finally:

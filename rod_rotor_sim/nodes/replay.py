@@ -11,7 +11,9 @@ Parameters:
 - ``clock`` (bool, default true): publish ``/clock``.  A log that contains ``/clock`` (the
   simulator's simulation time) has it republished as recorded; otherwise ``/clock`` is
   synthesized at ``clock_rate`` Hz (wall) from the recorded log time, like ``ros2 bag play
-  --clock``.  false: no ``/clock`` at all.
+  --clock``, also when a ``topics`` filter leaves the recorded ``/clock`` out.  The clock
+  timer runs on the steady (wall) clock, so ``use_sim_time:=true`` on the replay node works
+  (a ROS-time timer would wait for the very ``/clock`` it publishes).  false: no ``/clock``.
 - ``clock_rate`` (Hz, default 100).
 - ``topics`` (string array): regexes of topics to play (whole-name match); empty: all.
 - ``allow_partial`` (bool, default false): play what is readable of a truncated or damaged file
@@ -36,6 +38,10 @@ import threading
 import time
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -44,6 +50,7 @@ from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import SetParametersResult
 
 from rod_rotor_sim import recording
+from rod_rotor_sim.nodes.common import StartupError, check_ros_args, init_ros, warn_startup
 
 
 class ReplayError(Exception):
@@ -139,7 +146,6 @@ class Replay(Node):
         if not counts:
             raise ReplayError(f'{self.log.path}: no readable messages')
         self.use_clock = bool(self.get_parameter('clock').value)
-        has_clock = any(self.log.channels[c].topic == '/clock' for c in counts)
         self.pubs = {}
         unknown = []
         for cid in sorted(counts):
@@ -168,12 +174,17 @@ class Replay(Node):
         if not self.pubs:
             raise ReplayError(f'{self.log.path}: nothing to play (no selected topic of a '
                               'known type)')
+        # a recorded /clock counts only if it is played (a topics filter may leave it out)
+        has_clock = any(self.log.channels[c].topic == '/clock' for c in self.pubs)
         if self.use_clock and not has_clock:
             from rosgraph_msgs.msg import Clock
             self._clock_msg = Clock()
             self._clock_pub = self.create_publisher(Clock, '/clock', 10)
+            # a steady (wall) timer: with use_sim_time:=true a ROS-time timer would wait for
+            # the very /clock it is meant to publish
             self.create_timer(1.0 / float(self.get_parameter('clock_rate').value),
-                              self._tick_clock)
+                              self._tick_clock,
+                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self._log_first, self._log_end = first, last
         self.get_logger().info(f'{self.log.path}: {sum(counts.values())} messages on '
                                f'{len(self.pubs)} topics over {(last - first) / 1e9:.2f} s')
@@ -263,7 +274,12 @@ def _parse_cli(argv):
 
 def main(args=None):
     argv = list(sys.argv if args is None else args)
-    overrides = _parse_cli(argv)
+    try:
+        check_ros_args(argv)            # before rclpy parses them: one line, exit code 2
+        overrides = _parse_cli(argv)
+    except (StartupError, RCLError) as exc:
+        print(f'replay: error: {exc}', file=sys.stderr, flush=True)
+        return 2
     stop = threading.Event()
 
     def on_signal(signum, frame):
@@ -271,13 +287,18 @@ def main(args=None):
     # our own handlers: a stop flag that the playback loop and the spin thread both watch
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        init_ros(argv, signal_handler_options=SignalHandlerOptions.NO)
+    except StartupError as exc:
+        print(f'replay: error: {exc}', file=sys.stderr, flush=True)
+        return 2
     node = None
     executor = SingleThreadedExecutor()
     spinner = None
     code = 0
     try:
         node = Replay(parameter_overrides=overrides)
+        warn_startup(node)
         node.prepare()
         executor.add_node(node)
 
@@ -295,6 +316,9 @@ def main(args=None):
         code = 1
     except re.error as exc:
         print(f'replay: error: bad topics regex: {exc}', file=sys.stderr, flush=True)
+        code = 2
+    except (ParameterException, NameValidationException, StartupError) as exc:
+        print(f'replay: error: {exc}', file=sys.stderr, flush=True)
         code = 2
     finally:
         stop.set()

@@ -41,6 +41,11 @@ SIMULATOR_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        runtime=True),
     _p('probes.runout_um', 0.0, 'um', 'combined mechanical/electrical runout, peak to peak '
        '(a fixed 1X + 2X surface pattern)', 0.0, 1000.0, runtime=True),
+    _p('probes.glitch_rate_hz', 0.0, 'Hz', 'mean rate of probe glitches (single-sample '
+       'spikes of a loose connector or a scratched target) per probe', 0.0, 1000.0,
+       runtime=True),
+    _p('probes.glitch_v', 2.0, 'V', 'size of a probe glitch (sign random)', 0.0, 24.0,
+       runtime=True),
     _p('probes.seed', 0, '', 'seed of the probe noise generator', 0, 2 ** 31 - 1),
     _p('diagnostics_period_s', 1.0, 's', 'wall-clock period of the /diagnostics summary',
        0.05, 60.0),
@@ -58,6 +63,16 @@ ANALYZER_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        "to the simulator's keyphasor.mark_deg)", -360.0, 360.0),
     _p('speed_change_tolerance', 0.01, '', 'relative speed change that restarts the windows',
        1e-4, 1.0, runtime=True),
+    _p('trend_every_revs', 1, 'rev', 'publish the trends (direct, gap, 0.5X/1X/2X vectors) every '
+       'N revolutions', 1, 4096, runtime=True),
+    _p('trend_window_revs', 2, 'rev', 'revolutions of the trend values (tracking filter '
+       'length; even: 0.5X defined, >= 4: Hann)', 1, 64),
+    _p('probes.sensitivity_v_per_mm', 7.87, 'V/mm', "probe scale factor of the trend "
+       "conversion V -> m (keep equal to the simulator's)", 0.1, 100.0),
+    _p('probes.x_angle_deg', 45.0, 'deg', "X probe position from top dead centre, positive "
+       "toward +x (keep equal to the simulator's; disks: virtual probes)", -180.0, 180.0),
+    _p('probes.y_angle_deg', -45.0, 'deg', "Y probe position from top dead centre, positive "
+       "toward +x (keep equal to the simulator's; disks: virtual probes)", -180.0, 180.0),
 ]}
 
 # Parameters the set-parameters callback passes through untouched (declared by rclpy itself).
@@ -152,6 +167,22 @@ def validate_changes(specs: Mapping[str, ParamSpec], current: Mapping[str, Any],
         except ConfigError as exc:
             return {}, str(exc)
     return coerced, ''
+
+
+def unknown_names(given: Iterable[str], known: Iterable[str]) -> list[tuple[str, str]]:
+    """Names in ``given`` that are not in ``known``, each with the closest known name
+    (difflib; '' only if ``known`` is empty): what a node warns about at start
+    (``-p totally_unknown:=1.0``)."""
+    import difflib
+    known = sorted(set(known))
+    out = []
+    for name in given:
+        if name in known:
+            continue
+        # the best match even if it is a poor one: a hint beats silence
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.0)
+        out.append((name, close[0] if close else ''))
+    return out
 
 
 # ----------------------------------------------------------------------------------------------

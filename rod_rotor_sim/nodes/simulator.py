@@ -4,11 +4,16 @@ A thin adapter over :class:`rod_rotor_sim.rotor.Simulation`: a wall-clock timer 
 the pacing target, resamples the integration samples onto the publish grid and publishes them
 stamped with simulation time.  Topics, parameters and diagnostics: docs/NODES.md.
 
-Divergence policy: a :class:`SimulationDiverged` from the core pauses the integration (no new
-samples, ``/clock`` stops), reports an ERROR on ``/diagnostics`` every period, and keeps the
-parameter services up.  Change the offending parameter, then call ``~/reset``
-(``std_srvs/srv/Trigger``) to continue from the last good state; stamps and the shaft angle stay
-continuous across the reset.
+Divergence policy (self-healing): a :class:`SimulationDiverged` from the core (whose own step
+control already sub-steps where a model is discontinuous) is first retried from the last good
+state with 2x and then 4x the steps per revolution (WARN on ``/diagnostics``; the finer step is
+kept for ``RETRY_HOLD_S`` of simulation time).  Only if that fails too does the integration
+pause (no new samples, ``/clock`` stops) with an ERROR on ``/diagnostics`` every period; the
+parameter services stay up.  ``~/reset`` (``std_srvs/srv/Trigger``) resumes from the last good
+state with the current parameters if a trial revolution from it runs, otherwise from the static
+equilibrium at the current speed, and its answer says which; stamps and the shaft angle stay
+continuous across retries and resets.  Model-validity warnings of the core (journal far past
+the wall, disk deflection beyond a fraction of the span) are a WARN ``<node>: validity``.
 """
 from __future__ import annotations
 
@@ -32,7 +37,9 @@ from sensor_msgs.msg import JointState, PointCloud2, PointField, TimeReference
 from std_srvs.srv import Trigger
 
 from rod_rotor_sim.nodes import ros_params as RP
-from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, kv, run_node, to_stamp
+from rod_rotor_sim.nodes.common import (DEFAULT_NAMESPACE, guard_clock_source, kv, run_node,
+                                        to_stamp)
+from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
 from rod_rotor_sim.nodes.probes import ProbePair
 from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler
 from rod_rotor_sim.params import SCHEMA, ConfigError, RotorParams, load_config
@@ -43,6 +50,9 @@ NODE_NAME = 'rotor_simulator'
 TICK_S = 0.002                 # wall period of the integration timer
 MAX_TICK_COMPUTE_S = 0.02      # integrate at most this much wall time per tick (services stay live)
 SPEED_RATE_HZ = 50.0           # rate of the `speed` topic (simulation time)
+RETRY_FACTORS = (2, 4)         # steps-per-revolution multipliers tried after a divergence
+RETRY_HOLD_S = 2.0             # simulation seconds a finer retry step is kept before going back
+RESET_TRIAL_REVS = 1.0         # revolutions a reset state must survive (else: static equilibrium)
 # station -> (topic, column of x in q, column of y)
 DISPLACEMENT = [(s, ix, iy) for s, (ix, iy) in DISPLACEMENT_STATIONS.items()]
 SWING = [(s, ix, iy) for s, (ix, iy) in SWING_STATIONS.items()]
@@ -77,8 +87,15 @@ class SimulatorNode(Node):
             self.sim = self._make_sim(None)
         self._t_offset = 0.0          # simulation time of the core's t = 0 (moves on reset)
         self._a_offset = 0.0          # shaft angle of the core's angle = 0
-        self._last_good = (self.sim.state, 0.0, 0.0)
+        self._last_good = (self.sim.state_T[:2], 0.0, 0.0)
         self.paused_reason = ''
+        self._spr_factor = 1           # > 1 while a retry's finer step is held
+        self._fine_until = 0.0         # simulation time [s] until which it is held
+        self._retries = 0              # successful automatic retries
+        self._last_recovery = ''       # what the last retry / reset did
+        self._validity: list[str] = []     # model-validity warnings of the last block
+        self._validity_warned: set = set()
+        self._last_validity_diag = 0.0
 
         # a subscriber stalled for up to ~2 s (loaded machine) still gets every sample
         qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
@@ -128,6 +145,7 @@ class SimulatorNode(Node):
         self._slips_reported = 0
         self.published = 0
 
+        guard_clock_source(self)      # use_sim_time refused, one simulator per namespace
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -141,10 +159,21 @@ class SimulatorNode(Node):
             f'{self.values["real_time_factor"]:g}')
 
     # ------------------------------------------------------------------ core
-    def _make_sim(self, initial_state):
+    def _make_sim(self, initial_state, spr_factor: int = 1):
         return self._Simulation(self.params,
-                                steps_per_rev=self.values['integration.steps_per_rev'],
-                                initial_state=initial_state)
+                                steps_per_rev=self.values['integration.steps_per_rev']
+                                * spr_factor, initial_state=initial_state)
+
+    def _sim_from(self, state_T, t_abs: float, a_abs: float, spr_factor: int = 1):
+        """A new core at the current parameters, started from ``state_T`` = (q, dq/dT) at
+        absolute time ``t_abs`` and angle ``a_abs``: returns (sim, t_offset, a_offset)."""
+        sim = self._make_sim(None, spr_factor)
+        sim.set_state_T(*state_T)
+        return sim, t_abs - sim.time, a_abs - sim.angle
+
+    def _adopt(self, sim, t_off: float, a_off: float, spr_factor: int) -> None:
+        self.sim, self._t_offset, self._a_offset = sim, t_off, a_off
+        self._spr_factor = spr_factor
 
     @property
     def sim_time(self) -> float:
@@ -166,13 +195,16 @@ class SimulatorNode(Node):
                 return
             n = min(max_steps, math.ceil((target - self.sim_time) / dt - 1e-9))
         if n > 0:
-            good = (self.sim.state, self.sim.time, self.sim.angle)
+            if self._spr_factor > 1 and self.sim_time >= self._fine_until:
+                self._coarsen()
+            good = (self.sim.state_T[:2], self.sim_time, self._a_offset + self.sim.angle)
             t0 = time.perf_counter()
             try:
                 block = self.sim.advance(n)
             except self._Diverged as exc:
-                self._on_diverged(str(exc), good)
-                return
+                block = self._retry(good, n, str(exc))
+                if block is None:
+                    return
             self._last_good = good
             self._publish_block(block)
             if not self._warm:
@@ -183,33 +215,81 @@ class SimulatorNode(Node):
                                    + 0.2 * (time.perf_counter() - t0) / n)
         self.pace = self.pacer.update(time.monotonic(), self.sim_time)
 
+    def _retry(self, good, n: int, message: str):
+        """Self-healing: integrate the failed span again from the last good state with finer
+        steps.  Returns the block, or None after pausing with an ERROR."""
+        state, t_abs, a_abs = good
+        for k in RETRY_FACTORS:
+            f = self._spr_factor * k
+            try:
+                sim, t_off, a_off = self._sim_from(state, t_abs, a_abs, f)
+                block = sim.advance(n * k)
+            except (self._Diverged, ValueError, ConfigError):
+                continue
+            self._adopt(sim, t_off, a_off, f)
+            self._fine_until = self.sim_time + RETRY_HOLD_S
+            self._retries += 1
+            self._last_recovery = (f'retried from t = {t_abs:.6f} s with {f}x the steps per '
+                                   f'revolution (after: {message})')
+            self.get_logger().warning(f'simulation diverged; {self._last_recovery}')
+            return block
+        self._on_diverged(message, good)
+        return None
+
+    def _coarsen(self) -> None:
+        """Back to the configured step once a retry's finer step has been held long enough."""
+        try:
+            sim, t_off, a_off = self._sim_from(self.sim.state_T[:2], self.sim_time,
+                                               self._a_offset + self.sim.angle, 1)
+        except (ValueError, ConfigError):
+            return
+        self._adopt(sim, t_off, a_off, 1)
+
     def _on_diverged(self, message: str, good) -> None:
-        state, t_core, a_core = good
-        self._last_good = (state, self._t_offset + t_core, self._a_offset + a_core)
+        self._last_good = good
         self.paused_reason = message
         self.get_logger().error(f'simulation diverged, integration paused: {message} '
                                 f'(fix the parameters, then call {self.get_name()}/reset)')
         self._publish_diagnostics()
 
     def _on_reset(self, request, response):
+        """Resume: from the last good state with the current parameters if a trial revolution
+        from it runs; else from the static equilibrium at the current speed (else centred)."""
+        if self.paused_reason:
+            state, t_abs, a_abs = self._last_good
+        else:
+            state, t_abs, a_abs = (self.sim.state_T[:2], self.sim_time,
+                                   self._a_offset + self.sim.angle)
+        how = None
+        why = ''
         try:
-            if self.paused_reason:
-                state, t_abs, a_abs = self._last_good
-            else:
-                state, t_abs, a_abs = self.sim.state, self.sim_time, self._a_offset + self.sim.angle
-            self.sim = self._make_sim(state)
-            self.sim.set_speed_rpm(self.values['speed_rpm'])
-            self._t_offset = t_abs - self.sim.time
-            self._a_offset = a_abs - self.sim.angle
+            sim, t_off, a_off = self._sim_from(state, t_abs, a_abs)
+            trial, _, _ = self._sim_from(state, t_abs, a_abs)
+            trial.advance(max(1, int(RESET_TRIAL_REVS * trial.steps_per_rev)))
+            how = f'from the last good state at t = {t_abs:.6f} s with the current parameters'
         except (ConfigError, ValueError, self._Diverged) as exc:
-            response.success, response.message = False, f'reset failed: {exc}'
-            return response
+            why = f'; the last good state does not run with them ({exc})'
+        if how is None:
+            try:
+                try:
+                    sim = self._make_sim('static')
+                    how = (f'from the static equilibrium at {self.values["speed_rpm"]:g} rpm'
+                           + why)
+                except RuntimeError:
+                    sim = self._make_sim(None)
+                    how = ('from the centred journals at rest (no static equilibrium at '
+                           f'{self.values["speed_rpm"]:g} rpm)' + why)
+                t_off, a_off = t_abs - sim.time, a_abs - sim.angle
+            except (ConfigError, ValueError) as exc:
+                response.success, response.message = False, f'reset failed: {exc}'
+                return response
+        self._adopt(sim, t_off, a_off, 1)
         was = self.paused_reason
         self.paused_reason = ''
+        self._last_recovery = 'reset ' + how
         self.pacer.set_rtf(self.values['real_time_factor'], time.monotonic(), self.sim_time)
         response.success = True
-        response.message = (f'restarted from the last good state at t = {t_abs:.6f} s'
-                            + (f' (was: {was})' if was else ''))
+        response.message = ('restarted ' + how + (f' (was: {was})' if was else ''))
         self.get_logger().info(response.message)
         return response
 
@@ -223,6 +303,7 @@ class SimulatorNode(Node):
         self._in_contact = bool(flags[-1]) if len(flags) else self._in_contact
         if block.events:
             self._note_contact(block.events)
+        self._note_validity(getattr(block, 'warnings', []))
 
         # per-sample topics on the publish grid
         cols = np.column_stack((q, angle, rpm))
@@ -247,31 +328,40 @@ class SimulatorNode(Node):
             self.pub_clock.publish(Clock(clock=to_stamp(float(t[-1]))))
 
     def _publish_samples(self, tg: np.ndarray, yg: np.ndarray) -> None:
-        volts = {s: self.probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12])
+        dt = 1.0 / self.values['publish_rate_hz']
+        volts = {s: self.probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12], dt)
                  for s, ix, iy in BEARINGS}
-        rows = yg.tolist()
-        vrows = {s: (v[0].tolist(), v[1].tolist()) for s, v in volts.items()}
-        for k, tk in enumerate(tg.tolist()):
-            row = rows[k]
-            ns = int(round(tk * 1e9))
-            sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
-            for group, pubs, layout in ((self._msg_disp, self.pub_disp, DISPLACEMENT),
-                                        (self._msg_swing, self.pub_swing, SWING)):
-                for s, ix, iy in layout:
-                    m = group[s]
-                    m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
-                    m.vector.x, m.vector.y = row[ix], row[iy]
-                    pubs[s].publish(m)
-            for s, _, _ in BEARINGS:
-                m = self._msg_probe[s]
-                m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
-                m.vector.x, m.vector.y = vrows[s][0][k], vrows[s][1][k]
-                m.vector.z = self.probes[s].zero_voltage
-                self.pub_probe[s].publish(m)
+        # pre-serialised CDR from vectorised encoders (nodes/fast_publish.py): per message only
+        # the publish call remains; same topics, types, stamps, values and order as before
+        enc = self.__dict__.setdefault('_encoders', {})      # by frame_id, built once
+
+        def encoder(m):
+            fid = m.header.frame_id
+            if fid not in enc:
+                enc[fid] = Vector3StampedEncoder(fid)
+            return enc[fid]
+
+        sec, nsec = split_stamps(tg)
+        streams = []
+        for group, pubs, layout in ((self._msg_disp, self.pub_disp, DISPLACEMENT),
+                                    (self._msg_swing, self.pub_swing, SWING)):
+            for s, ix, iy in layout:
+                streams.append((pubs[s].publish,
+                                encoder(group[s]).encode(sec, nsec, yg[:, ix], yg[:, iy])))
+        for s, _, _ in BEARINGS:
+            streams.append((self.pub_probe[s].publish, encoder(self._msg_probe[s]).encode(
+                sec, nsec, volts[s][0], volts[s][1], self.probes[s].zero_voltage)))
+        rows = yg[:, 12:14].tolist()
+        sec, nsec = sec.tolist(), nsec.tolist()
+        for k in range(len(tg)):
+            for publish, msgs in streams:
+                publish(msgs[k])
             if self._grid_count % self._speed_every == 0:
-                js = JointState(name=['shaft'], position=[row[12]],
-                                velocity=[row[13] * math.pi / 30.0])
-                js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+                row = rows[k]
+                sec_k, nsec_k = sec[k], nsec[k]
+                js = JointState(name=['shaft'], position=[row[0]],
+                                velocity=[row[1] * math.pi / 30.0])
+                js.header.stamp.sec, js.header.stamp.nanosec = sec_k, nsec_k
                 js.header.frame_id = 'shaft'
                 self.pub_speed.publish(js)
             self._grid_count += 1
@@ -309,6 +399,31 @@ class SimulatorNode(Node):
                 self._last_contact_diag = now
                 self._publish_diagnostics(only_contact=True)
 
+    def _note_validity(self, warnings: list) -> None:
+        """Keep the block's model-validity warnings; log each kind once, and publish the
+        diagnostics at once only when a kind starts or ends (the period repeats them)."""
+        kinds = {' '.join(w.split(' ', 2)[:2]) for w in warnings}
+        old = {' '.join(w.split(' ', 2)[:2]) for w in self._validity}
+        self._validity = list(warnings)
+        if kinds == old:
+            return
+        for w in warnings:
+            kind = ' '.join(w.split(' ', 2)[:2])
+            if kind not in self._validity_warned:
+                self._validity_warned.add(kind)
+                self.get_logger().warning(f'model validity: {w}')
+        now = time.monotonic()
+        if now - self._last_validity_diag > 0.1:        # at most 10 Hz, like contact events
+            self._last_validity_diag = now
+            self._publish_diagnostics(only_contact=True)
+
+    def _validity_status(self) -> DiagnosticStatus:
+        v = dict(getattr(self.sim, 'validity', {}))
+        if self._validity:
+            return self._status('validity', DiagnosticStatus.WARN, '; '.join(self._validity),
+                                v)
+        return self._status('validity', DiagnosticStatus.OK, 'within the model', v)
+
     def _status(self, what: str, level, message: str, values: dict) -> DiagnosticStatus:
         return DiagnosticStatus(level=level, name=f'{self.get_fully_qualified_name()}: {what}',
                                 hardware_id=self.get_fully_qualified_name(), message=message,
@@ -329,7 +444,7 @@ class SimulatorNode(Node):
     def _publish_diagnostics(self, only_contact: bool = False) -> None:
         arr = DiagnosticArray()
         arr.header.stamp = to_stamp(self.sim_time)
-        statuses = [self._contact_status()]
+        statuses = [self._contact_status(), self._validity_status()]
         if not only_contact:
             p = self.pace
             if self.paused_reason:
@@ -352,8 +467,15 @@ class SimulatorNode(Node):
                                              'simulation diverged; integration paused, call '
                                              'reset', {'reason': self.paused_reason}))
             else:
-                statuses.append(self._status('integration', DiagnosticStatus.OK, 'running',
-                                             {'dt_s': self.sim.dt}))
+                sc = getattr(self.sim, 'step_control', {})
+                fine = self._spr_factor > 1
+                statuses.append(self._status(
+                    'integration', DiagnosticStatus.WARN if fine else DiagnosticStatus.OK,
+                    (f'running with {self._spr_factor}x steps after a retry' if fine
+                     else 'running'),
+                    {'dt_s': self.sim.dt, 'steps_per_rev': self.sim.steps_per_rev,
+                     'retries': self._retries, 'last_recovery': self._last_recovery,
+                     **{f'step_control_{k}': v for k, v in sc.items()}}))
         if not only_contact:
             self._slips_reported = self.pace.slips
         arr.status = statuses
@@ -386,10 +508,12 @@ class SimulatorNode(Node):
             ph = changes.get(f'unbalance.disk_{disk}.phase_deg')
             if e is not None or ph is not None:
                 self.sim.set_unbalance(disk, eccentricity_m=e, phase_deg=ph)
-        if 'probes.noise_v' in changes or 'probes.runout_um' in changes:
+        if any(k.startswith('probes.') for k in changes):
             for pr in self.probes.values():
                 pr.noise_v = self.values['probes.noise_v']
                 pr.runout_pp = self.values['probes.runout_um'] * 1e-6
+                pr.glitch_rate = self.values['probes.glitch_rate_hz']
+                pr.glitch_v = self.values['probes.glitch_v']
         if 'publish_rate_hz' in changes:
             self.resampler.set_rate(self.values['publish_rate_hz'])
             self._speed_every = max(1, round(self.values['publish_rate_hz'] / SPEED_RATE_HZ))

@@ -39,7 +39,7 @@ class Scales:
 
 @dataclass(frozen=True)
 class DimensionlessModel:
-    """The paper's dimensionless rotor (MODEL.md section 2). Stations j = 1, 2 are the disks."""
+    """The paper's dimensionless rotor (docs/MODEL.md section 2). Stations j = 1, 2 are the disks."""
 
     scales: Scales
     wbar: float                         # initial dimensionless speed
@@ -75,6 +75,10 @@ class DimensionlessModel:
     corrections: int
     gamma: float
     alpha: float
+    # shaft.model = beam (docs/MODEL.md section 12.2), in SI
+    shaft_model: str = 'paper'
+    beam_ei: float = 0.0                # E I of the shaft, N m^2
+    joint_pos: float = 0.0              # axial position of the joint from bearing A, m
 
     def sigma(self, wbar: float) -> float:
         """Bearing number sigma = mu omega B R^3/(m g c^2) at dimensionless speed ``wbar``."""
@@ -155,4 +159,7 @@ def to_dimensionless(params: RotorParams) -> DimensionlessModel:
         corrections=v['integration.corrections'],
         gamma=v['integration.gamma'],
         alpha=v['integration.alpha'],
+        shaft_model=v['shaft.model'],
+        beam_ei=v['shaft.youngs_modulus'] * math.pi * v['shaft.diameter'] ** 4 / 64.0,
+        joint_pos=v['shaft.joint_position'],
     )

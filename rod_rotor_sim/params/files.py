@@ -72,6 +72,8 @@ def load_params_file(path: str | os.PathLike, node: str | None = None) -> dict[s
         raise ConfigError(f'{path}: cannot read ({exc.strerror})') from exc
     except yaml.YAMLError as exc:
         raise ConfigError(f'{path}: malformed YAML: {exc}') from exc
+    except UnicodeDecodeError as exc:       # a binary file named as the config
+        raise ConfigError(f'{path}: not a text (UTF-8) YAML file (byte {exc.start})') from None
     if not isinstance(doc, Mapping):
         raise ConfigError(f'{path}: expected a ROS 2 params file (a mapping of node names)')
     sections = {k: v for k, v in doc.items()

@@ -88,6 +88,18 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        'k33 = k44 tilt stiffness (paper: 2.0847 x 10^?, exponent illegible; 2.0847e7 is what '
        'beam theory gives for the shaft that yields k11 and k14; 2.0847e6 is MODEL.md\'s '
        'reading)', 1.0, 1e12),
+    _p('shaft.model', 'paper', '', "shaft stiffness model: paper = each disk on its own 2x2 "
+       'spring to the journal chord (k11, k14, k44; no shaft coupling between the disks); beam '
+       '= continuous Euler-Bernoulli shaft (shaft.youngs_modulus, shaft.diameter) condensed '
+       'onto the same 12 DOFs, the joint a local shear compliance contact.kb at '
+       'shaft.joint_position (docs/MODEL.md section 12.2)', choices=('paper', 'beam')),
+    _p('shaft.youngs_modulus', 2.06e11, 'Pa', "Young's modulus E of the shaft (shaft.model = "
+       "beam; 2.06e11 is the value the paper's k11, k14, k44 imply for the 0.15 m shaft)",
+       1e6, 1e13),
+    _p('shaft.diameter', 0.15, 'm', 'shaft diameter d, I = pi d^4/64 (shaft.model = beam)',
+       1e-4, 10.0),
+    _p('shaft.joint_position', 1.5, 'm', 'axial position of the rod-fastening joint from '
+       'bearing A, between the disks (shaft.model = beam)', 0.0, 100.0),
     # --- masses ---
     _p('journal_a.mass', 206.75, 'kg', 'mass lumped at journal A', 1e-6, 1e6),
     _p('journal_b.mass', 206.75, 'kg', 'mass lumped at journal B', 1e-6, 1e6),
@@ -109,15 +121,20 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        -360.0, 360.0, runtime=True),
     # --- rod fastening contact interface (runtime) ---
     _p('contact.kb', 5.0 / 3.0 * _K11, 'N/m', 'linear bending stiffness kb of the joint '
-       '(paper: Kb = 5 K11/3 dimensionless)', 0.0, 1e12, runtime=True),
+       '(paper: Kb = 5 K11/3 dimensionless); acts only on antisymmetric motion (disks out of '
+       "phase): no effect with the paper's equal in-phase unbalance, large with a couple "
+       '(config/rig.yaml)', 0.0, 1e12, runtime=True),
     _p('contact.kr', 5.0 / 3.0 * _K11 / _C**2, 'N/m^3', 'cubic contact stiffness kR of the '
-       'joint (paper: KR = 5 K11/3 dimensionless)', 0.0, 1e20, runtime=True),
+       'joint (paper: KR = 5 K11/3 dimensionless); like kb, acts only when XO2 - XO1 != 0 '
+       '(antisymmetric motion)', 0.0, 1e20, runtime=True),
     # --- journal bearings ---
     _p('bearing.radius', 0.075, 'm', 'journal radius R', 1e-4, 10.0),
     _p('bearing.length', 0.15, 'm', 'bearing length B (paper: B/D = 1)', 1e-4, 10.0),
     _p('bearing.clearance', _C, 'm', 'radial clearance c', 1e-7, 1e-2),
     _p('bearing.viscosity', 0.02, 'Pa s', 'oil dynamic viscosity mu', 1e-5, 10.0),
-    _p('bearing.model', 'paper', '', 'oil-film force model', choices=BEARING_MODELS),
+    _p('bearing.model', 'fast', '', 'oil-film force model (fast: tabulated converged FDM, '
+       "within 0.05 %; paper: the paper's analytic film, -18..-32 % in |F|)",
+       choices=BEARING_MODELS),
     _p('bearing.paper_zone', 'paper', '', "pressure zone of the 'paper' model "
        '(paper: phi_a = 0; dynamic: phi_a = phi_0; gumbel: pi film)',
        choices=PAPER_ZONES),
@@ -148,6 +165,8 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('rub.stiffness', 50.0 * _K11, 'N/m', 'radial penalty stiffness of the bearing wall',
        0.0, 1e14),
     _p('rub.friction', 0.1, '', 'Coulomb friction coefficient journal/bearing wall', 0.0, 2.0),
+    _p('rub.seal_clearance', 0.0, 'm', 'radial seal/casing clearance at the disks (same rub '
+       'model as the bearing wall, about the bearing centre line); 0 = no seal', 0.0, 0.1),
     _p('bearing.eps_film_max', 0.98, '', 'eccentricity beyond which the film force is frozen at '
        'its value on this circle (film models are singular at eps = 1)', 0.5, 0.999),
     # --- integration (fixed at start) ---
@@ -196,6 +215,15 @@ class RotorParams:
                                                   v['shaft.disk_2.k14'],
                                                   key=abs) ** 2:
             raise ConfigError('shaft stiffness is not positive definite: need k11 k44 > k14^2')
+        if v['shaft.model'] == 'beam':
+            a1, a2, zj = (v['shaft.disk_1.position'], v['shaft.disk_2.position'],
+                          v['shaft.joint_position'])
+            if not min(a1, a2) < zj < max(a1, a2):
+                raise ConfigError(f'shaft.joint_position = {zj} m must lie between the disks '
+                                  f'({min(a1, a2)}, {max(a1, a2)}) with shaft.model = beam')
+            if v['model.shaft_stiffness_k11'] > 0.0:
+                raise ConfigError('model.shaft_stiffness_k11 scales the paper shaft springs; '
+                                  'with shaft.model = beam change shaft.youngs_modulus instead')
         g, a = v['integration.gamma'], v['integration.alpha']
         if a < 0.25 * (0.5 + g) ** 2 - 1e-12:
             raise ConfigError(f'integration.alpha = {a} violates alpha >= 0.25 (0.5 + gamma)^2 '

@@ -105,16 +105,37 @@ def decoded_messages(path, wanted):
     factory = DecoderFactory()
     log = McapLog(path)
     cache = {}
+    decoders = {}
+    bad = set()
     for ch, schema, msg in log.messages(partial=True):
         ok = cache.get(ch.id)
         if ok is None:
             ok = cache[ch.id] = bool(schema) and wanted(ch.topic, schema.name)
         if not ok:
             continue
-        dec = factory.decoder_for(ch.message_encoding, schema)
+        if ch.id not in decoders:
+            try:
+                decoders[ch.id] = factory.decoder_for(ch.message_encoding, schema)
+            except Exception as exc:        # a damaged schema text: skip the topic, say so
+                decoders[ch.id] = None
+                _report(path, f'{ch.topic}: schema {schema.name} unusable ({exc}); topic '
+                              'skipped')
+        dec = decoders[ch.id]
         if dec is None:
             continue
-        yield ch, schema, msg, dec(msg.data)
+        try:
+            m = dec(msg.data)
+        except Exception as exc:            # damaged payload (salvaged data): skip it
+            if ch.id not in bad:            # once per topic: a damaged log is not a flood
+                bad.add(ch.id)
+                _report(path, f'{ch.topic}: a message at log time {msg.log_time} does not '
+                              f'decode ({type(exc).__name__}); such messages are skipped')
+            continue
+        yield ch, schema, msg, m
+
+
+def _report(path, text):
+    print(f'{path}: {text}', file=sys.stderr)
 
 
 def parameter_changes(path, include_new=False) -> list[ParamChange]:
@@ -143,9 +164,6 @@ def format_value(v) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Plots
-
-
-
 
 @dataclass
 class Series:

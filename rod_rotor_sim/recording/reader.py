@@ -1,17 +1,42 @@
 """A tolerant MCAP reader: every readable message of a complete, truncated or damaged log, and
 the problems found (byte offset and kind) in words a user can act on (:func:`explain`).
+
+The reader frames records itself (opcode, length) over a memory map of the file instead of
+trusting a stream parser: every length is checked against the bytes that are really there
+before anything is parsed, so a truncation anywhere (inside a chunk, a MessageIndex, the
+summary, the footer or the closing magic) or a flipped byte ends in a :class:`Problem` naming
+the byte offset, never in a ``struct.error`` or a hang.  What is kept:
+
+* every complete chunk whose CRC (and decompression) checks out;
+* of a trailing chunk cut short by the end of the file, the inner records that are complete
+  in the decompressible prefix and lie inside the chunk's own time range (a truncation does
+  not alter the bytes before it);
+* after an unreadable top-level record, the reader looks for the next plausible chunk
+  (CRC-checked) and carries on, so a damaged region costs only the chunks it covers.
 """
 from __future__ import annotations
 
+import mmap
+import struct
+import zlib
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 from typing import Iterator
 
 import yaml
-from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.data_stream import ReadDataStream
+from mcap.records import Channel, DataEnd, Footer, Header, Message, Metadata, Schema
 
+MAGIC = b'\x89MCAP0\r\n'
+_REC_HEAD = struct.Struct('<BQ')            # opcode, content length
+_CHUNK_HEAD = struct.Struct('<QQQII')       # start, end, uncompressed size, crc, len(compr.)
+OP = {0x01: 'Header', 0x02: 'Footer', 0x03: 'Schema', 0x04: 'Channel', 0x05: 'Message',
+      0x06: 'Chunk', 0x07: 'MessageIndex', 0x08: 'ChunkIndex', 0x09: 'Attachment',
+      0x0A: 'AttachmentIndex', 0x0B: 'Statistics', 0x0C: 'Metadata', 0x0D: 'MetadataIndex',
+      0x0E: 'SummaryOffset', 0x0F: 'DataEnd'}
+_COMPRESSIONS = ('', 'zstd', 'lz4')
+_MAX_INFLATE = 1 << 31                      # refuse a chunk claiming > 2 GiB uncompressed
 
 
 # --------------------------------------------------------------------------------------------
@@ -25,7 +50,7 @@ class LogError(Exception):
 class Problem:
     """Something wrong in a log: where (byte offset) and what."""
     offset: int
-    kind: str                  # 'truncated', 'corrupt-chunk', 'corrupt-record', 'no-footer'
+    kind: str        # 'truncated', 'corrupt-chunk', 'corrupt-record', 'no-footer', 'undecodable'
     detail: str
 
     def __str__(self):
@@ -38,8 +63,65 @@ class LogScan:
     complete: bool = False                     # footer reached: the writer finished the file
     chunks_ok: int = 0
     chunks_bad: int = 0
+    chunks_partial: int = 0                    # trailing chunk cut short, intact part kept
+    partial_messages: int = 0                  # messages salvaged from such a chunk
     messages: int = 0
+    intact_until: int = 8                      # end offset of the last good record [byte]
+    last_log_ns: int | None = None             # log time of the last message yielded
     problems: list[Problem] = field(default_factory=list)
+
+    def intact(self) -> str:
+        """One phrase: what of the file is readable (for messages to the user)."""
+        text = (f'{self.messages} messages in {self.chunks_ok} complete chunk(s) up to byte '
+                f'{self.intact_until} are intact')
+        if self.chunks_partial:
+            text += (f' (plus {self.partial_messages} message(s) from the intact part of an '
+                     'incomplete chunk)')
+        if self.chunks_bad:
+            text += f'; {self.chunks_bad} damaged chunk(s) skipped'
+        return text
+
+
+class _Bad(Exception):
+    """Internal: a record that cannot be parsed (detail text)."""
+
+
+def _parse(cls, content: bytes, length: int | None = None):
+    """Parse one record's content with the mcap record class; _Bad on any failure."""
+    try:
+        stream = ReadDataStream(BytesIO(content))
+        rec = cls.read(stream, length) if length is not None else cls.read(stream)
+    except Exception as exc:          # struct.error, EndOfFile, UnicodeDecodeError, ...
+        raise _Bad(f'unreadable {cls.__name__} record ({type(exc).__name__})') from None
+    return rec
+
+
+def _inner_records(data, limit_end: int | None = None):
+    """Records inside (the decompressed prefix of) a chunk.
+
+    Yields ``(opcode, record)``; stops at the first record that does not fit completely.
+    Returns ``(consumed_bytes, error_text or '')`` through StopIteration.value.
+    """
+    pos, n = 0, len(data)
+    while pos < n:
+        if n - pos < 9:
+            return pos, f'{n - pos} byte(s) of a record header'
+        op, length = _REC_HEAD.unpack_from(data, pos)
+        if length > n - pos - 9:
+            return pos, f'{OP.get(op, hex(op))} record needs {length} bytes, {n - pos - 9} left'
+        content = bytes(data[pos + 9:pos + 9 + length])
+        if op == 0x05:
+            rec = _parse(Message, content, length)
+        elif op == 0x04:
+            rec = _parse(Channel, content)
+        elif op == 0x03:
+            rec = _parse(Schema, content)
+        else:
+            rec = None                                  # unknown inner record: skip
+        pos += 9 + length
+        if rec is not None:
+            yield op, rec
+    return pos, ''
 
 
 class McapLog:
@@ -47,9 +129,9 @@ class McapLog:
 
     :meth:`messages` yields ``(channel, schema, message)`` in file order, messages of a chunk
     sorted by log time.  Strict mode raises :class:`LogError` at the first problem (truncation,
-    CRC mismatch, undecodable record); ``partial=True`` skips damaged chunks and stops at a
-    truncation, recording each problem in ``self.scan.problems``.  Opening a missing or
-    non-MCAP file raises :class:`LogError` at once.
+    CRC mismatch, undecodable record); ``partial=True`` skips damaged chunks, keeps the intact
+    part of a trailing incomplete chunk and stops at a truncation, recording each problem in
+    ``self.scan.problems``.  Opening a missing or non-MCAP file raises :class:`LogError` at once.
     """
 
     def __init__(self, path):
@@ -62,10 +144,13 @@ class McapLog:
                 raise LogError(f'{self.path} is a directory with {len(mcaps)} .mcap files; '
                                'name the file')
             self.path = mcaps[0]
-        self.size = self.path.stat().st_size
-        with open(self.path, 'rb') as fh:
-            magic = fh.read(8)
-        if len(magic) < 8 or magic != b'\x89MCAP0\r\n':
+        try:
+            self.size = self.path.stat().st_size
+            with open(self.path, 'rb') as fh:
+                magic = fh.read(8)
+        except OSError as exc:
+            raise LogError(f'{self.path}: cannot read ({exc.strerror or exc})') from None
+        if len(magic) < 8 or magic != MAGIC:
             raise LogError(f'{self.path}: not an MCAP file (bad or missing magic bytes)')
         self.header: Header | None = None
         self.schemas: dict[int, Schema] = {}
@@ -73,57 +158,235 @@ class McapLog:
         self.metadata: dict[str, dict[str, str]] = {}
         self.scan = LogScan()
 
+    # ---------------------------------------------------------------------------- iteration
     def messages(self, partial: bool = False) -> Iterator[tuple[Channel, Schema | None, Message]]:
-        self.scan = scan = LogScan()
-        with open(self.path, 'rb') as fh:
-            reader = StreamReader(fh, emit_chunks=True, record_size_limit=self.size)
-            records = reader.records
-            while True:
-                offset = fh.tell()
-                try:
-                    record = next(records)
-                except StopIteration:
-                    break
-                except (McapError, ValueError, KeyError, UnicodeDecodeError, OSError,
-                        MemoryError, OverflowError) as exc:
-                    kind = 'truncated' if _is_eof(exc, fh, self.size) else 'corrupt-record'
-                    self._problem(Problem(offset, kind, _describe(exc, self.size - offset)),
-                                  partial)
-                    break
-                if isinstance(record, Chunk):
-                    try:
-                        inner = breakup_chunk(record, validate_crc=True)
-                    except Exception as exc:     # zstd/lz4 errors have no common base class
-                        scan.chunks_bad += 1
-                        self._problem(Problem(offset, 'corrupt-chunk',
-                                              f'{type(exc).__name__}: {exc}'), partial)
-                        continue
-                    scan.chunks_ok += 1
-                    msgs = []
-                    for rec in inner:
-                        if isinstance(rec, Message):
-                            msgs.append(rec)
-                        else:
-                            self._note(rec)
-                    msgs.sort(key=lambda m: m.log_time)
-                    for msg in msgs:
-                        out = self._resolve(msg, offset, partial)
-                        if out is not None:
-                            scan.messages += 1
-                            yield out
-                elif isinstance(record, Message):
-                    out = self._resolve(record, offset, partial)
-                    if out is not None:
-                        scan.messages += 1
-                        yield out
-                elif isinstance(record, Footer):
-                    scan.complete = True
-                else:
-                    self._note(record)
-        if not scan.complete and not any(p.kind == 'truncated' for p in scan.problems):
-            self._problem(Problem(self.size, 'no-footer', 'file ends without a footer'),
-                          partial)
+        self.scan = LogScan()
+        try:
+            fh = open(self.path, 'rb')
+        except OSError as exc:
+            raise LogError(f'{self.path}: cannot read ({exc.strerror or exc})') from None
+        with fh:
+            size = min(self.size, self.path.stat().st_size)    # a file shrinking under us
+            if size < 8:
+                self._problem(Problem(size, 'truncated', 'the file lost its magic bytes'),
+                              partial)
+                return
+            with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+                size = min(size, len(mm))
+                yield from self._walk(mm, size, partial)
 
+    def _walk(self, mm, size: int, partial: bool):
+        scan = self.scan
+        pos = 8
+        data_end = False
+        while True:
+            if pos >= size:
+                if not scan.complete:
+                    self._problem(Problem(size, 'truncated' if pos == size else 'corrupt-record',
+                                          f'file ends after {pos} bytes without a footer '
+                                          '(the writer did not finish it)'), partial)
+                return
+            if size - pos < 9:
+                self._problem(Problem(pos, 'truncated',
+                                      f'only {size - pos} byte(s) of a record header left'),
+                              partial)
+                return
+            op, length = _REC_HEAD.unpack_from(mm, pos)
+            name = OP.get(op)
+            if name is None and op < 0x80:
+                # not a record at all: the framing is broken here
+                nxt = self._resync(mm, pos + 1, size)
+                self._problem(Problem(pos, 'corrupt-record', (
+                    f'invalid record opcode 0x{op:02x}: '
+                    + (f'bytes {pos}..{nxt} skipped, reading resumes at an intact chunk'
+                       if nxt is not None else 'nothing readable after it'))), partial)
+                if nxt is None:
+                    return
+                pos = nxt
+                continue
+            end = pos + 9 + length
+            if end > size:
+                nxt = self._resync(mm, pos + 1, size)
+                if nxt is not None:         # more intact data follows: a damaged length field
+                    self._problem(Problem(pos, 'corrupt-record', (
+                        f'{name or "record"} record claims {length} bytes, past the end of the '
+                        f'file; bytes {pos}..{nxt} skipped, reading resumes at an intact chunk')),
+                        partial)
+                    pos = nxt
+                    continue
+                if name == 'Chunk':
+                    yield from self._partial_chunk(mm, pos, size, partial)
+                self._problem(Problem(pos, 'truncated',
+                                      f'{name or "record"} record needs {length} bytes, only '
+                                      f'{size - pos - 9} left'), partial)
+                return
+            content = mm[pos + 9:end]
+            try:
+                if name == 'Chunk':
+                    msgs = self._chunk(content, pos)
+                    scan.chunks_ok += 1
+                    scan.intact_until = end
+                    for msg in msgs:
+                        out = self._resolve(msg, pos, partial)
+                        if out is not None:
+                            yield out
+                    pos = end
+                    continue
+                if name == 'Message':
+                    out = self._resolve(_parse(Message, content, length), pos, partial)
+                    if out is not None:
+                        yield out
+                elif name == 'Footer':
+                    _parse(Footer, content)
+                    scan.complete = True
+                    scan.intact_until = end
+                    tail = mm[end:size]
+                    if tail != MAGIC:
+                        kind = 'truncated' if MAGIC.startswith(tail) else 'corrupt-record'
+                        self._problem(Problem(end, kind, f'closing magic bytes missing or '
+                                                         f'damaged ({len(tail)} of 8 present)'),
+                                      partial)
+                    return
+                elif name == 'DataEnd':
+                    _parse(DataEnd, content)
+                    data_end = True
+                elif name in ('Schema', 'Channel', 'Header', 'Metadata') and not (
+                        data_end and name in ('Schema', 'Channel')
+                        and self._known(name, content)):
+                    self._note(_parse({'Schema': Schema, 'Channel': Channel, 'Header': Header,
+                                       'Metadata': Metadata}[name], content))
+                # index, statistics, attachments, summary offsets: not needed to read
+            except _Bad as exc:
+                self._problem(Problem(pos, 'corrupt-chunk' if name == 'Chunk'
+                                      else 'corrupt-record', str(exc)), partial)
+                if name == 'Chunk':
+                    scan.chunks_bad += 1
+                pos = end                   # framing intact: carry on with the next record
+                continue
+            scan.intact_until = end
+            pos = end
+
+    def _known(self, name, content) -> bool:
+        # summary-section copies of schemas and channels: keep the data-section ones
+        try:
+            rid = struct.unpack_from('<H', content, 0)[0]
+        except struct.error:
+            return False
+        return rid in (self.schemas if name == 'Schema' else self.channels)
+
+    def _chunk(self, content: bytes, offset: int) -> list[Message]:
+        """Messages of a complete chunk (sorted by log time); _Bad if it fails any check."""
+        head, data = self._chunk_parts(content)
+        start, stop, usize, crc, compression = head
+        raw = _decompress(compression, data, usize, complete=True)
+        if len(raw) != usize:
+            raise _Bad(f'chunk inflates to {len(raw)} bytes, header says {usize}')
+        if crc and zlib.crc32(raw) != crc:
+            raise _Bad(f'CRC mismatch (stored {crc:#010x}, computed {zlib.crc32(raw):#010x})')
+        gen = _inner_records(raw)
+        msgs = []
+        while True:
+            try:
+                op, rec = next(gen)
+            except StopIteration as stop_:
+                used, err = stop_.value
+                if err:
+                    raise _Bad(f'chunk content damaged at inner byte {used}: {err}') from None
+                break
+            if op == 0x05:
+                msgs.append(rec)
+            else:
+                self._note(rec)
+        msgs.sort(key=lambda m: m.log_time)
+        return msgs
+
+    @staticmethod
+    def _chunk_parts(content):
+        """((start, end, usize, crc, compression), compressed data) of a chunk's content."""
+        try:
+            start, stop, usize, crc, clen = _CHUNK_HEAD.unpack_from(content, 0)
+            p = _CHUNK_HEAD.size
+            compression = bytes(content[p:p + clen]).decode()
+            p += clen
+            (dlen,) = struct.unpack_from('<Q', content, p)
+            p += 8
+        except (struct.error, UnicodeDecodeError):
+            raise _Bad('unreadable chunk header') from None
+        if compression not in _COMPRESSIONS:
+            raise _Bad(f'unknown chunk compression {compression[:20]!r}')
+        if usize > _MAX_INFLATE:
+            raise _Bad(f'chunk claims {usize} bytes uncompressed')
+        data = content[p:p + dlen]
+        return (start, stop, usize, crc, compression), data
+
+    def _partial_chunk(self, mm, pos: int, size: int, partial: bool):
+        """The intact messages of a trailing chunk cut short by the end of the file."""
+        if not partial:
+            return
+        try:
+            head, data = self._chunk_parts(mm[pos + 9:size])
+            start, stop, usize, _crc, compression = head
+            raw = _decompress(compression, data, usize, complete=False)
+        except _Bad:
+            return
+        gen = _inner_records(raw)
+        msgs = []
+        while True:
+            try:
+                op, rec = next(gen)
+            except StopIteration:
+                break
+            except _Bad:
+                break
+            if op == 0x05:
+                if start <= rec.log_time <= stop:      # outside its chunk's range: damaged
+                    msgs.append(rec)
+            else:
+                self._note(rec)
+        msgs.sort(key=lambda m: m.log_time)
+        kept = 0
+        for msg in msgs:
+            out = self._resolve(msg, pos, True)
+            if out is not None:
+                kept += 1
+                self.scan.partial_messages += 1
+                yield out
+        if kept:
+            self.scan.chunks_partial += 1
+
+    def _resync(self, mm, start: int, size: int) -> int | None:
+        """Offset of the next plausible, CRC-checked chunk record at or after ``start``."""
+        pos = start
+        while True:
+            pos = mm.find(b'\x06', pos, size)
+            if pos < 0 or size - pos < 9 + _CHUNK_HEAD.size + 8:
+                return None
+            if self._chunk_at(mm, pos, size):
+                return pos
+            pos += 1
+
+    def _chunk_at(self, mm, pos: int, size: int) -> bool:
+        """True if a complete chunk with a valid CRC starts at ``pos`` (cheap checks first)."""
+        _, length = _REC_HEAD.unpack_from(mm, pos)
+        if pos + 9 + length > size:
+            return False
+        _, _, usize, crc, clen = _CHUNK_HEAD.unpack_from(mm, pos + 9)
+        if clen not in (0, 3, 4) or crc == 0 or usize > _MAX_INFLATE:
+            return False
+        p = pos + 9 + _CHUNK_HEAD.size
+        if bytes(mm[p:p + clen]) not in (b'', b'lz4', b'zstd'):
+            return False
+        (dlen,) = struct.unpack_from('<Q', mm, p + clen)
+        if _CHUNK_HEAD.size + clen + 8 + dlen != length:
+            return False
+        try:
+            head, data = self._chunk_parts(mm[pos + 9:pos + 9 + length])
+            raw = _decompress(head[4], data, head[2], complete=True)
+        except _Bad:
+            return False
+        return len(raw) == usize and zlib.crc32(raw) == crc
+
+    # ------------------------------------------------------------------------------ records
     def _note(self, rec):
         if isinstance(rec, Schema):
             self.schemas[rec.id] = rec
@@ -140,12 +403,14 @@ class McapLog:
             self._problem(Problem(offset, 'corrupt-record',
                                   f'message on unknown channel {msg.channel_id}'), partial)
             return None
+        self.scan.messages += 1
+        self.scan.last_log_ns = msg.log_time
         return channel, self.schemas.get(channel.schema_id), msg
 
     def _problem(self, problem: Problem, partial: bool):
         self.scan.problems.append(problem)
         if not partial:
-            raise LogError(explain(self.path, problem))
+            raise LogError(explain(self.path, problem, self.scan))
 
     def rosbag2_metadata(self) -> dict | None:
         """The parsed ``rosbag2`` metadata record (after a full pass), or None."""
@@ -153,24 +418,33 @@ class McapLog:
         if not text:
             return None
         try:
-            return yaml.safe_load(text)
+            data = yaml.safe_load(text)
         except yaml.YAMLError:
             return None
+        return data if isinstance(data, dict) else None
 
 
-def _is_eof(exc, fh, size) -> bool:
-    from mcap.exceptions import EndOfFile
-    return isinstance(exc, EndOfFile) or fh.tell() >= size
+def _decompress(compression: str, data, usize: int, complete: bool) -> bytes:
+    """Chunk content; with ``complete=False`` the decodable prefix of a truncated chunk."""
+    data = bytes(data)
+    try:
+        if compression == '':
+            return data
+        if compression == 'zstd':
+            import zstandard
+            if complete:
+                return zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+            return zstandard.ZstdDecompressor().decompressobj().decompress(data)
+        import lz4.frame
+        if complete:
+            return lz4.frame.decompress(data)
+        return lz4.frame.LZ4FrameDecompressor().decompress(data)
+    except Exception as exc:           # zstd/lz4 errors have no common base class
+        raise _Bad(f'{compression} decompression failed ({type(exc).__name__}: {exc})') from None
 
 
-def _describe(exc, remaining) -> str:
-    name = type(exc).__name__
-    text = str(exc)
-    return f'{name}{": " + text if text else ""} ({remaining} bytes left unread)'
-
-
-def explain(path, problem: Problem) -> str:
-    """A user-facing sentence about a problem and what to do about it."""
+def explain(path, problem: Problem, scan: LogScan | None = None) -> str:
+    """A user-facing paragraph about a problem: where, what is intact, what to do."""
     if problem.kind in ('truncated', 'no-footer'):
         what = ('is truncated or unfinished (the writer did not finish it, e.g. it was '
                 f'killed): {problem}')
@@ -178,5 +452,7 @@ def explain(path, problem: Problem) -> str:
         what = f'has a corrupt chunk (checksum or decompression failure): {problem}'
     else:
         what = f'is corrupt: {problem}'
-    return (f'{path} {what}. Use `rod-rotor-sim mcap recover {path} OUT.mcap` to salvage the '
-            'complete chunks, or replay with allow_partial:=true to play what is readable.')
+    intact = f' Before that, {scan.intact()}.' if scan is not None else ''
+    return (f'{path} {what}.{intact} Use `rod-rotor-sim mcap recover {path} OUT.mcap` to '
+            'salvage the complete chunks, or replay with allow_partial:=true to play what is '
+            'readable.')

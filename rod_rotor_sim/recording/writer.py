@@ -44,14 +44,17 @@ class Rosbag2McapWriter:
     """
 
     def __init__(self, path, *, chunk_interval: float = 0.5, chunk_size: int = 4 << 20,
-                 compression: str = 'zstd', monotonic: Callable[[], float] = time.monotonic):
+                 compression: str = 'zstd', monotonic: Callable[[], float] = time.monotonic,
+                 overwrite: bool = True):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.file_name = self.path.name     # name in the rosbag2 metadata (recover: final name)
         comp = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE, '': CompressionType.NONE}
         if compression not in comp:
             raise ValueError(f'compression must be one of zstd, lz4, none (got {compression!r})')
-        self._file = open(self.path, 'wb')
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        # 'xb': an existing file is refused atomically (FileExistsError), never truncated
+        self._file = open(self.path, 'wb' if overwrite else 'xb')
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp[compression])
         self._writer.start(profile='ros2', library=LIBRARY)
         self._interval = float(chunk_interval)
@@ -121,7 +124,7 @@ class Rosbag2McapWriter:
 
     def bag_metadata(self, custom_data: dict | None = None) -> str:
         """The rosbag2 ``metadata.yaml`` text describing what was written so far."""
-        return bag_metadata_yaml(self.path.name, list(self.topics.values()), self.start_ns,
+        return bag_metadata_yaml(self.file_name, list(self.topics.values()), self.start_ns,
                                  self.end_ns, custom_data)
 
     def finish(self, custom_data: dict | None = None) -> None:
@@ -133,6 +136,13 @@ class Rosbag2McapWriter:
                                               self.bag_metadata(custom_data)})
         self._writer.finish()
         self._file.close()
+
+    def close(self) -> None:
+        """Close the file without finishing it (after an error; :meth:`finish` is the normal
+        end)."""
+        if not self.finished:
+            self.finished = True
+            self._file.close()
 
 
 def bag_metadata_yaml(file_name: str, topics: list[TopicEntry], start_ns, end_ns,

@@ -1,4 +1,4 @@
-"""The 12-DOF rod fastening rotor (Hei & Zheng; MODEL.md sections 1, 2, 4): dimensionless model,
+"""The 12-DOF rod fastening rotor (Hei & Zheng; docs/MODEL.md sections 1, 2, 4): dimensionless model,
 compiled (improved) Newmark stepper, SciPy reference and bearing-wall rub.  No ROS imports.
 
 Public API (docs/INTERFACES.md, docs/ROTOR.md): :class:`Simulation`, :class:`Block`,

@@ -17,7 +17,8 @@ from numba import njit
 
 from .._jit import njit_cached
 from ..bearing import _dispatch as BD
-from ..bearing._dispatch import packed_force
+from ..bearing._dispatch import packed_force, packed_force_jac
+from ..params.vocabulary import IS_TRANSLATION, MODEL_FAST
 
 # --- indices into the float parameter vector ``par`` -----------------------------------------
 P_SIGMA1 = 0        # sigma at wbar = 1 (sigma = sigma1 wbar in 'speed' mode)
@@ -46,7 +47,11 @@ P_GRAV = 22         # gravity factor (1 = on)
 P_FILM_ON = 23      # 1 = film forces on
 P_TANGENT = 24      # 1 = journal forces linearised into K~ every step; 0 = explicit (paper)
 P_RUB_C = 25        # wall contact damping [m g/(c omega_ref)] on the radial penetration rate
-N_PAR = 26
+P_SUB_TOL = 26      # step control: error estimate [clearances] above which a step is refined
+P_SUB_MAX = 27      # step control: most sub-steps per output step (a power of 2)
+P_SEAL_EPS = 28     # seal/casing clearance at the disks [c]; <= 0: no seal
+P_SEAL_C = 29       # seal contact damping (same damping ratio as the wall, disk mass)
+N_PAR = 30
 
 # --- indices into the clock vector -------------------------------------------------------------
 C_T = 0             # time T
@@ -58,7 +63,22 @@ C_DT_LAST = 5       # dt of the last factorisation
 C_W_LAST = 6        # wbar of the last factorisation
 C_DIRTY = 7         # 1: parameters changed -> refactor, recompute q.. from the equation
 C_WDOT = 8          # d wbar/dT at the current time
-N_CLOCK = 9
+C_SUB_M = 9         # step-control level now (0 = plain steps; see run_block)
+C_SUB_STEPS = 10    # output steps integrated with more than one sub-step (cumulative)
+C_SUB_REJ = 11      # rejected output-step attempts (cumulative)
+C_SUB_PEAK = 12     # most sub-steps used for one output step
+C_SUB_MISS = 13     # output steps accepted above the tolerance at the finest sub-step
+C_SUB_GOOD = 14     # consecutive refined steps well inside the tolerance (to coarsen again)
+C_SUB_TANGENT = 15  # explicit treatment: output steps that fell back to the tangent one (stiff)
+N_CLOCK = 16
+#: explicit treatment: sub-step levels (m = 1 ... 2^(EXPLICIT_LEVELS - 1)) before the tangent
+#: fallback
+EXPLICIT_LEVELS = 5
+
+#: refined output steps well inside the tolerance before the sub-step count halves again
+SUB_RELAX = 16.0
+#: DOFs that are lengths (clearances): the error estimate is taken over these
+IS_LENGTH = np.array(IS_TRANSLATION)
 
 ST_OK = 0
 ST_DIVERGED = 1
@@ -106,6 +126,25 @@ def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     return fx, fy
 
 
+@njit(cache=True, inline='always')
+def _seal(X, Y, Xd, Yd, wbar, par):
+    """Seal/casing rub at a disk [m g]: the bearing-wall model (penalty + damping, Coulomb
+    friction against the spin) on a circle of radius ``par[P_SEAL_EPS]`` clearances about the
+    bearing centre line."""
+    r = math.sqrt(X * X + Y * Y)
+    pen = r - par[P_SEAL_EPS]
+    if pen <= 0.0 or par[P_KRUB] <= 0.0:
+        return 0.0, 0.0
+    nx = X / r
+    ny = Y / r
+    fn = max(0.0, par[P_KRUB] * pen + par[P_SEAL_C] * (Xd * nx + Yd * ny))
+    tx = ny
+    ty = -nx
+    vs = Xd * tx + Yd * ty + wbar * par[P_R_C]
+    ft = -par[P_MU] * fn * vs / math.sqrt(vs * vs + par[P_VSLIP] ** 2)
+    return -fn * nx + ft * tx, -fn * ny + ft * ty
+
+
 @njit_cached(*_FILM_SOURCES)
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
@@ -138,6 +177,12 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     fx, fy = _station(q[10], q[11], v[10], v[11], wbar, mid, pk, par)
     f[10] += fx
     f[11] += fy
+    if par[P_SEAL_EPS] > 0.0:
+        for j in range(2):
+            ix = 2 + 4 * j
+            fx, fy = _seal(q[ix], q[ix + 1], v[ix], v[ix + 1], wbar, par)
+            f[ix] += fx
+            f[ix + 1] += fy
 
 
 @njit(cache=True)
@@ -217,159 +262,309 @@ def step_size(wbar, par):
 
 
 @njit_cached(*_FILM_SOURCES)
+def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
+                  q1, v1, a1, f, pt, dq, jac, tangent):
+    """One (improved) Newmark step of length ``dt`` from (q, v, a) into (q1, v1, a1).
+
+    Returns the error estimate: the largest translation of the Newton correction that would
+    still remove the unbalanced acceleration at the end of the step (the last correction
+    applied, or, with no corrections, the one not applied), in clearances.  Non-finite
+    values give +inf.  ``tangent``: journal forces linearised into K~ (else explicit)."""
+    gam = par[P_GAMMA]
+    alp = par[P_ALPHA]
+    ncorr = int(par[P_NCORR])
+    a0 = 1.0 / (alp * dt * dt)
+    c1 = gam / (alp * dt)
+    c2 = 1.0 / (alp * dt)
+    c3 = 0.5 / alp - 1.0
+    c4 = gam / alp - 1.0
+    c5 = dt * (0.5 * gam / alp - 1.0)
+    # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
+    force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
+    if tangent:
+        _journal_jacobian(q, v, w1, mid, pk, par, jac, f, W)
+        for r in range(N):
+            for c in range(N):
+                Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
+        for s in range(2):
+            o = 10 * s
+            for r in range(2):
+                for c in range(2):
+                    Kt[o + r, o + c] -= jac[s, r, c] + c1 * jac[s, r, 2 + c]
+        lu_factor(Kt, piv)
+        clock[C_DIRTY] = 0.0
+        clock[C_DT_LAST] = -1.0         # Kt is no longer the explicit scheme's matrix
+    elif dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
+        for r in range(N):
+            for c in range(N):
+                Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
+        lu_factor(Kt, piv)
+        clock[C_DT_LAST] = dt
+        clock[C_W_LAST] = w1
+        clock[C_DIRTY] = 0.0
+    for r in range(N):
+        pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
+    for r in range(N):
+        s = 0.0
+        for c in range(N):
+            s += G[r, c] * (c1 * q[c] + c4 * v[c] + c5 * a[c])
+        pt[r] += f[r] + w1 * s
+    if tangent:
+        # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
+        for s_ in range(2):
+            o = 10 * s_
+            for r in range(2):
+                acc = 0.0
+                for c in range(2):
+                    jq = jac[s_, r, c]
+                    jv = jac[s_, r, 2 + c]
+                    acc += -(jq + c1 * jv) * q[o + c] \
+                        - jv * ((c4 + 1.0) * v[o + c] + c5 * a[o + c])
+                pt[o + r] += acc
+    lu_solve(Kt, piv, pt)
+    for r in range(N):
+        q1[r] = pt[r]
+        d = q1[r] - q[r]
+        a1[r] = a0 * d - c2 * v[r] - c3 * a[r]
+        v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
+    # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
+    nc = max(ncorr, 1)
+    for k in range(nc):
+        force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
+        _residual_acc(q1, v1, w1, f, minv, G, K, dq)
+        for r in range(N):
+            dq[r] = (dq[r] - a1[r]) * M[r, r]
+        lu_solve(Kt, piv, dq)
+        if k < ncorr:              # ncorr = 0: the correction only measures the error
+            for r in range(N):
+                q1[r] += dq[r]
+                v1[r] += c1 * dq[r]
+                a1[r] += a0 * dq[r]
+    err = 0.0
+    for r in range(N):
+        if IS_LENGTH[r]:
+            e = abs(dq[r])
+            if not e <= err:        # also NaN -> inf below
+                err = e if e == e else math.inf
+    for r in range(N):
+        if not (abs(q1[r]) < par[P_DIVERGE] and abs(v1[r]) < 1e3 * par[P_DIVERGE]):
+            return math.inf
+    return err
+
+
+@njit_cached(*_FILM_SOURCES)
 def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
               t_out, phi_out, w_out, q_out, ev, ev_kind, ev_n, cstate, cpeak):
-    """Integrate ``n`` steps of (improved) Newmark; writes outputs row by row.
+    """Integrate ``n`` output steps of (improved) Newmark; writes outputs row by row.
 
     State ``q, v = dq/dT, a = d2q/dT2`` and ``clock`` are updated in place.  Returns
-    ``(steps_done, status)``; on ``ST_DIVERGED`` the state is left at the last finite step and
-    ``q``/``v`` hold the offending values in ``a`` (not copied out).  Events: rows of ``ev`` are
+    ``(steps_done, status)``; on ``ST_DIVERGED`` the state is left at the last good step and
+    the offending values are in ``a`` (not copied out).  Events: rows of ``ev`` are
     (T, station, eps, penetration, normal force); ``ev_kind`` 0 = start, 1 = end.
-    """
+
+    Step control: each output step ``dt`` is integrated in ``m`` equal sub-steps (m = 1, 2, 4,
+    ... ``par[P_SUB_MAX]``).  A sub-step whose error estimate (:func:`_newmark_step`) exceeds
+    ``par[P_SUB_TOL]`` clearances, or that leaves the finite range, rejects the whole output
+    step, which is retried from its start one level finer.  With the explicit treatment the
+    levels go m = 1 ... ``EXPLICIT_SUB_MAX`` explicit, then (a stiff state: the light journal
+    on the squeeze film near the wall needs steps far below that) the tangent treatment for
+    this step, m = 1 ... ``P_SUB_MAX``.  The level drops again after ``SUB_RELAX`` output steps
+    well inside the tolerance.  Where a model is smooth and the step adequate (the normal
+    case) the level stays 0 and the result is bit-identical to the plain loop.  Counters in
+    ``clock`` (C_SUB_*) say what it did."""
     f = np.empty(N)
     pt = np.empty(N)
     q1 = np.empty(N)
     v1 = np.empty(N)
     a1 = np.empty(N)
     dq = np.empty(N)
-    gam = par[P_GAMMA]
-    alp = par[P_ALPHA]
-    ncorr = int(par[P_NCORR])
-    lim = par[P_DIVERGE]
-    tangent = par[P_TANGENT] > 0.0
+    qw = np.empty(N)
+    vw = np.empty(N)
+    aw = np.empty(N)
     jac = np.zeros((2, 2, 4))
+    tol = par[P_SUB_TOL]
+    base_tan = par[P_TANGENT] > 0.0
+    # levels: explicit base: 0..n_exp-1 explicit with m = 2^level, then tangent m = 2^(l-n_exp)
+    n_exp = 0 if base_tan else EXPLICIT_LEVELS
+    top = n_exp + int(round(math.log2(par[P_SUB_MAX])))
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
         _residual_acc(q, v, clock[C_W], f, minv, G, K, a)
+    lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):
-        w0 = clock[C_W]
-        dt = step_size(w0, par)
-        w1, dphi, wdot = speed_profile(w0, clock[C_WT], clock[C_RATE], dt)
-        phi1 = clock[C_PHI] + dphi
-        a0 = 1.0 / (alp * dt * dt)
-        c1 = gam / (alp * dt)
-        c2 = 1.0 / (alp * dt)
-        c3 = 0.5 / alp - 1.0
-        c4 = gam / alp - 1.0
-        c5 = dt * (0.5 * gam / alp - 1.0)
-        # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
-        force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
-        if tangent:
-            _journal_jacobian(q, v, w1, mid, pk, par, jac, f, W)
-            for r in range(N):
-                for c in range(N):
-                    Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
-            for s in range(2):
-                o = 10 * s
-                for r in range(2):
-                    for c in range(2):
-                        Kt[o + r, o + c] -= jac[s, r, c] + c1 * jac[s, r, 2 + c]
-            lu_factor(Kt, piv)
-            clock[C_DIRTY] = 0.0
-        elif dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
-            for r in range(N):
-                for c in range(N):
-                    Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
-            lu_factor(Kt, piv)
-            clock[C_DT_LAST] = dt
-            clock[C_W_LAST] = w1
-            clock[C_DIRTY] = 0.0
-        for r in range(N):
-            pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
-        for r in range(N):
-            s = 0.0
-            for c in range(N):
-                s += G[r, c] * (c1 * q[c] + c4 * v[c] + c5 * a[c])
-            pt[r] += f[r] + w1 * s
-        if tangent:
-            # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
-            for s_ in range(2):
-                o = 10 * s_
-                for r in range(2):
-                    acc = 0.0
-                    for c in range(2):
-                        jq = jac[s_, r, c]
-                        jv = jac[s_, r, 2 + c]
-                        acc += -(jq + c1 * jv) * q[o + c] \
-                            - jv * ((c4 + 1.0) * v[o + c] + c5 * a[o + c])
-                    pt[o + r] += acc
-        lu_solve(Kt, piv, pt)
-        for r in range(N):
-            q1[r] = pt[r]
-            d = q1[r] - q[r]
-            a1[r] = a0 * d - c2 * v[r] - c3 * a[r]
-            v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
-        # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
-        for _k in range(ncorr):
-            force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
-            _residual_acc(q1, v1, w1, f, minv, G, K, dq)
-            for r in range(N):
-                dq[r] = (dq[r] - a1[r]) * M[r, r]
-            lu_solve(Kt, piv, dq)
-            for r in range(N):
-                q1[r] += dq[r]
-                v1[r] += c1 * dq[r]
-                a1[r] += a0 * dq[r]
-        bad = False
-        for r in range(N):
-            if not (abs(q1[r]) < lim and abs(v1[r]) < 1e3 * lim):   # also catches NaN
-                bad = True
-        if bad:
-            for r in range(N):
-                a[r] = q1[r]     # hand the offending state to the caller for the message
-            return i, ST_DIVERGED
+        dt = step_size(clock[C_W], par)
+        while True:
+            lin = base_tan or lev >= n_exp
+            m = 2 ** (lev - n_exp) if lin else 2 ** lev
+            # sub-step 0 reads the state at t (kept until the step is accepted), later ones
+            # the intermediate state qw; each writes q1 (m = 1: no copies beyond the plain loop)
+            ww = clock[C_W]
+            phw = clock[C_PHI]
+            wdw = clock[C_WDOT]
+            h = dt / m
+            emax = 0.0
+            for _j in range(m):
+                w1, dphi, wdot = speed_profile(ww, clock[C_WT], clock[C_RATE], h)
+                phi1 = phw + dphi
+                if _j == 0:
+                    e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par,
+                                      clock, q, v, a, Kt, piv, q1, v1, a1, f, pt, dq, jac, lin)
+                else:
+                    e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par,
+                                      clock, qw, vw, aw, Kt, piv, q1, v1, a1, f, pt, dq, jac,
+                                      lin)
+                if not e <= emax:
+                    emax = e
+                if not e <= tol and lev < top:
+                    break                       # reject: retry the output step finer
+                if e == math.inf:
+                    break
+                if _j < m - 1:
+                    for r in range(N):
+                        qw[r] = q1[r]
+                        vw[r] = v1[r]
+                        aw[r] = a1[r]
+                ww = w1
+                phw = phi1
+                wdw = wdot
+            if emax == math.inf and lev >= top:
+                for r in range(N):
+                    a[r] = q1[r]     # hand the offending state to the caller for the message
+                clock[C_SUB_M] = lev
+                return i, ST_DIVERGED
+            if emax <= tol or lev >= top:
+                break
+            lev += 1
+            clock[C_SUB_REJ] += 1.0
+        if not emax <= tol:
+            clock[C_SUB_MISS] += 1.0            # finest sub-step still above tolerance
+        if lev > 0:
+            clock[C_SUB_STEPS] += 1.0
+            if m > clock[C_SUB_PEAK]:
+                clock[C_SUB_PEAK] = m
+            if lin and not base_tan:
+                clock[C_SUB_TANGENT] += 1.0
+            if emax < 0.1 * tol:
+                clock[C_SUB_GOOD] += 1.0
+                if clock[C_SUB_GOOD] >= SUB_RELAX:
+                    lev -= 1
+                    clock[C_SUB_GOOD] = 0.0
+            else:
+                clock[C_SUB_GOOD] = 0.0
         for r in range(N):
             q[r] = q1[r]
             v[r] = v1[r]
             a[r] = a1[r]
         clock[C_T] += dt
-        clock[C_PHI] = phi1
-        clock[C_W] = w1
-        clock[C_WDOT] = wdot
+        clock[C_PHI] = phw
+        clock[C_W] = ww
+        clock[C_WDOT] = wdw
         t_out[i] = clock[C_T]
-        phi_out[i] = phi1
-        w_out[i] = w1
+        phi_out[i] = phw
+        w_out[i] = ww
         for r in range(N):
             q_out[i, r] = q1[r]
         full = _track_contacts(q, clock[C_T], par, ev, ev_kind, ev_n, cstate, cpeak)
         if full and i + 1 < n:
+            clock[C_SUB_M] = lev
             return i + 1, ST_EVENTS_FULL
+    clock[C_SUB_M] = lev
     return n, ST_OK
 
 
 @njit_cached(*_FILM_SOURCES)
 def _journal_jacobian(q, v, wbar, mid, pk, par, jac, f, W):
-    """Forward-difference Jacobian d(fx, fy)/d(X, Y, X., Y.) of both journals' film + rub
-    forces; jac[s, i, j].  The step only affects convergence, not the converged result."""
+    """Jacobian d(fx, fy)/d(X, Y, X., Y.) of both journals' film + rub forces; jac[s, i, j].
+
+    ``fast`` film off the wall: analytic (:func:`_film_jacobian`, the exact derivative of the
+    table's interpolant, ~3x cheaper than the 4 extra force evaluations per journal).  Every
+    other model, and a journal within 1e-6 c of the wall (rub is not smooth there): forward
+    differences of the whole station force (:func:`_station_fd_jacobian`)."""
     for s in range(2):
         o = 10 * s
         x0 = q[o]
         y0 = q[o + 1]
-        u0 = v[o]
-        w0 = v[o + 1]
-        # base value = journal rows of the force vector minus their weight (nothing else acts)
-        fx0 = f[o] - par[P_GRAV] * W[o]
-        fy0 = f[o + 1] - par[P_GRAV] * W[o + 1]
-        for j in range(4):
-            st0 = x0
-            if j == 1:
-                st0 = y0
-            elif j == 2:
-                st0 = u0
-            elif j == 3:
-                st0 = w0
-            h = 1e-7 * (1.0 + abs(st0))
-            if j == 0:
-                fx, fy = _station(x0 + h, y0, u0, w0, wbar, mid, pk, par)
-            elif j == 1:
-                fx, fy = _station(x0, y0 + h, u0, w0, wbar, mid, pk, par)
-            elif j == 2:
-                fx, fy = _station(x0, y0, u0 + h, w0, wbar, mid, pk, par)
-            else:
-                fx, fy = _station(x0, y0, u0, w0 + h, wbar, mid, pk, par)
-            jac[s, 0, j] = (fx - fx0) / h
-            jac[s, 1, j] = (fy - fy0) / h
+        near_wall = par[P_KRUB] > 0.0 and \
+            math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
+        if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
+            _film_jacobian(x0, y0, v[o], v[o + 1], wbar, mid, pk, par, jac, s)
+        else:
+            _station_fd_jacobian(q, v, wbar, mid, pk, par, jac, f, W, s)
+
+
+@njit_cached(*_FILM_SOURCES, inline='always')
+def _film_jacobian(X, Y, Xd, Yd, wbar, mid, pk, par, jac, s):
+    """Analytic jac[s] of the film force of :func:`_station` (no rub): f = -sigma F(xf, yf,
+    X./wf, Y./wf), (xf, yf) = (X, Y) frozen onto the circle eps_film_max beyond it, whose
+    derivative is the projection (emax/eps)(I - n n^T)."""
+    wf = max(wbar, par[P_W_FILM_MIN])
+    sig = par[P_SIGMA_FIX] if par[P_SIGMA_FIX] > 0.0 else par[P_SIGMA1] * wf
+    eps = math.sqrt(X * X + Y * Y)
+    emax = par[P_EPS_FILM]
+    xf = X
+    yf = Y
+    frozen = eps > emax
+    sc = 1.0
+    if frozen:
+        sc = emax / eps
+        xf = X * sc
+        yf = Y * sc
+    r = packed_force_jac(mid, xf, yf, Xd / wf, Yd / wf, pk)
+    a00 = r[2]
+    a01 = r[3]
+    a10 = r[6]
+    a11 = r[7]
+    if frozen:
+        nx = X / eps
+        ny = Y / eps
+        p00 = sc * (1.0 - nx * nx)
+        p01 = -sc * nx * ny
+        p11 = sc * (1.0 - ny * ny)
+        a00, a01 = a00 * p00 + a01 * p01, a00 * p01 + a01 * p11
+        a10, a11 = a10 * p00 + a11 * p01, a10 * p01 + a11 * p11
+    sv = sig / wf
+    jac[s, 0, 0] = -sig * a00
+    jac[s, 0, 1] = -sig * a01
+    jac[s, 0, 2] = -sv * r[4]
+    jac[s, 0, 3] = -sv * r[5]
+    jac[s, 1, 0] = -sig * a10
+    jac[s, 1, 1] = -sig * a11
+    jac[s, 1, 2] = -sv * r[8]
+    jac[s, 1, 3] = -sv * r[9]
+
+
+@njit_cached(*_FILM_SOURCES)
+def _station_fd_jacobian(q, v, wbar, mid, pk, par, jac, f, W, s):
+    """Forward-difference jac[s] of station s's film + rub force.  The step only affects
+    convergence, not the converged result."""
+    o = 10 * s
+    x0 = q[o]
+    y0 = q[o + 1]
+    u0 = v[o]
+    w0 = v[o + 1]
+    # base value = journal rows of the force vector minus their weight (nothing else acts)
+    fx0 = f[o] - par[P_GRAV] * W[o]
+    fy0 = f[o + 1] - par[P_GRAV] * W[o + 1]
+    for j in range(4):
+        st0 = x0
+        if j == 1:
+            st0 = y0
+        elif j == 2:
+            st0 = u0
+        elif j == 3:
+            st0 = w0
+        h = 1e-7 * (1.0 + abs(st0))
+        if j == 0:
+            fx, fy = _station(x0 + h, y0, u0, w0, wbar, mid, pk, par)
+        elif j == 1:
+            fx, fy = _station(x0, y0 + h, u0, w0, wbar, mid, pk, par)
+        elif j == 2:
+            fx, fy = _station(x0, y0, u0 + h, w0, wbar, mid, pk, par)
+        else:
+            fx, fy = _station(x0, y0, u0, w0 + h, wbar, mid, pk, par)
+        jac[s, 0, j] = (fx - fx0) / h
+        jac[s, 1, j] = (fy - fy0) / h
 
 
 @njit(cache=True)

@@ -1,4 +1,4 @@
-"""The 12-DOF rod fastening rotor in dimensionless form (MODEL.md sections 1-2).
+"""The 12-DOF rod fastening rotor in dimensionless form (docs/MODEL.md sections 1-2).
 
 Everything here is dimensionless and comes from :class:`rod_rotor_sim.params.DimensionlessModel`
 (the only SI -> dimensionless conversion).  Lengths are in clearances ``c``, tilts in rad, forces
@@ -43,13 +43,15 @@ def gyro_matrix(dm: DimensionlessModel) -> np.ndarray:
 
 
 def stiffness_matrix(dm: DimensionlessModel, kb: float | None = None) -> np.ndarray:
-    """Kbar = d^2 U/dq^2 of the energy form of MODEL.md 1.3 (linear part; KR is separate).
+    """Kbar = d^2 U/dq^2 of the energy form of docs/MODEL.md 1.3 (linear part; KR is separate).
 
     Each disk is tied to the chord through the journals by [[K11, K14_j], [K14_j, K44]]; the
     chord slope in clearance units is c/l (XB - XA), hence the ratio ``c/l`` below.  ``kb``
     overrides the rod's linear bending stiffness Kb (dimensionless) for runtime changes.
     """
     kb = dm.kb if kb is None else kb
+    if dm.shaft_model == 'beam':
+        return beam_stiffness_matrix(dm, kb)
     c_over_l = dm.scales.clearance / dm.span     # chord slope per clearance of journal offset
     s = float(dm.k_sign)
     k = np.zeros((N_DOF, N_DOF))
@@ -74,6 +76,76 @@ def stiffness_matrix(dm: DimensionlessModel, kb: float | None = None) -> np.ndar
         k[p, q] -= kb
         k[q, p] -= kb
     return 0.5 * (k + k.T)      # exact symmetry (round-off of the products)
+
+
+def beam_element(ei: float, le: float) -> np.ndarray:
+    """Euler-Bernoulli beam element stiffness [SI] on (w1, w1', w2, w2'): exact for end loads."""
+    k = np.array([[12.0, 6 * le, -12.0, 6 * le],
+                  [6 * le, 4 * le * le, -6 * le, 2 * le * le],
+                  [-12.0, -6 * le, 12.0, -6 * le],
+                  [6 * le, 2 * le * le, -6 * le, 4 * le * le]])
+    return ei / le ** 3 * k
+
+
+def beam_plane_stiffness(ei: float, span: float, disk_pos, joint_pos: float,
+                         kb_si: float) -> np.ndarray:
+    """Condensed stiffness [SI] of the continuous shaft in one plane on (wA, w1, w1', w2, w2',
+    wB): w [m] lateral deflection, w' = dw/dz [rad] at the disks.
+
+    A uniform Euler-Bernoulli beam (``ei`` [N m^2]) from journal A (z = 0) to journal B
+    (z = ``span``) with nodes at both disks and at the joint (``joint_pos``, between the
+    disks).  The joint is a local shear compliance: the two faces share their slope and bending
+    moment and carry the shear force through a spring ``kb_si`` [N/m] on the jump of w.  The
+    journal slopes and the joint DOFs carry no inertia and no external force, so static
+    (Guyan) condensation onto the retained DOFs is exact for the massless shaft; one element
+    per segment is exact for end loads.
+    """
+    a1, a2 = disk_pos
+    nodes = sorted([(0.0, 'A'), (a1, '1'), (a2, '2'), (span, 'B'), (joint_pos, 'J')])
+    idx = {}                 # (label, 'w'|'w-'|'w+'|'t') -> local DOF
+    for _, lab in nodes:
+        for d in (('w-', 'w+', 't') if lab == 'J' else ('w', 't')):
+            idx[(lab, d)] = len(idx)
+    n = len(idx)
+    k = np.zeros((n, n))
+    for (za, la), (zb, lb) in zip(nodes[:-1], nodes[1:]):
+        dofs = [idx[(la, 'w+' if la == 'J' else 'w')], idx[(la, 't')],
+                idx[(lb, 'w-' if lb == 'J' else 'w')], idx[(lb, 't')]]
+        k[np.ix_(dofs, dofs)] += beam_element(ei, zb - za)
+    jm, jp = idx[('J', 'w-')], idx[('J', 'w+')]
+    k[np.ix_([jm, jp], [jm, jp])] += kb_si * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    keep = [idx[('A', 'w')], idx[('1', 'w')], idx[('1', 't')], idx[('2', 'w')], idx[('2', 't')],
+            idx[('B', 'w')]]
+    drop = [i for i in range(n) if i not in keep]
+    krr = k[np.ix_(keep, keep)]
+    krc = k[np.ix_(keep, drop)]
+    kcc = k[np.ix_(drop, drop)]
+    return krr - krc @ np.linalg.solve(kcc, krc.T)
+
+
+def beam_stiffness_matrix(dm: DimensionlessModel, kb: float) -> np.ndarray:
+    """Kbar of ``shaft.model = beam`` (docs/MODEL.md section 12.2), dimensionless like
+    :func:`stiffness_matrix`; ``kb`` is the dimensionless joint stiffness Kb.
+
+    The x-z plane uses w = x, w' = thy (thy = dx/dz, as the paper's x-plane relative tilt
+    thy - (XB - XA)/l); the y-z plane w = y, w' = s thx with s = ``model.k_sign`` (the
+    paper's y-plane tilt s thx - (YB - YA)/l).  Scaling: Kbar = S K S/(m g c) with S = c for
+    translations and 1 for tilts (K11 = k c/(m g), K14 = k/(m g), K44 = k/(m g c)).
+    """
+    sc = dm.scales
+    kp = beam_plane_stiffness(dm.beam_ei, dm.span, dm.disk_pos, dm.joint_pos,
+                              kb * sc.force / sc.clearance)
+    s = float(dm.k_sign)
+    k = np.zeros((N_DOF, N_DOF))
+    for dofs, sign in (((XA, XO1, TY1, XO2, TY2, XB), (1, 1, 1, 1, 1, 1)),
+                       ((YA, YO1, TX1, YO2, TX2, YB), (1, 1, s, 1, s, 1))):
+        t = np.zeros((6, N_DOF))
+        for r, (dof, sg) in enumerate(zip(dofs, sign)):
+            t[r, dof] = sg
+        k += t.T @ kp @ t
+    scale = si_scale(dm)
+    k = scale[:, None] * k * scale[None, :] / (sc.force * sc.clearance)
+    return 0.5 * (k + k.T)
 
 
 def gravity_vector(dm: DimensionlessModel) -> np.ndarray:

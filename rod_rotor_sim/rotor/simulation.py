@@ -30,6 +30,16 @@ V_SLIP = 1.0e-2
 #: damping ratio of a journal on the wall spring (impact restitution < 1; Hertz-type rub models
 #: use 0.05-0.3); a constant, not a SCHEMA parameter (yet)
 RUB_DAMPING_RATIO = 0.2
+#: step control (``_kernels.run_block``): error estimate [clearances] per sub-step above which
+#: an output step is refined, and the most sub-steps per output step
+SUB_TOL = 1.0e-3
+SUB_MAX = 1024
+#: model validity (warnings, not errors): a journal more than this many clearances past the
+#: bearing wall (the penalty wall is a model of a stiff wall, not of a journal inside it) ...
+WALL_FAR = 0.1
+#: ... or a disk deflected from the bearing chord by more than this fraction of the span (the
+#: shaft model is linear; 1e-3 span is a common design limit)
+DEFLECTION_SPAN_MAX = 1.0e-3
 INTEGRATOR_NCORR = {'improved-newmark': None, 'newmark': 0}
 
 
@@ -71,6 +81,7 @@ class Block:
     speed_rpm: np.ndarray     # rpm, (n,)
     contact: np.ndarray       # bool (n,): any journal beyond the wall
     events: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)   # model-validity warnings of this block
 
     def __len__(self) -> int:
         return len(self.t)
@@ -146,6 +157,11 @@ class Simulation:
         par[K.P_FILM_ON] = 0.0 if self.bearing == 'none' else 1.0
         self.force_treatment = params.values.get('integration.force_treatment', 'tangent')
         par[K.P_TANGENT] = 1.0 if self.force_treatment == 'tangent' else 0.0
+        par[K.P_SUB_TOL] = SUB_TOL
+        par[K.P_SUB_MAX] = SUB_MAX
+        seal = params.values.get('rub.seal_clearance', 0.0)
+        par[K.P_SEAL_EPS] = seal / dm.scales.clearance if seal > 0.0 else 0.0
+        par[K.P_SEAL_C] = 2.0 * RUB_DAMPING_RATIO * math.sqrt(dm.rub_stiffness * min(dm.m_disk))
         self._par = par
         self._set_unbalance_par(dm)
         par[K.P_KR] = dm.kr
@@ -167,6 +183,8 @@ class Simulation:
         self._f = np.zeros(N_DOF)
         self._cap = 0
         self._alloc(1)
+        self.validity: dict = {}          # maxima of the last advance() (see _check_validity)
+        self.validity_peak: dict = {}     # maxima since construction
         if isinstance(initial_state, str):
             if initial_state != 'static':
                 raise ConfigError(f"initial_state: expected None, 'static' or (q, q'), "
@@ -227,11 +245,48 @@ class Simulation:
         c = self._contact[:n]
         c[:] = False
         e = self._eps_work[:n]
-        for ix in (0, 10):
+        eps_max = [0.0, 0.0]
+        for k, ix in enumerate((0, 10)):
             np.hypot(self._qd[:n, ix], self._qd[:n, ix + 1], out=e)
             c |= e > rub
+            if n:
+                eps_max[k] = float(e.max())
         return Block(self._t[:n], self._phi[:n], self._qs[:n], self._qd[:n], self._rpm[:n],
-                     c, events)
+                     c, events, self._check_validity(n, eps_max))
+
+    def _check_validity(self, n: int, eps_max) -> list:
+        """Model-validity check of the last ``n`` samples: journal far past the wall, disk
+        deflection beyond ``DEFLECTION_SPAN_MAX`` of the span.  Updates :attr:`validity` and
+        :attr:`validity_peak`; returns the warnings (strings with the values)."""
+        if not n:
+            return []
+        qd = self._qd[:n]
+        dm = self.dm
+        c_m = self.scales.clearance
+        defl = [0.0, 0.0]
+        for j, (xo, yo) in enumerate(((2, 3), (6, 7))):
+            a = dm.disk_pos[j] / dm.span
+            ux = qd[:, xo] - (1.0 - a) * qd[:, 0] - a * qd[:, 10]
+            uy = qd[:, yo] - (1.0 - a) * qd[:, 1] - a * qd[:, 11]
+            defl[j] = float(np.sqrt(np.max(ux * ux + uy * uy))) * c_m
+        rub = self._par[K.P_RUB_EPS]
+        v = {'journal_eps_max': max(eps_max), 'disk_deflection_max_m': max(defl),
+             'deflection_span_ratio': max(defl) / dm.span}
+        self.validity = v
+        pk = self.validity_peak
+        for k in v:
+            pk[k] = max(pk.get(k, 0.0), v[k])
+        out = []
+        for st, e in zip(BEARING_LETTERS, eps_max):
+            if e > rub + WALL_FAR:
+                out.append(f'journal {st} at eps = {e:.3f}, {e - rub:.3f} c past the bearing '
+                           f'wall (the rub model holds to ~{WALL_FAR:g} c): outside the model')
+        if v['deflection_span_ratio'] > DEFLECTION_SPAN_MAX:
+            j = int(defl[1] > defl[0])
+            out.append(f'disk {j + 1} deflected {defl[j] * 1e3:.3g} mm from the bearing chord = '
+                       f'{100 * defl[j] / dm.span:.3g} % of the span (linear shaft model valid '
+                       f'to ~{100 * DEFLECTION_SPAN_MAX:g} %): outside the model')
+        return out
 
     def _collect_events(self, events: list) -> None:
         sc = self.scales
@@ -377,6 +432,17 @@ class Simulation:
         self._v[:] = qp * self._wbar_eff()
         self._clock[K.C_DIRTY] = 1.0
 
+    def set_state_T(self, q, q_dot) -> None:
+        """Set the state in the integrator's own variables: q and dq/dT (T = omega_ref t), so
+        that the physical velocity does not depend on the speed (``state_T``)."""
+        q = np.asarray(q, dtype=float).reshape(N_DOF)
+        qt = np.asarray(q_dot, dtype=float).reshape(N_DOF)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
+            raise ValueError('state must be finite')
+        self._q[:] = q
+        self._v[:] = qt
+        self._clock[K.C_DIRTY] = 1.0
+
     def static_equilibrium(self) -> np.ndarray:
         """Gravity equilibrium q (no unbalance, q' = 0) at the current speed, by Newton on the
         compiled force; raises ``RuntimeError`` if it does not converge."""
@@ -445,6 +511,19 @@ class Simulation:
     def dt(self) -> float:
         """Physical length [s] of the next step."""
         return K.step_size(self._clock[K.C_W], self._par) / self.scales.omega_ref
+
+    @property
+    def step_control(self) -> dict:
+        """What the step control did so far (``_kernels.run_block``): ``level`` (0 = plain
+        steps now), ``refined_steps`` (output steps split into sub-steps), ``rejected``
+        (attempts thrown away and retried finer), ``peak_substeps`` (most sub-steps of one
+        output step), ``tangent_fallback_steps`` (explicit treatment: steps that needed the
+        tangent one), ``above_tolerance`` (accepted above the tolerance at the finest level)."""
+        c = self._clock
+        return {'level': int(c[K.C_SUB_M]), 'refined_steps': int(c[K.C_SUB_STEPS]),
+                'rejected': int(c[K.C_SUB_REJ]), 'peak_substeps': int(max(c[K.C_SUB_PEAK], 1)),
+                'tangent_fallback_steps': int(c[K.C_SUB_TANGENT]),
+                'above_tolerance': int(c[K.C_SUB_MISS])}
 
     @property
     def in_contact(self) -> tuple[bool, bool]:

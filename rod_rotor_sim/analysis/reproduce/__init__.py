@@ -17,7 +17,7 @@ docs/MODEL.md section 5 is computed
 All runs of all sections are independent *jobs* (one exact serial continuation each), run on a
 pool of ``workers`` processes; the result does not depend on the worker count.  Every job point
 also records the mirror asymmetry ``max |O2 - O1|`` (clearances) at the Poincaré instants, so the
-report shows whether the joint terms kb/kR can act at all (MODEL.md section 7.2).
+report shows whether the joint terms kb/kR can act at all (docs/MODEL.md section 7.2).
 
 Sections (``only=`` selects some): ``bearing`` (Figs. 4-5, via
 ``rod_rotor_sim.analysis.bearing_figures.write_figures``), ``integrator`` (Figs. 6-7),

@@ -17,7 +17,7 @@ SECTIONS = ('bearing', 'integrator', 'integral', 'speed', 'stiffness', 'eccentri
 _E6 = {'shaft.k44': 2.0847e6}
 SIGMA1 = 1.6627313222986537          # sigma at wbar = 1 (MODEL_DECISIONS #7); checked in tests
 
-# Documented option sets (docs/MODEL_DECISIONS.md, MODEL.md 7.1); 'shipped' = config as shipped.
+# Documented option sets (docs/MODEL_DECISIONS.md, docs/MODEL.md 7.1); 'shipped' = config as shipped.
 VARIANTS = {
     'shipped': {},
     'k44=2.0847e6': dict(_E6),

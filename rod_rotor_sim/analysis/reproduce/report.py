@@ -2,15 +2,122 @@
 from __future__ import annotations
 
 import datetime as _dt
+import json
+import math
+import os
 import time
 from pathlib import Path
+
+import numpy as np
+
+from .claims import ABBREV, Claim, short_label
+from .jobs import SECTIONS, Settings, VARIANTS, run_jobs
+from .sections import BUILDS, DIRECT, PLANS
+
 
 def _esc(text: str) -> str:
     """A table cell: pipes escaped."""
     return str(text).replace('|', '\\|')
-from .claims import ABBREV, Claim, short_label
-from .jobs import SECTIONS, Settings, VARIANTS, run_jobs
-from .sections import BUILDS, DIRECT, PLANS
+
+
+# --------------------------------------------------------------------------------------------
+# The saved runs: a data format (JSON), never an executable one (no pickle)
+
+RUNS_FILE = 'runs.json'
+RUNS_FORMAT = 'rod_rotor_sim.reproduce.runs'
+RUNS_VERSION = 1
+_ARRAY = '__ndarray__'
+_FLOAT = '__float__'                 # NaN / inf, which strict JSON cannot hold
+_DTYPES = ('float64', 'float32', 'int64', 'int32', 'bool')
+_MAX_RUNS_BYTES = 1 << 30
+
+
+class RunsFileError(ValueError):
+    """A ``--from-runs`` file that is not a saved-runs file of this version (says why)."""
+
+
+def _encode(obj):
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.name not in _DTYPES:
+            raise TypeError(f'cannot save an array of dtype {obj.dtype}')
+        return {_ARRAY: obj.dtype.name, 'shape': list(obj.shape),
+                'data': [_encode(v) for v in obj.ravel().tolist()]}
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else {_FLOAT: repr(v)}
+    if isinstance(obj, dict):
+        return {str(k): _encode(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_encode(v) for v in obj]
+    if obj is None or isinstance(obj, str):
+        return obj
+    raise TypeError(f'cannot save a {type(obj).__name__} in the runs file')
+
+
+def _decode(obj):
+    if isinstance(obj, dict):
+        if _ARRAY in obj:
+            dtype = obj[_ARRAY]
+            if dtype not in _DTYPES or set(obj) != {_ARRAY, 'shape', 'data'}:
+                raise RunsFileError(f'unsupported array entry (dtype {dtype!r})')
+            return np.array([_decode(v) for v in obj['data']], dtype=dtype).reshape(
+                [int(n) for n in obj['shape']])
+        if _FLOAT in obj:
+            if obj[_FLOAT] not in ('nan', 'inf', '-inf'):
+                raise RunsFileError(f'bad float entry {obj[_FLOAT]!r}')
+            return float(obj[_FLOAT])
+        return {k: _decode(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v) for v in obj]
+    return obj
+
+
+def save_runs(path, runs: dict, meta: dict) -> Path:
+    """Write ``{'runs': {key: records}, 'meta': ...}`` as versioned JSON (temp file + rename)."""
+    path = Path(path)
+    doc = {'format': RUNS_FORMAT, 'version': RUNS_VERSION, 'meta': _encode(meta),
+           'runs': _encode(runs)}
+    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+    tmp.write_text(json.dumps(doc, allow_nan=False, separators=(',', ':')))
+    os.replace(tmp, path)
+    return path
+
+
+def load_runs(path) -> dict:
+    """Read a saved-runs file; :class:`RunsFileError` for anything but this format/version.
+
+    Only JSON is parsed (no pickle, no code): a crafted file can at worst be refused.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if size > _MAX_RUNS_BYTES:
+            raise RunsFileError(f'{path}: {size} bytes is too large for a saved-runs file')
+        with open(path, 'rb') as fh:
+            head = fh.read(1)
+            if head == b'\x80':
+                raise RunsFileError(f'{path}: is a pickle; pickles are not loaded (they can run '
+                                    'code). Re-run `rod-rotor-sim reproduce` to save runs.json')
+            text = (head + fh.read()).decode('utf-8')
+        doc = json.loads(text)
+    except OSError as exc:
+        raise RunsFileError(f'{path}: cannot read ({exc.strerror or exc})') from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunsFileError(f'{path}: not a saved-runs JSON file ({exc})') from None
+    if not isinstance(doc, dict) or doc.get('format') != RUNS_FORMAT:
+        raise RunsFileError(f'{path}: not a saved-runs file (no "format": "{RUNS_FORMAT}")')
+    if doc.get('version') != RUNS_VERSION:
+        raise RunsFileError(f'{path}: saved-runs version {doc.get("version")!r} is not '
+                            f'supported (this version reads {RUNS_VERSION})')
+    runs, meta = doc.get('runs'), doc.get('meta', {})
+    if not isinstance(runs, dict) or not isinstance(meta, dict) or not all(
+            isinstance(v, list) and all(isinstance(r, dict) for r in v) for v in runs.values()):
+        raise RunsFileError(f'{path}: "runs" must map job keys to lists of records')
+    return {'runs': _decode(runs), 'meta': _decode(meta)}
 
 
 def _cells(c: Claim, label: str) -> str:
@@ -115,13 +222,14 @@ def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None
     t0 = time.perf_counter()
     jobs = [j for name in SECTIONS if name in only and name in PLANS for j in PLANS[name](st)]
     log(f'reproduce: {len(jobs)} continuation runs on {st.workers} worker(s)')
-    import pickle
     meta = {'command': command, 'date': _dt.datetime.now().isoformat(timespec='minutes')}
     if runs is not None:                               # re-render the report from saved runs
-        with open(runs, 'rb') as fh:
-            saved = pickle.load(fh)
-        if 'runs' not in saved:                        # bare {key: records}
-            saved = {'runs': saved, 'meta': {}}
+        saved = load_runs(runs)
+        missing = [j.key for j in jobs if j.key not in saved['runs']]
+        if missing:
+            raise RunsFileError(f'{runs}: no saved runs for {len(missing)} job(s) of the '
+                                f'selected sections (e.g. {missing[0]!r}); re-run without '
+                                '--from-runs or select the sections it holds with --only')
         res = {j.key: saved['runs'][j.key] for j in jobs}
         meta = dict(saved['meta'], rendered_from=str(runs))
     else:
@@ -129,8 +237,7 @@ def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None
         meta['runs_wall_s'] = time.perf_counter() - t0
     log(f'reproduce: runs done in {time.perf_counter() - t0:.0f} s')
     if res and runs is None:
-        with open(out / 'runs.pkl', 'wb') as fh:       # every record, for inspection
-            pickle.dump({'runs': res, 'meta': meta}, fh)
+        save_runs(out / RUNS_FILE, res, meta)          # every record, for inspection
     claims: list[Claim] = []
     for name in SECTIONS:
         if name not in only:
@@ -141,7 +248,6 @@ def reproduce(out_dir, quick: bool = False, only=None, settings: Settings | None
     if runs is None:
         meta['total_wall_s'] = time.perf_counter() - t0
         if res:
-            with open(out / 'runs.pkl', 'wb') as fh:
-                pickle.dump({'runs': res, 'meta': meta}, fh)
+            save_runs(out / RUNS_FILE, res, meta)
     path = write_report(claims, out, st, meta, len(jobs))
     return path, claims

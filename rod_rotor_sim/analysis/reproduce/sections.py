@@ -182,7 +182,7 @@ def build_contact(st, res, out):
     c2 = Claim('rub', 'Fig. 34', 'for Kb = KR = 0.1 the journal hits the bearing wall for wbar '
                '1.21-1.245 with a sudden growth of the disk-1 swing angle (at 1.24); the rub '
                'range shrinks as K grows and is gone at K = 20', {})
-    c3 = Claim('symmetry', 'MODEL.md 7.2', 'does an antisymmetric perturbation make the joint '
+    c3 = Claim('symmetry', 'docs/MODEL.md 7.2', 'does an antisymmetric perturbation make the joint '
                'terms kb/kR act, and does the Kb = KR sweep then change anything?', {})
     groups: dict[tuple, dict[float, list[dict]]] = {}
     for key, recs in res.items():

@@ -1,0 +1,336 @@
+"""Figures and CSV tables of the standard displays (``rod-rotor-sim plot``).
+
+The numbers come from :mod:`.displays`; this module only lays them out (matplotlib, Agg) and
+writes the table behind each figure.  Every amplitude column names its unit and convention
+(``um pk-pk``, ``mil 0-pk`` ...), phase columns are lag behind the keyphasor [deg].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import displays as D
+
+KINDS = ('bode', 'polar', 'cascade', 'waterfall', 'full-spectrum', 'centerline', 'orbit', 'trend')
+BEARING_STATIONS = ('bearing_a', 'bearing_b')
+
+
+class DisplayError(ValueError):
+    """The record cannot give this display (one line for the user)."""
+
+
+@dataclass
+class Options:
+    """``unit`` um|mil, ``amp`` pp|0-pk, ``revs`` window length for spectra/orbit [rev],
+    ``rpm_bin`` Bode/polar speed bin [rpm] (0: every revolution), ``max_order`` spectra x-range,
+    ``filter_revs`` revolutions of the 1X/2X/0.5X tracking filter (>= 4: Hann-tapered)."""
+
+    unit: str = 'um'
+    amp: str = 'pp'
+    revs: int | None = None
+    rpm_bin: float = 10.0
+    max_order: float = 4.0
+    filter_revs: int = 2
+
+
+def _probes(rec: D.ShaftRecord, station: str):
+    """(label, signal) of the X and Y probes at ``station`` (virtual probes on the disks)."""
+    if station not in rec.stations:
+        raise DisplayError(f'no station {station!r} in {rec.source} '
+                           f'(have {", ".join(rec.stations)})')
+    x, y = rec.stations[station]
+    ax, ay = rec.probe_angles_deg
+    return [(f'X ({ax:+g}°)', D.probe_signal(x, y, ax)),
+            (f'Y ({ay:+g}°)', D.probe_signal(x, y, ay))]
+
+
+def _write_csv(path: Path, header: list[str], cols, comments: list[str]) -> Path:
+    table = np.column_stack([np.asarray(c, dtype=float) for c in cols]) if len(cols[0]) else \
+        np.zeros((0, len(header)))
+    with open(path, 'w') as fh:
+        for c in comments:
+            fh.write(f'# {c}\n')
+        np.savetxt(fh, table, delimiter=',', header=','.join(header), comments='', fmt='%.9g')
+    return path
+
+
+def _fig(plt, title, rec, **kw):
+    fig = plt.figure(**kw)
+    fig.suptitle(f'{title} — {Path(rec.source.split(" ")[0]).name}', fontsize=10)
+    return fig
+
+
+def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = False,
+           opt: Options | None = None) -> list[Path]:
+    """Draw display ``kind`` of ``station`` into ``out_dir`` (PNG, plus CSV if ``csv``); return
+    the files written."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    opt = opt or Options()
+    if kind not in KINDS:
+        raise DisplayError(f'unknown display {kind!r} (one of {", ".join(KINDS)})')
+    if len(rec.keyphasor) < 3:
+        raise DisplayError(f'{rec.source}: fewer than 3 keyphasor pulses (need 2 revolutions)')
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f'{kind}_{station}'
+    label = D.amplitude_label(opt.unit, opt.amp)
+    ulab = 'um' if opt.unit == 'um' else 'mil'
+    akind = 'pp' if opt.amp == 'pp' else '0pk'
+    scale = D.UNIT_SCALE[opt.unit]
+    written = []
+    fn = globals()['_' + kind.replace('-', '_')]
+    fig, table = fn(plt, rec, station, opt, label, scale, ulab, akind)
+    fig.tight_layout()
+    fig.savefig(stem.with_suffix('.png'), dpi=110)
+    plt.close(fig)
+    written.append(stem.with_suffix('.png'))
+    if csv:
+        header, cols, comments = table
+        comments = [f'{kind} of {station} from {rec.source}'] + comments
+        written.append(_write_csv(stem.with_suffix('.csv'), header, cols, comments))
+    return written
+
+
+# ---------------------------------------------------------------------------------- displays
+
+def _bode_table(rec, station, opt, scale, ulab, akind):
+    cols, header = None, ['rpm', 'revolutions']
+    data = []
+    for name, sig in _probes(rec, station):
+        rv = D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=opt.filter_revs)
+        b = D.bin_by_speed(rv, opt.rpm_bin)
+        if cols is None:
+            cols = [b.rpm, b.count]
+        amp = np.abs(b.vec) * scale * D.AMP_FACTOR[opt.amp]
+        lag = D.lag_deg(b.vec)
+        direct = b.direct_pp * scale * (1.0 if opt.amp == 'pp' else 0.5)
+        tag = name.split(' ')[0]
+        header += [f'{tag}_1X_{ulab}_{akind}', f'{tag}_1X_lag_deg', f'{tag}_direct_{ulab}_{akind}']
+        cols += [amp, lag, direct]
+        data.append((name, b.rpm, amp, lag, b.vec * scale * D.AMP_FACTOR[opt.amp]))
+    comments = [f'1X vector per revolution from the keyphasor ({opt.filter_revs}-revolution '
+                f'filter), averaged in {opt.rpm_bin:g} rpm bins; lag = phase lag behind the key '
+                'pulse (x = A cos(theta - lag))']
+    return data, (header, cols, comments)
+
+
+def _bode(plt, rec, station, opt, label, scale, ulab, akind):
+    data, table = _bode_table(rec, station, opt, scale, ulab, akind)
+    fig = _fig(plt, f'Bode plot, 1X, {station}', rec, figsize=(8, 6))
+    a1 = fig.add_subplot(2, 1, 1)
+    a2 = fig.add_subplot(2, 1, 2, sharex=a1)
+    for name, rpm, amp, lag, _ in data:
+        a2.plot(rpm, lag, '.-', ms=3, lw=0.8, label=name)
+        a1.plot(rpm, amp, '.-', ms=3, lw=0.8, label=name)
+    a2.set_ylim(360, 0)         # Bently convention: lag increasing downward
+    a2.set_ylabel('1X phase lag [deg]')
+    a2.set_xlabel('speed [rpm]')
+    a1.set_ylabel(f'1X amplitude [{label}]')
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    a2.grid(alpha=0.3)
+    return fig, table
+
+
+def _polar(plt, rec, station, opt, label, scale, ulab, akind):
+    data, table = _bode_table(rec, station, opt, scale, ulab, akind)
+    fig = _fig(plt, f'Polar plot, 1X, {station}', rec, figsize=(6.5, 6.5))
+    ax = fig.add_subplot(1, 1, 1, projection='polar')
+    ax.set_theta_zero_location('N')     # 0 deg at the probe
+    ax.set_theta_direction(-1)          # lag grows against rotation
+    for name, rpm, amp, lag, _ in data:
+        ax.plot(np.radians(lag), amp, '.-', ms=3, lw=0.8, label=name)
+        if len(rpm):
+            for i in np.linspace(0, len(rpm) - 1, min(len(rpm), 6)).astype(int):
+                ax.annotate(f'{rpm[i]:.0f}', (math.radians(lag[i]), amp[i]), fontsize=6)
+    ax.set_title(f'1X [{label}] vs phase lag (labels: rpm)', fontsize=9)
+    ax.legend(fontsize=8, loc='lower right')
+    return fig, table
+
+
+#: at most this many spectra in a cascade/waterfall (the windows are spread over the record)
+MAX_ROWS = 60
+
+
+def _spectra(rec, station, opt):
+    revs = opt.revs or 8
+    n_revs = len(rec.keyphasor) - 1
+    step = max(revs, int(math.ceil(n_revs / MAX_ROWS)))
+    name, sig = _probes(rec, station)[0]
+    return D.spectrum_windows(rec.t, rec.keyphasor, sig, revs=revs, step_revs=step)
+
+
+def _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, by):
+    wins = _spectra(rec, station, opt)
+    if not wins:
+        raise DisplayError(f'{rec.source}: shorter than one spectrum window '
+                           f'({opt.revs or 8} revolutions)')
+    probe = _probes(rec, station)[0][0]
+    fig = _fig(plt, f'{"Cascade" if by == "rpm" else "Waterfall"}, {station} {probe}', rec,
+               figsize=(8, 6))
+    ax = fig.add_subplot(1, 1, 1)
+    fac = scale * D.AMP_FACTOR[opt.amp]
+    top = max(float(np.max(w.amp)) for w in wins) * fac or 1.0
+    levels = np.array([w.rpm if by == 'rpm' else w.t for w in wins])
+    span = (levels.max() - levels.min()) or 1.0
+    gain = 4.0 * span / max(len(wins) - 1, 1) / top     # tallest line = 4 row spacings
+    rows = []
+    fmax = 0.0
+    for w, lev in zip(wins, levels):
+        hz = w.rpm / 60.0
+        sel = w.freq_hz <= opt.max_order * hz
+        fmax = max(fmax, float(w.freq_hz[sel].max()))
+        ax.plot(w.freq_hz[sel], lev + gain * w.amp[sel] * fac, lw=0.6, color='k')
+        rows.append((np.full(sel.sum(), w.t), np.full(sel.sum(), w.rpm), w.freq_hz[sel],
+                     w.freq_hz[sel] / hz, w.amp[sel] * fac))
+    lv = np.linspace(levels.min(), levels.max() + 1e-9, 50)
+    if by == 'rpm':
+        for order, style in ((0.5, ':'), (1.0, '--'), (2.0, '--')):
+            ax.plot(order * lv / 60.0, lv, style, lw=0.7, color='tab:red', alpha=0.6)
+        ax.set_ylabel('speed [rpm] (spectrum amplitude offset above)')
+    else:
+        ax.set_ylabel('time [s] (spectrum amplitude offset above)')
+    ax.set_xlim(0, fmax)
+    ax.set_xlabel('frequency [Hz]')
+    ax.set_title(f'{opt.revs or 8}-revolution Hann windows; vertical scale: {top:.3g} {label} '
+                 f'= {gain * top:.3g} {"rpm" if by == "rpm" else "s"}', fontsize=8)
+    cols = [np.concatenate(c) for c in zip(*rows)]
+    header = ['t_s', 'rpm', 'freq_hz', 'order', f'amp_{ulab}_{akind}']
+    return fig, (header, cols, [f'half spectrum of the {probe} probe, one block per window'])
+
+
+def _cascade(plt, rec, station, opt, label, scale, ulab, akind):
+    return _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, 'rpm')
+
+
+def _waterfall(plt, rec, station, opt, label, scale, ulab, akind):
+    return _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, 't')
+
+
+def _full_spectrum(plt, rec, station, opt, label, scale, ulab, akind):
+    revs = opt.revs or 16
+    _probes(rec, station)             # checks the station
+    x, y = rec.stations[station]
+    k = rec.keyphasor[(rec.keyphasor >= rec.t[0]) & (rec.keyphasor <= rec.t[-1])]
+    if len(k) < revs + 1:
+        revs = len(k) - 1
+    a, b = k[-revs - 1], k[-1]
+    m = (rec.t >= a) & (rec.t < b)
+    tu, xu, yu = D._uniform(rec.t[m], x[m], y[m])
+    sp = D.full_spectrum(xu, yu, (tu.size - 1) / (tu[-1] - tu[0]))
+    hz = revs / (b - a)
+    fac = scale * D.AMP_FACTOR[opt.amp]
+    fwd, rev = D.forward_reverse(x, y, k, rec.t, revs=revs)
+    sel = np.abs(sp.freq_hz) <= opt.max_order * hz
+    fig = _fig(plt, f'Full spectrum, {station}, last {revs} revolutions', rec, figsize=(8, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.vlines(sp.freq_hz[sel], 0, sp.amp[sel] * fac, lw=1.0)
+    ax.axvline(0, color='0.5', lw=0.5)
+    ax.set_xlabel('frequency [Hz]  (negative: reverse whirl, positive: forward)')
+    ax.set_ylabel(f'whirl radius [{label}]')
+    ax.set_title(f'{hz * 60:.0f} rpm: 1X forward {fwd * fac:.4g}, reverse {rev * fac:.4g} '
+                 f'{label}', fontsize=9)
+    header = ['freq_hz', 'order', f'radius_{ulab}_{akind}']
+    return fig, (header, [sp.freq_hz[sel], sp.freq_hz[sel] / hz, sp.amp[sel] * fac],
+                 [f'full spectrum of z = y + i x (forward = direction of rotation), Hann; '
+                  f'1X forward {fwd * fac:.6g} reverse {rev * fac:.6g} {ulab} {akind}'])
+
+
+def _centerline(plt, rec, station, opt, label, scale, ulab, akind):
+    if station not in BEARING_STATIONS:
+        raise DisplayError('centerline is for the journal bearings '
+                           f'({", ".join(BEARING_STATIONS)}), '
+                           f'not {station!r}')
+    c = rec.clearance
+    if station in rec.gap:
+        tg, vx, vy, v0 = rec.gap[station]
+        x, y = D.gap_to_position(vx, vy, v0, rec.sensitivity, rec.probe_angles_deg)
+        t, how = tg, 'from the gap voltages'
+    else:
+        (x, y), t, how = rec.stations[station], rec.t, 'from the displacement (no probe topic)'
+    cl = D.centerline(t, x, y, rec.keyphasor, c)
+    fig = _fig(plt, f'Shaft centerline, {station}', rec, figsize=(6.5, 6.5))
+    ax = fig.add_subplot(1, 1, 1)
+    u = scale
+    th = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(c * u * np.cos(th), c * u * np.sin(th), color='0.4', lw=1.0, label='clearance')
+    sc = ax.scatter(cl.x * u, cl.y * u, c=cl.rpm, s=6, cmap='viridis')
+    fig.colorbar(sc, ax=ax, label='speed [rpm]')
+    ax.set_aspect('equal')
+    ax.invert_yaxis()
+    ax.set_xlabel(f'x [{ulab}] (horizontal)')
+    ax.set_ylabel(f'y [{ulab}] (down)')
+    ax.set_title(f'average position per revolution {how}; c = {c * u:.4g} {ulab}', fontsize=8)
+    header = ['t_s', 'rpm', f'x_{ulab}', f'y_{ulab}', 'eccentricity', 'attitude_deg']
+    return fig, (header, [cl.t, cl.rpm, cl.x * u, cl.y * u, cl.eccentricity, cl.attitude_deg],
+                 [f'{how}; x horizontal, y down; eccentricity = |e|/c with c = '
+                  f'{c:.6g} m; attitude from the load direction (+y) toward rotation'])
+
+
+def _orbit(plt, rec, station, opt, label, scale, ulab, akind):
+    (nx, _), (ny, _) = _probes(rec, station)
+    x, y = rec.stations[station]
+    ow = D.orbit_window(rec.t, x, y, rec.keyphasor, revs=opt.revs or 2)
+    ax_deg, ay_deg = rec.probe_angles_deg
+    u = scale
+    fig = _fig(plt, f'Orbit and timebase, {station}', rec, figsize=(11, 5))
+    a = fig.add_subplot(1, 2, 1)
+    a.plot(ow.x * u, ow.y * u, lw=0.8, label='direct')
+    a.plot(ow.x1 * u, ow.y1 * u, '--', lw=0.8, label='1X filtered')
+    a.plot(ow.kx * u, ow.ky * u, 'o', ms=6, mfc='w', mec='k', label='keyphasor')
+    a.set_aspect('equal', adjustable='datalim')
+    a.invert_yaxis()
+    a.set_xlabel(f'x [{ulab}] (horizontal)')
+    a.set_ylabel(f'y [{ulab}] (down)')
+    a.legend(fontsize=7)
+    px, py = D.probe_signal(ow.x, ow.y, ax_deg) * u, D.probe_signal(ow.x, ow.y, ay_deg) * u
+    for i, (nm, sig) in enumerate(((nx, px), (ny, py))):
+        b = fig.add_subplot(2, 2, 2 * (i + 1))
+        b.plot(ow.t, sig, lw=0.8)
+        ks = np.interp(ow.keys, ow.t, sig)
+        b.plot(ow.keys, ks, 'o', ms=5, mfc='w', mec='k')
+        b.set_ylabel(f'{nm} [{ulab}]')
+        if i:
+            b.set_xlabel('time [s]')
+    header = ['t_s', f'x_{ulab}', f'y_{ulab}', f'x1X_{ulab}', f'y1X_{ulab}',
+              f'probeX_{ulab}', f'probeY_{ulab}']
+    return fig, (header, [ow.t, ow.x * u, ow.y * u, ow.x1 * u, ow.y1 * u, px, py],
+                 [f'key pulses at t = {", ".join(f"{k:.6f}" for k in ow.keys)} s; '
+                  f'probes X at {ax_deg:g} deg, Y at {ay_deg:g} deg from top dead centre'])
+
+
+def _trend(plt, rec, station, opt, label, scale, ulab, akind):
+    fac = scale * D.AMP_FACTOR[opt.amp]
+    fig = _fig(plt, f'Trends, {station}', rec, figsize=(9, 7))
+    axes = [fig.add_subplot(4, 1, i + 1) for i in range(4)]
+    header, cols = ['t_s', 'rpm'], None
+    for name, sig in _probes(rec, station):
+        rv = D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=opt.filter_revs)
+        if cols is None:
+            cols = [rv.t_mid, rv.rpm]
+        tag = name.split(' ')[0]
+        direct = rv.direct_pp * scale * (1.0 if opt.amp == 'pp' else 0.5)
+        a1, a05, a2 = (np.abs(v) * fac for v in (rv.x1, rv.x05, rv.x2))
+        axes[0].plot(rv.t_mid, direct, lw=0.8, label=f'{name} direct')
+        axes[1].plot(rv.t_mid, a1, lw=0.8, label=f'{name} 1X')
+        axes[1].plot(rv.t_mid, a05, lw=0.8, ls='--', label=f'{name} 0.5X')
+        axes[2].plot(rv.t_mid, D.lag_deg(rv.x1), '.', ms=2, label=f'{name} 1X lag')
+        axes[3].plot(rv.t_mid, rv.mean * scale, lw=0.8, label=f'{name} gap (DC position)')
+        header += [f'{tag}_direct_{ulab}_{akind}', f'{tag}_1X_{ulab}_{akind}', f'{tag}_1X_lag_deg',
+                   f'{tag}_0.5X_{ulab}_{akind}', f'{tag}_2X_{ulab}_{akind}', f'{tag}_dc_{ulab}']
+        cols += [direct, a1, D.lag_deg(rv.x1), a05, a2, rv.mean * scale]
+    axes[0].set_ylabel(f'direct [{label}]')
+    axes[1].set_ylabel(f'filtered [{label}]')
+    axes[2].set_ylabel('1X lag [deg]')
+    axes[3].set_ylabel(f'DC toward probe [{ulab}]')
+    axes[3].set_xlabel('time [s]')
+    for a in axes:
+        a.legend(fontsize=6, loc='upper left')
+        a.grid(alpha=0.3)
+    return fig, (header, cols, ['per revolution (0.5X: revolutions k, k+1); DC = average motion '
+                                'toward the probe (gap change)'])

@@ -1,0 +1,67 @@
+"""``rod-rotor-sim plot``: the standard condition-monitoring displays of a run.
+
+FILE is a ``simulate`` output (.npz, compressed or not, or .csv) or an MCAP recording of the rig
+(docs/ANALYSIS.md, "Standard displays").  Example::
+
+    rod-rotor-sim plot run.npz --kind bode --station disk_1 --out plots --csv
+    rod-rotor-sim plot runs/demo/demo.mcap --kind centerline --station bearing_a --units mil
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..analysis.display_figures import KINDS, DisplayError, Options, render
+from ..params.vocabulary import STATIONS
+from ..recording.series import SeriesError, load_record
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('file', metavar='FILE', help='simulate output (.npz/.csv) or MCAP log')
+    parser.add_argument('--kind', required=True, choices=KINDS, help='which display')
+    parser.add_argument('--station', default='bearing_a', choices=STATIONS,
+                        help='measurement station (default bearing_a)')
+    parser.add_argument('--out', default='.', help='output folder (default: current folder)')
+    parser.add_argument('--csv', action='store_true', help='also write the numbers as CSV')
+    parser.add_argument('--units', choices=('um', 'mil'), default='um',
+                        help='displacement unit (default um)')
+    parser.add_argument('--amplitude', choices=('pp', '0-pk'), default='pp',
+                        help='amplitude convention (default pk-pk)')
+    parser.add_argument('--revs', type=int, default=None,
+                        help='revolutions per spectrum window (cascade/waterfall 8, '
+                             'full-spectrum 16) or shown in the orbit (2)')
+    parser.add_argument('--rpm-bin', type=float, default=10.0,
+                        help='Bode/polar speed bin [rpm]; 0 = every revolution')
+    parser.add_argument('--filter-revs', type=int, default=2,
+                        help='revolutions of the 1X/2X/0.5X tracking filter (default 2; >= 4 '
+                             'is Hann-tapered and keeps oil whip out of 1X)')
+    parser.add_argument('--namespace', default=None,
+                        help='MCAP: the rotor namespace (default: the first found)')
+
+
+def run(args: argparse.Namespace) -> int:
+    for flag, value in (('--revs', args.revs), ('--filter-revs', args.filter_revs)):
+        if value is not None and value < 1:
+            print(f'rod-rotor-sim plot: error: {flag} must be >= 1', file=sys.stderr)
+            return 2
+    try:
+        rec = load_record(args.file, args.namespace)
+        files = render(rec, args.kind, args.station, args.out, csv=args.csv,
+                       opt=Options(unit=args.units, amp=args.amplitude, revs=args.revs,
+                                   rpm_bin=args.rpm_bin, filter_revs=args.filter_revs))
+    except (SeriesError, DisplayError) as exc:
+        print(f'rod-rotor-sim plot: error: {exc}', file=sys.stderr)
+        return 2
+    for f in files:
+        print(f)
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='rod-rotor-sim plot', description=__doc__)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""Pre-serialised CDR publishing of the simulator's sample topics (nodes/fast_publish.py):
+subscribers decode exactly the messages the typed path published."""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
+
+pytestmark = pytest.mark.ros
+
+
+def _typed(fid, t, x, y, z):
+    from geometry_msgs.msg import Vector3Stamped
+    m = Vector3Stamped()
+    m.header.frame_id = fid
+    ns = int(round(t * 1e9))
+    m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    m.vector.x, m.vector.y, m.vector.z = x, y, z
+    return m
+
+
+@pytest.mark.parametrize('fid', ['bearing_a', 'disk_1', 'bearing_b/probes', '', 'a', 'abcdefgh'])
+def test_encoder_bytes_decode_to_the_typed_message_and_match_the_serialiser(fid):
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    rng = np.random.default_rng(len(fid))
+    t = np.concatenate([[0.0, 0.0005, 1.0 - 1e-10, 2.5e-10], rng.uniform(0, 4e4, 50)])
+    x, y = rng.normal(size=(2, len(t))) * 1e-4
+    enc = Vector3StampedEncoder(fid)
+    sec, nsec = split_stamps(t)
+    raws = enc.encode(sec, nsec, x, y, 4.0)
+    assert len(raws) == len(t) and all(type(r) is bytes and len(r) == enc.size for r in raws)
+    body = 12 + len(fid) + 1
+    pad = slice(4 + body, 4 + body + (-body) % 8)     # alignment bytes: unspecified content
+    for k, raw in enumerate(raws):
+        ref = _typed(fid, float(t[k]), float(x[k]), float(y[k]), 4.0)
+        assert deserialize_message(raw, Vector3Stamped) == ref
+        sr = bytearray(serialize_message(ref))
+        ours = bytearray(raw)
+        sr[pad] = ours[pad] = b'\0' * (pad.stop - pad.start)
+        assert ours == sr
+
+
+def test_split_stamps_rounds_like_the_per_sample_code():
+    t = np.array([0.0, 1.4999999995, 2.0000000005, 123.456789012345, 7.5e-10, 1e5 / 3])
+    sec, nsec = split_stamps(t)
+    for k, tk in enumerate(t.tolist()):
+        ns = int(round(tk * 1e9))
+        assert (int(sec[k]), int(nsec[k])) == (ns // 10**9, ns % 10**9)
+
+
+def test_simulator_publishes_the_same_messages_as_the_typed_path(rclpy_context):
+    # the node's _publish_samples on a known grid block: every sample topic receives, in order,
+    # the Vector3Stamped the former typed code built from the same (t, y) and probe voltages
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import deserialize_message
+    from rod_rotor_sim.nodes.simulator import BEARINGS, DISPLACEMENT, SWING, SimulatorNode
+    sim = SimulatorNode(context=rclpy_context,
+                        parameter_overrides=[Parameter('bearing.model', value='short')])
+    try:
+        got = {}
+        for group in (sim.pub_disp, sim.pub_swing, sim.pub_probe):
+            for s, pub in group.items():
+                sink = got.setdefault(pub.topic_name, [])
+                pub.publish = (lambda sink, typ: lambda m: sink.append(
+                    deserialize_message(m, typ)))(sink, pub.msg_type)
+        speed = []
+        sim.pub_speed.publish = speed.append
+        rng = np.random.default_rng(1)
+        n = 37
+        tg = 12.0 + 1e-3 * np.arange(n)
+        yg = rng.normal(size=(n, 16)) * 1e-5
+        yg[:, 12] = np.linspace(0, 3, n)
+        yg[:, 13] = 2141.8
+        probes = copy.deepcopy(sim.probes)
+        dt = 1.0 / sim.values['publish_rate_hz']
+        volts = {s: probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12], dt)
+                 for s, ix, iy in BEARINGS}
+        count0 = sim._grid_count
+        sim._publish_samples(tg, yg)
+        for group, pubs, layout in ((sim._msg_disp, sim.pub_disp, DISPLACEMENT),
+                                    (sim._msg_swing, sim.pub_swing, SWING)):
+            for s, ix, iy in layout:
+                exp = [_typed(group[s].header.frame_id, tg[k], yg[k, ix], yg[k, iy], 0.0)
+                       for k in range(n)]
+                assert got[pubs[s].topic_name] == exp, s
+        for s, _, _ in BEARINGS:
+            exp = [_typed(f'{s}/probes', tg[k], volts[s][0][k], volts[s][1][k],
+                          sim.probes[s].zero_voltage) for k in range(n)]
+            assert got[sim.pub_probe[s].topic_name] == exp, s
+        every = sim._speed_every
+        ks = [k for k in range(n) if (count0 + k) % every == 0]
+        assert [m.position[0] for m in speed] == [yg[k, 12] for k in ks]
+        assert [m.velocity[0] for m in speed] == [yg[k, 13] * math.pi / 30 for k in ks]
+        assert sim.published >= n
+    finally:
+        sim.destroy_node()

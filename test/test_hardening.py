@@ -1,0 +1,309 @@
+"""Issue 10: hostile files, clashing nodes and user mistakes get clear answers and lose nothing.
+
+One test per case of the issue (case 1, damaged logs, is test/test_mcap_damage.py); the
+parameter fuzz test is test/test_fuzz_params.py.
+"""
+from __future__ import annotations
+
+import json
+import pickle
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import console_script, wait_for
+from test_nodes import STARTUP_S, Collector, assert_clean_exit, simulator
+
+
+def run(*args, timeout=120, cwd=None):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
+def one_clear_line(res, *words):
+    """Exit code 2, no traceback, one ``error`` line on stderr naming ``words``."""
+    err = res.stderr
+    assert res.returncode == 2, f'rc {res.returncode}\n{res.stdout}\n{err}'
+    assert 'Traceback' not in err + res.stdout, err
+    lines = [ln for ln in err.splitlines() if 'error' in ln.lower()]
+    assert len(lines) == 1, err
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+# --------------------------------------------------------------------------------------------
+# case 2: --from-runs never unpickles; a versioned JSON format, anything else refused
+
+class _Evil:
+    def __init__(self, path):
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (self.path, 'w'))          # would create a file on unpickling
+
+
+def test_from_runs_refuses_pickles_and_foreign_files_before_any_work(tmp_path):
+    exe = console_script('rod-rotor-sim')
+    marker = tmp_path / 'pwned'
+    evil = tmp_path / 'runs.pkl'
+    evil.write_bytes(pickle.dumps({'runs': _Evil(str(marker)), 'meta': {}}))
+    res = run(exe, 'reproduce', '--out', tmp_path / 'r', '--from-runs', evil, '--only',
+              'integral')
+    one_clear_line(res, 'pickle')
+    assert not marker.exists(), 'the pickle was executed'
+    for text, why in (('{"format": "other", "version": 1}', 'not a saved-runs file'),
+                      ('{"format": "rod_rotor_sim.reproduce.runs", "version": 99, "runs": {}}',
+                       'version 99'),
+                      ('not json', 'not a saved-runs JSON'),
+                      ('{"format": "rod_rotor_sim.reproduce.runs", "version": 1, '
+                       '"runs": {"a": [{"series": {"__ndarray__": "object", "shape": [1], '
+                       '"data": [1]}}]}}', 'unsupported array')):
+        bad = tmp_path / 'bad.json'
+        bad.write_text(text)
+        res = run(exe, 'reproduce', '--out', tmp_path / 'r', '--from-runs', bad)
+        one_clear_line(res, why)
+
+
+def test_runs_file_round_trips_records_with_arrays_and_nan(tmp_path):
+    from rod_rotor_sim.analysis.reproduce.report import load_runs, save_runs
+    rec = {'index': 0, 'value': 0.9, 'status': 'ok', 'eps_max': float('nan'), 'contact': False,
+           'stations': {'bearing_a': {'px': [0.1, 0.2], 'motion': 'period-1', 'period': 1,
+                                      'zero_one_K': None}},
+           'series': {'angle': np.linspace(0, 1, 5), 'qd': np.arange(12.0).reshape(4, 3),
+                      'spr': 64}}
+    path = save_runs(tmp_path / 'runs.json', {'job': [rec]}, {'command': 'x', 'wall': 1.5})
+    doc = json.loads(path.read_text())
+    assert doc['version'] == 1 and doc['format'] == 'rod_rotor_sim.reproduce.runs'
+    back = load_runs(path)
+    got = back['runs']['job'][0]
+    assert np.isnan(got['eps_max']) and got['stations'] == rec['stations']
+    assert np.array_equal(got['series']['qd'], rec['series']['qd'])
+    assert got['series']['qd'].dtype == np.float64 and got['series']['spr'] == 64
+    assert back['meta'] == {'command': 'x', 'wall': 1.5}
+
+
+def test_reproduce_saves_json_and_rerenders_from_it(tmp_path):
+    from rod_rotor_sim.analysis import reproduce
+    st = reproduce.Settings(transient=30, samples=24, spr=64, points=3, workers=1,
+                            bearing='short', paper_points=False, quick=True,
+                            variants=('shipped',))
+    _, claims = reproduce.reproduce(tmp_path, only=['integral'], settings=st,
+                                    log=lambda *_: None)
+    assert (tmp_path / 'runs.json').exists() and not (tmp_path / 'runs.pkl').exists()
+    out2 = tmp_path / 'again'
+    _, again = reproduce.reproduce(out2, only=['integral'], settings=st, log=lambda *_: None,
+                                   runs=tmp_path / 'runs.json')
+    assert [c.verdict for c in again] == [c.verdict for c in claims]
+    assert [c.notes for c in again] == [c.notes for c in claims]
+    # a second computing run into the same folder would replace the saved runs: refused
+    res = run(console_script('rod-rotor-sim'), 'reproduce', '--out', tmp_path, '--only',
+              'integral', '--quick')
+    one_clear_line(res, 'runs.json', '--force')
+
+
+# --------------------------------------------------------------------------------------------
+# case 3: the recorder never destroys data
+
+def test_recorder_refuses_an_existing_output_unless_overwrite_is_set(spawn, tmp_path):
+    from rod_rotor_sim.recording import McapLog
+    out = tmp_path / 'keep.mcap'
+    out.write_bytes(b'precious data')
+    res = run(console_script('recorder'), '-o', out, timeout=60)
+    one_clear_line(res, str(out), 'overwrite')
+    assert out.read_bytes() == b'precious data'
+    res = run(console_script('recorder'), '--ros-args', '-p', f'output:={out}', timeout=60)
+    one_clear_line(res, 'exists')
+    assert out.read_bytes() == b'precious data'
+    # asked explicitly, it replaces the file with a finished recording
+    rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-p', 'overwrite:=true')
+    wait_for(lambda: out.stat().st_size != len(b'precious data'), 30, what='new file')
+    assert_clean_exit(rec, signal.SIGINT)
+    log = McapLog(out)
+    list(log.messages())
+    assert log.scan.complete
+
+
+# --------------------------------------------------------------------------------------------
+# cases 4 and 5: use_sim_time on the clock source; a second simulator in a namespace
+
+def test_simulator_refuses_use_sim_time_at_start_and_at_run_time(spawn, rclpy_context,
+                                                                 ros_env):
+    from sensor_msgs.msg import TimeReference
+    res = run(console_script('simulator'), '--ros-args', '-p', 'use_sim_time:=true',
+              '-r', '__ns:=/simtime', timeout=90)
+    one_clear_line(res, 'use_sim_time', 'clock source')
+    sim = simulator(spawn, 'publish_rate_hz:=200.0', ns='rig_t')
+    col = Collector(rclpy_context, sim)
+    col.sub(TimeReference, '/rig_t/keyphasor')
+    keys = col.msgs['/rig_t/keyphasor']
+    col.wait(lambda: len(keys) >= 3, STARTUP_S, 'keyphasor')
+    res = col.set_params('/rig_t/rotor_simulator', use_sim_time=True)
+    assert not res.successful and 'clock source' in res.reason
+    n = len(keys)
+    col.wait(lambda: len(keys) >= n + 5, 60.0, 'keyphasor after the refused change')
+    assert col.get_param('/rig_t/rotor_simulator', 'use_sim_time') is False
+    assert_clean_exit(sim, signal.SIGINT)
+
+
+def test_second_simulator_in_the_same_namespace_refuses_to_start(spawn, rclpy_context):
+    from sensor_msgs.msg import TimeReference
+    first = simulator(spawn, 'publish_rate_hz:=200.0', ns='dup')
+    col = Collector(rclpy_context, first)
+    col.sub(TimeReference, '/dup/keyphasor')
+    keys = col.msgs['/dup/keyphasor']
+    col.wait(lambda: len(keys) >= 3, STARTUP_S, 'first simulator')
+    second = simulator(spawn, 'publish_rate_hz:=200.0', ns='dup')
+    second.proc.wait(timeout=STARTUP_S)
+    rc, out = second.stop()
+    assert rc == 2 and 'another simulator already runs in namespace /dup' in out, out
+    assert '/dup/rotor_simulator' in out and 'Traceback' not in out
+    n = len(keys)
+    col.wait(lambda: len(keys) >= n + 3, 60.0, 'the first simulator keeps running')
+    assert_clean_exit(first, signal.SIGINT)
+
+
+def test_analyzer_recorder_and_replay_work_on_sim_time(spawn, rclpy_context, tmp_path):
+    """Live /clock from the simulator, then /clock synthesized by replay from a log."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from rod_rotor_sim.recording import McapLog
+    out = tmp_path / 'st.mcap'
+    rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-r', '__ns:=/st',
+                '-p', 'use_sim_time:=true')
+    ana = spawn(console_script('analyzer'), '--ros-args', '-r', '__ns:=/st', '-p',
+                'use_sim_time:=true', '-p', 'spectrum_every_revs:=4', '-p', 'window_revs:=8')
+    sim = simulator(spawn, 'publish_rate_hz:=200.0', ns='st')
+    col = Collector(rclpy_context, rec, ana, sim)
+    col.sub(JointState, '/st/speed', keep=False)
+    col.sub(JointState, '/st/analysis/bearing_a/orders')
+    col.wait(lambda: len(col.msgs['/st/speed']) >= 2, STARTUP_S, 'simulator output')
+    col.wait(lambda: len(col.msgs['/st/analysis/bearing_a/orders']) >= 3, 60.0,
+             'analyzer output on sim time')
+    assert_clean_exit(sim, signal.SIGINT)
+    assert_clean_exit(ana, signal.SIGINT)
+    assert_clean_exit(rec, signal.SIGINT)
+    log = McapLog(out)
+    topics = {ch.topic for ch, _, _ in log.messages()}
+    assert {'/clock', '/st/speed', '/st/analysis/bearing_a/orders'} <= topics
+    # replay with use_sim_time of a log without /clock: it synthesizes /clock and plays
+    plain = tmp_path / 'plain.mcap'
+    res = run(console_script('rod-rotor-sim'), 'mcap', 'recover', out, plain)
+    assert res.returncode == 0, res.stderr
+    col.sub(Clock, '/clock')
+    col.sub(DiagnosticArray, '/diagnostics', keep=False)
+    rep = spawn(console_script('replay'), plain, '--rate', '5', '--loop', '--ros-args',
+                '-p', 'use_sim_time:=true', '-p', 'topics:=[/diagnostics]',
+                '-p', 'wait_for_subscribers:=1')
+    col.wait(lambda: len(col.msgs['/diagnostics']) >= 2 and len(col.msgs['/clock']) >= 2,
+             60.0, 'replayed diagnostics and synthesized /clock')
+    assert_clean_exit(rep, signal.SIGINT)
+
+
+# --------------------------------------------------------------------------------------------
+# case 6: start-up errors are one line and exit code 2
+
+@pytest.mark.parametrize('case', ['missing-params', 'malformed-params', 'binary-config',
+                                  'bad-namespace', 'empty-output'])
+def test_start_up_errors_are_one_line_with_exit_code_2(case, tmp_path, ros_env):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('garbage: [unclosed\n')
+    binary = tmp_path / 'bin.yaml'
+    binary.write_bytes(bytes(range(256)) * 4)
+    node, args, words = {
+        'missing-params': ('analyzer', ['--params-file', str(tmp_path / 'nope.yaml')],
+                           ['no such file']),
+        'malformed-params': ('simulator', ['--params-file', str(bad)], ['malformed YAML']),
+        'binary-config': ('simulator', ['-p', f'config_file:={binary}'],
+                          ['not a text (UTF-8) YAML file']),
+        'bad-namespace': ('simulator', ['-r', '__ns:=bad//ns'], ['bad//ns']),
+        'empty-output': ('recorder', ['-p', "output:=''"], ['empty']),
+    }[case]
+    res = run(console_script(node), '--ros-args', *args, timeout=90, cwd=tmp_path)
+    one_clear_line(res, *words)
+    assert not list(tmp_path.glob('*.mcap'))
+
+
+# --------------------------------------------------------------------------------------------
+# case 7: CLI output paths checked before any computation; low speeds; no silent overwrite
+
+def test_cli_output_paths_are_checked_before_computing(tmp_path):
+    exe = console_script('rod-rotor-sim')
+    res = run(exe, 'simulate', '--revs', '50', '--out', '/nonexistent/x.npz')
+    one_clear_line(res, '/nonexistent')
+    assert 'rev at' not in res.stdout                       # nothing was simulated
+    res = run(exe, 'bifurcation', '--param', 'speed', '--start', '0.9', '--stop', '1.0',
+              '--num', '2', '--workers', '1', '--out', 'missing/dir/b.csv', cwd=tmp_path)
+    one_clear_line(res, 'missing/dir')
+    res = run(exe, 'bifurcation', '--param', 'speed-rpm', '--start', '1', '--stop', '10',
+              '--num', '3', '--workers', '1', '--out', tmp_path / 'b.csv')
+    one_clear_line(res, 'Poincaré', '--samples')
+    assert 'reshape' not in res.stderr
+    keep = tmp_path / 'keep.npz'
+    keep.write_bytes(b'old')
+    res = run(exe, 'simulate', '--revs', '1', '--out', keep)
+    one_clear_line(res, 'exists', '--force')
+    assert keep.read_bytes() == b'old'
+    res = run(exe, 'simulate', '--revs', '1', '--steps-per-rev', '64', '--bearing', 'short',
+              '--out', keep, '--force')
+    assert res.returncode == 0 and np.load(keep)['t'].size == 64, res.stderr
+    res = run(exe, 'bifurcation', '--param', 'speed', '--start', '0.9', '--stop', '1.0',
+              '--num', '2', '--workers', '1', '--out', keep)
+    one_clear_line(res, 'exists')
+
+
+def test_demo_keeps_an_earlier_recording(tmp_path, monkeypatch):
+    from rod_rotor_sim.cli import demo
+    out = tmp_path / 'demo'
+    out.mkdir()
+    (out / 'demo.mcap').write_bytes(b'earlier run')
+    seen = {}
+    monkeypatch.setattr(demo, 'run_demo', lambda args: seen.setdefault('files', sorted(
+        p.name for p in out.iterdir())) and 0)
+    import argparse
+    p = argparse.ArgumentParser()
+    demo.add_arguments(p)
+    demo.run(p.parse_args(['--out', str(out)]))
+    kept = [n for n in seen['files'] if n.startswith('demo-') and n.endswith('.mcap')]
+    assert kept and 'demo.mcap' not in seen['files']
+    assert (out / kept[0]).read_bytes() == b'earlier run'
+
+
+# --------------------------------------------------------------------------------------------
+# case 8: unknown parameter names and a bare-scalar params file are warned about
+
+def test_unknown_names_get_the_closest_known_name():
+    from rod_rotor_sim.nodes.ros_params import simulator_specs, unknown_names
+    got = dict(unknown_names(['speed_rpn', 'speed_rpm', 'totally_unknown'], simulator_specs()))
+    assert got['speed_rpn'] == 'speed_rpm' and 'speed_rpm' not in got
+    assert got['totally_unknown']                           # some hint, never silence
+
+
+def test_unknown_parameter_and_scalar_params_file_are_warned_at_start(spawn, tmp_path):
+    scalar = tmp_path / 'scalar.yaml'
+    scalar.write_text('3.5\n')
+    ana = spawn(console_script('analyzer'), '--ros-args', '-r', '__ns:=/warn', '-p',
+                'totally_unknown:=1.0', '-p', 'window_rev:=16', '--params-file', str(scalar))
+    lines = []
+    import threading
+    threading.Thread(target=lambda: lines.extend(iter(ana.proc.stdout.readline, '')),
+                     daemon=True).start()
+
+    def said(*texts):
+        text = ''.join(lines)
+        return all(t in text for t in texts)
+    wait_for(lambda: said("'window_rev'", "'totally_unknown'", 'scalar.yaml'), 60,
+             what='start-up warnings')
+    text = ''.join(lines)
+    assert "closest known name: 'window_revs'" in text
+    assert 'nothing in it is applied' in text
+    ana.proc.send_signal(signal.SIGINT)
+    assert ana.proc.wait(timeout=20) == 0
+    assert 'Traceback' not in ''.join(lines)
+
+
+if __name__ == '__main__':
+    sys.exit(pytest.main([__file__, '-q', *sys.argv[1:]]))
