@@ -32,7 +32,8 @@ def raimondi_boyd():
     from rod_rotor_sim.bearing.fdm import fdm_rt
     print('\n-- FDM (default grid 180x24) vs Raimondi & Boyd, L/D = 1 --')
     rows = np.genfromtxt(RB, delimiter=',', comments='#', skip_header=4)
-    print(f"{'eps':>5} {'S_ref':>8} | {'inlet dS%':>9} {'datt':>6} | {'periodic dS%':>12} {'datt':>6}")
+    print(f"{'eps':>5} {'S_ref':>8} | {'inlet dS%':>9} {'datt':>6} | "
+          f"{'periodic dS%':>12} {'datt':>6}")
     worst = {'inlet': [0, 0], 'periodic': [0, 0]}
     for ld, e, S, att in rows:
         line = f'{e:5.2f} {S:8.5f} |'

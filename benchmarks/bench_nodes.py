@@ -1,7 +1,7 @@
 """Benchmark of the live rig: simulator + analyzer together, against a plain rclpy baseline.
 
-``python -m benchmarks.bench_nodes [seconds] [--publishing]`` (default 10 s per measurement;
-``--publishing``: only section 4).
+``python -m benchmarks.bench_nodes [seconds] [--publishing] [--tick]`` (default 10 s per
+measurement; ``--publishing``: only section 4; ``--tick``: only section 5).
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
@@ -13,6 +13,10 @@
 4. Publishing cost: the simulator alone with its defaults, CPU share at 1x real time and the
    achievable real-time factor, with the former typed publishing of the sample topics (patched
    in, same run) against the pre-serialised CDR publishing (nodes/fast_publish.py).
+5. Tick cost: the simulator alone with its defaults at several integration-timer periods
+   (``TICK_S`` patched in) with and without the publishers' default QoS-event handlers: CPU
+   share at 1x, latency of ``bearing_a/displacement``, achievable real-time factor; ratios
+   against the former 2 ms tick with the handlers, same run.
 
 Metrics: delivered rate [msg/s wall]; loss (missing stamps on the 1 ms grid / missing sequence
 numbers); latency = receive wall time minus the sample's due time, the due time being the
@@ -104,10 +108,61 @@ sys.exit(S.main(['simulator'] + sys.argv[1:]))
 '''
 
 
+# the simulator with its integration tick (and the former default QoS-event handlers) patched
+TICK_SIM = r'''
+import os, sys
+from rod_rotor_sim.nodes import simulator as S
+S.TICK_S = float(os.environ['BENCH_TICK_S'])
+if os.environ.get('BENCH_EVENT_HANDLERS') == '1':      # the former default: rclpy's handlers
+    S.PublisherEventCallbacks = lambda **kw: None
+sys.exit(S.main(['simulator'] + sys.argv[1:]))
+'''
+
+
+def _measure_sim(probe, env, cmd, seconds):
+    """(CPU share at 1x, stream stats at 1x, achieved real-time factor at RTF 0)."""
+    out = []
+    for rtf in ('1.0', '0.0'):
+        p = _start(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}'], env)
+        probe.diag.clear()
+        name = '/rotor/rotor_simulator: pacing'
+        probe.spin_for(120.0, until=lambda: float(
+            probe.diag.get(name, {}).get('sim_time_s', 0)) > 1.0)
+        probe.spin_for(1.0)
+        c0, w0 = _cpu_seconds(p.pid), time.monotonic()
+        probe.record(seconds)
+        c1, w1 = _cpu_seconds(p.pid), time.monotonic()
+        ach = probe.diag.get(name, {}).get('achieved_rtf', 'n/a')
+        st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
+        _stop(p)
+        out.append(((c1 - c0) / (w1 - w0), st, ach))
+    return out[0][0], out[0][1], out[1][2]
+
+
+def tick_cost(probe, env, seconds) -> None:
+    """The simulator alone with its defaults at several ticks, with/without event handlers."""
+    print('\n| simulator alone, defaults | CPU at 1x, % of a core | ratio | delivered '
+          'bearing_a/displacement, msg/s | loss | latency p50 / p99, ms | '
+          'achievable real-time factor (RTF 0) |')
+    print('|---|---|---|---|---|---|---|')
+    base = None
+    for tick, handlers in ((0.002, '1'), (0.002, '0'), (0.005, '0'), (0.010, '0'),
+                           (0.020, '0')):
+        e = dict(env, BENCH_TICK_S=str(tick), BENCH_EVENT_HANDLERS=handlers)
+        cpu, st, ach = _measure_sim(probe, e, [sys.executable, '-c', TICK_SIM], seconds)
+        base = base or cpu
+        label = (f'tick {tick * 1e3:g} ms, '
+                 + ('default QoS-event handlers' if handlers == '1' else 'no event handlers'))
+        print(f"| {label} | {cpu:.0%} | {cpu / base:.2f} | {st['rate']:.0f} | "
+              f"{st['loss']:.2%} | {st['p50_ms']:.1f} / {st['p99_ms']:.1f} | {ach} |",
+              flush=True)
+
+
 def publishing_cost(probe, env, seconds) -> None:
     """The simulator alone with its defaults (every default topic at its rate): CPU share at
     real_time_factor 1 and the achievable factor at real_time_factor 0, for the former typed
-    publishing and the pre-serialised CDR publishing, in the same run."""
+    publishing and the pre-serialised CDR publishing, in the same run.
+    """
     print('\n| simulator alone, defaults | CPU at 1x real time, % of a core | '
           'delivered bearing_a/displacement, msg/s | achievable real-time factor (RTF 0) |')
     print('|---|---|---|---|')
@@ -257,7 +312,8 @@ def _cpu_seconds(pid: int) -> float:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     only_pub = '--publishing' in argv
-    argv = [a for a in argv if a != '--publishing']
+    only_tick = '--tick' in argv
+    argv = [a for a in argv if a not in ('--publishing', '--tick')]
     seconds = float(argv[0]) if argv and argv[0].replace('.', '').isdigit() else 10.0
     env = _env()
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
@@ -268,6 +324,9 @@ def main(argv=None) -> int:
     try:
         if only_pub:
             publishing_cost(probe, env, seconds)
+            return 0
+        if only_tick:
+            tick_cost(probe, env, seconds)
             return 0
         # 1. baseline
         base = _start([sys.executable, '-c', BASELINE], env)
@@ -349,6 +408,8 @@ def main(argv=None) -> int:
             print(f'| {model} | {rtf if rc is None else f"exited ({rc})"} |', flush=True)
         # 4. the cost of publishing the sample topics
         publishing_cost(probe, env, seconds)
+        # 5. the cost of the integration tick
+        tick_cost(probe, env, seconds)
     finally:
         probe.close()
     return 0

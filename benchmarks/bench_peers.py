@@ -139,7 +139,8 @@ def _find_ross_python(arg):
 
 def _linearised_bearings(p, bearing):
     """8 coefficients per bearing [N/m, N s/m] at the static equilibrium (central differences
-    of the compiled journal force; the film's own Jacobian would do the same)."""
+    of the compiled journal force; the film's own Jacobian would do the same).
+    """
     sim = Simulation(p, bearing=bearing, initial_state='static')
     dm = to_dimensionless(p)
     sc = dm.scales

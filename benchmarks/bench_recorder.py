@@ -118,7 +118,7 @@ def publish_main(argv=None) -> int:
     for k in range(a.probes):
         name = 'probe' if a.probes == 1 else f'probe_{k}'
         streams.append([name, node.create_publisher(Vector3Stamped, name, rel), make_probe,
-                         a.probe_rate, 0.0])
+                        a.probe_rate, 0.0])
     specs = [('waveform', PointCloud2, make_block, a.block_rate, 0.0),
              ('keyphasor', TimeReference, make_key, a.keyphasor_rate, 0.0),
              ('/diagnostics', DiagnosticArray, make_diag, a.diag_rate, 0.0),
@@ -190,7 +190,8 @@ def publish_main(argv=None) -> int:
 def baseline_recorder_main(argv=None) -> int:
     """``recorder`` as it was before the wait-set data path: same file side, same selection,
     but every message goes through ``rclpy.spin`` and a subscription callback.  Only here so
-    the benchmark can print after/before ratios measured in the same run."""
+    the benchmark can print after/before ratios measured in the same run.
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rod_rotor_sim.nodes import recorder as R
@@ -384,7 +385,8 @@ def _wait_first(env, topic, timeout):
 
 def run_simulator(duration, tmp: Path, which='after'):
     """Record the real simulator for ``duration`` s of its output (timed from its first
-    sample, after the kernel compilation); loss = holes in the per-sample publish grid."""
+    sample, after the kernel compilation); loss = holes in the per-sample publish grid.
+    """
     if not Path(_bin('simulator')).exists():
         print('[simulator] not installed; skipped')
         return None

@@ -1,10 +1,18 @@
 """Rotor integrator benchmark: start-up (cold vs warm numba cache), accuracy vs DOP853,
 throughput per bearing model, streamed RSS.
 
-Run: ``python -m benchmarks.bench_rotor [--quick]``.  All numbers are measured in this process
-(start-up: in fresh child processes); throughputs are also printed as ratios to a baseline run
-(short bearing, paper's explicit improved Newmark) measured in the same process, so that machine
-load cancels.
+Run: ``python -m benchmarks.bench_rotor [--quick] [--only defaults]``.  All numbers are measured
+in this process (start-up: in fresh child processes); throughputs are also printed as ratios to a
+baseline run measured in the same process, so that machine load cancels (throughput: short
+bearing, paper's explicit improved Newmark; defaults: the former default, ``fast`` tangent at
+256 steps/rev).
+
+``defaults``: the shipped default settings (config/paper_rotor.yaml as loaded: film, integrator,
+force treatment, corrections, steps per revolution) next to the other treatments and film models
+at the same steps per revolution: steps/s and revolutions/s (CPU time, wbar = 1.18, kernels
+loaded first) and the journal-A orbit error against DOP853 at rtol 1e-10 with the same film
+(the ``accuracy`` metric: revolutions 20-30 from the static state, max deviation / peak-to-peak)
+at wbar = 0.95 and 1.6 (whip).
 """
 from __future__ import annotations
 
@@ -139,7 +147,8 @@ print(t1 - t0, t3 - t2, t3 - t0)
 
 def startup(bearings=('fast', 'paper')):
     """Fresh processes: import, then the first ``Simulation.advance(256)`` -- with an empty numba
-    cache (cold: everything compiles) and again with the cache the cold run wrote (warm)."""
+    cache (cold: everything compiles) and again with the cache the cold run wrote (warm).
+    """
     print('\n== start-up of a fresh process (import; first Simulation.advance(256), incl. '
           'loading or compiling the kernels)')
     for bearing in bearings:
@@ -177,7 +186,8 @@ def throughput(quick=False):
         rate = n / (time.perf_counter() - t0)
         if base is None:
             base = rate
-        print(f'  {bearing:6s} {ft:9s} {rate:10.0f} steps/s  real-time x{rate / steps_per_s_real:7.2f}'
+        print(f'  {bearing:6s} {ft:9s} {rate:10.0f} steps/s  '
+              f'real-time x{rate / steps_per_s_real:7.2f}'
               f'  ratio to baseline {rate / base:5.2f}  (first block {t_compile:.2f} s)')
 
 
@@ -199,16 +209,91 @@ def memory(n_total=1_000_000, block=10_000):
           + f'  -> growth {rss[-1] - rss[1]:+.2f} MB after the first 10^5 steps')
 
 
+def _rate(params, bearing, spr, revs):
+    """(steps/s, revolutions/s) of CPU time at ``spr``, streamed in blocks as ``simulate``."""
+    sim = Simulation(params, bearing=bearing, steps_per_rev=spr, initial_state='static')
+    sim.advance(spr)                      # loads the cached kernels
+    n = spr * revs
+    t0 = time.process_time()
+    done = 0
+    while done < n:
+        k = min(65536, n - done)
+        sim.advance(k)
+        done += k
+    cpu = time.process_time() - t0
+    return n / cpu, revs / cpu
+
+
+def defaults(quick=False):
+    """The default settings' throughput and accuracy next to the other treatments/models."""
+    base_p = _params()
+    dflt = Simulation(base_p)
+    spr_d = dflt.steps_per_rev
+    film_d = dflt.bearing
+    ft_d = base_p['integration.force_treatment']
+    sc = dflt.scales
+    revs = 300 if quick else 1500
+    print(f'\n== default settings ({CFG}: {film_d} film, {dflt.integrator}, {ft_d}, '
+          f'{base_p["integration.corrections"]} correction(s), {spr_d} steps/rev) next to the '
+          f'others; throughput at wbar 1.18 ({revs} rev, CPU s), orbit error vs DOP853 '
+          f'rtol 1e-10 (same film) at wbar 0.95 / 1.6; ratios against the former default '
+          f'(fast tangent 256 steps/rev) of this run')
+    rows = [('former default (baseline)', 'fast', 'tangent', 256),
+            ('**defaults**', film_d, ft_d, spr_d),
+            ('fast explicit', 'fast', 'explicit', spr_d),
+            ('short tangent', 'short', 'tangent', spr_d),
+            ('short explicit', 'short', 'explicit', spr_d),
+            ('long tangent', 'long', 'tangent', spr_d),
+            ('paper tangent', 'paper', 'tangent', spr_d)]
+    refs = {}
+
+    def err(bearing, ft, spr, wbar):
+        p = base_p.with_updates({'speed_rpm': sc.rpm_from_wbar(wbar)})
+        if (bearing, wbar) not in refs:
+            refs[bearing, wbar] = _run(p, bearing, 'rk', OUT_PER_REV, REVS,
+                                       rk_method='DOP853', rtol=1e-10, atol=1e-12)[0]
+        ref = refs[bearing, wbar]
+        pv = p.with_updates({'integration.force_treatment': ft})
+        try:
+            q, _ = _run(pv, bearing, 'improved-newmark', spr, REVS)
+        except Exception:                 # diverged
+            return math.inf
+        tail = slice(-TAIL * OUT_PER_REV, None)
+        return max(np.max(np.abs(q[tail, k] - ref[tail, k])) / np.ptp(ref[tail, k])
+                   for k in (0, 1))
+
+    p118 = base_p.with_updates({'speed_rpm': sc.rpm_from_wbar(1.18)})
+    print('| settings | film | treatment | steps/rev | steps/s | ratio | rev/s | ratio | '
+          'error wbar 0.95 | error wbar 1.6 |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    base = None
+    for name, bearing, ft, spr in rows:
+        pv = p118.with_updates({'integration.force_treatment': ft})
+        r = revs // 10 if bearing == 'paper' else revs
+        steps_s, revs_s = _rate(pv, bearing, spr, r)
+        if base is None:
+            base = (steps_s, revs_s)
+        skip_whip = bearing == 'paper' and quick
+        e1 = err(bearing, ft, spr, 0.95)
+        e2 = math.nan if skip_whip else err(bearing, ft, spr, 1.6)
+        print(f'| {name} | {bearing} | {ft} | {spr} | {steps_s:,.0f} | {steps_s / base[0]:.2f} '
+              f'| {revs_s:,.0f} | {revs_s / base[1]:.2f} | {100 * e1:.2f} % | '
+              f'{100 * e2:.2f} % |', flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--quick', action='store_true', help='fewer step sizes and shorter runs')
-    ap.add_argument('--only', choices=('startup', 'accuracy', 'throughput', 'memory'),
+    ap.add_argument('--only', choices=('startup', 'defaults', 'accuracy', 'throughput',
+                                       'memory'),
                     default=None)
     args = ap.parse_args(argv)
     if args.only in (None, 'startup', 'throughput'):
         startup()
     if args.only in (None, 'throughput'):
         throughput(args.quick)
+    if args.only in (None, 'defaults'):
+        defaults(args.quick)
     if args.only in (None, 'accuracy'):
         accuracy(quick=args.quick)
     if args.only in (None, 'memory'):

@@ -21,6 +21,7 @@
       youngs_modulus: 206000000000.0
       diameter: 0.15
       joint_position: 1.5
+      damping_beta: 0.0
     journal_a:
       mass: 206.75
     journal_b:
@@ -68,7 +69,7 @@
       seal_clearance: 0.0
     integration:
       integrator: improved-newmark
-      steps_per_rev: 256
+      steps_per_rev: 120
       corrections: 1
       gamma: 0.5
       alpha: 0.25

@@ -23,9 +23,13 @@
 #     onset (between 2000 and 2050 rpm: 1500 revolutions from the static state stay period-1 at
 #     2000 rpm and whip to the bearing wall at 2050); 1500 rpm lies between its first critical
 #     (~1100 rpm on the film) and the whip.
-# Not modelled yet: shaft material (hysteretic) damping -- it needs a damping matrix in the
-# compiled integrator (docs/MODEL.md section 12.5); the antisymmetric (joint) mode
-# is damped only through the journals' motion in the film.
+#  6. Shaft and joint damping: shaft.damping_beta = 6e-5 s (stiffness-proportional, C = beta K,
+#     non-rotating), a modal damping ratio beta omega/2 of 1.0 % at the antisymmetric (joint)
+#     mode (3135 rpm) and 0.35 % at the first critical (1088 rpm).  Steel alone dissipates about
+#     a tenth of that; a rod-fastened joint's contact interfaces dissipate more.  This is an
+#     assumed order of magnitude, not a measurement of this rotor: set it to your rig's.
+#     Without it the joint mode, excited by every change of kb or of the unbalance, rings for
+#     thousands of revolutions (damping ratio ~4e-5, through the film alone).
 /**/rotor_simulator:
   ros__parameters:
     speed_rpm: 1500.0
@@ -34,6 +38,7 @@
       youngs_modulus: 206000000000.0
       diameter: 0.15
       joint_position: 1.5
+      damping_beta: 6.0e-05
     journal_a:
       mass: 89.59429548956392
     journal_b:

@@ -3,7 +3,8 @@
 The project's linear algebra is small (a 12x12 solve, a least-squares fit of a few columns);
 on this kind of 2-core machine an OpenBLAS thread pool spinning against the other node turned a
 0.1 ms fit into 15 ms (measured).  Parallelism is across processes (sweep workers, nodes).
-Call :func:`limit_native_threads` before numpy is first imported; a value the user set wins.
+Importing this module (or calling :func:`limit_native_threads`) before numpy is first imported
+applies it; a value the user set wins.
 Bottom layer: imports nothing of the project.
 """
 import os
@@ -14,7 +15,13 @@ NATIVE_THREAD_VARS = ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREAD
 
 def limit_native_threads(env=None, n: int = 1) -> None:
     """Set every variable of :data:`NATIVE_THREAD_VARS` to ``n`` in ``env`` (default: this
-    process's environment, inherited by its children) where it is not set already."""
+    process's environment, inherited by its children) where it is not set already.
+    """
     env = os.environ if env is None else env
     for var in NATIVE_THREAD_VARS:
         env.setdefault(var, str(n))
+
+
+# Importing this module applies the limit, so an entry point can write
+# ``import rod_rotor_sim._threads  # noqa: F401`` as its first import (before numpy's).
+limit_native_threads()

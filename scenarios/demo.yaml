@@ -3,11 +3,13 @@
 scenario:
   name: demo
   description: >
-    The paper's rotor (config/paper_rotor.yaml, fast film) with one deviation a real rotor has:
+    The paper's rotor (config/paper_rotor.yaml, fast film) with two deviations a real rotor has:
     disk 2's unbalance at 180 deg instead of in phase, so the unbalance has a couple component
-    that bends the rod-fastened joint. At wbar 1.0 (2141.8 rpm) the steady 1X response; then
+    that bends the rod-fastened joint, and some shaft/joint damping (shaft.damping_beta 6e-5 s,
+    1.2 % of critical at the joint mode; the paper has none, so that mode, excited by every
+    change, would ring for thousands of revolutions). At wbar 1.0 (2141.8 rpm) the steady 1X response; then
     the joint's bending stiffness contact.kb halved (a loosening joint): the disks' 1X grows by
-    ~70 % and turns; then a 300 rpm/s ramp through the film's stability threshold (linear
+    ~75 %; then a 300 rpm/s ramp through the film's stability threshold (linear
     threshold wbar 1.51, 3235 rpm) to wbar 1.6, where the half-frequency whip grows out of the
     1X orbit and locks at 0.5X.
   config: paper_rotor.yaml
@@ -15,6 +17,7 @@ scenario:
   simulator:
     speed_rpm: 2141.8
     unbalance.disk_2.phase_deg: 180.0
+    shaft.damping_beta: 6.0e-5
   phases:
     - label: steady 1X unbalance response at wbar 1.0 (static + couple unbalance)
       fault: none

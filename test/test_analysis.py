@@ -39,7 +39,8 @@ def test_keyphasor_interpolation_recovers_analytic_section():
     x = 3e-5 * np.cos(TWO_PI * 0.47 * f_run * t + 0.3) + 1e-5 * np.sin(TWO_PI * f_run * t)
     keys = (np.arange(40) + 0.25) / f_run
     sec = poincare.from_keyphasor(t, x, keys)
-    exact = 3e-5 * np.cos(TWO_PI * 0.47 * f_run * keys + 0.3) + 1e-5 * np.sin(TWO_PI * f_run * keys)
+    exact = (3e-5 * np.cos(TWO_PI * 0.47 * f_run * keys + 0.3)
+             + 1e-5 * np.sin(TWO_PI * f_run * keys))
     inside = keys <= t[-1]
     assert sec.shape == (inside.sum(),)
     # cubic interpolation: far below linear interpolation's error (~1e-7 here)

@@ -39,7 +39,8 @@ def test_long_matches_half_sommerfeld_textbook(eps):
 @pytest.mark.parametrize('eps', [0.0, 0.2, 0.8, 0.99])
 @pytest.mark.parametrize('pa,pb', [(0.3, 2.9), (-2.0, 4.0), (1.0, 7.5)])
 def test_closed_form_integrals_vs_quadrature(eps, pa, pb):
-    h = lambda p: 1 + eps * math.cos(p)
+    def h(p):
+        return 1 + eps * math.cos(p)
     funcs = [lambda p: 1 / h(p) ** 3, lambda p: math.cos(p) / h(p) ** 3,
              lambda p: math.sin(p) / h(p) ** 3, lambda p: math.cos(p) ** 2 / h(p) ** 3,
              lambda p: math.sin(p) * math.cos(p) / h(p) ** 3,
@@ -145,14 +146,19 @@ def test_reynolds_zone_end_matches_quadrature_root(eps, vr, vt):
     from scipy.optimize import brentq
     A, B = 3 * (eps - 2 * vt), 6 * vr
     phi0 = math.atan2(B, A)
-    g = lambda s: A * math.cos(s) + B * math.sin(s)
+
+    def g(s):
+        return A * math.cos(s) + B * math.sin(s)
+
     # paper zone: pa = 0, moved on to 4 phi0 - 2 pi where no Reynolds end exists from 0
     # (phi0 > pi/2, the force jump of issue 13)
     pa_paper = 0.0 if phi0 <= math.pi / 2 else 4 * phi0 - 2 * math.pi
     for mode, pa in ((K.ZONE_DYNAMIC, phi0), (K.ZONE_PAPER, pa_paper)):
         assert K.zone(eps, A, B, mode)[0] == pytest.approx(pa)
-        F = lambda pc: quad(lambda s: (g(s) - g(pc)) / (1 + eps * math.cos(s)) ** 3, pa, pc,
-                            limit=200)[0]
+
+        def F(pc, pa=pa):
+            return quad(lambda s: (g(s) - g(pc)) / (1 + eps * math.cos(s)) ** 3, pa, pc,
+                        limit=200)[0]
         hi = min(phi0 + 2 * math.pi, pa + 2 * math.pi)
         got = K.zone(eps, A, B, mode)[1]
         if F(hi) >= 0:
@@ -161,7 +167,8 @@ def test_reynolds_zone_end_matches_quadrature_root(eps, vr, vt):
             assert got == pytest.approx(brentq(F, phi0 + math.pi, hi, xtol=1e-13), abs=1e-9)
 
 
-@pytest.mark.parametrize('argv', [['--eps', '1.0'], ['--eps', 'nan'], ['--eps', '0.3', '--ld', '0'],
+@pytest.mark.parametrize('argv', [['--eps', '1.0'], ['--eps', 'nan'],
+                                  ['--eps', '0.3', '--ld', '0'],
                                   ['--eps', '-0.1']])
 def test_cli_bad_input_is_one_line_error_exit_2(argv, capsys):
     import argparse

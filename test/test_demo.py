@@ -1,5 +1,6 @@
 """The main job, accelerated: simulator + analyzer + recorder, the default scripted session (wbar
-1.0 -> ramp -> wbar 1.6, contact.kb halved) at real-time factor 3, summary from the file."""
+1.0 -> ramp -> wbar 1.6, contact.kb halved) at real-time factor 3, summary from the file.
+"""
 from __future__ import annotations
 
 import re

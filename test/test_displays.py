@@ -95,7 +95,8 @@ def test_lag_convention_matches_the_analyzer_order_fit():
 
 def test_bode_on_a_ramp_tracks_a_known_resonance():
     """1X vector of a single-degree resonance driven through its critical on a run-up: the Bode
-    data (amplitude and lag per speed bin) follow the closed-form response."""
+    data (amplitude and lag per speed bin) follow the closed-form response.
+    """
     t = np.arange(0, 12.0, 1 / 8000)
     theta, rpm = _ramp(t, 300.0, 3300.0, 12.0)
     wn, zeta, e = 1800.0, 0.05, 10e-6
@@ -238,7 +239,8 @@ def test_bin_by_speed_averages_vectors():
 
 def test_unbalance_response_of_the_rotor_is_forward_whirl():
     """Direction convention against the physics: the disks' 1X response to unbalance is forward
-    (and the journals' too, below the first critical)."""
+    (and the journals' too, below the first critical).
+    """
     from rod_rotor_sim.params import load_config
     from rod_rotor_sim.rotor import Simulation
     p = load_config('config/paper_rotor.yaml', {'bearing.model': 'fast', 'speed_rpm': 1200.0})

@@ -36,7 +36,8 @@ def run_profile(config, film, treatment, profile, hold_revs, hold_min_s=0.05, ho
     speed, holding each for ``hold_revs`` revolutions, at least ``hold_min_s`` and at most
     ``hold_max_s`` (rest and slow roll: the step is bounded in time there).  Returns
     (peak journal eps, peak disk deflection / span, step-control counters, validity warnings);
-    raises SimulationDiverged."""
+    raises SimulationDiverged.
+    """
     p = load_config(config).with_updates({'speed_rpm': profile[0][0],
                                           'integration.force_treatment': treatment})
     sim = Simulation(p, bearing=film, initial_state='static')
@@ -115,7 +116,8 @@ def test_rotor_rests_on_the_wall_at_standstill_and_lifts_off():
     assert np.ptp(e) < 2e-3, 'at rest, not chattering'
     sim.set_speed_rpm(2141.8)
     b = sim.advance(40 * sim.steps_per_rev)
-    e = np.hypot(b.q_dimless[-256:, 0], b.q_dimless[-256:, 1])
+    last = slice(-sim.steps_per_rev, None)                  # the last revolution
+    e = np.hypot(b.q_dimless[last, 0], b.q_dimless[last, 1])
     assert e.max() < 0.6, 'lifted off the wall at the operating speed'
 
 
@@ -130,7 +132,7 @@ def test_leaving_the_model_is_reported_with_the_value():
     assert any('mm from the bearing chord' in w and '% of the span' in w for w in warnings)
     # ... and the paper operating point is inside it
     ok = Simulation(load_config('paper_rotor.yaml'), initial_state='static')
-    assert not ok.advance(20 * 256).warnings
+    assert not ok.advance(20 * ok.steps_per_rev).warnings
 
 
 def test_seal_clearance_at_the_disks_limits_the_whirl():
@@ -175,7 +177,7 @@ def test_paper_force_is_continuous_in_the_source_phase(eps):
 def test_step_control_leaves_smooth_runs_untouched_and_refines_where_needed():
     # the default operating point: no sub-steps (bit-identical to the plain loop)
     sim = Simulation(load_config('paper_rotor.yaml'), initial_state='static')
-    sim.advance(50 * 256)
+    sim.advance(50 * sim.steps_per_rev)
     assert sim.step_control['refined_steps'] == 0
     # the paper's explicit scheme at rest (the light journal on the stiff squeeze film)
     # diverged before; now it is sub-stepped and says so

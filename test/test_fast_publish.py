@@ -1,5 +1,6 @@
 """Pre-serialised CDR publishing of the simulator's sample topics (nodes/fast_publish.py):
-subscribers decode exactly the messages the typed path published."""
+subscribers decode exactly the messages the typed path published.
+"""
 from __future__ import annotations
 
 import copy

@@ -1,7 +1,6 @@
 """The package skeleton: config loading, the front end, colcon build + ament index lookup."""
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import subprocess
@@ -99,7 +98,7 @@ NODE_EXECUTABLES = ('simulator', 'analyzer', 'recorder', 'replay')
 
 @pytest.mark.timeout(300)
 def test_colcon_build_installs_executables_where_ros2_run_looks(tmp_path):
-    """colcon build into a temp workspace; then the ament index lookup `ros2 run` performs."""
+    """A colcon build into a temp workspace; then the ament index lookup `ros2 run` performs."""
     colcon = shutil.which('colcon', path=str(Path(sys.executable).parent))
     if colcon is None:
         pytest.fail('colcon is not installed (requirements-test.txt)')

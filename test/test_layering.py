@@ -1,6 +1,7 @@
 """The package's layers import downwards only (docs/ARCHITECTURE.md), the physics core imports
 no ROS, package.xml declares every ROS package the code imports, and no file of the project
-names a path of a development machine."""
+names a path of a development machine.
+"""
 import ast
 import re
 import xml.etree.ElementTree as ET
@@ -17,7 +18,8 @@ LAYERS = ('params', 'bearing', 'rotor', 'analysis', 'recording', 'nodes', 'launc
 BASE_MODULES = {'rod_rotor_sim', 'rod_rotor_sim._jit', 'rod_rotor_sim._threads'}
 ROS_FREE = ('params', 'bearing', 'rotor', 'analysis', 'recording')
 ROS_MODULES = re.compile(r'^(rclpy|ament_index_python|\w+_msgs|\w+_srvs|\w+_interfaces)$')
-#: what 'no ROS' means for the core: no rclpy/DDS, no message types (the ament index is a file lookup)
+#: what 'no ROS' means for the core: no rclpy/DDS, no message types (the ament index is a file
+#: lookup)
 ROS_RUNTIME = re.compile(r'^(rclpy|\w+_msgs|\w+_srvs|\w+_interfaces)$')
 
 
@@ -75,7 +77,8 @@ def upward_imports():
         for name, line in _imports(path, module):
             target = layer_of(name)
             if target is not None and target > own:
-                bad.append(f'{path.relative_to(ROOT)}:{line}: {module} ({LAYERS[own] if own >= 0 else "base"}) '
+                here = LAYERS[own] if own >= 0 else 'base'
+                bad.append(f'{path.relative_to(ROOT)}:{line}: {module} ({here}) '
                            f'imports {name} ({LAYERS[target]})')
     return bad
 
@@ -103,7 +106,8 @@ def test_the_checker_sees_an_upward_import(tmp_path, monkeypatch):
 
 def test_nodes_do_not_import_each_other():
     nodes = {m for _p, m in _modules() if m.startswith('rod_rotor_sim.nodes.')}
-    executables = {'rod_rotor_sim.nodes.' + n for n in ('simulator', 'analyzer', 'recorder', 'replay')}
+    executables = {'rod_rotor_sim.nodes.' + n
+                   for n in ('simulator', 'analyzer', 'recorder', 'replay')}
     for path, module in _modules():
         if module in executables:
             for name, line in _imports(path, module):
@@ -142,7 +146,8 @@ def test_no_development_machine_path_in_the_tree():
     hits = []
     for path in ROOT.rglob('*'):
         rel = path.relative_to(ROOT)
-        if (not path.is_file() or rel.parts[0] in ('.git', '.venv', 'build', 'install', 'log', 'runs')
+        skipped = ('.git', '.venv', 'build', 'install', 'log', 'runs')
+        if (not path.is_file() or rel.parts[0] in skipped
                 or rel.parts[0].startswith('.') and rel.parts[0] != '.ci'
                 or path.suffix not in SCANNED or path.stat().st_size > 2_000_000):
             continue

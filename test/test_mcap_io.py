@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 import yaml
@@ -34,7 +32,7 @@ def _probe(i):
 
 
 def write_log(path, n=400, per_chunk=50, extra=True):
-    """n probe messages at 1 kHz (log time), one chunk per ``per_chunk`` messages."""
+    """Write n probe messages at 1 kHz (log time), one chunk per ``per_chunk`` messages."""
     from rclpy.serialization import serialize_message
     clock = FakeClock()
     w = Rosbag2McapWriter(path, chunk_interval=0.049, monotonic=clock)

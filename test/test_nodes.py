@@ -108,7 +108,8 @@ def assert_clean_exit(proc, sig):
 
 def test_every_topic_at_the_configured_rate_with_monotonic_stamps(spawn, rclpy_context):
     """8 per-sample topics at publish_rate_hz, speed, keyphasor, waveform, /clock,
-    /diagnostics and the analyzer's outputs; afterwards SIGINT/SIGTERM stop both nodes."""
+    /diagnostics and the analyzer's outputs; afterwards SIGINT/SIGTERM stop both nodes.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped, Vector3Stamped
     from rosgraph_msgs.msg import Clock
@@ -203,7 +204,8 @@ def test_runtime_parameters_change_speed_and_contact_without_breaking_the_stream
         spawn, rclpy_context):
     """Step and ramp of the speed change the keyphasor interval by the expected amount within
     a revolution / the ramp time; kb/kr change live; invalid values are rejected with a reason
-    while the publishing goes on, continuous in time and shaft angle."""
+    while the publishing goes on, continuous in time and shaft angle.
+    """
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import TimeReference
 

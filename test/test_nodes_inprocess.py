@@ -1,7 +1,8 @@
 """The nodes' behaviour in bad situations, driven in-process (callbacks called directly):
 a diverging core pauses the simulator and ``reset`` resumes it with continuous stamps; the
 analyzer copes with dropped, late and speed-changed waveform blocks and reproduces the offline
-Poincaré section."""
+Poincaré section.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -136,7 +137,8 @@ def test_analyzer_handles_dropped_late_and_speed_changed_blocks(nodes):
 
 def test_bearing_wall_contact_is_reported_on_diagnostics(rclpy_context):
     """A wall moved in to eps = 0.5 (rub.clearance_ratio) and a large unbalance: the core's
-    contact events become a WARN contact status and the waveform's contact channel."""
+    contact events become a WARN contact status and the waveform's contact channel.
+    """
     from rclpy.parameter import Parameter
     from rod_rotor_sim.nodes.analyzer import parse_waveform
     from rod_rotor_sim.nodes.simulator import SimulatorNode

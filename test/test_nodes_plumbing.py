@@ -1,12 +1,13 @@
 """ROS plumbing of the nodes as pure functions: descriptors from SCHEMA, validation,
-resampling, keyphasor interpolation, pacing."""
+resampling, keyphasor interpolation, pacing.
+"""
 import math
 
 import numpy as np
 import pytest
 
 from rod_rotor_sim.nodes import ros_params as RP
-from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler
+from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler, WaveformResampler
 from rod_rotor_sim.params import SCHEMA, load_config
 
 
@@ -143,3 +144,42 @@ def test_docs_have_the_current_generated_tables(doc_name):
     doc = (Path(__file__).resolve().parent.parent / doc_name).read_text()
     assert RP.parameter_tables() in doc, \
         f'{doc_name} is stale: python -m rod_rotor_sim.nodes.ros_params --write'
+
+
+def test_resampler_is_cubic_at_the_coarse_default_step():
+    # 64 steps/rev at 35.7 rev/s: ~2.3 integration samples per 1 kHz grid interval, where a
+    # linear interpolant is off by 1.2e-3 of the amplitude; the 4-point cubic by ~4e-6
+    f = 35.7
+    t = np.cumsum(np.full(2000, 1 / (64 * f)))
+    y = np.sin(2 * math.pi * f * t)[:, None]
+    rs = Resampler(1000.0, t[0])
+    got = [rs.push(t[lo:lo + 23], y[lo:lo + 23]) for lo in range(0, len(t), 23)]
+    gt = np.concatenate([g[0] for g in got])
+    gy = np.vstack([g[1] for g in got])[:, 0]
+    exact = np.sin(2 * math.pi * f * gt)
+    assert np.abs(np.interp(gt, t, y[:, 0]) - exact).max() > 1e-3      # linear would be
+    assert np.abs(gy - exact).max() < 1e-5
+
+
+def test_waveform_resampler_keeps_256_samples_per_revolution_at_any_step():
+    f = 37.0                                           # rev/s
+    for spr in (120, 64, 256):
+        t = np.arange(1, 40 * spr + 1) / (spr * f)     # 40 revolutions of steps
+        y = np.column_stack((np.sin(2 * math.pi * f * t), 2 * math.pi * f * t))
+        wr = WaveformResampler(256, spr)
+        got = [wr.push(t[lo:lo + 37], y[lo:lo + 37]) for lo in range(0, len(t), 37)]
+        tw = np.concatenate([g[0] for g in got])
+        yw = np.vstack([g[1] for g in got])
+        # 256 per revolution, equally spaced, from the first step on, none missing
+        np.testing.assert_allclose(np.diff(tw), 1 / (256 * f), rtol=1e-9)
+        assert tw[0] == t[0] and len(tw) == math.floor(256 * (40 * spr - 1) / spr + 1e-9) + 1
+        np.testing.assert_allclose(yw[:, 1], 2 * math.pi * f * tw, atol=1e-9)    # exact
+        assert np.abs(yw[:, 0] - np.sin(2 * math.pi * f * tw)).max() < 5e-5 * (256 / spr) ** 4
+    # a retry's finer step: the grid continues without a seam
+    wr = WaveformResampler(256, 120)
+    t1 = np.arange(1, 121) / (120 * f)
+    a, _ = wr.push(t1, t1[:, None])
+    wr.set_steps_per_rev(240)
+    t2 = t1[-1] + np.arange(1, 241) / (240 * f)
+    b, _ = wr.push(t2, t2[:, None])
+    np.testing.assert_allclose(np.diff(np.concatenate((a, b))), 1 / (256 * f), rtol=1e-9)

@@ -80,7 +80,8 @@ class Rig:
     """Synthetic rig: one waveform block per revolution and the probe messages of bearing_a
     (1 kHz, serialised as the simulator does) with the TRUE probe motion; disk_1 moves with
     DISK.  ``feed(n)`` hands the next n revolutions to the analyzer (probes of a revolution
-    after its block unless ``probes_first``)."""
+    after its block unless ``probes_first``).
+    """
 
     def __init__(self, ana, accel_rpm_s=0.0, probes_first=False, drop=None, objects=False,
                  fs=FS_PROBE):
@@ -162,7 +163,7 @@ def analyzer(rclpy_context):
 
 
 def values(msg):
-    """name -> (position, velocity, effort) of a trend message."""
+    """Map name -> (position, velocity, effort) of a trend message."""
     return {n: row for n, *row in zip(msg.name, msg.position, msg.velocity, msg.effort)}
 
 
@@ -278,7 +279,8 @@ def test_trend_rides_through_a_run_up_and_skips_windows_with_lost_probe_samples(
 
 def test_probe_messages_as_objects_and_no_probe_publisher(analyzer):
     """Messages of another layout take the ordinary deserialiser; without probe messages the
-    disks still trend and the waiting bearing windows stay bounded."""
+    disks still trend and the waiting bearing windows stay bounded.
+    """
     from rod_rotor_sim.nodes import analyzer as A
     ana = analyzer()
     Rig(ana, objects=True).feed(6)
@@ -301,7 +303,8 @@ def test_probe_messages_as_objects_and_no_probe_publisher(analyzer):
 def test_live_trend_matches_an_independent_order_fit_over_dds(spawn, rclpy_context):
     """The real rig: the bearing trend (from the probe voltages) against a least-squares order
     fit of the probe samples this test receives, and the disk trend against a fit of the
-    disk's displacement topic (independent numerics: spectra.order_amplitude_phase)."""
+    disk's displacement topic (independent numerics: spectra.order_amplitude_phase).
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped
     from sensor_msgs.msg import JointState, TimeReference
@@ -360,7 +363,8 @@ def test_live_trend_matches_an_independent_order_fit_over_dds(spawn, rclpy_conte
 
 def test_vectors_the_probe_rate_cannot_resolve_are_nan(analyzer):
     """400 Hz probes at 2400 rpm: 10 samples per revolution read 1X (>= 7 per order), not 2X;
-    direct, gap and DC stay."""
+    direct, gap and DC stay.
+    """
     ana = analyzer()
     Rig(ana, fs=400.0).feed(6)
     v = values(ana.trend_msgs['bearing_a'][-1])
@@ -373,7 +377,8 @@ def test_vectors_the_probe_rate_cannot_resolve_are_nan(analyzer):
 
 def test_probe_faults_show_in_the_bearing_trend_not_in_the_true_motion(rclpy_context, analyzer):
     """The real simulator in-process: runout and glitches exist in the probe voltages only, so
-    they move the bearings' trend (read from the probes) and leave the disks' (true motion)."""
+    they move the bearings' trend (read from the probes) and leave the disks' (true motion).
+    """
     from rclpy.parameter import Parameter
     from rod_rotor_sim.nodes.simulator import SimulatorNode
     sim = SimulatorNode(context=rclpy_context,

@@ -1,5 +1,6 @@
 """Packaging: ``pip install .`` brings the pinned runtime dependencies (the same pins as
-requirements.txt), the ROS wheels are an extra, and the wheel carries the data files."""
+requirements.txt), the ROS wheels are an extra, and the wheel carries the data files.
+"""
 import ast
 import os
 import subprocess
@@ -29,7 +30,8 @@ def _requirements(name):
 
 def test_setup_pins_are_the_requirements_pins():
     lists = _setup_lists()
-    assert sorted(lists['RUNTIME'] + lists['ROS_WHEELS']) == sorted(_requirements('requirements.txt'))
+    pinned = sorted(_requirements('requirements.txt'))
+    assert sorted(lists['RUNTIME'] + lists['ROS_WHEELS']) == pinned
     # the ROS-native path installs exactly the runtime pins that have no rosdep key
     native = set(_requirements('requirements-native.txt'))
     assert native <= set(lists['RUNTIME'])

@@ -145,7 +145,7 @@ def test_sigkill_loses_at_most_one_second_and_recover_gives_back_the_rest(spawn,
 
 
 def test_parameter_changes_are_recorded_and_sigterm_finishes_the_file(spawn, rclpy_context,
-                                                                       tmp_path):
+                                                                      tmp_path):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter

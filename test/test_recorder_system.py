@@ -39,7 +39,8 @@ def test_four_simulators_one_recorder_lose_nothing(spawn, rclpy_context, tmp_pat
     rec = spawn(console_script('recorder'), '-o', out, '--ros-args', '-p',
                 'topics:=["/rig[0-3]/.*/displacement", "/rig[0-3]/speed", "/parameter_events"]')
     sims = [spawn(console_script('simulator'), '--ros-args', '-r', f'__ns:=/rig{k}', '-p',
-                  f'publish_rate_hz:={rate}', '-p', f'publish_clock:={"true" if k == 0 else "false"}')
+                  f'publish_rate_hz:={rate}', '-p',
+                  f'publish_clock:={"true" if k == 0 else "false"}')
             for k in range(4)]
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
@@ -94,7 +95,8 @@ def test_long_accelerated_run_keeps_memory_flat(spawn, rclpy_context, tmp_path):
 
     ``bearing.model:=fast`` (the table model, well above real time) at ``real_time_factor:=0``
     and a 100 Hz sample grid, so the recorder and analyzer keep up with the simulator; the
-    waveform blocks (32 KB per revolution) still carry the full integration output."""
+    waveform blocks (32 KB per revolution) still carry the full integration output.
+    """
     import psutil
     import rclpy
     from sensor_msgs.msg import JointState

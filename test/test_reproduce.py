@@ -1,5 +1,6 @@
 """Reproduction report: small sections and the --quick run in the default suite (the --quick
-run takes ~40 s on an idle 2-core machine), the full run opt-in (``--run-slow``, ~30 min)."""
+run takes ~40 s on an idle 2-core machine), the full run opt-in (``--run-slow``, ~30 min).
+"""
 import time
 
 import numpy as np
@@ -32,7 +33,7 @@ def test_report_for_the_rod_versus_integral_claim(tmp_path):
 def test_sample_value_verdicts():
     expected = {0.9: 'P1', 1.1: 'P2'}
     v, lines = reproduce.verdict(expected, {'a': {0.9: 'period-1', 1.1: 'period-2'},
-                                             'b': {0.9: 'period-1', 1.1: 'chaotic'}})
+                                            'b': {0.9: 'period-1', 1.1: 'chaotic'}})
     assert v == 'reproduced with variant `a`'
     v, _ = reproduce.verdict(expected, {'b': {0.9: 'quasi-periodic', 1.1: 'chaotic'}})
     assert v.startswith('not reproduced')

@@ -1,6 +1,7 @@
 """The tangent treatment's journal Jacobian: analytic for the `fast` film (rotor/_kernels.py
 _film_jacobian via bearing packed_force_jac) against central differences of the compiled force
-vector, inside the film, in the frozen band beyond eps_film_max and at the wall (rub)."""
+vector, inside the film, in the frozen band beyond eps_film_max and at the wall (rub).
+"""
 import numpy as np
 import pytest
 

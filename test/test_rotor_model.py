@@ -43,7 +43,8 @@ def test_stiffness_symmetric_psd_four_rigid_modes_without_joint(k_sign):
 
 def test_joint_spring_restrains_rigid_tilt():
     """The paper's kb acts on xO2 - xO1 (not on the deviation from the chord), so with kb > 0
-    only the two rigid translations are free; a rigid tilt stretches kb by (a2 - a1)/c."""
+    only the two rigid translations are free; a rigid tilt stretches kb by (a2 - a1)/c.
+    """
     dm = to_dimensionless(load_config('config/paper_rotor.yaml'))
     k = stiffness_matrix(dm)
     assert np.array_equal(k, k.T)

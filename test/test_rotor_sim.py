@@ -107,7 +107,8 @@ def test_energy_with_cubic_joint_conserved_to_second_order():
 
 def test_static_equilibrium_against_bearing_static_solution():
     """Gravity only: time-march from the centred state and compare with the journal position
-    that carries its share of the weight per bearing.film_force, and with the disk sag."""
+    that carries its share of the weight per bearing.film_force, and with the disk sag.
+    """
     p = _params(unbalance__disk_1__eccentricity=0.0, unbalance__disk_2__eccentricity=0.0,
                 speed_rpm=1800.0)
     sim = Simulation(p, bearing='short', steps_per_rev=64)
@@ -220,8 +221,8 @@ def test_wall_contact_events_and_bounded_motion():
     assert sim.in_contact == (True, True)
     # resting penetration = load per bearing / wall stiffness
     dm = sim.dm
-    assert eps[-1000:].mean() - dm.rub_eps == pytest.approx((dm.m_a + dm.m_disk[0]) / dm.rub_stiffness,
-                                                 rel=0.05)
+    load = (dm.m_a + dm.m_disk[0]) / dm.rub_stiffness
+    assert eps[-1000:].mean() - dm.rub_eps == pytest.approx(load, rel=0.05)
 
 
 def test_large_unbalance_rubs_and_stays_bounded():

@@ -1,5 +1,6 @@
 """Scenarios: file validation (pure Python) and one short scenario on the live rig whose
-ground-truth labels must line up with the parameter events in its recording."""
+ground-truth labels must line up with the parameter events in its recording.
+"""
 from __future__ import annotations
 
 import json

@@ -82,7 +82,8 @@ def _deflection(a, x):
 def test_beam_flexibility_matches_closed_form_influence_coefficients():
     """Rigid joint, journals pinned: the condensed shaft is the pinned-pinned beam.  Deflections
     from Maxwell's closed form, and each disk's 2x2 block equal to the inverse of the paper's own
-    [[k11, k14], [k14, k44]] (the paper's springs are this beam's single-station stiffness)."""
+    [[k11, k14], [k14, k44]] (the paper's springs are this beam's single-station stiffness).
+    """
     p = _beam(**{'contact.kb': 1e12})
     for plane in ('x', 'y'):
         f = _si_disk_flexibility(p, plane)
@@ -98,7 +99,8 @@ def test_beam_flexibility_matches_closed_form_influence_coefficients():
 
 def test_beam_rigid_body_modes_do_not_load_the_joint():
     """Four zero-energy rigid-body modes (translation and rotation, two planes): the joint acts
-    on the jump across it, not on XO2 - XO1 as the paper's spring does under a rigid tilt."""
+    on the jump across it, not on XO2 - XO1 as the paper's spring does under a rigid tilt.
+    """
     dm = to_dimensionless(_beam())
     k = stiffness_matrix(dm)
     c = dm.scales.clearance
@@ -115,7 +117,8 @@ def test_beam_rigid_body_modes_do_not_load_the_joint():
 def _fe_pinned(n_el, disks, kb=None, zj=1.5, shaft_mass=True):
     """Independent FE of the pinned-pinned shaft: cubic elements, consistent mass (or massless),
     point masses (m, Jd) at the disks, optional shear-spring joint; critical speeds [rpm] at
-    zero speed (no gyroscopics)."""
+    zero speed (no gyroscopics).
+    """
     z = np.unique(np.round(np.concatenate([np.linspace(0, L, n_el + 1),
                                            [d[0] for d in disks], [zj]]), 9))
     nn = len(z)
@@ -172,7 +175,8 @@ def test_independent_fe_reproduces_the_closed_form_pinned_beam():
 @pytest.mark.parametrize('kb', [KB, 0.5 * KB, 1e12])
 def test_beam_critical_speeds_match_the_fe_with_the_same_masses(kb):
     """Massless shaft, the paper's disks (mass and diametral inertia): the 12-DOF beam model's
-    pinned critical speeds equal the independent FE's (condensation is exact)."""
+    pinned critical speeds equal the independent FE's (condensation is exact).
+    """
     disks = [(1.3, 250.93, 1.6059), (1.7, 250.93, 1.6059)]
     fe = _fe_pinned(6, disks, kb=kb, shaft_mass=False)[:3]
     got = _model_pinned_rpm(_beam(**{'contact.kb': kb}))
@@ -182,7 +186,8 @@ def test_beam_critical_speeds_match_the_fe_with_the_same_masses(kb):
 def test_rig_critical_speeds_against_the_distributed_mass_shaft():
     """config/rig.yaml (beam, shaft mass lumped by tributary length) against the continuous
     shaft with distributed mass (independent FE): first (symmetric) and second (antisymmetric,
-    joint) critical within 3 %; the paper's springs put the first at ~1850 rpm."""
+    joint) critical within 3 %; the paper's springs put the first at ~1850 rpm.
+    """
     disks = [(1.3, 250.93, 1.6059), (1.7, 250.93, 1.6059)]
     rig = load_config('config/rig.yaml')
     paper = _model_pinned_rpm(load_config('config/paper_rotor.yaml'))
@@ -210,7 +215,8 @@ def test_beam_config_errors():
 
 def _one_x(cfg, kb_factor, speeds, spr=64, settle=150, measure=40):
     """1X vectors [m, complex 0-pk] at the four stations (x and y) after settling at each speed
-    of a stepped sweep, fast bearing, joint stiffness kb_factor x the config's."""
+    of a stepped sweep, fast bearing, joint stiffness kb_factor x the config's.
+    """
     from rod_rotor_sim.analysis import displays as D
     from rod_rotor_sim.params.vocabulary import DISPLACEMENT_STATIONS
     from rod_rotor_sim.rotor import Simulation
@@ -231,7 +237,8 @@ def _one_x(cfg, kb_factor, speeds, spr=64, settle=150, measure=40):
 def test_kb_acts_on_the_rig_not_on_the_paper_rotor():
     """Halving contact.kb: on config/rig.yaml the 1X at the disks changes by far more than 10 %
     (and at the journals by > 10 %) below the whip onset (rig: ~2025 rpm); on
-    config/paper_rotor.yaml (equal in-phase unbalance, mirror-symmetric rotor) nothing changes."""
+    config/paper_rotor.yaml (equal in-phase unbalance, mirror-symmetric rotor) nothing changes.
+    """
     speeds = [500.0, 1500.0]
     rel = {}
     for cfg in ('config/paper_rotor.yaml', 'config/rig.yaml'):

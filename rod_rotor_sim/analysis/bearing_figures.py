@@ -45,7 +45,8 @@ def _errors(ref, got):
 
 def write_figures(out_dir, quick=False) -> tuple[list[Path], dict]:
     """Write fig4_film_force.png and fig5_timing.png into ``out_dir``; return their paths and
-    the numbers behind them (errors against the FDM, microseconds per evaluation)."""
+    the numbers behind them (errors against the FDM, microseconds per evaluation).
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -56,7 +57,7 @@ def write_figures(out_dir, quick=False) -> tuple[list[Path], dict]:
     out.mkdir(parents=True, exist_ok=True)
     th, data = fig4_data(25 if quick else 73, dict(n_phi=120, n_lam=16) if quick else None)
     nums = {'fig4_state': FIG4, 'errors_vs_fdm': {k: _errors(data['fdm'], v)
-                                                    for k, v in data.items() if k != 'fdm'}}
+                                                  for k, v in data.items() if k != 'fdm'}}
     fig, axs = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     styles = {'paper': 'C0-', 'paper (dynamic zone)': 'C0--', 'fdm': 'k-', 'long': 'C3:',
               'fast': 'C2o'}

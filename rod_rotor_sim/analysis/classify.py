@@ -75,7 +75,8 @@ def return_distances(pts: np.ndarray, max_period: int) -> np.ndarray:
 
 def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
     """Line position by a parabola through the log power of the peak bin and its neighbours
-    (accurate to a few hundredths of a bin for a Hann window)."""
+    (accurate to a few hundredths of a bin for a Hann window).
+    """
     if 0 < k < power.size - 1 and power[k - 1] > 0 and power[k + 1] > 0:
         a, b, c = np.log(power[k - 1]), np.log(power[k]), np.log(power[k + 1])
         den = a - 2 * b + c
@@ -88,7 +89,8 @@ def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
 def _rationals(max_period: int, top: float) -> np.ndarray:
     """Sorted distinct k/m, m = 1..max_period, k = 0..int(top m) + 1 (read-only; cached: the
     grid depends only on the record's sampling, and building it per call cost ~7 ms).  IEEE
-    division is correctly rounded, so k/m equals float(Fraction(k, m))."""
+    division is correctly rounded, so k/m equals float(Fraction(k, m)).
+    """
     out = np.unique(np.concatenate([np.arange(0, int(top * m) + 2) / m
                                     for m in range(1, max_period + 1)]))
     out.setflags(write=False)
@@ -104,7 +106,8 @@ def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
     synchronous lines at integer orders are removed -- chaos is broadband there, quasi-periodic
     motion is not, while the 1X forced response dominates both), and the strong lines that are
     not k/n orders for n <= ``max_period`` (``incommensurate``), judged against the record's
-    order resolution with interpolated line positions."""
+    order resolution with interpolated line positions.
+    """
     x = np.asarray(x, dtype=float)
     x = x - x.mean()
     n = x.size

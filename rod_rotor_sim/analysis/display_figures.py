@@ -26,7 +26,8 @@ class DisplayError(ValueError):
 class Options:
     """``unit`` um|mil, ``amp`` pp|0-pk, ``revs`` window length for spectra/orbit [rev],
     ``rpm_bin`` Bode/polar speed bin [rpm] (0: every revolution), ``max_order`` spectra x-range,
-    ``filter_revs`` revolutions of the 1X/2X/0.5X tracking filter (>= 4: Hann-tapered)."""
+    ``filter_revs`` revolutions of the 1X/2X/0.5X tracking filter (>= 4: Hann-tapered).
+    """
 
     unit: str = 'um'
     amp: str = 'pp'
@@ -66,7 +67,8 @@ def _fig(plt, title, rec, **kw):
 def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = False,
            opt: Options | None = None) -> list[Path]:
     """Draw display ``kind`` of ``station`` into ``out_dir`` (PNG, plus CSV if ``csv``); return
-    the files written."""
+    the files written.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

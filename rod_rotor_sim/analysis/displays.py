@@ -77,7 +77,8 @@ def keyphasor_from_angle(t, angle, mark_deg: float = 0.0) -> np.ndarray:
 
 def probe_signal(x, y, angle_deg: float) -> np.ndarray:
     """Motion toward a probe at ``angle_deg`` from top dead centre (toward +x positive) [unit of
-    x, y]: the probe looks along ``u = (sin a, -cos a)`` in model coordinates (y down)."""
+    x, y]: the probe looks along ``u = (sin a, -cos a)`` in model coordinates (y down).
+    """
     a = math.radians(angle_deg)
     return np.asarray(x) * math.sin(a) - np.asarray(y) * math.cos(a)
 
@@ -202,7 +203,8 @@ def revolution_vectors(t, s, keys, samples_per_rev: int = 64,
 @functools.lru_cache(maxsize=16)
 def _order_kernels(N: int, w: int):
     """(gain, e1, e2, e05) of the window DFT: ``w`` revolutions at ``N`` points each, periodic
-    Hann taper for ``w >= 4`` (built once per (N, w))."""
+    Hann taper for ``w >= 4`` (built once per (N, w)).
+    """
     theta = 2.0 * np.pi * np.arange(w * N) / N           # shaft angle in the window [rad]
     taper = np.hanning(w * N + 1)[:-1] if w >= 4 else np.ones(w * N)     # periodic Hann
     gain = 2.0 / taper.sum()
@@ -214,7 +216,8 @@ def _order_kernels(N: int, w: int):
 
 def _linear(tq, t, s) -> np.ndarray:
     """``s(t)`` read at ``tq`` (1-D) by linear interpolation, ``s`` of shape (len(t),) or
-    (len(t), m); ``numpy.interp`` for the 1-D case, clamped at the ends like it."""
+    (len(t), m); ``numpy.interp`` for the 1-D case, clamped at the ends like it.
+    """
     if s.ndim == 1:
         return np.interp(tq, t, s)
     i = np.clip(np.searchsorted(t, tq) - 1, 0, t.size - 2)
@@ -226,7 +229,8 @@ def _cubic4(tq, t, s) -> np.ndarray:
     """``s(t)`` read at ``tq`` (1-D) by 4-point Lagrange interpolation (the two samples
     either side; one-sided at the ends; ``t`` increasing, at least 4 samples, else linear);
     ``s`` of shape (len(t),) or (len(t), m).  Vectorised: a few microseconds where a spline
-    would cost hundreds."""
+    would cost hundreds.
+    """
     t = np.asarray(t, dtype=float)
     tq = np.asarray(tq, dtype=float)
     if t.size < 4:
@@ -247,7 +251,8 @@ def _cubic4(tq, t, s) -> np.ndarray:
 @dataclass
 class SpeedBins:
     """Vector averages in speed bins: ``rpm`` (mean speed of the bin), ``vec`` (complex mean of
-    the revolutions' vectors), ``count`` (revolutions), ``direct_pp`` (mean)."""
+    the revolutions' vectors), ``count`` (revolutions), ``direct_pp`` (mean).
+    """
 
     rpm: np.ndarray
     vec: np.ndarray
@@ -259,7 +264,8 @@ def bin_by_speed(rv: RevolutionVectors, width_rpm: float = 10.0, order: str = 'x
     """Bode / polar data: the revolutions' ``order`` vectors averaged (as complex numbers) in
     speed bins ``width_rpm`` wide, in the order the speeds were first visited (a coast-down
     stays in time order, so run-up and coast-down of one log give separate curves only if
-    passed separately)."""
+    passed separately).
+    """
     vec = getattr(rv, order)
     ok = np.isfinite(vec) & np.isfinite(rv.rpm)
     if width_rpm <= 0:
@@ -284,7 +290,8 @@ def bin_by_speed(rv: RevolutionVectors, width_rpm: float = 10.0, order: str = 'x
 @dataclass
 class SpectrumWindow:
     """One spectrum of a cascade/waterfall: window centre ``t`` [s], mean ``rpm``, ``freq_hz``
-    (negative = reverse whirl for a full spectrum), ``amp`` 0-pk (radius for a full spectrum)."""
+    (negative = reverse whirl for a full spectrum), ``amp`` 0-pk (radius for a full spectrum).
+    """
 
     t: float
     rpm: float
@@ -294,7 +301,8 @@ class SpectrumWindow:
 
 def _uniform(t, *signals):
     """Resample onto a uniform time grid of the same length (the rotor's step is uniform in shaft
-    angle, not in time, while the speed changes)."""
+    angle, not in time, while the speed changes).
+    """
     t = np.asarray(t, dtype=float)
     tu = np.linspace(t[0], t[-1], t.size)
     return (tu,) + tuple(np.interp(tu, t, np.asarray(s, dtype=float)) for s in signals)
@@ -304,7 +312,8 @@ def spectrum_windows(t, keys, x, y=None, revs: int = 8, step_revs: int | None = 
                      full: bool = False) -> list[SpectrumWindow]:
     """Spectra of consecutive windows of ``revs`` revolutions (key pulse to key pulse, every
     ``step_revs``, default ``revs``): half spectrum of ``x``, or the full spectrum of the orbit
-    (``full=True``; needs ``y``).  Hann window; amplitudes are 0-pk lines (circle radii)."""
+    (``full=True``; needs ``y``).  Hann window; amplitudes are 0-pk lines (circle radii).
+    """
     t = np.asarray(t, dtype=float)
     k = np.asarray(keys, dtype=float)
     k = k[(k >= t[0]) & (k <= t[-1])]
@@ -332,7 +341,8 @@ def forward_reverse(x, y, keys, t, order: float = 1.0, revs: int | None = None):
     """(forward, reverse) 0-pk radius of the ``order`` whirl component of the orbit (x, y) over
     the last ``revs`` revolutions (default all), from the keyphasor-tracked order vectors of both
     probes: a vector pair X, Y gives forward |Y + iX|/2 and reverse |conj(Y) + i conj(X)|/2
-    (z = y + i x forward)."""
+    (z = y + i x forward).
+    """
     t = np.asarray(t, dtype=float)
     k = np.asarray(keys, dtype=float)
     k = k[(k >= t[0]) & (k <= t[-1])]
@@ -368,7 +378,8 @@ def gap_to_position(vx, vy, v_centred, sensitivity: float,
 class Centerline:
     """Average shaft position per revolution: ``t`` [s], ``rpm``, ``x``, ``y`` [m] (y down),
     ``eccentricity`` (|e|/c, NaN without c), ``attitude_deg`` (angle of the position from the
-    load direction +y, toward the direction of rotation)."""
+    load direction +y, toward the direction of rotation).
+    """
 
     t: np.ndarray
     rpm: np.ndarray
@@ -392,7 +403,8 @@ def centerline(t, x, y, keys, clearance: float | None = None) -> Centerline:
 class OrbitWindow:
     """Samples of the last revolutions: ``t`` [s], ``x``, ``y`` [m], ``x1``, ``y1`` the 1X
     filtered orbit (from the window's average 1X vectors), ``keys`` key-pulse instants in the
-    window and ``kx``, ``ky`` the position at them (the keyphasor dot)."""
+    window and ``kx``, ``ky`` the position at them (the keyphasor dot).
+    """
 
     t: np.ndarray
     x: np.ndarray

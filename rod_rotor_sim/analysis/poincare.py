@@ -32,7 +32,8 @@ def _as_2d(sig, n: int) -> tuple[np.ndarray, bool]:
 
 def _cubic_at(values: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """Evaluate ``values`` (n, k) at fractional sample positions ``pos`` (m,) by 4-point
-    Lagrange interpolation (falls back to fewer points at the ends)."""
+    Lagrange interpolation (falls back to fewer points at the ends).
+    """
     n = values.shape[0]
     if n == 1:
         return np.repeat(values, len(pos), axis=0)

@@ -29,7 +29,8 @@ from scipy import signal as sps
 @dataclass(frozen=True)
 class Spectrum:
     """A spectrum: ``freq_hz`` [Hz], ``orders`` (freq / running speed; None without a running
-    speed), ``amp`` peak amplitude in the signal's unit (same length as ``freq_hz``)."""
+    speed), ``amp`` peak amplitude in the signal's unit (same length as ``freq_hz``).
+    """
 
     freq_hz: np.ndarray
     orders: np.ndarray | None
@@ -107,7 +108,8 @@ def full_spectrum(x, y, fs: float, running_hz: float | None = None, *, window: s
     """Full spectrum of an orbit ``(x(t), y(t))``: ``freq_hz`` runs from negative (reverse whirl)
     to positive (forward whirl); ``amp`` is the radius of each whirl component (signal unit).
 
-    ``rotation`` is the direction of rotation in the x-y frame: ``'y_to_x'`` (this rotor, docs/MODEL.md
+    ``rotation`` is the direction of rotation in the x-y frame: ``'y_to_x'`` (this rotor,
+    docs/MODEL.md
     section 0) or ``'x_to_y'``.
     """
     x = np.asarray(x, dtype=float)
@@ -130,7 +132,8 @@ def full_spectrum(x, y, fs: float, running_hz: float | None = None, *, window: s
 @dataclass(frozen=True)
 class OrderComponents:
     """Order-tracked components: ``orders``, ``amp`` (signal unit), ``phase_deg`` (phase lag
-    behind the keyphasor: ``x = amp cos(order * theta - phase)``, theta = 0 at a key pulse)."""
+    behind the keyphasor: ``x = amp cos(order * theta - phase)``, theta = 0 at a key pulse).
+    """
 
     orders: np.ndarray
     amp: np.ndarray

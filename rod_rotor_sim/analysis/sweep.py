@@ -48,13 +48,14 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .._threads import limit_native_threads
-from ..params.vocabulary import BEARING_STATIONS, DISPLACEMENT_STATIONS, SWING_STATIONS, XO1, XO2, YO1, YO2
+from ..params.vocabulary import (BEARING_STATIONS, DISPLACEMENT_STATIONS, SWING_STATIONS, XO1,
+                                 XO2, YO1, YO2)
 from . import classify, poincare
 
 STATIONS = DISPLACEMENT_STATIONS
 SWING = SWING_STATIONS
 SWEEP_PARAMS = ('speed', 'speed-rpm', 'shaft-stiffness', 'eccentricity', 'contact-stiffness')
-SPEC_SAMPLES_PER_REV = 32      # the continuous signal for the spectral evidence is decimated to this
+SPEC_SAMPLES_PER_REV = 32      # samples/rev of the continuous signal for the spectral evidence
 
 
 @dataclass
@@ -193,7 +194,8 @@ def iter_points(spec: SweepSpec, first: int = 0, stop: int | None = None):
     ``spec.mode == 'restart'``) and yield ``(record, block, params)`` per point: the sweep
     record, the sampled :class:`~rod_rotor_sim.rotor.Block` (None if the point diverged) and the
     point's :class:`~rod_rotor_sim.params.RotorParams`.  Deterministic: a pure function of
-    its arguments.  :func:`run_chunk` and the reproduction's jobs are built on it."""
+    its arguments.  :func:`run_chunk` and the reproduction's jobs are built on it.
+    """
     from rod_rotor_sim.params import load_config, to_dimensionless
     from rod_rotor_sim.rotor import Simulation, SimulationDiverged
 
@@ -240,7 +242,8 @@ def iter_points(spec: SweepSpec, first: int = 0, stop: int | None = None):
 def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
               progress: Callable[[int], None] | None = None) -> list[dict]:
     """Run points ``first .. stop-1`` of ``spec`` (continuing inside the chunk); return the
-    records of ``report .. stop-1``.  Pure function of its arguments (deterministic)."""
+    records of ``report .. stop-1``.  Pure function of its arguments (deterministic).
+    """
     records = []
     for rec, _blk, _params in iter_points(spec, first, stop):
         if rec['index'] >= report:
@@ -253,7 +256,8 @@ def run_chunk(spec: SweepSpec, first: int, report: int, stop: int,
 def worker_init() -> None:
     """Initializer of a sweep worker process: one native thread (parallelism is across points);
     on Linux the worker also ends with its parent (a kept pool must not outlive a killed
-    sweep)."""
+    sweep).
+    """
     limit_native_threads()
     if sys.platform.startswith('linux'):
         try:
@@ -266,7 +270,8 @@ def worker_init() -> None:
 
 def _run_chunk_in_worker(spec, first, report, stop):
     """``run_chunk`` in a worker process (a forked pool worker already has the kernels
-    loaded; a Dask worker loads them from numba's disk cache on its first chunk)."""
+    loaded; a Dask worker loads them from numba's disk cache on its first chunk).
+    """
     return run_chunk(spec, first, report, stop)
 
 
@@ -278,7 +283,8 @@ _CLIENTS: dict = {}
 
 def _warm_kernels(spec: SweepSpec) -> None:
     """Load the compiled rotor kernels (and the analysis imports) in this process, so that
-    forked workers inherit them instead of each loading them from the disk cache."""
+    forked workers inherit them instead of each loading them from the disk cache.
+    """
     from rod_rotor_sim.params import load_config
     from rod_rotor_sim.rotor import Simulation
     try:
@@ -291,7 +297,8 @@ def _warm_kernels(spec: SweepSpec) -> None:
 def local_pool(workers: int, spec: SweepSpec | None = None):
     """The process pool of ``workers`` local sweep workers, created on first use and kept
     warm (see docs/ANALYSIS.md "Executors").  Forked (Linux) after the kernels are loaded
-    here: a worker costs ~10 ms to start and steps at the speed of a plain process."""
+    here: a worker costs ~10 ms to start and steps at the speed of a plain process.
+    """
     import atexit
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
@@ -388,7 +395,8 @@ STATION_FIELDS = ('motion', 'period', 'confidence', 'dominant_order', 'zero_one_
 def write_csv(records: list[dict], path, param: str, clearance: float) -> None:
     """Long-format CSV, one row per Poincaré point: ``index, <param>, wbar, station, rev,
     X (x/c), Y (y/c), x_m, y_m, motion, period, confidence, dominant_order, zero_one_K,
-    eps_max, contact``; plus ``<stem>.summary.csv`` with one row per point and station."""
+    eps_max, contact``; plus ``<stem>.summary.csv`` with one row per point and station.
+    """
     import csv
     from pathlib import Path
     path = Path(path)
@@ -420,7 +428,8 @@ MOTION_COLOURS = {'period-1': 'tab:blue', 'period-2': 'tab:green', 'period-4': '
 def plot_diagram(records: list[dict], path, param: str, stations=None, coord: str = 'py',
                  title: str | None = None) -> None:
     """Bifurcation diagram: Poincaré Y (y/c) of each station versus the parameter, coloured by
-    the classified motion; PNG at ``path``."""
+    the classified motion; PNG at ``path``.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

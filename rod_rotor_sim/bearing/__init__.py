@@ -4,5 +4,6 @@ No ROS here.  Public API (docs/INTERFACES.md): :func:`film_force`, :func:`make_k
 :func:`film_force_si`, :func:`make_packed` (for ``_dispatch.packed_force``); see docs/BEARING.md
 for the models and their accuracy.
 """
-from .models import (MODELS, REGISTRY, BearingModel, film_force, film_force_si, make_kernel,  # noqa: F401
+from .models import (MODELS, REGISTRY, BearingModel, film_force, film_force_si,  # noqa: F401
+                     make_kernel,
                      make_packed, sommerfeld_attitude)

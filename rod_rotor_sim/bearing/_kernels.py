@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 EPS_MAX = 0.995
@@ -34,8 +33,10 @@ HALF_PI = 0.5 * math.pi
 def reynolds_source(eps, vr, vt):
     """Coefficients (A, B) of the Reynolds right-hand side R(phi) = -A sin(phi) + B cos(phi):
     A = 3 (eps - 2 vt) (wedge, with the whirl term), B = 6 vr (squeeze); docs/MODEL.md 3.1.
-    The one place this is written: every film model (paper, short, long, fdm, fast) uses it."""
+    The one place this is written: every film model (paper, short, long, fdm, fast) uses it.
+    """
     return 3.0 * (eps - 2.0 * vt), 6.0 * vr
+
 
 ZONE_PAPER, ZONE_DYNAMIC, ZONE_GUMBEL = 0, 1, 2
 
@@ -87,7 +88,8 @@ def prim_c(eps, se, q, c, s, phi):
     """prim() with se = sqrt(1 - eps^2), q = (1 - eps^2)^2.5, c, s = cos, sin(phi) given.
 
     sin/cos of the Sommerfeld angle come algebraically from phi (paper eq. 16), so only one
-    atan2 is needed; the branch is the one closest to phi (|alpha - phi| < pi/2 for eps < 1)."""
+    atan2 is needed; the branch is the one closest to phi (|alpha - phi| < pi/2 for eps < 1).
+    """
     h = 1.0 + eps * c
     sa = se * s / h
     ca = (eps + c) / h
@@ -102,7 +104,8 @@ def prim_c(eps, se, q, c, s, phi):
 @njit(cache=True)
 def prim(eps, phi):
     """Antiderivatives from 0 of 1/H^3, cos/H^3 and cos^2/H^3 (H = 1 + eps cos phi), via the
-    Sommerfeld substitution (docs/MODEL.md 3.2), continued across branches."""
+    Sommerfeld substitution (docs/MODEL.md 3.2), continued across branches.
+    """
     e2 = 1.0 - eps * eps
     return prim_c(eps, math.sqrt(e2), e2 * e2 * math.sqrt(e2), math.cos(phi), math.sin(phi),
                   phi)
@@ -140,7 +143,8 @@ def moments(eps, pa, pb):
 @njit(cache=True)
 def pp1(eps, A, B, c3, pa, phi):
     """Long-bearing pressure Pp1(phi) with Pp1(pa) = 0 (docs/MODEL.md eq. 17):
-    H^3 Pp1' = c3 + A cos(phi) + B sin(phi)."""
+    H^3 Pp1' = c3 + A cos(phi) + B sin(phi).
+    """
     a0, a1, _ = prim(eps, pa)
     b0, b1, _ = prim(eps, phi)
     return c3 * (b0 - a0) + A * (b1 - a1) + B * js(eps, pa, phi)
@@ -159,7 +163,8 @@ def zone(eps, A, B, mode):
     """Pressure zone [pa, pc] and c3 of the long-bearing special solution (docs/MODEL.md 3.3).
 
     mode 0 'paper': pa = 0, Reynolds end pc; 1 'dynamic': pa = phi0, Reynolds end;
-    2 'gumbel': [phi0, phi0 + pi], P = 0 at both ends.  Returns (pa, pc, c3)."""
+    2 'gumbel': [phi0, phi0 + pi], P = 0 at both ends.  Returns (pa, pc, c3).
+    """
     phi0 = math.atan2(B, A)
     if mode == ZONE_GUMBEL:
         pa = phi0
@@ -229,7 +234,8 @@ def zone(eps, A, B, mode):
 @njit(cache=True)
 def short_rt(eps, vr, vt, ld):
     """Ocvirk short bearing with squeeze, dynamic pi film on (phi0, phi0 + pi) -> (Fr, Ft).
-    lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (docs/MODEL.md 3.6)."""
+    lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (docs/MODEL.md 3.6).
+    """
     A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
@@ -244,7 +250,8 @@ def long_rt(eps, vr, vt, mode):
     """Infinitely long bearing, P = Pp1 on the zone of ``mode`` -> (Fr, Ft).
 
     With P = 0 at both zone ends, integration by parts gives
-    int P cos = -int (c3 + g) sin/H^3 and int P sin = int (c3 + g) cos/H^3; x2 for lambda."""
+    int P cos = -int (c3 + g) sin/H^3 and int P sin = int (c3 + g) cos/H^3; x2 for lambda.
+    """
     A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
@@ -288,7 +295,7 @@ def _pp1_node(eps, se, iq, c3, A, B, a0, a1, cpa, ha, k2, c, s, phi):
 
 @njit(cache=True)
 def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
-    """Paper's analytical finite-bearing force (docs/MODEL.md 3.4 vectorised algorithm) -> (Fr, Ft).
+    """Paper's analytical finite-bearing force (docs/MODEL.md 3.4, vectorised) -> (Fr, Ft).
 
     xi, w: Gauss-Legendre nodes/weights on [-1, 1] (n_q, symmetric: xi[n_q-1-j] = -xi[j]);
     ST[j, i] = sin((i+1) pi (xi_j + 1)/2) (n_q, n_terms); ipi[i] = (i+1) pi; work: scratch
@@ -301,7 +308,8 @@ def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
     the zone centre), one atan2 per node, the three sine-series projections as contiguous
     inner loops over i (vectorised), and tanh k_i = (1 - E_i)/(1 + E_i) with
     E_i = exp(-2 k_i) from one exp (k_i = (i+1) k_0).  Same sums as the direct form; results
-    agree with it to ~1e-13 relative."""
+    agree with it to ~1e-13 relative.
+    """
     A, B = reynolds_source(eps, vr, vt)
     if A == 0.0 and B == 0.0:
         return 0.0, 0.0
@@ -387,7 +395,8 @@ def band_cholesky_solve(band, b):
     """Solve S x = b for SPD S in lower band storage band[i, k] = S[i, i - k], k = 0..u.
 
     Used by the FDM active-set iteration (single-threaded, so it does not fight over the CPU
-    with BLAS threads).  ``band`` is overwritten by its Cholesky factor; returns x."""
+    with BLAS threads).  ``band`` is overwritten by its Cholesky factor; returns x.
+    """
     n, w = band.shape
     u = w - 1
     for i in range(n):

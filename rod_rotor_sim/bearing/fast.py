@@ -46,7 +46,8 @@ def load_table(path=str(DATA)):
 def _coef_cache_file(ld, film, path):
     """Disk-cache file of the patches for (ld, film, table): keyed on the table's bytes and
     this file's source (so an edit of the spline code or a regenerated table invalidates it);
-    in NUMBA_CACHE_DIR if set, else next to numba's own cache (``__pycache__``)."""
+    in NUMBA_CACHE_DIR if set, else next to numba's own cache (``__pycache__``).
+    """
     import hashlib
     import os
     h = hashlib.sha256()
@@ -61,7 +62,8 @@ def _coef_cache_file(ld, film, path):
 def _coefficients(ld, film, path=str(DATA)):
     """Bicubic patches (coef, du, dphi, eps_max) of the table at L/D ``ld``.  Computed once
     per (ld, film, table) and kept on disk: a warm start loads them (~5 ms) instead of
-    importing SciPy and splining (~0.5 s)."""
+    importing SciPy and splining (~0.5 s).
+    """
     import os
     import tempfile
     t = load_table(path)
@@ -178,7 +180,8 @@ def fast_kernel(X, Y, Xd, Yd, args):
 @njit(cache=True)
 def _patch(x, phi0, coef, du, dph):
     """Bicubic patch at (x, phi0): (h0, h1, dh0/dx, dh1/dx, dh0/dphi0, dh1/dphi0), where
-    ``h = G (1 - eps^2)^1.5`` (the splined quantity) and x = 1 - sqrt(1 - eps/eps_max)."""
+    ``h = G (1 - eps^2)^1.5`` (the splined quantity) and x = 1 - sqrt(1 - eps/eps_max).
+    """
     nu = coef.shape[0]
     nph = coef.shape[1]
     xu = x / du

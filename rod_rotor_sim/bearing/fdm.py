@@ -57,7 +57,8 @@ def phi_grid(eps_g, n):
 class FDMGrid:
     """Assembled operator for one (eps, L/D, grid, film); solves the unit-rho problem.
 
-    ``solve(phi0)`` returns (Fr, Ft) per unit rho (line-of-centres frame, paper signs)."""
+    ``solve(phi0)`` returns (Fr, Ft) per unit rho (line-of-centres frame, paper signs).
+    """
 
     def __init__(self, eps, ld, n_phi=DEFAULT_N_PHI, n_lam=DEFAULT_N_LAM, film='periodic',
                  cavitation='reynolds', stretch=DEFAULT_STRETCH, full_lambda=False):
@@ -116,7 +117,7 @@ class FDMGrid:
         vals.append(diag.ravel())
         N = n * m
         self.A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
-                                                        np.concatenate(cols))), shape=(N, N))
+                                                       np.concatenate(cols))), shape=(N, N))
         self.d = diag.ravel()
         # rhs f = -int R = int sin(phi - phi0) = cos(phi0) fs - sin(phi0) fc
         self.fs = ((np.cos(face_lo) - np.cos(face))[:, None] * wl[None, :]).ravel()
@@ -134,7 +135,8 @@ class FDMGrid:
     def _solve_sub(self, free, f):
         """Solve A_FF P_F = f_F (A symmetric positive definite).  With a fully cavitated phi row
         the free set is numbered from that row, so the lam-fastest numbering gives a band of
-        width <= n_lam and a banded Cholesky (LAPACK pbsv) is used; otherwise sparse LU."""
+        width <= n_lam and a banded Cholesky (LAPACK pbsv) is used; otherwise sparse LU.
+        """
         P = np.zeros(self.A.shape[0])
         rows_busy = free.reshape(self.n, self.m).any(axis=1)
         empty = np.flatnonzero(~rows_busy)
@@ -207,7 +209,8 @@ class FDMGrid:
 
     def shifted_free_set(self, P, dphi):
         """Warm start for a source phase moved by dphi: the previous field shifted by dphi
-        (exact for eps = 0), interpolated periodically on the non-uniform phi grid."""
+        (exact for eps = 0), interpolated periodically on the non-uniform phi grid.
+        """
         Pm = P.reshape(self.n, self.m)
         src = np.concatenate([self.phi - 2 * np.pi, self.phi, self.phi + 2 * np.pi])
         tgt = (self.phi - dphi)

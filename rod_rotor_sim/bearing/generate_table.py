@@ -10,7 +10,6 @@ Runtime ~10 min on one core for the shipped grid.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 

@@ -56,7 +56,8 @@ def _check_ld(ld):
 
 def paper_args(ld, zone='paper', n_terms=30, n_q=64):
     """Argument tuple of :func:`_kernels.paper_kernel` (Gauss nodes, transposed sine table
-    ST[j, i], i pi, scratch)."""
+    ST[j, i], i pi, scratch).
+    """
     if zone not in ZONES:
         raise ValueError(f'zone must be one of {list(ZONES)}, got {zone!r}')
     n_terms = int(n_terms)
@@ -76,7 +77,8 @@ def make_kernel(model, ld, **options):
     """Return ``(func, args)``: ``func(X, Y, Xd, Yd, args) -> (Fx, Fy)`` is a numba @njit kernel
     callable from other njit code.  Options: ``zone`` (paper/long), ``n_terms``, ``n_q`` (paper),
     ``film`` (fast).  ``fdm``/``fdm-gumbel`` have no kernel (sparse LCP solves per call, ~10 ms):
-    use ``fast``, which is the tabulated FDM."""
+    use ``fast``, which is the tabulated FDM.
+    """
     ld = _check_ld(ld)
     if model == 'short':
         return K.short_kernel, (ld,)
@@ -108,7 +110,8 @@ def make_packed(model, ld, **options):
     point for all kernel models (``'none'`` too: no film).  Same options and errors as
     :func:`make_kernel`; ``packed_force(model_id, X, Y, Xd, Yd, pack)`` is bit-identical to
     ``func(X, Y, Xd, Yd, args)``.  Argument types are the same for every model, so compiled
-    callers are compiled once for all models and can be cached on disk."""
+    callers are compiled once for all models and can be cached on disk.
+    """
     from . import _dispatch as D
     fp = np.zeros(D.N_FP)
     one = np.zeros(1)
@@ -145,7 +148,8 @@ def film_force(model, X, Y, Xd, Yd, ld, **options):
     """Dimensionless film force ``(Fx, Fy)`` (positive in -x / -y) for one state.
 
     Raises ``ValueError`` for eps >= 1, non-finite input, L/D <= 0, unknown model/options.
-    For ``fdm``/``fdm-gumbel`` extra options ``film``, ``n_phi``, ``n_lam`` are accepted."""
+    For ``fdm``/``fdm-gumbel`` extra options ``film``, ``n_phi``, ``n_lam`` are accepted.
+    """
     ld = _check_ld(ld)
     (X, Y, Xd, Yd), eps = _check_state(X, Y, Xd, Yd)
     if model in ('fdm', 'fdm-gumbel'):
@@ -162,7 +166,8 @@ def film_force(model, X, Y, Xd, Yd, ld, **options):
 def film_force_si(model, x, y, xd, yd, omega, radius, length, clearance, viscosity, **options):
     """Film force **on the journal** in N, +x/+y (y down), from SI journal position [m] and
     velocity [m/s], shaft speed omega [rad/s], radius R, length B, clearance c [m], viscosity
-    mu [Pa s].  Raises ``ValueError`` for eps >= 1, NaN, L/D <= 0, non-positive geometry."""
+    mu [Pa s].  Raises ``ValueError`` for eps >= 1, NaN, L/D <= 0, non-positive geometry.
+    """
     vals = [float(v) for v in (x, y, xd, yd, omega, radius, length, clearance, viscosity)]
     if not all(math.isfinite(v) for v in vals):
         raise ValueError(f'non-finite bearing input {vals}')
@@ -181,7 +186,8 @@ def film_force_si(model, x, y, xd, yd, omega, radius, length, clearance, viscosi
 def sommerfeld_attitude(Fx, Fy, eps_theta=0.0):
     """Static post-processing: S = 1/(pi |F|) and the attitude angle [deg] between the load line
     (the direction of the force on the journal, reversed) and the journal displacement.
-    ``eps_theta`` is the journal's angle th (from +y towards +x)."""
+    ``eps_theta`` is the journal's angle th (from +y towards +x).
+    """
     f = math.hypot(Fx, Fy)
     if f == 0.0:
         return math.inf, float('nan')

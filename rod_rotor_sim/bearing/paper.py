@@ -41,7 +41,6 @@ Reading of the paper, step by step ([R] read, [D] decided here)
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -51,7 +50,8 @@ from .models import ZONES
 
 def paper_pressure(eps, vr, vt, ld, phi, lam, zone='paper', n_terms=30, n_q=64):
     """Pressure P(phi, lam) of the paper's solution on its zone (zero outside), for arrays
-    ``phi`` (rad, from h_max) and ``lam`` (= 2z/B), broadcast against each other."""
+    ``phi`` (rad, from h_max) and ``lam`` (= 2z/B), broadcast against each other.
+    """
     A, B = K.reynolds_source(eps, vr, vt)
     phi, lam = np.broadcast_arrays(np.asarray(phi, float), np.asarray(lam, float))
     if A == 0.0 and B == 0.0:

@@ -1,5 +1,6 @@
 """Time per evaluation of the film models inside a compiled loop (used by the benchmark and the
-Fig. 5 reproduction).  Times are measured, never asserted."""
+Fig. 5 reproduction).  Times are measured, never asserted.
+"""
 from __future__ import annotations
 
 import math
@@ -28,7 +29,8 @@ def _orbit_loop(mid, pack, n, eps):
 def us_per_eval(model, ld=1.0, n=200_000, eps=0.5, repeat=3, **options):
     """Best-of-``repeat`` microseconds per evaluation.  Kernel models: inside an njit loop,
     through ``packed_force`` (the entry point the rotor's compiled loop uses);
-    ``fdm``/``fdm-gumbel``: one Python call (a full sparse LCP solve) per evaluation."""
+    ``fdm``/``fdm-gumbel``: one Python call (a full sparse LCP solve) per evaluation.
+    """
     if model in ('fdm', 'fdm-gumbel'):
         best = math.inf
         for r in range(repeat):

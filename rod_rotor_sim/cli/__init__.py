@@ -7,13 +7,11 @@ executables ``simulator`` ... that ``ros2 run rod_rotor_sim <node>`` starts.
 """
 from __future__ import annotations
 
-from rod_rotor_sim._threads import limit_native_threads
+import rod_rotor_sim._threads  # noqa: F401,I100  one native thread, before numpy is imported
 
-limit_native_threads()          # before numpy is imported (see rod_rotor_sim._threads)
-
-import argparse  # noqa: E402
-import importlib  # noqa: E402
-import sys  # noqa: E402
+import argparse
+import importlib
+import sys
 
 # subcommand -> (module, one-line help).  Modules are imported only when their command runs.
 TOOLS = {

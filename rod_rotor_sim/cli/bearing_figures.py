@@ -1,6 +1,7 @@
 """``rod-rotor-sim bearing-figures --out DIR``: the paper's Fig. 4 (film force along the attitude
 angle) and Fig. 5 (time per evaluation of each model) as PNG, with the numbers printed
-(:func:`rod_rotor_sim.analysis.bearing_figures.write_figures`)."""
+(:func:`rod_rotor_sim.analysis.bearing_figures.write_figures`).
+"""
 from __future__ import annotations
 
 import json

@@ -1,8 +1,8 @@
-"""``rod-rotor-sim bifurcation``: one-parameter sweep -> Poincaré CSV + bifurcation diagram.
+r"""``rod-rotor-sim bifurcation``: one-parameter sweep -> Poincaré CSV + bifurcation diagram.
 
 Example (the paper's Fig. 9 route on the `fast` bearing)::
 
-    rod-rotor-sim bifurcation --param speed --start 0.9 --stop 1.35 --num 200 \\
+    rod-rotor-sim bifurcation --param speed --start 0.9 --stop 1.35 --num 200 \
         --station bearing_a --station disk_1 --set bearing.model=fast --out bif.csv --plot bif.png
 
 Values of ``--start/--stop`` are in the parameter's unit (docs/ANALYSIS.md): ``speed`` is the

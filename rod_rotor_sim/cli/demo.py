@@ -1,6 +1,7 @@
 """``rod-rotor-sim demo``: the main job (``make run``): simulator + analyzer + recorder in an
 isolated ROS domain, a scripted session, an MCAP log and a summary read back from it
-(:mod:`rod_rotor_sim.launch.demo`)."""
+(:mod:`rod_rotor_sim.launch.demo`).
+"""
 from __future__ import annotations
 
 from rod_rotor_sim.launch.demo import DEFAULT_BEARING, DEFAULT_SPEEDS, run_demo
@@ -38,7 +39,8 @@ def run(args) -> int:
 
 def keep_earlier_recording(out_dir) -> None:
     """Never lose an earlier session: an existing ``<out>/demo.mcap`` is renamed
-    ``demo-<its modification time>.mcap`` (printed) before the new session records."""
+    ``demo-<its modification time>.mcap`` (printed) before the new session records.
+    """
     import datetime as dt
     from pathlib import Path
 

@@ -1,5 +1,7 @@
 """``rod-rotor-sim reproduce``: regenerate the paper's figure set and ``REPRODUCTION.md``.
 
+Examples::
+
     rod-rotor-sim reproduce --out report/            # full run (~30 min on 2 shared cores)
     rod-rotor-sim reproduce --out report/ --quick    # CI-sized run, indicative verdicts
     rod-rotor-sim reproduce --out report/ --only speed --only integral

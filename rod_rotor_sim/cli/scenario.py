@@ -1,7 +1,8 @@
 """``rod-rotor-sim scenario run FILE --out DIR``: play a scenario on the live rig (simulator +
 analyzer + recorder), record it with its ground-truth labels and summarise it from the file;
 ``scenario list`` shows the shipped ones, ``scenario check FILE`` validates a file without
-running it (:mod:`rod_rotor_sim.launch.scenario`)."""
+running it (:mod:`rod_rotor_sim.launch.scenario`).
+"""
 from __future__ import annotations
 
 
@@ -41,4 +42,3 @@ def run(args) -> int:
         return 0
     return S.run_scenario(args.file, args.out, startup_timeout=args.startup_timeout,
                           plots=not args.no_plots, log=lambda m: print(m, flush=True))
-

@@ -65,7 +65,9 @@ def schedule(speeds, duration, kb_factor):
 
 
 def run_demo(args) -> int:
-    """Run the demo session with the options of ``rod-rotor-sim demo`` (:mod:`rod_rotor_sim.cli.demo`)."""
+    """Run the demo session with the options of ``rod-rotor-sim demo``
+    (:mod:`rod_rotor_sim.cli.demo`).
+    """
     wall0 = time.monotonic()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -97,9 +99,9 @@ def run_demo(args) -> int:
         print(f'demo: rig up after {time.monotonic() - wall0:.0f} s; session (simulation '
               f'time): {plan}; ramps at {args.ramp:g} rpm/s', flush=True)
         settings = {k: session.get(k) for k in ('bearing.model', 'integration.integrator',
-                                                 'integration.steps_per_rev', 'contact.kb',
-                                                 'contact.kr', 'publish_rate_hz',
-                                                 'real_time_factor')}
+                                                'integration.steps_per_rev', 'contact.kb',
+                                                'contact.kr', 'publish_rate_hz',
+                                                'real_time_factor')}
         session.set(speed_ramp_rpm_per_s=float(args.ramp))
         session.publish_status(dict(settings, plan=plan), 'session started')
         t_sim0 = session.sim_t
@@ -146,6 +148,7 @@ def _stamp(h):
 @dataclass
 class Recorded:
     """What the summary needs, from one decoding pass over the log."""
+
     speed: list = field(default_factory=list)          # (sim_s, rpm, log_ns)
     motion: list = field(default_factory=list)         # (sim_s, station, motion, order)
     orders: dict = field(default_factory=lambda: defaultdict(list))   # station: (sim_s, {n: a})
@@ -224,7 +227,8 @@ class Plateau:
 def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
     """Constant-speed intervals (sim time) of the speed topic, split at recorded changes of the
     simulator's contact stiffness (log time mapped to sim time through the speed samples) and at
-    ``phases``, a scenario's ``(sim_s, label)`` phase changes."""
+    ``phases``, a scenario's ``(sim_s, label)`` phase changes.
+    """
     import bisect
     if not rec.speed:
         return []
@@ -238,7 +242,7 @@ def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
             cuts.append((t[i], f'{c.name} {inspect.format_value(c.value)}'))
     out = []
     for a, b, mean_rpm in inspect.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
-                                            min_len_s=0.5):
+                                           min_len_s=0.5):
         edges = [a] + [tc for tc, _ in cuts if a < tc < b] + [b]
         for k, (x0, x1) in enumerate(zip(edges, edges[1:])):
             before = [(tc, lbl) for tc, lbl in cuts if tc <= x0]
@@ -255,7 +259,8 @@ def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
 def plateau_report(p: Plateau, rec: Recorded):
     """Settled analyzer classes of one plateau: (settle_from_s, {station: Counter}, orders)."""
     f = p.rpm / 60.0
-    settle = p.t0 + max(0.5 * (p.t1 - p.t0), SETTLE_REVS / f)
+    # at rest (0 rpm) there are no revolutions to wait for: the second half of the plateau
+    settle = p.t0 + max(0.5 * (p.t1 - p.t0), SETTLE_REVS / f if f > 0.0 else 0.0)
     per = defaultdict(Counter)
     dom = defaultdict(list)
     for ts, station, motion, order in rec.motion:
@@ -288,7 +293,8 @@ def _rpm_at(rec, ts):
 
 def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     """Print the summary from the file; True if the file is finished and every plateau got a
-    settled class."""
+    settled class.
+    """
     s = inspect.summarize(path)
     rec = read_back(path)
     changes = inspect.parameter_changes(path)
@@ -310,7 +316,8 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     pace = rec.pacing
     if pace:
         print(f'simulator: bearing.model = {model}{extra}; achieved real-time factor '
-              f'{float(pace.get("achieved_rtf", "nan")):.2f} of {float(pace.get("requested_rtf", "nan")):g} '
+              f'{float(pace.get("achieved_rtf", "nan")):.2f} of '
+              f'{float(pace.get("requested_rtf", "nan")):g} '
               f'requested, {pace.get("slips", "?")} slips, '
               f'{float(pace.get("revolutions", "nan")):.0f} revolutions, sim time '
               f'{float(pace.get("sim_time_s", "nan")):.1f} s')

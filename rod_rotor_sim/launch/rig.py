@@ -49,7 +49,8 @@ def _exe(name):
 def _config_path(arg) -> Path:
     """The rotor params file as an absolute path (the nodes run in the output folder): a path,
     or a shipped config by name (``rig.yaml``); default the paper rotor.  Raises
-    :class:`~rod_rotor_sim.params.ConfigError` if there is none."""
+    :class:`~rod_rotor_sim.params.ConfigError` if there is none.
+    """
     from rod_rotor_sim.params import find_config
     return find_config(str(arg) if arg else 'paper_rotor.yaml').resolve()
 
@@ -84,7 +85,8 @@ class Session:
 
     def publish_status(self, values: dict, message: str):
         """A ``demo_script: session`` status on /diagnostics, so the log itself says what ran
-        (the simulator's read-only settings are fetched from it, not assumed)."""
+        (the simulator's read-only settings are fetched from it, not assumed).
+        """
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
         st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{SESSION_STATUS}',
                               hardware_id=self.node.get_fully_qualified_name(), message=message,

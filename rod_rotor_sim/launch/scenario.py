@@ -100,7 +100,8 @@ def scenario_dirs() -> list[Path]:
 
 def find_scenario(name) -> Path:
     """A scenario file by path, or a shipped one by name (``joint_loosening`` or
-    ``scenarios/joint_loosening.yaml``)."""
+    ``scenarios/joint_loosening.yaml``).
+    """
     p = Path(name).expanduser()
     if p.is_file():
         return p
@@ -238,7 +239,8 @@ class LabelPublisher:
 
 def play(session, scenario: Scenario, log=print) -> list[dict]:
     """Play the phases on a running rig; return one record per phase (label, fault, changes,
-    sim start/end)."""
+    sim start/end).
+    """
     labels = LabelPublisher(session, scenario)
     session.wait(lambda: session.node.count_subscribers(LABEL_TOPIC) >= 1, 30.0,
                  'the recorder to subscribe to the label topic')
@@ -277,7 +279,8 @@ def play(session, scenario: Scenario, log=print) -> list[dict]:
 def run_scenario(path, out, *, startup_timeout: float = 240.0, plots: bool = True,
                  log=print) -> int:
     """``rod-rotor-sim scenario run FILE --out DIR``: validate, start the rig, play, stop, and
-    summarise from the recording alone.  0 on success, 1 on a failed run, 2 on a bad file."""
+    summarise from the recording alone.  0 on success, 1 on a failed run, 2 on a bad file.
+    """
     scenario = load_scenario(path)          # raises ScenarioError before anything starts
     from rod_rotor_sim.launch.rig import _config_path
     _config_path(scenario.config)           # a missing config, too
@@ -372,7 +375,8 @@ def phase_table(path) -> list[dict]:
     """Per phase of the recording's ground truth, from the file alone: the settled 1X vectors
     (y probe direction, amplitude 0-peak [m] and phase lag [deg]) and 0.5X amplitude per station
     from the analyzer's ``orders``, and the probe voltages' mean (gap) and peak-to-peak
-    (direct) per bearing -- the numbers a CM engineer compares between phases."""
+    (direct) per bearing -- the numbers a CM engineer compares between phases.
+    """
     import numpy as np
 
     from rod_rotor_sim.recording.inspect import decoded_messages
@@ -390,7 +394,7 @@ def phase_table(path) -> list[dict]:
         station = ch.topic.split('/')[-2]
         if ch.topic.endswith('/orders'):
             orders.setdefault(station, []).append((t, dict(zip(m.name, zip(m.position,
-                                                                            m.velocity)))))
+                                                                           m.velocity)))))
         else:
             probes.setdefault(station, []).append((t, m.vector.x, m.vector.y))
     rows = []
@@ -418,7 +422,8 @@ def phase_table(path) -> list[dict]:
 
 def print_ground_truth(path) -> None:
     """The ground-truth phases and, per phase, what the recording shows (settled second half):
-    1X amplitude/phase and 0.5X at each station, probe gap voltage and direct pk-pk."""
+    1X amplitude/phase and 0.5X at each station, probe gap voltage and direct pk-pk.
+    """
     phases = phase_changes(read_labels(path))
     print(f'ground truth ({LABEL_TOPIC}, {len(phases)} phase changes):')
     for a, b in zip(phases, phases[1:] + [None]):

@@ -21,9 +21,7 @@ window, so no spectrum or class mixes two operating points or straddles missing 
 """
 from __future__ import annotations
 
-from rod_rotor_sim._threads import limit_native_threads
-
-limit_native_threads()          # before numpy is imported (see rod_rotor_sim._threads)
+import rod_rotor_sim._threads  # noqa: F401,I100  one native thread, before numpy is imported
 
 import collections
 import math
@@ -81,7 +79,8 @@ def parse_waveform(msg: PointCloud2) -> dict[str, np.ndarray]:
 
 class Window:
     """Sliding window of waveform samples plus the per-revolution history of one operating
-    point.  ``reset()`` starts a new operating point."""
+    point.  ``reset()`` starts a new operating point.
+    """
 
     def __init__(self, max_samples: int, max_points: int):
         self.max_samples = max_samples
@@ -123,7 +122,8 @@ class Window:
 
 class Polled(CallbackGroup):
     """A callback group no executor runs: its subscriptions are read by the node itself
-    (``take_message`` in batches) instead of one executor callback per message."""
+    (``take_message`` in batches) instead of one executor callback per message.
+    """
 
     def can_execute(self, entity) -> bool:
         return False
@@ -137,7 +137,8 @@ class Polled(CallbackGroup):
 
 def trend_names(probed: bool) -> list[str]:
     """Names of a station's ``trend`` message: probe-read stations carry the gap voltage and
-    the centerline position, virtual probes do not."""
+    the centerline position, virtual probes do not.
+    """
     names = ['speed_rpm']
     for p in 'XY':
         names += [f'{p}_direct_pp'] + ([f'{p}_gap_v'] if probed else []) + [f'{p}_dc']
@@ -151,7 +152,8 @@ class ProbeStream:
     with one ``numpy.frombuffer`` (the layout of the simulator's encoder,
     :class:`~rod_rotor_sim.nodes.fast_publish.Vector3StampedEncoder`); messages of another
     layout (frame_id, byte order) take the ordinary deserialiser.  ``t`` [s], ``v`` (n, 3)
-    X, Y probe and centred output [V]; samples not newer than the newest kept are dropped."""
+    X, Y probe and centred output [V]; samples not newer than the newest kept are dropped.
+    """
 
     def __init__(self, frame_id: str, max_samples: int = PROBE_SAMPLES_MAX):
         enc = Vector3StampedEncoder(frame_id)
@@ -165,7 +167,8 @@ class ProbeStream:
 
     def push(self, raw) -> float | None:
         """Queue one message (bytes or a Vector3Stamped); returns its stamp [s] (None if the
-        stamp cannot be read without deserialising)."""
+        stamp cannot be read without deserialising).
+        """
         self.queue.append(raw)
         if isinstance(raw, bytes) and len(raw) == self.size and raw[:4] == ENCAPSULATION_LE:
             sec, nsec = int.from_bytes(raw[4:8], 'little', signed=True), \
@@ -214,7 +217,8 @@ def trend_values(rv, col: int, scale: float = 1.0, v0: float | None = None,
     ``scale`` (the probe sensitivity [V/m] for voltages, 1 for metres); ``v0`` the probe output
     with the journal centred [V] (probe-read: adds the gap voltage [V] and DC = (gap - v0)/S)
     or None (virtual probes: DC = mean).  Vectors of orders above ``max_order`` are NaN
-    (too few samples per revolution to read them)."""
+    (too few samples per revolution to read them).
+    """
     cols = slice(col, col + 2)
     vec = np.stack([getattr(rv, attr)[0, cols] if order <= max_order else np.full(2, np.nan)
                     for _, attr, order in TREND_VECTORS]) / scale
@@ -398,7 +402,8 @@ class AnalyzerNode(Node):
         """Trend state: its own key-pulse history (continuous across the spectrum windows'
         speed-change restarts, so run-ups and coast-downs trend; cleared on a gap), the recent
         waveform samples of the virtually probed stations, the probe streams and, per bearing,
-        the windows that wait for their probe samples."""
+        the windows that wait for their probe samples.
+        """
         v = self.values
         self.trend_w = int(v['trend_window_revs'])
         self.sens = v['probes.sensitivity_v_per_mm'] * 1e3             # V/m
@@ -430,7 +435,8 @@ class AnalyzerNode(Node):
     def _on_probe(self, bearing: str, raw) -> None:
         """One probe message (serialised bytes or a Vector3Stamped): queued; a waiting window
         is evaluated once a sample reaches its end.  (The live node takes its probe messages
-        in batches, :meth:`_poll_probes`; this is the one-message entry.)"""
+        in batches, :meth:`_poll_probes`; this is the one-message entry.)
+        """
         ps = self.probe_streams[bearing]
         stamp = ps.push(raw)
         pend = self.trend_pending[bearing]
@@ -461,7 +467,8 @@ class AnalyzerNode(Node):
     def _trend_block(self, t, angle, q, gap: bool, keys=None) -> None:
         """Key pulses of a waveform block for the trends (``keys``, or found here with the
         trend's own tail of the previous block); every ``trend_every_revs``-th pulse closes a
-        window: virtual probes at once, probe-read bearings when their samples are in."""
+        window: virtual probes at once, probe-read bearings when their samples are in.
+        """
         if gap:
             self.trend_keys.clear()
             self.trend_wave.clear()

@@ -131,7 +131,8 @@ _WARNINGS: list[str] = []
 
 def warn_startup(node, known=None) -> None:
     """Log the start-up warnings: params files that apply nothing, and parameter names given
-    with ``-p`` / ``--params-file`` that the node does not have (with the closest known name)."""
+    with ``-p`` / ``--params-file`` that the node does not have (with the closest known name).
+    """
     from rod_rotor_sim.nodes.ros_params import unknown_names
     log = node.get_logger()
     while _WARNINGS:

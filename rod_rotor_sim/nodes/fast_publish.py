@@ -53,7 +53,8 @@ class Vector3StampedEncoder:
 
     def encode(self, sec, nanosec, x, y, z=0.0) -> list[bytes]:
         """One ``bytes`` message per sample; arguments are equal-length arrays (or scalars
-        broadcast to them): stamp seconds and nanoseconds, vector components."""
+        broadcast to them): stamp seconds and nanoseconds, vector components.
+        """
         n = len(sec)
         arr = np.frombuffer(bytearray(self._template * n), dtype=self.dtype)
         arr['sec'] = sec
@@ -68,7 +69,8 @@ class Vector3StampedEncoder:
 
 def split_stamps(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(sec, nanosec) of times ``t`` [s], rounded to the nanosecond exactly as
-    ``ns = int(round(t * 1e9)); sec, nsec = divmod(ns, 10**9)`` does per sample."""
+    ``ns = int(round(t * 1e9)); sec, nsec = divmod(ns, 10**9)`` does per sample.
+    """
     ns = np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
     sec, nsec = np.divmod(ns, 1_000_000_000)
     return sec, nsec

@@ -99,7 +99,8 @@ class ProbePair:
 
     def voltages(self, x, y, shaft_angle, dt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """X and Y probe output [V] (negative, API 670 sign) including runout and noise, and
-        glitches when the sample spacing ``dt`` [s] is given."""
+        glitches when the sample spacing ``dt`` [s] is given.
+        """
         gx, gy = self.gaps(x, y, shaft_angle)
         vx = -self.sensitivity * gx
         vy = -self.sensitivity * gy
@@ -117,7 +118,7 @@ class ProbePair:
         return np.where(hit, self.glitch_v * self._rng.choice((-1.0, 1.0), shape), 0.0)
 
     def displacement(self, vx, vy) -> tuple[np.ndarray, np.ndarray]:
-        """Invert noise/runout-free voltages back to the centre displacement (x, y) [m]."""
+        """Centre position (x, y) [m] from noise- and runout-free probe voltages (the inverse)."""
         dx = self.gap + np.asarray(vx) / self.sensitivity  # motion toward the X probe
         dy = self.gap + np.asarray(vy) / self.sensitivity
         (ax, ay), (bx, by) = self.direction(self.x_angle), self.direction(self.y_angle)

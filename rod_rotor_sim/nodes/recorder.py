@@ -59,7 +59,7 @@ def import_message_type(type_name: str):
 
 
 def qos_to_dict(qos) -> dict:
-    """rclpy QoSProfile -> rosbag2's serialized form (see :func:`recording.qos_dict`)."""
+    """An rclpy QoSProfile -> rosbag2's serialized form (see :func:`recording.qos_dict`)."""
     def enum_name(value, default):
         try:
             return value.name.lower()
@@ -83,6 +83,7 @@ def qos_to_dict(qos) -> dict:
 
 class _Sub:
     """One recorded topic: the bare rcl subscription, its message class and MCAP topic."""
+
     __slots__ = ('topic', 'cls', 'handle')
 
     def __init__(self, topic, cls, handle):

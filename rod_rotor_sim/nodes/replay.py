@@ -4,7 +4,7 @@ Reads this project's recordings or any rosbag2 MCAP with CDR messages of install
 publishes every message, as the recorded serialized bytes, on its original topic, spaced by the
 recorded log times divided by ``rate``.
 
-Parameters:
+Node parameters:
 - ``input`` (string): the MCAP file (or the first positional command-line argument).
 - ``rate`` (>0, default 1.0): playback speed factor; may be changed while playing.
 - ``loop`` (bool, default false): start again at the end until stopped.

@@ -27,8 +27,8 @@ SIMULATOR_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        'possible', 0.0, 1000.0, runtime=True),
     _p('publish_clock', True, '', 'publish /clock (only one simulator per domain should)'),
     _p('keyphasor.mark_deg', 0.0, 'deg', 'shaft angle of the keyphasor mark', -360.0, 360.0),
-    _p('waveform.block_samples', 0, '', 'integration samples per waveform block '
-       '(0 = one revolution, integration.steps_per_rev)', 0, 100000),
+    _p('waveform.block_samples', 0, '', 'waveform samples per block (the waveform carries '
+       '256 samples per revolution whatever the step; 0 = one revolution, 256)', 0, 100000),
     _p('probes.sensitivity_v_per_mm', 7.87, 'V/mm', 'proximity probe scale factor (API 670: '
        '7.87 V/mm = 200 mV/mil)', 0.1, 100.0),
     _p('probes.gap_mm', 1.27, 'mm', 'probe gap with the journal centred (gap voltage '
@@ -125,7 +125,8 @@ def _ros_default(spec: ParamSpec, value: Any) -> Any:
 def declare_all(node, specs: Mapping[str, ParamSpec],
                 defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Declare every spec on ``node`` (overrides from --params-file / -p apply) and return the
-    validated values.  Raises :class:`ConfigError` naming the first bad value."""
+    validated values.  Raises :class:`ConfigError` naming the first bad value.
+    """
     defaults = defaults or {}
     values = {}
     for name, spec in specs.items():
@@ -172,7 +173,8 @@ def validate_changes(specs: Mapping[str, ParamSpec], current: Mapping[str, Any],
 def unknown_names(given: Iterable[str], known: Iterable[str]) -> list[tuple[str, str]]:
     """Names in ``given`` that are not in ``known``, each with the closest known name
     (difflib; '' only if ``known`` is empty): what a node warns about at start
-    (``-p totally_unknown:=1.0``)."""
+    (``-p totally_unknown:=1.0``).
+    """
     import difflib
     known = sorted(set(known))
     out = []
@@ -284,7 +286,8 @@ def update_doc(path) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Print the parameter tables; ``--write [FILE ...]`` updates the generated section in place
-    (default: docs/NODES.md and README.md, which both carry the tables)."""
+    (default: docs/NODES.md and README.md, which both carry the tables).
+    """
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == '--write':
         from pathlib import Path

@@ -17,11 +17,10 @@ the wall, disk deflection beyond a fraction of the span) are a WARN ``<node>: va
 """
 from __future__ import annotations
 
-from rod_rotor_sim._threads import limit_native_threads
-
-limit_native_threads()          # before numpy is imported (see rod_rotor_sim._threads)
+import rod_rotor_sim._threads  # noqa: F401,I100  one native thread, before numpy is imported
 
 import array
+import contextlib
 import math
 import sys
 import time
@@ -30,6 +29,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -41,14 +41,18 @@ from rod_rotor_sim.nodes.common import (DEFAULT_NAMESPACE, guard_clock_source, k
                                         to_stamp)
 from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
 from rod_rotor_sim.nodes.probes import ProbePair
-from rod_rotor_sim.nodes.timing import KeyphasorDetector, Pacer, Resampler
+from rod_rotor_sim.nodes.timing import (KeyphasorDetector, Pacer, Resampler,
+                                        WaveformResampler)
 from rod_rotor_sim.params import SCHEMA, ConfigError, RotorParams, load_config
 from rod_rotor_sim.params.vocabulary import (BEARING_STATIONS, DISPLACEMENT_STATIONS, DOF_NAMES,
                                              STATION_OF_BEARING, SWING_STATIONS)
 
 NODE_NAME = 'rotor_simulator'
-TICK_S = 0.002                 # wall period of the integration timer
-MAX_TICK_COMPUTE_S = 0.02      # integrate at most this much wall time per tick (services stay live)
+# wall period of the integration timer: rclpy's executor rebuilds its wait set every tick
+# (~1 ms of Python), so the tick, not the publishing, sets the CPU share at 1x (docs/NODES.md)
+TICK_S = 0.010
+WAVEFORM_SAMPLES_PER_REV = 256  # waveform samples per revolution, whatever the step
+MAX_TICK_COMPUTE_S = 0.02      # at most this much wall time integrated per tick (services live)
 SPEED_RATE_HZ = 50.0           # rate of the `speed` topic (simulation time)
 RETRY_FACTORS = (2, 4)         # steps-per-revolution multipliers tried after a divergence
 RETRY_HOLD_S = 2.0             # simulation seconds a finer retry step is kept before going back
@@ -99,18 +103,22 @@ class SimulatorNode(Node):
 
         # a subscriber stalled for up to ~2 s (loaded machine) still gets every sample
         qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_disp = {s: self.create_publisher(Vector3Stamped, f'{s}/displacement', qos)
+
+        def pub(ty, topic, q):
+            # no QoS-event handlers on the data publishers: each is a wait-set entry the
+            # executor rebuilds every tick (28 of ~40); /diagnostics keeps the default ones
+            return self.create_publisher(
+                ty, topic, q, event_callbacks=PublisherEventCallbacks(
+                    use_default_callbacks=False))
+        self.pub_disp = {s: pub(Vector3Stamped, f'{s}/displacement', qos)
                          for s, _, _ in DISPLACEMENT}
-        self.pub_swing = {s: self.create_publisher(Vector3Stamped, f'{s}/swing', qos)
-                          for s, _, _ in SWING}
-        self.pub_probe = {s: self.create_publisher(Vector3Stamped, f'{s}/probes', qos)
-                          for s, _, _ in BEARINGS}
-        self.pub_speed = self.create_publisher(JointState, 'speed', 50)
-        self.pub_key = self.create_publisher(TimeReference, 'keyphasor', 100)
-        self.pub_wave = self.create_publisher(PointCloud2, 'waveform', 50)
+        self.pub_swing = {s: pub(Vector3Stamped, f'{s}/swing', qos) for s, _, _ in SWING}
+        self.pub_probe = {s: pub(Vector3Stamped, f'{s}/probes', qos) for s, _, _ in BEARINGS}
+        self.pub_speed = pub(JointState, 'speed', 50)
+        self.pub_key = pub(TimeReference, 'keyphasor', 100)
+        self.pub_wave = pub(PointCloud2, 'waveform', 50)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 50)
-        self.pub_clock = (self.create_publisher(Clock, '/clock', 10)
-                          if self.values['publish_clock'] else None)
+        self.pub_clock = (pub(Clock, '/clock', 10) if self.values['publish_clock'] else None)
         # reusable messages: fields are overwritten before every publish
         self._msg_disp = {s: Vector3Stamped() for s in self.pub_disp}
         self._msg_swing = {s: Vector3Stamped() for s in self.pub_swing}
@@ -128,7 +136,8 @@ class SimulatorNode(Node):
         self._speed_every = max(1, round(self.values['publish_rate_hz'] / SPEED_RATE_HZ))
         self._grid_count = 0
         spr = self.values['integration.steps_per_rev']
-        self.block_samples = self.values['waveform.block_samples'] or spr
+        self.block_samples = self.values['waveform.block_samples'] or WAVEFORM_SAMPLES_PER_REV
+        self.wave = WaveformResampler(WAVEFORM_SAMPLES_PER_REV, self.sim.steps_per_rev)
         self._wave_rows: list[np.ndarray] = []
         self._wave_n = 0
         self._in_contact = False
@@ -166,7 +175,8 @@ class SimulatorNode(Node):
 
     def _sim_from(self, state_T, t_abs: float, a_abs: float, spr_factor: int = 1):
         """A new core at the current parameters, started from ``state_T`` = (q, dq/dT) at
-        absolute time ``t_abs`` and angle ``a_abs``: returns (sim, t_offset, a_offset)."""
+        absolute time ``t_abs`` and angle ``a_abs``: returns (sim, t_offset, a_offset).
+        """
         sim = self._make_sim(None, spr_factor)
         sim.set_state_T(*state_T)
         return sim, t_abs - sim.time, a_abs - sim.angle
@@ -174,6 +184,7 @@ class SimulatorNode(Node):
     def _adopt(self, sim, t_off: float, a_off: float, spr_factor: int) -> None:
         self.sim, self._t_offset, self._a_offset = sim, t_off, a_off
         self._spr_factor = spr_factor
+        self.wave.set_steps_per_rev(sim.steps_per_rev)
 
     @property
     def sim_time(self) -> float:
@@ -185,7 +196,7 @@ class SimulatorNode(Node):
             return
         now = time.monotonic()
         max_steps = int(min(max(MAX_TICK_COMPUTE_S / self._step_cost, 8),
-                            8 * self.block_samples)) if self._warm else 1
+                            8 * self.sim.steps_per_rev)) if self._warm else 1
         target = self.pacer.target(now)
         if math.isinf(target):
             n = max_steps
@@ -217,7 +228,8 @@ class SimulatorNode(Node):
 
     def _retry(self, good, n: int, message: str):
         """Self-healing: integrate the failed span again from the last good state with finer
-        steps.  Returns the block, or None after pausing with an ERROR."""
+        steps.  Returns the block, or None after pausing with an ERROR.
+        """
         state, t_abs, a_abs = good
         for k in RETRY_FACTORS:
             f = self._spr_factor * k
@@ -254,7 +266,8 @@ class SimulatorNode(Node):
 
     def _on_reset(self, request, response):
         """Resume: from the last good state with the current parameters if a trial revolution
-        from it runs; else from the static equilibrium at the current speed (else centred)."""
+        from it runs; else from the static equilibrium at the current speed (else centred).
+        """
         if self.paused_reason:
             state, t_abs, a_abs = self._last_good
         else:
@@ -299,8 +312,7 @@ class SimulatorNode(Node):
         angle = np.asarray(block.angle, dtype=float) + self._a_offset
         q = np.asarray(block.q, dtype=float)
         rpm = np.asarray(block.speed_rpm, dtype=float)
-        flags = np.asarray(block.contact, dtype=float)
-        self._in_contact = bool(flags[-1]) if len(flags) else self._in_contact
+        self._in_contact = bool(block.contact[-1]) if len(block.t) else self._in_contact
         if block.events:
             self._note_contact(block.events)
         self._note_validity(getattr(block, 'warnings', []))
@@ -319,8 +331,15 @@ class SimulatorNode(Node):
             msg.source = str(rev)
             self.pub_key.publish(msg)
 
-        self._wave_rows.append(np.column_stack((t, angle, rpm, q, flags)))
-        self._wave_n += len(t)
+        # waveform: WAVEFORM_SAMPLES_PER_REV samples per revolution (cubic from the steps);
+        # contact from the interpolated journals, as the core flags its own samples
+        tw, yw = self.wave.push(t, np.column_stack((angle, rpm, q)))
+        if len(tw):
+            c, rub = self.sim.scales.clearance, self.sim.dm.rub_eps
+            flags = ((np.hypot(yw[:, 2], yw[:, 3]) > rub * c)
+                     | (np.hypot(yw[:, 12], yw[:, 13]) > rub * c)).astype(float)
+            self._wave_rows.append(np.column_stack((tw, yw, flags)))
+            self._wave_n += len(tw)
         while self._wave_n >= self.block_samples:
             self._publish_waveform()
 
@@ -342,18 +361,34 @@ class SimulatorNode(Node):
             return enc[fid]
 
         sec, nsec = split_stamps(tg)
+        guard = contextlib.ExitStack()
+
+        def raw(publisher):
+            # the rcl publisher's publish_raw, held for the block: what Publisher.publish(bytes)
+            # calls after its per-call type checks and context entry (~1/3 of its cost);
+            # a publish replaced on the instance (tests, tools) is honoured
+            if 'publish' in vars(publisher):
+                return publisher.publish
+            h = publisher.handle
+            guard.enter_context(h)
+            return h.publish_raw
         streams = []
         for group, pubs, layout in ((self._msg_disp, self.pub_disp, DISPLACEMENT),
                                     (self._msg_swing, self.pub_swing, SWING)):
             for s, ix, iy in layout:
-                streams.append((pubs[s].publish,
+                streams.append((raw(pubs[s]),
                                 encoder(group[s]).encode(sec, nsec, yg[:, ix], yg[:, iy])))
         for s, _, _ in BEARINGS:
-            streams.append((self.pub_probe[s].publish, encoder(self._msg_probe[s]).encode(
+            streams.append((raw(self.pub_probe[s]), encoder(self._msg_probe[s]).encode(
                 sec, nsec, volts[s][0], volts[s][1], self.probes[s].zero_voltage)))
         rows = yg[:, 12:14].tolist()
         sec, nsec = sec.tolist(), nsec.tolist()
-        for k in range(len(tg)):
+        with guard:
+            self._publish_loop(len(tg), streams, rows, sec, nsec)
+        self.published += len(tg)
+
+    def _publish_loop(self, m: int, streams, rows, sec, nsec) -> None:
+        for k in range(m):
             for publish, msgs in streams:
                 publish(msgs[k])
             if self._grid_count % self._speed_every == 0:
@@ -365,7 +400,6 @@ class SimulatorNode(Node):
                 js.header.frame_id = 'shaft'
                 self.pub_speed.publish(js)
             self._grid_count += 1
-        self.published += len(tg)
 
     def _publish_waveform(self) -> None:
         data = np.vstack(self._wave_rows)
@@ -401,7 +435,8 @@ class SimulatorNode(Node):
 
     def _note_validity(self, warnings: list) -> None:
         """Keep the block's model-validity warnings; log each kind once, and publish the
-        diagnostics at once only when a kind starts or ends (the period repeats them)."""
+        diagnostics at once only when a kind starts or ends (the period repeats them).
+        """
         kinds = {' '.join(w.split(' ', 2)[:2]) for w in warnings}
         old = {' '.join(w.split(' ', 2)[:2]) for w in self._validity}
         self._validity = list(warnings)

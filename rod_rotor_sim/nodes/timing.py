@@ -13,20 +13,72 @@ import numpy as np
 TWO_PI = 2.0 * math.pi
 
 
+CARRY = 3          # samples carried between blocks: a centred 4-point stencil at the seam
+
+
+def cubic_interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """Piecewise-cubic Lagrange interpolation of ``y`` (n, k) at ``x`` (n,), strictly
+    increasing, onto ``xq`` (m,) inside [x[0], x[-1]]: (m, k).
+
+    Each query uses the 4 samples around its interval (one-sided at the ends), so the error is
+    O(h^4) like cubic Hermite (O(h^2) for linear): with samples at 64 steps per revolution a
+    1X sine is reproduced to ~4e-6 of its amplitude (linear: 1.2e-3).  With fewer than 4
+    samples the order drops to what they allow; linear data are reproduced exactly.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float).reshape(len(x), -1)
+    xq = np.asarray(xq, dtype=float)
+    n = len(x)
+    p = min(4, n)
+    if p == 1:
+        return np.repeat(y[:1], len(xq), axis=0)
+    i = np.clip(np.searchsorted(x, xq, side='right') - 1, 0, n - 2)
+    lo = np.clip(i - 1, 0, n - p)
+    idx = lo[:, None] + np.arange(p)                      # (m, p) stencil indices
+    xs = x[idx]
+    d = xq[:, None] - xs                                  # (m, p)
+    w = np.ones_like(d)
+    for j in range(p):
+        for m in range(p):
+            if m != j:
+                w[:, j] *= d[:, m] / (xs[:, j] - xs[:, m])
+    return np.einsum('mp,mpk->mk', w, y[idx])
+
+
+class _Carry:
+    """The last ``CARRY`` samples of the previous block, prepended to the next one."""
+
+    def __init__(self):
+        self._x: np.ndarray | None = None
+        self._y: np.ndarray | None = None
+
+    def join(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._x is not None:
+            keep = x > self._x[-1]           # a strictly increasing abscissa
+            x = np.concatenate((self._x, x[keep]))
+            y = np.vstack((self._y, y[keep]))
+        self._x, self._y = x[-CARRY:].copy(), y[-CARRY:].copy()
+        return x, y
+
+    def clear(self) -> None:
+        self._x = self._y = None
+
+
 class Resampler:
-    """Linear interpolation of irregular integration samples onto the grid ``t0 + j / rate``.
+    """Cubic interpolation of irregular integration samples onto the grid ``t0 + j / rate``.
 
     The integration step changes with speed (fixed steps per revolution), the publish grid does
-    not.  The last sample of each block is kept so that grid points between two blocks are
-    interpolated too; grid times come from an integer index so they never accumulate rounding.
-    With ~10 integration samples per grid interval at the default rates, linear interpolation
-    is well inside the probe's own bandwidth; content above rate/2 aliases as on any sampled
-    channel (the waveform topic carries the full-rate samples).
+    not.  The last samples of each block are kept so that grid points between two blocks are
+    interpolated from a centred stencil too; grid times come from an integer index so they
+    never accumulate rounding.  At the default 120 steps per revolution there are ~4.3
+    integration samples per 1 kHz grid interval at 2141.8 rpm, where linear interpolation
+    would be off by 3.4e-4 of the 1X amplitude (1.4e-3 at 2X); the 4-point cubic
+    (:func:`cubic_interp`) by 3e-7 (4e-6).  Content above rate/2 aliases as on any sampled
+    channel.
     """
 
     def __init__(self, rate_hz: float, t0: float = 0.0):
-        self._prev_t: float | None = None
-        self._prev_y: np.ndarray | None = None
+        self._carry = _Carry()
         self.set_rate(rate_hz, t0)
 
     def set_rate(self, rate_hz: float, t0: float | None = None) -> None:
@@ -46,34 +98,77 @@ class Resampler:
 
     def push(self, t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Add samples ``t`` (n,), ``y`` (n, k); return grid times (m,) and values (m, k) for
-        every grid time up to ``t[-1]``."""
+        every grid time up to ``t[-1]``.
+        """
         t = np.asarray(t, dtype=float)
         y = np.asarray(y, dtype=float).reshape(len(t), -1)
         if len(t) == 0:
             return np.empty(0), np.empty((0, y.shape[1]))
-        if self._prev_t is not None:
-            ts = np.concatenate(([self._prev_t], t))
-            ys = np.vstack((self._prev_y, y))
-        else:
-            ts, ys = t, y
+        ts, ys = self._carry.join(t, y)
         # grid indices j with t0 + j/rate in [ts[0], ts[-1]] and j >= self._j
         j_first = max(self._j, math.ceil((ts[0] - self._t0) * self.rate - 1e-9))
         j_last = math.floor((ts[-1] - self._t0) * self.rate + 1e-9)
-        self._prev_t, self._prev_y = float(t[-1]), y[-1].copy()
         if j_last < j_first:
             self._j = max(self._j, j_first)
             return np.empty(0), np.empty((0, y.shape[1]))
         tg = self._t0 + np.arange(j_first, j_last + 1) / self.rate
-        out = np.empty((len(tg), y.shape[1]))
-        for c in range(y.shape[1]):
-            out[:, c] = np.interp(tg, ts, ys[:, c])
+        out = cubic_interp(ts, ys, np.clip(tg, ts[0], ts[-1]))
         self._j = j_last + 1
         return tg, out
 
     def restart(self, t0: float) -> None:
-        """Forget the carried sample (after a discontinuity, e.g. a reset) and restart at t0."""
-        self._prev_t = self._prev_y = None
+        """Forget the carried samples (after a discontinuity, e.g. a reset) and restart at t0."""
+        self._carry.clear()
         self._t0, self._j = float(t0), 0
+
+
+class WaveformResampler:
+    """The ``waveform`` rows at a fixed number of samples per revolution, whatever the step.
+
+    Sample ``j`` lies at the fractional step position ``u = j * steps_per_rev /
+    samples_per_rev`` of the integration step sequence (each step advances ``u`` by
+    ``samples_per_rev / steps_per_rev``): at constant speed ``samples_per_rev`` samples per
+    revolution equally spaced in time -- exactly the sample times of the former one sample per
+    step at ``steps_per_rev = samples_per_rev`` -- and at rest, where the step is bounded in
+    time, the same time-bounded rate.  The sample time is linear in ``u`` between two steps;
+    the states at that time are the 4-point cubic (:func:`cubic_interp`) of the integration
+    samples.  ``set_steps_per_rev`` follows a retry's finer step without a seam.
+    """
+
+    def __init__(self, samples_per_rev: int, steps_per_rev: int):
+        self.samples_per_rev = int(samples_per_rev)
+        self._carry = _Carry()
+        self._u = None                 # u of the last integration sample pushed
+        self._j = 0                    # next sample index to emit
+        self.set_steps_per_rev(steps_per_rev)
+
+    def set_steps_per_rev(self, steps_per_rev: int) -> None:
+        self._du = self.samples_per_rev / float(steps_per_rev)
+
+    def push(self, t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Add integration samples ``t`` (n,), ``y`` (n, k) (one per step); return the
+        waveform sample times (m,) and values (m, k) up to ``t[-1]``.
+        """
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(y, dtype=float).reshape(len(t), -1)
+        if len(t) == 0:
+            return np.empty(0), np.empty((0, y.shape[1]))
+        if self._u is None:            # the first sample ever is waveform sample 0
+            u = self._du * np.arange(len(t))
+        else:
+            u = self._u + self._du * np.arange(1, len(t) + 1)
+        self._u = float(u[-1])
+        # u and t are carried together: join (t, u) so the seam keeps the step positions
+        ts, yu = self._carry.join(t, np.column_stack((u, y)))
+        us = yu[:, 0]
+        j_first = max(self._j, math.ceil(us[0] - 1e-9))
+        j_last = math.floor(us[-1] + 1e-9)
+        if j_last < j_first:
+            return np.empty(0), np.empty((0, y.shape[1]))
+        uj = np.clip(np.arange(j_first, j_last + 1, dtype=float), us[0], us[-1])
+        tj = np.interp(uj, us, ts)
+        self._j = j_last + 1
+        return tj, cubic_interp(ts, yu[:, 1:], tj)
 
 
 class KeyphasorDetector:

@@ -12,7 +12,8 @@ from .files import (DEFAULT_CONFIG, NODE_KEY, PACKAGE, find_config, load_config,
 from .schema import SCHEMA, ConfigError, ParamSpec, RotorParams
 from .vocabulary import BEARING_FILMS, BEARING_MODELS, INTEGRATORS, PAPER_ZONES
 
-__all__ = ['BEARING_FILMS', 'BEARING_MODELS', 'DEFAULT_CONFIG', 'INTEGRATORS', 'NODE_KEY', 'PACKAGE',
-           'PAPER_ZONES', 'SCHEMA', 'ConfigError', 'DimensionlessModel', 'ParamSpec', 'RotorParams',
+__all__ = ['BEARING_FILMS', 'BEARING_MODELS', 'DEFAULT_CONFIG', 'INTEGRATORS', 'NODE_KEY',
+           'PACKAGE', 'PAPER_ZONES', 'SCHEMA', 'ConfigError', 'DimensionlessModel', 'ParamSpec',
+           'RotorParams',
            'Scales', 'contact_to_dimensionless', 'find_config', 'load_config', 'load_params_file',
            'parse_set_options', 'to_dimensionless']

@@ -39,7 +39,7 @@ class Scales:
 
 @dataclass(frozen=True)
 class DimensionlessModel:
-    """The paper's dimensionless rotor (docs/MODEL.md section 2). Stations j = 1, 2 are the disks."""
+    """The paper's dimensionless rotor (docs/MODEL.md section 2); stations j = 1, 2: the disks."""
 
     scales: Scales
     wbar: float                         # initial dimensionless speed
@@ -77,6 +77,7 @@ class DimensionlessModel:
     alpha: float
     # shaft.model = beam (docs/MODEL.md section 12.2), in SI
     shaft_model: str = 'paper'
+    shaft_beta: float = 0.0             # C = shaft_beta K in T units: beta [s] x omega_ref
     beam_ei: float = 0.0                # E I of the shaft, N m^2
     joint_pos: float = 0.0              # axial position of the joint from bearing A, m
 
@@ -95,7 +96,8 @@ def contact_to_dimensionless(scales: Scales, kb_si: float, kr_si: float) -> tupl
 
 def to_dimensionless(params: RotorParams) -> DimensionlessModel:
     """Turn the SI parameter set into the paper's dimensionless model (the only place this is
-    done).  See the module docstring for the scalings."""
+    done).  See the module docstring for the scalings.
+    """
     v = params.values
     c = v['bearing.clearance']
     g = v['gravity']
@@ -160,6 +162,7 @@ def to_dimensionless(params: RotorParams) -> DimensionlessModel:
         gamma=v['integration.gamma'],
         alpha=v['integration.alpha'],
         shaft_model=v['shaft.model'],
+        shaft_beta=v['shaft.damping_beta'] * scales.omega_ref,
         beam_ei=v['shaft.youngs_modulus'] * math.pi * v['shaft.diameter'] ** 4 / 64.0,
         joint_pos=v['shaft.joint_position'],
     )

@@ -55,7 +55,8 @@ class ParamSpec:
         if self.low is not None and value < self.low:
             raise ConfigError(f'{self.name} = {value} {self.unit} is below the minimum {self.low}')
         if self.high is not None and value > self.high:
-            raise ConfigError(f'{self.name} = {value} {self.unit} is above the maximum {self.high}')
+            raise ConfigError(f'{self.name} = {value} {self.unit} is above the maximum '
+                              f'{self.high}')
         return value
 
 
@@ -100,6 +101,9 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        1e-4, 10.0),
     _p('shaft.joint_position', 1.5, 'm', 'axial position of the rod-fastening joint from '
        'bearing A, between the disks (shaft.model = beam)', 0.0, 100.0),
+    _p('shaft.damping_beta', 0.0, 's', 'shaft and joint damping, stiffness-proportional '
+       '(Rayleigh beta: C = beta K, modal damping ratio beta omega_n / 2, non-rotating); '
+       '0 = none (the paper)', 0.0, 0.01),
     # --- masses ---
     _p('journal_a.mass', 206.75, 'kg', 'mass lumped at journal A', 1e-6, 1e6),
     _p('journal_b.mass', 206.75, 'kg', 'mass lumped at journal B', 1e-6, 1e6),
@@ -171,7 +175,7 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        'its value on this circle (film models are singular at eps = 1)', 0.5, 0.999),
     # --- integration (fixed at start) ---
     _p('integration.integrator', 'improved-newmark', '', 'time integrator', choices=INTEGRATORS),
-    _p('integration.steps_per_rev', 256, '', 'time steps per shaft revolution', 8, 100000),
+    _p('integration.steps_per_rev', 120, '', 'time steps per shaft revolution', 8, 100000),
     _p('integration.corrections', 1, '', 'improved-Newmark correction passes (0 = plain)', 0, 20),
     _p('integration.gamma', 0.5, '', 'Newmark gamma (>= 0.5)', 0.5, 1.0),
     _p('integration.alpha', 0.25, '', 'Newmark alpha (>= 0.25 (0.5 + gamma)^2)', 0.0, 1.0),
@@ -185,8 +189,8 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
 class RotorParams:
     """The rotor's physical parameter set in SI units (flat dotted names, see :data:`SCHEMA`)."""
 
-    values: dict[str, Any] = field(default_factory=lambda: {k: s.default
-                                                             for k, s in SCHEMA.items()})
+    values: dict[str, Any] = field(
+        default_factory=lambda: {k: s.default for k, s in SCHEMA.items()})
     extra: dict[str, Any] = field(default_factory=dict)  # keys not in SCHEMA (node settings)
 
     def __getitem__(self, name: str) -> Any:

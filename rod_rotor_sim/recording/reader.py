@@ -49,6 +49,7 @@ class LogError(Exception):
 @dataclass
 class Problem:
     """Something wrong in a log: where (byte offset) and what."""
+
     offset: int
     kind: str        # 'truncated', 'corrupt-chunk', 'corrupt-record', 'no-footer', 'undecodable'
     detail: str
@@ -60,6 +61,7 @@ class Problem:
 @dataclass
 class LogScan:
     """What a pass over a log found (filled in while :meth:`McapLog.messages` runs)."""
+
     complete: bool = False                     # footer reached: the writer finished the file
     chunks_ok: int = 0
     chunks_bad: int = 0

@@ -139,7 +139,8 @@ class Rosbag2McapWriter:
 
     def close(self) -> None:
         """Close the file without finishing it (after an error; :meth:`finish` is the normal
-        end)."""
+        end).
+        """
         if not self.finished:
             self.finished = True
             self._file.close()

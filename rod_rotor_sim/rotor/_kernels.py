@@ -51,7 +51,10 @@ P_SUB_TOL = 26      # step control: error estimate [clearances] above which a st
 P_SUB_MAX = 27      # step control: most sub-steps per output step (a power of 2)
 P_SEAL_EPS = 28     # seal/casing clearance at the disks [c]; <= 0: no seal
 P_SEAL_C = 29       # seal contact damping (same damping ratio as the wall, disk mass)
-N_PAR = 30
+P_BETA = 30         # shaft/joint damping C = P_BETA K (stiffness-proportional, per unit T)
+P_JZ1 = 31          # polar inertia of disk 1 [m c^2] (the Jp wbar. term of a speed change)
+P_JZ2 = 32
+N_PAR = 33
 
 # --- indices into the clock vector -------------------------------------------------------------
 C_T = 0             # time T
@@ -130,7 +133,8 @@ def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
 def _seal(X, Y, Xd, Yd, wbar, par):
     """Seal/casing rub at a disk [m g]: the bearing-wall model (penalty + damping, Coulomb
     friction against the spin) on a circle of radius ``par[P_SEAL_EPS]`` clearances about the
-    bearing centre line."""
+    bearing centre line.
+    """
     r = math.sqrt(X * X + Y * Y)
     pen = r - par[P_SEAL_EPS]
     if pen <= 0.0 or par[P_KRUB] <= 0.0:
@@ -161,6 +165,14 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
             ix = 2 + 4 * j
             f[ix] += me * (w2 * s - wdot * c)
             f[ix + 1] += me * (w2 * c + wdot * s)
+    if wdot != 0.0:
+        # speed change: d/dT of the disks' spin angular momentum wbar Jz about their tilted
+        # axes gives wbar. G q next to wbar G q. (docs/MODEL.md 1.2); G[tx, ty] = -Jz
+        for j in range(2):
+            jz = par[P_JZ1 + j]
+            tx = 4 + 4 * j
+            f[tx] += wdot * jz * q[tx + 1]
+            f[tx + 1] -= wdot * jz * q[tx]
     kr = par[P_KR]
     if kr != 0.0:
         dx = q[6] - q[2]
@@ -234,19 +246,20 @@ def lu_solve(a, piv, b):
 
 
 @njit(cache=True)
-def _residual_acc(q, v, wbar, f, minv, G, K, out):
-    """out = M^-1 (f - wbar G v - K q) (M diagonal)."""
+def _residual_acc(q, v, wbar, f, minv, G, K, beta, out):
+    """Acceleration out = M^-1 (f - (wbar G + beta K) v - K q) (M diagonal; beta K: damping)."""
     for i in range(N):
         s = f[i]
         for j in range(N):
-            s -= wbar * G[i, j] * v[j] + K[i, j] * q[j]
+            s -= wbar * G[i, j] * v[j] + K[i, j] * (q[j] + beta * v[j])
         out[i] = s * minv[i]
 
 
 @njit(cache=True)
 def speed_profile(w0, wt, rate, dt):
     """Advance the speed over one step.  Returns (w1, dphi, wdot1): speed and its rate at the
-    end of the step and the exact angle increment of the piecewise-linear speed."""
+    end of the step and the exact angle increment of the piecewise-linear speed.
+    """
     if rate > 0.0 and w0 != wt:
         sg = 1.0 if wt > w0 else -1.0
         tr = abs(wt - w0) / rate
@@ -269,7 +282,8 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     Returns the error estimate: the largest translation of the Newton correction that would
     still remove the unbalanced acceleration at the end of the step (the last correction
     applied, or, with no corrections, the one not applied), in clearances.  Non-finite
-    values give +inf.  ``tangent``: journal forces linearised into K~ (else explicit)."""
+    values give +inf.  ``tangent``: journal forces linearised into K~ (else explicit).
+    """
     gam = par[P_GAMMA]
     alp = par[P_ALPHA]
     ncorr = int(par[P_NCORR])
@@ -279,13 +293,14 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     c3 = 0.5 / alp - 1.0
     c4 = gam / alp - 1.0
     c5 = dt * (0.5 * gam / alp - 1.0)
+    beta = par[P_BETA]
     # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
     force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
     if tangent:
         _journal_jacobian(q, v, w1, mid, pk, par, jac, f, W)
         for r in range(N):
             for c in range(N):
-                Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
+                Kt[r, c] = K[r, c] * (1.0 + c1 * beta) + a0 * M[r, c] + c1 * w1 * G[r, c]
         for s in range(2):
             o = 10 * s
             for r in range(2):
@@ -297,7 +312,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     elif dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
         for r in range(N):
             for c in range(N):
-                Kt[r, c] = K[r, c] + a0 * M[r, c] + c1 * w1 * G[r, c]
+                Kt[r, c] = K[r, c] * (1.0 + c1 * beta) + a0 * M[r, c] + c1 * w1 * G[r, c]
         lu_factor(Kt, piv)
         clock[C_DT_LAST] = dt
         clock[C_W_LAST] = w1
@@ -307,8 +322,8 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     for r in range(N):
         s = 0.0
         for c in range(N):
-            s += G[r, c] * (c1 * q[c] + c4 * v[c] + c5 * a[c])
-        pt[r] += f[r] + w1 * s
+            s += (w1 * G[r, c] + beta * K[r, c]) * (c1 * q[c] + c4 * v[c] + c5 * a[c])
+        pt[r] += f[r] + s
     if tangent:
         # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
         for s_ in range(2):
@@ -331,7 +346,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     nc = max(ncorr, 1)
     for k in range(nc):
         force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
-        _residual_acc(q1, v1, w1, f, minv, G, K, dq)
+        _residual_acc(q1, v1, w1, f, minv, G, K, par[P_BETA], dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
         lu_solve(Kt, piv, dq)
@@ -371,7 +386,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     this step, m = 1 ... ``P_SUB_MAX``.  The level drops again after ``SUB_RELAX`` output steps
     well inside the tolerance.  Where a model is smooth and the step adequate (the normal
     case) the level stays 0 and the result is bit-identical to the plain loop.  Counters in
-    ``clock`` (C_SUB_*) say what it did."""
+    ``clock`` (C_SUB_*) say what it did.
+    """
     f = np.empty(N)
     pt = np.empty(N)
     q1 = np.empty(N)
@@ -390,7 +406,7 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
-        _residual_acc(q, v, clock[C_W], f, minv, G, K, a)
+        _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], a)
     lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):
         dt = step_size(clock[C_W], par)
@@ -480,7 +496,8 @@ def _journal_jacobian(q, v, wbar, mid, pk, par, jac, f, W):
     ``fast`` film off the wall: analytic (:func:`_film_jacobian`, the exact derivative of the
     table's interpolant, ~3x cheaper than the 4 extra force evaluations per journal).  Every
     other model, and a journal within 1e-6 c of the wall (rub is not smooth there): forward
-    differences of the whole station force (:func:`_station_fd_jacobian`)."""
+    differences of the whole station force (:func:`_station_fd_jacobian`).
+    """
     for s in range(2):
         o = 10 * s
         x0 = q[o]
@@ -497,7 +514,8 @@ def _journal_jacobian(q, v, wbar, mid, pk, par, jac, f, W):
 def _film_jacobian(X, Y, Xd, Yd, wbar, mid, pk, par, jac, s):
     """Analytic jac[s] of the film force of :func:`_station` (no rub): f = -sigma F(xf, yf,
     X./wf, Y./wf), (xf, yf) = (X, Y) frozen onto the circle eps_film_max beyond it, whose
-    derivative is the projection (emax/eps)(I - n n^T)."""
+    derivative is the projection (emax/eps)(I - n n^T).
+    """
     wf = max(wbar, par[P_W_FILM_MIN])
     sig = par[P_SIGMA_FIX] if par[P_SIGMA_FIX] > 0.0 else par[P_SIGMA1] * wf
     eps = math.sqrt(X * X + Y * Y)
@@ -537,7 +555,8 @@ def _film_jacobian(X, Y, Xd, Yd, wbar, mid, pk, par, jac, s):
 @njit_cached(*_FILM_SOURCES)
 def _station_fd_jacobian(q, v, wbar, mid, pk, par, jac, f, W, s):
     """Forward-difference jac[s] of station s's film + rub force.  The step only affects
-    convergence, not the converged result."""
+    convergence, not the converged result.
+    """
     o = 10 * s
     x0 = q[o]
     y0 = q[o + 1]
@@ -615,4 +634,4 @@ def rhs(y, wbar, wdot, phi, mid, pk, minv, G, K, W, par, f, dy):
     force(q, v, wbar, wdot, phi, mid, pk, W, par, f)
     for i in range(N):
         dy[i] = v[i]
-    _residual_acc(q, v, wbar, f, minv, G, K, dy[N:])
+    _residual_acc(q, v, wbar, f, minv, G, K, par[P_BETA], dy[N:])

@@ -214,4 +214,3 @@ def mechanical_energy(lin: LinearModel, kr: float, q: np.ndarray, qdot: np.ndarr
     dx = q[:, XO2] - q[:, XO1]
     dy = q[:, YO2] - q[:, YO1]
     return ke + pe + 0.25 * kr * (dx ** 4 + dy ** 4)
-

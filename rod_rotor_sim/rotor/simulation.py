@@ -59,7 +59,8 @@ class SimulationDiverged(RuntimeError):
 @dataclass(frozen=True)
 class ContactEvent:
     """Journal-bearing wall contact.  ``start``: values at the first step in contact; ``end``:
-    the peak values of the contact that just ended.  ``station`` is 'A' or 'B'."""
+    the peak values of the contact that just ended.  ``station`` is 'A' or 'B'.
+    """
 
     time: float               # s
     station: str
@@ -72,7 +73,8 @@ class ContactEvent:
 @dataclass
 class Block:
     """One ``advance()`` result.  Arrays are views into preallocated buffers: valid until the
-    next ``advance()`` call (copy to keep)."""
+    next ``advance()`` call (copy to keep).
+    """
 
     t: np.ndarray             # s, (n,)
     angle: np.ndarray         # rad, continuous, (n,)
@@ -142,7 +144,8 @@ class Simulation:
         par[K.P_RUB_EPS] = dm.rub_eps
         par[K.P_KRUB] = dm.rub_stiffness
         par[K.P_MU] = dm.rub_friction
-        par[K.P_RUB_C] = 2.0 * RUB_DAMPING_RATIO * math.sqrt(dm.rub_stiffness * min(dm.m_a, dm.m_b))
+        par[K.P_RUB_C] = 2.0 * RUB_DAMPING_RATIO * math.sqrt(dm.rub_stiffness
+                                                             * min(dm.m_a, dm.m_b))
         par[K.P_R_C] = radius_over_clearance(params)
         par[K.P_W_FILM_MIN] = WBAR_FILM_MIN
         par[K.P_SPR] = self.steps_per_rev
@@ -162,6 +165,8 @@ class Simulation:
         seal = params.values.get('rub.seal_clearance', 0.0)
         par[K.P_SEAL_EPS] = seal / dm.scales.clearance if seal > 0.0 else 0.0
         par[K.P_SEAL_C] = 2.0 * RUB_DAMPING_RATIO * math.sqrt(dm.rub_stiffness * min(dm.m_disk))
+        par[K.P_BETA] = dm.shaft_beta
+        par[K.P_JZ1], par[K.P_JZ2] = dm.j_polar
         self._par = par
         self._set_unbalance_par(dm)
         par[K.P_KR] = dm.kr
@@ -213,7 +218,8 @@ class Simulation:
     def advance(self, n_steps: int) -> Block:
         """Integrate ``n_steps`` steps and return them as a :class:`Block` (SI and
         dimensionless).  Raises :class:`SimulationDiverged` if the state leaves the physical
-        range; the steps before it are kept in the state (not returned)."""
+        range; the steps before it are kept in the state (not returned).
+        """
         n = int(n_steps)
         if n < 0:
             raise ValueError('n_steps must be >= 0')
@@ -257,7 +263,8 @@ class Simulation:
     def _check_validity(self, n: int, eps_max) -> list:
         """Model-validity check of the last ``n`` samples: journal far past the wall, disk
         deflection beyond ``DEFLECTION_SPAN_MAX`` of the span.  Updates :attr:`validity` and
-        :attr:`validity_peak`; returns the warnings (strings with the values)."""
+        :attr:`validity_peak`; returns the warnings (strings with the values).
+        """
         if not n:
             return []
         qd = self._qd[:n]
@@ -292,7 +299,8 @@ class Simulation:
         sc = self.scales
         for k in range(int(self._ev_n[0])):
             T, s, eps, pen, fn = self._ev[k]
-            events.append(ContactEvent(float(T) / sc.omega_ref, BEARING_LETTERS[int(s)], float(eps),
+            events.append(ContactEvent(float(T) / sc.omega_ref, BEARING_LETTERS[int(s)],
+                                       float(eps),
                                        float(pen) * sc.clearance, float(fn) * sc.force,
                                        'start' if self._ev_kind[k] == 0 else 'end'))
         self._ev_n[0] = 0
@@ -434,7 +442,8 @@ class Simulation:
 
     def set_state_T(self, q, q_dot) -> None:
         """Set the state in the integrator's own variables: q and dq/dT (T = omega_ref t), so
-        that the physical velocity does not depend on the speed (``state_T``)."""
+        that the physical velocity does not depend on the speed (``state_T``).
+        """
         q = np.asarray(q, dtype=float).reshape(N_DOF)
         qt = np.asarray(q_dot, dtype=float).reshape(N_DOF)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
@@ -445,7 +454,8 @@ class Simulation:
 
     def static_equilibrium(self) -> np.ndarray:
         """Gravity equilibrium q (no unbalance, q' = 0) at the current speed, by Newton on the
-        compiled force; raises ``RuntimeError`` if it does not converge."""
+        compiled force; raises ``RuntimeError`` if it does not converge.
+        """
         from scipy.optimize import root
         par = self._par.copy()
         par[K.P_ECC1] = par[K.P_ECC2] = 0.0
@@ -518,7 +528,8 @@ class Simulation:
         steps now), ``refined_steps`` (output steps split into sub-steps), ``rejected``
         (attempts thrown away and retried finer), ``peak_substeps`` (most sub-steps of one
         output step), ``tangent_fallback_steps`` (explicit treatment: steps that needed the
-        tangent one), ``above_tolerance`` (accepted above the tolerance at the finest level)."""
+        tangent one), ``above_tolerance`` (accepted above the tolerance at the finest level).
+        """
         c = self._clock
         return {'level': int(c[K.C_SUB_M]), 'refined_steps': int(c[K.C_SUB_STEPS]),
                 'rejected': int(c[K.C_SUB_REJ]), 'peak_substeps': int(max(c[K.C_SUB_PEAK], 1)),
@@ -533,4 +544,3 @@ class Simulation:
         """Test hook: switch the weight off/on (conservation tests)."""
         self._par[K.P_GRAV] = 1.0 if on else 0.0
         self._clock[K.C_DIRTY] = 1.0
-

@@ -25,6 +25,7 @@ Sections (``only=`` selects some): ``bearing`` (Figs. 4-5, via
 (Figs. 27-32), ``contact`` (Figs. 33-34 and the symmetry question).
 """
 from .claims import ABBREV, Claim, count_clusters, crosscheck, route_summary, verdict  # noqa: F401
-from .jobs import SECTIONS, SIGMA1, STATIONS, VARIANTS, Job, Settings, run_job, run_jobs  # noqa: F401
+from .jobs import (SECTIONS, SIGMA1, STATIONS, VARIANTS, Job, Settings, run_job,  # noqa: F401
+                   run_jobs)
 from .report import reproduce, write_report  # noqa: F401
 from .sections import BUILDS, DIRECT, PLANS  # noqa: F401

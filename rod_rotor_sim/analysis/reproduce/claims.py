@@ -1,6 +1,7 @@
 """The paper's claims and what the computed motion says about them: expectations at the
 paper's sample values, motion labels, verdicts, route summaries and an independent cross-check
-of the classifier."""
+of the classifier.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -93,7 +94,8 @@ def route_summary(recs: list[dict], station: str = 'bearing_a') -> str:
 
 def crosscheck(rec: dict, station: str = 'bearing_a') -> dict:
     """Independent evidence for the classifier's label: Poincaré clusters counted by
-    single-linkage at 2 % of the orbit size and the 0.5X / 1X amplitude ratio of Y."""
+    single-linkage at 2 % of the orbit size and the 0.5X / 1X amplitude ratio of Y.
+    """
     s = rec['stations'][station]
     pts = np.c_[s['px'], s['py']]
     size = max(2 * s['amp_x'], 2 * s['amp_y'], 1e-12)

@@ -1,24 +1,26 @@
 """Figures of the reproduction report: per-point detail panels and bifurcation panels."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
+
+from .. import spectra, sweep
+from .claims import crosscheck, motion_of, short_label
+
 
 def pyplot():
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     return plt
-import math
-from .. import spectra
-from .. import sweep
-from .claims import crosscheck, motion_of, short_label
 
 
 def detail_figure(recs: list[dict], path: Path, title: str, param_name: str) -> None:
     """One column per kept point: bearing-A orbit with its Poincaré points, disk-1 orbit with its
-    Poincaré points, and the Y spectra (bearing A, disk 1) in orders of the running speed."""
+    Poincaré points, and the Y spectra (bearing A, disk 1) in orders of the running speed.
+    """
     plt = pyplot()
     recs = [r for r in recs if r.get('series') is not None or r['status'] != 'ok']
     n = max(1, len(recs))

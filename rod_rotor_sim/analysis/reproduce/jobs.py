@@ -1,5 +1,6 @@
 """Reproduction jobs: the run settings, one continuation run per :class:`Job`, and a pool of
-worker processes that runs them (the result does not depend on the worker count)."""
+worker processes that runs them (the result does not depend on the worker count).
+"""
 from __future__ import annotations
 
 import os
@@ -17,7 +18,8 @@ SECTIONS = ('bearing', 'integrator', 'integral', 'speed', 'stiffness', 'eccentri
 _E6 = {'shaft.k44': 2.0847e6}
 SIGMA1 = 1.6627313222986537          # sigma at wbar = 1 (MODEL_DECISIONS #7); checked in tests
 
-# Documented option sets (docs/MODEL_DECISIONS.md, docs/MODEL.md 7.1); 'shipped' = config as shipped.
+# Documented option sets (docs/MODEL_DECISIONS.md, docs/MODEL.md 7.1); 'shipped' = config as
+# shipped.
 VARIANTS = {
     'shipped': {},
     'k44=2.0847e6': dict(_E6),
@@ -88,7 +90,8 @@ class Job:
 def run_job(job: Job, st: Settings) -> list[dict]:
     """Exact serial continuation of ``job`` (:func:`.sweep.iter_points`); one record per value
     (sweep-record layout plus ``asym``, ``running_hz``, ``cpu_s`` and, for ``job.keep`` values,
-    ``series``)."""
+    ``series``).
+    """
     spec = sweep.SweepSpec(param=job.param, values=list(job.values), overrides=job.overrides,
                            stations=STATIONS, transient_revs=st.transient,
                            sample_revs=st.samples, steps_per_rev=st.spr, bearing=job.bearing,

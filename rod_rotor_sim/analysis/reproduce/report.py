@@ -196,7 +196,7 @@ def write_report(claims, out: Path, st: Settings, meta: dict, n_runs: int = 0) -
             lines.append('|---' * (len(vals) + 1) + '|')
             for var, got in c.computed.items():
                 lines.append(f'| {var} | ' + ' | '.join(short_label(got.get(v, '?'))
-                                                       for v in vals) + ' |')
+                                                        for v in vals) + ' |')
             lines.append('')
         lines += [f'- {n}' for n in c.notes]
         if c.figures:

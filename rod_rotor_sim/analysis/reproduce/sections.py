@@ -1,19 +1,24 @@
 """The report's sections: for each, the jobs it needs (``plan_*``) and how its claims are built
-from their records (``build_*``), plus the sections computed directly (bearing, integrator)."""
+from their records (``build_*``), plus the sections computed directly (bearing, integrator).
+"""
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 
-def fast_label(var):
-    return f'fast, {var}'
-import time
 from .. import sweep
 from ..bearing_figures import write_figures as write_bearing_figures
-from .claims import Claim, ECC_EXPECTED, FAST_SPEED_VARS, PAPER_SPEED_VARS, SPEED_EXPECTED, STIFF_EXPECTED, crosscheck, disagreement, grid, motion_of, route_summary, short_label, slug, verdict
+from .claims import (ECC_EXPECTED, FAST_SPEED_VARS, PAPER_SPEED_VARS, SPEED_EXPECTED,
+                     STIFF_EXPECTED, Claim, crosscheck, disagreement, grid, motion_of,
+                     route_summary, short_label, slug, verdict)
 from .figures import bifurcation_panels, detail_figure, pyplot
 from .jobs import Job, VARIANTS
+
+
+def fast_label(var):
+    return f'fast, {var}'
 
 
 def paper_label(var):
@@ -182,7 +187,8 @@ def build_contact(st, res, out):
     c2 = Claim('rub', 'Fig. 34', 'for Kb = KR = 0.1 the journal hits the bearing wall for wbar '
                '1.21-1.245 with a sudden growth of the disk-1 swing angle (at 1.24); the rub '
                'range shrinks as K grows and is gone at K = 20', {})
-    c3 = Claim('symmetry', 'docs/MODEL.md 7.2', 'does an antisymmetric perturbation make the joint '
+    c3 = Claim('symmetry', 'docs/MODEL.md 7.2', 'does an antisymmetric perturbation make the '
+               'joint '
                'terms kb/kR act, and does the Kb = KR sweep then change anything?', {})
     groups: dict[tuple, dict[float, list[dict]]] = {}
     for key, recs in res.items():
@@ -421,7 +427,8 @@ def build_integral(st, res, out):
 def section_integrator(st, out):
     """Figs. 6-7 on the paper rotor at wbar = 1 (fast bearing): orbit deviation from DOP853
     versus steps/rev for the paper's scheme (explicit force, 1 correction) and plain Newmark
-    (explicit, 0 corrections), and the project's tangent default; CPU time per revolution."""
+    (explicit, 0 corrections), and the project's tangent default; CPU time per revolution.
+    """
     c = Claim('integrator', 'Figs. 6-7', 'the improved Newmark method is close to Runge-Kutta '
               'where plain Newmark is not, and faster than Runge-Kutta', {})
     from rod_rotor_sim.params import load_config
@@ -535,7 +542,7 @@ def section_bearing(st, out):
     t = nums.get('us_per_eval', {})
     if t:
         c.notes.append('time per evaluation [us]: ' + ', '.join(f'{k} {v:.3g}'
-                                                               for k, v in t.items()))
+                                                                for k, v in t.items()))
     ok_acc = 'paper' in errs and abs(errs['paper']['min_mag_err']) < 0.05 and \
         abs(errs['paper']['max_mag_err']) < 0.05
     faster = bool(t) and t.get('paper', 1e9) < t.get('fdm', 0)
