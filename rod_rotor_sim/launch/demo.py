@@ -236,9 +236,12 @@ def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
     rpm = [s[1] for s in rec.speed]
     logs = [s[2] for s in rec.speed]
     cuts = list(phases)                 # (sim_s, label) of a scenario's phase changes
+    phase_t = [tc for tc, _ in phases]
     for c in changes:
         if c.node == SIM_NODE and c.name in ('contact.kb', 'contact.kr'):
             i = min(bisect.bisect_left(logs, c.log_ns), len(t) - 1)
+            if any(0.0 <= t[i] - tp < 1.0 for tp in phase_t):
+                continue            # the change a scenario phase made: that phase's cut
             cuts.append((t[i], f'{c.name} {inspect.format_value(c.value)}'))
     out = []
     for a, b, mean_rpm in inspect.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
