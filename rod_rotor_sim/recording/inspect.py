@@ -99,8 +99,12 @@ def parameter_value(pv):
             9: list(pv.string_array_value)}.get(t)
 
 
-def decoded_messages(path, wanted):
-    """Yield ``(channel, schema, message, decoded)`` for channels where ``wanted(topic, type)``."""
+def decoded_messages(path, wanted, report_damage: bool = True):
+    """Yield ``(channel, schema, message, decoded)`` for channels where ``wanted(topic, type)``.
+
+    A truncated or damaged log yields what is intact; with ``report_damage`` the problems
+    found (byte offset and kind) are said once on stderr at the end, so a display drawn from
+    such a log never passes for a complete one."""
     from mcap_ros2.decoder import DecoderFactory
     factory = DecoderFactory()
     log = McapLog(path)
@@ -132,6 +136,10 @@ def decoded_messages(path, wanted):
                               f'decode ({type(exc).__name__}); such messages are skipped')
             continue
         yield ch, schema, msg, m
+    if report_damage and log.scan.problems:
+        for problem in log.scan.problems:
+            _report(path, f'{problem}; read what is intact before it (salvage: rod-rotor-sim '
+                          f'mcap recover {path} OUT.mcap)')
 
 
 def _report(path, text):
@@ -143,7 +151,7 @@ def parameter_changes(path, include_new=False) -> list[ParamChange]:
     out = []
     for _, _, msg, ev in decoded_messages(
             path, lambda t, ty: t == '/parameter_events'
-            and ty == 'rcl_interfaces/msg/ParameterEvent'):
+            and ty == 'rcl_interfaces/msg/ParameterEvent', report_damage=False):
         stamp = ev.stamp.sec + ev.stamp.nanosec * 1e-9
         groups = [('changed', ev.changed_parameters), ('deleted', ev.deleted_parameters)]
         if include_new:
