@@ -104,7 +104,8 @@ def decoded_messages(path, wanted, report_damage: bool = True):
 
     A truncated or damaged log yields what is intact; with ``report_damage`` the problems
     found (byte offset and kind) are said once on stderr at the end, so a display drawn from
-    such a log never passes for a complete one."""
+    such a log never passes for a complete one.
+    """
     from mcap_ros2.decoder import DecoderFactory
     factory = DecoderFactory()
     log = McapLog(path)
