@@ -129,15 +129,11 @@ def make_fast_kernel(ld, film='periodic', path=str(DATA)):
     return fast_kernel, (coef, du, dph, eps_max)
 
 
-@njit(cache=True)
-def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
-    """(Fr, Ft) = rho G(eps, phi0) from the bicubic table."""
-    A, B = K.reynolds_source(eps, vr, vt)
-    rho = math.hypot(A, B)
-    if rho == 0.0:
-        return 0.0, 0.0
-    phi0 = math.atan2(B, A)
-    x = 1.0 - math.sqrt(max(0.0, 1.0 - eps / eps_max))
+@njit(cache=True, inline='always')
+def _cell(x, phi0, coef, du, dph):
+    """Table cell of (x, phi0) and the local coordinates in it: (iu, t, ip, s); x is clamped to
+    the last eps cell, phi0 wraps around the period.
+    """
     nu = coef.shape[0]
     nph = coef.shape[1]
     xu = x / du
@@ -148,7 +144,19 @@ def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
     xp = (phi0 + math.pi) / dph
     ip = int(math.floor(xp))
     s = xp - ip
-    ip = ip % nph
+    return iu, t, ip % nph, s
+
+
+@njit(cache=True)
+def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
+    """(Fr, Ft) = rho G(eps, phi0) from the bicubic table."""
+    A, B = K.reynolds_source(eps, vr, vt)
+    rho = math.hypot(A, B)
+    if rho == 0.0:
+        return 0.0, 0.0
+    phi0 = math.atan2(B, A)
+    x = 1.0 - math.sqrt(max(0.0, 1.0 - eps / eps_max))
+    iu, t, ip, s = _cell(x, phi0, coef, du, dph)
     out0 = 0.0
     out1 = 0.0
     for c in range(2):
@@ -182,17 +190,7 @@ def _patch(x, phi0, coef, du, dph):
     """Bicubic patch at (x, phi0): (h0, h1, dh0/dx, dh1/dx, dh0/dphi0, dh1/dphi0), where
     ``h = G (1 - eps^2)^1.5`` (the splined quantity) and x = 1 - sqrt(1 - eps/eps_max).
     """
-    nu = coef.shape[0]
-    nph = coef.shape[1]
-    xu = x / du
-    iu = int(xu)
-    if iu > nu - 1:
-        iu = nu - 1
-    t = xu - iu
-    xp = (phi0 + math.pi) / dph
-    ip = int(math.floor(xp))
-    s = xp - ip
-    ip = ip % nph
+    iu, t, ip, s = _cell(x, phi0, coef, du, dph)
     h0 = 0.0
     h1 = 0.0
     ht0 = 0.0

@@ -90,10 +90,8 @@ def run_demo(args) -> int:
     print(f'demo: starting recorder, simulator (bearing.model={args.bearing}), analyzer in a '
           f'private ROS domain (localhost only), logs in {out / "logs"}; the first start '
           f'compiles the numba kernels', flush=True)
-    session = None
-    code = 0
-    try:
-        session = rig.start()
+
+    def body(session):
         plan = ', '.join(f'{v:g} rpm for {h:.0f} s' if k == 'speed_rpm' else
                          f'contact.kb x{v:g} for {h:.0f} s' for k, v, h in phases)
         print(f'demo: rig up after {time.monotonic() - wall0:.0f} s; session (simulation '
@@ -124,13 +122,9 @@ def run_demo(args) -> int:
         session.spin_for(0.3)
         print(f'demo: session done (sim {session.sim_t - t_sim0:.1f} s); stopping the nodes',
               flush=True)
-    except (RuntimeError, OSError) as exc:
-        print(f'demo: error: {exc}', file=sys.stderr)
-        code = 1
-    finally:
-        code = rig.stop() or code
+
+    code, _ = rig.run(body)
     if not mcap_path.exists():
-        print(f'demo: no recording at {mcap_path}', file=sys.stderr)
         return 1
     ok = print_summary(mcap_path, None if args.no_plots else out / 'plots',
                        bearing=args.bearing)

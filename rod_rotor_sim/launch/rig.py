@@ -207,12 +207,23 @@ class Rig:
         (self.out / 'logs').mkdir(parents=True, exist_ok=True)
         self.domain, self.lock = claim_domain()
         env = isolated_env(self.out.resolve(), self.domain)
-        for name, cmd in self.commands().items():
+        cmds = self.commands()
+
+        def launch(name):
             log = open(self.out / 'logs' / f'{name}.log', 'w')
-            self.procs[name] = subprocess.Popen(cmd, env=env, stdout=log,
+            self.procs[name] = subprocess.Popen(cmds[name], env=env, stdout=log,
                                                 stderr=subprocess.STDOUT, cwd=self.out)
+
+        # the recorder first, and the others only once it listens on /parameter_events: the
+        # nodes declare their parameters (recorded as 'new' events) as they start
+        launch('recorder')
         s = self.session = Session(env)
         s.procs = self.procs
+        s.wait(lambda: s.node.count_subscribers('/parameter_events') >= 1, self.startup_timeout,
+               'the recorder to subscribe to /parameter_events')
+        for name in cmds:
+            if name != 'recorder':
+                launch(name)
         s.wait(lambda: s.client.services_are_ready(), self.startup_timeout,
                'the simulator parameter services')
         s.wait(lambda: s.node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
@@ -220,6 +231,24 @@ class Rig:
                self.startup_timeout, 'recorder and analyzer subscriptions')
         s.wait(lambda: s.sim_t is not None, self.startup_timeout, 'the first simulator output')
         return s
+
+    def run(self, body):
+        """Start the rig, call ``body(session)``, stop the rig (always).  Returns ``(code,
+        result)``: code 0, or 1 when the session failed (said on stderr), a node exited
+        abnormally or no recording was written; ``result`` is what ``body`` returned.
+        """
+        code, result = 0, None
+        try:
+            result = body(self.start())
+        except (RuntimeError, OSError) as exc:
+            print(f'{self.tag}: error: {exc}', file=sys.stderr)
+            code = 1
+        finally:
+            code = self.stop() or code
+        if not self.mcap_path.exists():
+            print(f'{self.tag}: no recording at {self.mcap_path}', file=sys.stderr)
+            code = 1
+        return code, result
 
     def stop(self) -> int:
         code = 0

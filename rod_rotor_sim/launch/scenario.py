@@ -297,20 +297,15 @@ def run_scenario(path, out, *, startup_timeout: float = 240.0, plots: bool = Tru
     log(f'scenario {scenario.name}: {len(scenario.phases)} phases, '
         f'{scenario.duration_s:g} s of holds (simulation time); starting the rig, logs in '
         f'{out / "logs"}')
-    code = 0
-    records = []
-    try:
-        session = rig.start()
+
+    def body(session):
         log(f'scenario: rig up after {time.monotonic() - wall0:.0f} s')
-        records = play(session, scenario, log=log)
-    except (RuntimeError, OSError) as exc:
-        print(f'scenario: error: {exc}', file=sys.stderr)
-        code = 1
-    finally:
-        code = rig.stop() or code
+        return play(session, scenario, log=log)
+
+    code, records = rig.run(body)
     if not mcap_path.exists():
-        print(f'scenario: no recording at {mcap_path}', file=sys.stderr)
         return 1
+    records = records or []
     (out / 'phases.json').write_text(json.dumps({'scenario': scenario.name,
                                                  'phases': records}, indent=1))
     from rod_rotor_sim.launch.demo import print_summary
