@@ -50,3 +50,12 @@ def njit_cached(*dep_files, **options):
             disp._cache = _DepsFunctionCache(py_func, source_fingerprint(*dep_files))
         return disp
     return deco
+
+
+#: Options of the hot kernels (the Newmark loop and the film forces it calls): compiled without
+#: numba's reference counting.  With it, every call passing arrays (the bearing ``pack`` tuple
+#: is seven) did an atomic incref/decref per array: a third of the step time under ``perf``.
+#: Such functions must not allocate (their scratch comes from the caller); numba refuses to
+#: compile one that does.  ``_nrt`` is numba's own target option (pinned numba, see
+#: docs/ROTOR.md "Hot path").
+HOT = {'_nrt': False}

@@ -1,6 +1,7 @@
 """The tangent treatment's journal Jacobian: analytic for the `fast` film (rotor/_kernels.py
 _film_jacobian via bearing packed_force_jac) against central differences of the compiled force
-vector, inside the film, in the frozen band beyond eps_film_max and at the wall (rub).
+vector, inside the film, in the frozen band beyond eps_film_max and at the wall (rub); and the
+journal forces returned with it (`_journal_forces`) against the force vector's journal rows.
 """
 import numpy as np
 import pytest
@@ -8,6 +9,15 @@ import pytest
 from rod_rotor_sim.params import load_config
 from rod_rotor_sim.rotor import Simulation
 from rod_rotor_sim.rotor import _kernels as K
+
+
+def _journal_jacobian(sim, q, v, w, jac, f):
+    """Jacobian of both journals into jac; checks the forces computed with it against f."""
+    fj = np.zeros(12)
+    K._journal_forces(q, v, w, sim._mid, sim._pack, sim._par, fj, jac, True)
+    for o in (0, 10):
+        ref = f[o:o + 2] - sim._par[K.P_GRAV] * sim._W[o:o + 2]
+        assert np.abs(fj[o:o + 2] - ref).max() <= 1e-12 * (1.0 + np.abs(ref).max())
 
 
 def _central(sim, q, v, w, o, h=1e-6):
@@ -40,7 +50,7 @@ def test_journal_jacobian_matches_central_differences(bearing):
                 th = rng.uniform(-np.pi, np.pi)
                 q[o], q[o + 1] = eps * np.sin(th), eps * np.cos(th)
             K.force(q, v, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
-            K._journal_jacobian(q, v, w, sim._mid, sim._pack, sim._par, jac, f, sim._W)
+            _journal_jacobian(sim, q, v, w, jac, f)
             for s, o in ((0, 0), (1, 10)):
                 ref = _central(sim, q, v, w, o)
                 err = np.abs(jac[s] - ref).max() / np.abs(ref).max()
@@ -58,7 +68,7 @@ def test_journal_jacobian_at_the_wall_includes_the_rub():
     f = np.zeros(12)
     jac = np.zeros((2, 2, 4))
     K.force(q, v, 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
-    K._journal_jacobian(q, v, 1.0, sim._mid, sim._pack, sim._par, jac, f, sim._W)
+    _journal_jacobian(sim, q, v, 1.0, jac, f)
     ref = _central(sim, q, v, 1.0, 0, h=1e-8)
     # the radial wall stiffness dominates dFy/dY (~ -k_rub)
     assert jac[0, 1, 1] < -0.5 * sim._par[K.P_KRUB]

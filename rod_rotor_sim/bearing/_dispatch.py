@@ -24,9 +24,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
-from .._jit import njit_cached
+from .._jit import HOT, njit_cached
 from ..params.vocabulary import MODEL_FAST, MODEL_LONG, MODEL_PAPER, MODEL_SHORT
 from . import _kernels as K
 from .fast import fast_rt, fast_xy_jac
@@ -38,7 +36,7 @@ SOURCES = (str(_HERE / '_dispatch.py'), str(_HERE / '_kernels.py'), str(_HERE / 
            str(_HERE.parent / 'params' / 'vocabulary.py'))
 
 
-@njit_cached(*SOURCES[1:])
+@njit_cached(*SOURCES[1:], **HOT)
 def packed_force(mid, X, Y, Xd, Yd, pack):
     """Film force of model ``mid`` (``MODEL_*``); ``(0, 0)`` for ``MODEL_NONE``/unknown ids."""
     fp = pack[0]
@@ -62,23 +60,32 @@ def packed_force(mid, X, Y, Xd, Yd, pack):
     return 0.0, 0.0
 
 
-@njit_cached(*SOURCES[1:])
+@njit_cached(*SOURCES[1:], **HOT)
 def packed_force_jac(mid, X, Y, Xd, Yd, pack):
     """(Fx, Fy, J) of model ``mid`` as 10 floats (see the module docstring)."""
     if mid == MODEL_FAST:
         fp = pack[0]
         return fast_xy_jac(X, Y, Xd, Yd, pack[6], fp[2], fp[3], fp[4])
     Fx, Fy = packed_force(mid, X, Y, Xd, Yd, pack)
-    j = np.zeros(8)
-    st = np.array([X, Y, Xd, Yd])
+    # central differences, one state variable k at a time (no arrays: compiled without NRT)
+    jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     for k in range(4):
-        h = 1e-6 * (1.0 + abs(st[k]))
-        sp = st.copy()
-        sm = st.copy()
-        sp[k] += h
-        sm[k] -= h
-        xp, yp = packed_force(mid, sp[0], sp[1], sp[2], sp[3], pack)
-        xm, ym = packed_force(mid, sm[0], sm[1], sm[2], sm[3], pack)
-        j[k] = (xp - xm) / (2.0 * h)
-        j[4 + k] = (yp - ym) / (2.0 * h)
-    return (Fx, Fy, j[0], j[1], j[2], j[3], j[4], j[5], j[6], j[7])
+        st = X if k == 0 else (Y if k == 1 else (Xd if k == 2 else Yd))
+        h = 1e-6 * (1.0 + abs(st))
+        ex = h if k == 0 else 0.0
+        ey = h if k == 1 else 0.0
+        eu = h if k == 2 else 0.0
+        ew = h if k == 3 else 0.0
+        xp, yp = packed_force(mid, X + ex, Y + ey, Xd + eu, Yd + ew, pack)
+        xm, ym = packed_force(mid, X - ex, Y - ey, Xd - eu, Yd - ew, pack)
+        dx = (xp - xm) / (2.0 * h)
+        dy = (yp - ym) / (2.0 * h)
+        if k == 0:
+            jx0, jy0 = dx, dy
+        elif k == 1:
+            jx1, jy1 = dx, dy
+        elif k == 2:
+            jx2, jy2 = dx, dy
+        else:
+            jx3, jy3 = dx, dy
+    return (Fx, Fy, jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3)

@@ -24,6 +24,8 @@ import math
 
 from numba import njit
 
+from .._jit import HOT
+
 EPS_MAX = 0.995
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
@@ -42,7 +44,7 @@ ZONE_PAPER, ZONE_DYNAMIC, ZONE_GUMBEL = 0, 1, 2
 
 
 # --------------------------------------------------------------------------- kinematics
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def polar_state(X, Y, Xd, Yd):
     """(X, Y, X', Y') -> (eps, th, vr, vt), vr = eps', vt = eps th'; eps clamped to EPS_MAX.
 
@@ -65,7 +67,7 @@ def polar_state(X, Y, Xd, Yd):
     return eps, th, vr, vt
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def to_xy(Fr, Ft, th):
     """Line-of-centres (Fr, Ft) -> (Fx, Fy), paper eq. 43."""
     s = math.sin(th)
@@ -74,7 +76,7 @@ def to_xy(Fr, Ft, th):
 
 
 # --------------------------------------------------------------------------- primitives
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def sommerfeld_alpha(eps, phi):
     """Sommerfeld angle alpha(phi), continued so that alpha(phi + 2 pi n) = alpha(phi) + 2 pi n."""
     n = math.floor((phi + math.pi) / TWO_PI)
@@ -83,7 +85,7 @@ def sommerfeld_alpha(eps, phi):
     return 2.0 * math.atan2(k * math.sin(0.5 * pr), math.cos(0.5 * pr)) + TWO_PI * n
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def prim_c(eps, se, q, c, s, phi):
     """prim() with se = sqrt(1 - eps^2), q = (1 - eps^2)^2.5, c, s = cos, sin(phi) given.
 
@@ -101,7 +103,7 @@ def prim_c(eps, se, q, c, s, phi):
     return i0, i1, i2
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def prim(eps, phi):
     """Antiderivatives from 0 of 1/H^3, cos/H^3 and cos^2/H^3 (H = 1 + eps cos phi), via the
     Sommerfeld substitution (docs/MODEL.md 3.2), continued across branches.
@@ -111,7 +113,7 @@ def prim(eps, phi):
                   phi)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def js(eps, pa, pb):
     """int_pa^pb sin/H^3 = [1/(2 eps H^2)], written without the 1/eps cancellation."""
     ha = 1.0 + eps * math.cos(pa)
@@ -119,7 +121,7 @@ def js(eps, pa, pb):
     return (math.cos(pa) - math.cos(pb)) * (ha + hb) / (2.0 * hb * hb * ha * ha)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def jsc(eps, pa, pb):
     """int_pa^pb sin cos/H^3 = [1/(eps^2) (1/H - 1/(2H^2))], cancellation-free form."""
     ca = math.cos(pa)
@@ -129,7 +131,7 @@ def jsc(eps, pa, pb):
     return (ca - cb) * (ha * cb + hb * ca) / (2.0 * ha * ha * hb * hb)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def moments(eps, pa, pb):
     """Integrals over [pa, pb] of (1, cos, sin, cos^2, sin cos, sin^2) / H^3."""
     a0, a1, a2 = prim(eps, pa)
@@ -140,7 +142,7 @@ def moments(eps, pa, pb):
     return j0, jc, js(eps, pa, pb), jcc, jsc(eps, pa, pb), j0 - jcc
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def pp1(eps, A, B, c3, pa, phi):
     """Long-bearing pressure Pp1(phi) with Pp1(pa) = 0 (docs/MODEL.md eq. 17):
     H^3 Pp1' = c3 + A cos(phi) + B sin(phi).
@@ -150,7 +152,7 @@ def pp1(eps, A, B, c3, pa, phi):
     return c3 * (b0 - a0) + A * (b1 - a1) + B * js(eps, pa, phi)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def _reynolds_residual(eps, A, B, pa, pc):
     # F(pc) = int_pa^pc (g(s) - g(pc))/H^3 ds; g = A cos + B sin; root gives P(pc) = P'(pc) = 0
     j0, jc, jsn, _, _, _ = moments(eps, pa, pc)
@@ -158,7 +160,7 @@ def _reynolds_residual(eps, A, B, pa, pc):
     return A * jc + B * jsn - g * j0
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def zone(eps, A, B, mode):
     """Pressure zone [pa, pc] and c3 of the long-bearing special solution (docs/MODEL.md 3.3).
 
@@ -231,7 +233,7 @@ def zone(eps, A, B, mode):
 
 
 # --------------------------------------------------------------------------- classic models
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def short_rt(eps, vr, vt, ld):
     """Ocvirk short bearing with squeeze, dynamic pi film on (phi0, phi0 + pi) -> (Fr, Ft).
     lambda-integrated pressure: (2/3) ld^2 (A sin - B cos)/H^3 (docs/MODEL.md 3.6).
@@ -245,7 +247,7 @@ def short_rt(eps, vr, vt, ld):
     return -k * (A * jscv - B * jcc), -k * (A * jss - B * jscv)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def long_rt(eps, vr, vt, mode):
     """Infinitely long bearing, P = Pp1 on the zone of ``mode`` -> (Fr, Ft).
 
@@ -262,7 +264,7 @@ def long_rt(eps, vr, vt, mode):
     return -2.0 * ipc, -2.0 * ips
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def short_kernel(X, Y, Xd, Yd, args):
     """Short (Ocvirk) bearing; args = (ld,)."""
     eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
@@ -270,7 +272,7 @@ def short_kernel(X, Y, Xd, Yd, args):
     return to_xy(Fr, Ft, th)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def long_kernel(X, Y, Xd, Yd, args):
     """Long (Sommerfeld) bearing; args = (zone_mode,) as a float (0 paper, 1 dynamic, 2 gumbel)."""
     eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
@@ -293,7 +295,7 @@ def _pp1_node(eps, se, iq, c3, A, B, a0, a1, cpa, ha, k2, c, s, phi):
     return c3 * (i0 - a0) + A * (i1 - a1) + B * (cpa - c) * (ha + h) * (k2 * ih * ih)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
     """Paper's analytical finite-bearing force (docs/MODEL.md 3.4, vectorised) -> (Fr, Ft).
 
@@ -380,7 +382,7 @@ def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
     return half * fr, half * ft
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def paper_kernel(X, Y, Xd, Yd, args):
     """Paper's analytical solution; args = (ld, mode, xi, w, S, ipi, work)."""
     eps, th, vr, vt = polar_state(X, Y, Xd, Yd)

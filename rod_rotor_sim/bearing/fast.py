@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .._jit import njit_cached
+from .._jit import HOT, njit_cached
 from . import _kernels as K
 
 DATA = Path(__file__).with_name('data') / 'fast_table.npz'
@@ -147,7 +147,7 @@ def _cell(x, phi0, coef, du, dph):
     return iu, t, ip % nph, s
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
     """(Fr, Ft) = rho G(eps, phi0) from the bicubic table."""
     A, B = K.reynolds_source(eps, vr, vt)
@@ -177,7 +177,7 @@ def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
     return scale * out0, scale * out1
 
 
-@njit_cached(K.__file__)
+@njit_cached(K.__file__, **HOT)
 def fast_kernel(X, Y, Xd, Yd, args):
     """Tabulated FDM; args = (coef, du, dphi, eps_max) from :func:`make_fast_kernel`."""
     eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
@@ -185,7 +185,7 @@ def fast_kernel(X, Y, Xd, Yd, args):
     return K.to_xy(Fr, Ft, th)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def _patch(x, phi0, coef, du, dph):
     """Bicubic patch at (x, phi0): (h0, h1, dh0/dx, dh1/dx, dh0/dphi0, dh1/dphi0), where
     ``h = G (1 - eps^2)^1.5`` (the splined quantity) and x = 1 - sqrt(1 - eps/eps_max).
@@ -222,7 +222,7 @@ def _patch(x, phi0, coef, du, dph):
     return h0, h1, ht0 / du, ht1 / du, hs0 / dph, hs1 / dph
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def fast_rt_jac(eps, vr, vt, coef, du, dph, eps_max):
     """(Fr, Ft) of :func:`fast_rt` and their exact derivatives of the interpolant.
 
@@ -272,7 +272,7 @@ def fast_rt_jac(eps, vr, vt, coef, du, dph, eps_max):
             6.0 * fb0, 6.0 * fb1, -6.0 * fa0, -6.0 * fa1)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def fast_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
     """(Fx, Fy) of :func:`fast_kernel` and its analytic Jacobian with respect to
     (X, Y, X', Y'): returns ``(Fx, Fy, J)`` as 10 floats, ``Fx, Fy, dFx/dX, dFx/dY, dFx/dX',
@@ -324,26 +324,36 @@ def fast_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
             rX * ery + tX * ety, rY * ery + tY * ety, rU * ery + tU * ety, rW * ery + tW * ety)
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def _fd_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
     """Central differences of the fast force (fallback at the polar origin)."""
+    Fx, Fy = _fast_xy(X, Y, Xd, Yd, coef, du, dph, eps_max)
+    jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for k in range(4):
+        st = X if k == 0 else (Y if k == 1 else (Xd if k == 2 else Yd))
+        h = 1e-6 * (1.0 + abs(st))
+        ex = h if k == 0 else 0.0
+        ey = h if k == 1 else 0.0
+        eu = h if k == 2 else 0.0
+        ew = h if k == 3 else 0.0
+        xp, yp = _fast_xy(X + ex, Y + ey, Xd + eu, Yd + ew, coef, du, dph, eps_max)
+        xm, ym = _fast_xy(X - ex, Y - ey, Xd - eu, Yd - ew, coef, du, dph, eps_max)
+        dx = (xp - xm) / (2.0 * h)
+        dy = (yp - ym) / (2.0 * h)
+        if k == 0:
+            jx0, jy0 = dx, dy
+        elif k == 1:
+            jx1, jy1 = dx, dy
+        elif k == 2:
+            jx2, jy2 = dx, dy
+        else:
+            jx3, jy3 = dx, dy
+    return (Fx, Fy, jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3)
+
+
+@njit(cache=True, inline='always')
+def _fast_xy(X, Y, Xd, Yd, coef, du, dph, eps_max):
+    """(Fx, Fy) of the fast model (as :func:`fast_kernel`)."""
     eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
     Fr, Ft = fast_rt(eps, vr, vt, coef, du, dph, eps_max)
-    Fx, Fy = K.to_xy(Fr, Ft, th)
-    out = np.zeros(8)
-    st = np.array([X, Y, Xd, Yd])
-    for j in range(4):
-        h = 1e-6 * (1.0 + abs(st[j]))
-        sp = st.copy()
-        sm = st.copy()
-        sp[j] += h
-        sm[j] -= h
-        e1, t1, r1, w1 = K.polar_state(sp[0], sp[1], sp[2], sp[3])
-        a1, b1 = fast_rt(e1, r1, w1, coef, du, dph, eps_max)
-        xp, yp = K.to_xy(a1, b1, t1)
-        e2, t2, r2, w2 = K.polar_state(sm[0], sm[1], sm[2], sm[3])
-        a2, b2 = fast_rt(e2, r2, w2, coef, du, dph, eps_max)
-        xm, ym = K.to_xy(a2, b2, t2)
-        out[j] = (xp - xm) / (2.0 * h)
-        out[4 + j] = (yp - ym) / (2.0 * h)
-    return (Fx, Fy, out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7])
+    return K.to_xy(Fr, Ft, th)

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import njit_cached
+from .._jit import HOT, njit_cached
 from ..bearing import _dispatch as BD
 from ..bearing._dispatch import packed_force, packed_force_jac
 from ..params.vocabulary import IS_TRANSLATION, MODEL_FAST
@@ -93,7 +93,7 @@ N = 12
 _FILM_SOURCES = BD.SOURCES
 
 
-@njit_cached(*_FILM_SOURCES, inline='always')
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
 def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     """Force on one journal [m g] in +x/+y: film (frozen beyond eps_film_max) + wall rub."""
     eps = math.sqrt(X * X + Y * Y)
@@ -129,7 +129,7 @@ def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     return fx, fy
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', **HOT)
 def _seal(X, Y, Xd, Yd, wbar, par):
     """Seal/casing rub at a disk [m g]: the bearing-wall model (penalty + damping, Coulomb
     friction against the spin) on a circle of radius ``par[P_SEAL_EPS]`` clearances about the
@@ -149,9 +149,23 @@ def _seal(X, Y, Xd, Yd, wbar, par):
     return -fn * nx + ft * tx, -fn * ny + ft * ty
 
 
-@njit_cached(*_FILM_SOURCES)
+@njit_cached(*_FILM_SOURCES, **HOT)
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
+    _force_rotor(q, v, wbar, wdot, phi, W, par, f)
+    fx, fy = _station(q[0], q[1], v[0], v[1], wbar, mid, pk, par)
+    f[0] += fx
+    f[1] += fy
+    fx, fy = _station(q[10], q[11], v[10], v[11], wbar, mid, pk, par)
+    f[10] += fx
+    f[11] += fy
+
+
+@njit(cache=True, inline='always', **HOT)
+def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
+    """Every term of :func:`force` but the journals' film and wall forces, written into ``f``:
+    gravity, unbalance, the spin-up term, the cubic joint stiffness and the seal rub.
+    """
     g = par[P_GRAV]
     for i in range(N):
         f[i] = g * W[i]
@@ -183,12 +197,6 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
         f[3] += fy
         f[6] -= fx
         f[7] -= fy
-    fx, fy = _station(q[0], q[1], v[0], v[1], wbar, mid, pk, par)
-    f[0] += fx
-    f[1] += fy
-    fx, fy = _station(q[10], q[11], v[10], v[11], wbar, mid, pk, par)
-    f[10] += fx
-    f[11] += fy
     if par[P_SEAL_EPS] > 0.0:
         for j in range(2):
             ix = 2 + 4 * j
@@ -197,10 +205,9 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
             f[ix + 1] += fy
 
 
-@njit(cache=True)
-def lu_factor(a, piv):
-    """In-place LU with partial pivoting of a small dense matrix."""
-    n = a.shape[0]
+@njit(cache=True, **HOT)
+def lu_factor(a, piv, n):
+    """In-place LU with partial pivoting of the leading n x n block of ``a``."""
     for k in range(n):
         p = k
         big = abs(a[k, k])
@@ -223,10 +230,9 @@ def lu_factor(a, piv):
                     a[i, j] -= m * a[k, j]
 
 
-@njit(cache=True)
-def lu_solve(a, piv, b):
-    """Solve in place: ``b`` <- a^-1 b using the factors of :func:`lu_factor`."""
-    n = a.shape[0]
+@njit(cache=True, **HOT)
+def lu_solve(a, piv, b, n):
+    """Solve in place: ``b[:n]`` <- a^-1 b using the factors of :func:`lu_factor`."""
     for k in range(n):
         p = piv[k]
         if p != k:
@@ -245,7 +251,7 @@ def lu_solve(a, piv, b):
         b[i] = s / a[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def _residual_acc(q, v, wbar, f, minv, G, K, beta, out):
     """Acceleration out = M^-1 (f - (wbar G + beta K) v - K q) (M diagonal; beta K: damping)."""
     for i in range(N):
@@ -255,7 +261,7 @@ def _residual_acc(q, v, wbar, f, minv, G, K, beta, out):
         out[i] = s * minv[i]
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def speed_profile(w0, wt, rate, dt):
     """Advance the speed over one step.  Returns (w1, dphi, wdot1): speed and its rate at the
     end of the step and the exact angle increment of the piecewise-linear speed.
@@ -269,13 +275,146 @@ def speed_profile(w0, wt, rate, dt):
     return wt, wt * dt, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def step_size(wbar, par):
     return 2.0 * math.pi / (par[P_SPR] * max(wbar, par[P_W_DT_MIN]))
 
 
-@njit_cached(*_FILM_SOURCES)
-def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
+# --- the step matrix K~ by block elimination ---------------------------------------------
+# K~ = K0 - E J E^T: K0 = (1 + c1 beta) K + a0 M + c1 wbar G is constant while the step and the
+# speed are, and the tangent treatment changes only the four journal rows/columns (E selects
+# the journal DOFs 0, 1, 10, 11; J = dF/dq + c1 dF/dq.).  So the eight rotor DOFs 2-9 are
+# eliminated once (_condense) and each step factors only the 4x4 journal Schur complement
+# (_factor_journals); a solve (_solve_step) is then three small mat-vecs and a 4x4 LU solve,
+# ~6x cheaper than an LU of K~ and its solve.
+N_ROTOR = 8         # DOFs 2 ... 9 (disks); rotor index i is DOF 2 + i
+N_JOURNAL = 4       # DOFs 0, 1, 10, 11; journal index l is DOF l (l < 2) or l + 8
+#: workspace planes ``ws[k]`` (12 x 12 each, :func:`workspace`)
+WS_D = 0            # D = wbar G + beta K (velocity matrix)
+WS_K0 = 1           # K0 (scratch of _condense)
+WS_COND = 2         # [:8, :8] RR^-1, [:8, 8:] B = RR^-1 K0_RJ, [8:, :8] K0_JR, [8:, 8:] Schur S
+WS_STEP = 3         # [:4, :4] LU of S - J (per step), row 4: w (8), row 5: x (4); scratch
+WS_VEC = 4          # rows: scratch vectors of run_block
+N_WS = 5
+
+
+@njit(cache=True, inline='always', **HOT)
+def _jdof(i):
+    """DOF index of journal index ``i`` (0, 1, 10, 11)."""
+    return i if i < 2 else i + 8
+
+
+def workspace():
+    """``(ws, piv, jac)`` for :func:`run_block`: the condensed step matrix (kept between calls,
+    so it is only rebuilt when the step, the speed or a parameter changes), its pivots, the
+    journal Jacobian and scratch.
+    """
+    return np.zeros((N_WS, N, N)), np.zeros(N, dtype=np.int64), np.zeros((2, 2, 4))
+
+
+@njit(cache=True, **HOT)
+def _condense(c1, a0, w1, beta, M, G, K, ws, piv):
+    """Eliminate the rotor DOFs from K0 = (1 + c1 beta) K + a0 M + c1 wbar G into ``ws``.
+
+    Writes D = wbar G + beta K, RR^-1 (inverse of K0's 8x8 rotor block), B = RR^-1 K0_RJ (8x4),
+    K0_JR (4x8) and the Schur complement S = K0_JJ - K0_JR B (4x4) (layout: ``WS_*``).
+    """
+    D = ws[WS_D]
+    A0 = ws[WS_K0]
+    CD = ws[WS_COND]
+    SC = ws[WS_STEP]
+    for r in range(N):
+        for c in range(N):
+            D[r, c] = w1 * G[r, c] + beta * K[r, c]
+            A0[r, c] = K[r, c] * (1.0 + c1 * beta) + a0 * M[r, c] + c1 * w1 * G[r, c]
+    for i in range(N_ROTOR):
+        for j in range(N_ROTOR):
+            SC[i, j] = A0[2 + i, 2 + j]
+    lu_factor(SC, piv, N_ROTOR)
+    col = SC[N_ROTOR + 2]               # scratch row
+    for k in range(N_ROTOR):            # RR^-1, column by column
+        for i in range(N_ROTOR):
+            col[i] = 1.0 if i == k else 0.0
+        lu_solve(SC, piv, col, N_ROTOR)
+        for i in range(N_ROTOR):
+            CD[i, k] = col[i]
+    for i in range(N_ROTOR):
+        for k in range(N_JOURNAL):
+            s = 0.0
+            for j in range(N_ROTOR):
+                s += CD[i, j] * A0[2 + j, _jdof(k)]
+            CD[i, N_ROTOR + k] = s
+    for i in range(N_JOURNAL):
+        for j in range(N_ROTOR):
+            CD[N_ROTOR + i, j] = A0[_jdof(i), 2 + j]
+    for i in range(N_JOURNAL):
+        for k in range(N_JOURNAL):
+            s = A0[_jdof(i), _jdof(k)]
+            for j in range(N_ROTOR):
+                s -= CD[N_ROTOR + i, j] * CD[j, N_ROTOR + k]
+            CD[N_ROTOR + i, N_ROTOR + k] = s
+
+
+@njit(cache=True, inline='always', **HOT)
+def _factor_journals(ws, piv, jac, c1, tangent):
+    """LU of S - J, the journal block of K~ after elimination (J = 0: explicit), into
+    ws[WS_STEP][:4, :4] with pivots ``piv[:4]``.
+    """
+    CD = ws[WS_COND]
+    C = ws[WS_STEP]
+    for i in range(N_JOURNAL):
+        for k in range(N_JOURNAL):
+            C[i, k] = CD[N_ROTOR + i, N_ROTOR + k]
+    if tangent:
+        for s in range(2):
+            for r in range(2):
+                for c in range(2):
+                    C[2 * s + r, 2 * s + c] -= jac[s, r, c] + c1 * jac[s, r, 2 + c]
+    lu_factor(C, piv, N_JOURNAL)
+
+
+@njit(cache=True, inline='always', **HOT)
+def _solve_step(b, ws, piv):
+    """Solve K~ x = b in place (``b`` <- x) with the factors of :func:`_condense` and
+    :func:`_factor_journals`: w = RR^-1 b_rotor, x_journal = (S - J)^-1 (b_journal - K0_JR w),
+    x_rotor = w - B x_journal.
+    """
+    CD = ws[WS_COND]
+    C = ws[WS_STEP]
+    w8 = C[4]
+    x4 = C[5]
+    for i in range(N_ROTOR):
+        s = 0.0
+        for j in range(N_ROTOR):
+            s += CD[i, j] * b[2 + j]
+        w8[i] = s
+    for i in range(N_JOURNAL):
+        s = b[_jdof(i)]
+        for j in range(N_ROTOR):
+            s -= CD[N_ROTOR + i, j] * w8[j]
+        x4[i] = s
+    lu_solve(C, piv, x4, N_JOURNAL)
+    for i in range(N_ROTOR):
+        s = w8[i]
+        for k in range(N_JOURNAL):
+            s -= CD[i, N_ROTOR + k] * x4[k]
+        b[2 + i] = s
+    for i in range(N_JOURNAL):
+        b[_jdof(i)] = x4[i]
+
+
+@njit(cache=True, **HOT)
+def _residual_acc_d(q, v, f, minv, D, K, out):
+    """Acceleration out = M^-1 (f - D v - K q) with D = wbar G + beta K from :func:`_condense`."""
+    for i in range(N):
+        s = f[i]
+        for j in range(N):
+            s -= D[i, j] * v[j] + K[i, j] * q[j]
+        out[i] = s * minv[i]
+
+
+@njit_cached(*_FILM_SOURCES, **HOT)
+def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv,
                   q1, v1, a1, f, pt, dq, jac, tangent):
     """One (improved) Newmark step of length ``dt`` from (q, v, a) into (q1, v1, a1).
 
@@ -283,6 +422,8 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     still remove the unbalanced acceleration at the end of the step (the last correction
     applied, or, with no corrections, the one not applied), in clearances.  Non-finite
     values give +inf.  ``tangent``: journal forces linearised into K~ (else explicit).
+    ``ws``/``piv``: the workspace of the condensed K~ (rebuilt here when dt, wbar or a
+    parameter changed).
     """
     gam = par[P_GAMMA]
     alp = par[P_ALPHA]
@@ -293,36 +434,23 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     c3 = 0.5 / alp - 1.0
     c4 = gam / alp - 1.0
     c5 = dt * (0.5 * gam / alp - 1.0)
-    beta = par[P_BETA]
-    # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
-    force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
-    if tangent:
-        _journal_jacobian(q, v, w1, mid, pk, par, jac, f, W)
-        for r in range(N):
-            for c in range(N):
-                Kt[r, c] = K[r, c] * (1.0 + c1 * beta) + a0 * M[r, c] + c1 * w1 * G[r, c]
-        for s in range(2):
-            o = 10 * s
-            for r in range(2):
-                for c in range(2):
-                    Kt[o + r, o + c] -= jac[s, r, c] + c1 * jac[s, r, 2 + c]
-        lu_factor(Kt, piv)
-        clock[C_DIRTY] = 0.0
-        clock[C_DT_LAST] = -1.0         # Kt is no longer the explicit scheme's matrix
-    elif dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
-        for r in range(N):
-            for c in range(N):
-                Kt[r, c] = K[r, c] * (1.0 + c1 * beta) + a0 * M[r, c] + c1 * w1 * G[r, c]
-        lu_factor(Kt, piv)
+    D = ws[WS_D]
+    if dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
+        _condense(c1, a0, w1, par[P_BETA], M, G, K, ws, piv)
         clock[C_DT_LAST] = dt
         clock[C_W_LAST] = w1
         clock[C_DIRTY] = 0.0
+    # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
+    _force_rotor(q, v, w1, wdot, phi1, W, par, f)
+    _journal_forces(q, v, w1, mid, pk, par, f, jac, tangent)
+    _factor_journals(ws, piv, jac, c1, tangent)
     for r in range(N):
         pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
+        dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
     for r in range(N):
         s = 0.0
         for c in range(N):
-            s += (w1 * G[r, c] + beta * K[r, c]) * (c1 * q[c] + c4 * v[c] + c5 * a[c])
+            s += D[r, c] * dq[c]
         pt[r] += f[r] + s
     if tangent:
         # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
@@ -336,7 +464,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
                     acc += -(jq + c1 * jv) * q[o + c] \
                         - jv * ((c4 + 1.0) * v[o + c] + c5 * a[o + c])
                 pt[o + r] += acc
-    lu_solve(Kt, piv, pt)
+    _solve_step(pt, ws, piv)
     for r in range(N):
         q1[r] = pt[r]
         d = q1[r] - q[r]
@@ -345,11 +473,12 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
     nc = max(ncorr, 1)
     for k in range(nc):
-        force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
-        _residual_acc(q1, v1, w1, f, minv, G, K, par[P_BETA], dq)
+        _force_rotor(q1, v1, w1, wdot, phi1, W, par, f)
+        _journal_forces(q1, v1, w1, mid, pk, par, f, jac, False)
+        _residual_acc_d(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
-        lu_solve(Kt, piv, dq)
+        _solve_step(dq, ws, piv)
         if k < ncorr:              # ncorr = 0: the correction only measures the error
             for r in range(N):
                 q1[r] += dq[r]
@@ -367,12 +496,13 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     return err
 
 
-@njit_cached(*_FILM_SOURCES)
-def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
+@njit_cached(*_FILM_SOURCES, **HOT)
+def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
               t_out, phi_out, w_out, q_out, ev, ev_kind, ev_n, cstate, cpeak):
     """Integrate ``n`` output steps of (improved) Newmark; writes outputs row by row.
 
-    State ``q, v = dq/dT, a = d2q/dT2`` and ``clock`` are updated in place.  Returns
+    State ``q, v = dq/dT, a = d2q/dT2`` and ``clock`` are updated in place; ``ws, piv, jac``
+    (:func:`workspace`) hold the condensed step matrix between calls and the scratch.  Returns
     ``(steps_done, status)``; on ``ST_DIVERGED`` the state is left at the last good step and
     the offending values are in ``a`` (not copied out).  Events: rows of ``ev`` are
     (T, station, eps, penetration, normal force); ``ev_kind`` 0 = start, 1 = end.
@@ -388,16 +518,16 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     case) the level stays 0 and the result is bit-identical to the plain loop.  Counters in
     ``clock`` (C_SUB_*) say what it did.
     """
-    f = np.empty(N)
-    pt = np.empty(N)
-    q1 = np.empty(N)
-    v1 = np.empty(N)
-    a1 = np.empty(N)
-    dq = np.empty(N)
-    qw = np.empty(N)
-    vw = np.empty(N)
-    aw = np.empty(N)
-    jac = np.zeros((2, 2, 4))
+    vec = ws[WS_VEC]            # scratch vectors (this function allocates nothing)
+    f = vec[0]
+    pt = vec[1]
+    q1 = vec[2]
+    v1 = vec[3]
+    a1 = vec[4]
+    dq = vec[5]
+    qw = vec[6]
+    vw = vec[7]
+    aw = vec[8]
     tol = par[P_SUB_TOL]
     base_tan = par[P_TANGENT] > 0.0
     # levels: explicit base: 0..n_exp-1 explicit with m = 2^level, then tangent m = 2^(l-n_exp)
@@ -423,13 +553,9 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
             for _j in range(m):
                 w1, dphi, wdot = speed_profile(ww, clock[C_WT], clock[C_RATE], h)
                 phi1 = phw + dphi
-                if _j == 0:
-                    e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par,
-                                      clock, q, v, a, Kt, piv, q1, v1, a1, f, pt, dq, jac, lin)
-                else:
-                    e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par,
-                                      clock, qw, vw, aw, Kt, piv, q1, v1, a1, f, pt, dq, jac,
-                                      lin)
+                q0, v0, a0 = (q, v, a) if _j == 0 else (qw, vw, aw)
+                e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
+                                  q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
                 if not e <= emax:
                     emax = e
                 if not e <= tol and lev < top:
@@ -489,32 +615,41 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, Kt, piv,
     return n, ST_OK
 
 
-@njit_cached(*_FILM_SOURCES)
-def _journal_jacobian(q, v, wbar, mid, pk, par, jac, f, W):
-    """Jacobian d(fx, fy)/d(X, Y, X., Y.) of both journals' film + rub forces; jac[s, i, j].
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+def _journal_forces(q, v, wbar, mid, pk, par, f, jac, tangent):
+    """Add both journals' film + wall forces (:func:`_station`) to ``f``; with ``tangent`` also
+    their Jacobian d(fx, fy)/d(X, Y, X., Y.) into jac[s, i, j].
 
     ``fast`` film off the wall: analytic (:func:`_film_jacobian`, the exact derivative of the
-    table's interpolant, ~3x cheaper than the 4 extra force evaluations per journal).  Every
-    other model, and a journal within 1e-6 c of the wall (rub is not smooth there): forward
-    differences of the whole station force (:func:`_station_fd_jacobian`).
+    table's interpolant; the force comes from the same call).  Every other model, and a
+    journal within 1e-6 c of the wall (rub is not smooth there): forward differences of the
+    whole station force (:func:`_station_fd_jacobian`).
     """
     for s in range(2):
         o = 10 * s
         x0 = q[o]
         y0 = q[o + 1]
-        near_wall = par[P_KRUB] > 0.0 and \
-            math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
-        if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
-            _film_jacobian(x0, y0, v[o], v[o + 1], wbar, mid, pk, par, jac, s)
+        u0 = v[o]
+        w0 = v[o + 1]
+        if tangent:
+            near_wall = par[P_KRUB] > 0.0 and \
+                math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
+            if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
+                fx, fy = _film_jacobian(x0, y0, u0, w0, wbar, mid, pk, par, jac, s)
+            else:
+                fx, fy = _station(x0, y0, u0, w0, wbar, mid, pk, par)
+                _station_fd_jacobian(x0, y0, u0, w0, fx, fy, wbar, mid, pk, par, jac, s)
         else:
-            _station_fd_jacobian(q, v, wbar, mid, pk, par, jac, f, W, s)
+            fx, fy = _station(x0, y0, u0, w0, wbar, mid, pk, par)
+        f[o] += fx
+        f[o + 1] += fy
 
 
-@njit_cached(*_FILM_SOURCES, inline='always')
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
 def _film_jacobian(X, Y, Xd, Yd, wbar, mid, pk, par, jac, s):
     """Analytic jac[s] of the film force of :func:`_station` (no rub): f = -sigma F(xf, yf,
     X./wf, Y./wf), (xf, yf) = (X, Y) frozen onto the circle eps_film_max beyond it, whose
-    derivative is the projection (emax/eps)(I - n n^T).
+    derivative is the projection (emax/eps)(I - n n^T).  Returns the film force (fx, fy).
     """
     wf = max(wbar, par[P_W_FILM_MIN])
     sig = par[P_SIGMA_FIX] if par[P_SIGMA_FIX] > 0.0 else par[P_SIGMA1] * wf
@@ -550,21 +685,15 @@ def _film_jacobian(X, Y, Xd, Yd, wbar, mid, pk, par, jac, s):
     jac[s, 1, 1] = -sig * a11
     jac[s, 1, 2] = -sv * r[8]
     jac[s, 1, 3] = -sv * r[9]
+    return -sig * r[0], -sig * r[1]
 
 
-@njit_cached(*_FILM_SOURCES)
-def _station_fd_jacobian(q, v, wbar, mid, pk, par, jac, f, W, s):
-    """Forward-difference jac[s] of station s's film + rub force.  The step only affects
-    convergence, not the converged result.
+@njit_cached(*_FILM_SOURCES, **HOT)
+def _station_fd_jacobian(x0, y0, u0, w0, fx0, fy0, wbar, mid, pk, par, jac, s):
+    """Forward-difference jac[s] of the station force (:func:`_station`) at (x0, y0, u0, w0),
+    whose value there is (fx0, fy0).  The step only affects convergence, not the converged
+    result.
     """
-    o = 10 * s
-    x0 = q[o]
-    y0 = q[o + 1]
-    u0 = v[o]
-    w0 = v[o + 1]
-    # base value = journal rows of the force vector minus their weight (nothing else acts)
-    fx0 = f[o] - par[P_GRAV] * W[o]
-    fy0 = f[o + 1] - par[P_GRAV] * W[o + 1]
     for j in range(4):
         st0 = x0
         if j == 1:
@@ -586,7 +715,7 @@ def _station_fd_jacobian(q, v, wbar, mid, pk, par, jac, f, W, s):
         jac[s, 1, j] = (fy - fy0) / h
 
 
-@njit(cache=True)
+@njit(cache=True, **HOT)
 def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
     """Record wall-contact start/end events of both journals; True when the buffer is full."""
     cap = ev.shape[0]
@@ -626,7 +755,7 @@ def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
     return ev_n[0] >= cap - 2
 
 
-@njit_cached(*_FILM_SOURCES)
+@njit_cached(*_FILM_SOURCES, **HOT)
 def rhs(y, wbar, wdot, phi, mid, pk, minv, G, K, W, par, f, dy):
     """First-order form for the SciPy integrators: y = [q, q.], dy = [q., q..]."""
     q = y[:N]

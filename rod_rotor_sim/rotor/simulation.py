@@ -178,8 +178,7 @@ class Simulation:
         self._q = np.zeros(N_DOF)
         self._v = np.zeros(N_DOF)
         self._a = np.zeros(N_DOF)
-        self._Kt = np.zeros((N_DOF, N_DOF))
-        self._piv = np.zeros(N_DOF, dtype=np.int64)
+        self._ws, self._piv, self._jac = K.workspace()     # kept between blocks
         self._ev = np.zeros((event_capacity, 5))
         self._ev_kind = np.zeros(event_capacity, dtype=np.int64)
         self._ev_n = np.zeros(1, dtype=np.int64)
@@ -232,8 +231,8 @@ class Simulation:
             while done < n:
                 k, status = K.run_block(
                     n - done, self._mid, self._pack, self._M, self._minv, self._G, self._K,
-                    self._W, self._par, self._clock, self._q, self._v, self._a, self._Kt,
-                    self._piv, self._T[done:n], self._phi[done:n], self._w[done:n],
+                    self._W, self._par, self._clock, self._q, self._v, self._a, self._ws,
+                    self._piv, self._jac, self._T[done:n], self._phi[done:n], self._w[done:n],
                     self._qd[done:n], self._ev, self._ev_kind, self._ev_n, self._cstate,
                     self._cpeak)
                 done += k
