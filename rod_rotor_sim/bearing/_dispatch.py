@@ -41,22 +41,22 @@ def packed_force(mid, X, Y, Xd, Yd, pack):
     """Film force of model ``mid`` (``MODEL_*``); ``(0, 0)`` for ``MODEL_NONE``/unknown ids."""
     fp = pack[0]
     if mid == MODEL_FAST:
-        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
         Fr, Ft = fast_rt(eps, vr, vt, pack[6], fp[2], fp[3], fp[4])
-        return K.to_xy(Fr, Ft, th)
+        return K.to_xy(Fr, Ft, sn, cs)
     if mid == MODEL_SHORT:
-        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
         Fr, Ft = K.short_rt(eps, vr, vt, fp[0])
-        return K.to_xy(Fr, Ft, th)
+        return K.to_xy(Fr, Ft, sn, cs)
     if mid == MODEL_LONG:
-        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
         Fr, Ft = K.long_rt(eps, vr, vt, int(fp[1]))
-        return K.to_xy(Fr, Ft, th)
+        return K.to_xy(Fr, Ft, sn, cs)
     if mid == MODEL_PAPER:
-        eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+        eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
         Fr, Ft = K.paper_rt(eps, vr, vt, fp[0], int(fp[1]), pack[1], pack[2], pack[3],
                             pack[4], pack[5])
-        return K.to_xy(Fr, Ft, th)
+        return K.to_xy(Fr, Ft, sn, cs)
     return 0.0, 0.0
 
 

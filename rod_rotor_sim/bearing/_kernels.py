@@ -44,34 +44,40 @@ ZONE_PAPER, ZONE_DYNAMIC, ZONE_GUMBEL = 0, 1, 2
 
 
 # --------------------------------------------------------------------------- kinematics
-@njit(cache=True, **HOT)
+@njit(cache=True, inline='always')
 def polar_state(X, Y, Xd, Yd):
-    """(X, Y, X', Y') -> (eps, th, vr, vt), vr = eps', vt = eps th'; eps clamped to EPS_MAX.
+    """(X, Y, X', Y') -> (eps, sin th, cos th, vr, vt), vr = eps', vt = eps th', th the angle of
+    the line of centres from +y towards +x; eps clamped to EPS_MAX.
 
     At eps = 0 the line of centres is taken along the velocity (the limit of a journal leaving
-    the centre), so the force stays continuous in the squeeze velocity.
+    the centre), so the force stays continuous in the squeeze velocity.  The angle itself is
+    never formed: its sine and cosine are (X, Y)/eps (no atan2/sin/cos in the hot path).
     """
-    eps = math.hypot(X, Y)
+    eps = math.sqrt(X * X + Y * Y)
     if eps > 1e-12:
-        th = math.atan2(X, Y)
-        vr = (X * Xd + Y * Yd) / eps
-        vt = (Y * Xd - X * Yd) / eps
+        s = X / eps
+        c = Y / eps
+        vr = s * Xd + c * Yd
+        vt = c * Xd - s * Yd
     else:
-        v = math.hypot(Xd, Yd)
-        th = math.atan2(Xd, Yd) if v > 0.0 else 0.0
+        v = math.sqrt(Xd * Xd + Yd * Yd)
+        if v > 0.0:
+            s = Xd / v
+            c = Yd / v
+        else:
+            s = 0.0
+            c = 1.0
         vr = v
         vt = 0.0
         eps = 0.0
     if eps > EPS_MAX:
         eps = EPS_MAX
-    return eps, th, vr, vt
+    return eps, s, c, vr, vt
 
 
-@njit(cache=True, **HOT)
-def to_xy(Fr, Ft, th):
-    """Line-of-centres (Fr, Ft) -> (Fx, Fy), paper eq. 43."""
-    s = math.sin(th)
-    c = math.cos(th)
+@njit(cache=True, inline='always')
+def to_xy(Fr, Ft, s, c):
+    """Line-of-centres (Fr, Ft) -> (Fx, Fy), paper eq. 43; s, c = sin th, cos th."""
     return Fr * s + Ft * c, Fr * c - Ft * s
 
 
@@ -267,17 +273,17 @@ def long_rt(eps, vr, vt, mode):
 @njit(cache=True, **HOT)
 def short_kernel(X, Y, Xd, Yd, args):
     """Short (Ocvirk) bearing; args = (ld,)."""
-    eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
+    eps, sn, cs, vr, vt = polar_state(X, Y, Xd, Yd)
     Fr, Ft = short_rt(eps, vr, vt, args[0])
-    return to_xy(Fr, Ft, th)
+    return to_xy(Fr, Ft, sn, cs)
 
 
 @njit(cache=True, **HOT)
 def long_kernel(X, Y, Xd, Yd, args):
     """Long (Sommerfeld) bearing; args = (zone_mode,) as a float (0 paper, 1 dynamic, 2 gumbel)."""
-    eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
+    eps, sn, cs, vr, vt = polar_state(X, Y, Xd, Yd)
     Fr, Ft = long_rt(eps, vr, vt, int(args[0]))
-    return to_xy(Fr, Ft, th)
+    return to_xy(Fr, Ft, sn, cs)
 
 
 # --------------------------------------------------------------------------- paper's solution
@@ -385,10 +391,10 @@ def paper_rt(eps, vr, vt, ld, mode, xi, w, ST, ipi, work):
 @njit(cache=True, **HOT)
 def paper_kernel(X, Y, Xd, Yd, args):
     """Paper's analytical solution; args = (ld, mode, xi, w, S, ipi, work)."""
-    eps, th, vr, vt = polar_state(X, Y, Xd, Yd)
+    eps, sn, cs, vr, vt = polar_state(X, Y, Xd, Yd)
     Fr, Ft = paper_rt(eps, vr, vt, args[0], int(args[1]), args[2], args[3], args[4], args[5],
                       args[6])
-    return to_xy(Fr, Ft, th)
+    return to_xy(Fr, Ft, sn, cs)
 
 
 # --------------------------------------------------------------------------- FDM helper

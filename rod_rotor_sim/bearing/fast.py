@@ -151,7 +151,7 @@ def _cell(x, phi0, coef, du, dph):
 def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
     """(Fr, Ft) = rho G(eps, phi0) from the bicubic table."""
     A, B = K.reynolds_source(eps, vr, vt)
-    rho = math.hypot(A, B)
+    rho = math.sqrt(A * A + B * B)      # not hypot (its overflow guard costs; values are O(1))
     if rho == 0.0:
         return 0.0, 0.0
     phi0 = math.atan2(B, A)
@@ -173,16 +173,17 @@ def fast_rt(eps, vr, vt, coef, du, dph, eps_max):
             out0 = acc
         else:
             out1 = acc
-    scale = rho / (1.0 - eps * eps) ** 1.5
+    one = 1.0 - eps * eps
+    scale = rho / (one * math.sqrt(one))      # (1 - eps^2)^1.5 without pow
     return scale * out0, scale * out1
 
 
 @njit_cached(K.__file__, **HOT)
 def fast_kernel(X, Y, Xd, Yd, args):
     """Tabulated FDM; args = (coef, du, dphi, eps_max) from :func:`make_fast_kernel`."""
-    eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+    eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
     Fr, Ft = fast_rt(eps, vr, vt, args[0], args[1], args[2], args[3])
-    return K.to_xy(Fr, Ft, th)
+    return K.to_xy(Fr, Ft, sn, cs)
 
 
 @njit(cache=True, **HOT)
@@ -234,7 +235,7 @@ def fast_rt_jac(eps, vr, vt, coef, du, dph, eps_max):
     At eps >= eps_max the eccentricity derivative is 0 (the clamp of the state).
     """
     A, B = K.reynolds_source(eps, vr, vt)      # A = 3 (eps - 2 vt), B = 6 vr (derivatives below)
-    rho = math.hypot(A, B)
+    rho = math.sqrt(A * A + B * B)
     if rho == 0.0:
         ca, sa = 1.0, 0.0
     else:
@@ -245,8 +246,8 @@ def fast_rt_jac(eps, vr, vt, coef, du, dph, eps_max):
     x = 1.0 - r
     h0, h1, hx0, hx1, hp0, hp1 = _patch(x, phi0, coef, du, dph)
     one = 1.0 - eps * eps
-    w = 1.0 / one ** 1.5                      # G = h w
-    dw = 3.0 * eps / one ** 2.5               # dw/deps
+    w = 1.0 / (one * math.sqrt(one))          # G = h w, w = (1 - eps^2)^-1.5
+    dw = 3.0 * eps * w / one                  # dw/deps
     dxde = 0.5 / (eps_max * r) if r > 0.0 else 0.0
     g0 = h0 * w
     g1 = h1 * w
@@ -284,7 +285,7 @@ def fast_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
     frame is undefined, the kernel takes it along the velocity) central differences of the
     force are returned instead.
     """
-    eps_raw = math.hypot(X, Y)
+    eps_raw = math.sqrt(X * X + Y * Y)
     if eps_raw <= 1e-12:
         return _fd_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max)
     erx = X / eps_raw
@@ -354,6 +355,6 @@ def _fd_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
 @njit(cache=True, inline='always')
 def _fast_xy(X, Y, Xd, Yd, coef, du, dph, eps_max):
     """(Fx, Fy) of the fast model (as :func:`fast_kernel`)."""
-    eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+    eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
     Fr, Ft = fast_rt(eps, vr, vt, coef, du, dph, eps_max)
-    return K.to_xy(Fr, Ft, th)
+    return K.to_xy(Fr, Ft, sn, cs)

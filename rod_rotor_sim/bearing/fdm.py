@@ -250,10 +250,10 @@ def fdm_force(X, Y, Xd, Yd, ld, cavitation='reynolds', film='periodic', n_phi=DE
     """FDM film force (Fx, Fy) (paper signs) for the state (X, Y, X', Y')."""
     if ld <= 0 or not math.isfinite(ld):
         raise ValueError(f'L/D must be > 0, got {ld}')
-    eps, th, vr, vt = K.polar_state(X, Y, Xd, Yd)
+    eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
     if math.hypot(X, Y) >= 1.0:
         raise ValueError(f'eps = {math.hypot(X, Y):.6g} >= 1: journal touches the bearing')
     eps = math.hypot(X, Y) if eps > 0.0 else 0.0   # no EPS_MAX clamp for the reference
     fr, ft = fdm_rt(eps, vr, vt, ld, cavitation, film, n_phi, n_lam, stretch)
-    fx, fy = K.to_xy(fr, ft, th)
+    fx, fy = K.to_xy(fr, ft, sn, cs)
     return float(fx), float(fy)
