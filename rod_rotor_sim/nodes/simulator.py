@@ -52,7 +52,9 @@ NODE_NAME = 'rotor_simulator'
 # (~1 ms of Python), so the tick, not the publishing, sets the CPU share at 1x (docs/NODES.md)
 TICK_S = 0.010
 WAVEFORM_SAMPLES_PER_REV = 256  # waveform samples per revolution, whatever the step
-MAX_TICK_COMPUTE_S = 0.02      # at most this much wall time integrated per tick (services live)
+MAX_TICK_COMPUTE_S = 0.02      # at most this much wall time (integration + publishing) per tick,
+#                                so that services and parameter changes stay live
+MAX_TICK_REVS = 64             # and at most this many revolutions per tick (bounds the block)
 SPEED_RATE_HZ = 50.0           # rate of the `speed` topic (simulation time)
 RETRY_FACTORS = (2, 4)         # steps-per-revolution multipliers tried after a divergence
 RETRY_HOLD_S = 2.0             # simulation seconds a finer retry step is kept before going back
@@ -196,7 +198,7 @@ class SimulatorNode(Node):
             return
         now = time.monotonic()
         max_steps = int(min(max(MAX_TICK_COMPUTE_S / self._step_cost, 8),
-                            8 * self.sim.steps_per_rev)) if self._warm else 1
+                            MAX_TICK_REVS * self.sim.steps_per_rev)) if self._warm else 1
         target = self.pacer.target(now)
         if math.isinf(target):
             n = max_steps
@@ -222,6 +224,7 @@ class SimulatorNode(Node):
                 self._warm = True
                 self.pacer.set_rtf(self.pacer.rtf, time.monotonic(), self.sim_time)
             else:
+                # cost per step incl. its share of the publishing (most of it at 1 kHz probes)
                 self._step_cost = (0.8 * self._step_cost
                                    + 0.2 * (time.perf_counter() - t0) / n)
         self.pace = self.pacer.update(time.monotonic(), self.sim_time)
