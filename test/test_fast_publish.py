@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import wait_for
 from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
 
 pytestmark = pytest.mark.ros
@@ -99,4 +100,43 @@ def test_simulator_publishes_the_same_messages_as_the_typed_path(rclpy_context):
         assert [m.velocity[0] for m in speed] == [yg[k, 13] * math.pi / 30 for k in ks]
         assert sim.published >= n
     finally:
+        sim.destroy_node()
+
+
+def test_only_subscribed_sample_topics_are_encoded_and_published(rclpy_context):
+    """A sample topic nobody subscribes to costs nothing; one a subscriber matches is published
+    in full from the next block on (the probes' noise does not depend on who listens).
+    """
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rod_rotor_sim.nodes.simulator import SimulatorNode
+    sim = SimulatorNode(context=rclpy_context,
+                        parameter_overrides=[Parameter('bearing.model', value='short')])
+    listener = rclpy.create_node('listener', context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(sim)
+    ex.add_node(listener)
+    try:
+        for _ in range(20):                       # nobody listens: nothing is encoded
+            sim._tick()
+        assert sim.published > 0 and not sim.__dict__.get('_encoders')
+        got = []
+        listener.create_subscription(Vector3Stamped, '/rotor/bearing_b/probes',
+                                     lambda m: got.append(m.header.stamp), 1000)
+        pub = sim.pub_probe['bearing_b']
+        wait_for(lambda: pub.get_subscription_count() > 0, spin=lambda: ex.spin_once(0.05),
+                 what='the subscription to match')
+        n0 = sim.published
+        wait_for(lambda: len(got) >= 50, spin=lambda: ex.spin_once(0.01),
+                 what='probe messages')
+        # exactly that topic was encoded; its samples arrive at the grid spacing
+        assert set(sim._encoders) == {sim._msg_probe['bearing_b'].header.frame_id}
+        assert sim.published > n0
+        t = np.array([s.sec + 1e-9 * s.nanosec for s in got])
+        assert np.allclose(np.diff(t), 1.0 / sim.values['publish_rate_hz'], atol=1e-9)
+    finally:
+        ex.shutdown()
+        listener.destroy_node()
         sim.destroy_node()

@@ -367,11 +367,17 @@ class SimulatorNode(Node):
         guard = contextlib.ExitStack()
 
         def raw(publisher):
-            # the rcl publisher's publish_raw, held for the block: what Publisher.publish(bytes)
-            # calls after its per-call type checks and context entry (~1/3 of its cost);
-            # a publish replaced on the instance (tests, tools) is honoured
+            """The publish call for this block, or None: a topic nobody subscribes to is
+            neither encoded nor published (the usual ROS practice for costly topics; a
+            subscriber that matches later gets the next block, as a volatile topic would
+            give it anyway).  The rcl publisher's publish_raw is held for the block: what
+            Publisher.publish(bytes) calls after its per-call type checks and context entry
+            (~1/3 of its cost); a publish replaced on the instance (tests, tools) is honoured.
+            """
             if 'publish' in vars(publisher):
                 return publisher.publish
+            if publisher.get_subscription_count() == 0:
+                return None
             h = publisher.handle
             guard.enter_context(h)
             return h.publish_raw
@@ -379,11 +385,17 @@ class SimulatorNode(Node):
         for group, pubs, layout in ((self._msg_disp, self.pub_disp, DISPLACEMENT),
                                     (self._msg_swing, self.pub_swing, SWING)):
             for s, ix, iy in layout:
-                streams.append((raw(pubs[s]),
-                                encoder(group[s]).encode(sec, nsec, yg[:, ix], yg[:, iy])))
+                publish = raw(pubs[s])
+                if publish is not None:
+                    streams.append((publish, encoder(group[s]).encode(sec, nsec, yg[:, ix],
+                                                                      yg[:, iy])))
         for s, _, _ in BEARINGS:
-            streams.append((raw(self.pub_probe[s]), encoder(self._msg_probe[s]).encode(
-                sec, nsec, volts[s][0], volts[s][1], self.probes[s].zero_voltage)))
+            # the voltages are computed above in any case: the probes' noise and glitch
+            # sequence does not depend on who listens
+            publish = raw(self.pub_probe[s])
+            if publish is not None:
+                streams.append((publish, encoder(self._msg_probe[s]).encode(
+                    sec, nsec, volts[s][0], volts[s][1], self.probes[s].zero_voltage)))
         rows = yg[:, 12:14].tolist()
         sec, nsec = sec.tolist(), nsec.tolist()
         with guard:
