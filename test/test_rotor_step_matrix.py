@@ -48,4 +48,3 @@ def test_condensed_solve_matches_a_dense_solve(config, tangent):
             ref = np.linalg.solve(kt, b)
             worst = max(worst, np.abs(x - ref).max() / np.abs(ref).max())
     assert worst < 1e-11, worst
-
