@@ -16,7 +16,9 @@ measurement; ``--publishing``: only section 4; ``--tick``: only section 5).
 5. Tick cost: the simulator alone with its defaults at several integration-timer periods
    (``TICK_S`` patched in) with and without the publishers' default QoS-event handlers: CPU
    share at 1x, latency of ``bearing_a/displacement``, achievable real-time factor; ratios
-   against the former 2 ms tick with the handlers, same run.
+   against the former 2 ms tick with the handlers, same run.  The simulator publishes only
+   the sample topics somebody subscribes to, so a last row runs the 10 ms tick with the
+   recorder (another process) subscribed to every topic.
 
 Metrics: delivered rate [msg/s wall]; loss (missing stamps on the 1 ms grid / missing sequence
 numbers); latency = receive wall time minus the sample's due time, the due time being the
@@ -156,6 +158,19 @@ def tick_cost(probe, env, seconds) -> None:
         print(f"| {label} | {cpu:.0%} | {cpu / base:.2f} | {st['rate']:.0f} | "
               f"{st['loss']:.2%} | {st['p50_ms']:.1f} / {st['p99_ms']:.1f} | {ach} |",
               flush=True)
+    # the simulator publishes only the sample topics somebody subscribes to: the rows above
+    # pay for bearing_a/displacement only; with the recorder every topic is matched
+    with tempfile.TemporaryDirectory() as tmp:
+        rec = _start([BIN / 'recorder', '--ros-args', '-p',
+                      f'output:={Path(tmp) / "bench.mcap"}'], env)
+        try:
+            e = dict(env, BENCH_TICK_S='0.01', BENCH_EVENT_HANDLERS='0')
+            cpu, st, ach = _measure_sim(probe, e, [sys.executable, '-c', TICK_SIM], seconds)
+        finally:
+            _stop(rec)
+    print(f"| tick 10 ms, no event handlers, recorder subscribed to every topic | {cpu:.0%} | "
+          f"{cpu / base:.2f} | {st['rate']:.0f} | {st['loss']:.2%} | "
+          f"{st['p50_ms']:.1f} / {st['p99_ms']:.1f} | {ach} |", flush=True)
 
 
 def publishing_cost(probe, env, seconds) -> None:
