@@ -9,14 +9,17 @@ Every public kernel has the signature ``kernel(X, Y, Xd, Yd, args) -> (Fx, Fy)``
   mu omega R^3 B / c^2; the force on the journal is ``-(Fx, Fy)`` in those units
   (``-sigma (Fx, Fy)`` in units of m g).
 
-Inside the kernels the state is used as (eps, th, vr, vt) with ``vr = eps'`` and
-``vt = eps th'`` (not th'), so that eps -> 0 is regular.  The Reynolds right-hand side is
+Inside the kernels the state is used as (eps, sin th, cos th, vr, vt) with ``vr = eps'`` and
+``vt = eps th'`` (not th'), so that eps -> 0 is regular; th itself is never formed
+(:func:`polar_state`).  The Reynolds right-hand side is
 ``R(phi) = -A sin(phi) + B cos(phi)`` with ``A = 3 (eps - 2 vt)``, ``B = 6 vr``, i.e.
 ``R = -rho sin(phi - phi0)``, ``rho = hypot(A, B) >= 0``, ``phi0 = atan2(B, A)``.
 
 Beyond ``EPS_MAX`` the kernels evaluate the film at ``EPS_MAX`` along the same direction, so
 they stay finite; the caller (rotor) owns the contact (rub) model beyond its ``eps_film_max``.
-No kernel allocates: the paper kernel works on preallocated arrays passed in ``args``.
+No kernel allocates: the paper kernel works on preallocated arrays passed in ``args``; the
+kernels are compiled without reference counting (``_jit.HOT``), which numba only accepts for
+code that does not allocate.  The FDM helper at the end keeps it.
 """
 from __future__ import annotations
 
