@@ -78,7 +78,7 @@ def test_quick_reproduction_runs_every_section(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(2700)      # the full run: ~9-17 min on 2 shared cores (docs/reproduction)
+@pytest.mark.timeout(2700)      # the full run: ~3 min on 2 idle cores; generous for loaded ones
 def test_full_reproduction(tmp_path):
     from rod_rotor_sim.cli import main
     assert main(['reproduce', '--out', str(tmp_path)]) == 0
