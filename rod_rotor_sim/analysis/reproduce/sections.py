@@ -453,6 +453,7 @@ def section_integrator(st, out):
         blk = sim.advance(revs * spr - 1)
         dt = time.process_time() - t1
         a = np.asarray(blk.q_dimless)[-show * spr:, :2]
+        orbit.step_control = sim.step_control if integ != 'rk' else None
         # 64 samples per revolution, aligned on the last step (a whole revolution)
         return a[::-1][::max(1, spr // 64)][::-1].copy(), dt / revs
 
@@ -470,9 +471,16 @@ def section_integrator(st, out):
             m = min(len(a), len(ref))
             err = float(np.sqrt(((a[-m:] - ref[-m:]) ** 2).sum(-1)).max()) / size
             errs[(name, spr)] = (err, t_rev)
+            sc = orbit.step_control
+            # the step control sub-steps hard steps (docs/ROTOR.md): then a row is not the
+            # literal fixed-step scheme, and the report says how far it is not
+            sub = (f'; step control: {sc["refined_steps"]} of {revs * spr} steps sub-stepped '
+                   f'(up to {sc["peak_substeps"]}x, {sc["tangent_fallback_steps"]} with the '
+                   'tangent treatment)' if sc and sc['refined_steps'] else
+                   '; no step sub-stepped')
             c.notes.append(f'{name} at {spr} steps/rev: max orbit deviation from RK '
                            f'{100 * err:.3g} % of the orbit size, {t_rev * 1e3:.2f} ms CPU per '
-                           'revolution')
+                           'revolution' + sub)
             if spr == spr_list[0]:
                 ax[0].plot(a[:, 0], a[:, 1], lw=0.8, label=f'{name[:22]} {spr}')
     c.notes.append(f'RK (SciPy DOP853, rtol 1e-10, numba right-hand side, Python driver): '
