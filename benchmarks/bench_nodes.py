@@ -174,9 +174,10 @@ def tick_cost(probe, env, seconds) -> None:
 
 
 def publishing_cost(probe, env, seconds) -> None:
-    """The simulator alone with its defaults (every default topic at its rate): CPU share at
-    real_time_factor 1 and the achievable factor at real_time_factor 0, for the former typed
-    publishing and the pre-serialised CDR publishing, in the same run.
+    """The simulator alone with its defaults: CPU share at real_time_factor 1 and the
+    achievable factor at real_time_factor 0, for the former typed publishing (every sample
+    topic, patched in) and today's pre-serialised CDR publishing (only the sample topics the
+    probe subscribes to), in the same run.
     """
     print('\n| simulator alone, defaults | CPU at 1x real time, % of a core | '
           'delivered bearing_a/displacement, msg/s | achievable real-time factor (RTF 0) |')
@@ -184,28 +185,9 @@ def publishing_cost(probe, env, seconds) -> None:
     res = {}
     for label, cmd in (('typed messages (before)', [sys.executable, '-c', LEGACY_SIM]),
                        ('pre-serialised CDR (now)', [BIN / 'simulator'])):
-        row = [label]
-        for rtf in ('1.0', '0.0'):
-            p = _start(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}'], env)
-            probe.diag.clear()
-            name = '/rotor/rotor_simulator: pacing'
-            probe.spin_for(120.0, until=lambda: float(
-                probe.diag.get(name, {}).get('sim_time_s', 0)) > 1.0)
-            probe.spin_for(1.0)
-            c0 = _cpu_seconds(p.pid)
-            w0 = time.monotonic()
-            probe.record(seconds)
-            c1 = _cpu_seconds(p.pid)
-            w1 = time.monotonic()
-            ach = probe.diag.get(name, {}).get('achieved_rtf', 'n/a')
-            st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
-            _stop(p)
-            if rtf == '1.0':
-                res[label] = (c1 - c0) / (w1 - w0)
-                row += [f'{res[label]:.0%}', f"{st['rate']:.0f}"]
-            else:
-                row.append(str(ach))
-        print('| ' + ' | '.join(row) + ' |', flush=True)
+        cpu, st, ach = _measure_sim(probe, env, cmd, seconds)
+        res[label] = cpu
+        print(f"| {label} | {cpu:.0%} | {st['rate']:.0f} | {ach} |", flush=True)
     a, b = res.values()
     print(f'CPU ratio at 1x (pre-serialised / typed, same run): {b / a:.2f}')
 

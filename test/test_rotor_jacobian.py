@@ -1,7 +1,7 @@
 """The tangent treatment's journal Jacobian: analytic for the `fast` film (rotor/_kernels.py
 _film_jacobian via bearing packed_force_jac) against central differences of the compiled force
 vector, inside the film, in the frozen band beyond eps_film_max and at the wall (rub); and the
-journal forces returned with it (`_journal_forces`) against the force vector's journal rows.
+journal forces returned with it (`_journal_forces_jac`) against the force vector's journal rows.
 """
 import numpy as np
 import pytest
@@ -14,7 +14,7 @@ from rod_rotor_sim.rotor import _kernels as K
 def _journal_jacobian(sim, q, v, w, jac, f):
     """Jacobian of both journals into jac; checks the forces computed with it against f."""
     fj = np.zeros(12)
-    K._journal_forces(q, v, w, sim._mid, sim._pack, sim._par, fj, jac, True)
+    K._journal_forces_jac(q, v, w, sim._mid, sim._pack, sim._par, fj, jac)
     for o in (0, 10):
         ref = f[o:o + 2] - sim._par[K.P_GRAV] * sim._W[o:o + 2]
         assert np.abs(fj[o:o + 2] - ref).max() <= 1e-12 * (1.0 + np.abs(ref).max())

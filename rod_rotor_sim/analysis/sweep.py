@@ -360,20 +360,19 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
     if serial:
         for k, (a, r, b) in enumerate(layout):
             results[k] = run_chunk(spec, a, r, b, progress=bar.update if bar else None)
-    elif ex is not None:
-        from concurrent.futures import as_completed
-        futs = {ex.submit(_run_chunk_in_worker, spec, a, r, b): k
-                for k, (a, r, b) in enumerate(layout)}
-        for fut in as_completed(futs):
-            k = futs[fut]
-            results[k] = fut.result()
-            if bar:
-                bar.update(layout[k][2] - layout[k][1])
     else:
-        from dask.distributed import as_completed
-        client = _dask_client(scheduler)
-        futs = {client.submit(_run_chunk_in_worker, spec, a, r, b, pure=False): k
-                for k, (a, r, b) in enumerate(layout)}
+        if ex is not None:                  # the local warm pool
+            from concurrent.futures import as_completed
+
+            def submit(*chunk):
+                return ex.submit(_run_chunk_in_worker, *chunk)
+        else:                               # a Dask scheduler (--scheduler)
+            from dask.distributed import as_completed
+            client = _dask_client(scheduler)
+
+            def submit(*chunk):
+                return client.submit(_run_chunk_in_worker, *chunk, pure=False)
+        futs = {submit(spec, a, r, b): k for k, (a, r, b) in enumerate(layout)}
         for fut in as_completed(futs):
             k = futs[fut]
             results[k] = fut.result()

@@ -17,8 +17,8 @@ when the kernel itself is passed as a first-class function argument (see ``rod_r
 
 ``packed_force_jac(model_id, X, Y, Xd, Yd, pack) -> (Fx, Fy, dFx/dX, dFx/dY, dFx/dX', dFx/dY',
 dFy/dX, ..., dFy/dY')``: the force and its Jacobian in one call; analytic for ``fast``
-(:func:`.fast.fast_xy_jac`, the exact derivative of its interpolant), central differences of
-:func:`packed_force` for the others.
+(:func:`.fast.fast_xy_jac`, the exact derivative of its interpolant) off the polar origin,
+central differences of :func:`packed_force` for the others and there.
 """
 from __future__ import annotations
 
@@ -63,11 +63,12 @@ def packed_force(mid, X, Y, Xd, Yd, pack):
 @njit_cached(*SOURCES[1:], **HOT)
 def packed_force_jac(mid, X, Y, Xd, Yd, pack):
     """(Fx, Fy, J) of model ``mid`` as 10 floats (see the module docstring)."""
-    if mid == MODEL_FAST:
+    if mid == MODEL_FAST and X * X + Y * Y > 1e-24:
         fp = pack[0]
         return fast_xy_jac(X, Y, Xd, Yd, pack[6], fp[2], fp[3], fp[4])
     Fx, Fy = packed_force(mid, X, Y, Xd, Yd, pack)
-    # central differences, one state variable k at a time (no arrays: compiled without NRT)
+    # central differences (every other model; fast at the polar origin, where its polar frame
+    # is undefined), one state variable k at a time (no arrays: compiled without NRT)
     jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     for k in range(4):
         st = X if k == 0 else (Y if k == 1 else (Xd if k == 2 else Yd))

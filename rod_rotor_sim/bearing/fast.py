@@ -281,13 +281,13 @@ def fast_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
 
     Chain rule through the polar state of ``_kernels.polar_state``: e_r = (sin th, cos th) =
     (X, Y)/eps, e_t = (cos th, -sin th), vr = e_r.V, vt = e_t.V, F = Fr e_r + Ft e_t;
-    d e_r/d th = e_t, d e_t/d th = -e_r, d th/d(X, Y) = e_t/eps.  At eps <= 1e-12 (the polar
-    frame is undefined, the kernel takes it along the velocity) central differences of the
-    force are returned instead.
+    d e_r/d th = e_t, d e_t/d th = -e_r, d th/d(X, Y) = e_t/eps.  Not defined at
+    eps <= 1e-12, where the polar frame is undefined (the kernel takes it along the velocity):
+    ``_dispatch.packed_force_jac`` uses central differences of the force there.
     """
     eps_raw = math.sqrt(X * X + Y * Y)
     if eps_raw <= 1e-12:
-        return _fd_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max)
+        raise ValueError('fast_xy_jac: undefined at the polar origin (use packed_force_jac)')
     erx = X / eps_raw
     ery = Y / eps_raw
     etx = ery
@@ -323,38 +323,3 @@ def fast_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
     return (Fx, Fy,
             rX * erx + tX * etx, rY * erx + tY * etx, rU * erx + tU * etx, rW * erx + tW * etx,
             rX * ery + tX * ety, rY * ery + tY * ety, rU * ery + tU * ety, rW * ery + tW * ety)
-
-
-@njit(cache=True, **HOT)
-def _fd_xy_jac(X, Y, Xd, Yd, coef, du, dph, eps_max):
-    """Central differences of the fast force (fallback at the polar origin)."""
-    Fx, Fy = _fast_xy(X, Y, Xd, Yd, coef, du, dph, eps_max)
-    jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    for k in range(4):
-        st = X if k == 0 else (Y if k == 1 else (Xd if k == 2 else Yd))
-        h = 1e-6 * (1.0 + abs(st))
-        ex = h if k == 0 else 0.0
-        ey = h if k == 1 else 0.0
-        eu = h if k == 2 else 0.0
-        ew = h if k == 3 else 0.0
-        xp, yp = _fast_xy(X + ex, Y + ey, Xd + eu, Yd + ew, coef, du, dph, eps_max)
-        xm, ym = _fast_xy(X - ex, Y - ey, Xd - eu, Yd - ew, coef, du, dph, eps_max)
-        dx = (xp - xm) / (2.0 * h)
-        dy = (yp - ym) / (2.0 * h)
-        if k == 0:
-            jx0, jy0 = dx, dy
-        elif k == 1:
-            jx1, jy1 = dx, dy
-        elif k == 2:
-            jx2, jy2 = dx, dy
-        else:
-            jx3, jy3 = dx, dy
-    return (Fx, Fy, jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3)
-
-
-@njit(cache=True, inline='always')
-def _fast_xy(X, Y, Xd, Yd, coef, du, dph, eps_max):
-    """(Fx, Fy) of the fast model (as :func:`fast_kernel`)."""
-    eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
-    Fr, Ft = fast_rt(eps, vr, vt, coef, du, dph, eps_max)
-    return K.to_xy(Fr, Ft, sn, cs)

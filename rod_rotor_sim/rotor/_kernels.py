@@ -115,33 +115,24 @@ def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
         fy = -sig * Fy
     pen = eps - par[P_RUB_EPS]
     if pen > 0.0 and par[P_KRUB] > 0.0:
-        nx = X / eps
-        ny = Y / eps
-        # penalty + damping on the penetration rate; the wall only pushes (no adhesion)
-        fn = max(0.0, par[P_KRUB] * pen + par[P_RUB_C] * (Xd * nx + Yd * ny))
-        # unit vector of the surface motion of a journal spinning about -z (from +y to +x)
-        tx = ny
-        ty = -nx
-        vs = Xd * tx + Yd * ty + wbar * par[P_R_C]
-        ft = -par[P_MU] * fn * vs / math.sqrt(vs * vs + par[P_VSLIP] ** 2)
-        fx += -fn * nx + ft * tx
-        fy += -fn * ny + ft * ty
+        cx, cy = _wall(X, Y, Xd, Yd, eps, pen, par[P_RUB_C], wbar, par)
+        fx += cx
+        fy += cy
     return fx, fy
 
 
 @njit(cache=True, inline='always', **HOT)
-def _seal(X, Y, Xd, Yd, wbar, par):
-    """Seal/casing rub at a disk [m g]: the bearing-wall model (penalty + damping, Coulomb
-    friction against the spin) on a circle of radius ``par[P_SEAL_EPS]`` clearances about the
-    bearing centre line.
+def _wall(X, Y, Xd, Yd, r, pen, damping, wbar, par):
+    """Contact force [m g] of a rigid circular wall on a point at (X, Y), r = |(X, Y)|, pressed
+    ``pen`` > 0 clearances into it: penalty ``par[P_KRUB]`` + ``damping`` on the penetration
+    rate (the wall only pushes, no adhesion) and Coulomb friction against the surface speed of
+    a journal spinning about -z.  The bearing wall (:func:`_station`) and the seal
+    (:func:`_seal`) are this model on their own circles.
     """
-    r = math.sqrt(X * X + Y * Y)
-    pen = r - par[P_SEAL_EPS]
-    if pen <= 0.0 or par[P_KRUB] <= 0.0:
-        return 0.0, 0.0
     nx = X / r
     ny = Y / r
-    fn = max(0.0, par[P_KRUB] * pen + par[P_SEAL_C] * (Xd * nx + Yd * ny))
+    fn = max(0.0, par[P_KRUB] * pen + damping * (Xd * nx + Yd * ny))
+    # unit vector of the surface motion of a journal spinning about -z (from +y to +x)
     tx = ny
     ty = -nx
     vs = Xd * tx + Yd * ty + wbar * par[P_R_C]
@@ -149,7 +140,19 @@ def _seal(X, Y, Xd, Yd, wbar, par):
     return -fn * nx + ft * tx, -fn * ny + ft * ty
 
 
-@njit_cached(*_FILM_SOURCES, **HOT)
+@njit(cache=True, inline='always', **HOT)
+def _seal(X, Y, Xd, Yd, wbar, par):
+    """Seal/casing rub at a disk [m g]: the bearing-wall model (:func:`_wall`) on a circle of
+    radius ``par[P_SEAL_EPS]`` clearances about the bearing centre line.
+    """
+    r = math.sqrt(X * X + Y * Y)
+    pen = r - par[P_SEAL_EPS]
+    if pen <= 0.0 or par[P_KRUB] <= 0.0:
+        return 0.0, 0.0
+    return _wall(X, Y, Xd, Yd, r, pen, par[P_SEAL_C], wbar, par)
+
+
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
     _force_rotor(q, v, wbar, wdot, phi, W, par, f)
@@ -441,8 +444,11 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         clock[C_W_LAST] = w1
         clock[C_DIRTY] = 0.0
     # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
-    _force_rotor(q, v, w1, wdot, phi1, W, par, f)
-    _journal_forces(q, v, w1, mid, pk, par, f, jac, tangent)
+    if tangent:
+        _force_rotor(q, v, w1, wdot, phi1, W, par, f)
+        _journal_forces_jac(q, v, w1, mid, pk, par, f, jac)
+    else:
+        force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
     _factor_journals(ws, piv, jac, c1, tangent)
     for r in range(N):
         pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
@@ -473,8 +479,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
     nc = max(ncorr, 1)
     for k in range(nc):
-        _force_rotor(q1, v1, w1, wdot, phi1, W, par, f)
-        _journal_forces(q1, v1, w1, mid, pk, par, f, jac, False)
+        force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
         _residual_acc_d(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
@@ -616,9 +621,9 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
 
 
 @njit_cached(*_FILM_SOURCES, inline='always', **HOT)
-def _journal_forces(q, v, wbar, mid, pk, par, f, jac, tangent):
-    """Add both journals' film + wall forces (:func:`_station`) to ``f``; with ``tangent`` also
-    their Jacobian d(fx, fy)/d(X, Y, X., Y.) into jac[s, i, j].
+def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
+    """Add both journals' film + wall forces (:func:`_station`) to ``f`` and write their
+    Jacobian d(fx, fy)/d(X, Y, X., Y.) into jac[s, i, j] (the tangent treatment's predictor).
 
     ``fast`` film off the wall: analytic (:func:`_film_jacobian`, the exact derivative of the
     table's interpolant; the force comes from the same call).  Every other model, and a
@@ -631,16 +636,13 @@ def _journal_forces(q, v, wbar, mid, pk, par, f, jac, tangent):
         y0 = q[o + 1]
         u0 = v[o]
         w0 = v[o + 1]
-        if tangent:
-            near_wall = par[P_KRUB] > 0.0 and \
-                math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
-            if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
-                fx, fy = _film_jacobian(x0, y0, u0, w0, wbar, mid, pk, par, jac, s)
-            else:
-                fx, fy = _station(x0, y0, u0, w0, wbar, mid, pk, par)
-                _station_fd_jacobian(x0, y0, u0, w0, fx, fy, wbar, mid, pk, par, jac, s)
+        near_wall = par[P_KRUB] > 0.0 and \
+            math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
+        if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
+            fx, fy = _film_jacobian(x0, y0, u0, w0, wbar, mid, pk, par, jac, s)
         else:
             fx, fy = _station(x0, y0, u0, w0, wbar, mid, pk, par)
+            _station_fd_jacobian(x0, y0, u0, w0, fx, fy, wbar, mid, pk, par, jac, s)
         f[o] += fx
         f[o + 1] += fy
 
