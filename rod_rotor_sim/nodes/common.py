@@ -146,6 +146,54 @@ def warn_startup(node, known=None) -> None:
                     f'parameter{hint})')
 
 
+class DeclarationAnnouncer:
+    """Gives every subscriber of ``/parameter_events`` the node's parameter declarations.
+
+    rclpy publishes a node's declarations once, while the node starts, on a volatile topic: a
+    recorder whose subscription DDS has not matched yet (discovery takes tens of milliseconds,
+    more under load) misses them, and the recording loses the node's configuration.  This
+    publisher, on the same topic with the same QoS, watches how many subscriptions it has
+    matched; each time the number grows (the first time included) it publishes the
+    declarations again, one ``new_parameters`` event per parameter as rclpy does, with the
+    current values.  Readers take declarations idempotently (``recording/series.py``,
+    ``launch/demo.py``), so a subscriber that had them already only sees them twice.
+    """
+
+    PERIOD_S = 0.25         # steady-clock check of the matched count (works with sim time)
+
+    def __init__(self, node):
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.event_handler import PublisherEventCallbacks
+        from rclpy.qos import qos_profile_parameter_events
+        self._node = node
+        self._event = ParameterEvent
+        self._pub = node.create_publisher(
+            ParameterEvent, '/parameter_events', qos_profile_parameter_events,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self._matched = 0
+        self.announced = 0          # declaration sets published (tests, diagnostics)
+        self._timer = node.create_timer(
+            self.PERIOD_S, self._check,
+            clock=rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME))
+
+    def _check(self) -> None:
+        n = self._pub.get_subscription_count()
+        if n > self._matched:
+            self.announce()
+        self._matched = n
+
+    def announce(self) -> None:
+        """Publish the node's declarations (current values) now."""
+        node = self._node
+        names = node.list_parameters([], 0).names
+        stamp = node.get_clock().now().to_msg()
+        who = node.get_fully_qualified_name()
+        for p in node.get_parameters(names):
+            self._pub.publish(self._event(stamp=stamp, node=who,
+                                          new_parameters=[p.to_parameter_msg()]))
+        self.announced += 1
+
+
 def run_node(node_cls, args=None) -> int:
     """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a start-up error."""
     name = node_cls.__name__
@@ -166,6 +214,7 @@ def run_node(node_cls, args=None) -> int:
             print(f'{name}: error: {_one_line(exc)}', file=sys.stderr)
             return 2
         warn_startup(node)
+        node.declaration_announcer = DeclarationAnnouncer(node)
         rclpy.spin(node)
     except StartupError as exc:     # raised from a callback early in the node's life
         print(f'{name}: error: {exc}', file=sys.stderr)
