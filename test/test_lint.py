@@ -1,6 +1,8 @@
 """The ament lint tests a ROS 2 Python package is expected to have (ament_flake8, ament_pep257),
 run on the package, the tests and the benchmarks.
 """
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -19,9 +21,11 @@ PEP257_IGNORE = ['D100', 'D101', 'D102', 'D103', 'D104', 'D105', 'D106', 'D107',
 
 @pytest.mark.linter
 def test_flake8():
-    from ament_flake8.main import main_with_errors
-    rc, errors = main_with_errors(argv=PATHS)
-    assert rc == 0, f'{len(errors)} flake8 errors:\n' + '\n'.join(errors)
+    # in a process of its own: flake8 forks a worker pool, and a fork of a pytest worker that
+    # has run rclpy (DDS threads) can deadlock (seen: the pool hung until the 600 s timeout)
+    res = subprocess.run([sys.executable, '-m', 'ament_flake8.main', *PATHS],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, f'flake8 errors:\n{res.stdout}\n{res.stderr}'
 
 
 @pytest.mark.linter

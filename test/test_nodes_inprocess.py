@@ -164,3 +164,21 @@ def test_bearing_wall_contact_is_reported_on_diagnostics(rclpy_context):
         assert any(parse_waveform(w)['contact'].max() == 1.0 for w in waves)
     finally:
         sim.destroy_node()
+
+
+def test_every_data_publisher_holds_about_two_seconds_of_its_stream(nodes):
+    """A reliable writer repairs a lost sample only while its history still holds it: the CI
+    demo lost 8 % of the Poincaré points (history 100) to a loaded recorder. Every data topic of
+    both nodes keeps at least 2000 messages; the Poincaré points (4 per revolution) 8000.
+    """
+    sim, ana = nodes
+    depth = {}
+    for node in (sim, ana):
+        for pub in node.publishers:
+            depth[pub.topic_name] = pub.qos_profile.depth
+    data = [t for t in depth if t not in ('/diagnostics', '/clock', '/parameter_events',
+                                          '/rosout')]
+    assert len(data) > 20, data
+    for topic in data:
+        assert depth[topic] >= 2000, (topic, depth[topic])
+    assert depth['/rotor/analysis/poincare'] >= 8000

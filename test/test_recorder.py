@@ -81,10 +81,23 @@ def test_everything_published_is_recorded_and_reads_back_independently(spawn, tm
     log = McapLog(out)
     strict = Counter(ch.topic for ch, _, _ in log.messages())      # strict: file is finished
     assert log.scan.complete and not log.scan.problems
+    got = _read_with_rosbags(out)
+    # the recorder's own status on /diagnostics (one per graph poll) is in the file too: the
+    # readers' matches and messages written per topic, as the recorder saw them
+    own = [m for m in got['/diagnostics']
+           if m.status[0].name == '/rotor/rotor_recorder: recording']
+    got['/diagnostics'] = [m for m in got['/diagnostics'] if m not in own]
+    strict['/diagnostics'] -= len(own)
+    assert len(own) >= 4                                # >= 3 s at a 0.5 s poll
+    seen = [{kv.key: kv.value for kv in m.status[0].values} for m in own]
+    seen = [v for v in seen if '/rotor/probe matched' in v]
+    assert max(int(v['/rotor/probe matched']) for v in seen) == 1     # the one publisher
+    assert seen[-1]['/rotor/probe matched'] == '0'                      # it ended before
+    written = [int(v['/rotor/probe messages']) for v in seen]
+    assert written == sorted(written) and 0 < written[-1] <= sent['/rotor/probe']['count']
     assert {t: v['count'] for t, v in sent.items()} == {t: strict[t] for t in sent}
     assert sent['/rotor/late']['count'] > 0            # the topic that appeared later
 
-    got = _read_with_rosbags(out)
     for topic, v in sent.items():
         idx = [_index(topic, m) for m in got[topic]]
         if idx and idx[0] is not None:
@@ -100,6 +113,7 @@ def test_everything_published_is_recorded_and_reads_back_independently(spawn, tm
     meta = log.rosbag2_metadata()['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in meta['topics_with_message_count']}
+    counts['/diagnostics'] -= len(own)
     assert all(counts[t] == v['count'] for t, v in sent.items())
     assert '/rosout' not in strict and '/parameter_events' in counts
 

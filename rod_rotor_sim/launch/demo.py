@@ -3,10 +3,12 @@ summary read back from the MCAP log.
 
 ``rod-rotor-sim demo --out runs/demo`` (what ``make run`` calls):
 
-1. starts ``simulator`` (``bearing.model:=fast``, the table model that runs well above real time),
-   ``analyzer`` and ``recorder`` as separate processes in namespace ``/rotor``, in an isolated
+1. starts ``recorder``, ``analyzer`` and ``simulator`` (``bearing.model:=fast``, the table model
+   that runs well above real time) as separate processes in namespace ``/rotor``, in an isolated
    ROS 2 environment of its own (a free ``ROS_DOMAIN_ID`` it locks, localhost-only discovery,
-   ``ROS_HOME`` under the output folder), so it never sees or disturbs other ROS processes;
+   ``ROS_HOME`` under the output folder), so it never sees or disturbs other ROS processes.  In
+   that order: each starts once the recorder listens to what the ones before publish, so the
+   file holds every analyzer result from the first block on;
 2. runs a scripted session through parameter service calls.  Every hold is measured in
    *simulation* time (the ``speed`` topic's stamps), so a slow machine gives the same number of
    revolutions per plateau, only later.  Default (shipped config, k44 = 2.0847e7, ``fast``):
@@ -87,7 +89,7 @@ def run_demo(args) -> int:
               sim_params=[f'speed_rpm:={speeds[0]}'] + list(args.sim_arg),
               startup_timeout=args.startup_timeout)
     phases = schedule(speeds, args.duration, args.kb_factor)
-    print(f'demo: starting recorder, simulator (bearing.model={args.bearing}), analyzer in a '
+    print(f'demo: starting recorder, analyzer, simulator (bearing.model={args.bearing}) in a '
           f'private ROS domain (localhost only), logs in {out / "logs"}; the first start '
           f'compiles the numba kernels', flush=True)
 

@@ -19,8 +19,26 @@ from rod_rotor_sim.nodes.isolation import claim_domain_id
 NAMESPACE = '/rotor'
 SIM_NODE = f'{NAMESPACE}/rotor_simulator'
 ANALYZER_NODE = f'{NAMESPACE}/rotor_analyzer'
+RECORDER_NODE = f'{NAMESPACE}/rotor_recorder'
 WBAR1_RPM = 2141.8            # wbar = 1 of the paper rotor (config/paper_rotor.yaml)
 SESSION_STATUS = f'{NAMESPACE}/demo_script: session'
+
+
+def simulator_topics() -> list[str]:
+    """The simulator's data topics in the rig's namespace (each must be recorded)."""
+    from rod_rotor_sim.params.vocabulary import BEARING_STATIONS, STATIONS, SWING_STATIONS
+    return ([f'{NAMESPACE}/{s}/displacement' for s in STATIONS]
+            + [f'{NAMESPACE}/{s}/swing' for s in SWING_STATIONS]
+            + [f'{NAMESPACE}/{s}/probes' for s in BEARING_STATIONS]
+            + [f'{NAMESPACE}/{t}' for t in ('speed', 'keyphasor', 'waveform')])
+
+
+def analyzer_outputs() -> list[str]:
+    """The analyzer's result topics in the rig's namespace (each must be recorded)."""
+    from rod_rotor_sim.params.vocabulary import STATIONS
+    return [f'{NAMESPACE}/analysis/poincare'] + [
+        f'{NAMESPACE}/analysis/{s}/{kind}' for s in STATIONS
+        for kind in ('spectrum', 'orders', 'trend')]
 
 
 # --------------------------------------------------------------------------------------------
@@ -82,6 +100,9 @@ class Session:
         self.node.create_subscription(JointState, f'{NAMESPACE}/speed', self._on_speed, 10)
         from diagnostic_msgs.msg import DiagnosticArray
         self.pub_diag = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # the recorder's status: per recorded topic the publishers its reader is matched with
+        self.recorder_matched: dict[str, int] = {}
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
     def publish_status(self, values: dict, message: str):
         """A ``demo_script: session`` status on /diagnostics, so the log itself says what ran
@@ -101,6 +122,20 @@ class Session:
         if msg.velocity:
             self.rpm = msg.velocity[0] * 30.0 / math.pi
             self.sim_t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+    def _on_diagnostics(self, msg):
+        for st in msg.status:
+            if st.name == f'{RECORDER_NODE}: recording':
+                self.recorder_matched = {kv.key[:-len(' matched')]: int(kv.value)
+                                         for kv in st.values if kv.key.endswith(' matched')}
+
+    def recording(self, topics) -> bool:
+        """True once the recorder's reader of every one of ``topics`` is matched with every
+        publisher of it this node sees (and at least one): nothing published from now on is
+        missing from the file for want of a DDS match.
+        """
+        return all(self.recorder_matched.get(t, 0) >= max(1, self.node.count_publishers(t))
+                   for t in topics)
 
     def wait(self, predicate, timeout, what):
         end = time.monotonic() + timeout
@@ -169,10 +204,12 @@ class Rig:
     """recorder + simulator + analyzer as processes, and the script's :class:`Session`.
 
     ``sim_params`` are extra ``NAME:=VALUE`` settings of the simulator (``-p``).  :meth:`start`
-    returns the session once the simulator's parameter services answer, the recorder and the
-    analyzer subscribe and the first output arrived; :meth:`stop` stops the source first, gives
-    the analyzer a moment to work off its queue and stops the recorder last (so it finishes the
-    file) and returns 0, or 1 if a node exited abnormally.
+    starts the recorder, then the analyzer, then (once the recorder subscribed to every analyzer
+    output) the simulator, and returns the session once the simulator's parameter services
+    answer, the recorder's readers are matched with every publisher, the analyzer subscribes and
+    the first output arrived; :meth:`stop` stops the source first, gives the analyzer a moment to
+    work off its queue and stops the recorder last (so it finishes the file) and returns 0, or 1
+    if a node exited abnormally.
     """
 
     def __init__(self, out: Path, mcap_path: Path, *, config=None, bearing: str | None = None,
@@ -221,13 +258,21 @@ class Rig:
         s.procs = self.procs
         s.wait(lambda: s.node.count_subscribers('/parameter_events') >= 1, self.startup_timeout,
                'the recorder to subscribe to /parameter_events')
-        for name in cmds:
-            if name != 'recorder':
-                launch(name)
+        # then the analyzer, and the simulator only once the recorder records every analyzer
+        # output: a result the analyzer published before the recorder found its topic (it polls
+        # the graph) would be missing from the file (CI: the first ~200 revolutions' Poincare
+        # points, on a loaded machine)
+        launch('analyzer')
+        s.wait(lambda: s.recording(analyzer_outputs() + ['/parameter_events']),
+               self.startup_timeout, 'the recorder to record the analyzer outputs')
+        launch('simulator')
         s.wait(lambda: s.client.services_are_ready(), self.startup_timeout,
                'the simulator parameter services')
+        # parameter changes of the session are recorded only once the recorder's reader of
+        # /parameter_events is matched with the simulator's writer (CI, loaded: the first
+        # speed_ramp_rpm_per_s change was missing from the file)
         s.wait(lambda: s.node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
-               and s.node.count_subscribers(f'{NAMESPACE}/speed') >= 2,
+               and s.recording(simulator_topics() + ['/parameter_events', '/diagnostics']),
                self.startup_timeout, 'recorder and analyzer subscriptions')
         s.wait(lambda: s.sim_t is not None, self.startup_timeout, 'the first simulator output')
         return s

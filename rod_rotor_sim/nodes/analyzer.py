@@ -57,6 +57,8 @@ ORDERS = (0.5, 1.0, 2.0)
 ORDER_NAMES = [f'{axis}_{o:g}X' for axis in 'xy' for o in ORDERS]
 MIN_WINDOW_REVS = 4
 MAX_PERIOD = 8
+# history of the result publishers (Poincare points, spectra, orders, trends), messages
+OUTPUT_DEPTH = 8000
 # Order fits and the classifier's spectral test need only low orders: feed them every d-th
 # sample, keeping at least this many samples per revolution (cost grows with the record).
 ANALYSIS_SAMPLES_PER_REV = 64
@@ -249,10 +251,15 @@ class AnalyzerNode(Node):
 
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(PointCloud2, 'waveform', self._on_waveform, qos)
-        self.pub_poincare = self.create_publisher(PointStamped, 'analysis/poincare', 100)
-        self.pub_spec = {s: self.create_publisher(JointState, f'analysis/{s}/spectrum', 10)
+        # like the simulator's: a recorder stalled ~2 s loses nothing. Reliable KEEP_LAST
+        # overwrites what a slow reader has not acknowledged once the history is full; 4
+        # Poincare points per revolution at 20000 rpm x 3 real time is ~4,000 messages/s
+        # (a 100-deep history lost 8 % of the points to a loaded recorder in CI)
+        out = self._output_qos()
+        self.pub_poincare = self.create_publisher(PointStamped, 'analysis/poincare', out)
+        self.pub_spec = {s: self.create_publisher(JointState, f'analysis/{s}/spectrum', out)
                          for s, _, _ in DISPLACEMENT}
-        self.pub_orders = {s: self.create_publisher(JointState, f'analysis/{s}/orders', 10)
+        self.pub_orders = {s: self.create_publisher(JointState, f'analysis/{s}/orders', out)
                            for s, _, _ in DISPLACEMENT}
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 50)
         self._init_trend(qos)
@@ -398,6 +405,10 @@ class AnalyzerNode(Node):
         self.pub_diag.publish(arr)
 
     # ------------------------------------------------------------------ trends
+    @staticmethod
+    def _output_qos() -> QoSProfile:
+        return QoSProfile(depth=OUTPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+
     def _init_trend(self, qos) -> None:
         """Trend state: its own key-pulse history (continuous across the spectrum windows'
         speed-change restarts, so run-ups and coast-downs trend; cleared on a gap), the recent
@@ -418,7 +429,8 @@ class AnalyzerNode(Node):
         order = {f'{p}_{o}': x for p in 'XY' for o, _, x in TREND_VECTORS}
         self.trend_effort = {s: [order.get(n, math.nan) for n in names]
                              for s, names in self.trend_names.items()}
-        self.pub_trend = {s: self.create_publisher(JointState, f'analysis/{s}/trend', 50)
+        self.pub_trend = {s: self.create_publisher(JointState, f'analysis/{s}/trend',
+                                                   self._output_qos())
                           for s, _, _ in DISPLACEMENT}
         # 2 x 1000 probe messages/s: an executor callback each would cost ~5x the rest of
         # the analyzer (measured), so the executor never sees these subscriptions (Polled);

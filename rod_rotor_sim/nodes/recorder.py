@@ -36,6 +36,7 @@ from datetime import datetime
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy._rclpy_pybind11 import RCLError
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -139,6 +140,9 @@ class Recorder(Node):
         self._stop = False
         self._wait_set = None
         self.get_logger().info(f'recording to {self.writer.path}')
+        # status with every graph poll: what each recorded topic's reader is matched with (a
+        # script waits on it before it starts a source; docs/RECORDING.md)
+        self._pub_status = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._poll()
 
     # topic selection ------------------------------------------------------------------------
@@ -188,6 +192,29 @@ class Recorder(Node):
                 continue
             self._subscribe(topic, cls, entry.topic, self._subscription_qos(pubs))
             self.get_logger().info(f'recording {topic} [{type_name}]')
+
+    def status(self) -> DiagnosticStatus:
+        """``<node>: recording``: the file, messages written, and per recorded topic
+        ``<topic> matched`` (publishers its reader is matched with) and ``<topic> messages``.
+        """
+        values = [KeyValue(key='file', value=str(self.writer.path)),
+                  KeyValue(key='messages', value=str(self.writer.message_count)),
+                  KeyValue(key='topics', value=str(len(self._subs)))]
+        for topic, sub in sorted(self._subs.items()):
+            entry = self.writer.topics.get(sub.topic)
+            matched = sub.handle.get_publisher_count()
+            values += [KeyValue(key=f'{topic} matched', value=str(matched)),
+                       KeyValue(key=f'{topic} messages', value=str(entry.count if entry else 0))]
+        name = self.get_fully_qualified_name()
+        return DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{name}: recording',
+                                hardware_id=name, values=values,
+                                message=f'{len(self._subs)} topics, '
+                                        f'{self.writer.message_count} messages')
+
+    def _publish_status(self) -> None:
+        msg = DiagnosticArray(status=[self.status()])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._pub_status.publish(msg)
 
     def _subscribe(self, topic, cls, mcap_topic, qos) -> None:
         """A bare rcl subscription (not registered with the node: no executor takes from it)."""
@@ -270,6 +297,7 @@ class Recorder(Node):
                 now = time.monotonic()
                 if now >= next_poll:
                     self._poll()
+                    self._publish_status()
                     next_poll = now + self._poll_period
                 if now >= next_exec:            # parameter services of this node
                     executor.spin_once(timeout_sec=0.0)

@@ -116,9 +116,11 @@ class SimulatorNode(Node):
                          for s, _, _ in DISPLACEMENT}
         self.pub_swing = {s: pub(Vector3Stamped, f'{s}/swing', qos) for s, _, _ in SWING}
         self.pub_probe = {s: pub(Vector3Stamped, f'{s}/probes', qos) for s, _, _ in BEARINGS}
-        self.pub_speed = pub(JointState, 'speed', 50)
-        self.pub_key = pub(TimeReference, 'keyphasor', 100)
-        self.pub_wave = pub(PointCloud2, 'waveform', 50)
+        # the per-revolution topics too: a sample lost on a loaded machine is repaired (NACK)
+        # only while the writer still holds it, and 50 blocks are 0.3 s at 10000 rpm
+        self.pub_speed = pub(JointState, 'speed', qos)
+        self.pub_key = pub(TimeReference, 'keyphasor', qos)
+        self.pub_wave = pub(PointCloud2, 'waveform', qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 50)
         self.pub_clock = (pub(Clock, '/clock', 10) if self.values['publish_clock'] else None)
         # reusable messages: fields are overwritten before every publish
