@@ -57,11 +57,14 @@ def test_demo_finishes_and_the_printed_counts_are_the_files(demo_run):
     assert r['/rotor/keyphasor'] == pytest.approx(r['/rotor/waveform'], rel=0.05)
     # 4 Poincare points per revolution the analyzer processed (at 3x real time on a shared
     # 2-core machine it may miss blocks; it counts them as gaps and the summary prints them)
-    m = re.search(r'analyzer input: (\d+) of (\d+) recorded waveform blocks analysed, (\d+) gaps',
-                  text)
+    m = re.search(r'analyzer input: (\d+) waveform blocks analysed \((\d+) recorded, the file '
+                  r'from revolution (\d+) on\), (\d+) gaps', text)
     assert m and int(m.group(2)) == counts['/rotor/waveform']
-    analysed = int(m.group(1))
-    assert 0.5 * counts['/rotor/waveform'] < analysed <= counts['/rotor/waveform']
+    analysed, first_rev = int(m.group(1)), int(m.group(3))
+    # blocks before the recorder subscribed are analysed but not in the file (revolutions
+    # 1 .. first_rev - 1); the analyzer's results of them are (the rig waits for that)
+    assert first_rev < 0.1 * counts['/rotor/waveform']
+    assert 0.5 * counts['/rotor/waveform'] < analysed <= counts['/rotor/waveform'] + first_rev - 1
     assert counts['/rotor/analysis/poincare'] == pytest.approx(4 * analysed, rel=0.05)
     assert r['/rotor/speed'] > 60.0          # 50 Hz of simulation time at a factor > 1.2
 

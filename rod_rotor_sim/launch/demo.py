@@ -353,8 +353,12 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
 
     a = rec.analyzer_input
     if a:
-        print(f'  analyzer input: {a.get("blocks", "?")} of {len(rec.wave)} recorded waveform '
-              f'blocks analysed, {a.get("gaps", 0)} gaps (blocks it missed), '
+        # the analyzer listens before the simulator starts, the recorder subscribes once it
+        # sees the topic: the first blocks may be analysed (their results are in the file) but
+        # not recorded; the keyphasor's revolution numbers say where the file starts
+        first = f', the file from revolution {rec.revs[0]} on' if rec.revs else ''
+        print(f'  analyzer input: {a.get("blocks", "?")} waveform blocks analysed '
+              f'({len(rec.wave)} recorded{first}), {a.get("gaps", 0)} gaps (blocks it missed), '
               f'{a.get("late_blocks", 0)} late, {a.get("restarts", 0)} window restarts '
               f'({a.get("restart: speed change", 0)} for speed changes), compute '
               f'{float(a.get("compute_s_total", "nan")):.1f} s')
