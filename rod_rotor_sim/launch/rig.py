@@ -256,8 +256,8 @@ class Rig:
         launch('recorder')
         s = self.session = Session(env)
         s.procs = self.procs
-        s.wait(lambda: s.node.count_subscribers('/parameter_events') >= 1, self.startup_timeout,
-               'the recorder to subscribe to /parameter_events')
+        s.wait(lambda: s.recording(['/parameter_events', '/diagnostics']), self.startup_timeout,
+               'the recorder to record /parameter_events')
         # then the analyzer, and the simulator only once the recorder records every analyzer
         # output: a result the analyzer published before the recorder found its topic (it polls
         # the graph) would be missing from the file (CI: the first ~200 revolutions' Poincare

@@ -242,8 +242,10 @@ def play(session, scenario: Scenario, log=print) -> list[dict]:
     sim start/end).
     """
     labels = LabelPublisher(session, scenario)
-    session.wait(lambda: session.node.count_subscribers(LABEL_TOPIC) >= 1, 30.0,
-                 'the recorder to subscribe to the label topic')
+    # matched, not only subscribed: a label sent before the recorder's reader is matched with
+    # this writer is not in the file (launch/rig.Session.recording)
+    session.wait(lambda: session.recording([LABEL_TOPIC]), 30.0,
+                 'the recorder to record the label topic')
     t0 = session.sim_t
     records = []
     for i, ph in enumerate(scenario.phases, 1):
