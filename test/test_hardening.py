@@ -180,9 +180,21 @@ def test_analyzer_recorder_and_replay_work_on_sim_time(spawn, rclpy_context, tmp
     col = Collector(rclpy_context, rec, ana, sim)
     col.sub(JointState, '/st/speed', keep=False)
     col.sub(JointState, '/st/analysis/bearing_a/orders')
+    col.sub(DiagnosticArray, '/diagnostics')
     col.wait(lambda: len(col.msgs['/st/speed']) >= 2, STARTUP_S, 'simulator output')
     col.wait(lambda: len(col.msgs['/st/analysis/bearing_a/orders']) >= 3, 60.0,
              'analyzer output on sim time')
+    # the recorder subscribes when its graph poll finds a topic, so this client can see
+    # messages before the recorder does: wait until its status says it has written them
+
+    def written(topic):
+        vals = [int(kv.value) for arr in col.msgs['/diagnostics'] for st in arr.status
+                if st.name == '/st/rotor_recorder: recording' for kv in st.values
+                if kv.key == f'{topic} messages']
+        return max(vals, default=0)
+    col.wait(lambda: min(written(t) for t in ('/clock', '/st/speed',
+                                              '/st/analysis/bearing_a/orders')) >= 1,
+             60.0, 'the recorder to write the topics (its /diagnostics status)')
     assert_clean_exit(sim, signal.SIGINT)
     assert_clean_exit(ana, signal.SIGINT)
     assert_clean_exit(rec, signal.SIGINT)
@@ -194,7 +206,7 @@ def test_analyzer_recorder_and_replay_work_on_sim_time(spawn, rclpy_context, tmp
     res = run(console_script('rod-rotor-sim'), 'mcap', 'recover', out, plain)
     assert res.returncode == 0, res.stderr
     col.sub(Clock, '/clock')
-    col.sub(DiagnosticArray, '/diagnostics', keep=False)
+    col.msgs['/diagnostics'].clear()
     rep = spawn(console_script('replay'), plain, '--rate', '5', '--loop', '--ros-args',
                 '-p', 'use_sim_time:=true', '-p', 'topics:=[/diagnostics]',
                 '-p', 'wait_for_subscribers:=1')
