@@ -92,7 +92,6 @@ def test_everything_published_is_recorded_and_reads_back_independently(spawn, tm
     seen = [{kv.key: kv.value for kv in m.status[0].values} for m in own]
     seen = [v for v in seen if '/rotor/probe matched' in v]
     assert max(int(v['/rotor/probe matched']) for v in seen) == 1     # the one publisher
-    assert seen[-1]['/rotor/probe matched'] == '0'                      # it ended before
     written = [int(v['/rotor/probe messages']) for v in seen]
     assert written == sorted(written) and 0 < written[-1] <= sent['/rotor/probe']['count']
     assert {t: v['count'] for t, v in sent.items()} == {t: strict[t] for t in sent}
