@@ -74,3 +74,5 @@
       gamma: 0.5
       alpha: 0.25
       force_treatment: tangent
+      # adaptive: sub-steps where the error estimate asks (default); fixed: the paper's literal step
+      step_control: adaptive

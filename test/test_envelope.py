@@ -187,3 +187,29 @@ def test_step_control_leaves_smooth_runs_untouched_and_refines_where_needed():
     sim.advance(5000)
     sc = sim.step_control
     assert sc['refined_steps'] > 0 and sc['peak_substeps'] >= 2 and sc['above_tolerance'] == 0
+
+
+def test_fixed_step_control_is_the_papers_literal_scheme():
+    """``integration.step_control = fixed``: no sub-step ever, so the paper's explicit scheme at
+    rest on the long film (which the adaptive control rescues: 16 sub-steps) diverges, with the
+    core's clear error; where
+    the adaptive control never refines, both give the same numbers to the last bit.
+    """
+    base = load_config('paper_rotor.yaml')
+    runs = {}
+    for mode in ('adaptive', 'fixed'):
+        sim = Simulation(base.with_updates({'integration.step_control': mode}),
+                         initial_state='static')
+        sim.advance(20 * sim.steps_per_rev)
+        assert sim.step_control['refined_steps'] == 0
+        runs[mode] = sim.state_T[0]
+    np.testing.assert_array_equal(runs['adaptive'], runs['fixed'])
+    p = base.with_updates({'integration.force_treatment': 'explicit', 'speed_rpm': 0.0,
+                           'integration.step_control': 'fixed'})
+    sim = Simulation(p, bearing='long')
+    with pytest.raises(SimulationDiverged, match='diverged'):
+        sim.advance(5000)
+    sc = sim.step_control
+    assert sc['refined_steps'] == 0 and sc['rejected'] == 0 and sc['tangent_fallback_steps'] == 0
+    with pytest.raises(Exception, match='step_control'):
+        base.with_updates({'integration.step_control': 'off'})

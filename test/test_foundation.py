@@ -134,3 +134,18 @@ def test_colcon_build_installs_executables_where_ros2_run_looks(tmp_path):
     prefix, share = r.stdout.split()
     assert Path(prefix) == install
     assert Path(share) == install / 'share' / 'rod_rotor_sim'
+
+
+def test_a_choice_written_off_or_no_is_refused_by_its_name_not_as_false():
+    """YAML 1.1 reads ``off``/``no`` as booleans; for a parameter that takes names the user's
+    text is kept (``--set``) or the message says what YAML did (a params file).
+    """
+    from rod_rotor_sim.params import ConfigError, load_config, parse_set_options
+    assert parse_set_options(['integration.step_control=off']) == {
+        'integration.step_control': 'off'}
+    assert parse_set_options(['integration.step_control= fixed'])['integration.step_control'] \
+        == 'fixed'
+    with pytest.raises(ConfigError, match="'off' is not one of"):
+        load_config('paper_rotor.yaml', parse_set_options(['integration.step_control=off']))
+    with pytest.raises(ConfigError, match='YAML read a boolean'):
+        load_config('paper_rotor.yaml', {'integration.step_control': False})

@@ -13,7 +13,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from .schema import ConfigError, RotorParams
+from .schema import SCHEMA, ConfigError, RotorParams
 
 PACKAGE = 'rod_rotor_sim'
 DEFAULT_CONFIG = 'paper_rotor.yaml'
@@ -119,6 +119,10 @@ def parse_set_options(items: list[str] | None) -> dict[str, Any]:
         if '=' not in item:
             raise ConfigError(f'--set expects key=value, got {item!r}')
         key, raw = item.split('=', 1)
+        spec = SCHEMA.get(key.strip())
+        if spec is not None and spec.choices is not None:
+            out[key.strip()] = raw.strip()        # a name: never YAML's off -> False
+            continue
         try:
             out[key.strip()] = float(raw) if _looks_float(raw) else yaml.safe_load(raw)
         except yaml.YAMLError as exc:

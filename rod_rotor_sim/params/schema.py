@@ -11,7 +11,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from .vocabulary import BEARING_FILMS, BEARING_MODELS, FORCE_TREATMENTS, INTEGRATORS, PAPER_ZONES
+from .vocabulary import (BEARING_FILMS, BEARING_MODELS, FORCE_TREATMENTS, INTEGRATORS,
+                         PAPER_ZONES, STEP_CONTROLS)
 
 
 class ConfigError(ValueError):
@@ -35,7 +36,11 @@ class ParamSpec:
         """Return the value coerced to the spec's type or raise :class:`ConfigError`."""
         if self.choices is not None:
             if not isinstance(value, str) or value not in self.choices:
-                raise ConfigError(f'{self.name}: {value!r} is not one of {list(self.choices)}')
+                # YAML reads off/on/no/yes as booleans: say so rather than print "False"
+                hint = (' (YAML read a boolean: off/on/yes/no are not names here)'
+                        if isinstance(value, bool) else '')
+                raise ConfigError(f'{self.name}: {value!r} is not one of '
+                                  f'{list(self.choices)}{hint}')
             return value
         if isinstance(self.default, bool):
             if not isinstance(value, bool):
@@ -182,6 +187,10 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('integration.force_treatment', 'tangent', '', 'Newmark bearing forces: tangent = film '
        'and rub linearised into K~ every step (robust); explicit = the paper: forces at t, '
        'constant K~', choices=FORCE_TREATMENTS),
+    _p('integration.step_control', 'adaptive', '', 'adaptive = an output step whose error '
+       'estimate exceeds 1e-3 clearances is redone in 2, 4, ... sub-steps (explicit: then with '
+       'the tangent treatment); fixed = the paper: every step as it comes, a step that leaves '
+       'the finite range is a divergence', choices=STEP_CONTROLS),
 ]}
 
 

@@ -41,3 +41,5 @@ BEARING_FILMS = ('inlet', 'periodic')
 # --- integration --------------------------------------------------------------------------------
 INTEGRATORS = ('improved-newmark', 'newmark', 'rk')
 FORCE_TREATMENTS = ('tangent', 'explicit')
+#: integration.step_control: adaptive sub-steps (default) or the paper's literal fixed step
+STEP_CONTROLS = ('adaptive', 'fixed')

@@ -48,7 +48,7 @@ P_FILM_ON = 23      # 1 = film forces on
 P_TANGENT = 24      # 1 = journal forces linearised into K~ every step; 0 = explicit (paper)
 P_RUB_C = 25        # wall contact damping [m g/(c omega_ref)] on the radial penetration rate
 P_SUB_TOL = 26      # step control: error estimate [clearances] above which a step is refined
-P_SUB_MAX = 27      # step control: most sub-steps per output step (a power of 2)
+P_SUB_MAX = 27      # step control: most sub-steps per output step (a power of 2; 0 = off)
 P_SEAL_EPS = 28     # seal/casing clearance at the disks [c]; <= 0: no seal
 P_SEAL_C = 29       # seal contact damping (same damping ratio as the wall, disk mass)
 P_BETA = 30         # shaft/joint damping C = P_BETA K (stiffness-proportional, per unit T)
@@ -537,7 +537,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     base_tan = par[P_TANGENT] > 0.0
     # levels: explicit base: 0..n_exp-1 explicit with m = 2^level, then tangent m = 2^(l-n_exp)
     n_exp = 0 if base_tan else EXPLICIT_LEVELS
-    top = n_exp + int(round(math.log2(par[P_SUB_MAX])))
+    # P_SUB_MAX < 1: step control off (integration.step_control = fixed): level 0 only
+    top = n_exp + int(round(math.log2(par[P_SUB_MAX]))) if par[P_SUB_MAX] >= 1.0 else 0
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)

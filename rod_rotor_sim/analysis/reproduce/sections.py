@@ -436,10 +436,14 @@ def section_integrator(st, out):
     revs, show = (12, 2) if st.quick else (40, 4)
     spr_list = (64, 256) if st.quick else (64, 128, 256, 512, 1024)
     bearing = st.bearing or 'fast'
-    schemes = {'improved Newmark (paper: explicit, 1 corr.)':
+    # the paper's two schemes literally: fixed steps (integration.step_control = fixed, D25);
+    # the same explicit scheme with the project's step control beside them
+    paper = {'integration.force_treatment': 'explicit', 'integration.step_control': 'fixed'}
+    schemes = {'improved Newmark (paper: explicit, 1 corr., fixed step)':
+               ('improved-newmark', paper),
+               'plain Newmark (explicit, 0 corr., fixed step)': ('newmark', paper),
+               'improved Newmark (explicit, 1 corr.), adaptive step control':
                ('improved-newmark', {'integration.force_treatment': 'explicit'}),
-               'plain Newmark (explicit, 0 corr.)':
-               ('newmark', {'integration.force_treatment': 'explicit'}),
                'improved Newmark, tangent (project default)': ('improved-newmark', {})}
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
