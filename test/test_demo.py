@@ -61,10 +61,11 @@ def test_demo_finishes_and_the_printed_counts_are_the_files(demo_run):
                   r'from revolution (\d+) on\), (\d+) gaps', text)
     assert m and int(m.group(2)) == counts['/rotor/waveform']
     analysed, first_rev = int(m.group(1)), int(m.group(3))
-    # blocks before the recorder subscribed are analysed but not in the file (revolutions
-    # 1 .. first_rev - 1); the analyzer's results of them are (the rig waits for that)
-    assert first_rev < 0.1 * counts['/rotor/waveform']
-    assert 0.5 * counts['/rotor/waveform'] < analysed <= counts['/rotor/waveform'] + first_rev - 1
+    # the simulator waits for the recorder's match (wait_for_subscribers:=1), so the file starts
+    # at revolution 1; a block analysed but not recorded (a topic matched a moment later than
+    # the others) is allowed for, one
+    assert first_rev <= 2
+    assert 0.5 * counts['/rotor/waveform'] < analysed <= counts['/rotor/waveform'] + first_rev
     assert counts['/rotor/analysis/poincare'] == pytest.approx(4 * analysed, rel=0.05)
     assert r['/rotor/speed'] > 60.0          # 50 Hz of simulation time at a factor > 1.2
 

@@ -219,7 +219,7 @@ def test_analyzer_recorder_and_replay_work_on_sim_time(spawn, rclpy_context, tmp
 # case 6: start-up errors are one line and exit code 2
 
 @pytest.mark.parametrize('case', ['missing-params', 'malformed-params', 'binary-config',
-                                  'bad-namespace', 'empty-output'])
+                                  'bad-namespace', 'empty-output', 'boolean-for-a-name'])
 def test_start_up_errors_are_one_line_with_exit_code_2(case, tmp_path, ros_env):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('garbage: [unclosed\n')
@@ -233,6 +233,8 @@ def test_start_up_errors_are_one_line_with_exit_code_2(case, tmp_path, ros_env):
                           ['not a text (UTF-8) YAML file']),
         'bad-namespace': ('simulator', ['-r', '__ns:=bad//ns'], ['bad//ns']),
         'empty-output': ('recorder', ['-p', "output:=''"], ['empty']),
+        'boolean-for-a-name': ('simulator', ['-p', 'integration.step_control:=off'],
+                               ['integration.step_control', 'ROS read a boolean']),
     }[case]
     res = run(console_script(node), '--ros-args', *args, timeout=90, cwd=tmp_path)
     one_clear_line(res, *words)

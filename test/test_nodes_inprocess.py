@@ -182,3 +182,57 @@ def test_every_data_publisher_holds_about_two_seconds_of_its_stream(nodes):
     for topic in data:
         assert depth[topic] >= 2000, (topic, depth[topic])
     assert depth['/rotor/analysis/poincare'] >= 8000
+
+
+def test_wait_for_subscribers_holds_simulation_time_until_every_data_topic_is_matched(
+        rclpy_context):
+    """``wait_for_subscribers``: no simulation time passes (nothing is published) until every
+    data topic has the matched subscribers; one topic short keeps it waiting; at
+    ``wait_timeout`` it starts anyway.
+    """
+    import time
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rod_rotor_sim.nodes.simulator import SimulatorNode
+
+    def make(**over):
+        node = SimulatorNode(context=rclpy_context, parameter_overrides=[
+            Parameter('bearing.model', value='short'), Parameter('start_delay', value=0.0)]
+            + [Parameter(k, value=v) for k, v in over.items()])
+        node.pacer.set_rtf(0.0, 0.0, 0.0)
+        return node
+
+    def matched(pubs):
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and any(p.get_subscription_count() < 1 for p in pubs):
+            time.sleep(0.02)
+        assert all(p.get_subscription_count() >= 1 for p in pubs)
+
+    sim = make(wait_for_subscribers=1, wait_timeout=600.0)
+    listener = rclpy.create_node('wait_listener', context=rclpy_context)
+    try:
+        for _ in range(3):
+            sim._tick()
+        assert sim._waiting and sim.sim_time == 0.0 and sim.published == 0
+        pubs = sim._data_publishers()
+        for p in pubs[:-1]:                       # every topic but the waveform
+            listener.create_subscription(p.msg_type, p.topic_name, lambda m: None, 10)
+        matched(pubs[:-1])
+        for _ in range(3):
+            sim._tick()
+        assert sim._waiting and sim.sim_time == 0.0
+        listener.create_subscription(pubs[-1].msg_type, pubs[-1].topic_name, lambda m: None, 10)
+        matched(pubs)
+        for _ in range(3):
+            sim._tick()
+        assert not sim._waiting and sim.sim_time > 0.0 and sim.published > 0
+    finally:
+        listener.destroy_node()
+        sim.destroy_node()
+    late = make(wait_for_subscribers=5, wait_timeout=0.0)       # nobody comes: starts anyway
+    try:
+        for _ in range(3):
+            late._tick()
+        assert not late._waiting and late.sim_time > 0.0
+    finally:
+        late.destroy_node()

@@ -227,8 +227,11 @@ class Rig:
         self.domain = None
 
     def commands(self) -> dict[str, list[str]]:
+        # simulation time starts once the recorder (the one subscriber of every data topic)
+        # is matched: the file then holds the run from revolution 1 on
         sim = _exe('simulator') + ['--ros-args', '-r', f'__ns:={NAMESPACE}',
-                                   '--params-file', str(_config_path(self.config))]
+                                   '--params-file', str(_config_path(self.config)),
+                                   '-p', 'wait_for_subscribers:=1']
         if self.bearing:
             sim += ['-p', f'bearing.model:={self.bearing}']
         for extra in self.sim_params:

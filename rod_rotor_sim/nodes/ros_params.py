@@ -49,6 +49,13 @@ SIMULATOR_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('probes.seed', 0, '', 'seed of the probe noise generator', 0, 2 ** 31 - 1),
     _p('diagnostics_period_s', 1.0, 's', 'wall-clock period of the /diagnostics summary',
        0.05, 60.0),
+    _p('wait_for_subscribers', 0, '', 'simulation time starts only once every data topic has '
+       'this many matched subscribers (then start_delay), or after wait_timeout; 0 = at once',
+       0, 1000),
+    _p('wait_timeout', 30.0, 's', 'longest wait for wait_for_subscribers (then it starts '
+       'anyway, with a warning)', 0.0, 3600.0),
+    _p('start_delay', 0.5, 's', 'wall time after the subscribers matched before simulation '
+       'time starts (the subscriber side of a DDS match completes later)', 0.0, 60.0),
 ]}
 
 ANALYZER_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [

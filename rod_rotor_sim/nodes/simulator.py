@@ -155,6 +155,10 @@ class SimulatorNode(Node):
         self.pacer = Pacer(self.values['real_time_factor'], now, 0.0)
         self.pace = self.pacer.update(now, 0.0)
         self._warm = False            # first advance compiles the kernels (seconds): not a lag
+        # wait_for_subscribers: simulation time holds at 0 until the subscribers are matched
+        self._waiting = int(self.values['wait_for_subscribers']) > 0
+        self._wait_started = now
+        self._matched_since: float | None = None
         self._slips_reported = 0
         self.published = 0
 
@@ -199,6 +203,8 @@ class SimulatorNode(Node):
         if self.paused_reason:
             return
         now = time.monotonic()
+        if self._waiting and not self._subscribers_ready(now):
+            return
         max_steps = int(min(max(MAX_TICK_COMPUTE_S / self._step_cost, 8),
                             MAX_TICK_REVS * self.sim.steps_per_rev)) if self._warm else 1
         target = self.pacer.target(now)
@@ -230,6 +236,36 @@ class SimulatorNode(Node):
                 self._step_cost = (0.8 * self._step_cost
                                    + 0.2 * (time.perf_counter() - t0) / n)
         self.pace = self.pacer.update(time.monotonic(), self.sim_time)
+
+    def _data_publishers(self):
+        return (list(self.pub_disp.values()) + list(self.pub_swing.values())
+                + list(self.pub_probe.values()) + [self.pub_speed, self.pub_key, self.pub_wave])
+
+    def _subscribers_ready(self, now: float) -> bool:
+        """``wait_for_subscribers``: True (and simulation time starts now) once every data
+        topic has that many matched subscribers plus ``start_delay``, or at ``wait_timeout``.
+        """
+        want = int(self.values['wait_for_subscribers'])
+        short = [p.topic_name for p in self._data_publishers()
+                 if p.get_subscription_count() < want]
+        if short:
+            self._matched_since = None
+            if now - self._wait_started < self.values['wait_timeout']:
+                return False
+            self.get_logger().warning(
+                f'started after wait_timeout = {self.values["wait_timeout"]:g} s with fewer '
+                f'than {want} matched subscribers on {", ".join(short)}')
+        else:
+            if self._matched_since is None:
+                self._matched_since = now
+            if now - self._matched_since < self.values['start_delay']:
+                return False
+            self.get_logger().info(f'{want} subscriber(s) matched on every data topic: '
+                                   'simulation time starts')
+        self._waiting = False
+        self.pacer.set_rtf(self.pacer.rtf, now, self.sim_time)
+        self.pace = self.pacer.update(now, self.sim_time)
+        return True
 
     def _retry(self, good, n: int, message: str):
         """Self-healing: integrate the failed span again from the last good state with finer
@@ -501,6 +537,10 @@ class SimulatorNode(Node):
             p = self.pace
             if self.paused_reason:
                 level, msg = DiagnosticStatus.WARN, 'integration paused (diverged)'
+            elif self._waiting:
+                level = DiagnosticStatus.OK
+                msg = (f'waiting for {int(self.values["wait_for_subscribers"])} matched '
+                       'subscriber(s) on every data topic (wait_for_subscribers)')
             elif p.behind or p.slips > self._slips_reported:
                 level = DiagnosticStatus.WARN
                 msg = (f'cannot keep up: achieved real-time factor {p.achieved:.3g} of '
