@@ -208,6 +208,7 @@ def test_quasi_periodic_two_incommensurate_tones():
     assert c.details['zero_one_K'] < 0.2
     assert any(abs(o - w2) < 0.005 for o in c.details['incommensurate'])
     assert c.confidence > 0.8
+    assert not c.details['settling'] and 0.8 < c.details['return_trend'] < 1.25
 
 
 def test_chaotic_duffing_ueda():
@@ -221,7 +222,7 @@ def test_chaotic_duffing_ueda():
     c = classify.classify_motion(np.c_[px, pv], x=x, fs=spr / TWO_PI, running_hz=1 / TWO_PI)
     assert c.motion == 'chaotic'
     assert c.details['zero_one_K'] > 0.8
-    assert c.confidence > 0.8
+    assert c.confidence > 0.8 and not c.details['settling']
     # a small, well-damped forcing is a period-1 response
     sol = solve_ivp(lambda tt, s: [s[1], -0.3 * s[1] - s[0] ** 3 + 0.3 * math.cos(tt)],
                     (0, t[-1]), [0.0, 0.0], t_eval=t, rtol=1e-10, atol=1e-12, method='DOP853')
@@ -238,3 +239,23 @@ def test_logistic_chaos_without_spectrum_and_rub_flag():
     c = classify.classify_motion(_cycle([[0.0], [1.0]], 30), contact=True)
     assert c.motion == 'rub'
     assert c.period == 2 and c.details['underlying'] == 'period-2'
+
+
+def test_a_whip_still_building_up_is_not_a_confident_quasi_periodic_label():
+    """The paper rotor at wbar 1.6 (above the whip threshold 1.51) from its static equilibrium:
+    the half-frequency whirl grows out of the 1X orbit and locks in period-2 within ~100
+    revolutions.  Revolutions 20..84 fail every return test (the points still move), yet they
+    are no quasi-periodic torus: the return distance shrinks ~30x from the first half to the
+    second.  The label is flagged as settling at confidence 0.55, not 1.0.
+    """
+    from rod_rotor_sim.params import load_config
+    from rod_rotor_sim.rotor import Simulation
+    sim = Simulation(load_config('paper_rotor.yaml', {'speed_rpm': 1.6 * 2141.8}),
+                     initial_state='static')
+    spr = sim.steps_per_rev
+    q = np.asarray(sim.advance(100 * spr).q_dimless)
+    pts = q[spr - 1::spr, :2]                       # bearing A, once per revolution
+    c = classify.classify_motion(pts[20:84])
+    assert c.period == 0 and c.details['settling']
+    assert c.details['return_trend'] < classify.STATIONARY_RATIO[0]
+    assert c.confidence <= 0.55

@@ -7,7 +7,12 @@ Three independent pieces of evidence are combined (docs/ANALYSIS.md, "Classifica
    ``tol = rel_tol * orbit size`` so the test is independent of units and amplitude.  The n
    cluster centres are returned as the period-n points.  If the returns pass but a cluster is
    wider than ``tol`` (the points drift: a transient that has not settled) the result is still
-   period-n, with ``details['settling'] = True`` and confidence 0.55.
+   period-n, with ``details['settling'] = True`` and confidence 0.55.  When no period passes,
+   the return distance of the best n is compared between the record's two halves: a stationary
+   (quasi-periodic or chaotic) set gives the same distance in both (measured ratio 0.92 .. 1.0),
+   a whirl still growing or converging onto a limit cycle does not (0.03 .. 0.1 while the
+   paper rotor's whip builds up at wbar 1.6): outside ``STATIONARY_RATIO`` the label stands with
+   ``details['settling'] = True`` and confidence 0.55.
 2. **Spectrum** of a continuous signal (optional ``x``): period-n has lines only at k/n orders;
    quasi-periodic motion has discrete lines of which at least one is incommensurate with the
    running speed (not k/n for n <= ``max_period``); chaos has a continuous spectrum
@@ -30,6 +35,23 @@ from .chaos import zero_one_test
 
 MOTIONS_NONPERIODIC = ('quasi-periodic', 'chaotic', 'rub')
 ZERO_ONE_DECISIVE_POINTS = 100   # Poincaré points from which a decisive K (<= 0.2, >= 0.8) decides
+#: second-half / first-half return distance outside this range: the non-periodic set is not
+#: stationary (a transient), see the module docstring
+STATIONARY_RATIO = (0.4, 2.5)
+
+
+def return_trend(pts: np.ndarray, max_period: int) -> tuple[int, float]:
+    """(n, ratio): the best return period n of the whole record and the ratio of its return
+    distance over the second half to that over the first half (nan if a half is too short).
+    """
+    d = return_distances(pts, max_period)
+    n = int(np.argmin(d)) + 1
+    half = pts.shape[0] // 2
+    if half < 2 * n + 1:
+        return n, float('nan')
+    d1 = return_distances(pts[:half], n)[n - 1]
+    d2 = return_distances(pts[half:], n)[n - 1]
+    return n, float(d2 / d1) if d1 > 0 else float('nan')
 
 
 @dataclass
@@ -260,6 +282,13 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
         conf = 0.5 + abs(score - 0.5)
         if motion == 'quasi-periodic' and spec is not None and not spec['incommensurate']:
             conf = 0.5 + 0.5 * (conf - 0.5)           # no incommensurate line: weaker evidence
+        n_best, ratio = return_trend(pts, max_period)
+        lo, hi = STATIONARY_RATIO
+        settling = bool(ratio < lo or ratio > hi)      # nan (short record): not judged
+        details.update({'return_trend': ratio, 'return_trend_period': n_best,
+                        'settling': settling})
+        if settling:
+            conf = min(conf, 0.55)
         out = Classification(motion, 0, float(conf), dominant, details, None)
     if contact:
         out.details['underlying'] = out.motion

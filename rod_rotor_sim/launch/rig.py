@@ -102,6 +102,7 @@ class Session:
         self.pub_diag = self.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # the recorder's status: per recorded topic the publishers its reader is matched with
         self.recorder_matched: dict[str, int] = {}
+        self.analyzer_seen = 0.0            # monotonic time of the analyzer's last status
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
     def publish_status(self, values: dict, message: str):
@@ -125,6 +126,8 @@ class Session:
 
     def _on_diagnostics(self, msg):
         for st in msg.status:
+            if st.name.startswith(f'{ANALYZER_NODE}:'):
+                self.analyzer_seen = time.monotonic()
             if st.name == f'{RECORDER_NODE}: recording':
                 self.recorder_matched = {kv.key[:-len(' matched')]: int(kv.value)
                                          for kv in st.values if kv.key.endswith(' matched')}
@@ -280,6 +283,20 @@ class Rig:
         s.wait(lambda: s.sim_t is not None, self.startup_timeout, 'the first simulator output')
         return s
 
+    def _drain_analyzer(self, quiet_s: float = 1.5, limit_s: float = 30.0) -> None:
+        """After the source stopped: let the analyzer work off its queue (a loaded machine
+        leaves it seconds behind) until its /diagnostics have been quiet for ``quiet_s``
+        (it reports every ``spectrum_every_revs`` blocks), at most ``limit_s``.
+        """
+        s = self.session
+        if s is None:
+            time.sleep(quiet_s)
+            return
+        end = time.monotonic() + limit_s
+        s.analyzer_seen = time.monotonic()
+        while time.monotonic() < end and time.monotonic() - s.analyzer_seen < quiet_s:
+            s.ex.spin_once(timeout_sec=0.05)
+
     def run(self, body):
         """Start the rig, call ``body(session)``, stop the rig (always).  Returns ``(code,
         result)``: code 0, or 1 when the session failed (said on stderr), a node exited
@@ -300,12 +317,12 @@ class Rig:
 
     def stop(self) -> int:
         code = 0
-        if self.session is not None:
-            self.session.close()
-            self.session = None
         for name in ('simulator', 'analyzer', 'recorder'):
             if name == 'analyzer' and 'simulator' in self.procs:
-                time.sleep(1.5)
+                self._drain_analyzer()
+            if name == 'analyzer' and self.session is not None:
+                self.session.close()
+                self.session = None
             if name in self.procs:
                 rc = _stop(name, self.procs[name])
                 if rc not in (0, None, -signal.SIGINT):

@@ -57,6 +57,8 @@ ORDERS = (0.5, 1.0, 2.0)
 ORDER_NAMES = [f'{axis}_{o:g}X' for axis in 'xy' for o in ORDERS]
 MIN_WINDOW_REVS = 4
 MAX_PERIOD = 8
+# waveform blocks the subscription queues while the analyzer is busy
+WAVEFORM_QUEUE = 1000
 # history of the result publishers (Poincare points, spectra, orders, trends), messages
 OUTPUT_DEPTH = 8000
 # Order fits and the classifier's spectral test need only low orders: feed them every d-th
@@ -249,7 +251,11 @@ class AnalyzerNode(Node):
         self.compute_s = 0.0
         self.last_class: dict[str, classify.Classification] = {}
 
-        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        # a loaded machine starves the analyzer for seconds: it works the queue off later
+        # (results carry simulation-time stamps) instead of dropping blocks, each of which
+        # restarts the windows (CI: 124 gaps at 3x real time left a plateau without a class).
+        # 1000 blocks: 28 s at 2141.8 rpm, 6 s at 3x that; at most ~32 MB queued
+        qos = QoSProfile(depth=WAVEFORM_QUEUE, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(PointCloud2, 'waveform', self._on_waveform, qos)
         # like the simulator's: a recorder stalled ~2 s loses nothing. Reliable KEEP_LAST
         # overwrites what a slow reader has not acknowledged once the history is full; 4
@@ -262,7 +268,7 @@ class AnalyzerNode(Node):
         self.pub_orders = {s: self.create_publisher(JointState, f'analysis/{s}/orders', out)
                            for s, _, _ in DISPLACEMENT}
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 50)
-        self._init_trend(qos)
+        self._init_trend()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'{self.get_fully_qualified_name()}: analysing '
                                f'{self.resolve_topic_name("waveform")}')
@@ -409,7 +415,7 @@ class AnalyzerNode(Node):
     def _output_qos() -> QoSProfile:
         return QoSProfile(depth=OUTPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 
-    def _init_trend(self, qos) -> None:
+    def _init_trend(self) -> None:
         """Trend state: its own key-pulse history (continuous across the spectrum windows'
         speed-change restarts, so run-ups and coast-downs trend; cleared on a gap), the recent
         waveform samples of the virtually probed stations, the probe streams and, per bearing,
