@@ -34,10 +34,12 @@ def pytest_collection_modifyitems(config, items):
     # Tests across processes over DDS depend on discovery and scheduling, which on a loaded
     # 2-core machine occasionally take longer than a test allows: one rerun, never more, and
     # the rerun is reported (a real fault fails twice).  Pure computations are never rerun.
+    # RRS_RERUNS=0 shows the first failure itself (a rerun hides its traceback)
     dds = {'ros_env', 'spawn', 'rclpy_context'}
+    reruns = int(os.environ.get('RRS_RERUNS', '1'))
     for item in items:
-        if 'ros' in item.keywords or dds & set(getattr(item, 'fixturenames', ())):
-            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))
+        if reruns and ('ros' in item.keywords or dds & set(getattr(item, 'fixturenames', ()))):
+            item.add_marker(pytest.mark.flaky(reruns=reruns, reruns_delay=1))
     if config.getoption('--run-slow'):
         return
     skip = pytest.mark.skip(reason='slow reproduction run: opt in with --run-slow')

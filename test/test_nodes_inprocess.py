@@ -196,11 +196,17 @@ def test_wait_for_subscribers_holds_simulation_time_until_every_data_topic_is_ma
     from rod_rotor_sim.nodes.simulator import SimulatorNode
 
     def make(**over):
-        node = SimulatorNode(context=rclpy_context, parameter_overrides=[
-            Parameter('bearing.model', value='short'), Parameter('start_delay', value=0.0)]
-            + [Parameter(k, value=v) for k, v in over.items()])
+        # a namespace of its own: a subscriber of an earlier test in this context (the
+        # analyzer of the fixture above) may still be matched for a moment after it is gone
+        over = {'bearing.model': 'short', 'start_delay': 0.0, **over}
+        node = SimulatorNode(context=rclpy_context, namespace=f'/wait_{len(made)}',
+                             parameter_overrides=[Parameter(k, value=v)
+                                                  for k, v in over.items()])
         node.pacer.set_rtf(0.0, 0.0, 0.0)
+        made.append(node)
         return node
+
+    made = []
 
     def matched(pubs):
         end = time.monotonic() + 20.0
