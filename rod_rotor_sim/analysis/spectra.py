@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import signal as sps
@@ -53,7 +54,19 @@ class Spectrum:
 
 
 def _window(name: str, n: int) -> np.ndarray:
-    return sps.get_window(name, n, fftbins=True)
+    # the analyzer asks for the same few windows at every spectrum: SciPy builds each anew
+    # (6 % of the analyzer's time, measured); the cached array is read-only
+    try:
+        return _cached_window(name, int(n))
+    except TypeError:                   # an unhashable window spec (a list): not cached
+        return sps.get_window(name, n, fftbins=True)
+
+
+@lru_cache(maxsize=32)
+def _cached_window(name: str, n: int) -> np.ndarray:
+    w = sps.get_window(name, n, fftbins=True)
+    w.setflags(write=False)
+    return w
 
 
 def amplitude_spectrum(x, fs: float, running_hz: float | None = None, *, window: str = 'hann',
