@@ -182,6 +182,11 @@ def test_every_data_publisher_holds_about_two_seconds_of_its_stream(nodes):
     for topic in data:
         assert depth[topic] >= 2000, (topic, depth[topic])
     assert depth['/rotor/analysis/poincare'] >= 8000
+    # the topics a rig waits for (params/vocabulary.py) are the ones the nodes publish
+    from rod_rotor_sim.params.vocabulary import ANALYZER_OUTPUT_TOPICS, SIMULATOR_DATA_TOPICS
+    assert {p.topic_name for p in sim._data_publishers()} == {
+        f'/rotor/{t}' for t in SIMULATOR_DATA_TOPICS}
+    assert {f'/rotor/{t}' for t in ANALYZER_OUTPUT_TOPICS} <= set(depth)
 
 
 def test_wait_for_subscribers_holds_simulation_time_until_every_data_topic_is_matched(

@@ -40,11 +40,11 @@ ZERO_ONE_DECISIVE_POINTS = 100   # Poincaré points from which a decisive K (<= 
 STATIONARY_RATIO = (0.4, 2.5)
 
 
-def return_trend(pts: np.ndarray, max_period: int) -> tuple[int, float]:
-    """(n, ratio): the best return period n of the whole record and the ratio of its return
-    distance over the second half to that over the first half (nan if a half is too short).
+def return_trend(pts: np.ndarray, d: np.ndarray) -> tuple[int, float]:
+    """(n, ratio): the best return period n of the record (``d`` = its
+    :func:`return_distances`) and the ratio of its return distance over the second half to that
+    over the first half (nan if a half is too short).
     """
-    d = return_distances(pts, max_period)
     n = int(np.argmin(d)) + 1
     half = pts.shape[0] // 2
     if half < 2 * n + 1:
@@ -282,7 +282,7 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
         conf = 0.5 + abs(score - 0.5)
         if motion == 'quasi-periodic' and spec is not None and not spec['incommensurate']:
             conf = 0.5 + 0.5 * (conf - 0.5)           # no incommensurate line: weaker evidence
-        n_best, ratio = return_trend(pts, max_period)
+        n_best, ratio = return_trend(pts, d)
         lo, hi = STATIONARY_RATIO
         settling = bool(ratio < lo or ratio > hi)      # nan (short record): not judged
         details.update({'return_trend': ratio, 'return_trend_period': n_best,

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from rod_rotor_sim.nodes.isolation import claim_domain_id
+from rod_rotor_sim.params.vocabulary import ANALYZER_OUTPUT_TOPICS, SIMULATOR_DATA_TOPICS
 
 NAMESPACE = '/rotor'
 SIM_NODE = f'{NAMESPACE}/rotor_simulator'
@@ -26,19 +27,12 @@ SESSION_STATUS = f'{NAMESPACE}/demo_script: session'
 
 def simulator_topics() -> list[str]:
     """The simulator's data topics in the rig's namespace (each must be recorded)."""
-    from rod_rotor_sim.params.vocabulary import BEARING_STATIONS, STATIONS, SWING_STATIONS
-    return ([f'{NAMESPACE}/{s}/displacement' for s in STATIONS]
-            + [f'{NAMESPACE}/{s}/swing' for s in SWING_STATIONS]
-            + [f'{NAMESPACE}/{s}/probes' for s in BEARING_STATIONS]
-            + [f'{NAMESPACE}/{t}' for t in ('speed', 'keyphasor', 'waveform')])
+    return [f'{NAMESPACE}/{t}' for t in SIMULATOR_DATA_TOPICS]
 
 
 def analyzer_outputs() -> list[str]:
     """The analyzer's result topics in the rig's namespace (each must be recorded)."""
-    from rod_rotor_sim.params.vocabulary import STATIONS
-    return [f'{NAMESPACE}/analysis/poincare'] + [
-        f'{NAMESPACE}/analysis/{s}/{kind}' for s in STATIONS
-        for kind in ('spectrum', 'orders', 'trend')]
+    return [f'{NAMESPACE}/{t}' for t in ANALYZER_OUTPUT_TOPICS]
 
 
 # --------------------------------------------------------------------------------------------

@@ -208,12 +208,7 @@ def run_node(node_cls, args=None) -> int:
             node = node_cls()
         except (ConfigError, ParameterException, StartupError, NameValidationException,
                 ValueError, OSError) as exc:
-            text = _one_line(exc)
-            if "of type 'BOOL', expecting type 'STRING'" in text:
-                # -p name:=off: ROS reads off/on/yes/no/true/false as a boolean
-                text += (' (ROS read a boolean: off/on/yes/no are not names; pass one of '
-                         "the parameter's names, docs/NODES.md)")
-            print(f'{name}: configuration error: {text}', file=sys.stderr)
+            print(f'{name}: configuration error: {_one_line(exc)}', file=sys.stderr)
             return 2
         except RCLError as exc:
             print(f'{name}: error: {_one_line(exc)}', file=sys.stderr)

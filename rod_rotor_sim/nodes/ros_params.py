@@ -134,15 +134,22 @@ def declare_all(node, specs: Mapping[str, ParamSpec],
     """Declare every spec on ``node`` (overrides from --params-file / -p apply) and return the
     validated values.  Raises :class:`ConfigError` naming the first bad value.
     """
+    from rclpy.exceptions import InvalidParameterTypeException
     defaults = defaults or {}
     values = {}
     for name, spec in specs.items():
         if node.has_parameter(name):
             value = node.get_parameter(name).value
         else:
-            value = node.declare_parameter(
-                name, _ros_default(spec, defaults.get(name, spec.default)),
-                descriptor(spec)).value
+            try:
+                value = node.declare_parameter(
+                    name, _ros_default(spec, defaults.get(name, spec.default)),
+                    descriptor(spec)).value
+            except InvalidParameterTypeException as exc:
+                # -p name:=off: ROS reads off/on/yes/no/true/false as a boolean
+                hint = (' (ROS read a boolean: off/on/yes/no are not names; pass one of '
+                        f'{list(spec.choices)})' if spec.choices else '')
+                raise ConfigError(f'{exc}{hint}') from None
         values[name] = spec.validate(value)
     return values
 

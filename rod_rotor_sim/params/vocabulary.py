@@ -25,6 +25,16 @@ BEARING_LETTERS = ('A', 'B')
 STATION_OF_BEARING = {'A': 'bearing_a', 'B': 'bearing_b'}
 STATIONS = tuple(DISPLACEMENT_STATIONS)
 
+# --- ROS topics, relative to a rig's namespace (docs/NODES.md) ---------------------------------
+#: The simulator's data topics (each one a recorder must be matched with for a complete file).
+SIMULATOR_DATA_TOPICS = (tuple(f'{s}/displacement' for s in DISPLACEMENT_STATIONS)
+                         + tuple(f'{s}/swing' for s in SWING_STATIONS)
+                         + tuple(f'{s}/probes' for s in BEARING_STATIONS)
+                         + ('speed', 'keyphasor', 'waveform'))
+#: The analyzer's result topics.
+ANALYZER_OUTPUT_TOPICS = ('analysis/poincare',) + tuple(
+    f'analysis/{s}/{kind}' for s in STATIONS for kind in ('spectrum', 'orders', 'trend'))
+
 # --- bearing models (docs/BEARING.md) ---------------------------------------------------------
 #: Every oil-film model a config may name (``bearing.model``).
 BEARING_MODELS = ('paper', 'fdm', 'fdm-gumbel', 'short', 'long', 'fast')

@@ -161,10 +161,9 @@ class Simulation:
         self.force_treatment = params.values.get('integration.force_treatment', 'tangent')
         par[K.P_TANGENT] = 1.0 if self.force_treatment == 'tangent' else 0.0
         self.step_control_mode = params.values.get('integration.step_control', 'adaptive')
-        if self.step_control_mode == 'fixed':       # the kernel's "off": no level above 0
-            par[K.P_SUB_TOL], par[K.P_SUB_MAX] = math.inf, 0.0
-        else:
-            par[K.P_SUB_TOL], par[K.P_SUB_MAX] = SUB_TOL, SUB_MAX
+        par[K.P_SUB_TOL] = SUB_TOL
+        # fixed: the kernel's "off" (level 0 only; above_tolerance still counts the steps)
+        par[K.P_SUB_MAX] = 0.0 if self.step_control_mode == 'fixed' else SUB_MAX
         seal = params.values.get('rub.seal_clearance', 0.0)
         par[K.P_SEAL_EPS] = seal / dm.scales.clearance if seal > 0.0 else 0.0
         par[K.P_SEAL_C] = 2.0 * RUB_DAMPING_RATIO * math.sqrt(dm.rub_stiffness * min(dm.m_disk))
