@@ -1,0 +1,254 @@
+"""The alarm logic (rod_rotor_sim.analysis.alarms) against hand-computed cases: no ROS, no DDS.
+
+Clearance c = 100 um throughout, so the default setpoints are round numbers: direct alert
+0.4 x 2c = 80 um pk-pk, danger 0.7 x 2c = 140 um; 1X alert 25 um 0-pk, danger 50 um; 0.5X alert
+5 um, danger 25 um.
+"""
+import math
+
+import pytest
+
+from rod_rotor_sim.analysis import alarms
+from rod_rotor_sim.params import ConfigError
+
+UM = 1e-6
+C = 100 * UM
+# a bearing's trend message layout (nodes/analyzer.py trend_names(probed=True))
+NAMES = ['speed_rpm']
+for _p in 'XY':
+    NAMES += [f'{_p}_direct_pp', f'{_p}_gap_v', f'{_p}_dc', f'{_p}_0.5X', f'{_p}_1X', f'{_p}_2X']
+NAMES += ['centerline_x', 'centerline_y']
+
+
+def trend(rpm=1500.0, x=None, y=None):
+    """(names, position, velocity) of a trend message; x, y: dicts of direct, gap, x05, x1,
+    lag1, x2 per probe (um, V, deg), defaulting to a healthy small orbit.
+    """
+    pos, vel = [rpm], [math.nan]
+    for d in (x or {}, y or {}):
+        v = {'direct': 30.0, 'gap': -10.0, 'x05': 0.0, 'x1': 14.0, 'lag1': 90.0, 'x2': 0.5, **d}
+        pos += [v['direct'] * UM, v['gap'], 0.0, v['x05'] * UM, v['x1'] * UM, v['x2'] * UM]
+        vel += [math.nan, math.nan, math.nan, 0.0, v['lag1'], 0.0]
+    return NAMES, pos + [0.0, 0.0], vel + [math.nan, math.nan]
+
+
+def monitor(**settings):
+    return alarms.AlarmMonitor({'bearing.clearance': C, **settings})
+
+
+def run(mon, points, station='bearing_a'):
+    """Push (t, x, y) points; returns {t: (X record, Y record, voted record)}."""
+    out = {}
+    for t, x, y in points:
+        out[t] = mon.push_trend(station, t, *trend(x=x, y=y))
+    return out
+
+
+def test_setpoints_are_clearance_fractions():
+    sp = monitor().setpoints()
+    assert sp['direct'] == pytest.approx((80 * UM, 140 * UM))
+    assert sp['x1'] == pytest.approx((25 * UM, 50 * UM))
+    assert sp['x05'] == pytest.approx((5 * UM, 25 * UM))
+    assert sp['x2'] == pytest.approx((10 * UM, 25 * UM))
+
+
+def test_alert_asserts_only_after_its_delay_in_simulation_time():
+    mon = monitor(alert_delay_s=0.5, danger_delay_s=0.3, latching=False)
+    high = {'direct': 100.0, 'x1': 20.0}            # above the 80 um alert, below danger
+    pts = [(round(0.1 * k, 1), high if k >= 10 else {}, {}) for k in range(20)]
+    rec = run(mon, pts)
+    assert rec[1.4][0].level == 'ok'               # exceeded since 1.0: 0.4 s < 0.5 s
+    assert rec[1.5][0].level == 'alert'            # 0.5 s
+    assert rec[1.5][0].asserted == {'direct': 'alert'}
+    assert rec[1.5][1].level == 'ok'               # Y was never high
+    assert rec[1.5][2].level == 'alert'            # 1oo2 vote
+
+
+def test_a_spike_shorter_than_the_delay_never_trips():
+    mon = monitor(danger_delay_s=0.25, alert_delay_s=0.25)
+    big = {'direct': 150.0, 'x1': 70.0}              # above danger for 0.2 s only
+    pts = [(round(0.1 * k, 1), big if 3 <= k <= 5 else {}, big if 3 <= k <= 5 else {})
+           for k in range(12)]
+    rec = run(mon, pts)
+    assert all(r[2].level == 'ok' for r in rec.values())
+    # the same, 0.3 s long (points 3..6): danger asserts at the fourth point
+    rec = run(monitor(danger_delay_s=0.25, alert_delay_s=0.25),
+              [(round(0.1 * k, 1), big if 3 <= k <= 6 else {}, {}) for k in range(8)])
+    assert rec[0.5][0].level == 'ok' and rec[0.6][0].level == 'danger'
+    assert rec[0.6][0].asserted == {'direct': 'danger', 'x1': 'danger'}
+
+
+def test_latching_holds_until_reset_and_reset_keeps_an_alarm_whose_condition_holds():
+    mon = monitor(alert_delay_s=0.0, latching=True)
+    high = {'direct': 100.0, 'x1': 20.0}
+    rec = run(mon, [(0.0, high, {}), (0.1, {}, {}), (0.2, {}, {})])
+    assert rec[0.0][0].level == 'alert'
+    assert rec[0.2][0].level == 'alert' and rec[0.2][0].latched     # below, but latched
+    assert mon.reset() >= 1
+    rec = run(mon, [(0.3, {}, {})])
+    assert rec[0.3][0].level == 'ok' and not rec[0.3][0].latched
+    # reset while the condition still holds: the alarm stays
+    rec = run(mon, [(0.4, high, {})])
+    mon.reset()
+    rec = run(mon, [(0.5, high, {})])
+    assert rec[0.5][0].level == 'alert'
+    # without latching the alarm clears with its condition
+    mon = monitor(alert_delay_s=0.0, latching=False)
+    rec = run(mon, [(0.0, high, {}), (0.1, {}, {})])
+    assert rec[0.0][0].level == 'alert' and rec[0.1][0].level == 'ok'
+
+
+@pytest.mark.parametrize('voting, only_x, both', [('1oo2', 'alert', 'alert'),
+                                                  ('2oo2', 'ok', 'alert')])
+def test_xy_voting(voting, only_x, both):
+    high = {'direct': 100.0, 'x1': 20.0}
+    rec = run(monitor(alert_delay_s=0.0, voting=voting), [(0.0, high, {})])
+    assert rec[0.0][0].level == 'alert' and rec[0.0][2].level == only_x
+    rec = run(monitor(alert_delay_s=0.0, voting=voting), [(0.0, high, high)])
+    assert rec[0.0][2].level == both
+    assert rec[0.0][2].channel == alarms.VOTED
+
+
+def test_gap_not_ok_inhibits_instead_of_tripping_and_the_delay_restarts_after():
+    mon = monitor(danger_delay_s=0.2, alert_delay_s=0.2, latching=False, **{'not_ok.hold_s': 0.3})
+    # a shorted cable: gap -0.5 V (outside -18..-2 V) and a huge direct reading
+    bad = {'gap': -0.5, 'direct': 500.0, 'x1': 240.0}
+    high = {'direct': 150.0, 'x1': 70.0}            # above danger, gap fine
+    pts = [(round(0.1 * k, 1), bad if k < 5 else high, bad if k < 5 else high)
+           for k in range(12)]
+    rec = run(mon, pts)
+    for t in (0.0, 0.2, 0.4):
+        x, y, v = rec[t]
+        assert x.level == 'not_ok' and 'gap -0.50 V' in x.not_ok
+        assert x.asserted == {} and v.level == 'not_ok'        # no danger while not OK
+    # last not-OK reading at 0.4 s, held 0.3 s: not OK through 0.7 s
+    assert rec[0.7][0].level == 'not_ok'
+    # OK again at 0.8: the 0.2 s danger delay counts from there
+    assert rec[0.8][0].level == 'ok' and rec[0.9][0].level == 'ok'
+    assert rec[1.0][0].level == 'danger' and rec[1.0][2].level == 'danger'
+
+
+def test_a_not_ok_channel_does_not_vote():
+    high = {'direct': 150.0, 'x1': 70.0}
+    rec = run(monitor(danger_delay_s=0.0, voting='2oo2'), [(0.0, high, {**high, 'gap': -20.0})])
+    x, y, v = rec[0.0]
+    assert x.level == 'danger' and y.level == 'not_ok'
+    assert v.level == 'not_ok' and v.asserted == {}        # 2oo2 cannot trip on one channel
+    rec = run(monitor(danger_delay_s=0.0, voting='1oo2'), [(0.0, high, {**high, 'gap': -20.0})])
+    assert rec[0.0][2].level == 'danger'
+
+
+def test_spikes_make_a_channel_not_ok():
+    # a glitch of 254 um (2 V at 7.87 V/mm) in a 30 um orbit: direct 284 um, filtered 2 x 15 um
+    glitch = {'direct': 284.0, 'x1': 14.0, 'x2': 1.0}
+    rec = run(monitor(danger_delay_s=0.0), [(0.0, glitch, {})])
+    assert rec[0.0][0].level == 'not_ok' and 'spikes' in rec[0.0][0].not_ok
+    assert rec[0.0][2].asserted == {}
+    # a whip orbit of the same size is real: direct ~ 2 x (0.5X + 1X)
+    whip = {'direct': 284.0, 'x05': 130.0, 'x1': 10.0}
+    rec = run(monitor(danger_delay_s=0.0), [(0.0, whip, {})])
+    assert rec[0.0][0].level == 'danger'
+    assert rec[0.0][0].asserted == {'direct': 'danger', 'x05': 'danger'}
+    # the test switched off
+    rec = run(monitor(danger_delay_s=0.0, **{'not_ok.crest_ratio': 0.0}), [(0.0, glitch, {})])
+    assert rec[0.0][0].level == 'danger'
+
+
+def test_1x_vector_leaves_its_acceptance_region():
+    settings = {'vector.settle_s': 0.2, 'vector.baseline_points': 3, 'alert_delay_s': 0.0,
+                'danger_delay_s': 0.0}
+    base = {'x1': 12.0, 'lag1': 90.0}
+    warm = [(round(0.1 * k, 1), base, base) for k in range(6)]   # 0.2..0.4 s: the baseline
+
+    def after(x):
+        mon = monitor(**settings)
+        run(mon, warm)
+        return run(mon, [(1.0, x, base)])[1.0][0]
+
+    # amplitude +20 %: inside the +-25 % band; +30 %: alert, ratio 0.3/0.25
+    assert after({'x1': 14.4, 'lag1': 90.0}).asserted == {}
+    r = after({'x1': 15.6, 'lag1': 90.0})
+    assert r.asserted == {'vector': 'alert'} and r.values['vector'] == pytest.approx(1.2)
+    # phase +40 deg at the same amplitude: ratio 40/30
+    r = after({'x1': 12.0, 'lag1': 130.0})
+    assert r.asserted == {'vector': 'alert'} and r.values['vector'] == pytest.approx(4 / 3)
+    # phase across 0/360: 350 -> 10 deg is a 20 deg change, inside
+    mon = monitor(**settings)
+    run(mon, [(round(0.1 * k, 1), {'x1': 12.0, 'lag1': 350.0}, base) for k in range(6)])
+    assert run(mon, [(1.0, {'x1': 12.0, 'lag1': 10.0}, base)])[1.0][0].values['vector'] == \
+        pytest.approx(20 / 30)
+    # danger region = alert region x 2: amplitude +60 % (1X itself stays below 25 um)
+    r = after({'x1': 19.2, 'lag1': 90.0})
+    assert r.asserted == {'vector': 'danger'}
+    # at another speed the baseline does not apply: no vector value until one is learned
+    mon = monitor(**settings)
+    run(mon, warm)
+    r = mon.push_trend('bearing_a', 1.0, *trend(rpm=2000.0, x={'x1': 40.0}))[0]
+    assert math.isnan(r.values['vector'])
+
+
+def test_baseline_waits_for_settling_and_points():
+    mon = monitor(**{'vector.settle_s': 0.5, 'vector.baseline_points': 4})
+    ch = None
+    for k in range(8):                  # 0.0 .. 0.7 s: points at 0.5, 0.6, 0.7 count: 3 < 4
+        mon.push_trend('disk_1', 0.1 * k, *trend())
+        ch = mon.channels[('disk_1', 'X')]
+    assert ch.baselines.known == []
+    mon.push_trend('disk_1', 0.8, *trend())
+    assert len(ch.baselines.known) == 1
+    rpm, vec = ch.baselines.known[0]
+    assert rpm == 1500.0 and abs(vec) == pytest.approx(14 * UM)
+
+
+def test_time_going_back_starts_the_station_afresh():
+    mon = monitor(alert_delay_s=0.0)
+    high = {'direct': 100.0, 'x1': 20.0}
+    run(mon, [(5.0, high, {})])
+    rec = run(mon, [(0.1, {}, {})])
+    assert rec[0.1][0].level == 'ok' and not rec[0.1][0].latched
+
+
+def test_nan_values_compare_as_unknown_not_as_alarms():
+    names, pos, vel = trend()
+    pos = [math.nan if i > 0 else v for i, v in enumerate(pos)]
+    r = monitor(alert_delay_s=0.0).push_trend('disk_1', 0.0, names, pos, vel)
+    assert [x.level for x in r] == ['ok', 'ok', 'ok']
+
+
+def test_settings_validated_alone_and_together():
+    with pytest.raises(ConfigError, match='direct.alert_fraction .* above'):
+        monitor(**{'direct.alert_fraction': 0.9})
+    with pytest.raises(ConfigError, match='unknown alarm setting'):
+        monitor(bogus=1.0)
+    with pytest.raises(ConfigError, match='voting'):
+        monitor(voting='3oo4')
+    with pytest.raises(ConfigError, match='gap.ok_min_v'):
+        monitor(**{'gap.ok_min_v': -1.0, 'gap.ok_max_v': -2.0})
+    mon = monitor()
+    mon.configure({'voting': '2oo2'})
+    assert mon.cfg['voting'] == '2oo2'
+    with pytest.raises(ConfigError):
+        mon.configure({'alert_delay_s': -1.0})
+    assert mon.cfg['alert_delay_s'] == 1.0              # a rejected change changes nothing
+
+
+def test_record_message_says_what_and_why():
+    rec = run(monitor(alert_delay_s=0.0), [(0.0, {'direct': 100.0, 'x1': 20.0}, {})])
+    assert rec[0.0][0].message == 'alert: direct alert (latched)'
+    rec = run(monitor(), [(0.0, {'gap': 0.0}, {})])
+    assert rec[0.0][0].message.startswith('not OK: gap 0.00 V')
+
+
+def test_disk_stations_use_scaled_setpoints():
+    mon = monitor()
+    assert mon.setpoints(probed=False)['x1'] == pytest.approx((100 * UM, 200 * UM))   # x 4
+    # 60 um 1X: danger at a bearing (50 um), nothing at a disk (alert 100 um)
+    disk_names = [n for n in NAMES if 'gap' not in n and 'centerline' not in n]
+    _, pos, vel = trend(x={'x1': 60.0, 'direct': 120.0})
+    keep = [i for i, n in enumerate(NAMES) if n in disk_names]
+    rec = mon.push_trend('disk_1', 5.0, disk_names, [pos[i] for i in keep],
+                         [vel[i] for i in keep])
+    assert rec[0].level == 'ok'
+    mon = monitor(danger_delay_s=0.0)
+    assert mon.push_trend('bearing_a', 5.0, *trend(x={'x1': 60.0, 'direct': 120.0}))[0].level \
+        == 'danger'
