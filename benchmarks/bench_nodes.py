@@ -72,37 +72,37 @@ from sensor_msgs.msg import JointState
 from rod_rotor_sim.nodes import simulator as S
 
 
-def _publish_samples(self, tg, yg):
-    dt = 1.0 / self.values['publish_rate_hz']
-    volts = {s: self.probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12], dt)
-             for s, ix, iy in S.BEARINGS}
+def _publish_samples(self, out):
+    from geometry_msgs.msg import Vector3Stamped
+    tg, yg, volts = out.t_grid, out.grid, out.volts
+    msgs = self.__dict__.setdefault('_legacy_msgs', {})
     rows = yg.tolist()
     vrows = {s: (v[0].tolist(), v[1].tolist()) for s, v in volts.items()}
+    speed = set(out.speed_rows.tolist())
     for k, tk in enumerate(tg.tolist()):
         row = rows[k]
         ns = int(round(tk * 1e9))
         sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
-        for group, pubs, layout in ((self._msg_disp, self.pub_disp, S.DISPLACEMENT),
-                                    (self._msg_swing, self.pub_swing, S.SWING)):
+        for pubs, layout in ((self.pub_disp, S.DISPLACEMENT), (self.pub_swing, S.SWING)):
             for s, ix, iy in layout:
-                m = group[s]
+                m = msgs.setdefault((id(pubs), s), Vector3Stamped())
+                m.header.frame_id = s
                 m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
                 m.vector.x, m.vector.y = row[ix], row[iy]
                 pubs[s].publish(m)
         for s, _, _ in S.BEARINGS:
-            m = self._msg_probe[s]
+            m = msgs.setdefault(('probe', s), Vector3Stamped())
+            m.header.frame_id = f'{s}/probes'
             m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
             m.vector.x, m.vector.y = vrows[s][0][k], vrows[s][1][k]
             m.vector.z = self.probes[s].zero_voltage
             self.pub_probe[s].publish(m)
-        if self._grid_count % self._speed_every == 0:
+        if k in speed:
             js = JointState(name=['shaft'], position=[row[12]],
                             velocity=[row[13] * math.pi / 30.0])
             js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
             js.header.frame_id = 'shaft'
             self.pub_speed.publish(js)
-        self._grid_count += 1
-    self.published += len(tg)
 
 
 S.SimulatorNode._publish_samples = _publish_samples

@@ -82,23 +82,22 @@ def test_simulator_publishes_the_same_messages_as_the_typed_path(rclpy_context):
         dt = 1.0 / sim.values['publish_rate_hz']
         volts = {s: probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, 12], dt)
                  for s, ix, iy in BEARINGS}
-        count0 = sim._grid_count
-        sim._publish_samples(tg, yg)
-        for group, pubs, layout in ((sim._msg_disp, sim.pub_disp, DISPLACEMENT),
-                                    (sim._msg_swing, sim.pub_swing, SWING)):
+        from rod_rotor_sim.nodes.sim_core import Output
+        count0 = sim.core._grid_count
+        every = sim.core._speed_every
+        rows = np.flatnonzero((count0 + np.arange(n)) % every == 0)
+        sim._publish_samples(Output(tg, yg, volts, rows, [], [], float(tg[-1])))
+        for pubs, layout in ((sim.pub_disp, DISPLACEMENT), (sim.pub_swing, SWING)):
             for s, ix, iy in layout:
-                exp = [_typed(group[s].header.frame_id, tg[k], yg[k, ix], yg[k, iy], 0.0)
-                       for k in range(n)]
+                exp = [_typed(s, tg[k], yg[k, ix], yg[k, iy], 0.0) for k in range(n)]
                 assert got[pubs[s].topic_name] == exp, s
         for s, _, _ in BEARINGS:
             exp = [_typed(f'{s}/probes', tg[k], volts[s][0][k], volts[s][1][k],
                           sim.probes[s].zero_voltage) for k in range(n)]
             assert got[sim.pub_probe[s].topic_name] == exp, s
-        every = sim._speed_every
         ks = [k for k in range(n) if (count0 + k) % every == 0]
         assert [m.position[0] for m in speed] == [yg[k, 12] for k in ks]
         assert [m.velocity[0] for m in speed] == [yg[k, 13] * math.pi / 30 for k in ks]
-        assert sim.published >= n
     finally:
         sim.destroy_node()
 
@@ -121,7 +120,7 @@ def test_only_subscribed_sample_topics_are_encoded_and_published(rclpy_context):
     try:
         for _ in range(20):                       # nobody listens: nothing is encoded
             sim._tick()
-        assert sim.published > 0 and not sim.__dict__.get('_encoders')
+        assert sim.published > 0 and not sim._encoders
         got = []
         listener.create_subscription(Vector3Stamped, '/rotor/bearing_b/probes',
                                      lambda m: got.append(m.header.stamp), 1000)
@@ -132,7 +131,7 @@ def test_only_subscribed_sample_topics_are_encoded_and_published(rclpy_context):
         wait_for(lambda: len(got) >= 50, spin=lambda: ex.spin_once(0.01),
                  what='probe messages')
         # exactly that topic was encoded; its samples arrive at the grid spacing
-        assert set(sim._encoders) == {sim._msg_probe['bearing_b'].header.frame_id}
+        assert set(sim._encoders) == {'bearing_b/probes'}
         assert sim.published > n0
         t = np.array([s.sec + 1e-9 * s.nanosec for s in got])
         assert np.allclose(np.diff(t), 1.0 / sim.values['publish_rate_hz'], atol=1e-9)

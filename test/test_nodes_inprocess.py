@@ -56,12 +56,12 @@ def test_divergence_retries_then_pauses_reports_error_and_reset_resumes_continuo
     sim.sim.advance = explode
     n = len(stamps)
     sim._tick()
-    assert not sim.paused_reason and sim._retries == 1 and sim._spr_factor == 2
+    assert not sim.paused_reason and sim.core.retries == 1 and sim.core.spr_factor == 2
     assert len(stamps) > n, 'the retried span is published'
 
     # a divergence that every retry meets: paused with an ERROR
     t_good = sim.sim_time
-    monkeypatch.setattr(sim._Simulation, 'advance', explode)
+    monkeypatch.setattr(sim.core._Simulation, 'advance', explode)
     sim._tick()
     assert 'test' in sim.paused_reason
     err = [st for arr in diags for st in arr.status if st.name.endswith(': integration')]
@@ -151,9 +151,9 @@ def test_bearing_wall_contact_is_reported_on_diagnostics(rclpy_context):
         diags, waves = [], []
         capture(sim.pub_diag, diags)
         capture(sim.pub_wave, waves)
-        while sim._contact_events == 0 and sim.sim_time < 2.0:
+        while sim.core.contact_events == 0 and sim.sim_time < 2.0:
             sim._tick()
-        assert sim._contact_events > 0, 'no contact event from the core'
+        assert sim.core.contact_events > 0, 'no contact event from the core'
         sim._publish_diagnostics()
         st = [s for arr in diags for s in arr.status if s.name.endswith(': contact')]
         values = {v.key: v.value for v in st[-1].values}

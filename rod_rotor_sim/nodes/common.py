@@ -16,21 +16,16 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 
+from rod_rotor_sim._stamps import stamp_parts
 from rod_rotor_sim.params import ConfigError
 
 DEFAULT_NAMESPACE = 'rotor'
 
 
 def to_stamp(t: float) -> Time:
-    """Simulation time [s] -> builtin_interfaces/Time."""
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def set_stamp(stamp: Time, t: float) -> None:
-    ns = int(round(t * 1e9))
-    stamp.sec = ns // 1_000_000_000
-    stamp.nanosec = ns % 1_000_000_000
+    """Simulation time [s] -> builtin_interfaces/Time (``_stamps.stamp_parts``)."""
+    sec, nanosec = stamp_parts(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def kv(key: str, value) -> KeyValue:

@@ -26,6 +26,8 @@ import sys
 
 import numpy as np
 
+from rod_rotor_sim._stamps import stamps_parts
+
 #: CDR encapsulation: representation id CDR_LE (0x0001), options 0
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 
@@ -66,11 +68,24 @@ class Vector3StampedEncoder:
         m = self.size
         return [raw[i:i + m] for i in range(0, n * m, m)]
 
+    def encode_array(self, sec, nanosec, x, y, z=0.0) -> np.ndarray:
+        """The same messages as :meth:`encode`, as one (n, size) ``uint8`` array (row i = message
+        i), without making ``bytes`` objects: what ``Rosbag2McapWriter.write_batch`` takes.
+        """
+        n = len(sec)
+        arr = np.empty(n, dtype=self.dtype)
+        rows = arr.view(np.uint8).reshape(n, self.size)
+        rows[:] = np.frombuffer(self._template, np.uint8)
+        arr['sec'] = sec
+        arr['nanosec'] = nanosec
+        arr['x'] = x
+        arr['y'] = y
+        arr['z'] = z
+        return rows
+
 
 def split_stamps(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(sec, nanosec) of times ``t`` [s], rounded to the nanosecond exactly as
-    ``ns = int(round(t * 1e9)); sec, nsec = divmod(ns, 10**9)`` does per sample.
+    """(sec, nanosec) of times ``t`` [s], rounded to the nanosecond exactly as the scalar
+    :func:`rod_rotor_sim._stamps.stamp_parts` does per sample.
     """
-    ns = np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
-    sec, nsec = np.divmod(ns, 1_000_000_000)
-    return sec, nsec
+    return stamps_parts(t)

@@ -1,0 +1,112 @@
+"""The simulator's messages, built from :mod:`rod_rotor_sim.nodes.sim_core` output.
+
+Message types only (no rclpy node): the live ``rotor_simulator`` publishes these and the offline
+scenario back-end serialises the same objects into its MCAP, so both carry identical topics,
+types, frame ids, stamps and values.  The 1 kHz Vector3Stamped topics are encoded in bulk by
+:class:`~rod_rotor_sim.nodes.fast_publish.Vector3StampedEncoder` (tested byte for byte against
+rclpy's serializer) from :func:`grid_streams`.
+"""
+from __future__ import annotations
+
+import array
+import math
+import sys
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, PointCloud2, PointField, TimeReference
+
+from rod_rotor_sim._stamps import stamp_parts
+from rod_rotor_sim.nodes.common import kv, to_stamp
+from rod_rotor_sim.nodes.sim_core import (BEARINGS, DISPLACEMENT, GRID_ANGLE, GRID_RPM, SWING,
+                                          WAVEFORM_FIELDS)
+
+
+def waveform_fields() -> list[PointField]:
+    return [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1)
+            for i, n in enumerate(WAVEFORM_FIELDS)]
+
+
+def waveform_msg(rows: np.ndarray) -> PointCloud2:
+    """One ``waveform`` block: rows (n, 16) in WAVEFORM_FIELDS order; stamp = first sample."""
+    msg = PointCloud2()
+    msg.header.stamp = to_stamp(float(rows[0, 0]))
+    msg.header.frame_id = 'rotor'
+    msg.height, msg.width = 1, len(rows)
+    msg.fields = waveform_fields()
+    msg.is_bigendian = sys.byteorder == 'big'
+    msg.point_step = 8 * len(WAVEFORM_FIELDS)
+    msg.row_step = msg.point_step * len(rows)
+    msg.is_dense = True
+    msg.data = array.array('B', np.ascontiguousarray(rows, dtype=np.float64).tobytes())
+    return msg
+
+
+def keyphasor_msg(t_key: float, rev: int) -> TimeReference:
+    """The once-per-revolution mark crossing at ``t_key`` [s]; ``source`` = revolution."""
+    msg = TimeReference()
+    msg.header.stamp = to_stamp(t_key)
+    msg.header.frame_id = 'shaft'
+    msg.time_ref = to_stamp(t_key)
+    msg.source = str(rev)
+    return msg
+
+
+def speed_msg(t: float, angle_rad: float, rpm: float) -> JointState:
+    """``speed``: position = continuous shaft angle [rad], velocity = speed [rad/s]."""
+    js = JointState(name=['shaft'], position=[angle_rad], velocity=[rpm * math.pi / 30.0])
+    js.header.stamp.sec, js.header.stamp.nanosec = stamp_parts(t)
+    js.header.frame_id = 'shaft'
+    return js
+
+
+def clock_msg(t: float) -> Clock:
+    return Clock(clock=to_stamp(t))
+
+
+def diagnostic_array(t: float, statuses, node_fqn: str) -> DiagnosticArray:
+    """A /diagnostics array of :class:`~rod_rotor_sim.nodes.sim_core.Status` records, the
+    status names ``<node_fqn>: <name>``.
+    """
+    arr = DiagnosticArray()
+    arr.header.stamp = to_stamp(t)
+    arr.status = [DiagnosticStatus(level=bytes([s.level]), name=f'{node_fqn}: {s.name}',
+                                   hardware_id=node_fqn, message=s.message,
+                                   values=[kv(k, v) for k, v in s.values.items()])
+                  for s in statuses]
+    return arr
+
+
+def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=None):
+    """The 1 kHz topics of one core output as (relative topic, encoded CDR) pairs in publish
+    order: displacements, swings, probes.  ``encoders`` caches one encoder per frame id;
+    ``wanted(topic)`` skips topics nobody listens to; ``zero_voltage`` per bearing [V].
+    """
+    from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
+
+    def enc(frame_id):
+        if frame_id not in encoders:
+            encoders[frame_id] = Vector3StampedEncoder(frame_id)
+        return encoders[frame_id]
+    sec, nsec = split_stamps(out.t_grid)
+    yg = out.grid
+    streams = []
+    for kind, layout in (('displacement', DISPLACEMENT), ('swing', SWING)):
+        for s, ix, iy in layout:
+            topic = f'{s}/{kind}'
+            if wanted(topic):
+                streams.append((topic, enc(s).encode(sec, nsec, yg[:, ix], yg[:, iy])))
+    for s, _, _ in BEARINGS:
+        topic = f'{s}/probes'
+        if wanted(topic):
+            vx, vy = out.volts[s]
+            streams.append((topic, enc(f'{s}/probes').encode(sec, nsec, vx, vy,
+                                                              zero_voltage[s])))
+    return streams
+
+
+def speed_samples(out) -> list[tuple[int, JointState]]:
+    """(grid index, ``speed`` message) of the samples due in one core output."""
+    return [(int(k), speed_msg(float(out.t_grid[k]), float(out.grid[k, GRID_ANGLE]),
+                               float(out.grid[k, GRID_RPM]))) for k in out.speed_rows]
