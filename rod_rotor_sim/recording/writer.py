@@ -6,17 +6,23 @@ message encoding ``cdr`` and metadata ``offered_qos_profiles`` (YAML list) and
 ``topic_type_hash`` (RIHS01); and a metadata record ``rosbag2`` whose ``serialized_metadata`` is
 the bag's ``metadata.yaml`` (version 9).  Small, time-bounded chunks limit what a killed writer
 loses.  Times are integer nanoseconds since the Unix epoch.
+
+Messages come one at a time (:meth:`Rosbag2McapWriter.write`, the live recorder) or in blocks
+(:meth:`Rosbag2McapWriter.write_batch`, the offline engine: chunk records built with numpy);
+both append to the same chunks, and closed chunks are compressed and written on a worker
+thread (:mod:`._chunks`).
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
+import numpy as np
 import yaml
-from mcap.writer import CompressionType, Writer
 
+from ._chunks import McapChunkWriter
 from .schemas import (BAG_VERSION, LIBRARY, ROS_DISTRO, SchemaNotFound, full_type, qos_yaml,
                       ros2msg_schema, type_hash)
 
@@ -37,10 +43,11 @@ class TopicEntry:
 class Rosbag2McapWriter:
     """rosbag2-compatible MCAP writer for serialized messages with time-bounded chunks.
 
-    A chunk is closed (and written to the OS) when it exceeds ``chunk_size`` bytes or when
-    ``chunk_interval`` seconds have passed since the last close, whichever comes first, so a
-    process killed outright loses at most about ``chunk_interval`` s of data.  Call
-    :meth:`poll` from a timer so quiet periods get flushed too.
+    A chunk is closed when it exceeds ``chunk_size`` bytes or when ``chunk_interval`` seconds
+    have passed since the last close, whichever comes first; a chunk closed for time is
+    written and flushed to the OS by the worker thread right away (milliseconds), so a process
+    killed outright loses at most about ``chunk_interval`` s of data.  Call :meth:`poll` from a
+    timer so quiet periods get flushed too.
     """
 
     def __init__(self, path, *, chunk_interval: float = 0.5, chunk_size: int = 4 << 20,
@@ -48,21 +55,26 @@ class Rosbag2McapWriter:
                  overwrite: bool = True):
         self.path = Path(path)
         self.file_name = self.path.name     # name in the rosbag2 metadata (recover: final name)
-        comp = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
-                'none': CompressionType.NONE, '': CompressionType.NONE}
+        comp = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': ''}
         if compression not in comp:
             raise ValueError(f'compression must be one of zstd, lz4, none (got {compression!r})')
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # 'xb': an existing file is refused atomically (FileExistsError), never truncated
         self._file = open(self.path, 'wb' if overwrite else 'xb')
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp[compression])
-        self._writer.start(profile='ros2', library=LIBRARY)
+        try:
+            self._mcap = McapChunkWriter(self._file, chunk_size=chunk_size,
+                                         compression=comp[compression], profile='ros2',
+                                         library=LIBRARY)
+        except BaseException:
+            self._file.close()
+            raise
         self._interval = float(chunk_interval)
         self._monotonic = monotonic
         self._last_flush = monotonic()
         self._pending = 0
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicEntry] = {}
+        self._by_channel: dict[int, TopicEntry] = {}
         self.message_count = 0
         self.bytes_written = 0          # payload bytes (serialized messages), not file size
         self.start_ns: int | None = None
@@ -82,24 +94,24 @@ class Rosbag2McapWriter:
         schema_id = self._schemas.get(type_name)
         if schema_id is None:
             text = schema_text if schema_text is not None else ros2msg_schema(type_name)
-            schema_id = self._writer.register_schema(type_name, 'ros2msg', text.encode())
+            schema_id = self._mcap.register_schema(type_name, 'ros2msg', text.encode())
             self._schemas[type_name] = schema_id
         digest = type_hash(type_name) if hash_string is None else hash_string
         qos = list(qos or [])
         meta = {'offered_qos_profiles': qos_yaml(qos), 'topic_type_hash': digest}
-        cid = self._writer.register_channel(topic=topic, message_encoding='cdr',
-                                            schema_id=schema_id, metadata=meta)
+        cid = self._mcap.register_channel(topic=topic, message_encoding='cdr',
+                                          schema_id=schema_id, metadata=meta)
         entry = TopicEntry(topic, type_name, cid, qos, digest)
         self.topics[topic] = entry
+        self._by_channel[cid] = entry
         return entry
 
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None,
               sequence: int = 0) -> None:
         """Append one serialized message to the open chunk (topic must be registered)."""
         entry = self.topics[topic]
-        self._writer.add_message(channel_id=entry.channel_id, log_time=log_time, data=data,
-                                 publish_time=log_time if publish_time is None else publish_time,
-                                 sequence=sequence)
+        self._mcap.add_message(entry.channel_id, log_time, data,
+                               log_time if publish_time is None else publish_time, sequence)
         entry.count += 1
         self.message_count += 1
         self.bytes_written += len(data)
@@ -109,16 +121,99 @@ class Rosbag2McapWriter:
         if self.end_ns is None or log_time > self.end_ns:
             self.end_ns = log_time
         if self._monotonic() - self._last_flush >= self._interval:
-            self.flush()
+            self._close_for_time()
+
+    def write_batch(self, topics: Sequence[str] | str, log_times, payloads,
+                    publish_times=None, sequences=None) -> None:
+        """Append a block of serialized messages, as :meth:`write` would one by one in
+        log-time order (a stable sort: equal times keep their order), after what was written
+        before.
+
+        ``topics``: one registered topic for all, or one per message; ``log_times``: integer
+        ns since the epoch (array-like, n); ``payloads``: a list of n ``bytes``, or an (n, size)
+        ``numpy.uint8`` array of fixed-size serialized messages (fastest: no ``bytes`` objects
+        are made); ``publish_times`` [ns]: default the log times; ``sequences``: uint32,
+        default 0.  Everything is checked before anything is written: a bad block raises
+        (``ValueError``/``TypeError``/``KeyError`` naming what is wrong) and leaves the file as
+        it was.  The chunk interval is checked once per call.
+        """
+        lt = _times(log_times, 'log_times')
+        n = len(lt)
+        if isinstance(topics, str):
+            entry = self._entry(topics)
+            channels = np.full(n, entry.channel_id, np.uint16)
+        else:
+            if len(topics) != n:
+                raise ValueError(f'write_batch: {len(topics)} topics for {n} log times')
+            ids = {t: e.channel_id for t, e in self.topics.items()}
+            try:
+                channels = np.fromiter((ids[t] for t in topics), np.uint16, n)
+            except KeyError as exc:
+                self._entry(exc.args[0])        # raises the clear message
+                raise
+        pt = lt.copy() if publish_times is None else _times(publish_times, 'publish_times', n)
+        seq = _sequences(sequences, n)
+        fixed = isinstance(payloads, np.ndarray)
+        if fixed:
+            if payloads.dtype != np.uint8 or payloads.ndim != 2 or len(payloads) != n:
+                raise ValueError(f'write_batch: payloads must be a list of bytes or an (n, size) '
+                                 f'uint8 array with n = {n} (got {payloads.dtype} array of '
+                                 f'shape {payloads.shape})')
+        else:
+            if isinstance(payloads, (bytes, bytearray, memoryview, str)):
+                raise TypeError('write_batch: payloads must be a list of bytes (one per '
+                                'message), not one bytes object')
+            payloads = list(payloads)
+            if len(payloads) != n:
+                raise ValueError(f'write_batch: {len(payloads)} payloads for {n} log times')
+        if n == 0:
+            return
+        if np.any(lt[1:] < lt[:-1]):            # not in log-time order yet
+            order = np.argsort(lt, kind='stable')
+            lt, pt, seq, channels = lt[order], pt[order], seq[order], channels[order]
+            payloads = payloads[order] if fixed else [payloads[i] for i in order.tolist()]
+        try:
+            nbytes = self._mcap.add_messages(channels, lt, pt, seq, payloads)
+        except TypeError as exc:
+            raise TypeError(f'write_batch: {exc}') from None
+        if isinstance(topics, str):
+            entry.count += n
+        else:
+            counts = np.bincount(channels)
+            for cid in np.flatnonzero(counts).tolist():
+                self._by_channel[cid].count += int(counts[cid])
+        self.message_count += n
+        self.bytes_written += nbytes
+        self._pending += n
+        first, last = int(lt[0]), int(lt[-1])
+        self.start_ns = first if self.start_ns is None else min(self.start_ns, first)
+        self.end_ns = last if self.end_ns is None else max(self.end_ns, last)
+        if self._monotonic() - self._last_flush >= self._interval:
+            self._close_for_time()
+
+    def _entry(self, topic) -> TopicEntry:
+        try:
+            return self.topics[topic]
+        except (KeyError, TypeError):
+            raise KeyError(f'write_batch: topic {topic!r} is not registered (add_topic '
+                           'first)') from None
+
+    def _close_for_time(self) -> None:
+        """Close the open chunk for its age: written and flushed by the worker, no waiting."""
+        self._mcap.close_chunk(flush_file=True)
+        self._last_flush = self._monotonic()
+        self._pending = 0
 
     def poll(self) -> None:
         """Close the open chunk if it is older than ``chunk_interval``."""
         if self._pending and self._monotonic() - self._last_flush >= self._interval:
-            self.flush()
+            self._close_for_time()
 
     def flush(self) -> None:
-        """Close the open chunk and hand everything to the OS (survives a SIGKILL)."""
-        self._writer.flush()
+        """Close the open chunk and hand everything to the OS (survives a SIGKILL); waits for
+        the worker.
+        """
+        self._mcap.flush()
         self._last_flush = self._monotonic()
         self._pending = 0
 
@@ -128,22 +223,60 @@ class Rosbag2McapWriter:
                                  self.end_ns, custom_data)
 
     def finish(self, custom_data: dict | None = None) -> None:
-        """Write the ``rosbag2`` metadata record, summary and footer, and close the file."""
+        """Write the last chunk, the ``rosbag2`` metadata record, summary and footer (waits
+        for the compression worker), and close the file.
+        """
         if self.finished:
             return
         self.finished = True
-        self._writer.add_metadata('rosbag2', {'serialized_metadata':
-                                              self.bag_metadata(custom_data)})
-        self._writer.finish()
-        self._file.close()
+        try:
+            self._mcap.close_chunk()
+            self._mcap.add_metadata('rosbag2', {'serialized_metadata':
+                                                self.bag_metadata(custom_data)})
+            self._mcap.finish()
+        except BaseException:
+            self._mcap.stop()
+            raise
+        finally:
+            self._file.close()
 
     def close(self) -> None:
         """Close the file without finishing it (after an error; :meth:`finish` is the normal
-        end).
+        end).  The open chunk and those still queued are written as complete chunks, so
+        ``mcap recover`` restores every message written so far; no summary.
         """
         if not self.finished:
             self.finished = True
-            self._file.close()
+            try:
+                self._mcap.abort()
+            finally:
+                self._file.close()
+
+
+def _times(values, what: str, n: int | None = None) -> np.ndarray:
+    """Integer nanosecond times as uint64 (a copy), checked: 1-D, integer, >= 0, length n."""
+    a = np.asarray(values)
+    if a.ndim != 1:
+        raise ValueError(f'write_batch: {what} must be a 1-D array (got shape {a.shape})')
+    if a.dtype.kind not in 'iu' and not (a.size == 0 and a.dtype.kind == 'f'):
+        raise TypeError(f'write_batch: {what} must be integer nanoseconds (got {a.dtype})')
+    if n is not None and len(a) != n:
+        raise ValueError(f'write_batch: {len(a)} {what} for {n} log times')
+    if a.dtype.kind == 'i' and a.size and a.min() < 0:
+        raise ValueError(f'write_batch: {what} must be >= 0 ns (got {int(a.min())})')
+    return a.astype(np.uint64)
+
+
+def _sequences(values, n: int) -> np.ndarray:
+    if values is None:
+        return np.zeros(n, np.uint32)
+    a = np.asarray(values)
+    if a.shape != (n,) or a.dtype.kind not in 'iu':
+        raise ValueError(f'write_batch: sequences must be {n} integers (got {a.dtype} array of '
+                         f'shape {a.shape})')
+    if a.size and (a.min() < 0 or a.max() > 0xFFFFFFFF):
+        raise ValueError('write_batch: sequences must be uint32 (0 .. 4294967295)')
+    return a.astype(np.uint32)
 
 
 def bag_metadata_yaml(file_name: str, topics: list[TopicEntry], start_ns, end_ns,
