@@ -16,6 +16,8 @@ NODES = {
     'analyzer': 'rod_rotor_sim.nodes.analyzer:main',
     'recorder': 'rod_rotor_sim.nodes.recorder:main',
     'replay': 'rod_rotor_sim.nodes.replay:main',
+    'monitor': 'rod_rotor_sim.nodes.monitor:main',
+    'dashboard': 'rod_rotor_sim.nodes.dashboard:main',
 }
 
 # Runtime dependencies, pinned to what the project is tested with (requirements.txt lists the
@@ -34,6 +36,7 @@ RUNTIME = [
     'tqdm==4.70.1',
     'psutil==7.2.2',
     'dask[distributed]==2026.11.0',
+    'bokeh==3.9.2',
 ]
 # ROS 2 Jazzy from PyPI wheels, for machines without a ROS install: ``pip install '.[ros]'``.
 # (Always the ros-jazzy-* names: the unprefixed ros-* wheels resolve to Kilted.)
@@ -46,7 +49,7 @@ ROS_WHEELS = [
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=find_packages(exclude=['test', 'test.*']),
+    packages=find_packages(include=['rod_rotor_sim', 'rod_rotor_sim.*']),
     package_data={'rod_rotor_sim.bearing': ['data/*.npz']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),

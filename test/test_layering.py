@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / 'rod_rotor_sim'
 
 #: bottom to top; a module may import its own layer and any layer below it
-LAYERS = ('params', 'bearing', 'rotor', 'analysis', 'recording', 'nodes', 'launch', 'cli')
+LAYERS = ('params', 'bearing', 'rotor', 'analysis', 'recording', 'nodes', 'scenario', 'cli')
 #: private utilities of the bottom layer (no project imports of their own)
 BASE_MODULES = {'rod_rotor_sim', 'rod_rotor_sim._jit', 'rod_rotor_sim._threads',
                 'rod_rotor_sim._stamps'}

@@ -112,7 +112,7 @@ def rosbags_count(path, tmp) -> int:
 
 def check_every_reader(bad, tmp, full_count, plot=False):
     """Run every in-process reader on ``bad``; returns the number of recovered messages."""
-    from rod_rotor_sim.launch.demo import print_summary
+    from rod_rotor_sim.recording.summary import print_summary
     from rod_rotor_sim.recording import inspect
     # strict read (replay without allow_partial): all messages or a LogError naming an offset
     try:

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from conftest import console_script
-from rod_rotor_sim.launch import scenario as S
+from rod_rotor_sim.recording import summary
+from rod_rotor_sim.scenario import timeline as S
 from rod_rotor_sim.recording import McapLog
 from rod_rotor_sim.recording.inspect import parameter_changes
 
@@ -104,7 +105,7 @@ def test_labels_line_up_with_the_parameter_events(ros_env, tmp_path):
     log = McapLog(mcap)
     list(log.messages())
     assert log.scan.complete and not log.scan.problems
-    phases = S.phase_changes(S.read_labels(mcap))
+    phases = summary.phase_changes(summary.read_labels(mcap))
     assert [p.values['phase'] for p in phases] == ['1', '2', '3', 'end']
     assert [p.values['label'] for p in phases[:3]] == ['baseline', 'lost weight', 'loose joint']
     assert phases[1].values['fault'] == 'unbalance'
@@ -118,7 +119,7 @@ def test_labels_line_up_with_the_parameter_events(ros_env, tmp_path):
     # the label stamps (simulation time) advance by the holds
     t = [p.sim_s for p in phases]
     assert all(b - a >= 2.0 - 0.05 for a, b in zip(t, t[1:]))
-    table = S.phase_table(mcap)
+    table = summary.phase_table(mcap)
     assert [r['label'] for r in table] == ['baseline', 'lost weight', 'loose joint']
     # the lost weight shows as a larger 1X at disk 1 (0.3 c -> 0.6 c of one of two disks)
     one = [r['stations']['disk_1']['y_1X_m'] for r in table]

@@ -24,15 +24,18 @@ TOOLS = {
     'mcap': ('rod_rotor_sim.cli.mcap', 'inspect, plot and recover MCAP logs'),
     'plot': ('rod_rotor_sim.cli.plot', 'standard CM displays (Bode, polar, cascade, ...) of a '
                                        'run or log'),
-    'demo': ('rod_rotor_sim.cli.demo', 'the main job: simulator + analyzer + recorder session'),
+    'demo': ('rod_rotor_sim.cli.demo', 'a speed/stiffness session built from flags, played as a '
+                                       'scenario'),
     'scenario': ('rod_rotor_sim.cli.scenario',
-                 'play a fault scenario on the live rig and record it with ground truth'),
+                 'play a scenario (live rig or --offline) and record it with ground truth'),
 }
 NODES = {
     'simulator': 'rod_rotor_sim.nodes.simulator',
     'analyzer': 'rod_rotor_sim.nodes.analyzer',
     'recorder': 'rod_rotor_sim.nodes.recorder',
     'replay': 'rod_rotor_sim.nodes.replay',
+    'monitor': 'rod_rotor_sim.nodes.monitor',
+    'dashboard': 'rod_rotor_sim.nodes.dashboard',
 }
 
 

@@ -101,8 +101,8 @@ def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=No
         topic = f'{s}/probes'
         if wanted(topic):
             vx, vy = out.volts[s]
-            streams.append((topic, enc(f'{s}/probes').encode(sec, nsec, vx, vy,
-                                                              zero_voltage[s])))
+            data = enc(topic).encode(sec, nsec, vx, vy, zero_voltage[s])
+            streams.append((topic, data))
     return streams
 
 

@@ -34,6 +34,20 @@ SIMULATOR_DATA_TOPICS = (tuple(f'{s}/displacement' for s in DISPLACEMENT_STATION
 #: The analyzer's result topics.
 ANALYZER_OUTPUT_TOPICS = ('analysis/poincare',) + tuple(
     f'analysis/{s}/{kind}' for s in STATIONS for kind in ('spectrum', 'orders', 'trend'))
+#: The alarm monitor's output topic (its states are mirrored on /diagnostics).
+MONITOR_OUTPUT_TOPICS = ('analysis/alarms',)
+
+# --- the rig's ROS names (docs/NODES.md, docs/SCENARIOS.md) -------------------------------
+#: The default namespace of a rig; every data topic above is relative to it.
+RIG_NAMESPACE = '/rotor'
+SIMULATOR_NODE = f'{RIG_NAMESPACE}/rotor_simulator'
+ANALYZER_NODE = f'{RIG_NAMESPACE}/rotor_analyzer'
+RECORDER_NODE = f'{RIG_NAMESPACE}/rotor_recorder'
+#: The scenario engine's ground-truth topic and the name of its one status.
+LABEL_TOPIC = f'{RIG_NAMESPACE}/scenario/label'
+LABEL_STATUS = 'rotor/scenario'
+#: The scenario engine's own status on /diagnostics (what ran, with which settings).
+SESSION_STATUS = f'{RIG_NAMESPACE}/scenario_engine: session'
 
 # --- bearing models (docs/BEARING.md) ---------------------------------------------------------
 #: Every oil-film model a config may name (``bearing.model``).

@@ -1,141 +1,55 @@
-"""The main job: simulator + analyzer + recorder on the paper's rotor, a scripted session, and a
-summary read back from the MCAP log.
+"""Summaries of a finished rig recording, read from the file alone (no ROS): what the scenario
+engine prints after a session, live or offline, and what tests check.
 
-``rod-rotor-sim demo --out runs/demo`` (what ``make run`` calls):
-
-1. starts ``recorder``, ``analyzer`` and ``simulator`` (``bearing.model:=fast``, the table model
-   that runs well above real time) as separate processes in namespace ``/rotor``, in an isolated
-   ROS 2 environment of its own (a free ``ROS_DOMAIN_ID`` it locks, localhost-only discovery,
-   ``ROS_HOME`` under the output folder), so it never sees or disturbs other ROS processes.  In
-   that order: each starts once the recorder listens to what the ones before publish, so the
-   file holds every analyzer result from the first block on;
-2. runs a scripted session through parameter service calls.  Every hold is measured in
-   *simulation* time (the ``speed`` topic's stamps), so a slow machine gives the same number of
-   revolutions per plateau, only later.  Default (shipped config, k44 = 2.0847e7, ``fast``):
-
-   - ω̄ = 1.0 (2141.8 rpm), 10 s: stable synchronous (period-1) unbalance response;
-   - ramp at 300 rpm/s through the film's stability threshold (between ω̄ ≈ 1.3 and 1.5 for
-     this rotor) to ω̄ = 1.6 (3427 rpm), 18 s there: the half-frequency oil whip grows out of the
-     1X orbit within ~150 revolutions and locks in period-2 (dominant order 0.5);
-   - on that plateau the joint's bending stiffness ``contact.kb`` is halved, 14 s more.
-
-   Measured offline for this schedule (``rod_rotor_sim.rotor.Simulation`` + the classifier):
-   period-1 up to ω̄ = 1.4 from a settled orbit, whirl at 1.5 (slow growth, ~650 rev) and 1.6
-   (~150 rev), contact with the bearing wall by ω̄ ≈ 1.7.
-3. stops every node with SIGINT (recorder last, so it finishes the file);
-4. reads ``<out>/demo.mcap`` back and prints, from the file only: messages per topic and
-   achieved rates, sample completeness (publish grid, keyphasor revolution numbers, waveform
-   blocks), the simulator's achieved real-time factor, the parameter changes seen, per plateau
-   the motion class the analyzer reported *after the plateau settled* and the 1X / 0.5X
-   amplitudes, the time the sub-synchronous component overtook 1X, and the plots it wrote.
-
-Why settle: from the gravity equilibrium (and after every speed change) the unbalance response
-needs ~90 revolutions to build up, and the analyzer's class covers its last 64 Poincaré points;
-reports inside that transient say "quasi-periodic"/"chaotic" at speeds where the settled motion
-is period-1.  Only reports from the second half of a plateau, and at least ``SETTLE_REVS`` after
-its start, count.
+* :func:`print_summary` -- the file's state, the simulator's settings and achieved real-time
+  factor, messages per topic, completeness (publish grid, keyphasor revolutions, waveform
+  blocks), parameter changes, per plateau the analyzer's settled class and 1X/0.5X, the whirl
+  onset, the plots;
+* :func:`read_labels`, :func:`phase_changes`, :func:`phase_table`, :func:`print_ground_truth`
+  -- the scenario's ground truth (``/rotor/scenario/label``) and what the recording shows per
+  phase.
 """
 from __future__ import annotations
 
+import json
 import math
-import sys
-import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from pathlib import Path
 
-from rod_rotor_sim import recording
-from rod_rotor_sim.launch.rig import (ANALYZER_NODE, NAMESPACE, SESSION_STATUS, SIM_NODE,
-                                      WBAR1_RPM, Rig)
+from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
+                                             RIG_NAMESPACE as NAMESPACE, SESSION_STATUS,
+                                             SIMULATOR_NODE as SIM_NODE)
 from rod_rotor_sim.recording import inspect
-# wbar 1.0 (period-1) and wbar 1.6 (oil whip, period-2 at 0.5X), see the module docstring
-DEFAULT_SPEEDS = (2141.8, 3427.0)
-DEFAULT_BEARING = 'fast'
-# hold weights of the phases (first plateau, each later plateau, the stiffness change)
-W_FIRST, W_PLATEAU, W_KB = 10.0, 18.0, 14.0
+from rod_rotor_sim.recording.reader import LogError
+
 SETTLE_REVS = 160             # transient (~90 rev) + most of the analyzer's 64-point window
 
 
-def schedule(speeds, duration, kb_factor):
-    """[(kind, value, hold_s)]: the first plateau, later plateaus, the stiffness change."""
-    phases = [('speed_rpm', speeds[0], W_FIRST)]
-    phases += [('speed_rpm', s, W_PLATEAU) for s in speeds[1:]]
-    if kb_factor != 1.0:
-        phases.append(('contact.kb', kb_factor, W_KB))
-    total = sum(w for _, _, w in phases)
-    return [(k, v, duration * w / total) for k, v, w in phases]
-
-
-def run_demo(args) -> int:
-    """Run the demo session with the options of ``rod-rotor-sim demo``
-    (:mod:`rod_rotor_sim.cli.demo`).
+def wbar1_rpm(declared: dict) -> float | None:
+    """The speed [rpm] of wbar = omega sqrt(c/g) = 1 from the simulator's declared
+    ``bearing.clearance`` and ``gravity`` in the recording (None if they are not there).
     """
-    wall0 = time.monotonic()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / 'logs').mkdir(exist_ok=True)
-    mcap_path = out / 'demo.mcap'
-    if mcap_path.exists():
-        mcap_path.unlink()
     try:
-        speeds = [float(s) for s in str(args.speeds).split(',') if s.strip()]
-    except ValueError:
-        speeds = []
-    if not speeds or args.duration <= 0:
-        print('demo: error: --speeds must list at least one speed [rpm], --duration > 0',
-              file=sys.stderr)
-        return 2
-    rig = Rig(out, mcap_path, config=args.config, bearing=args.bearing,
-              sim_params=[f'speed_rpm:={speeds[0]}'] + list(args.sim_arg),
-              startup_timeout=args.startup_timeout)
-    phases = schedule(speeds, args.duration, args.kb_factor)
-    print(f'demo: starting recorder, analyzer, simulator (bearing.model={args.bearing}) in a '
-          f'private ROS domain (localhost only), logs in {out / "logs"}; the first start '
-          f'compiles the numba kernels', flush=True)
-
-    def body(session):
-        plan = ', '.join(f'{v:g} rpm for {h:.0f} s' if k == 'speed_rpm' else
-                         f'contact.kb x{v:g} for {h:.0f} s' for k, v, h in phases)
-        print(f'demo: rig up after {time.monotonic() - wall0:.0f} s; session (simulation '
-              f'time): {plan}; ramps at {args.ramp:g} rpm/s', flush=True)
-        settings = {k: session.get(k) for k in ('bearing.model', 'integration.integrator',
-                                                'integration.steps_per_rev', 'contact.kb',
-                                                'contact.kr', 'publish_rate_hz',
-                                                'real_time_factor')}
-        session.set(speed_ramp_rpm_per_s=float(args.ramp))
-        session.publish_status(dict(settings, plan=plan), 'session started')
-        t_sim0 = session.sim_t
-        for kind, value, hold in phases:
-            stamp = f'demo: sim {session.sim_t - t_sim0:6.1f} s'
-            if kind == 'speed_rpm':
-                session.set(speed_rpm=float(value))
-                print(f'{stamp}  speed_rpm -> {value:g} (wbar {value / WBAR1_RPM:.3f})',
-                      flush=True)
-                tol = max(1.0, 1e-4 * value)
-                session.wait(lambda: session.rpm is not None and abs(session.rpm - value) <= tol,
-                             5.0 * abs(value - (session.rpm or value)) / max(args.ramp, 1.0)
-                             + 60.0, f'the speed to reach {value:g} rpm')
-            else:
-                kb0 = float(session.get('contact.kb'))
-                session.set(contact__kb=float(kb0 * value))
-                print(f'{stamp}  contact.kb -> {kb0 * value:.4g} N/m (x{value:g})', flush=True)
-            session.hold(hold, f'{hold:.0f} s of simulation after {kind}')
-        session.publish_status(dict(settings, plan=plan), 'session done')
-        session.spin_for(0.3)
-        print(f'demo: session done (sim {session.sim_t - t_sim0:.1f} s); stopping the nodes',
-              flush=True)
-
-    code, _ = rig.run(body)
-    if not mcap_path.exists():
-        return 1
-    ok = print_summary(mcap_path, None if args.no_plots else out / 'plots',
-                       bearing=args.bearing)
-    print(f'demo: total wall time {time.monotonic() - wall0:.0f} s')
-    return code or (0 if ok else 1)
+        c = float(declared[(SIM_NODE, 'bearing.clearance')])
+        g = float(declared[(SIM_NODE, 'gravity')])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return 30.0 / math.pi * math.sqrt(g / c) if c > 0 and g > 0 else None
 
 
-# --------------------------------------------------------------------------------------------
-# summary from the file
+def declared_parameters(path) -> dict:
+    """(node, name) -> value of every parameter declaration ('new' event) in the recording."""
+    out = {}
+    for _ch, _schema, _msg, m in inspect.decoded_messages(
+            path, lambda topic, _ty: topic == '/parameter_events'):
+        for p in m.new_parameters:
+            out[(m.node, p.name)] = inspect.parameter_value(p.value)
+    return out
+
+
+def _wbar_text(rpm: float, w1: float | None, digits: int = 3) -> str:
+    return f' (wbar {rpm / w1:.{digits}f})' if w1 else ''
+
 
 def _stamp(h):
     return h.stamp.sec + h.stamp.nanosec * 1e-9
@@ -296,6 +210,7 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     """
     s = inspect.summarize(path)
     rec = read_back(path)
+    w1 = wbar1_rpm(rec.declared)
     changes = inspect.parameter_changes(path)
     intact = s.complete and not s.problems
     print()
@@ -379,7 +294,7 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
             q = prev[0]
             print(f'  --> ramp {q.rpm:.1f} -> {p.rpm:.1f} rpm, sim {q.t1:.1f}-{p.t0:.1f} s '
                   f'(every analyzer window restarts while the speed moves: no class)')
-        print(f'  [{i}] {p.rpm:.1f} rpm (wbar {p.rpm / WBAR1_RPM:.3f}), {p.label}: sim '
+        print(f'  [{i}] {p.rpm:.1f} rpm{_wbar_text(p.rpm, w1)}, {p.label}: sim '
               f'{p.t0:.1f}-{p.t1:.1f} s, {(p.t1 - p.t0) * f:.0f} rev')
         if not per:
             all_classed = False
@@ -425,15 +340,15 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
         after = (f', {(ts - arrived[0].t0) * rpm / 60:.0f} rev after reaching that speed'
                  if arrived else '')
         print(f'sub-synchronous whirl: bearing_a 0.5X ({half * 1e6:.1f} um) first exceeded 1X '
-              f'({one * 1e6:.1f} um) at sim {ts:.1f} s, {rpm:.0f} rpm (wbar '
-              f'{rpm / WBAR1_RPM:.2f}){after}')
+              f'({one * 1e6:.1f} um) at sim {ts:.1f} s, {rpm:.0f} rpm'
+              f'{_wbar_text(rpm, w1, 2)}{after}')
     else:
         print('sub-synchronous whirl: 0.5X never exceeded 1X at bearing_a')
     paths = []
     if plot_dir is not None:
         try:
             paths = inspect.plot_log(path, plot_dir)
-        except recording.LogError as exc:
+        except LogError as exc:
             print(f'plots: not written ({exc})')
         print('plots:')
         for p in paths:
@@ -441,3 +356,138 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     print(f'recording: {path}   (inspect: rod-rotor-sim mcap info {path}; '
           f'replay: replay {path})')
     return intact and all_classed
+
+
+# --------------------------------------------------------------------------------------------
+# ground truth read back from the recording
+
+@dataclass
+class LabelRecord:
+    log_ns: int
+    sim_s: float
+    values: dict
+
+
+def read_labels(path) -> list[LabelRecord]:
+    """Every ground-truth label message of a recording, in log order (repeats included)."""
+    from rod_rotor_sim.recording.inspect import decoded_messages
+    out = []
+    for _ch, _schema, msg, m in decoded_messages(path, lambda t, ty: t == LABEL_TOPIC):
+        for st in m.status:
+            if st.name == LABEL_STATUS:
+                out.append(LabelRecord(msg.log_time,
+                                       m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                                       {kv.key: kv.value for kv in st.values}))
+    return out
+
+
+def phase_changes(labels: list[LabelRecord]) -> list[LabelRecord]:
+    """The first message of each phase (the heartbeat repeats dropped)."""
+    out = []
+    for rec in labels:
+        if not out or rec.values.get('phase') != out[-1].values.get('phase'):
+            out.append(rec)
+    return out
+
+
+def _phase_windows(phases: list[LabelRecord], t_last: float):
+    """(label record, settled start, end) per phase: the second half of each phase."""
+    out = []
+    for a, b in zip(phases, phases[1:] + [None]):
+        if a.values.get('phase') == 'end':
+            continue
+        t1 = b.sim_s if b is not None else t_last
+        out.append((a, a.sim_s + 0.5 * (t1 - a.sim_s), t1))
+    return out
+
+
+def phase_table(path) -> list[dict]:
+    """Per phase of the recording's ground truth, from the file alone: the settled 1X vectors
+    (y probe direction, amplitude 0-peak [m] and phase lag [deg]) and 0.5X amplitude per station
+    from the analyzer's ``orders``, and the probe voltages' mean (gap) and peak-to-peak
+    (direct) per bearing -- the numbers a CM engineer compares between phases.
+    """
+    import numpy as np
+
+    from rod_rotor_sim.recording.inspect import decoded_messages
+    labels = phase_changes(read_labels(path))
+    orders: dict[str, list] = {}
+    probes: dict[str, list] = {}
+    t_last = 0.0
+
+    def wanted(topic, _ty):
+        return topic.endswith('/orders') or topic.endswith('/probes')
+
+    for ch, _schema, _msg, m in decoded_messages(path, wanted):
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        t_last = max(t_last, t)
+        station = ch.topic.split('/')[-2]
+        if ch.topic.endswith('/orders'):
+            orders.setdefault(station, []).append((t, dict(zip(m.name, zip(m.position,
+                                                                           m.velocity)))))
+        else:
+            probes.setdefault(station, []).append((t, m.vector.x, m.vector.y))
+    rows = []
+    for lab, t0, t1 in _phase_windows(labels, t_last):
+        row = {'phase': lab.values.get('phase'), 'label': lab.values.get('label'),
+               'fault': lab.values.get('fault'), 'start_sim_s': lab.sim_s, 'settled_from_s': t0,
+               'end_sim_s': t1, 'stations': {}, 'probes': {}}
+        for station, series in orders.items():
+            inside = [v for t, v in series if t0 <= t <= t1]
+            if inside:
+                v = inside[-1]
+                a1, ph1 = v.get('y_1X', (float('nan'), float('nan')))
+                row['stations'][station] = {
+                    'y_1X_m': a1, 'y_1X_phase_deg': ph1,
+                    'half_X_m': float(np.hypot(v.get('x_0.5X', (0.0,))[0],
+                                               v.get('y_0.5X', (0.0,))[0]))}
+        for station, series in probes.items():
+            vx = np.array([x for t, x, _ in series if t0 <= t <= t1])
+            if len(vx):
+                row['probes'][station] = {'x_gap_v': float(vx.mean()),
+                                          'x_direct_pp_v': float(np.ptp(vx))}
+        rows.append(row)
+    return rows
+
+
+def print_ground_truth(path, w1: float | None = None) -> None:
+    """The ground-truth phases and, per phase, what the recording shows (settled second half):
+    1X amplitude/phase and 0.5X at each station, probe gap voltage and direct pk-pk.  ``w1``:
+    the speed [rpm] of wbar = 1 (:func:`wbar1_rpm`; default: from the recording).
+    """
+    phases = phase_changes(read_labels(path))
+    if w1 is None and phases:
+        w1 = wbar1_rpm(declared_parameters(path))
+    print(f'ground truth ({LABEL_TOPIC}, {len(phases)} phase changes):')
+    for a, b in zip(phases, phases[1:] + [None]):
+        end = f'{b.sim_s:7.1f}' if b is not None else '    end'
+        v = a.values
+        rpm = json.loads(v.get('changes', '{}')).get('speed_rpm')
+        speed = f', speed_rpm -> {rpm:g}{_wbar_text(rpm, w1, 2)}' if rpm else ''
+        print(f'  sim {a.sim_s:7.1f} ..{end} s  [{v.get("phase")}] {v.get("label")} '
+              f'(fault: {v.get("fault")}){speed}')
+    rows = phase_table(path)
+    if not rows:
+        return
+    print('what the recording shows per phase (second half; 1X of the y direction: 0-peak um '
+          '/ phase lag deg; change vs the previous phase):')
+    prev = None
+    for r in rows:
+        print(f'  [{r["phase"]}] {r["label"]}')
+        cells = []
+        for st in sorted(r['stations']):
+            s = r['stations'][st]
+            txt = f'{st} 1X {s["y_1X_m"] * 1e6:.1f} um/{s["y_1X_phase_deg"]:.0f} deg'
+            p = prev['stations'].get(st) if prev else None
+            if p and p['y_1X_m'] > 0:
+                dphi = (s['y_1X_phase_deg'] - p['y_1X_phase_deg'] + 180.0) % 360.0 - 180.0
+                txt += f' ({100 * (s["y_1X_m"] / p["y_1X_m"] - 1):+.0f} %, {dphi:+.0f} deg)'
+            txt += f', 0.5X {s["half_X_m"] * 1e6:.1f} um'
+            cells.append(txt)
+        for c in cells:
+            print(f'      {c}')
+        for st in sorted(r['probes']):
+            pr = r['probes'][st]
+            print(f'      {st} probe X: gap {pr["x_gap_v"]:.3f} V, direct '
+                  f'{pr["x_direct_pp_v"]:.3f} V pk-pk')
+        prev = r
