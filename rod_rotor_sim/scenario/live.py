@@ -1,8 +1,9 @@
-"""A rig of node processes: simulator, analyzer and recorder started as separate processes in an
-isolated ROS 2 environment of their own (a free ``ROS_DOMAIN_ID`` locked for the session,
-localhost-only discovery, ``ROS_HOME`` under the output folder), and :class:`Session`, the
-script's own rclpy node that waits for the rig, sets parameters through the simulator's
-parameter services and counts holds in *simulation* time.  Used by the demo and the scenarios.
+"""The scenario engine's live back-end: a rig of node processes -- recorder, analyzer and
+simulator started as separate processes in an isolated ROS 2 environment of their own (a free
+``ROS_DOMAIN_ID`` locked for the session, localhost-only discovery, ``ROS_HOME`` under the
+output folder) -- and :class:`Session`, the engine's own rclpy node that waits for the rig, sets
+parameters through the simulator's parameter services and counts holds in *simulation* time.
+:class:`LiveBackend` is what :func:`rod_rotor_sim.scenario.engine.play` drives.
 """
 from __future__ import annotations
 
@@ -17,12 +18,11 @@ from pathlib import Path
 from rod_rotor_sim.nodes.isolation import claim_domain_id
 from rod_rotor_sim.params.vocabulary import ANALYZER_OUTPUT_TOPICS, SIMULATOR_DATA_TOPICS
 
-NAMESPACE = '/rotor'
-SIM_NODE = f'{NAMESPACE}/rotor_simulator'
-ANALYZER_NODE = f'{NAMESPACE}/rotor_analyzer'
-RECORDER_NODE = f'{NAMESPACE}/rotor_recorder'
-WBAR1_RPM = 2141.8            # wbar = 1 of the paper rotor (config/paper_rotor.yaml)
-SESSION_STATUS = f'{NAMESPACE}/demo_script: session'
+from rod_rotor_sim._stamps import stamp_parts
+from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
+                                             RECORDER_NODE, SESSION_STATUS)
+from rod_rotor_sim.params.vocabulary import RIG_NAMESPACE as NAMESPACE
+from rod_rotor_sim.params.vocabulary import SIMULATOR_NODE as SIM_NODE
 
 
 def simulator_topics() -> list[str]:
@@ -71,7 +71,7 @@ def _config_path(arg) -> Path:
 # session
 
 class Session:
-    """The demo's own rclpy node: waits for the rig, sets parameters, watches the speed."""
+    """The engine's own rclpy node: waits for the rig, sets parameters, watches the speed."""
 
     def __init__(self, env):
         for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_HOME', 'ROS_LOG_DIR'):
@@ -84,7 +84,7 @@ class Session:
         self.rclpy = rclpy
         self.ctx = Context()
         rclpy.init(context=self.ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('demo_script', namespace=NAMESPACE, context=self.ctx)
+        self.node = rclpy.create_node('scenario_engine', namespace=NAMESPACE, context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.client = AsyncParameterClient(self.node, SIM_NODE)
@@ -100,8 +100,8 @@ class Session:
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
     def publish_status(self, values: dict, message: str):
-        """A ``demo_script: session`` status on /diagnostics, so the log itself says what ran
-        (the simulator's read-only settings are fetched from it, not assumed).
+        """A ``scenario_engine: session`` status on /diagnostics, so the log itself says what
+        ran (the simulator's read-only settings are fetched from it, not assumed).
         """
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
         st = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'{SESSION_STATUS}',
@@ -109,8 +109,7 @@ class Session:
                               values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
         arr = DiagnosticArray(status=[st])
         if self.sim_t is not None:
-            arr.header.stamp.sec = int(self.sim_t)
-            arr.header.stamp.nanosec = int(round((self.sim_t % 1.0) * 1e9)) % 1_000_000_000
+            arr.header.stamp.sec, arr.header.stamp.nanosec = stamp_parts(self.sim_t)
         self.pub_diag.publish(arr)
 
     def _on_speed(self, msg):
@@ -184,7 +183,7 @@ class Session:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
-def _stop(name, proc, timeout=20.0):
+def _stop(name, proc, timeout=20.0, tag='scenario'):
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
     try:
@@ -192,7 +191,7 @@ def _stop(name, proc, timeout=20.0):
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
-        print(f'demo: {name} did not stop on SIGINT within {timeout:.0f} s; killed',
+        print(f'{tag}: {name} did not stop on SIGINT within {timeout:.0f} s; killed',
               file=sys.stderr)
         return None
 
@@ -210,7 +209,7 @@ class Rig:
     """
 
     def __init__(self, out: Path, mcap_path: Path, *, config=None, bearing: str | None = None,
-                 sim_params=(), startup_timeout: float = 240.0, tag: str = 'demo'):
+                 sim_params=(), startup_timeout: float = 240.0, tag: str = 'scenario'):
         self.out = Path(out)
         self.mcap_path = Path(mcap_path)
         self.config = config
@@ -318,7 +317,7 @@ class Rig:
                 self.session.close()
                 self.session = None
             if name in self.procs:
-                rc = _stop(name, self.procs[name])
+                rc = _stop(name, self.procs[name], tag=self.tag)
                 if rc not in (0, None, -signal.SIGINT):
                     print(f'{self.tag}: {name} exited with code {rc} (see '
                           f'{self.out}/logs/{name}.log)', file=sys.stderr)
@@ -328,3 +327,104 @@ class Rig:
             self.lock.close()
             self.lock = None
         return code
+
+
+# --------------------------------------------------------------------------------------------
+# the engine's live back-end
+
+def _ros_value(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+class LabelPublisher:
+    """The ground-truth topic: the current label at every change and once per wall second."""
+
+    def __init__(self, session: Session, period_s: float = 1.0):
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.session = session
+        self.pub = session.node.create_publisher(DiagnosticArray, LABEL_TOPIC, 10)
+        self.current: dict[str, str] | None = None
+        self.timer = session.node.create_timer(period_s, self.publish)
+
+    def set(self, values: dict) -> None:
+        self.current = dict(values)
+        self.publish()
+
+    def publish(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        if self.current is None:
+            return
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=LABEL_STATUS,
+                              message=self.current['label'],
+                              hardware_id=self.session.node.get_fully_qualified_name(),
+                              values=[KeyValue(key=k, value=v) for k, v in self.current.items()])
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp.sec, arr.header.stamp.nanosec = stamp_parts(self.session.sim_t or 0.0)
+        self.pub.publish(arr)
+
+
+class LiveBackend:
+    """:class:`Rig` + :class:`Session` as a scenario-engine back-end (``engine.Backend``)."""
+
+    def __init__(self, scenario, out: Path, mcap_path: Path, *, startup_timeout: float = 240.0,
+                 log=print):
+        sim_params = [f'{k}:={_ros_value(v)}' for k, v in scenario.simulator.items()]
+        self.rig = Rig(out, mcap_path, config=scenario.config, bearing=scenario.bearing,
+                       sim_params=sim_params, startup_timeout=startup_timeout, tag='scenario')
+        self.log = log
+        self.session: Session | None = None
+        self.labels: LabelPublisher | None = None
+
+    def start(self) -> None:
+        self.log(f'scenario: starting recorder, analyzer, simulator in a private ROS domain '
+                 f'(localhost only), logs in {self.rig.out / "logs"}')
+        self.session = s = self.rig.start()
+        self.labels = LabelPublisher(s)
+        # matched, not only subscribed: a label sent before the recorder's reader is matched
+        # with this writer is not in the file (Session.recording)
+        s.wait(lambda: s.recording([LABEL_TOPIC]), 30.0,
+               'the recorder to record the label topic')
+        settings = {k: s.get(k) for k in ('bearing.model', 'integration.integrator',
+                                          'integration.steps_per_rev', 'contact.kb',
+                                          'contact.kr', 'publish_rate_hz', 'real_time_factor')}
+        s.publish_status(settings, 'session started')
+
+    @property
+    def sim_t(self) -> float:
+        return self.session.sim_t
+
+    @property
+    def rpm(self):
+        return self.session.rpm
+
+    def get(self, name):
+        return self.session.get(name)
+
+    def set(self, changes: dict) -> None:
+        self.session.set(**{k.replace('.', '__'): v for k, v in changes.items()})
+
+    def label(self, values: dict) -> None:
+        self.labels.set(values)
+
+    def wait_speed(self, target_rpm: float, timeout_s: float, what: str) -> None:
+        s = self.session
+        tol = max(1.0, 1e-4 * target_rpm)
+        # the timeout is in simulation seconds; at real-time factor 1 the wall is the same,
+        # and a slow machine gets 5x on top (Session.hold's rule)
+        s.wait(lambda: s.rpm is not None and abs(s.rpm - target_rpm) <= tol,
+               5.0 * timeout_s + 60.0, what)
+
+    def hold(self, seconds: float, what: str) -> None:
+        self.session.hold(seconds, what)
+
+    def stop(self) -> int:
+        if self.session is not None:
+            try:
+                self.session.publish_status({}, 'session done')
+                self.session.spin_for(0.3)
+            except Exception:           # noqa: BLE001 a broken session still stops the rig
+                pass
+        self.session = None
+        return self.rig.stop()

@@ -27,23 +27,76 @@ second, so the MCAP holds the labels next to the ``/parameter_events`` of the ch
 from __future__ import annotations
 
 import difflib
-import json
 import math
+import re
 import sys
-import time
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from rod_rotor_sim.launch.rig import NAMESPACE, WBAR1_RPM, Rig
 from rod_rotor_sim.params import ConfigError
+from rod_rotor_sim.params.vocabulary import BEARING_MODELS, LABEL_STATUS, LABEL_TOPIC  # noqa: F401
 
-LABEL_TOPIC = f'{NAMESPACE}/scenario/label'
-LABEL_STATUS = 'rotor/scenario'
 PHASE_KEYS = {'label', 'fault', 'set', 'scale', 'wait_speed', 'hold_s'}
 TOP_KEYS = {'name', 'description', 'config', 'bearing', 'simulator', 'phases'}
+# What a scenario file cannot exceed (docs/SCENARIOS.md, "Limits"): a file is a plan a person
+# writes, so these are far above any real one and far below what hangs the rig.
+MAX_FILE_BYTES = 1 << 20           # 1 MiB
+MAX_PHASES = 1000
+MAX_TOTAL_S = 24 * 3600.0          # simulation time of all holds together [s]
+MAX_DEPTH = 20                     # nesting of mappings/lists
+MAX_TEXT = 4000                    # characters of a label, fault, name or description
+NAME_RE = re.compile(r'^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$')    # a file name, not a path
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """YAML without anchors and aliases: a scenario never needs them, and nested aliases
+    ("billion laughs") expand to gigabytes in whoever walks the result.
+    """
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.constructor.ConstructorError(
+                None, None, 'aliases (*name) are not allowed in a scenario file',
+                event.start_mark)
+        return super().compose_node(parent, index)
+
+
+def printable(text) -> str:
+    """``text`` with control, format (bidi overrides) and other invisible characters
+    escaped, for terminals and logs.
+    """
+    out = []
+    for ch in str(text):
+        if ch.isprintable() and unicodedata.category(ch) not in ('Cf', 'Zl', 'Zp'):
+            out.append(ch)
+        else:
+            out.append(ch.encode('unicode_escape').decode('ascii') if ord(ch) < 0x10000
+                       else f'\\U{ord(ch):08x}')
+    return ''.join(out)
+
+
+def _depth(obj, limit: int, level: int = 0) -> int:
+    if level > limit:
+        return level
+    if isinstance(obj, dict):
+        return max([_depth(v, limit, level + 1) for v in obj.values()] or [level])
+    if isinstance(obj, list):
+        return max([_depth(v, limit, level + 1) for v in obj] or [level])
+    return level
+
+
+def _text(value, what: str, where) -> str:
+    if isinstance(value, (dict, list)) or value is None:
+        raise ScenarioError(f'{where}: {what} must be text, got {type(value).__name__}')
+    text = str(value)
+    if len(text) > MAX_TEXT:
+        raise ScenarioError(f'{where}: {what} is longer than {MAX_TEXT} characters')
+    return text
 
 
 class ScenarioError(ConfigError):
@@ -115,343 +168,133 @@ def find_scenario(name) -> Path:
 
 
 def load_scenario(path) -> Scenario:
-    """Read and validate a scenario file; raises :class:`ScenarioError` with the reason."""
+    """Read and validate a scenario file; raises :class:`ScenarioError` with the reason.
+
+    Everything ``run`` needs is checked here, so that what ``check`` accepts is what ``run``
+    plays: names and ranges against the simulator's schema, the config file (it must load),
+    the bearing model, the limits above.
+    """
     path = find_scenario(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f'{path}: {size} bytes; a scenario file is at most '
+                                f'{MAX_FILE_BYTES} bytes')
+        doc = yaml.load(path.read_text(), Loader=_NoAliasLoader)    # noqa: S506 safe loader
     except OSError as exc:
         raise ScenarioError(f'{path}: cannot read ({exc.strerror or exc})') from exc
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f'{path}: not a YAML scenario file: {exc}') from exc
+        raise ScenarioError(f'{path}: not a YAML scenario file: '
+                            f'{printable(exc)}') from exc
+    except RecursionError as exc:
+        raise ScenarioError(f'{path}: nested more than {MAX_DEPTH} levels deep') from exc
+    return scenario_from_doc(doc, path)
+
+
+def scenario_from_doc(doc, path) -> Scenario:
+    """Validate a parsed scenario document (``{'scenario': {...}}``); ``path`` names it in
+    messages and is the default name's source (a :class:`~pathlib.Path`).
+    """
+    path = Path(path)
+    if _depth(doc, MAX_DEPTH) > MAX_DEPTH:
+        raise ScenarioError(f'{path}: nested more than {MAX_DEPTH} levels deep')
     if not isinstance(doc, dict) or not isinstance(doc.get('scenario'), dict):
         raise ScenarioError(f'{path}: expected a mapping "scenario:" with name and phases')
     body = doc['scenario']
-    unknown = set(body) - TOP_KEYS
+    unknown = set(map(str, body)) - TOP_KEYS
     if unknown:
         k = sorted(unknown)[0]
-        raise ScenarioError(f'{path}: unknown key {k!r}{_closest(k, TOP_KEYS)}')
+        raise ScenarioError(f'{path}: unknown key {printable(k)!r}{_closest(k, TOP_KEYS)}')
+    name = body.get('name')
+    # no name: the file's stem, made a file name; a name given must be one already
+    name = (_text(name, 'name', path) if name is not None
+            else re.sub(r'[^A-Za-z0-9._-]', '_', path.stem).lstrip('.-_') or 'scenario')
+    if not NAME_RE.match(name):
+        raise ScenarioError(f'{path}: name {printable(name)!r} must be a file name: letters, '
+                            'digits, ".", "_", "-" (no path, no spaces), at most 100')
     specs = _specs()
     sim = body.get('simulator') or {}
     if not isinstance(sim, dict):
         raise ScenarioError(f'{path}: simulator: expected a mapping NAME: VALUE')
-    for name, value in sim.items():
-        if name not in specs:
-            raise ScenarioError(f'{path}: simulator: unknown parameter {name!r}'
-                                f'{_closest(name, specs)}')
+    for pname, value in sim.items():
+        if pname not in specs:
+            raise ScenarioError(f'{path}: simulator: unknown parameter {printable(pname)!r}'
+                                f'{_closest(str(pname), specs)}')
         try:
-            specs[name].validate(value)
+            sim[pname] = specs[pname].validate(value)
         except ConfigError as exc:
             raise ScenarioError(f'{path}: simulator: {exc}') from exc
+    bearing = body.get('bearing')
+    if bearing is not None and str(bearing) not in BEARING_MODELS:
+        raise ScenarioError(f'{path}: bearing {printable(bearing)!r} is not one of '
+                            f'{", ".join(BEARING_MODELS)}{_closest(str(bearing), BEARING_MODELS)}')
+    config = body.get('config')
+    if config is not None:
+        config = _text(config, 'config', path)
+    try:
+        from rod_rotor_sim.params import load_config
+        load_config(config or 'paper_rotor.yaml')
+    except ConfigError as exc:
+        raise ScenarioError(f'{path}: config: {printable(exc)}') from exc
     raw_phases = body.get('phases')
     if not isinstance(raw_phases, list) or not raw_phases:
         raise ScenarioError(f'{path}: phases: expected a non-empty list')
+    if len(raw_phases) > MAX_PHASES:
+        raise ScenarioError(f'{path}: {len(raw_phases)} phases; a scenario has at most '
+                            f'{MAX_PHASES}')
     phases = []
+    total = 0.0
     for i, raw in enumerate(raw_phases, 1):
         where = f'{path}: phase {i}'
         if not isinstance(raw, dict) or 'label' not in raw:
             raise ScenarioError(f'{where}: expected a mapping with a label')
-        unknown = set(raw) - PHASE_KEYS
+        unknown = set(map(str, raw)) - PHASE_KEYS
         if unknown:
             k = sorted(unknown)[0]
-            raise ScenarioError(f'{where}: unknown key {k!r}{_closest(k, PHASE_KEYS)}')
-        ph = Phase(label=str(raw['label']), fault=str(raw.get('fault', 'none')),
+            raise ScenarioError(f'{where}: unknown key {printable(k)!r}'
+                                f'{_closest(k, PHASE_KEYS)}')
+        for kind in ('set', 'scale'):
+            if not isinstance(raw.get(kind) or {}, dict):
+                raise ScenarioError(f'{where}: {kind}: expected a mapping NAME: VALUE, got '
+                                    f'{type(raw[kind]).__name__}')
+        wait = raw.get('wait_speed')
+        if wait is not None and not isinstance(wait, bool):
+            raise ScenarioError(f'{where}: wait_speed must be true or false')
+        ph = Phase(label=_text(raw['label'], 'label', where),
+                   fault=_text(raw.get('fault', 'none'), 'fault', where),
                    set=dict(raw.get('set') or {}), scale=dict(raw.get('scale') or {}),
-                   wait_speed=raw.get('wait_speed'))
+                   wait_speed=wait)
         try:
             ph.hold_s = float(raw.get('hold_s', 0.0))
         except (TypeError, ValueError) as exc:
             raise ScenarioError(f'{where}: hold_s must be a number of seconds') from exc
         if not math.isfinite(ph.hold_s) or ph.hold_s < 0.0:
             raise ScenarioError(f'{where}: hold_s must be >= 0 s, got {ph.hold_s}')
+        total += ph.hold_s
+        if total > MAX_TOTAL_S:
+            raise ScenarioError(f'{where}: the holds add up to more than {MAX_TOTAL_S:g} s of '
+                                'simulation time (the limit of a scenario)')
         for kind, mapping in (('set', ph.set), ('scale', ph.scale)):
-            for name, value in mapping.items():
-                if name not in specs:
-                    raise ScenarioError(f'{where}: {kind}: unknown parameter {name!r}'
-                                        f'{_closest(name, specs)}')
-                if not specs[name].runtime:
-                    raise ScenarioError(f'{where}: {kind}: {name} cannot change while the rig '
-                                        'runs (set it under simulator: or in the config)')
+            for pname, value in mapping.items():
+                if pname not in specs:
+                    raise ScenarioError(f'{where}: {kind}: unknown parameter '
+                                        f'{printable(pname)!r}{_closest(str(pname), specs)}')
+                if not specs[pname].runtime:
+                    raise ScenarioError(f'{where}: {kind}: {pname} cannot change while the '
+                                        'rig runs (set it under simulator: or in the config)')
                 try:
                     if kind == 'set':
-                        mapping[name] = specs[name].validate(value)
+                        mapping[pname] = specs[pname].validate(value)
                     elif (isinstance(value, bool) or not isinstance(value, (int, float))
                           or not math.isfinite(value) or value < 0):
-                        raise ConfigError(f'{name}: scale factor must be a number >= 0, '
-                                          f'got {value!r}')
+                        raise ConfigError(f'{pname}: scale factor must be a number >= 0, '
+                                          f'got {printable(repr(value))}')
                 except ConfigError as exc:
                     raise ScenarioError(f'{where}: {kind}: {exc}') from exc
         phases.append(ph)
-    if sum(p.hold_s for p in phases) <= 0.0:
+    if total <= 0.0:
         raise ScenarioError(f'{path}: the phases hold for 0 s in total')
-    return Scenario(name=str(body.get('name') or path.stem),
-                    description=str(body.get('description') or '').strip(), phases=phases,
-                    config=body.get('config'), bearing=body.get('bearing'), simulator=sim,
-                    path=path)
-
-
-# --------------------------------------------------------------------------------------------
-# playing it
-
-def _ros_value(value) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    return str(value)
-
-
-class LabelPublisher:
-    """The ground-truth topic: the current phase, at every change and once per wall second."""
-
-    def __init__(self, session, scenario: Scenario):
-        from diagnostic_msgs.msg import DiagnosticArray
-        self.session = session
-        self.scenario = scenario
-        self.pub = session.node.create_publisher(DiagnosticArray, LABEL_TOPIC, 10)
-        self.current: dict[str, str] | None = None
-        self.timer = session.node.create_timer(1.0, self.publish)
-
-    def set_phase(self, index: int, phase: Phase, changes: dict, t_start: float):
-        self.current = {'scenario': self.scenario.name, 'phase': str(index),
-                        'label': phase.label, 'fault': phase.fault,
-                        'changes': json.dumps(changes, sort_keys=True),
-                        'start_sim_s': f'{t_start:.6f}'}
-        self.publish()
-
-    def finish(self, t_end: float):
-        if self.current is not None:
-            self.current = dict(self.current, label='end of scenario', fault='none',
-                                phase='end', changes='{}', start_sim_s=f'{t_end:.6f}')
-            self.publish()
-
-    def publish(self):
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        if self.current is None:
-            return
-        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=LABEL_STATUS,
-                              message=self.current['label'],
-                              hardware_id=self.session.node.get_fully_qualified_name(),
-                              values=[KeyValue(key=k, value=v) for k, v in self.current.items()])
-        arr = DiagnosticArray(status=[st])
-        t = self.session.sim_t or 0.0
-        arr.header.stamp.sec = int(t)
-        arr.header.stamp.nanosec = int(round((t % 1.0) * 1e9)) % 1_000_000_000
-        self.pub.publish(arr)
-
-
-def play(session, scenario: Scenario, log=print) -> list[dict]:
-    """Play the phases on a running rig; return one record per phase (label, fault, changes,
-    sim start/end).
-    """
-    labels = LabelPublisher(session, scenario)
-    # matched, not only subscribed: a label sent before the recorder's reader is matched with
-    # this writer is not in the file (launch/rig.Session.recording)
-    session.wait(lambda: session.recording([LABEL_TOPIC]), 30.0,
-                 'the recorder to record the label topic')
-    t0 = session.sim_t
-    records = []
-    for i, ph in enumerate(scenario.phases, 1):
-        changes = dict(ph.set)
-        for name, factor in ph.scale.items():
-            changes[name] = float(session.get(name)) * float(factor)
-        # labels first, then the change: the label's stamp is never after the change it names
-        labels.set_phase(i, ph, changes, session.sim_t)
-        t_start = session.sim_t
-        if changes:
-            session.set(**{k.replace('.', '__'): v for k, v in changes.items()})
-        text = ', '.join(f'{k} = {v:.6g}' if isinstance(v, float) else f'{k} = {v}'
-                         for k, v in changes.items())
-        log(f'scenario: sim {session.sim_t - t0:7.1f} s  [{i}] {ph.label} ({ph.fault})'
-            + (f': {text}' if text else ''))
-        if ph.waits_for_speed and 'speed_rpm' in changes:
-            target = float(changes['speed_rpm'])
-            ramp = float(session.get('speed_ramp_rpm_per_s'))
-            tol = max(1.0, 1e-4 * target)
-            dist = abs(target - (session.rpm if session.rpm is not None else target))
-            session.wait(lambda: session.rpm is not None and abs(session.rpm - target) <= tol,
-                         5.0 * dist / max(ramp, 1.0) + 60.0 if ramp > 0 else 60.0,
-                         f'the speed to reach {target:g} rpm')
-        if ph.hold_s > 0:
-            session.hold(ph.hold_s, f'{ph.hold_s:g} s of phase {i} ({ph.label})')
-        records.append({'phase': i, 'label': ph.label, 'fault': ph.fault, 'changes': changes,
-                        'start_sim_s': t_start, 'end_sim_s': session.sim_t})
-    labels.finish(session.sim_t)
-    session.spin_for(0.3)
-    return records
-
-
-def run_scenario(path, out, *, startup_timeout: float = 240.0, plots: bool = True,
-                 log=print) -> int:
-    """``rod-rotor-sim scenario run FILE --out DIR``: validate, start the rig, play, stop, and
-    summarise from the recording alone.  0 on success, 1 on a failed run, 2 on a bad file.
-    """
-    scenario = load_scenario(path)          # raises ScenarioError before anything starts
-    from rod_rotor_sim.launch.rig import _config_path
-    _config_path(scenario.config)           # a missing config, too
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    mcap_path = out / f'{scenario.name}.mcap'
-    if mcap_path.exists():
-        raise ScenarioError(f'{mcap_path} exists: choose another --out (recordings are never '
-                            'overwritten)')
-    wall0 = time.monotonic()
-    sim_params = [f'{k}:={_ros_value(v)}' for k, v in scenario.simulator.items()]
-    rig = Rig(out, mcap_path, config=scenario.config, bearing=scenario.bearing,
-              sim_params=sim_params, startup_timeout=startup_timeout, tag='scenario')
-    log(f'scenario {scenario.name}: {len(scenario.phases)} phases, '
-        f'{scenario.duration_s:g} s of holds (simulation time); starting the rig, logs in '
-        f'{out / "logs"}')
-
-    def body(session):
-        log(f'scenario: rig up after {time.monotonic() - wall0:.0f} s')
-        return play(session, scenario, log=log)
-
-    code, records = rig.run(body)
-    if not mcap_path.exists():
-        return 1
-    records = records or []
-    (out / 'phases.json').write_text(json.dumps({'scenario': scenario.name,
-                                                 'phases': records}, indent=1))
-    from rod_rotor_sim.launch.demo import print_summary
-    cuts = [(p.sim_s, f'[{p.values.get("phase")}] {p.values.get("label")}')
-            for p in phase_changes(read_labels(mcap_path)) if p.values.get('phase') != 'end']
-    print_summary(mcap_path, out / 'plots' if plots else None, bearing=scenario.bearing,
-                  phases=cuts)
-    print_ground_truth(mcap_path)
-    from rod_rotor_sim.recording import McapLog
-    log_ = McapLog(mcap_path)
-    for _ in log_.messages(partial=True):
-        pass
-    ok = log_.scan.complete and not log_.scan.problems
-    log(f'scenario: total wall time {time.monotonic() - wall0:.0f} s')
-    return code or (0 if ok else 1)
-
-
-# --------------------------------------------------------------------------------------------
-# ground truth read back from the recording
-
-@dataclass
-class LabelRecord:
-    log_ns: int
-    sim_s: float
-    values: dict
-
-
-def read_labels(path) -> list[LabelRecord]:
-    """Every ground-truth label message of a recording, in log order (repeats included)."""
-    from rod_rotor_sim.recording.inspect import decoded_messages
-    out = []
-    for _ch, _schema, msg, m in decoded_messages(path, lambda t, ty: t == LABEL_TOPIC):
-        for st in m.status:
-            if st.name == LABEL_STATUS:
-                out.append(LabelRecord(msg.log_time,
-                                       m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                       {kv.key: kv.value for kv in st.values}))
-    return out
-
-
-def phase_changes(labels: list[LabelRecord]) -> list[LabelRecord]:
-    """The first message of each phase (the heartbeat repeats dropped)."""
-    out = []
-    for rec in labels:
-        if not out or rec.values.get('phase') != out[-1].values.get('phase'):
-            out.append(rec)
-    return out
-
-
-def _phase_windows(phases: list[LabelRecord], t_last: float):
-    """(label record, settled start, end) per phase: the second half of each phase."""
-    out = []
-    for a, b in zip(phases, phases[1:] + [None]):
-        if a.values.get('phase') == 'end':
-            continue
-        t1 = b.sim_s if b is not None else t_last
-        out.append((a, a.sim_s + 0.5 * (t1 - a.sim_s), t1))
-    return out
-
-
-def phase_table(path) -> list[dict]:
-    """Per phase of the recording's ground truth, from the file alone: the settled 1X vectors
-    (y probe direction, amplitude 0-peak [m] and phase lag [deg]) and 0.5X amplitude per station
-    from the analyzer's ``orders``, and the probe voltages' mean (gap) and peak-to-peak
-    (direct) per bearing -- the numbers a CM engineer compares between phases.
-    """
-    import numpy as np
-
-    from rod_rotor_sim.recording.inspect import decoded_messages
-    labels = phase_changes(read_labels(path))
-    orders: dict[str, list] = {}
-    probes: dict[str, list] = {}
-    t_last = 0.0
-
-    def wanted(topic, _ty):
-        return topic.endswith('/orders') or topic.endswith('/probes')
-
-    for ch, _schema, _msg, m in decoded_messages(path, wanted):
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        t_last = max(t_last, t)
-        station = ch.topic.split('/')[-2]
-        if ch.topic.endswith('/orders'):
-            orders.setdefault(station, []).append((t, dict(zip(m.name, zip(m.position,
-                                                                           m.velocity)))))
-        else:
-            probes.setdefault(station, []).append((t, m.vector.x, m.vector.y))
-    rows = []
-    for lab, t0, t1 in _phase_windows(labels, t_last):
-        row = {'phase': lab.values.get('phase'), 'label': lab.values.get('label'),
-               'fault': lab.values.get('fault'), 'start_sim_s': lab.sim_s, 'settled_from_s': t0,
-               'end_sim_s': t1, 'stations': {}, 'probes': {}}
-        for station, series in orders.items():
-            inside = [v for t, v in series if t0 <= t <= t1]
-            if inside:
-                v = inside[-1]
-                a1, ph1 = v.get('y_1X', (float('nan'), float('nan')))
-                row['stations'][station] = {
-                    'y_1X_m': a1, 'y_1X_phase_deg': ph1,
-                    'half_X_m': float(np.hypot(v.get('x_0.5X', (0.0,))[0],
-                                               v.get('y_0.5X', (0.0,))[0]))}
-        for station, series in probes.items():
-            vx = np.array([x for t, x, _ in series if t0 <= t <= t1])
-            if len(vx):
-                row['probes'][station] = {'x_gap_v': float(vx.mean()),
-                                          'x_direct_pp_v': float(np.ptp(vx))}
-        rows.append(row)
-    return rows
-
-
-def print_ground_truth(path) -> None:
-    """The ground-truth phases and, per phase, what the recording shows (settled second half):
-    1X amplitude/phase and 0.5X at each station, probe gap voltage and direct pk-pk.
-    """
-    phases = phase_changes(read_labels(path))
-    print(f'ground truth ({LABEL_TOPIC}, {len(phases)} phase changes):')
-    for a, b in zip(phases, phases[1:] + [None]):
-        end = f'{b.sim_s:7.1f}' if b is not None else '    end'
-        v = a.values
-        rpm = json.loads(v.get('changes', '{}')).get('speed_rpm')
-        speed = f', speed_rpm -> {rpm:g} (wbar {rpm / WBAR1_RPM:.2f})' if rpm else ''
-        print(f'  sim {a.sim_s:7.1f} ..{end} s  [{v.get("phase")}] {v.get("label")} '
-              f'(fault: {v.get("fault")}){speed}')
-    rows = phase_table(path)
-    if not rows:
-        return
-    print('what the recording shows per phase (second half; 1X of the y direction: 0-peak um '
-          '/ phase lag deg; change vs the previous phase):')
-    prev = None
-    for r in rows:
-        print(f'  [{r["phase"]}] {r["label"]}')
-        cells = []
-        for st in sorted(r['stations']):
-            s = r['stations'][st]
-            txt = f'{st} 1X {s["y_1X_m"] * 1e6:.1f} um/{s["y_1X_phase_deg"]:.0f} deg'
-            p = prev['stations'].get(st) if prev else None
-            if p and p['y_1X_m'] > 0:
-                dphi = (s['y_1X_phase_deg'] - p['y_1X_phase_deg'] + 180.0) % 360.0 - 180.0
-                txt += f' ({100 * (s["y_1X_m"] / p["y_1X_m"] - 1):+.0f} %, {dphi:+.0f} deg)'
-            txt += f', 0.5X {s["half_X_m"] * 1e6:.1f} um'
-            cells.append(txt)
-        for c in cells:
-            print(f'      {c}')
-        for st in sorted(r['probes']):
-            pr = r['probes'][st]
-            print(f'      {st} probe X: gap {pr["x_gap_v"]:.3f} V, direct '
-                  f'{pr["x_direct_pp_v"]:.3f} V pk-pk')
-        prev = r
+    return Scenario(name=name, description=_text(body.get('description') or '', 'description',
+                                                 path).strip(),
+                    phases=phases, config=config, bearing=None if bearing is None
+                    else str(bearing), simulator=sim, path=path)
