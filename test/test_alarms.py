@@ -252,3 +252,127 @@ def test_disk_stations_use_scaled_setpoints():
     mon = monitor(danger_delay_s=0.0)
     assert mon.push_trend('bearing_a', 5.0, *trend(x={'x1': 60.0, 'direct': 120.0}))[0].level \
         == 'danger'
+
+
+# ----------------------------------------------------------------------------------------------
+# messages and time to detection (message packages, no DDS): a synthetic recording
+
+def _write_log(path, phases, trend_at, t_end, rpm=1500.0, settings=None):
+    """An MCAP as the rig records it: ground-truth labels, one keyphasor per revolution, and the
+    monitor's alarm states computed by AlarmMonitor from ``trend_at(t) -> (x, y)`` at every
+    revolution (published through ChangeGate + to_messages, as the node does).
+    ``phases``: [(t_start, fault)].
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import TimeReference
+
+    from rod_rotor_sim import recording
+    from rod_rotor_sim.nodes.common import to_stamp
+    from rod_rotor_sim.nodes.monitor_messages import ChangeGate, to_messages
+    from rod_rotor_sim.params.vocabulary import LABEL_STATUS, LABEL_TOPIC
+    w = recording.Rosbag2McapWriter(path)
+    for topic, ty in ((LABEL_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray'),
+                      ('/rotor/analysis/alarms', 'diagnostic_msgs/msg/DiagnosticArray'),
+                      ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
+                      ('/rotor/keyphasor', 'sensor_msgs/msg/TimeReference')):
+        w.add_topic(topic, ty, [recording.qos_dict()])
+    mon = monitor(**(settings or {}))
+    gate = ChangeGate(0.5)
+    period = 60.0 / rpm
+    labels = list(phases) + [(t_end, 'end')]
+    li = 0
+    n = int(t_end / period)
+    for k in range(1, n + 1):
+        t = k * period
+        ns = int(t * 1e9) + 1_000_000_000
+        while li < len(labels) and labels[li][0] <= t:
+            t0, fault = labels[li]
+            phase = 'end' if fault == 'end' else str(li + 1)
+            st = DiagnosticStatus(name=LABEL_STATUS, message=f'phase {phase}', values=[
+                KeyValue(key='phase', value=phase), KeyValue(key='label', value=f'p{phase}'),
+                KeyValue(key='fault', value=fault)])
+            arr = DiagnosticArray(status=[st])
+            arr.header.stamp = to_stamp(t0)
+            w.write(LABEL_TOPIC, serialize_message(arr), ns)
+            li += 1
+        w.write('/rotor/keyphasor', serialize_message(TimeReference(
+            header=__import__('std_msgs.msg', fromlist=['Header']).Header(stamp=to_stamp(t)))),
+            ns)
+        x, y = trend_at(t)
+        records = mon.push_trend('bearing_a', t, *trend(rpm=rpm, x=x, y=y))
+        if gate(records):
+            for topic, arr in to_messages(records, '/rotor/rotor_monitor'):
+                w.write('/rotor/' + topic if not topic.startswith('/') else topic,
+                        serialize_message(arr), ns)
+    w.finish()
+
+
+def test_detection_delays_and_false_alarms_from_a_recording(tmp_path):
+    from rod_rotor_sim.recording.detection import detection_table, print_detection
+    base = {'x1': 16.0, 'lag1': 90.0}
+    lost = {'x1': 22.4, 'lag1': 90.0}          # +40 %: outside the +-25 % region, inside 2x
+    glitch = {'x1': 22.4, 'lag1': 90.0, 'direct': 300.0}
+
+    def trend_at(t):
+        if t < 5.0:
+            return base, base
+        if t < 9.0:
+            return lost, lost
+        return glitch, lost                     # a loose connector on X
+
+    path = tmp_path / 'det.mcap'
+    # 1500 rpm: 0.04 s per revolution; alert delay 1 s
+    _write_log(path, [(0.0, 'none'), (5.0, 'unbalance'), (9.0, 'probe_glitch')], trend_at, 12.0)
+    rows = detection_table(path)
+    assert [r.fault for r in rows] == ['none', 'unbalance', 'probe_glitch']
+    p1, p2, p3 = rows
+    assert p1.fired == [] and p1.false_alarms == 0 and p1.false_not_ok == 0
+    # the 1X step at 5.0 s, first exceeding point at the first revolution after it (5.00 or
+    # 5.04 s: float rounding of k x 0.04), asserted 1 s later: 6.0..6.04 s, 25..26 revolutions
+    assert [(d.station, d.alarm) for d in p2.fired] == [('bearing_a', 'vector alert')]
+    d = p2.fired[0]
+    assert 1.0 - 1e-6 <= d.delay_s <= 1.04 + 1e-6 and d.delay_revs in (25.0, 26.0)
+    # the glitching X probe: not OK at once, no danger; the latched vector alert carries over
+    assert [(d.channel, d.alarm) for d in p3.fired] == [('X', 'not OK')]
+    assert p3.fired[0].delay_s == pytest.approx(0.0, abs=0.041)
+    assert 'bearing_a vector alert' in p3.active_at_start
+    text = tmp_path / 'out.txt'
+    with open(text, 'w') as f:
+        print_detection(path, file=f)
+    out = text.read_text()
+    assert 'vector alert' in out and 'rev' in out and 'false alarms: 0' in out
+
+
+def test_an_alarm_in_a_fault_free_phase_is_a_false_alarm(tmp_path):
+    from rod_rotor_sim.recording.detection import detection_table
+    high = {'x1': 30.0, 'direct': 70.0}        # 1X above its 25 um alert for 1.2 s
+
+    def trend_at(t):
+        return (high, {}) if 2.0 <= t < 3.2 else ({}, {})
+
+    path = tmp_path / 'false.mcap'
+    _write_log(path, [(0.0, 'none')], trend_at, 5.0,
+               settings={'latching': False, 'vector.amp_fraction': 10.0})
+    (row,) = detection_table(path)
+    assert row.false_alarms == 1
+    assert [d.alarm for d in row.fired] == ['x1 alert']
+    assert row.fired[0].delay_s == pytest.approx(3.0, abs=0.041)
+
+
+def test_to_messages_levels_and_stamps():
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from rod_rotor_sim.nodes.monitor_messages import to_messages
+    recs = monitor(danger_delay_s=0.0).push_trend(
+        'bearing_a', 12.25, *trend(x={'direct': 150.0, 'x1': 70.0}, y={'gap': -1.0}))
+    msgs = to_messages(recs, '/rotor/rotor_monitor')
+    assert [t for t, _ in msgs] == ['analysis/alarms', '/diagnostics']
+    arr = msgs[0][1]
+    assert (arr.header.stamp.sec, arr.header.stamp.nanosec) == (12, 250_000_000)
+    levels = [s.level for s in arr.status]
+    assert levels == [DiagnosticStatus.ERROR, DiagnosticStatus.STALE, DiagnosticStatus.ERROR]
+    assert arr.status[0].name == '/rotor/rotor_monitor: bearing_a X'
+    kv = {k.key: k.value for k in arr.status[0].values}
+    assert kv['direct.state'] == 'danger' and float(kv['direct.danger_um']) == pytest.approx(140)
+    assert to_messages([], 'x') == []
