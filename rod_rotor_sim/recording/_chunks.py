@@ -79,6 +79,7 @@ class McapChunkWriter:
         self._file = fileobj
         self._pos = 0                       # bytes written to the file (offsets of records)
         self._put_direct(MAGIC + _record(Header(profile=profile, library=library)))
+        self._file.flush()                  # a reader sees a valid (empty) file at once
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
         self._counts: dict[int, int] = {}   # messages per channel id (statistics)
@@ -402,8 +403,8 @@ def _compressor(name: str):
 
 
 def _message_indexes(ch, lt, off, at: int) -> tuple[bytes, dict[int, int]]:
-    """MessageIndex records of one chunk (channels in order of first appearance) and their
-    file offsets (written at byte ``at``).
+    """The MessageIndex records of one chunk (channels in order of first appearance) and
+    their file offsets (written at byte ``at``).
     """
     ids, first = np.unique(ch, return_index=True)
     out, offsets = [], {}
