@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 from typing import Any, Callable, Iterable, Mapping
 
+from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA
 from rod_rotor_sim.params import (SCHEMA, ConfigError, ParamSpec, RotorParams, load_config,
                                   to_dimensionless)
 
@@ -81,6 +82,14 @@ ANALYZER_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('probes.y_angle_deg', -45.0, 'deg', "Y probe position from top dead centre, positive "
        "toward +x (keep equal to the simulator's; disks: virtual probes)", -180.0, 180.0),
 ]}
+
+# The monitor node: its own heartbeat, then every alarm setting (rod_rotor_sim.analysis.alarms).
+MONITOR_SCHEMA: dict[str, ParamSpec] = {
+    'heartbeat_s': _p('heartbeat_s', 0.5, 's', 'alarm states are published at every change and '
+                      'otherwise once per this much simulation time per station', 0.01, 3600.0,
+                      runtime=True),
+    **ALARM_SCHEMA,
+}
 
 # Parameters the set-parameters callback passes through untouched (declared by rclpy itself).
 PASSTHROUGH = {'use_sim_time', 'start_type_description_service'}
