@@ -228,7 +228,11 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
                  f'{rec.session.get("integration.steps_per_rev", "?")} steps/rev, publishing at '
                  f'{rec.session.get("publish_rate_hz", "?")} Hz')
     pace = rec.pacing
-    if pace:
+    if pace and rec.session.get('backend') == 'offline':
+        print(f'simulator: bearing.model = {model}{extra}; offline (simulation time only, no '
+              f'DDS), {float(pace.get("revolutions", "nan")):.0f} revolutions, sim time '
+              f'{float(pace.get("sim_time_s", "nan")):.1f} s')
+    elif pace:
         print(f'simulator: bearing.model = {model}{extra}; achieved real-time factor '
               f'{float(pace.get("achieved_rtf", "nan")):.2f} of '
               f'{float(pace.get("requested_rtf", "nan")):g} '

@@ -1,0 +1,348 @@
+"""The scenario engine's offline back-end: the live rig's computations in one process, stepped
+in simulation time, with no DDS, recorded straight to MCAP.
+
+:class:`OfflineBackend` runs the simulator node's core (:class:`~rod_rotor_sim.nodes.sim_core.
+SimulatorCore`: rotor, self-healing, publish grid, probes, keyphasor, waveform blocks) and the
+analyzer's (:class:`~rod_rotor_sim.analysis.stream.StreamAnalyzer`) and writes what the nodes
+would publish, built by the same message functions (``nodes/simulator_messages.py``,
+``nodes/analyzer_messages.py``): the same topics, message types, frame ids and stamps as a
+recording of the live rig, so every reader, ``plot``, ``mcap info``, ``replay`` and the summary
+work on it unchanged.  What differs, by design (docs/SCENARIOS.md, "Offline"):
+
+* the simulation advances in chunks of :data:`CHUNK_S` simulation seconds instead of wall-clock
+  ticks; phase changes land exactly at the hold's end (live: within one tick of it);
+* log times are simulation time [ns]: the 1 kHz samples and ``speed`` at their stamps, what is
+  derived from a chunk (keyphasor, waveform, analyzer results, diagnostics) at the chunk's end
+  -- a recorder's receive time in simulation time;
+* ``/clock`` every :data:`CLOCK_PERIOD_S` (the live simulator's tick at real-time factor 1);
+  ``/diagnostics`` every ``diagnostics_period_s`` of simulation time; the pacing status has
+  requested real-time factor 0 (as fast as possible) and no wall-clock figures, so that two
+  runs of one scenario give identical message data;
+* the parameter declarations are written once at t = 0, each change at the simulation time it
+  was made, as ``/parameter_events`` of the simulator node.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rod_rotor_sim._stamps import time_ns
+from rod_rotor_sim.params import ConfigError, find_config, load_config
+from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
+                                             RIG_NAMESPACE, SESSION_STATUS, SIMULATOR_NODE)
+
+CHUNK_S = 0.05                 # simulation seconds per core advance
+CLOCK_PERIOD_S = 0.01          # /clock period [s simulation time]
+LABEL_PERIOD_S = 1.0           # the label is repeated this often [s simulation time]
+# QoS the live publishers offer (docs/NODES.md "QoS"), recorded per channel as rosbag2 does
+_DATA_DEPTH, _OUTPUT_DEPTH = 2000, 8000
+
+
+def _qos(depth: int) -> list[dict]:
+    from rod_rotor_sim.recording import qos_dict
+    return [qos_dict(depth=depth)]
+
+
+class OfflineBackend:
+    """A scenario-engine back-end (``engine.Backend``) without DDS: see the module docstring.
+
+    ``chunk_s`` [s]: simulation time per core advance (results do not depend on it except
+    where the block boundaries show: the log times of what is derived from a chunk).
+    """
+
+    def __init__(self, scenario, mcap_path, *, log=print, chunk_s: float = CHUNK_S,
+                 compression: str = 'zstd'):
+        self.scenario = scenario
+        self.mcap_path = mcap_path
+        self.log = log
+        self.chunk_s = float(chunk_s)
+        self.compression = compression
+        self.writer = None
+        self.core = None
+        self.analyzer = None
+        self._label: dict | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def _values(self):
+        """The simulator's parameter values as the live node would declare them: schema
+        defaults, the config file, the scenario's bearing and ``simulator:`` settings.
+        """
+        from rod_rotor_sim.nodes import ros_params as RP
+        specs = RP.simulator_specs()
+        config_name = self.scenario.config or 'paper_rotor.yaml'
+        config = load_config(config_name)
+        values = {name: spec.default for name, spec in specs.items()}
+        values.update({k: v for k, v in config.values.items() if k in specs})
+        if self.scenario.bearing:
+            values['bearing.model'] = self.scenario.bearing
+        values.update(self.scenario.simulator)
+        values = {name: specs[name].validate(v) for name, v in values.items()}
+        # as the node: the whole rotor set is checked together (e.g. a shaft that is not
+        # positive definite), not only each value
+        from rod_rotor_sim.params import SCHEMA, RotorParams
+        RotorParams.from_mapping({k: values[k] for k in SCHEMA})
+        self.config_file = str(find_config(config_name))
+        return specs, values
+
+    def start(self) -> None:
+        from rod_rotor_sim.analysis.stream import StreamAnalyzer
+        from rod_rotor_sim.nodes import ros_params as RP
+        from rod_rotor_sim.nodes.sim_core import SimulatorCore
+        from rod_rotor_sim.recording import Rosbag2McapWriter
+        try:
+            self.specs, values = self._values()
+        except ConfigError as exc:
+            raise RuntimeError(f'the simulator would not start: {exc}') from exc
+        self.core = SimulatorCore(values, log=self._core_log)
+        self.analyzer_values = {name: spec.default for name, spec in RP.ANALYZER_SCHEMA.items()}
+        # the probe model's settings the analyzer reads (the rig starts both from one config)
+        for k in ('keyphasor.mark_deg', 'probes.sensitivity_v_per_mm', 'probes.x_angle_deg',
+                  'probes.y_angle_deg'):
+            if k in self.analyzer_values and k in values and k in RP.ANALYZER_SCHEMA:
+                self.analyzer_values[k] = values[k]
+        self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
+        self.writer = Rosbag2McapWriter(self.mcap_path, overwrite=False,
+                                        compression=self.compression, chunk_interval=math.inf)
+        self._register_topics()
+        self._encoders: dict = {}
+        self._next_clock = 0.0
+        self._next_diag = 0.0
+        self._next_label = math.inf
+        self._declare(SIMULATOR_NODE, self.specs, {'config_file': self.config_file,
+                                                   **self.core.values})
+        self._declare(ANALYZER_NODE, RP.ANALYZER_SCHEMA, self.analyzer_values)
+        self._session_status('session started')
+        self._advance_to(0.0)
+
+    def _register_topics(self) -> None:
+        from rod_rotor_sim.nodes import analyzer_messages as AM
+        from rod_rotor_sim.params.vocabulary import SIMULATOR_DATA_TOPICS
+        types = {'displacement': 'geometry_msgs/msg/Vector3Stamped',
+                 'swing': 'geometry_msgs/msg/Vector3Stamped',
+                 'probes': 'geometry_msgs/msg/Vector3Stamped',
+                 'speed': 'sensor_msgs/msg/JointState', 'keyphasor': 'sensor_msgs/msg/TimeReference',
+                 'waveform': 'sensor_msgs/msg/PointCloud2'}
+        w = self.writer
+        w.add_topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent', _qos(1000))
+        w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', _qos(50))
+        w.add_topic('/clock', 'rosgraph_msgs/msg/Clock', _qos(10))
+        for rel in SIMULATOR_DATA_TOPICS:
+            w.add_topic(f'{RIG_NAMESPACE}/{rel}', types[rel.rsplit('/', 1)[-1]],
+                        _qos(_DATA_DEPTH))
+        for rel, cls in AM.output_topics():
+            if not rel.startswith('/'):
+                w.add_topic(f'{RIG_NAMESPACE}/{rel}', _type_name(cls), _qos(_OUTPUT_DEPTH))
+        w.add_topic(LABEL_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray', _qos(10))
+
+    def _core_log(self, level: str, text: str) -> None:
+        if level in ('warning', 'error'):
+            self.log(f'simulator: {level}: {text}')
+
+    # ------------------------------------------------------------------ writing
+    def _write(self, items, log_ns: int | None = None) -> None:
+        """Serialise and write (absolute topic, message[, log ns]) items."""
+        from rclpy.serialization import serialize_message
+        if not items:
+            return
+        topics, times, data = [], [], []
+        for item in items:
+            topic, msg = item[0], item[1]
+            topics.append(topic)
+            times.append(item[2] if len(item) > 2 else log_ns)
+            data.append(serialize_message(msg))
+        self.writer.write_batch(topics, np.asarray(times, dtype=np.int64), data)
+
+    def _declare(self, node: str, specs, values: dict) -> None:
+        """The 'new' parameter events a starting node publishes (one per declaration)."""
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.parameter import Parameter
+
+        from rod_rotor_sim.nodes.ros_params import _ros_default
+        ev = ParameterEvent(node=node)
+        ev.stamp.sec, ev.stamp.nanosec = 0, 0
+        for name, value in values.items():
+            spec = specs.get(name)
+            v = _ros_default(spec, value) if spec is not None else value
+            ev.new_parameters.append(Parameter(name, value=v).to_parameter_msg())
+        self._write([('/parameter_events', ev)], 0)
+
+    def _parameter_event(self, changes: dict) -> None:
+        from rcl_interfaces.msg import ParameterEvent
+        from rclpy.parameter import Parameter
+
+        from rod_rotor_sim.nodes.common import to_stamp
+        from rod_rotor_sim.nodes.ros_params import _ros_default
+        t = self.sim_t
+        ev = ParameterEvent(node=SIMULATOR_NODE, stamp=to_stamp(t))
+        ev.changed_parameters = [Parameter(k, value=_ros_default(self.specs[k], v))
+                                 .to_parameter_msg() for k, v in changes.items()]
+        self._write([('/parameter_events', ev)], time_ns(t))
+
+    def _session_status(self, message: str) -> None:
+        from rod_rotor_sim.nodes import simulator_messages as SM
+        from rod_rotor_sim.nodes.sim_core import OK, Status
+        v = self.core.values
+        values = {k: v[k] for k in ('bearing.model', 'integration.integrator',
+                                    'integration.steps_per_rev', 'contact.kb', 'contact.kr',
+                                    'publish_rate_hz')}
+        values.update({'real_time_factor': 0.0, 'backend': 'offline'})
+        arr = SM.diagnostic_array(self.sim_t, [Status('session', OK, message, values)],
+                                  SESSION_STATUS.rsplit(':', 1)[0])
+        self._write([('/diagnostics', arr)], time_ns(self.sim_t))
+
+    def _simulator_diagnostics(self, only_contact: bool = False) -> None:
+        from rod_rotor_sim.nodes import simulator_messages as SM
+        from rod_rotor_sim.nodes.sim_core import OK, WARN
+        from rod_rotor_sim.nodes.timing import PaceStatus
+        core = self.core
+        statuses = [core.contact_status(), core.validity_status()]
+        if not only_contact:
+            pace = PaceStatus(requested=0.0, achieved=math.nan, lag_s=0.0, behind=False,
+                              slips=0, slipped_s=0.0)
+            level, text = ((WARN, 'integration paused (diverged)') if core.paused_reason
+                           else (OK, 'offline: simulation time only, as fast as possible'))
+            statuses += [core.pacing_status(level, text, pace, math.nan),
+                         core.integration_status()]
+        arr = SM.diagnostic_array(core.sim_time, statuses, SIMULATOR_NODE)
+        self._write([('/diagnostics', arr)], time_ns(core.sim_time))
+
+    def _label_msg(self):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        from rod_rotor_sim.nodes.common import to_stamp
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name=LABEL_STATUS,
+                              message=self._label['label'],
+                              hardware_id=f'{RIG_NAMESPACE}/scenario_engine',
+                              values=[KeyValue(key=k, value=v) for k, v in self._label.items()])
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = to_stamp(self.sim_t)
+        return arr
+
+    # ------------------------------------------------------------------ stepping
+    def _advance_to(self, t_target: float) -> None:
+        """Integrate to ``t_target`` [s] in chunks, writing everything the rig publishes."""
+        core = self.core
+        while True:
+            t_next = min(t_target, core.sim_time + self.chunk_s)
+            n = core.steps_until(t_next)
+            if n <= 0:
+                return
+            out = core.advance(n)
+            if out is None:
+                self._simulator_diagnostics()
+                raise RuntimeError(f'the simulation diverged at t = {core.sim_time:.3f} s and '
+                                   f'could not be healed: {core.paused_reason}')
+            self._record(out)
+
+    def _record(self, out) -> None:
+        from rclpy.serialization import serialize_message
+
+        from rod_rotor_sim.nodes import analyzer_messages as AM
+        from rod_rotor_sim.nodes import simulator_messages as SM
+        ns = RIG_NAMESPACE
+        core = self.core
+        end_ns = time_ns(out.t_end)
+        topics, times, data = [], [], []
+        if len(out.t_grid):
+            grid_ns = np.rint(out.t_grid * 1e9).astype(np.int64)
+            zero = {s: p.zero_voltage for s, p in core.probes.items()}
+            for rel, msgs in SM.grid_streams(out, self._encoders, zero_voltage=zero):
+                topics += [f'{ns}/{rel}'] * len(msgs)
+                times.append(grid_ns)
+                data += msgs
+            for k, js in SM.speed_samples(out):
+                topics.append(f'{ns}/speed')
+                times.append(grid_ns[k:k + 1])
+                data.append(serialize_message(js))
+        derived = []
+        for t_key, rev in out.keyphasors:
+            derived.append((f'{ns}/keyphasor', SM.keyphasor_msg(t_key, rev)))
+        for rows in out.waveform:
+            derived.append((f'{ns}/waveform', SM.waveform_msg(rows)))
+        while self._next_clock <= out.t_end + 1e-12:
+            derived.append(('/clock', SM.clock_msg(self._next_clock)))
+            self._next_clock = round(self._next_clock + CLOCK_PERIOD_S, 9)
+        # the analyzer: probe samples first (the live node drains its probe queues at every
+        # waveform block), then the blocks
+        results = []
+        if len(out.t_grid):
+            for s, (vx, vy) in out.volts.items():
+                v = np.column_stack((vx, vy, np.full(len(vx), core.probes[s].zero_voltage)))
+                results += self.analyzer.push_probes(s, out.t_grid, v)
+        if out.waveform:
+            blocks = [(r[:, 0], r[:, 1], r[:, 2], r[:, 3:15], r[:, 15]) for r in out.waveform]
+            results += self.analyzer.push_waveforms(blocks)
+        for topic, msg in AM.to_messages(results, ANALYZER_NODE):
+            derived.append((topic if topic.startswith('/') else f'{ns}/{topic}', msg))
+        for topic, msg in derived:
+            topics.append(topic)
+            times.append(np.array([end_ns], np.int64))
+            data.append(serialize_message(msg))
+        if topics:
+            self.writer.write_batch(topics, np.concatenate(times), data)
+        if out.new_events:
+            self._simulator_diagnostics(only_contact=True)
+        if out.t_end + 1e-12 >= self._next_diag:
+            self._simulator_diagnostics()
+            self._next_diag += float(core.values['diagnostics_period_s'])
+        if self._label is not None and out.t_end + 1e-12 >= self._next_label:
+            self._write([(LABEL_TOPIC, self._label_msg())], end_ns)
+            self._next_label += LABEL_PERIOD_S
+
+    # ------------------------------------------------------------------ engine.Backend
+    @property
+    def sim_t(self) -> float:
+        return self.core.sim_time
+
+    @property
+    def rpm(self) -> float:
+        return float(self.core.sim.speed_rpm)
+
+    def get(self, name: str):
+        if name not in self.core.values:
+            raise RuntimeError(f'{SIMULATOR_NODE} has no parameter {name!r}')
+        return self.core.values[name]
+
+    def set(self, changes: dict) -> None:
+        from rod_rotor_sim.nodes import ros_params as RP
+        coerced, reason = RP.validate_changes(self.specs, self.core.values, changes)
+        if reason:
+            raise RuntimeError(f'{SIMULATOR_NODE} rejected {changes}: {reason}')
+        applied = {k: self.specs[k].validate(v) for k, v in changes.items() if k in self.specs}
+        self.core.apply(applied)
+        self._parameter_event(applied)
+
+    def label(self, values: dict) -> None:
+        self._label = dict(values)
+        self._write([(LABEL_TOPIC, self._label_msg())], time_ns(self.sim_t))
+        self._next_label = self.sim_t + LABEL_PERIOD_S
+
+    def wait_speed(self, target_rpm: float, timeout_s: float, what: str) -> None:
+        tol = max(1.0, 1e-4 * target_rpm)
+        t_limit = self.sim_t + timeout_s
+        while abs(self.rpm - target_rpm) > tol:
+            if self.sim_t >= t_limit:
+                raise RuntimeError(f'timed out after {timeout_s:.0f} s of simulation waiting '
+                                   f'for {what}')
+            self._advance_to(min(self.sim_t + self.chunk_s, t_limit))
+
+    def hold(self, seconds: float, what: str) -> None:
+        self._advance_to(self.sim_t + seconds)
+
+    def stop(self) -> int:
+        """Finish the recording (the engine's summary reads it back)."""
+        if self.writer is None:
+            return 0
+        try:
+            if self.core is not None:
+                self._simulator_diagnostics()
+                self._session_status('session done')
+        finally:
+            self.writer.finish({'backend': 'offline', 'scenario': self.scenario.name})
+        return 0
+
+
+def _type_name(cls) -> str:
+    """``pkg/msg/Type`` of a generated message class."""
+    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
