@@ -13,6 +13,13 @@ holds, and the loss.  Two sources are measured when available:
 The publisher half (``python -m benchmarks.bench_recorder --publish ...``) is also the test
 traffic source of ``test/test_recorder*.py``: every message carries its index so a test can
 check that exactly what was published is in the file.
+
+``--loads writer`` (no DDS) measures the MCAP writer alone: 400,000 serialized Vector3Stamped
+on 8 topics (the rig's 1 kHz probe topics) through ``mcap.writer.Writer`` one at a time (the
+writer's previous data path), ``Rosbag2McapWriter.write`` one at a time and
+``Rosbag2McapWriter.write_batch`` (per-topic blocks of fixed-size rows, as the offline engine
+writes them, and one call with a list of bytes), uncompressed and zstd, from the first call to
+``finish()`` returning; printed as messages/s and as ratios against ``write()`` in the same run.
 """
 from __future__ import annotations
 
@@ -341,13 +348,19 @@ def main(argv=None):
         sys.exit(baseline_recorder_main(argv[1:]))
     p = argparse.ArgumentParser(prog='python -m benchmarks.bench_recorder')
     p.add_argument('--duration', type=float, default=10.0)
-    p.add_argument('--loads', default=','.join(x[0] for x in LOADS) + ',simulator',
+    p.add_argument('--loads', default=','.join(x[0] for x in LOADS) + ',simulator,writer',
                    help='comma-separated subset of ' + ', '.join(x[0] for x in LOADS)
-                   + ', simulator')
+                   + ', simulator, writer (the MCAP writer alone, no DDS)')
+    p.add_argument('--writer-messages', type=int, default=400_000,
+                   help='messages per writer case (--loads writer)')
     a, _ = p.parse_known_args(argv)
     chosen = a.loads.split(',')
     with tempfile.TemporaryDirectory(prefix='bench_recorder_') as d:
         tmp = Path(d)
+        if 'writer' in chosen:
+            bench_writer(tmp, a.writer_messages)
+            if chosen == ['writer']:
+                return
         summary = []
         for label, probe_rate, probes, block_rate in LOADS:
             if label not in chosen:
@@ -368,6 +381,111 @@ def main(argv=None):
                       f'{f["rate"]:8,.0f} vs {b["rate"]:8,.0f} msg/s  ratio '
                       f'{f["rate"] / max(b["rate"], 1e-9):5.2f}x  lost {f["sent"] - f["got"]} '
                       f'vs {b["sent"] - b["got"]}')
+
+
+# --------------------------------------------------------------------------------------------
+# The MCAP writer alone: one message at a time vs blocks (no DDS)
+
+def _writer_case(label, path, compression, run):
+    """Time ``run(path, compression)`` (which writes and finishes a file): wall seconds, this
+    thread's CPU seconds and the process's (this thread + the compression worker).
+    """
+    import gc
+    gc.collect()
+    t0, c0, p0 = time.perf_counter(), time.thread_time(), time.process_time()
+    n = run(path, compression)
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    total = time.process_time() - p0
+    size = path.stat().st_size
+    path.unlink()
+    return {'label': label, 'compression': compression, 'n': n, 'wall': wall, 'cpu': cpu,
+            'total': total, 'rate': n / wall, 'mb': size / 1e6}
+
+
+def bench_writer(tmp: Path, n: int = 400_000, topics: int = 8, block: int = 1000):
+    """Print messages/s of the writer paths for ``n`` Vector3Stamped on ``topics`` topics."""
+    import numpy as np
+    from mcap.writer import CompressionType, Writer
+    from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder
+    from rod_rotor_sim.recording import Rosbag2McapWriter, qos_dict, ros2msg_schema
+    from rod_rotor_sim.recording.schemas import LIBRARY, qos_yaml, type_hash
+    v3 = 'geometry_msgs/msg/Vector3Stamped'
+    names = [f'/rotor/probe_{j}/displacement' for j in range(topics)]
+    per = n // topics
+    n = per * topics
+    k = np.arange(per)
+    t_ns = 1_700_000_000_000_000_000 + k * 1_000_000         # 1 kHz, all topics on one grid
+    sec, nsec = np.divmod(k * 1_000_000, 1_000_000_000)
+    rows = [Vector3StampedEncoder(f'probe_{j}').encode_array(sec, nsec, 1e-6 * k, -1e-6 * k)
+            for j in range(topics)]
+    # the one-by-one order: time major, topics interleaved, as the rig publishes them
+    one = [(names[j], bytes(rows[j][i]), int(t_ns[i])) for i in range(per)
+           for j in range(topics)]
+    qos = [qos_dict(depth=1000)]
+
+    def new(path, compression):
+        w = Rosbag2McapWriter(path, compression=compression)
+        for name in names:
+            w.add_topic(name, v3, qos)
+        return w
+
+    def mcap_writer(path, compression):
+        comp = {'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD}[compression]
+        with open(path, 'wb') as fh:
+            w = Writer(fh, chunk_size=4 << 20, compression=comp)
+            w.start(profile='ros2', library=LIBRARY)
+            sid = w.register_schema(v3, 'ros2msg', ros2msg_schema(v3).encode())
+            meta = {'offered_qos_profiles': qos_yaml(qos), 'topic_type_hash': type_hash(v3)}
+            ids = {name: w.register_channel(name, 'cdr', sid, meta) for name in names}
+            for name, data, t in one:
+                w.add_message(channel_id=ids[name], log_time=t, data=data, publish_time=t)
+            w.finish()
+        return len(one)
+
+    def write_one(path, compression):
+        w = new(path, compression)
+        write = w.write
+        for name, data, t in one:
+            write(name, data, t)
+        w.finish()
+        return w.message_count
+
+    def batch_blocks(path, compression):
+        w = new(path, compression)
+        for lo in range(0, per, block):
+            for j, name in enumerate(names):
+                w.write_batch(name, t_ns[lo:lo + block], rows[j][lo:lo + block])
+        w.finish()
+        return w.message_count
+
+    def batch_list(path, compression):
+        w = new(path, compression)
+        w.write_batch([m[0] for m in one], [m[2] for m in one], [m[1] for m in one])
+        w.finish()
+        return w.message_count
+
+    cases = (('mcap.Writer, one at a time (before)', mcap_writer),
+             ('write(), one at a time', write_one),
+             (f'write_batch, {block}-sample blocks per topic (array)', batch_blocks),
+             ('write_batch, one call (list of bytes)', batch_list))
+    print(f'[writer] {n:,} Vector3Stamped ({len(one[0][1])} B) on {topics} topics, '
+          f'from the first call to finish()')
+    results = []
+    for compression in ('none', 'zstd'):
+        base = None
+        for label, run in cases:
+            r = _writer_case(label, tmp / 'writer.mcap', compression, run)
+            if run is write_one:
+                base = r
+            results.append(r)
+            print(f'[writer/{compression}] {label:50s} {r["rate"]:10,.0f} msg/s  wall '
+                  f'{r["wall"]:.3f} s  CPU main {r["cpu"]:.3f} s, all threads '
+                  f'{r["total"]:.3f} s  file {r["mb"]:.1f} MB')
+        for r in results:
+            if r['compression'] == compression:
+                print(f'[writer/{compression}]   {r["label"]:50s} vs write(): '
+                      f'{r["rate"] / base["rate"]:6.2f}x')
+    return results
 
 
 def _wait_first(env, topic, timeout):
