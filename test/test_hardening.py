@@ -10,6 +10,7 @@ import pickle
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -317,6 +318,95 @@ def test_unknown_parameter_and_scalar_params_file_are_warned_at_start(spawn, tmp
     ana.proc.send_signal(signal.SIGINT)
     assert ana.proc.wait(timeout=20) == 0
     assert 'Traceback' not in ''.join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# issue 21, items 1-8: hostile scenario files.  `scenario check` answers each with one line
+# (exit 2) well inside the subprocess timeout (the billion laughs hung > 60 s, 330,000 phases
+# took 96 s), never a traceback; what it accepts it prints escaped.
+
+_OK_PHASE = '    - label: a\n      hold_s: 1\n'
+
+
+def _scenario_check(path):
+    return run(console_script('rod-rotor-sim'), 'scenario', 'check', path, timeout=60)
+
+
+def _hostile(tmp_path, text, name='hostile.yaml'):
+    path = tmp_path / name
+    path.write_text(text) if isinstance(text, str) else path.write_bytes(text)
+    return path
+
+
+def _billion_laughs():
+    lines = ['lol:', '  a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]']
+    for k in range(1, 9):
+        lines.append(f'  a{k}: &a{k} [' + ', '.join([f'*a{k - 1}'] * 9) + ']')
+    return '\n'.join(lines) + '\nscenario:\n  name: lol\n  phases:\n    - label: *a8\n' \
+        '      hold_s: 1\n'
+
+
+@pytest.mark.parametrize('case, text, words', [
+    ('billion-laughs', _billion_laughs(), ['aliases']),
+    ('hold-1e12', 'scenario:\n  name: x\n  phases:\n    - label: a\n      hold_s: 1e12\n',
+     ['more than 86400 s']),
+    ('name-is-a-path', 'scenario:\n  name: "../../../x/escaped"\n  phases:\n' + _OK_PHASE,
+     ['must be a file name']),
+    ('newline-in-name', 'scenario:\n  name: "a\\nb"\n  phases:\n' + _OK_PHASE,
+     ['a', 'nb', 'must be a file name']),
+    ('trailing-newline-in-name', 'scenario:\n  name: "escaped\\n"\n  phases:\n' + _OK_PHASE,
+     ['escaped', 'must be a file name']),
+    ('control-chars-in-name', 'scenario:\n  name: "a\\rb\\u202ec\\0d"\n  phases:\n' + _OK_PHASE,
+     ['u202e', 'x00', 'must be a file name']),
+    ('set-is-a-list', 'scenario:\n  name: x\n  phases:\n    - label: a\n      set: [1, 2]\n'
+     '      hold_s: 1\n', ['set: expected a mapping', 'list']),
+    ('scale-is-a-list', 'scenario:\n  name: x\n  phases:\n    - label: a\n      scale: [1]\n'
+     '      hold_s: 1\n', ['scale: expected a mapping']),
+    ('label-20000-lists-deep', 'scenario:\n  name: x\n  phases:\n    - label: '
+     + '[' * 20000 + ']' * 20000 + '\n      hold_s: 1\n', ['nested more than 20 levels']),
+    ('label-is-a-mapping', 'scenario:\n  name: x\n  phases:\n    - label: {a: 1}\n'
+     '      hold_s: 1\n', ['label must be text']),
+    ('bearing-bogus', 'scenario:\n  name: x\n  bearing: bogus\n  phases:\n' + _OK_PHASE,
+     ["bearing 'bogus'"]),
+    ('config-etc-passwd', 'scenario:\n  name: x\n  config: /etc/passwd\n  phases:\n' + _OK_PHASE,
+     ['config', '/etc/passwd']),
+    ('330000-phases', 'scenario:\n  name: x\n  phases:\n' + '    - {label: a, hold_s: 0.1}\n'
+     * 330_000, ['bytes', 'at most 1048576']),
+    ('1001-phases', 'scenario:\n  name: x\n  phases:\n' + '    - {label: a, hold_s: 0.1}\n'
+     * 1001, ['1001 phases', 'at most 1000']),
+], ids=lambda v: v if isinstance(v, str) and len(v) < 30 else '')
+def test_hostile_scenario_files_get_one_line_from_check(case, text, words, tmp_path):
+    res = _scenario_check(_hostile(tmp_path, text))
+    one_clear_line(res, *words)
+    assert res.stdout == ''
+    assert res.stderr.count('\n') == 1, res.stderr
+    # nothing raw reaches the terminal: no control or bidi characters in the error line
+    assert not any(c in res.stderr.rstrip('\n') for c in '\r\x00\u202e\n'), repr(res.stderr)
+
+
+def test_check_prints_hostile_labels_escaped(tmp_path):
+    path = _hostile(tmp_path, 'scenario:\n  name: ok\n  phases:\n'
+                    '    - label: "line\\nbreak\\rreturn \\u202eevil\\0nul"\n'
+                    '      fault: "f\\nf"\n      hold_s: 1\n')
+    res = _scenario_check(path)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert len(lines) == 2, res.stdout                     # the verdict and one phase
+    assert 'line\\nbreak\\rreturn \\u202eevil\\x00nul' in lines[1], lines[1]
+    assert '(fault: f\\nf)' in lines[1]
+    assert not any(c in res.stdout for c in '\r\x00\u202e')
+
+
+def test_what_check_accepts_is_the_name_run_uses(tmp_path):
+    """A name check accepts is the recording's file name under --out (no path, no escape)."""
+    from rod_rotor_sim.scenario import timeline
+    sc = timeline.load_scenario(_hostile(tmp_path, 'scenario:\n  name: a.b-c_1\n  phases:\n'
+                                         + _OK_PHASE))
+    assert sc.name == 'a.b-c_1' and Path(f'{sc.name}.mcap').name == f'{sc.name}.mcap'
+    # no name: the file's stem made a file name
+    sc = timeline.load_scenario(_hostile(tmp_path, 'scenario:\n  phases:\n' + _OK_PHASE,
+                                         name='my scenario (2).yaml'))
+    assert timeline.NAME_RE.fullmatch(sc.name) and '/' not in sc.name and ' ' not in sc.name
 
 
 if __name__ == '__main__':

@@ -209,7 +209,7 @@ def scenario_from_doc(doc, path) -> Scenario:
     # no name: the file's stem, made a file name; a name given must be one already
     name = (_text(name, 'name', path) if name is not None
             else re.sub(r'[^A-Za-z0-9._-]', '_', path.stem).lstrip('.-_') or 'scenario')
-    if not NAME_RE.match(name):
+    if not NAME_RE.fullmatch(name):     # fullmatch: "$" would let a trailing newline in
         raise ScenarioError(f'{path}: name {printable(name)!r} must be a file name: letters, '
                             'digits, ".", "_", "-" (no path, no spaces), at most 100')
     specs = _specs()
