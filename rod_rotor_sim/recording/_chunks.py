@@ -51,6 +51,9 @@ _INDEX_HEAD = struct.Struct('<BQHI')        # opcode, length, channel id, entrie
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 COMPRESSIONS = ('', 'zstd', 'lz4')
+#: zstd level: on the rig's probe records level 1 was 1.6-2.5x faster than level 3 (the
+#: zstandard/mcap default) and compressed as well (2.97 vs 2.86 on a 4 MiB chunk, 2026-12-21)
+ZSTD_LEVEL = 1
 _QUEUE_CHUNKS = 4                           # closed chunks waiting for the worker (memory bound)
 _IDLE_POLL_S = 0.25                         # worker: how often an idle queue checks for exit
 
@@ -395,7 +398,7 @@ def _compressor(name: str):
     """A function bytes -> compressed bytes (None for no compression); used by the worker."""
     if name == 'zstd':
         import zstandard
-        return zstandard.ZstdCompressor(level=3).compress
+        return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
     if name == 'lz4':
         import lz4.frame
         return lz4.frame.compress
