@@ -414,6 +414,10 @@ def test_bad_blocks_raise_clearly_and_change_nothing(tmp_path):
             for args, exc, text in bad:
                 with pytest.raises(exc, match=text):
                     w.write_batch(*args)
+            with pytest.raises(ValueError, match='integer ns'):       # one by one too
+                w.write(TOPICS[0], bytes(arr[0]), -1)
+            with pytest.raises(TypeError):
+                w.write(TOPICS[0], 'text', T0)
         assert w.message_count == 10 and w.topics[TOPICS[0]].count == 10
         w.write_batch(TOPICS[1], lt, [bytes(r) for r in arr])
         w.finish()

@@ -124,13 +124,18 @@ class McapChunkWriter:
                     sequence: int = 0) -> None:
         """Append one Message record to the open chunk (times: uint64 ns)."""
         buf = self._buf
-        head = MESSAGE_HEAD.pack(5, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time,
-                                 publish_time)        # raises before anything changes
+        # a bad value or payload raises here, before anything changes
+        try:
+            rec = MESSAGE_HEAD.pack(5, _MESSAGE_FIXED + len(data), channel_id, sequence,
+                                    log_time, publish_time) + data
+        except struct.error:
+            raise ValueError(f'message times must be integer ns in 0 .. 2**64-1 and the sequence '
+                             f'in 0 .. 2**32-1 (got log time {log_time!r}, publish time '
+                             f'{publish_time!r}, sequence {sequence!r})') from None
         self._ch.append(channel_id)
         self._lt.append(log_time)
         self._off.append(len(buf))
-        buf += head
-        buf += data
+        buf += rec
         self._n += 1
         if len(buf) > self.chunk_size:
             self.close_chunk()
