@@ -25,11 +25,6 @@ def pytest_addoption(parser):
                      help='also run tests marked slow (long reproduction runs)')
 
 
-def pytest_configure(config):
-    config.addinivalue_line('markers', 'slow: long reproduction run, opt-in with --run-slow')
-    config.addinivalue_line('markers', 'ros: uses rclpy / DDS')
-
-
 def pytest_collection_modifyitems(config, items):
     # Tests across processes over DDS depend on discovery and scheduling, which on a loaded
     # 2-core machine occasionally take longer than a test allows: one rerun, never more, and

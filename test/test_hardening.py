@@ -108,6 +108,7 @@ def test_reproduce_saves_json_and_rerenders_from_it(tmp_path):
 # --------------------------------------------------------------------------------------------
 # case 3: the recorder never destroys data
 
+@pytest.mark.ros
 def test_recorder_refuses_an_existing_output_unless_overwrite_is_set(spawn, tmp_path):
     from rod_rotor_sim.recording import McapLog
     out = tmp_path / 'keep.mcap'
@@ -130,6 +131,7 @@ def test_recorder_refuses_an_existing_output_unless_overwrite_is_set(spawn, tmp_
 # --------------------------------------------------------------------------------------------
 # cases 4 and 5: use_sim_time on the clock source; a second simulator in a namespace
 
+@pytest.mark.ros
 def test_simulator_refuses_use_sim_time_at_start_and_at_run_time(spawn, rclpy_context,
                                                                  ros_env):
     from sensor_msgs.msg import TimeReference
@@ -149,6 +151,7 @@ def test_simulator_refuses_use_sim_time_at_start_and_at_run_time(spawn, rclpy_co
     assert_clean_exit(sim, signal.SIGINT)
 
 
+@pytest.mark.ros
 def test_second_simulator_in_the_same_namespace_refuses_to_start(spawn, rclpy_context):
     from sensor_msgs.msg import TimeReference
     first = simulator(spawn, 'publish_rate_hz:=200.0', ns='dup')
@@ -166,6 +169,7 @@ def test_second_simulator_in_the_same_namespace_refuses_to_start(spawn, rclpy_co
     assert_clean_exit(first, signal.SIGINT)
 
 
+@pytest.mark.ros
 def test_analyzer_recorder_and_replay_work_on_sim_time(spawn, rclpy_context, tmp_path):
     """Live /clock from the simulator, then /clock synthesized by replay from a log."""
     from diagnostic_msgs.msg import DiagnosticArray
@@ -219,6 +223,7 @@ def test_analyzer_recorder_and_replay_work_on_sim_time(spawn, rclpy_context, tmp
 # --------------------------------------------------------------------------------------------
 # case 6: start-up errors are one line and exit code 2
 
+@pytest.mark.ros
 @pytest.mark.parametrize('case', ['missing-params', 'malformed-params', 'binary-config',
                                   'bad-namespace', 'empty-output', 'boolean-for-a-name'])
 def test_start_up_errors_are_one_line_with_exit_code_2(case, tmp_path, ros_env):
@@ -297,6 +302,7 @@ def test_unknown_names_get_the_closest_known_name():
     assert got['totally_unknown']                           # some hint, never silence
 
 
+@pytest.mark.ros
 def test_unknown_parameter_and_scalar_params_file_are_warned_at_start(spawn, tmp_path):
     scalar = tmp_path / 'scalar.yaml'
     scalar.write_text('3.5\n')

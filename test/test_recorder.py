@@ -221,4 +221,9 @@ def test_topic_selection(rclpy_context, tmp_path):
     finally:
         chosen.close()
         chosen.destroy_node()
-    assert McapLog(tmp_path / 'b.mcap').messages is not None
+    # close() finished both files (footer written); nothing was spun, so they hold no message
+    for name in ('a.mcap', 'b.mcap'):
+        log = McapLog(tmp_path / name)
+        topics = {ch.topic for ch, _, _ in log.messages()}
+        assert log.scan.complete, (name, log.scan.intact())
+        assert not topics, (name, topics)

@@ -75,6 +75,20 @@ def test_sweep_identical_for_one_and_two_workers(serial_records):
     assert sweep._POOL['ex'] is ex and set(ex._processes) == pids
 
 
+def test_a_kept_pool_whose_worker_died_is_replaced(serial_records):
+    import os
+    import signal
+    from concurrent.futures.process import BrokenProcessPool
+    sweep.run_sweep(_small_spec(), workers=2)           # a warm pool of two
+    ex = sweep._POOL['ex']
+    os.kill(next(iter(ex._processes)), signal.SIGKILL)   # e.g. the OOM killer, while idle
+    with pytest.raises(BrokenProcessPool):               # the pool knows it is broken
+        for _ in range(200):
+            ex.submit(int).result(timeout=60)
+    assert sweep.run_sweep(_small_spec(), workers=2) == serial_records
+    assert sweep._POOL['ex'] is not ex
+
+
 def test_sweep_on_a_dask_scheduler_is_identical(serial_records):
     # the --scheduler path (a real cluster in use; here a local one at its address)
     import logging

@@ -74,10 +74,6 @@ class Classification:
     details: dict = field(default_factory=dict)
     points: np.ndarray | None = None
 
-    @property
-    def is_periodic(self) -> bool:
-        return self.period > 0
-
 
 def _points(poincare_xy) -> np.ndarray:
     p = np.asarray(poincare_xy, dtype=float)

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import os
 import sys
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -303,7 +303,7 @@ def local_pool(workers: int, spec: SweepSpec | None = None):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
     ex = _POOL['ex']
-    if ex is not None and _POOL['n'] == workers and not getattr(ex, '_broken', False):
+    if ex is not None and _POOL['n'] == workers:
         return ex
     shutdown_pool()
     method = 'fork' if 'fork' in mp.get_all_start_methods() else 'spawn'
@@ -334,6 +334,16 @@ def _dask_client(scheduler: str):
     return c
 
 
+def _collect(submit, as_completed, spec, layout, results, bar) -> None:
+    """Submit every chunk of ``layout``; store each chunk's records in ``results[k]``."""
+    futs = {submit(spec, a, r, b): k for k, (a, r, b) in enumerate(layout)}
+    for fut in as_completed(futs):
+        k = futs[fut]
+        results[k] = fut.result()
+        if bar:
+            bar.update(layout[k][2] - layout[k][1])
+
+
 def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None = None,
               progress: bool = False) -> list[dict]:
     """Run the sweep; return one record per value, in order.
@@ -360,24 +370,27 @@ def run_sweep(spec: SweepSpec, workers: int | None = None, scheduler: str | None
     if serial:
         for k, (a, r, b) in enumerate(layout):
             results[k] = run_chunk(spec, a, r, b, progress=bar.update if bar else None)
-    else:
-        if ex is not None:                  # the local warm pool
-            from concurrent.futures import as_completed
-
-            def submit(*chunk):
-                return ex.submit(_run_chunk_in_worker, *chunk)
-        else:                               # a Dask scheduler (--scheduler)
-            from dask.distributed import as_completed
-            client = _dask_client(scheduler)
-
-            def submit(*chunk):
-                return client.submit(_run_chunk_in_worker, *chunk, pure=False)
-        futs = {submit(spec, a, r, b): k for k, (a, r, b) in enumerate(layout)}
-        for fut in as_completed(futs):
-            k = futs[fut]
-            results[k] = fut.result()
+    elif ex is not None:                    # the local warm pool
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+        try:
+            _collect(lambda *c: ex.submit(_run_chunk_in_worker, *c), as_completed, spec,
+                     layout, results, bar)
+        except BrokenProcessPool:
+            # A worker of the kept pool died (killed while idle between sweeps, or during
+            # this one): the pool is unusable.  One more try on a fresh pool; a second death
+            # (a chunk that kills its worker) is raised.
+            shutdown_pool()
+            ex = local_pool(min(workers, len(layout)), spec)
             if bar:
-                bar.update(layout[k][2] - layout[k][1])
+                bar.reset()
+            _collect(lambda *c: ex.submit(_run_chunk_in_worker, *c), as_completed, spec,
+                     layout, results, bar)
+    else:                                   # a Dask scheduler (--scheduler)
+        from dask.distributed import as_completed
+        client = _dask_client(scheduler)
+        _collect(lambda *c: client.submit(_run_chunk_in_worker, *c, pure=False), as_completed,
+                 spec, layout, results, bar)
     if bar:
         bar.close()
     out = [rec for k in range(len(layout)) for rec in results[k]]
@@ -454,7 +467,3 @@ def plot_diagram(records: list[dict], path, param: str, stations=None, coord: st
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
-
-
-def spec_to_dict(spec: SweepSpec) -> dict:
-    return asdict(spec)

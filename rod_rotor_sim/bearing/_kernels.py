@@ -86,15 +86,6 @@ def to_xy(Fr, Ft, s, c):
 
 # --------------------------------------------------------------------------- primitives
 @njit(cache=True, **HOT)
-def sommerfeld_alpha(eps, phi):
-    """Sommerfeld angle alpha(phi), continued so that alpha(phi + 2 pi n) = alpha(phi) + 2 pi n."""
-    n = math.floor((phi + math.pi) / TWO_PI)
-    pr = phi - TWO_PI * n
-    k = math.sqrt((1.0 - eps) / (1.0 + eps))
-    return 2.0 * math.atan2(k * math.sin(0.5 * pr), math.cos(0.5 * pr)) + TWO_PI * n
-
-
-@njit(cache=True, **HOT)
 def prim_c(eps, se, q, c, s, phi):
     """prim() with se = sqrt(1 - eps^2), q = (1 - eps^2)^2.5, c, s = cos, sin(phi) given.
 
@@ -159,14 +150,6 @@ def pp1(eps, A, B, c3, pa, phi):
     a0, a1, _ = prim(eps, pa)
     b0, b1, _ = prim(eps, phi)
     return c3 * (b0 - a0) + A * (b1 - a1) + B * js(eps, pa, phi)
-
-
-@njit(cache=True, **HOT)
-def _reynolds_residual(eps, A, B, pa, pc):
-    # F(pc) = int_pa^pc (g(s) - g(pc))/H^3 ds; g = A cos + B sin; root gives P(pc) = P'(pc) = 0
-    j0, jc, jsn, _, _, _ = moments(eps, pa, pc)
-    g = A * math.cos(pc) + B * math.sin(pc)
-    return A * jc + B * jsn - g * j0
 
 
 @njit(cache=True, **HOT)

@@ -74,9 +74,3 @@ def paper_pressure(eps, vr, vt, ld, phi, lam, zone='paper', n_terms=30, n_q=64):
         ph += ri * np.sin(ii * np.pi * t / delta) * np.exp(ki * (np.abs(lam) - 1.0)) * (
             (1.0 + np.exp(-2.0 * ki * np.abs(lam))) / (1.0 + np.exp(-2.0 * ki)))
     return np.where(inside, pp + ph, 0.0)
-
-
-def paper_force(X, Y, Xd, Yd, ld, zone='paper', n_terms=30, n_q=64):
-    """(Fx, Fy) of the paper's solution (paper signs); same as ``film_force('paper', ...)``."""
-    from .models import film_force
-    return film_force('paper', X, Y, Xd, Yd, ld, zone=zone, n_terms=n_terms, n_q=n_q)

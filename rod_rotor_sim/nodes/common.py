@@ -12,7 +12,6 @@ import rclpy
 import rclpy.clock
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import KeyValue
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 
@@ -53,7 +52,7 @@ def init_ros(args=None, **kwargs) -> None:
     check_ros_args(sys.argv if args is None else args)
     try:
         rclpy.init(args=args, **kwargs)
-    except RCLError as exc:
+    except RuntimeError as exc:     # rcl's errors (RCLError, private to rclpy) are these
         text = _RCL_LOCATION.sub('', str(exc)).replace('failed to initialize rcl: ', '')
         raise StartupError(' '.join(text.split())) from None
 
@@ -190,8 +189,15 @@ class DeclarationAnnouncer:
 
 
 def run_node(node_cls, args=None) -> int:
-    """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a start-up error."""
+    """init, construct, spin until SIGINT/SIGTERM, clean shutdown; 2 on a start-up error.
+
+    ``-h``/``--help`` before ``--ros-args`` prints the usage and returns 0 without starting.
+    """
     name = node_cls.__name__
+    argv = [str(a) for a in (sys.argv if args is None else args)]
+    if _help_asked(argv):
+        print(_usage(node_cls, argv))
+        return 0
     try:
         init_ros(args)
     except StartupError as exc:
@@ -205,7 +211,7 @@ def run_node(node_cls, args=None) -> int:
                 ValueError, OSError) as exc:
             print(f'{name}: configuration error: {_one_line(exc)}', file=sys.stderr)
             return 2
-        except RCLError as exc:
+        except RuntimeError as exc:     # an rcl error while creating the node (RCLError)
             print(f'{name}: error: {_one_line(exc)}', file=sys.stderr)
             return 2
         warn_startup(node)
@@ -216,7 +222,7 @@ def run_node(node_cls, args=None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
+    except RuntimeError:            # rcl's RCLError
         # SIGTERM shuts the context down from the signal handler; a publish that was under
         # way then fails with "context is invalid": that is the shutdown, not an error.
         if rclpy.ok():
@@ -226,6 +232,22 @@ def run_node(node_cls, args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _help_asked(argv) -> bool:
+    """``-h`` or ``--help`` among the node's own arguments (not inside ``--ros-args``)."""
+    own = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
+    return '-h' in own or '--help' in own
+
+
+def _usage(node_cls, argv) -> str:
+    """The ``--help`` text of a node: what it is and how ROS parameters are given."""
+    prog = Path(argv[0]).name if argv else node_cls.__name__
+    doc = (sys.modules[node_cls.__module__].__doc__ or '').strip().split('\n\n')[0]
+    return (f'usage: {prog} [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] '
+            f'[-r __ns:=/NS] ...]\n\n{" ".join(doc.replace("``", "").split())}\n\n'
+            'Settings are ROS parameters (docs/NODES.md lists them);\n'
+            '`ros2 param list` shows those of a running node.')
 
 
 def _first_line(exc) -> str:

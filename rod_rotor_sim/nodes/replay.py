@@ -38,7 +38,6 @@ import threading
 import time
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -277,7 +276,7 @@ def main(args=None):
     try:
         check_ros_args(argv)            # before rclpy parses them: one line, exit code 2
         overrides = _parse_cli(argv)
-    except (StartupError, RCLError) as exc:
+    except (StartupError, RuntimeError) as exc:   # RuntimeError: rcl's RCLError
         print(f'replay: error: {exc}', file=sys.stderr, flush=True)
         return 2
     stop = threading.Event()

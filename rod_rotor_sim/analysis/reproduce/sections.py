@@ -17,14 +17,6 @@ from .figures import bifurcation_panels, detail_figure, pyplot
 from .jobs import Job, VARIANTS
 
 
-def fast_label(var):
-    return f'fast, {var}'
-
-
-def paper_label(var):
-    return f'paper, {var}'
-
-
 def _plan_sweep(tag, param, start, stop, fixed, samples, fast_vars, paper_vars, st,
                 keep_fast=('shipped', 'k44=2.0847e6'), section=''):
     jobs = []
