@@ -1,0 +1,107 @@
+"""``_jit.njit_cached`` against the numba internals it subclasses (numba is pinned; these tests
+fail when an upgrade changes them).
+
+``_jit`` replaces a dispatcher's ``_cache`` by a subclass of ``numba.core.caching.
+FunctionCache`` whose ``_index_key(sig, codegen)`` appends the dependency fingerprint.  If numba
+renamed the class or the method, changed their signatures, or stopped consulting
+``dispatcher._cache`` when it compiles, caching would silently fall back to numba's own key and
+a process would keep running stale callee code after a dependency file was edited.
+"""
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from rod_rotor_sim import _jit
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_numba_internals_njit_cached_relies_on_exist():
+    from numba.core import caching
+    from numba.core.dispatcher import Dispatcher
+    assert _jit._DepsFunctionCache is not None, 'numba.core.caching.FunctionCache is gone'
+    assert issubclass(_jit._DepsFunctionCache, caching.FunctionCache)
+    assert list(inspect.signature(caching.FunctionCache.__init__).parameters) == [
+        'self', 'py_func']
+    assert list(inspect.signature(caching.FunctionCache._index_key).parameters) == [
+        'self', 'sig', 'codegen']
+    # the dispatcher compiles through self._cache (load_overload / save_overload)
+    src = inspect.getsource(Dispatcher)
+    assert 'self._cache.load_overload(' in src and 'self._cache.save_overload(' in src
+    for name in ('load_overload', 'save_overload', 'cache_path'):
+        assert hasattr(caching.FunctionCache, name), name
+
+
+def test_njit_cached_installs_the_keyed_cache_and_the_key_ends_with_the_fingerprint(tmp_path):
+    dep = tmp_path / 'dep.py'
+    dep.write_text('X = 1\n')
+
+    def f(x):
+        return x + 1
+
+    disp = _jit.njit_cached(dep, **_jit.HOT)(f)
+    assert isinstance(disp._cache, _jit._DepsFunctionCache)
+    assert disp(1.5) == 2.5
+    sig = disp.signatures[0]
+    key = disp._cache._index_key(sig, disp.targetctx.codegen())
+    assert key[-1] == _jit.source_fingerprint(dep)
+    # numba's own part of the key (signature, target, bytecode hashes) is kept before it
+    base = super(_jit._DepsFunctionCache, disp._cache)._index_key(sig, disp.targetctx.codegen())
+    assert key[:-1] == base
+
+
+# A module with a cached function whose dependency is another file; each run is a new process
+# (numba's in-memory state gone) printing the dispatcher's cache hits and misses.
+MODULE = '''
+from rod_rotor_sim._jit import HOT, njit_cached
+
+DEP = __file__.replace('kern.py', 'dep.py')
+
+
+@njit_cached(DEP, **HOT)
+def twice(x):
+    return 2.0 * x
+'''
+PROBE = '''
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import kern
+value = kern.twice(1.25)
+sig = kern.twice.signatures[0]
+print(json.dumps({'value': value, 'hits': kern.twice.stats.cache_hits[sig],
+                  'misses': kern.twice.stats.cache_misses[sig]}))
+'''
+
+
+def _probe(folder: Path, cache: Path) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
+    res = subprocess.run([sys.executable, '-c', PROBE, str(folder)], capture_output=True,
+                         text=True, env=env, cwd=folder, timeout=120)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.timeout(300)
+def test_a_cached_function_is_loaded_from_disk_and_a_dependency_edit_recompiles(tmp_path):
+    src = tmp_path / 'src'
+    src.mkdir()
+    (src / 'kern.py').write_text(textwrap.dedent(MODULE))
+    (src / 'dep.py').write_text('# dependency, version 1\n')
+    cache = tmp_path / 'cache'
+    first = _probe(src, cache)
+    assert first == {'value': 2.5, 'hits': 0, 'misses': 1}           # compiled and saved
+    assert list(cache.rglob('*.nbi')) and list(cache.rglob('*.nbc'))
+    second = _probe(src, cache)
+    assert second == {'value': 2.5, 'hits': 1, 'misses': 0}          # loaded from the cache
+    (src / 'dep.py').write_text('# dependency, version 2\n')         # the callee file edited
+    third = _probe(src, cache)
+    assert third == {'value': 2.5, 'hits': 0, 'misses': 1}           # recompiled
+    assert _probe(src, cache) == {'value': 2.5, 'hits': 1, 'misses': 0}
