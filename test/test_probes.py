@@ -84,3 +84,25 @@ def test_glitches_are_single_sample_spikes_at_the_requested_rate():
         assert np.allclose(dev[~hits], 0.0)                     # nothing else changes
     # no sample spacing given (a single reading): no glitches
     assert ProbePair(glitch_rate=1e3).voltages(0.0, 0.0, 0.0)[0] == pytest.approx(-9.9949)
+
+
+def test_noise_and_glitches_do_not_depend_on_how_the_samples_are_split_into_blocks():
+    # the live rig advances in wall-clock ticks, the offline engine in chunks: the same
+    # samples must get the same noise and glitches, whatever the blocks
+    rng = np.random.default_rng(7)
+    x, y = rng.normal(size=(2, 300)) * 1e-5
+    angle = np.linspace(0.0, 60.0, 300)
+
+    def run(cuts):
+        p = ProbePair(noise_v=0.05, glitch_rate=200.0, glitch_v=2.0, seed=11)
+        parts = [p.voltages(x[a:b], y[a:b], angle[a:b], 1e-3)
+                 for a, b in zip([0] + cuts, cuts + [300])]
+        return np.concatenate([v[0] for v in parts]), np.concatenate([v[1] for v in parts])
+    whole = run([])
+    split = run([17, 18, 150, 299])
+    assert np.array_equal(whole[0], split[0]) and np.array_equal(whole[1], split[1])
+    # and they are there: noise at its rms, some glitches of the set size
+    clean = ProbePair(seed=11).voltages(x, y, angle, 1e-3)
+    d = whole[0] - clean[0]
+    assert 0.03 < np.std(d[np.abs(d) < 1.0]) < 0.07
+    assert 10 < np.count_nonzero(np.abs(d) > 1.0) < 150

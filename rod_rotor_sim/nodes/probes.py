@@ -56,9 +56,14 @@ class ProbePair:
     glitch_v: float = 2.0
     seed: int = 0
     _rng: np.random.Generator = field(init=False, repr=False)
+    _glitch_rng: np.random.Generator = field(init=False, repr=False)
 
     def __post_init__(self):
-        self._rng = np.random.default_rng(self.seed)
+        # noise and glitches draw from streams of their own, a fixed number of values per
+        # sample: the realisation is the same however the samples are split into blocks
+        # (live ticks or offline chunks), so a scenario played live and offline agrees
+        self._rng = np.random.default_rng([self.seed, 0])
+        self._glitch_rng = np.random.default_rng([self.seed, 1])
 
     @classmethod
     def from_params(cls, values: dict, seed_offset: int = 0) -> 'ProbePair':
@@ -104,18 +109,21 @@ class ProbePair:
         gx, gy = self.gaps(x, y, shaft_angle)
         vx = -self.sensitivity * gx
         vy = -self.sensitivity * gy
-        if self.noise_v > 0.0:
-            vx = vx + self._rng.normal(0.0, self.noise_v, np.shape(vx))
-            vy = vy + self._rng.normal(0.0, self.noise_v, np.shape(vy))
+        if self.noise_v > 0.0 and np.ndim(vx):
+            noise = self._rng.normal(0.0, self.noise_v, (np.size(vx), 2))
+            vx = vx + noise[:, 0].reshape(np.shape(vx))
+            vy = vy + noise[:, 1].reshape(np.shape(vy))
+        elif self.noise_v > 0.0:
+            noise = self._rng.normal(0.0, self.noise_v, 2)
+            vx, vy = vx + noise[0], vy + noise[1]
         if self.glitch_rate > 0.0 and dt > 0.0 and np.ndim(vx):
             p = min(1.0, self.glitch_rate * dt)          # per-sample spike probability
-            vx = vx + self._spikes(np.shape(vx), p)
-            vy = vy + self._spikes(np.shape(vy), p)
+            u = self._glitch_rng.random((np.size(vx), 2, 2))     # (sample, probe, hit/sign)
+            spikes = np.where(u[..., 0] < p, np.where(u[..., 1] < 0.5, -self.glitch_v,
+                                                      self.glitch_v), 0.0)
+            vx = vx + spikes[:, 0].reshape(np.shape(vx))
+            vy = vy + spikes[:, 1].reshape(np.shape(vy))
         return vx, vy
-
-    def _spikes(self, shape, p: float) -> np.ndarray:
-        hit = self._rng.random(shape) < p
-        return np.where(hit, self.glitch_v * self._rng.choice((-1.0, 1.0), shape), 0.0)
 
     def displacement(self, vx, vy) -> tuple[np.ndarray, np.ndarray]:
         """Centre position (x, y) [m] from noise- and runout-free probe voltages (the inverse)."""

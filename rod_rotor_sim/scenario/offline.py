@@ -121,7 +121,8 @@ class OfflineBackend:
         types = {'displacement': 'geometry_msgs/msg/Vector3Stamped',
                  'swing': 'geometry_msgs/msg/Vector3Stamped',
                  'probes': 'geometry_msgs/msg/Vector3Stamped',
-                 'speed': 'sensor_msgs/msg/JointState', 'keyphasor': 'sensor_msgs/msg/TimeReference',
+                 'speed': 'sensor_msgs/msg/JointState',
+                 'keyphasor': 'sensor_msgs/msg/TimeReference',
                  'waveform': 'sensor_msgs/msg/PointCloud2'}
         w = self.writer
         w.add_topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent', _qos(1000))
