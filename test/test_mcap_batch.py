@@ -390,21 +390,27 @@ def test_every_reader_reads_a_batch_file(tmp_path):
     assert 'status    : finished' in res.stdout
 
 
-def test_bad_blocks_raise_clearly_and_change_nothing(tmp_path):
-    arr = probe_block(10)
-    lt = T0 + np.arange(10, dtype=np.int64)
+@pytest.mark.parametrize('n', [10, 100])         # the small-block path and the numpy path
+def test_bad_blocks_raise_clearly_and_change_nothing(tmp_path, n):
+    from rod_rotor_sim.recording._chunks import SMALL_BLOCK
+    assert (n <= SMALL_BLOCK) == (n == 10)
+    arr = probe_block(n)
+    lt = T0 + np.arange(n, dtype=np.int64)
     bad = [
         ((TOPICS[0], lt.astype(float), arr), TypeError, 'integer nanoseconds'),
         ((TOPICS[0], lt - T0 - 5, arr), ValueError, '>= 0'),
         (('/nope', lt, arr), KeyError, 'not registered'),
-        (([TOPICS[0]] * 9 + ['/nope'], lt, arr), KeyError, "'/nope' is not registered"),
-        (([TOPICS[0]] * 9, lt, arr), ValueError, '9 topics for 10'),
-        ((TOPICS[0], lt, arr[:9]), ValueError, r'\(n, size\) uint8'),
+        (([TOPICS[0]] * (n - 1) + ['/nope'], lt, arr), KeyError, "'/nope' is not registered"),
+        (([TOPICS[0]] * (n - 1), lt, arr), ValueError, f'{n - 1} topics for {n}'),
+        ((TOPICS[0], lt, arr[:-1]), ValueError, r'\(n, size\) uint8'),
         ((TOPICS[0], lt, arr.astype(np.int16)), ValueError, 'uint8'),
-        ((TOPICS[0], lt, [bytes(r) for r in arr[:9]] + ['text']), TypeError, 'bytes-like'),
+        ((TOPICS[0], lt, [bytes(r) for r in arr[:-1]] + ['text']), TypeError, 'bytes-like'),
+        ((TOPICS[0], lt, [bytes(r) for r in arr[:-1]] + [7]), TypeError, 'bytes-like'),
         ((TOPICS[0], lt, b'all in one'), TypeError, 'list of bytes'),
         ((TOPICS[0], lt, arr, lt[:3]), ValueError, '3 publish_times'),
-        ((TOPICS[0], lt, arr, None, np.full(10, 1 << 33)), ValueError, 'uint32'),
+        ((TOPICS[0], lt, arr, lt - T0 - 1), ValueError, 'publish_times must be >= 0'),
+        ((TOPICS[0], lt, arr, None, np.full(n, 1 << 33)), ValueError, 'uint32'),
+        ((TOPICS[0], list(lt[:-1]) + [1.5], arr), TypeError, 'integer nanoseconds'),
     ]
     a, b = tmp_path / 'a.mcap', tmp_path / 'b.mcap'
     for path in (a, b):
@@ -418,7 +424,7 @@ def test_bad_blocks_raise_clearly_and_change_nothing(tmp_path):
                 w.write(TOPICS[0], bytes(arr[0]), -1)
             with pytest.raises(TypeError):
                 w.write(TOPICS[0], 'text', T0)
-        assert w.message_count == 10 and w.topics[TOPICS[0]].count == 10
+        assert w.message_count == n and w.topics[TOPICS[0]].count == n
         w.write_batch(TOPICS[1], lt, [bytes(r) for r in arr])
         w.finish()
     assert a.read_bytes() == b.read_bytes()

@@ -27,6 +27,7 @@ file while it runs, and every direct write first waits for the queue to drain.
 """
 from __future__ import annotations
 
+import functools
 import queue
 import struct
 import threading
@@ -54,10 +55,14 @@ COMPRESSIONS = ('', 'zstd', 'lz4')
 #: zstd level: on the rig's probe records level 1 was 1.6-2.5x faster than level 3 (the
 #: zstandard/mcap default) and compressed as well (2.97 vs 2.86 on a 4 MiB chunk, 2026-12-21)
 ZSTD_LEVEL = 1
+#: blocks up to this many messages take the one-by-one path: numpy's fixed cost per block
+#: (~40 us) is more than a short Python loop (~1.5 us per message)
+SMALL_BLOCK = 24
 _QUEUE_CHUNKS = 4                           # closed chunks waiting for the worker (memory bound)
 _IDLE_POLL_S = 0.25                         # worker: how often an idle queue checks for exit
 
 
+@functools.lru_cache(maxsize=64)
 def record_dtype(payload_size: int) -> np.dtype:
     """Packed numpy dtype of one Message record whose payload is ``payload_size`` bytes."""
     return np.dtype(HEAD_FIELDS + [('data', 'u1', (int(payload_size),))])
@@ -154,6 +159,16 @@ class McapChunkWriter:
         if n == 0:
             return 0
         fixed = isinstance(payloads, np.ndarray)
+        if n <= SMALL_BLOCK:
+            if fixed:
+                raw, m = payloads.tobytes(), payloads.shape[1]
+                items = [raw[i:i + m] for i in range(0, n * m, m)]
+            else:                           # bytes first: a bad payload raises before changes
+                items = [p if type(p) is bytes else as_bytes(p) for p in payloads]
+            for c, t, p, q, d in zip(channels.tolist(), log_times.tolist(),
+                                     publish_times.tolist(), sequences.tolist(), items):
+                self.add_message(c, t, d, p, q)
+            return sum(map(len, items))
         if fixed:                           # one structured array: headers and payloads
             size = payloads.shape[1]
             head = np.empty(n, record_dtype(size))
@@ -163,7 +178,10 @@ class McapChunkWriter:
             flat = head.view(np.uint8)
             ends = np.arange(item, item * (n + 1), item, dtype=np.int64)
         else:                               # headers in an array, joined with the payloads
-            lens = np.fromiter(map(len, payloads), np.int64, n)
+            try:
+                lens = np.fromiter(map(len, payloads), np.int64, n)
+            except TypeError:
+                raise TypeError('every payload must be bytes-like (serialized CDR)') from None
             head = np.empty(n, HEAD_DTYPE)
             head['length'] = lens + _MESSAGE_FIXED
             ends = np.cumsum(lens + HEAD_SIZE)
@@ -181,6 +199,10 @@ class McapChunkWriter:
                 flat = np.frombuffer(b''.join(parts), np.uint8)
             except TypeError:
                 raise TypeError('every payload must be bytes-like (serialized CDR)') from None
+            if len(flat) != ends[-1]:       # a buffer of wider items: len() is not its bytes
+                payloads = [as_bytes(p) for p in payloads]
+                return self.add_messages(channels, log_times, publish_times, sequences,
+                                         payloads)
             del parts
         starts = np.concatenate(([0], ends[:-1]))      # of each record, from the block start
         s = 0
@@ -391,6 +413,15 @@ class McapChunkWriter:
         footer = _record(Footer(summary_start=start, summary_offset_start=offsets_start,
                                 summary_crc=crc))
         return summary + footer + MAGIC
+
+
+def as_bytes(data) -> bytes:
+    """``bytes`` of a bytes-like payload (TypeError for anything else, e.g. str or int)."""
+    try:
+        return memoryview(data).tobytes()
+    except TypeError:
+        raise TypeError(f'every payload must be bytes-like (serialized CDR), got '
+                        f'{type(data).__name__}') from None
 
 
 def _record(rec) -> bytes:

@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 import numpy as np
 import yaml
 
-from ._chunks import McapChunkWriter
+from ._chunks import SMALL_BLOCK, McapChunkWriter, as_bytes
 from .schemas import (BAG_VERSION, LIBRARY, ROS_DISTRO, SchemaNotFound, full_type, qos_yaml,
                       ros2msg_schema, type_hash)
 
@@ -137,6 +137,9 @@ class Rosbag2McapWriter:
         (``ValueError``/``TypeError``/``KeyError`` naming what is wrong) and leaves the file as
         it was.  The chunk interval is checked once per call.
         """
+        if _length(log_times) <= SMALL_BLOCK:
+            self._write_small(topics, log_times, payloads, publish_times, sequences)
+            return
         lt = _times(log_times, 'log_times')
         n = len(lt)
         if isinstance(topics, str):
@@ -155,20 +158,10 @@ class Rosbag2McapWriter:
         seq = _sequences(sequences, n)
         fixed = isinstance(payloads, np.ndarray)
         if fixed:
-            if payloads.dtype != np.uint8 or payloads.ndim != 2 or len(payloads) != n:
-                raise ValueError(f'write_batch: payloads must be a list of bytes or an (n, size) '
-                                 f'uint8 array with n = {n} (got {payloads.dtype} array of '
-                                 f'shape {payloads.shape})')
+            _check_rows(payloads, n)
         else:
-            if isinstance(payloads, (bytes, bytearray, memoryview, str)):
-                raise TypeError('write_batch: payloads must be a list of bytes (one per '
-                                'message), not one bytes object')
-            payloads = list(payloads)
-            if len(payloads) != n:
-                raise ValueError(f'write_batch: {len(payloads)} payloads for {n} log times')
-        if n == 0:
-            return
-        if np.any(lt[1:] < lt[:-1]):            # not in log-time order yet
+            payloads = _payload_list(payloads, n)
+        if (lt[1:] < lt[:-1]).any():            # not in log-time order yet
             order = np.argsort(lt, kind='stable')
             lt, pt, seq, channels = lt[order], pt[order], seq[order], channels[order]
             payloads = payloads[order] if fixed else [payloads[i] for i in order.tolist()]
@@ -182,10 +175,58 @@ class Rosbag2McapWriter:
             counts = np.bincount(channels)
             for cid in np.flatnonzero(counts).tolist():
                 self._by_channel[cid].count += int(counts[cid])
+        self._account(n, nbytes, int(lt[0]), int(lt[-1]))
+
+    def _write_small(self, topics, log_times, payloads, publish_times, sequences) -> None:
+        """:meth:`write_batch` for a few messages: the same checks on Python lists, then the
+        one-by-one path (numpy's cost per call is more than the messages' here).
+        """
+        lts = _int_list(log_times, 'log_times')
+        n = len(lts)
+        pts = lts if publish_times is None else _int_list(publish_times, 'publish_times', n)
+        seqs = [0] * n if sequences is None else _int_list(sequences, 'sequences', n)
+        for what, v in (('log_times', lts), ('publish_times', pts)):
+            if v and (min(v) < 0 or max(v) >> 64):
+                if min(v) < 0:
+                    raise ValueError(f'write_batch: {what} must be >= 0 ns (got {min(v)})')
+                raise ValueError(f'write_batch: {what} must be below 2**64 ns')
+            if pts is lts:
+                break
+        if sequences is not None and seqs and (min(seqs) < 0 or max(seqs) > 0xFFFFFFFF):
+            raise ValueError('write_batch: sequences must be uint32 (0 .. 4294967295)')
+        if isinstance(topics, str):
+            entries = [self._entry(topics)] * n
+        else:
+            if len(topics) != n:
+                raise ValueError(f'write_batch: {len(topics)} topics for {n} log times')
+            entries = [self._entry(t) for t in topics]
+        if isinstance(payloads, np.ndarray):
+            _check_rows(payloads, n)
+            raw, m = payloads.tobytes(), payloads.shape[1]
+            items = [raw[i:i + m] for i in range(0, n * m, m)]
+        else:
+            items = _payload_list(payloads, n)
+            try:
+                items = [p if type(p) is bytes else as_bytes(p) for p in items]
+            except TypeError as exc:
+                raise TypeError(f'write_batch: {exc}') from None
+        if n == 0:
+            return
+        order = range(n)
+        if n > 1 and sorted(lts) != lts:
+            order = sorted(order, key=lts.__getitem__)      # stable
+        add = self._mcap.add_message
+        for i in order:
+            e = entries[i]
+            add(e.channel_id, lts[i], items[i], pts[i], seqs[i])
+            e.count += 1
+        self._account(n, sum(map(len, items)), min(lts), max(lts))
+
+    def _account(self, n: int, nbytes: int, first: int, last: int) -> None:
+        """Counters after a block of n messages with log times in [first, last]."""
         self.message_count += n
         self.bytes_written += nbytes
         self._pending += n
-        first, last = int(lt[0]), int(lt[-1])
         self.start_ns = first if self.start_ns is None else min(self.start_ns, first)
         self.end_ns = last if self.end_ns is None else max(self.end_ns, last)
         if self._monotonic() - self._last_flush >= self._interval:
@@ -265,6 +306,53 @@ def _times(values, what: str, n: int | None = None) -> np.ndarray:
     if a.dtype.kind == 'i' and a.size and a.min() < 0:
         raise ValueError(f'write_batch: {what} must be >= 0 ns (got {int(a.min())})')
     return a.astype(np.uint64)
+
+
+def _length(values) -> int:
+    try:
+        return len(values)
+    except TypeError:
+        raise TypeError(f'write_batch: log_times must be a 1-D array of integer ns (got '
+                        f'{type(values).__name__})') from None
+
+
+def _int_list(values, what: str, n: int | None = None) -> list[int]:
+    """Python ints of a short 1-D integer sequence (the small-block checks of :func:`_times`)."""
+    unit = 'values' if what == 'sequences' else 'nanoseconds'
+    if isinstance(values, np.ndarray):
+        if values.ndim != 1:
+            raise ValueError(f'write_batch: {what} must be a 1-D array (got shape '
+                             f'{values.shape})')
+        if values.dtype.kind not in 'iu' and values.size:
+            raise TypeError(f'write_batch: {what} must be integer {unit} (got {values.dtype})')
+        out = values.tolist()
+    else:
+        out = list(values)
+        for v in out:
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
+                raise TypeError(f'write_batch: {what} must be integer {unit} (got '
+                                f'{type(v).__name__})')
+        out = [int(v) for v in out]
+    if n is not None and len(out) != n:
+        raise ValueError(f'write_batch: {len(out)} {what} for {n} log times')
+    return out
+
+
+def _check_rows(payloads: np.ndarray, n: int) -> None:
+    if payloads.dtype != np.uint8 or payloads.ndim != 2 or len(payloads) != n:
+        raise ValueError(f'write_batch: payloads must be a list of bytes or an (n, size) uint8 '
+                         f'array with n = {n} (got {payloads.dtype} array of shape '
+                         f'{payloads.shape})')
+
+
+def _payload_list(payloads, n: int) -> list:
+    if isinstance(payloads, (bytes, bytearray, memoryview, str)):
+        raise TypeError('write_batch: payloads must be a list of bytes (one per message), not '
+                        'one bytes object')
+    payloads = list(payloads)
+    if len(payloads) != n:
+        raise ValueError(f'write_batch: {len(payloads)} payloads for {n} log times')
+    return payloads
 
 
 def _sequences(values, n: int) -> np.ndarray:
