@@ -430,6 +430,20 @@ def test_bad_blocks_raise_clearly_and_change_nothing(tmp_path, n):
     assert a.read_bytes() == b.read_bytes()
 
 
+@pytest.mark.parametrize('n', [5, 40])
+def test_payloads_of_any_buffer_are_written_as_their_bytes(tmp_path, n):
+    """A bytes-like payload whose items are wider than a byte (len() is not its size)."""
+    vals = [np.arange(3.0) + i for i in range(n)]
+    path = tmp_path / 'buf.mcap'
+    w = new_writer(path)
+    w.write_batch(TOPICS[0], T0 + np.arange(n), [memoryview(v) for v in vals])
+    w.write_batch(TOPICS[1], T0 + np.arange(n), [bytearray(v.tobytes()) for v in vals])
+    w.finish()
+    got, _ = mcap_reader_messages(path)
+    assert [m[4] for m in got] == [v.tobytes() for v in vals] * 2
+    assert w.bytes_written == 2 * 24 * n
+
+
 def test_close_after_an_error_leaves_a_recoverable_file(tmp_path):
     """close() writes the open chunk and every queued one; recover restores all messages."""
     path = tmp_path / 'broken.mcap'

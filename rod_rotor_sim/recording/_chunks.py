@@ -55,8 +55,8 @@ COMPRESSIONS = ('', 'zstd', 'lz4')
 #: zstd level: on the rig's probe records level 1 was 1.6-2.5x faster than level 3 (the
 #: zstandard/mcap default) and compressed as well (2.97 vs 2.86 on a 4 MiB chunk, 2026-12-21)
 ZSTD_LEVEL = 1
-#: blocks up to this many messages take the one-by-one path: numpy's fixed cost per block
-#: (~40 us) is more than a short Python loop (~1.5 us per message)
+#: Rosbag2McapWriter.write_batch sends blocks up to this many messages through add_message:
+#: numpy's fixed cost per block (~40 us) is more than a short Python loop (~1.5 us a message)
 SMALL_BLOCK = 24
 _QUEUE_CHUNKS = 4                           # closed chunks waiting for the worker (memory bound)
 _IDLE_POLL_S = 0.25                         # worker: how often an idle queue checks for exit
@@ -159,16 +159,6 @@ class McapChunkWriter:
         if n == 0:
             return 0
         fixed = isinstance(payloads, np.ndarray)
-        if n <= SMALL_BLOCK:
-            if fixed:
-                raw, m = payloads.tobytes(), payloads.shape[1]
-                items = [raw[i:i + m] for i in range(0, n * m, m)]
-            else:                           # bytes first: a bad payload raises before changes
-                items = [p if type(p) is bytes else as_bytes(p) for p in payloads]
-            for c, t, p, q, d in zip(channels.tolist(), log_times.tolist(),
-                                     publish_times.tolist(), sequences.tolist(), items):
-                self.add_message(c, t, d, p, q)
-            return sum(map(len, items))
         if fixed:                           # one structured array: headers and payloads
             size = payloads.shape[1]
             head = np.empty(n, record_dtype(size))
@@ -232,11 +222,6 @@ class McapChunkWriter:
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=len(rec), name=name))
 
     # chunks -------------------------------------------------------------------------------
-    @property
-    def pending_messages(self) -> int:
-        """Messages in the open chunk."""
-        return self._n
-
     def close_chunk(self, flush_file: bool = False) -> None:
         """Hand the open chunk (if it has messages) to the worker; with ``flush_file`` the
         worker also flushes the file object after writing it.  Returns at once (unless the
