@@ -433,3 +433,75 @@ def orbit_window(t, x, y, keys, revs: int = 2) -> OrbitWindow:
     ex = np.exp(1j * theta)
     return OrbitWindow(tw, np.asarray(x)[m], np.asarray(y)[m], (vx * ex).real, (vy * ex).real,
                        k, np.interp(k, t, x), np.interp(k, t, y))
+
+
+def _shaft_turns(t, keys) -> np.ndarray:
+    """Revolutions since the first key pulse at the instants ``t`` [s]: the inverse of the
+    pulse-time interpolation of :func:`revolution_vectors` (the instant as a cubic spline of the
+    revolution count from 4 pulses, else linear), so a vector subtracted with this angle is
+    exactly the vector that function measures; continued linearly beyond the first and the
+    last pulse.
+    """
+    k = np.asarray(keys, dtype=float)
+    n = np.arange(len(k), dtype=float)
+    t = np.asarray(t, dtype=float)
+    if len(k) >= 4:
+        from scipy.interpolate import CubicSpline
+        ng = np.linspace(0.0, n[-1], 256 * (len(k) - 1) + 1)     # 256 nodes per revolution
+        out = np.interp(t, CubicSpline(n, k)(ng), ng)
+    else:
+        out = np.interp(t, k, n)
+    lo, hi = t < k[0], t > k[-1]
+    out[lo] = (t[lo] - k[0]) / (k[1] - k[0])
+    out[hi] = n[-1] + (t[hi] - k[-1]) / (k[-1] - k[-2])
+    return out
+
+
+def slow_roll_vectors(rec: ShaftRecord, lo_rpm: float, hi_rpm: float,
+                      filter_revs: int = 2) -> dict:
+    """The slow-roll 1X vectors: station -> (Vx, Vy), the complex 1X vectors (0-pk, ``A
+    exp(-i phi)`` as :func:`revolution_vectors`) of the station's x and y motion [m], averaged
+    over the revolutions whose speed lies in ``[lo_rpm, hi_rpm]``.
+
+    At slow roll the dynamic response is negligible, so what remains at 1X is what does not
+    come from the rotor's dynamics: shaft bow, probe-track runout, a bent probe target
+    (Bently & Hatch, *Fundamentals of Rotating Machinery Diagnostics*, 2002, ch. 6).  Raises
+    ``ValueError`` when no complete revolution lies in the range.
+    """
+    if not (math.isfinite(lo_rpm) and math.isfinite(hi_rpm) and 0.0 <= lo_rpm < hi_rpm):
+        raise ValueError(f'slow-roll range {lo_rpm:g}:{hi_rpm:g} rpm: need 0 <= LO < HI')
+    out = {}
+    for name, (x, y) in rec.stations.items():
+        vec = []
+        for s in (x, y):
+            rv = revolution_vectors(rec.t, s, rec.keyphasor, window_revs=filter_revs)
+            sel = (rv.rpm >= lo_rpm) & (rv.rpm <= hi_rpm) & np.isfinite(rv.x1)
+            if not sel.any():
+                have = rv.rpm[np.isfinite(rv.rpm)]
+                span = f'{have.min():.0f}-{have.max():.0f} rpm' if have.size else 'none'
+                raise ValueError(f'no complete revolution between {lo_rpm:g} and {hi_rpm:g} rpm '
+                                 f'for the slow-roll vector (the record has {span})')
+            vec.append(complex(np.mean(rv.x1[sel])))
+        out[name] = tuple(vec)
+    return out
+
+
+def slow_roll_compensate(rec: ShaftRecord, lo_rpm: float, hi_rpm: float,
+                         filter_revs: int = 2) -> tuple[ShaftRecord, dict]:
+    """A copy of ``rec`` whose station motions have the slow-roll 1X vector
+    (:func:`slow_roll_vectors`) subtracted, sample by sample: ``x - Re(Vx exp(i theta(t)))``,
+    theta the keyphasor angle.  Every 1X vector computed from the result is then the raw one
+    minus the slow-roll vector (what a monitor's slow-roll compensation does to Bode, polar
+    and trend plots), and the compensated waveform and orbit are what the dynamics alone
+    produce.  The DC position (gap) is unchanged.  Returns ``(record, vectors)``.
+    """
+    vecs = slow_roll_vectors(rec, lo_rpm, hi_rpm, filter_revs)
+    e = np.exp(2j * np.pi * _shaft_turns(rec.t, rec.keyphasor))
+    st = {name: (np.asarray(x, dtype=float) - (vecs[name][0] * e).real,
+                 np.asarray(y, dtype=float) - (vecs[name][1] * e).real)
+          for name, (x, y) in rec.stations.items()}
+    out = ShaftRecord(rec.t, st, rec.keyphasor, angle=rec.angle, speed_rpm=rec.speed_rpm,
+                      clearance=rec.clearance, gap=rec.gap, probe_angles_deg=rec.probe_angles_deg,
+                      sensitivity=rec.sensitivity,
+                      source=f'{rec.source} (slow-roll compensated {lo_rpm:g}-{hi_rpm:g} rpm)')
+    return out, vecs

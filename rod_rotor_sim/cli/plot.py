@@ -37,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'is Hann-tapered and keeps oil whip out of 1X)')
     parser.add_argument('--namespace', default=None,
                         help='MCAP: the rotor namespace (default: the first found)')
+    parser.add_argument('--slow-roll', default=None, metavar='LO:HI',
+                        help='slow-roll compensation: subtract the 1X vector measured between LO '
+                             'and HI rpm (shaft bow, runout) from every station first')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
             return 2
     try:
         rec = load_record(args.file, args.namespace)
+        if args.slow_roll is not None:
+            rec = _slow_roll(rec, args.slow_roll, args.filter_revs)
         files = render(rec, args.kind, args.station, args.out, csv=args.csv,
                        opt=Options(unit=args.units, amp=args.amplitude, revs=args.revs,
                                    rpm_bin=args.rpm_bin, filter_revs=args.filter_revs))
@@ -55,6 +60,17 @@ def run(args: argparse.Namespace) -> int:
     for f in files:
         print(f)
     return 0
+
+
+def _slow_roll(rec, text: str, filter_revs: int):
+    """``rec`` slow-roll compensated in the rpm range ``LO:HI`` (DisplayError if bad)."""
+    from ..analysis.displays import slow_roll_compensate
+    try:
+        lo, hi = (float(v) for v in text.split(':'))
+        return slow_roll_compensate(rec, lo, hi, filter_revs)[0]
+    except ValueError as exc:
+        msg = str(exc) if 'rpm' in str(exc) else f'expected LO:HI in rpm, got {text!r}'
+        raise DisplayError(f'--slow-roll: {msg}') from exc
 
 
 def main(argv=None) -> int:

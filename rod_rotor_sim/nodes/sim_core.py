@@ -329,6 +329,8 @@ class SimulatorCore:
             ph = changes.get(f'unbalance.disk_{disk}.phase_deg')
             if e is not None or ph is not None:
                 self.sim.set_unbalance(disk, eccentricity_m=e, phase_deg=ph)
+        for name, value in changes.items():     # rotor faults: bow.*, misalignment.*, breathing.*
+            self.sim.set_fault_parameter(name, value)
         if any(k.startswith('probes.') for k in changes):
             for pr in self.probes.values():
                 pr.noise_v = self.values['probes.noise_v']

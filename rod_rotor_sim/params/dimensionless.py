@@ -80,6 +80,18 @@ class DimensionlessModel:
     shaft_beta: float = 0.0             # C = shaft_beta K in T units: beta [s] x omega_ref
     beam_ei: float = 0.0                # E I of the shaft, N m^2
     joint_pos: float = 0.0              # axial position of the joint from bearing A, m
+    # rotor faults (docs/MODEL.md section 13); zeros = off
+    bow: tuple[float, float] = (0.0, 0.0)           # bow at the disks / c
+    bow_angle: tuple[float, float] = (0.0, 0.0)     # rad from the notch
+    mis_k: float = 0.0                  # coupling radial stiffness k c/(m g)
+    mis_kt: float = 0.0                 # coupling angular stiffness k_theta c/(l^2 m g)
+    mis_kappa: float = 0.0              # coupling anisotropy
+    mis_angle: float = 0.0              # rad
+    mis_offset: tuple[float, float] = (0.0, 0.0)    # driver offset (x, y) / c
+    mis_slope: tuple[float, float] = (0.0, 0.0)     # driver slope (x, y) times l/c
+    crack_model: str = 'none'
+    crack_loss: float = 0.0
+    crack_angle: float = 0.0            # rad
 
     def sigma(self, wbar: float) -> float:
         """Bearing number sigma = mu omega B R^3/(m g c^2) at dimensionless speed ``wbar``."""
@@ -165,4 +177,27 @@ def to_dimensionless(params: RotorParams) -> DimensionlessModel:
         shaft_beta=v['shaft.damping_beta'] * scales.omega_ref,
         beam_ei=v['shaft.youngs_modulus'] * math.pi * v['shaft.diameter'] ** 4 / 64.0,
         joint_pos=v['shaft.joint_position'],
+        **fault_fields(v, c, mg),
+    )
+
+
+def fault_fields(v, c: float, mg: float) -> dict:
+    """The fault fields of :class:`DimensionlessModel` from the SI values ``v`` (docs/MODEL.md
+    section 13): lengths / c, coupling stiffness k c/(m g), angular k_theta c/(l^2 m g), driver
+    slope a l/c (its offset across the span in clearances), angles in rad.
+    """
+    span = v['shaft.length']
+    return dict(
+        bow=(v['bow.disk_1.magnitude'] / c, v['bow.disk_2.magnitude'] / c),
+        bow_angle=(math.radians(v['bow.disk_1.angle_deg']),
+                   math.radians(v['bow.disk_2.angle_deg'])),
+        mis_k=v['misalignment.coupling_stiffness'] * c / mg,
+        mis_kt=v['misalignment.coupling_bending_stiffness'] * c / (span * span * mg),
+        mis_kappa=v['misalignment.stiffness_ratio'],
+        mis_angle=math.radians(v['misalignment.coupling_angle_deg']),
+        mis_offset=(v['misalignment.offset_x'] / c, v['misalignment.offset_y'] / c),
+        mis_slope=(v['misalignment.angle_x'] * span / c, v['misalignment.angle_y'] * span / c),
+        crack_model=v['breathing.model'],
+        crack_loss=v['breathing.stiffness_loss'],
+        crack_angle=math.radians(v['breathing.angle_deg']),
     )

@@ -136,6 +136,47 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('contact.kr', 5.0 / 3.0 * _K11 / _C**2, 'N/m^3', 'cubic contact stiffness kR of the '
        'joint (paper: KR = 5 K11/3 dimensionless); like kb, acts only when XO2 - XO1 != 0 '
        '(antisymmetric motion)', 0.0, 1e20, runtime=True),
+    # --- rotor faults (docs/MODEL.md section 13); every one off at its default (runtime) ---
+    _p('bow.disk_1.magnitude', 0.0, 'm', 'shaft bow at disk 1: the stress-free shaft is bent '
+       'this far off the bearing centre line at the disk and the bend turns with the shaft '
+       '(slow-roll 1X = the bow); 0 = straight shaft', 0.0, 1e-3, runtime=True),
+    _p('bow.disk_2.magnitude', 0.0, 'm', 'shaft bow at disk 2 (see bow.disk_1.magnitude)',
+       0.0, 1e-3, runtime=True),
+    _p('bow.disk_1.angle_deg', 0.0, 'deg', 'angle of the bow at disk 1 from the keyphasor '
+       'notch, in the direction of rotation (as the unbalance phase)', -360.0, 360.0,
+       runtime=True),
+    _p('bow.disk_2.angle_deg', 0.0, 'deg', 'angle of the bow at disk 2 from the notch',
+       -360.0, 360.0, runtime=True),
+    _p('misalignment.coupling_stiffness', 0.0, 'N/m', 'mean radial stiffness of the flexible '
+       'coupling at the drive end (journal A) that ties the rotor to the driver shaft; 0 = no '
+       'coupling (the paper): the misalignment parameters then act only once it is set',
+       0.0, 1e10, runtime=True),
+    _p('misalignment.coupling_bending_stiffness', 0.0, 'N m/rad', 'mean angular (bending) '
+       'stiffness of the coupling, acting on the slope mismatch with the driver shaft (applied '
+       'as a couple on the journals)', 0.0, 1e9, runtime=True),
+    _p('misalignment.stiffness_ratio', 0.3, '', 'coupling anisotropy kappa: rotor-fixed '
+       'stiffnesses k (1 + kappa) and k (1 - kappa) (two-flex-plane couplings: the source of '
+       'the 2X forcing)', 0.0, 0.9, runtime=True),
+    _p('misalignment.coupling_angle_deg', 0.0, 'deg', "angle of the coupling's stiff axis "
+       'from the keyphasor notch', -360.0, 360.0, runtime=True),
+    _p('misalignment.offset_x', 0.0, 'm', 'parallel misalignment: horizontal offset of the '
+       'driver shaft centre from the bearing centre line at the coupling (+x)', -2e-3, 2e-3,
+       runtime=True),
+    _p('misalignment.offset_y', 0.0, 'm', 'parallel misalignment: vertical offset of the '
+       'driver shaft at the coupling (+y = down)', -2e-3, 2e-3, runtime=True),
+    _p('misalignment.angle_x', 0.0, 'rad', 'angular misalignment: slope dx/dz of the driver '
+       'shaft against the bearing centre line', -0.01, 0.01, runtime=True),
+    _p('misalignment.angle_y', 0.0, 'rad', 'angular misalignment: slope dy/dz of the driver '
+       'shaft (+y = down)', -0.01, 0.01, runtime=True),
+    _p('breathing.model', 'none', '', 'breathing joint / transverse crack at the joint: none; '
+       'open = always open (asymmetric shaft); cosine = Mayes-Davies (1 + cos)/2 breathing; '
+       'switching = Gasch: open while the bending opens it', runtime=True,
+       choices=('none', 'open', 'cosine', 'switching')),
+    _p('breathing.stiffness_loss', 0.0, '', 'fraction of the shaft stiffness lost in the '
+       'weak direction when fully open (0 = intact)', 0.0, 0.6, runtime=True),
+    _p('breathing.angle_deg', 0.0, 'deg', 'angle of the weak direction (the open side of the '
+       'joint) from the keyphasor notch, in the direction of rotation', -360.0, 360.0,
+       runtime=True),
     # --- journal bearings ---
     _p('bearing.radius', 0.075, 'm', 'journal radius R', 1e-4, 10.0),
     _p('bearing.length', 0.15, 'm', 'bearing length B (paper: B/D = 1)', 1e-4, 10.0),

@@ -54,7 +54,27 @@ P_SEAL_C = 29       # seal contact damping (same damping ratio as the wall, disk
 P_BETA = 30         # shaft/joint damping C = P_BETA K (stiffness-proportional, per unit T)
 P_JZ1 = 31          # polar inertia of disk 1 [m c^2] (the Jp wbar. term of a speed change)
 P_JZ2 = 32
-N_PAR = 33
+# --- rotor faults (docs/MODEL.md section 13; rotor/faults.py fills them; all 0 = off) ---------
+P_BOW_ON = 33       # 1: shaft bow on: f += BS sin(phi) + BC cos(phi) (K times the rotating bow)
+P_BOW_S = 34        # 12 values: BS
+P_BOW_C = 46        # 12 values: BC
+P_MIS_ON = 58       # 1: coupling at journal A on (misalignment, section 13.2)
+P_MIS_K = 59        # mean radial coupling stiffness [m g/c]
+P_MIS_KT = 60       # angular coupling stiffness k_theta c/(l^2 m g) [m g/c]
+P_MIS_KAPPA = 61    # coupling anisotropy: rotor-fixed stiffnesses k (1 +- kappa)
+P_MIS_ANG = 62      # rotor-fixed angle of the coupling's stiff axis from the notch [rad]
+P_MIS_DX = 63       # driver shaft offset at the coupling, x [c]
+P_MIS_DY = 64       # ... y [c]
+P_MIS_AX = 65       # driver shaft slope dx/dz times l/c [c]
+P_MIS_AY = 66       # ... dy/dz times l/c
+P_CR_MODEL = 67     # breathing joint: 0 off, 1 open, 2 cosine (Mayes-Davies), 3 switching (Gasch)
+P_CR_LOSS = 68      # stiffness loss in the weak direction (fraction of the shaft stiffness)
+P_CR_ANG = 69       # rotor-fixed angle of the weak direction from the notch [rad]
+P_CR_SIGN = 70      # model.k_sign: the y-plane tilt DOF is s theta_x
+P_CR_A = 71         # disk 1, 2 axial positions a_j/l (the chord under the joint)
+P_CR_KP = 73        # 36 values: the intact shaft's plane stiffness Kp (6 x 6, row-major) on
+#                     (wA, w1, w1', w2, w2', wB), w' = thy (x plane) or s thx (y plane)
+N_PAR = 109
 
 # --- indices into the clock vector -------------------------------------------------------------
 C_T = 0             # time T
@@ -206,6 +226,106 @@ def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
             fx, fy = _seal(q[ix], q[ix + 1], v[ix], v[ix + 1], wbar, par)
             f[ix] += fx
             f[ix + 1] += fy
+    if par[P_BOW_ON] != 0.0:
+        _bow(phi, par, f)
+    if par[P_MIS_ON] != 0.0:
+        _coupling(q, phi, par, f)
+    if par[P_CR_MODEL] != 0.0:
+        _breathing(q, phi, par, f)
+
+
+@njit(cache=True, inline='always', **HOT)
+def _bow(phi, par, f):
+    """Shaft bow (docs/MODEL.md 13.1): the shaft's elastic force acts on the deflection from
+    its bowed, stress-free shape q_b(phi), which turns with the shaft, so -K (q - q_b) adds
+    K q_b(phi) = BS sin(phi) + BC cos(phi) (BS, BC precomputed from K and the bow).
+    """
+    s = math.sin(phi)
+    c = math.cos(phi)
+    for i in range(N):
+        f[i] += par[P_BOW_S + i] * s + par[P_BOW_C + i] * c
+
+
+@njit(cache=True, inline='always', **HOT)
+def _coupling(q, phi, par, f):
+    """Flexible coupling at journal A to a misaligned driver (docs/MODEL.md 13.2).
+
+    Radial spring on the offset d - w_A and an angular one on the slope mismatch a - s (s the
+    chord slope (wB - wA)/l, applied as the couple -/+ M/l on journals A/B), both with the
+    rotor-fixed stiffness k (I + kappa R2(psi)), R2 = [[-cos 2psi, sin 2psi], [sin 2psi,
+    cos 2psi]] in (x, y), psi = phi + coupling angle: stiff axis k (1 + kappa), soft k (1 - kappa).
+    """
+    ps = 2.0 * (phi + par[P_MIS_ANG])
+    kap = par[P_MIS_KAPPA]
+    c2 = kap * math.cos(ps)
+    s2 = kap * math.sin(ps)
+    dx = par[P_MIS_DX] - q[0]
+    dy = par[P_MIS_DY] - q[1]
+    k = par[P_MIS_K]
+    f[0] += k * ((1.0 - c2) * dx + s2 * dy)
+    f[1] += k * (s2 * dx + (1.0 + c2) * dy)
+    kt = par[P_MIS_KT]
+    if kt != 0.0:
+        ax = par[P_MIS_AX] - (q[10] - q[0])
+        ay = par[P_MIS_AY] - (q[11] - q[1])
+        mx = kt * ((1.0 - c2) * ax + s2 * ay)
+        my = kt * (s2 * ax + (1.0 + c2) * ay)
+        f[0] -= mx
+        f[1] -= my
+        f[10] += mx
+        f[11] += my
+
+
+@njit(cache=True, inline='always', **HOT)
+def _breathing(q, phi, par, f):
+    """Breathing joint / crack (docs/MODEL.md 13.3): the shaft loses the fraction
+    ``loss * g`` of its stiffness in the rotor-fixed weak direction n = (sin psi, cos psi),
+    psi = phi + angle, so the force K_shaft q is reduced by loss g (n . (Kp w)_i) n at every
+    plane pair i.  g = 1 (open), (1 + cos a)/2 (Mayes-Davies; a = angle between n and the
+    joint's bending deflection u), 1 if u . n > 0 else 0 (Gasch switching).  u = the mean
+    deflection of the two disks from the bearing chord.
+    """
+    ps = phi + par[P_CR_ANG]
+    nx = math.sin(ps)
+    ny = math.cos(ps)
+    model = par[P_CR_MODEL]
+    g = 1.0
+    if model > 1.0:
+        a1 = par[P_CR_A]
+        a2 = par[P_CR_A + 1]
+        ux = 0.5 * (q[2] - (1.0 - a1) * q[0] - a1 * q[10] + q[6] - (1.0 - a2) * q[0] - a2 * q[10])
+        uy = 0.5 * (q[3] - (1.0 - a1) * q[1] - a1 * q[11] + q[7] - (1.0 - a2) * q[1] - a2 * q[11])
+        un = ux * nx + uy * ny
+        if model > 2.0:
+            g = 1.0 if un > 0.0 else 0.0
+        else:
+            g = 0.5 * (1.0 + un / math.sqrt(ux * ux + uy * uy + 1e-24))
+    if g == 0.0:
+        return
+    sg = par[P_CR_SIGN]
+    # plane pairs: (x DOF, y DOF, y factor): (XA, YA), (XO1, YO1), (TY1, s TX1), (XO2, YO2),
+    # (TY2, s TX2), (XB, YB)
+    h = g * par[P_CR_LOSS]
+    for i in range(6):
+        rx = 0.0
+        ry = 0.0
+        for k in range(6):
+            kp = par[P_CR_KP + 6 * k + i]
+            rx += kp * q[_PX[k]]
+            ry += kp * q[_PY[k]] * _ps_factor(k, sg)
+        fn = h * (rx * nx + ry * ny)
+        f[_PX[i]] += fn * nx
+        f[_PY[i]] += fn * ny * _ps_factor(i, sg)
+
+
+_PX = (0, 2, 5, 6, 9, 10)       # x-plane DOF of plane pair i (XA, XO1, TY1, XO2, TY2, XB)
+_PY = (1, 3, 4, 7, 8, 11)       # y-plane DOF (YA, YO1, TX1, YO2, TX2, YB)
+
+
+@njit(cache=True, inline='always', **HOT)
+def _ps_factor(i, sg):
+    """Factor of the y-plane DOF of pair i: s for the tilts (w' = s thx), 1 otherwise."""
+    return sg if (i == 2 or i == 4) else 1.0
 
 
 @njit(cache=True, **HOT)

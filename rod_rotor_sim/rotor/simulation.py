@@ -16,6 +16,7 @@ import numpy as np
 from ..params import SCHEMA, ConfigError, RotorParams, to_dimensionless
 from ..params.vocabulary import BEARING_LETTERS
 from . import _kernels as K
+from . import faults
 from .model import DOF_NAMES, N_DOF, build_linear, radius_over_clearance, si_scale, \
     stiffness_matrix
 
@@ -172,6 +173,7 @@ class Simulation:
         self._par = par
         self._set_unbalance_par(dm)
         par[K.P_KR] = dm.kr
+        faults.fill(par, dm, self._K)
         clock = np.zeros(K.N_CLOCK)
         clock[K.C_W] = clock[K.C_WT] = dm.wbar
         clock[K.C_DT_LAST] = -1.0
@@ -409,6 +411,8 @@ class Simulation:
         dm = to_dimensionless(self.params)     # honours rotor_type / integral_reading
         self._K[:] = stiffness_matrix(dm, kb=dm.kb)
         self._par[K.P_KR] = dm.kr
+        faults.fill_bow(self._par, dm, self._K)          # both act through K
+        faults.fill_breathing(self._par, dm, self._K)
         self._clock[K.C_DIRTY] = 1.0
 
     def set_unbalance(self, disk: int, eccentricity_m: float | None = None,
@@ -426,6 +430,71 @@ class Simulation:
         self.params = self.params.with_updates(upd)
         self._set_unbalance_par(to_dimensionless(self.params))
         self._clock[K.C_DIRTY] = 1.0
+
+    def _update(self, prefix: str, values: dict) -> object:
+        """Validated ``prefix.name = value`` updates (None values skipped); the new model."""
+        upd = {f'{prefix}.{k}': v for k, v in values.items() if v is not None}
+        if not upd:
+            return None
+        self.params = self.params.with_updates(upd)
+        self._clock[K.C_DIRTY] = 1.0
+        return to_dimensionless(self.params)
+
+    def set_bow(self, disk: int, magnitude_m: float | None = None,
+                angle_deg: float | None = None) -> None:
+        """Change the shaft bow at disk ``disk`` (1 or 2): magnitude [m] off the bearing
+        centre line, angle [deg] from the notch (docs/MODEL.md 13.1); 0 m = straight.
+        """
+        if disk not in (1, 2):
+            raise ConfigError(f'disk must be 1 or 2, got {disk!r}')
+        dm = self._update(f'bow.disk_{disk}', {'magnitude': magnitude_m, 'angle_deg': angle_deg})
+        if dm is not None:
+            faults.fill_bow(self._par, dm, self._K)
+
+    def set_misalignment(self, offset_x: float | None = None, offset_y: float | None = None,
+                         angle_x: float | None = None, angle_y: float | None = None,
+                         coupling_stiffness: float | None = None,
+                         coupling_bending_stiffness: float | None = None,
+                         stiffness_ratio: float | None = None,
+                         coupling_angle_deg: float | None = None) -> None:
+        """Change the drive-end coupling (docs/MODEL.md 13.2): driver offsets [m], slopes
+        [rad], radial [N/m] and bending [N m/rad] stiffness, anisotropy [-], stiff-axis angle
+        [deg].  Arguments left None keep their value.
+        """
+        dm = self._update('misalignment', {
+            'offset_x': offset_x, 'offset_y': offset_y, 'angle_x': angle_x, 'angle_y': angle_y,
+            'coupling_stiffness': coupling_stiffness,
+            'coupling_bending_stiffness': coupling_bending_stiffness,
+            'stiffness_ratio': stiffness_ratio, 'coupling_angle_deg': coupling_angle_deg})
+        if dm is not None:
+            faults.fill_misalignment(self._par, dm)
+
+    def set_breathing(self, model: str | None = None, stiffness_loss: float | None = None,
+                      angle_deg: float | None = None) -> None:
+        """Change the breathing joint / crack (docs/MODEL.md 13.3): model none | open |
+        cosine | switching, stiffness loss in the weak direction [-], its angle [deg].
+        """
+        dm = self._update('breathing', {'model': model, 'stiffness_loss': stiffness_loss,
+                                        'angle_deg': angle_deg})
+        if dm is not None:
+            faults.fill_breathing(self._par, dm, self._K)
+
+    def set_fault_parameter(self, name: str, value) -> bool:
+        """Route one runtime fault parameter (a ``bow.*``, ``misalignment.*`` or
+        ``breathing.*`` SCHEMA name, SI) to its setter; False if ``name`` is not one.
+        """
+        head, _, rest = name.partition('.')
+        if head == 'bow':
+            disk, _, key = rest.partition('.')
+            if disk in ('disk_1', 'disk_2') and key in ('magnitude', 'angle_deg'):
+                self.set_bow(int(disk[-1]), **{('magnitude_m' if key == 'magnitude'
+                                                else key): value})
+                return True
+        elif head in ('misalignment', 'breathing') and name in SCHEMA:
+            (self.set_misalignment if head == 'misalignment' else self.set_breathing)(
+                **{rest: value})
+            return True
+        return False
 
     def _set_unbalance_par(self, dm) -> None:
         self._par[K.P_ECC1], self._par[K.P_ECC2] = dm.ecc
@@ -458,7 +527,7 @@ class Simulation:
         compiled force; raises ``RuntimeError`` if it does not converge.
         """
         from scipy.optimize import root
-        par = self._par.copy()
+        par = faults.static_off(self._par)
         par[K.P_ECC1] = par[K.P_ECC2] = 0.0
         w = self._clock[K.C_W]
         zero = np.zeros(N_DOF)
