@@ -15,9 +15,28 @@ K within ~0.1 of its limit; constant input returns K = 0.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 DEFAULT_SEED = 20200
+
+
+@functools.lru_cache(maxsize=32)
+def _tables(n: int, n_c: int, seed: int, c_range: tuple):
+    """What depends only on the record length and the frequencies (the live analyzer tests
+    the same length every few revolutions; the trigonometry was most of the test's cost): the
+    frequencies c, cos and sin of c j (n_c, N), and the numerator and denominator of the
+    oscillatory term; read-only.
+    """
+    c = np.random.default_rng(seed).uniform(c_range[0], c_range[1], n_c)
+    arg = np.outer(c, np.arange(1, n + 1))                    # (n_c, N)
+    lags = np.arange(1, max(n // 10, 3) + 1)
+    out = (c, np.cos(arg), np.sin(arg), 1 - np.cos(np.outer(c, lags)),
+           (1 - np.cos(c))[:, None])
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def zero_one_test(phi, n_c: int = 100, seed: int = DEFAULT_SEED, c_range=(np.pi / 5,
@@ -44,12 +63,9 @@ def zero_one_test(phi, n_c: int = 100, seed: int = DEFAULT_SEED, c_range=(np.pi 
     if np.ptp(phi) <= 1e-12 * max(1.0, np.abs(phi).max()):
         return (0.0, np.zeros(n_c)) if return_all else 0.0
     phi = (phi - phi.mean()) / phi.std()          # scale-free; the mean is removed below anyway
-    rng = np.random.default_rng(seed)
-    c = rng.uniform(c_range[0], c_range[1], n_c)
-    j = np.arange(1, n + 1)
-    arg = np.outer(c, j)                          # (n_c, N)
-    p = np.cumsum(phi * np.cos(arg), axis=1)
-    q = np.cumsum(phi * np.sin(arg), axis=1)
+    c, cos_arg, sin_arg, osc_num, osc_den = _tables(n, n_c, seed, tuple(c_range))
+    p = np.cumsum(phi * cos_arg, axis=1)
+    q = np.cumsum(phi * sin_arg, axis=1)
     n_cut = max(n // 10, 3)
     lags = np.arange(1, n_cut + 1)
     m = np.empty((n_c, n_cut))
@@ -59,7 +75,7 @@ def zero_one_test(phi, n_c: int = 100, seed: int = DEFAULT_SEED, c_range=(np.pi 
         m[:, k] = (dp * dp + dq * dq).mean(axis=1)
     # remove the oscillatory term that regular dynamics leave (modified mean-square displacement)
     mean2 = phi.mean() ** 2
-    d = m - mean2 * (1 - np.cos(np.outer(c, lags))) / (1 - np.cos(c))[:, None]
+    d = m - mean2 * osc_num / osc_den
     lc = lags - lags.mean()
     dc = d - d.mean(axis=1, keepdims=True)
     denom = np.sqrt((lc * lc).sum() * (dc * dc).sum(axis=1))
