@@ -241,10 +241,101 @@ def baseline_recorder_main(argv=None) -> int:
     return 0
 
 
+def waitset_recorder_main(argv=None) -> int:
+    """``recorder`` with its previous data path: bare rcl subscriptions (private
+    ``rclpy.impl.implementation_singleton`` API) on a private rcl wait set, drained in the
+    node's own loop.  The recorder now uses public rclpy only (one executor dispatch per ready
+    topic, then ``take_message`` until its queue is empty); this baseline stays so the
+    benchmark prints new/previous ratios measured in the same run.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rod_rotor_sim.nodes import recorder as R
+
+    class WaitSetRecorder(R.Recorder):
+        def _subscribe(self, topic, cls, mcap_topic, qos):
+            with self.handle:
+                handle = _rclpy.Subscription(self.handle, cls, topic, qos.get_c_qos_profile())
+            self._subs[topic] = None
+            self._bare = getattr(self, '_bare', []) + [(mcap_topic, cls, handle)]
+            self._ws = None
+
+        def _take(self, timeout_sec):
+            bare = getattr(self, '_bare', [])
+            if not bare:
+                time.sleep(timeout_sec)
+                return 0
+            if self._ws is None:
+                self._ws = _rclpy.WaitSet(len(bare), 0, 0, 0, 0, 0, self.context.handle)
+            ws = self._ws
+            ws.clear_entities()
+            for _, _, h in bare:
+                ws.add_subscription(h)
+            ws.wait(int(timeout_sec * 1e9))
+            ready = set(ws.get_ready_entities('subscription'))
+            n = 0
+            for topic, cls, h in bare:
+                if h.pointer not in ready:
+                    continue
+                while n < self.BATCH and (got := h.take_message(cls, True)) is not None:
+                    data, info = got
+                    recv = info.get('received_timestamp') or time.time_ns()
+                    self.writer.write(topic, data, recv, info.get('source_timestamp') or recv)
+                    n += 1
+            return n
+
+        def run(self, executor=None):
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(self)
+            next_poll = time.monotonic() + self._poll_period
+            next_exec = 0.0
+            while not self._stop and self.context.ok():
+                self._take(0.05)
+                now = time.monotonic()
+                if now >= next_poll:
+                    self._poll()
+                    next_poll = now + self._poll_period
+                if now >= next_exec:
+                    executor.spin_once(timeout_sec=0.0)
+                    next_exec = now + 0.05
+                self.writer.poll()
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline and self._take(0.02):
+                pass
+            executor.remove_node(self)
+
+        def destroy_node(self):
+            for _, _, h in getattr(self, '_bare', []):
+                h.destroy_when_not_in_use()
+            self._bare = []
+            self._subs.clear()
+            return super().destroy_node()
+
+    argv = ['waitset_recorder'] + list(argv or [])
+    overrides = R._parse_cli(argv)
+    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = None
+    signal.signal(signal.SIGINT, lambda *_: node is not None and node.request_stop())
+    try:
+        node = WaitSetRecorder(parameter_overrides=overrides)
+        node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 # --------------------------------------------------------------------------------------------
 # Benchmark driver
 
-RECORDERS = ('before', 'after')       # before: executor callbacks (baseline); after: wait set
+# before: executor callbacks (baseline); waitset: the previous data path (private rcl wait
+# set, --recorders before,waitset,after); after: the recorder as installed
+RECORDERS = ('before', 'after')
 
 
 def _isolated_env(tmp: Path) -> dict:
@@ -267,6 +358,8 @@ def _recorder_cmd(which, out):
         # the previous defaults: executor path, history depth 1000
         return [sys.executable, '-m', 'benchmarks.bench_recorder', '--baseline-recorder',
                 *ros, '-p', 'queue_depth:=1000']
+    if which == 'waitset':
+        return [sys.executable, '-m', 'benchmarks.bench_recorder', '--waitset-recorder', *ros]
     return [_bin('recorder'), *ros]
 
 
@@ -310,7 +403,7 @@ def run_traffic(duration, probe_rate, block_rate, probes, tmp: Path, label, whic
                           '--clock-rate', '200'],
                          env=env, cwd=REPO, capture_output=True, text=True, timeout=duration + 90)
     rec.send_signal(signal.SIGINT)
-    rec.wait(timeout=30)
+    cpu = _wait_cpu(rec, 30.0)
     last = [json.loads(line) for line in pub.stdout.splitlines() if line.startswith('{')][-1]
     if 'topics' not in last:
         print(f'[{label}/{which}] publisher failed: {pub.stdout} {pub.stderr}')
@@ -318,8 +411,31 @@ def run_traffic(duration, probe_rate, block_rate, probes, tmp: Path, label, whic
     counts, sizes = _read_back(out)
     res = _report(f'{label}/{which}', last['topics'], last['elapsed'], counts, sizes,
                   {'file_mb': out.stat().st_size / 1e6}, verbose=(which == 'after'))
+    res['cpu_us'] = 1e6 * cpu / max(res['got'], 1)
+    print(f'[{label}/{which}] recorder CPU: {cpu:.2f} s (user + system, start-up included) = '
+          f'{res["cpu_us"]:.0f} us per recorded message')
     out.unlink()
     return res
+
+
+def _wait_cpu(proc, timeout: float) -> float:
+    """Reap ``proc``; its CPU time (user + system) [s], -1 if it had to be killed."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return usage.ru_utime + usage.ru_stime
+        time.sleep(0.02)
+    proc.kill()
+    proc.wait()
+    return -1.0
+
+
+def _ratios(label, res):
+    for base in ('before', 'waitset'):
+        if base in res and 'after' in res:
+            _ratio_line(f'{label} vs {base}', res[base], res['after'])
 
 
 def _ratio_line(label, before, after):
@@ -346,6 +462,8 @@ def main(argv=None):
         sys.exit(publish_main(argv[1:]))
     if argv and argv[0] == '--baseline-recorder':
         sys.exit(baseline_recorder_main(argv[1:]))
+    if argv and argv[0] == '--waitset-recorder':
+        sys.exit(waitset_recorder_main(argv[1:]))
     p = argparse.ArgumentParser(prog='python -m benchmarks.bench_recorder')
     p.add_argument('--duration', type=float, default=10.0)
     p.add_argument('--loads', default=','.join(x[0] for x in LOADS) + ',simulator,writer',
@@ -353,7 +471,11 @@ def main(argv=None):
                    + ', simulator, writer (the MCAP writer alone, no DDS)')
     p.add_argument('--writer-messages', type=int, default=400_000,
                    help='messages per writer case (--loads writer)')
+    p.add_argument('--recorders', default=','.join(RECORDERS),
+                   help='recorders to compare: before (executor callbacks), waitset (the '
+                        'previous private wait-set path), after (the installed recorder)')
     a, _ = p.parse_known_args(argv)
+    recorders = a.recorders.split(',')
     chosen = a.loads.split(',')
     with tempfile.TemporaryDirectory(prefix='bench_recorder_') as d:
         tmp = Path(d)
@@ -366,21 +488,25 @@ def main(argv=None):
             if label not in chosen:
                 continue
             res = {w: run_traffic(a.duration, probe_rate, block_rate, probes, tmp, label, w)
-                   for w in RECORDERS}
-            _ratio_line(label, res['before'], res['after'])
+                   for w in recorders}
+            _ratios(label, res)
             summary.append((label, res))
         if 'simulator' in chosen:
-            res = {w: run_simulator(a.duration, tmp, w) for w in RECORDERS}
-            _ratio_line('simulator', res['before'], res['after'])
+            res = {w: run_simulator(a.duration, tmp, w) for w in recorders}
+            _ratios('simulator', res)
             summary.append(('simulator', res))
         print('\nsummary (same run): recorder after/before')
         for label, res in summary:
-            b, f = res['before'], res['after']
-            if b and f:
+            f = res.get('after')
+            for base in ('before', 'waitset'):
+                b = res.get(base)
+                if not (b and f):
+                    continue
                 print(f'  {label:10s} offered {f["offered"]:8,.0f} msg/s  recorded '
-                      f'{f["rate"]:8,.0f} vs {b["rate"]:8,.0f} msg/s  ratio '
-                      f'{f["rate"] / max(b["rate"], 1e-9):5.2f}x  lost {f["sent"] - f["got"]} '
-                      f'vs {b["sent"] - b["got"]}')
+                      f'{f["rate"]:8,.0f} vs {base} {b["rate"]:8,.0f} msg/s  ratio '
+                      f'{f["rate"] / max(b["rate"], 1e-9):5.2f}x  lost '
+                      f'{f["sent"] - f["got"]} vs {b["sent"] - b["got"]}; CPU '
+                      f'{f.get("cpu_us", 0):.0f} vs {b.get("cpu_us", 0):.0f} us/msg')
 
 
 # --------------------------------------------------------------------------------------------
@@ -458,9 +584,11 @@ def bench_writer(tmp: Path, n: int = 400_000, topics: int = 8, block: int = 1000
         w.finish()
         return w.message_count
 
+    one_topics, one_times, one_data = ([m[k] for m in one] for k in (0, 2, 1))
+
     def batch_list(path, compression):
         w = new(path, compression)
-        w.write_batch([m[0] for m in one], [m[2] for m in one], [m[1] for m in one])
+        w.write_batch(one_topics, one_times, one_data)
         w.finish()
         return w.message_count
 
