@@ -159,6 +159,19 @@ class McapChunkWriter:
         if n == 0:
             return 0
         fixed = isinstance(payloads, np.ndarray)
+        if not fixed:
+            try:
+                lens = np.fromiter(map(len, payloads), np.int64, n)
+            except TypeError:
+                raise TypeError('every payload must be bytes-like (serialized CDR)') from None
+            if lens[0] == lens.min() == lens.max():     # one size: take the fixed-size path
+                try:                        # before anything changes: a bad payload raises here
+                    blob = b''.join(payloads)
+                except TypeError:
+                    raise TypeError('every payload must be bytes-like (serialized CDR)') from None
+                if len(blob) == lens.sum():         # else a buffer of wider items (below)
+                    payloads = np.frombuffer(blob, np.uint8).reshape(n, int(lens[0]))
+                    fixed = True
         if fixed:                           # one structured array: headers and payloads
             size = payloads.shape[1]
             head = np.empty(n, record_dtype(size))
@@ -168,10 +181,6 @@ class McapChunkWriter:
             flat = head.view(np.uint8)
             ends = np.arange(item, item * (n + 1), item, dtype=np.int64)
         else:                               # headers in an array, joined with the payloads
-            try:
-                lens = np.fromiter(map(len, payloads), np.int64, n)
-            except TypeError:
-                raise TypeError('every payload must be bytes-like (serialized CDR)') from None
             head = np.empty(n, HEAD_DTYPE)
             head['length'] = lens + _MESSAGE_FIXED
             ends = np.cumsum(lens + HEAD_SIZE)

@@ -150,7 +150,7 @@ class Rosbag2McapWriter:
                 raise ValueError(f'write_batch: {len(topics)} topics for {n} log times')
             ids = {t: e.channel_id for t, e in self.topics.items()}
             try:
-                channels = np.fromiter((ids[t] for t in topics), np.uint16, n)
+                channels = np.fromiter(map(ids.__getitem__, topics), np.uint16, n)
             except KeyError as exc:
                 self._entry(exc.args[0])        # raises the clear message
                 raise
