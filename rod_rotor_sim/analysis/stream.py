@@ -661,8 +661,11 @@ class StreamAnalyzer:
         v = self.values
         if self.window is None:
             t, angle = blocks[0][0], blocks[0][1]
+            # samples per revolution: n samples span n - 1 steps (the node had n / revs:
+            # 257 for the simulator's 256, a window of 32.125 revolutions, lines off the Hann
+            # bins and a prime factor that made every FFT 7x slower)
             revs = max((angle[-1] - angle[0]) / (2 * math.pi), 1e-9)
-            spr = max(8, int(round(len(t) / revs)))
+            spr = max(8, int(round((len(t) - 1) / revs)))
             self.window = WindowState(v['window_revs'] * spr,
                                       max(v['poincare_points'], 2 * MAX_PERIOD + 1))
         w = self.window
