@@ -1,7 +1,7 @@
 """Rotor integrator benchmark: start-up (cold vs warm numba cache), accuracy vs DOP853,
 throughput per bearing model, streamed RSS.
 
-Run: ``python -m benchmarks.bench_rotor [--quick] [--only defaults]``.  All numbers are measured
+Run: ``python -m benchmarks.bench_rotor [--quick] [--only defaults|faults|...]``.  All numbers
 in this process (start-up: in fresh child processes); throughputs are also printed as ratios to a
 baseline run measured in the same process, so that machine load cancels (throughput: short
 bearing, paper's explicit improved Newmark; defaults: the former default, ``fast`` tangent at
@@ -281,11 +281,65 @@ def defaults(quick=False):
               f'{100 * e2:.2f} % |', flush=True)
 
 
+#: the rotor faults as benchmarked (docs/MODEL.md section 13), each on the paper rotor
+FAULTS = {
+    'shaft bow': {'bow.disk_1.magnitude': 2e-5, 'bow.disk_2.magnitude': 2e-5,
+                  'bow.disk_1.angle_deg': 30.0, 'bow.disk_2.angle_deg': 30.0},
+    'misalignment': {'misalignment.coupling_stiffness': 2e7, 'misalignment.stiffness_ratio': 0.5,
+                     'misalignment.offset_y': -4e-4,
+                     'misalignment.coupling_bending_stiffness': 4e6,
+                     'misalignment.angle_y': 2e-4},
+    'breathing open': {'breathing.model': 'open', 'breathing.stiffness_loss': 0.1},
+    'breathing cosine': {'breathing.model': 'cosine', 'breathing.stiffness_loss': 0.1},
+    'breathing switching': {'breathing.model': 'switching', 'breathing.stiffness_loss': 0.1},
+}
+
+
+def faults(quick=False, rounds=9):
+    """Cost per step of each rotor fault on against the same rotor with every fault off:
+    CPU steps/s at the default settings (wbar 1.18).  Each round runs the faults-off rotor
+    right before each fault (pairs, so that load changes between pairs cancel); the ratio is
+    the median over the rounds of (time per step on)/(time per step off), with the spread
+    (quartiles) beside it.
+    """
+    revs = 100 if quick else 300
+    base_p = _params()
+    p = base_p.with_updates({'speed_rpm': Simulation(base_p).scales.rpm_from_wbar(1.18),
+                             'shaft.damping_beta': 6e-5})
+    rows = list(FAULTS.items())
+    rows.append(('all five at once', {**FAULTS['shaft bow'], **FAULTS['misalignment'],
+                                      **FAULTS['breathing switching']}))
+    spr = Simulation(p).steps_per_rev
+    ratios = {name: [] for name, _ in rows}
+    rates = {name: [] for name, _ in rows}
+    base_rates = []
+    for _ in range(rounds):
+        for name, upd in rows:
+            off = _rate(p, None, spr, revs)[0]
+            on = _rate(p.with_updates(upd), None, spr, revs)[0]
+            ratios[name].append(off / on)
+            rates[name].append(on)
+            base_rates.append(off)
+    print(f'\n== rotor faults: cost per step at wbar 1.18, {spr} steps/rev, {revs} rev per run, '
+          f'{rounds} rounds of (faults off, fault on) pairs, CPU time; faults off: '
+          f'{np.median(base_rates):,.0f} steps/s (median)')
+    print('| fault | steps/s (median) | time per step vs off: median | quartiles |')
+    print('|---|---|---|---|')
+    out = {}
+    for name, _ in rows:
+        r = np.array(ratios[name])
+        q1, med, q3 = np.percentile(r, [25, 50, 75])
+        out[name] = med
+        print(f'| {name} | {np.median(rates[name]):,.0f} | {med:.3f} | {q1:.3f}-{q3:.3f} |',
+              flush=True)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--quick', action='store_true', help='fewer step sizes and shorter runs')
     ap.add_argument('--only', choices=('startup', 'defaults', 'accuracy', 'throughput',
-                                       'memory'),
+                                       'memory', 'faults'),
                     default=None)
     args = ap.parse_args(argv)
     if args.only in (None, 'startup', 'throughput'):
@@ -298,6 +352,8 @@ def main(argv=None) -> int:
         accuracy(quick=args.quick)
     if args.only in (None, 'memory'):
         memory()
+    if args.only in (None, 'faults'):
+        faults(args.quick)
     return 0
 
 

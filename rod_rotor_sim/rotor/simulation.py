@@ -545,6 +545,14 @@ class Simulation:
         kdd = self._K[np.ix_(dr, dr)]
         q0[dr] = np.linalg.solve(kdd, self._W[dr] - self._K[np.ix_(dr, jr)] @ q0[jr])
         sol = root(res, q0, method='hybr', tol=1e-13)
+        if (not sol.success or np.max(np.abs(res(sol.x))) > 1e-8) and par[K.P_MIS_ON]:
+            # a large coupling preload: continuation from the aligned rotor, offsets in steps
+            mis = par[K.P_MIS_DX:K.P_MIS_AY + 1].copy()
+            q = q0
+            for lam in (0.0, 0.25, 0.5, 0.75, 1.0):
+                par[K.P_MIS_DX:K.P_MIS_AY + 1] = lam * mis
+                sol = root(res, q, method='hybr', tol=1e-13)
+                q = sol.x
         if not sol.success or np.max(np.abs(res(sol.x))) > 1e-8:
             raise RuntimeError(f'static equilibrium not found: {sol.message}')
         return sol.x
