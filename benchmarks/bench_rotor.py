@@ -1,11 +1,11 @@
 """Rotor integrator benchmark: start-up (cold vs warm numba cache), accuracy vs DOP853,
 throughput per bearing model, streamed RSS.
 
-Run: ``python -m benchmarks.bench_rotor [--quick] [--only defaults|faults|...]``.  All numbers
-in this process (start-up: in fresh child processes); throughputs are also printed as ratios to a
-baseline run measured in the same process, so that machine load cancels (throughput: short
-bearing, paper's explicit improved Newmark; defaults: the former default, ``fast`` tangent at
-256 steps/rev).
+Run: ``python -m benchmarks.bench_rotor [--quick] [--only defaults|faults|...]``.  All
+numbers are measured in this process (start-up: in fresh child processes); throughputs are also
+printed as ratios to a baseline run measured in the same process, so that machine load cancels
+(throughput: short bearing, paper's explicit improved Newmark; defaults: the former default,
+``fast`` tangent at 256 steps/rev; faults: the same rotor with every fault off).
 
 ``defaults``: the shipped default settings (config/paper_rotor.yaml as loaded: film, integrator,
 force treatment, corrections, steps per revolution) next to the other treatments and film models
