@@ -477,6 +477,8 @@ def main(argv=None):
     a, _ = p.parse_known_args(argv)
     recorders = a.recorders.split(',')
     chosen = a.loads.split(',')
+    if 'writer' in chosen and a.writer_messages < 8:
+        p.error(f'--writer-messages must be at least 8 (one per topic), got {a.writer_messages}')
     with tempfile.TemporaryDirectory(prefix='bench_recorder_') as d:
         tmp = Path(d)
         if 'writer' in chosen:
