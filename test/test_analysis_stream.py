@@ -225,7 +225,7 @@ MOTION = {s: {'dc': (1e-6 * (k + 1), -2e-6 * (k + 1)),
 
 
 def synthetic(theta, station, axis):
-    """x (axis 0) or y (1) of a station at shaft angle theta [rad] (theta = 0: key pulse)."""
+    """The x (axis 0) or y (1) motion of a station at shaft angle theta [rad] (0: key pulse)."""
     m = MOTION[station]
     out = m['dc'][axis] + 0.0 * theta
     for o in (0.5, 1.0, 2.0):
