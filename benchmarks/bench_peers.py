@@ -125,16 +125,28 @@ def rk_row(p, bearing, ref, method):
     return dict(name=f'SciPy {method}', note='1 % not reached ' + ' '.join(trail))
 
 
+def resolve_python(path) -> str:
+    """``path`` (an interpreter, as given) made absolute against the folder the benchmark was
+    started in: the ROSS run happens in another folder, where a relative path such as the
+    README's ``.venv-bench/bin/python`` would not exist.  Not resolved further (a venv's
+    ``python`` is a symlink whose target lacks the venv).  SystemExit if it does not exist.
+    """
+    p = Path(path).expanduser()
+    if not p.exists():
+        raise SystemExit(f'bench_peers: error: --ross-python {path}: no such file')
+    return os.path.abspath(p)
+
+
 def _find_ross_python(arg):
     try:
         import ross  # noqa: F401
         return sys.executable
     except Exception:
         pass
-    for cand in (arg, os.environ.get('ROSS_PYTHON')):
-        if cand and Path(cand).exists():
-            return cand
-    return None
+    if arg:
+        return resolve_python(arg)
+    cand = os.environ.get('ROSS_PYTHON')
+    return os.path.abspath(cand) if cand and Path(cand).exists() else None
 
 
 def _linearised_bearings(p, bearing):

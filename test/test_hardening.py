@@ -415,5 +415,215 @@ def test_what_check_accepts_is_the_name_run_uses(tmp_path):
     assert timeline.NAME_RE.fullmatch(sc.name) and '/' not in sc.name and ' ' not in sc.name
 
 
+# --------------------------------------------------------------------------------------------
+# issue 21, item 9: the recorder on a full disk
+
+def _blast(rclpy_context, topic, until, rate_hz=400.0, size=32 << 10):
+    """Publish incompressible PointCloud2 blocks (``size`` bytes) on ``topic`` until
+    ``until()`` or 90 s; returns how many were sent.
+    """
+    import os
+    import time
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
+    node = rclpy.create_node('blast', context=rclpy_context)
+    pub = node.create_publisher(PointCloud2, topic,
+                                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    msg = PointCloud2(height=1, width=size // 8, point_step=8, row_step=size)
+    n, deadline = 0, time.monotonic() + 90.0
+    try:
+        while not until() and time.monotonic() < deadline:
+            if pub.get_subscription_count():
+                msg.data = os.urandom(size)
+                pub.publish(msg)
+                n += 1
+            time.sleep(1.0 / rate_hz)
+    finally:
+        node.destroy_node()
+    return n
+
+
+def _small_disk(folder, size):
+    """Mount a ``size``-byte tmpfs on ``folder`` (root); False if this machine cannot."""
+    import shutil
+    if not shutil.which('mount'):
+        return False
+    res = subprocess.run(['mount', '-t', 'tmpfs', '-o', f'size={size}', 'tmpfs', str(folder)],
+                         capture_output=True)
+    return res.returncode == 0
+
+
+@pytest.mark.ros
+def test_recorder_on_a_full_disk_says_so_in_one_line_and_the_file_recovers(rclpy_context,
+                                                                           tmp_path):
+    """A disk that fills up while recording (a 2 MiB tmpfs, else a 2 MiB file-size limit,
+    the same failed write): one error line naming the file, the reason and `mcap recover`;
+    exit 1, no traceback; the file left behind recovers.
+    """
+    import os
+    import resource
+    import shutil
+    from rod_rotor_sim.recording import McapLog
+    limit = 2 << 20
+    small = tmp_path / 'small'
+    small.mkdir()
+    mounted = _small_disk(small, limit)
+
+    def fsize_limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    out = small / 'full.mcap'
+    try:
+        rec = subprocess.Popen([console_script('recorder'), '-o', str(out), '--ros-args',
+                                '-r', '__ns:=/full', '-p', 'chunk_interval:=0.1'],
+                               env=dict(os.environ), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True,
+                               preexec_fn=None if mounted else fsize_limit)
+        sent = _blast(rclpy_context, '/full/waveform', lambda: rec.poll() is not None)
+        try:
+            rc = rec.wait(timeout=60)
+        finally:
+            if rec.poll() is None:
+                rec.kill()
+        stdout, stderr = rec.communicate()
+        cut = tmp_path / 'cut.mcap'
+        shutil.copyfile(out, cut)
+    finally:
+        if mounted:
+            subprocess.run(['umount', '-l', str(small)], check=False)
+    assert sent > 0
+    assert rc == 1, f'rc {rc}\n{stderr}'
+    assert 'Traceback' not in stdout + stderr, stderr
+    lines = [ln for ln in stderr.splitlines() if 'error' in ln.lower()]
+    assert len(lines) == 1, stderr
+    reason = 'No space left on device' if mounted else 'File too large'
+    for word in (str(out), reason, 'mcap recover', 'unfinished'):
+        assert word in lines[0], (word, lines[0])
+    assert cut.stat().st_size <= limit
+    # what reached the disk is readable (tolerantly) and `mcap recover` restores it
+    fixed = tmp_path / 'fixed.mcap'
+    res = run(console_script('rod-rotor-sim'), 'mcap', 'recover', cut, fixed)
+    assert res.returncode == 0, res.stderr
+    log = McapLog(fixed)
+    n = sum(1 for ch, _, _ in log.messages() if ch.topic == '/full/waveform')
+    assert log.scan.complete and n >= 10, (n, res.stdout)
+
+
+# --------------------------------------------------------------------------------------------
+# issue 21, item 11: racing recorders, SIGINT at start-up, the clash message, bench_peers
+
+@pytest.mark.ros
+def test_two_recorders_never_share_one_output_even_with_overwrite(spawn, tmp_path):
+    from rod_rotor_sim.recording import McapLog
+    out = tmp_path / 'shared.mcap'
+    first = spawn(console_script('recorder'), '-o', out, '--ros-args', '-r', '__ns:=/race',
+                  '-p', 'overwrite:=true', '-p', 'poll_period:=0.1')
+    lock = tmp_path / '.shared.mcap.lock'
+    wait_for(lambda: out.exists() and lock.exists(), 60, what='the first recorder')
+    size = out.stat().st_size
+    for args in (['-o', out, '--ros-args', '-p', 'overwrite:=true'],      # the issue's case
+                 ['-o', out],                                              # without overwrite
+                 ['--ros-args', '-p', f'output:={tmp_path}/./shared.mcap', '-p',
+                  'overwrite:=true']):                                     # another spelling
+        res = run(console_script('recorder'), *args, timeout=60, cwd=tmp_path)
+        one_clear_line(res, 'being written by another recorder', 'shared.mcap')
+        assert out.stat().st_size >= size                                 # not truncated
+    wait_for(lambda: out.stat().st_size > size, 30, what='the first recorder writing on')
+    rc, text = first.stop(signal.SIGINT, timeout=30)
+    assert rc == 0 and 'Traceback' not in text, text
+    log = McapLog(out)
+    n = sum(1 for _ in log.messages())
+    assert log.scan.complete and not log.scan.problems and n > 0
+    assert not lock.exists()                    # released at the end
+    # the output is free again: a new recorder may replace it when asked to
+    again = spawn(console_script('recorder'), '-o', out, '--ros-args', '-p', 'overwrite:=true')
+    wait_for(lambda: lock.exists(), 60, what='the second recorder')
+    rc, text = again.stop(signal.SIGINT, timeout=30)
+    assert rc == 0, text
+
+
+def _loaded(pid, library):
+    try:
+        with open(f'/proc/{pid}/maps') as fh:
+            return library in fh.read()
+    except OSError:
+        return False
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('delay_s', [0.0, 0.3, 1.0])
+def test_sigint_during_recorder_start_up_is_no_traceback(delay_s, ros_env, tmp_path):
+    """SIGINT while the recorder imports rclpy (0 s after its native library is mapped), while
+    it initialises and creates its node (0.3 s), and during discovery (1 s): exit 0, no
+    traceback.  (Before the recorder's module runs at all, the interpreter's own start-up is
+    as interruptible as any Python program's.)
+    """
+    import os
+    import time
+    out = tmp_path / 'early.mcap'
+    proc = subprocess.Popen([console_script('recorder'), '-o', str(out)], env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    wait_for(lambda: _loaded(proc.pid, '_rclpy_pybind11') or proc.poll() is not None, 60,
+             interval=0.002, what='the recorder importing rclpy')
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    text, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, text
+    assert 'Traceback' not in text and 'KeyboardInterrupt' not in text, text
+    assert not (tmp_path / '.early.mcap.lock').exists()
+    if out.exists():                # stopped after it opened the file: a finished file
+        from rod_rotor_sim.recording import McapLog
+        log = McapLog(out)
+        list(log.messages())
+        assert log.scan.complete
+
+
+def test_clash_message_waits_for_the_other_nodes_name():
+    """rmw reports a publisher before its node's name (`_NODE_NAME_UNKNOWN_`): the refusal
+    waits for the name, and says so in words if it never comes.
+    """
+    from types import SimpleNamespace
+    from rod_rotor_sim.nodes import common
+
+    class Graph:
+        def __init__(self, names):
+            self.names = list(names)
+            self.publishers = []
+
+        def get_fully_qualified_name(self):
+            return '/dup/rotor_simulator'
+
+        def get_publishers_info_by_topic(self, topic):
+            ns, name = self.names.pop(0) if len(self.names) > 1 else self.names[0]
+            return [SimpleNamespace(node_namespace=ns, node_name=name)]
+
+    unknown = ('_NODE_NAMESPACE_UNKNOWN_', '_NODE_NAME_UNKNOWN_')
+    later = Graph([unknown, unknown, ('/dup', 'rotor_simulator')])
+    others = common._clash(later, '/dup/speed')
+    assert common._named_clash(later, '/dup/speed', others, wait_s=5.0) == \
+        ['/dup/rotor_simulator']
+    never = Graph([unknown])
+    named = common._named_clash(never, '/dup/speed', common._clash(never, '/dup/speed'),
+                                wait_s=0.2)
+    assert named == ['a node whose name discovery has not reported yet']
+    assert not any('UNKNOWN' in n for n in named)
+
+
+def test_bench_peers_resolves_a_relative_ross_python_before_changing_folder(tmp_path):
+    from benchmarks import bench_peers
+    link = tmp_path / 'venv' / 'bin'
+    link.mkdir(parents=True)
+    (link / 'python').symlink_to(sys.executable)
+    res = run(sys.executable, '-c', 'import sys; sys.path.insert(0, sys.argv[1]); '
+              'from benchmarks import bench_peers as b; print(b.resolve_python(sys.argv[2]))',
+              Path(bench_peers.__file__).resolve().parents[1], 'venv/bin/python', cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == str(link / 'python')
+    res = run(sys.executable, '-c', 'import sys; sys.path.insert(0, sys.argv[1]); '
+              'from benchmarks import bench_peers as b; b.resolve_python(sys.argv[2])',
+              Path(bench_peers.__file__).resolve().parents[1], 'nope/bin/python', cwd=tmp_path)
+    assert res.returncode != 0 and 'nope/bin/python' in res.stderr
+
+
 if __name__ == '__main__':
     sys.exit(pytest.main([__file__, '-q', *sys.argv[1:]]))

@@ -22,33 +22,66 @@ Parameters (read at start):
   publisher's), absorbs bursts while the recorder is busy.
 
 Command line shortcut: ``recorder [-o FILE] [TOPIC ...] [--ros-args ...]`` sets ``output`` and
-``topics``.  SIGINT / SIGTERM finish the file (summary, index, ``rosbag2`` metadata record).
+``topics``.  SIGINT / SIGTERM finish the file (summary, index, ``rosbag2`` metadata record), also
+when they come during start-up (no ``KeyboardInterrupt`` traceback).
+
+Guarantees at the edges (README "Reliability"):
+
+- one writer per file: while it records, the recorder holds an exclusive lock (``flock``) on
+  ``.<name>.lock`` beside the output; a second recorder given the same output, with or without
+  ``overwrite:=true``, is refused at start (exit 2) and the first one's file is untouched;
+- a write that fails (disk full, file-size limit, I/O error) ends the recording with one line
+  naming the file, the reason and how to restore it; the chunks already written stay in the
+  file, the open one is closed as far as the disk allows, and ``rod-rotor-sim mcap recover``
+  restores what reached the disk; exit code 1.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
-import re
 import signal
 import sys
-import time
-from datetime import datetime
-from pathlib import Path
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy._rclpy_pybind11 import RCLError
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-from rclpy.signals import SignalHandlerOptions
-from rclpy.type_support import check_is_valid_msg_type
 
-from rod_rotor_sim import recording
-from rod_rotor_sim.nodes.common import StartupError, check_ros_args, init_ros, warn_startup
+def _remember_signal(signum, _frame):
+    _EARLY_SIGNALS.append(signum)
+
+
+# A SIGINT/SIGTERM while the (heavy) imports below run is remembered, not raised as a
+# KeyboardInterrupt traceback; main() installs its own handlers and honours it.
+_EARLY_SIGNALS: list[int] = []
+try:
+    _PREVIOUS_HANDLERS = {s: signal.signal(s, _remember_signal)
+                          for s in (signal.SIGINT, signal.SIGTERM)}
+except ValueError:              # imported outside the main thread: nothing to guard
+    _PREVIOUS_HANDLERS = {}
+
+import argparse  # noqa: E402
+import errno  # noqa: E402
+import fcntl  # noqa: E402
+import importlib  # noqa: E402
+import os  # noqa: E402
+import re  # noqa: E402
+import time  # noqa: E402
+from datetime import datetime  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+try:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.callback_groups import CallbackGroup
+    from rclpy.exceptions import NameValidationException, ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.type_support import check_is_valid_msg_type
+
+    from rod_rotor_sim import recording
+    from rod_rotor_sim.nodes.common import StartupError, check_ros_args, init_ros, warn_startup
+finally:
+    for _sig, _handler in _PREVIOUS_HANDLERS.items():
+        if signal.getsignal(_sig) is _remember_signal:
+            signal.signal(_sig, _handler)
 
 DEFAULT_EXTRA = ('/clock', '/diagnostics', '/parameter_events')
 
@@ -83,24 +116,93 @@ def qos_to_dict(qos) -> dict:
 
 
 class _Sub:
-    """One recorded topic: the bare rcl subscription, its message class and MCAP topic."""
+    """One recorded topic: the rclpy subscription (raw), its message class and MCAP topic."""
 
-    __slots__ = ('topic', 'cls', 'handle')
+    __slots__ = ('topic', 'cls', 'sub')
 
-    def __init__(self, topic, cls, handle):
-        self.topic, self.cls, self.handle = topic, cls, handle
+    def __init__(self, topic, cls, sub):
+        self.topic, self.cls, self.sub = topic, cls, sub
+
+
+class _Drained(CallbackGroup):
+    """The recorded topics' callback group: the executor waits on them and hands the first
+    message of a ready topic to :meth:`Recorder._on_ready`, which takes the rest of its queue
+    itself (``take_message`` in a loop): one executor dispatch per wake-up, not per message
+    (an executor callback per message limits a Python subscriber to ~3k messages/s).
+    """
+
+    def can_execute(self, entity) -> bool:
+        return True
+
+    def beginning_execution(self, entity) -> bool:
+        return True
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+class RecordingFailed(Exception):
+    """Writing the file failed while recording (disk full, I/O error): one line, exit code 1."""
+
+
+class OutputLock:
+    """An exclusive advisory lock (``flock``) on ``.<name>.lock`` beside an output file, held
+    while one recorder writes it; a second one is refused (:class:`StartupError`).
+
+    The lock dies with its process (a killed recorder leaves only a stale, unlocked file that
+    the next recorder takes over); :meth:`release` unlinks it while still holding it, and
+    :meth:`__init__` re-checks that the file it locked is still the one on disk, so two
+    recorders can never both hold the lock of one output.
+    """
+
+    def __init__(self, output: Path):
+        real = Path(os.path.realpath(output))
+        self.path = real.with_name(f'.{real.name}.lock')
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(20):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                owner = os.pread(fd, 32, 0).decode(errors='replace').strip() or '?'
+                os.close(fd)
+                if exc.errno not in (errno.EAGAIN, errno.EACCES):
+                    raise
+                raise StartupError(
+                    f'output {output} is being written by another recorder (pid {owner}, lock '
+                    f'{self.path}); two recorders never share a file: choose another name')
+            try:
+                current = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                current = False
+            if current:
+                break
+            os.close(fd)            # its owner unlinked it after we opened it: lock anew
+        else:
+            raise StartupError(f'output {output}: could not take the lock {self.path}')
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f'{os.getpid()}\n'.encode(), 0)
+        self._fd = fd
+
+    def release(self) -> None:
+        """Unlink the lock file and drop the lock (idempotent)."""
+        if self._fd is None:
+            return
+        try:
+            os.unlink(self.path)
+        except OSError:
+            pass
+        os.close(self._fd)
+        self._fd = None
 
 
 class Recorder(Node):
     """Records selected topics to one MCAP file; see the module docstring for parameters.
 
-    The data path bypasses the rclpy executor (whose per-callback overhead limits a Python
-    subscriber to ~3k messages/s): every recorded topic is a bare ``rcl`` subscription that the
-    node does not register with itself, so no executor sees it.  :meth:`run` waits on them with
-    an rclpy ``WaitSet`` and, for every ready one, takes raw (serialized) messages with
-    ``take_message(cls, raw=True)`` until its queue is empty, writing each straight into the
-    MCAP writer.  The node's own entities (parameter services) are served by an executor with
-    ``spin_once(0)`` in the same loop; the graph is polled there too.
+    Every recorded topic is a raw subscription (serialized CDR bytes) in one callback group
+    (:class:`_Drained`); the node's executor waits on them with its own entities (parameter
+    services), and a ready topic's whole queue (up to :attr:`BATCH` messages) is written
+    straight into the MCAP writer in one dispatch.  The graph is polled in :meth:`run` too.
     """
 
     #: at most this many messages are taken from one topic before the others get a turn
@@ -125,20 +227,26 @@ class Recorder(Node):
         overwrite = bool(self.get_parameter('overwrite').value)
         if Path(output).is_dir():
             raise StartupError(f'output {output} is a folder; give a file name')
-        if Path(output).exists() and not overwrite:
-            raise StartupError(f'output {output} exists; the recorder does not overwrite data: '
-                               'choose another name or set -p overwrite:=true')
         self._patterns = self._compile([t for t in self.get_parameter('topics').value if t])
         self._depth = int(self.get_parameter('queue_depth').value)
         self._poll_period = float(self.get_parameter('poll_period').value)
-        self.writer = recording.Rosbag2McapWriter(
-            output, chunk_interval=float(self.get_parameter('chunk_interval').value),
-            compression=str(self.get_parameter('compression').value), overwrite=overwrite)
+        self._lock = OutputLock(Path(output))       # before the file is looked at or opened
+        try:
+            if Path(output).exists() and not overwrite:
+                raise StartupError(f'output {output} exists; the recorder does not overwrite '
+                                   'data: choose another name or set -p overwrite:=true')
+            self.writer = recording.Rosbag2McapWriter(
+                output, chunk_interval=float(self.get_parameter('chunk_interval').value),
+                compression=str(self.get_parameter('compression').value), overwrite=overwrite)
+        except BaseException:
+            self._lock.release()
+            raise
         self._subs: dict[str, _Sub] = {}
         self._skipped: set[str] = set()
+        self._group = _Drained()
         self._started_ns = time.time_ns()
         self._stop = False
-        self._wait_set = None
+        self.failure: OSError | None = None     # the write error that ended the recording
         self.get_logger().info(f'recording to {self.writer.path}')
         # status with every graph poll: what each recorded topic's reader is matched with (a
         # script waits on it before it starts a source; docs/RECORDING.md)
@@ -201,8 +309,8 @@ class Recorder(Node):
                   KeyValue(key='messages', value=str(self.writer.message_count)),
                   KeyValue(key='topics', value=str(len(self._subs)))]
         for topic, sub in sorted(self._subs.items()):
-            entry = self.writer.topics.get(sub.topic)
-            matched = sub.handle.get_publisher_count()
+            entry = self.writer.topics.get(sub.topic) if sub is not None else None
+            matched = sub.sub.get_publisher_count() if sub is not None else 0
             values += [KeyValue(key=f'{topic} matched', value=str(matched)),
                        KeyValue(key=f'{topic} messages', value=str(entry.count if entry else 0))]
         name = self.get_fully_qualified_name()
@@ -217,11 +325,12 @@ class Recorder(Node):
         self._pub_status.publish(msg)
 
     def _subscribe(self, topic, cls, mcap_topic, qos) -> None:
-        """A bare rcl subscription (not registered with the node: no executor takes from it)."""
-        with self.handle:
-            handle = _rclpy.Subscription(self.handle, cls, topic, qos.get_c_qos_profile())
-        self._subs[topic] = _Sub(mcap_topic, cls, handle)
-        self._wait_set = None           # rebuilt with the new subscription
+        """A raw subscription in the drained group (:class:`_Drained`)."""
+        entry = _Sub(mcap_topic, cls, None)
+        entry.sub = self.create_subscription(
+            cls, topic, lambda data, info, e=entry: self._on_ready(e, data, info), qos,
+            callback_group=self._group, raw=True)
+        self._subs[topic] = entry
 
     def _subscription_qos(self, pubs) -> QoSProfile:
         # Same rule as rosbag2: request the strongest policy every publisher offers.  The
@@ -236,47 +345,34 @@ class Recorder(Node):
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
-    @property
-    def recorded_topics(self):
-        return sorted(self._subs)
-
     # data path ------------------------------------------------------------------------------
+    def _write(self, sub: _Sub, data, info) -> None:
+        # log time = reception (system clock, ns); publish time = the sender's stamp
+        recv = info.get('received_timestamp') or time.time_ns()
+        try:
+            self.writer.write(sub.topic, data, recv, info.get('source_timestamp') or recv)
+        except OSError as exc:
+            raise RecordingFailed(exc) from exc
+
+    def _on_ready(self, sub: _Sub, data, info) -> None:
+        """Executor callback of a ready topic: its first message, then the rest of its queue."""
+        self._write(sub, data, info)
+        self.drain(sub, self.BATCH - 1)
+
     def drain(self, sub: _Sub, limit: int | None = None) -> int:
         """Take up to ``limit`` queued messages of one topic into the file; returns the count."""
-        take = sub.handle.take_message
-        write = self.writer.write
-        cls, topic = sub.cls, sub.topic
-        n = 0
         limit = self.BATCH if limit is None else limit
-        while n < limit:
-            got = take(cls, True)
-            if got is None:
-                break
-            data, info = got
-            # log time = reception (system clock, ns); publish time = the sender's stamp
-            recv = info.get('received_timestamp') or time.time_ns()
-            write(topic, data, recv, info.get('source_timestamp') or recv)
-            n += 1
-        return n
-
-    def spin_data_once(self, timeout_sec: float) -> int:
-        """Wait up to ``timeout_sec`` for data; drain every ready topic; returns messages taken."""
-        subs = list(self._subs.values())
-        if not subs:
-            time.sleep(timeout_sec)
-            return 0
-        ws = self._wait_set
-        if ws is None:
-            ws = self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
-        ws.clear_entities()
-        for s in subs:
-            ws.add_subscription(s.handle)
-        ws.wait(int(timeout_sec * 1e9))
-        ready = set(ws.get_ready_entities('subscription'))
+        cls, write = sub.cls, self._write
         n = 0
-        for s in subs:
-            if s.handle.pointer in ready:
-                n += self.drain(s)
+        handle = sub.sub.handle
+        with handle:
+            take = handle.take_message
+            while n < limit:
+                got = take(cls, True)
+                if got is None:
+                    break
+                write(sub, *got)
+                n += 1
         return n
 
     def request_stop(self, *_):
@@ -284,51 +380,80 @@ class Recorder(Node):
         self._stop = True
 
     def run(self, executor=None) -> None:
-        """Record until :meth:`request_stop` (signal) or context shutdown, then drain."""
+        """Record until :meth:`request_stop` (signal) or context shutdown, then drain.
+
+        Raises :class:`RecordingFailed` when a write fails (the file is then unfinished:
+        :meth:`close` closes what it can).
+        """
         from rclpy.executors import SingleThreadedExecutor
         if executor is None:
             executor = SingleThreadedExecutor(context=self.context)
             executor.add_node(self)
         next_poll = time.monotonic() + self._poll_period
-        next_exec = 0.0
         try:
             while not self._stop and self.context.ok():
-                self.spin_data_once(0.05)
+                executor.spin_once(timeout_sec=0.05)
                 now = time.monotonic()
                 if now >= next_poll:
                     self._poll()
                     self._publish_status()
                     next_poll = now + self._poll_period
-                if now >= next_exec:            # parameter services of this node
-                    executor.spin_once(timeout_sec=0.0)
-                    next_exec = now + 0.05
-                self.writer.poll()
+                self._writer_call(self.writer.poll)
             if self.context.ok():
                 # stop requested: take what DDS has already delivered (bounded)
                 deadline = time.monotonic() + 2.0
-                while time.monotonic() < deadline and self.spin_data_once(0.02):
+                while time.monotonic() < deadline and sum(
+                        self.drain(s) for s in list(self._subs.values())):
                     pass
+        except RecordingFailed as exc:
+            self.failure = exc.__cause__
+            raise
         finally:
             executor.remove_node(self)
 
-    def close(self):
-        """Finish the MCAP file (idempotent)."""
+    def _writer_call(self, fn, *args):
+        try:
+            return fn(*args)
+        except OSError as exc:
+            raise RecordingFailed(exc) from exc
+
+    def failure_text(self, exc: OSError) -> str:
+        """One line: the write error, what is in the file and how to restore it."""
+        why = exc.strerror or str(exc)
+        return (f'writing {self.writer.path} failed ({why}) after '
+                f'{self.writer.message_count} messages; the file is unfinished: '
+                f'`rod-rotor-sim mcap recover {self.writer.path} OUT.mcap` restores what '
+                'reached the disk')
+
+    def close(self) -> bool:
+        """Finish the MCAP file (idempotent); after a write error close what can be closed.
+
+        Returns False if the file could not be finished (the reason is in :attr:`failure`).
+        """
+        ok = True
         if not self.writer.finished:
-            self.writer.finish({'recorder_node': self.get_fully_qualified_name(),
-                                'recorder_started_ns': self._started_ns})
-            # print, not the logger: after SIGINT the context (and /rosout) is already gone
-            print(f'[rotor_recorder] wrote {self.writer.message_count} messages on '
-                  f'{len(self.writer.topics)} topics to {self.writer.path}', file=sys.stderr,
-                  flush=True)
+            if self.failure is None:
+                try:
+                    self.writer.finish({'recorder_node': self.get_fully_qualified_name(),
+                                        'recorder_started_ns': self._started_ns})
+                except OSError as exc:          # the disk filled up at the very end
+                    self.failure = exc
+            if self.failure is not None:
+                try:
+                    self.writer.close()         # the open chunk as far as the disk allows
+                except OSError:
+                    pass                        # the same error again: already said
+                ok = False
+            else:
+                # print, not the logger: after SIGINT the context (and /rosout) is gone
+                print(f'[rotor_recorder] wrote {self.writer.message_count} messages on '
+                      f'{len(self.writer.topics)} topics to {self.writer.path}',
+                      file=sys.stderr, flush=True)
+        self._lock.release()
+        return ok and self.failure is None
 
     def destroy_node(self):
-        for s in self._subs.values():
-            try:
-                s.handle.destroy_when_not_in_use()
-            except Exception:       # already gone with the context
-                pass
         self._subs.clear()
-        self._wait_set = None
         return super().destroy_node()
 
 
@@ -351,28 +476,32 @@ def _parse_cli(argv):
 
 def main(args=None):
     argv = list(sys.argv if args is None else args)
-    try:
-        check_ros_args(argv)            # before rclpy parses them: one line, exit code 2
-        overrides = _parse_cli(argv)
-    except (StartupError, RCLError) as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr, flush=True)
-        return 2
-    # Own signal handlers: SIGINT/SIGTERM only ask the loop to stop, so the messages DDS has
-    # already delivered are still taken (the context stays valid) before the file is finished.
-    try:
-        init_ros(argv, signal_handler_options=SignalHandlerOptions.NO)
-    except StartupError as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr)
-        return 2
     node = None
-    stop = {'requested': False}
+    stop = {'requested': bool(_EARLY_SIGNALS)}
 
+    # Own signal handlers, first: SIGINT/SIGTERM only ask the loop to stop (also during
+    # start-up: no KeyboardInterrupt), so the messages DDS has already delivered are still
+    # taken (the context stays valid) before the file is finished.
     def on_signal(signum, frame):
         stop['requested'] = True
         if node is not None:
             node.request_stop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
+    try:
+        check_ros_args(argv)            # before rclpy parses them: one line, exit code 2
+        overrides = _parse_cli(argv)
+    except (StartupError, RuntimeError) as exc:     # RuntimeError: rcl's RCLError
+        print(f'recorder: error: {exc}', file=sys.stderr, flush=True)
+        return 2
+    if stop['requested']:
+        return 0                        # stopped before anything was opened
+    try:
+        init_ros(argv, signal_handler_options=SignalHandlerOptions.NO)
+    except StartupError as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        return 2
+    rc = 0
     try:
         node = Recorder(parameter_overrides=overrides)
         warn_startup(node)
@@ -381,6 +510,8 @@ def main(args=None):
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RecordingFailed:
+        rc = 1                          # said by the close below, in one line
     except FileExistsError as exc:          # created between the check and the open
         print(f'recorder: error: output {exc.filename} exists; the recorder does not '
               'overwrite data (-p overwrite:=true to replace it)', file=sys.stderr)
@@ -391,10 +522,13 @@ def main(args=None):
         return 2
     finally:
         if node is not None:
-            node.close()
+            if not node.close():
+                print(f'recorder: error: {node.failure_text(node.failure)}', file=sys.stderr,
+                      flush=True)
+                rc = 1
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return rc
 
 
 if __name__ == '__main__':
