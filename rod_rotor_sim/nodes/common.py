@@ -288,6 +288,21 @@ def _clash(node, topic: str) -> list[str]:
     return others or names
 
 
+UNKNOWN_NODE = '_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_'    # rmw: name not known yet
+
+
+def _named_clash(node, topic: str, others: list[str], wait_s: float = 2.0) -> list[str]:
+    """``others`` once discovery has told their node names (rmw reports an endpoint before
+    its node's name), waiting up to ``wait_s``; a name still unknown is said in words.
+    """
+    deadline = time.monotonic() + wait_s
+    while UNKNOWN_NODE in others and time.monotonic() < deadline:
+        time.sleep(0.05)
+        others = _clash(node, topic) or others
+    return sorted({'a node whose name discovery has not reported yet' if o == UNKNOWN_NODE
+                   else o for o in others})
+
+
 def guard_clock_source(node, probe_topic: str = 'speed') -> None:
     """Start-up guard of the simulator: refuse ``use_sim_time`` and a second simulator.
 
@@ -324,7 +339,8 @@ def guard_clock_source(node, probe_topic: str = 'speed') -> None:
         if others:
             raise StartupError(
                 f'another simulator already runs in namespace {node.get_namespace()} '
-                f'({", ".join(sorted(set(others)))} publishes {topic}); start this one in its '
+                f'({", ".join(_named_clash(node, topic, others))} publishes {topic}); start '
+                'this one in its '
                 'own namespace, e.g. --ros-args -r __ns:=/rig2')
         if time.monotonic() >= deadline:
             break
@@ -340,7 +356,8 @@ def guard_clock_source(node, probe_topic: str = 'speed') -> None:
             # newcomer, so it is the one that refuses, still before its first minute of data
             raise StartupError(
                 f'another simulator already runs in namespace {node.get_namespace()} '
-                f'({", ".join(sorted(others))} publishes {topic}); start this one in its '
+                f'({", ".join(_named_clash(node, topic, sorted(others)))} publishes {topic}); '
+                'start this one in its '
                 'own namespace, e.g. --ros-args -r __ns:=/rig2')
         if others and others != reported:
             node.get_logger().error(
