@@ -673,7 +673,7 @@ class StreamAnalyzer:
         # per-block statistics, vectorised over blocks of one length
         nb = len(blocks)
         dts = np.empty(nb)
-        rmax, rmin = np.empty(nb), np.empty(nb)
+        rmax, rmin, cmax = np.empty(nb), np.empty(nb), np.empty(nb)
         by_len = collections.defaultdict(list)
         for i, b in enumerate(blocks):
             by_len[len(b[0])].append(i)
@@ -682,6 +682,7 @@ class StreamAnalyzer:
             rr = np.stack([blocks[i][2] for i in idx])
             dts[idx] = np.median(np.diff(tt, axis=1), axis=1)
             rmax[idx], rmin[idx] = rr.max(axis=1), rr.min(axis=1)
+            cmax[idx] = np.stack([blocks[i][4] for i in idx]).max(axis=1)
         steps = []              # per block: (kind, gap, speed_restart, abs start, length)
         kept = []
         start = self._wave.hi
@@ -712,19 +713,16 @@ class StreamAnalyzer:
             # the window's last samples before the block: its crossing with the previous one
             has_prev = w.blocks > 0
             w.blocks += 1
-            steps.append(('block', gap, speed, start, len(t), restart, has_prev))
+            steps.append(('block', gap, speed, start, len(t), restart, has_prev,
+                          bool(cmax[i] > 0.5)))
             kept.append(b)
             self.last_t, self.dt = float(t[-1]), dt
             start += len(t)
         if kept:
             rows = np.empty((start - self._wave.hi, self._wave.arr.shape[1]))
-            r = 0
-            for t, angle, rpm, q, contact in kept:
-                n = len(t)
-                rows[r:r + n, _T], rows[r:r + n, _A], rows[r:r + n, _R] = t, angle, rpm
-                rows[r:r + n, _Q:_C] = q
-                rows[r:r + n, _C] = contact
-                r += n
+            for c, col in ((_T, 0), (_A, 1), (_R, 2), (_C, 4)):
+                rows[:, c] = np.concatenate([b[col] for b in kept])
+            rows[:, _Q:_C] = np.concatenate([b[3] for b in kept])
             # X, Y virtual probe of every virtually probed station (displays.probe_signal)
             for j in range(len(VIRTUAL)):
                 for p, a in enumerate(self.probe_deg):
@@ -751,7 +749,7 @@ class StreamAnalyzer:
         for j, st in enumerate(steps):
             if st[0] != 'block':
                 continue
-            _, gap, speed, s, n, restart, has_prev = st
+            _, gap, speed, s, n, restart, has_prev, _ = st
             ls = s - off
             if restart:
                 win_start = s
@@ -808,28 +806,30 @@ class StreamAnalyzer:
         analyses = []
         virtual = []
         probe_jobs = {b: [] for b in PROBED}
+        kh = self._keys.hi                  # absolute key count (appended after the loop)
+        new_keys, new_pts, new_contact = [], [], []
         for j, st in enumerate(steps):
             if st[0] == 'late':
                 events.append(('late',))
                 continue
-            _, gap, speed, s, n, restart, _ = st
+            _, gap, speed, s, n, restart, _, contact = st
             ev = {'gap': gap, 'speed': speed, 'analysis': None, 'virtual': [], 'drops': {},
                   'probe': {}}
             if restart:
-                w.start, w.key0, self.revs_since = s, self._keys.hi, 0
+                w.start, w.key0, self.revs_since = s, kh, 0
             k = sec_keys[j]
-            contact = bool(np.any(G[s - off:s - off + n, _C] > 0.5))
             if len(k):
-                rows = np.empty((len(k), 14))
-                rows[:, 0], rows[:, 1:13], rows[:, 13] = k, sec_pts[j], float(contact)
-                self._keys.append(rows)
-            ev['keys'] = (self._keys.hi - len(k), self._keys.hi)
+                new_keys.append(k)
+                new_pts.append(sec_pts[j])
+                new_contact.append(np.full(len(k), float(contact)))
+            kh += len(k)
+            ev['keys'] = (kh - len(k), kh)
             self.revs_since += len(k)
             if self.revs_since >= every_spec:
                 self.revs_since = 0
                 ev['analysis'] = len(analyses)
                 analyses.append((s + n, max(s + n - w.max_samples, w.start),
-                                 max(w.key0, self._keys.hi - w.max_points), self._keys.hi))
+                                 max(w.key0, kh - w.max_points), kh))
             # trend: the sections' pulses unless the spectrum window just restarted
             if gap:
                 self.trend_keys.clear()
@@ -871,6 +871,12 @@ class StreamAnalyzer:
                     probe_jobs[b] += ready
             self._prev_len = n
             events.append(ev)
+        if new_keys:
+            rows = np.empty((kh - self._keys.hi, 14))
+            rows[:, 0] = np.concatenate(new_keys)
+            rows[:, 1:13] = np.concatenate(new_pts)
+            rows[:, 13] = np.concatenate(new_contact)
+            self._keys.append(rows)
         # pass 2: the numerics, all windows of a kind in one call
         pp = self._keys.view()
         koff = self._keys.lo
