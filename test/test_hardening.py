@@ -625,5 +625,58 @@ def test_bench_peers_resolves_a_relative_ross_python_before_changing_folder(tmp_
     assert res.returncode != 0 and 'nope/bin/python' in res.stderr
 
 
+# --------------------------------------------------------------------------------------------
+# issue 21, item 10: `plot` on files that are not simulate outputs
+
+def _columns(n=64, **over):
+    t = np.linspace(0.0, 0.1, n)
+    cols = {'t': t, 'angle': 2 * np.pi * 30 * t, 'speed_rpm': np.full(n, 1800.0)}
+    for name in ('xA', 'yA', 'xO1', 'yO1', 'thx1', 'thy1', 'xO2', 'yO2', 'thx2', 'thy2', 'xB',
+                 'yB'):
+        cols[name] = 1e-6 * np.sin(2 * np.pi * 30 * t)
+    cols.update(over)
+    return cols
+
+
+@pytest.mark.parametrize('case, make, words', [
+    ('0-byte', lambda p: p.write_bytes(b''), ['empty file (0 bytes)']),
+    ('not-a-zip', lambda p: p.write_bytes(b'PK\x03\x04garbage'), ['not a readable .npz']),
+    ('string-time', lambda p: np.savez(p, **_columns(t=np.array(['a'] * 64))),
+     ["column 't' is not numeric"]),
+    ('unequal-lengths', lambda p: np.savez(p, **_columns(xA=np.zeros(10))),
+     ["column 'xA' has 10 values, t has 64"]),
+    ('2-D-time', lambda p: np.savez(p, **_columns(t=np.zeros((8, 8)))),
+     ["column 't' has shape (8, 8)"]),
+    ('2-D-signal', lambda p: np.savez(p, **_columns(yB=np.zeros((64, 2)))),
+     ["column 'yB' has shape (64, 2)"]),
+    ('time-not-increasing', lambda p: np.savez(p, **_columns(t=np.zeros(64))),
+     ['t must be finite and increasing']),
+    ('single-npy', lambda p: np.save(open(p, 'wb'), np.zeros(3)), ['single .npy array']),
+], ids=lambda v: v if isinstance(v, str) else '')
+def test_plot_refuses_files_that_are_not_simulate_outputs_in_one_line(case, make, words,
+                                                                      tmp_path, capsys):
+    """In process (the command's own ``main``: exit code, stderr, no exception escapes)."""
+    from rod_rotor_sim.cli import plot
+    path = tmp_path / 'bad.npz'
+    make(path)
+    rc = plot.main([str(path), '--kind', 'trend', '--out', str(tmp_path / 'out')])
+    err = capsys.readouterr().err
+    one_clear_line(subprocess.CompletedProcess([], rc, '', err), str(path), *words)
+    assert not list(tmp_path.glob('out/*.png'))
+
+
+def test_plot_of_a_0_byte_npz_and_bad_csv_tables_through_the_cli(tmp_path):
+    exe = console_script('rod-rotor-sim')
+    empty = tmp_path / 'empty.npz'
+    empty.write_bytes(b'')
+    one_clear_line(run(exe, 'plot', empty, '--kind', 'trend', '--out', tmp_path),
+                   str(empty), 'empty file')
+    for text in ('', 't,xA\n', 't,xA\n1,2\nx,y\n'):
+        path = tmp_path / 'bad.csv'
+        path.write_text(text)
+        res = run(exe, 'plot', path, '--kind', 'orbit', '--out', tmp_path, timeout=120)
+        one_clear_line(res, str(path))
+
+
 if __name__ == '__main__':
     sys.exit(pytest.main([__file__, '-q', *sys.argv[1:]]))

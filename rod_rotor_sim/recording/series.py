@@ -42,11 +42,22 @@ def load_record(path, namespace: str | None = None) -> ShaftRecord:
 # simulate output
 
 def _npz_columns(p: Path) -> dict:
+    import zipfile
+    if p.stat().st_size == 0:
+        raise SeriesError(f'{p}: empty file (0 bytes), not a simulate output')
     try:
-        with np.load(p, allow_pickle=False) as z:      # savez and savez_compressed alike
+        z = np.load(p, allow_pickle=False)              # savez and savez_compressed alike
+        if not hasattr(z, 'files'):
+            raise SeriesError(f'{p}: a single .npy array, not a simulate output (.npz of '
+                              'named columns)')
+        with z:
             return {k: np.asarray(z[k]) for k in z.files if k != 'events'}
-    except (OSError, ValueError) as exc:
-        raise SeriesError(f'{p}: not a readable .npz ({exc})') from exc
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise SeriesError(f'{p}: not a readable .npz ({_one_line(exc)})') from exc
+
+
+def _one_line(exc) -> str:
+    return ' '.join(str(exc).split()) or type(exc).__name__
 
 
 def _csv_columns(p: Path) -> dict:
@@ -61,17 +72,44 @@ def read_csv_table(p) -> dict:
         names = [n.strip() for n in lines[0].split(',')]
         a = np.loadtxt(lines[1:], delimiter=',', ndmin=2)
     except (OSError, ValueError, IndexError, UnicodeDecodeError) as exc:
-        raise SeriesError(f'{p}: not a readable .csv table ({exc})') from exc
+        raise SeriesError(f"{p}: not a readable .csv table ({_one_line(exc)})") from exc
     if a.shape[1] != len(names):
         raise SeriesError(f'{p}: {a.shape[1]} columns but {len(names)} names in the header')
     return {n: a[:, i] for i, n in enumerate(names)}
+
+
+def _checked_columns(cols: dict, source: str) -> dict:
+    """The columns as 1-D float arrays of one length (SeriesError naming the first bad one):
+    a file that is not a simulate output says so in one line, not in a traceback later.
+    """
+    used = ('t', 'angle', 'speed_rpm') + DOF_NAMES + tuple(f'{d}_dimless' for d in DOF_NAMES)
+    out = {}
+    n = None
+    for name in (k for k in used if k in cols):       # other columns are not read
+        a = np.asarray(cols[name])
+        if a.dtype.kind not in 'iufb':
+            raise SeriesError(f'{source}: column {name!r} is not numeric ({a.dtype})')
+        if a.ndim != 1:
+            raise SeriesError(f'{source}: column {name!r} has shape {a.shape}, expected one '
+                              'value per sample (1-D)')
+        if n is None:
+            n = len(a)
+        elif len(a) != n:
+            raise SeriesError(f'{source}: column {name!r} has {len(a)} values, t has {n} '
+                              '(columns of unequal length)')
+        out[name] = a.astype(float)
+    t = out['t']
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise SeriesError(f'{source}: t must be finite and increasing')
+    return out
 
 
 def _from_columns(cols: dict, source: str) -> ShaftRecord:
     missing = [n for n in ('t',) + DOF_NAMES if n not in cols]
     if missing:
         raise SeriesError(f'{source}: not a simulate output (missing {", ".join(missing)})')
-    t = np.asarray(cols['t'], dtype=float)
+    cols = _checked_columns(cols, source)
+    t = cols['t']
     if t.size < 8:
         raise SeriesError(f'{source}: only {t.size} samples')
     rpm = cols.get('speed_rpm')
