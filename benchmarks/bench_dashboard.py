@@ -1,0 +1,262 @@
+"""Dashboard cost and latency in a real browser: ``python -m benchmarks.bench_dashboard [S]``.
+
+Starts simulator + analyzer + monitor + dashboard in a private ROS domain, opens the page in
+headless Chromium (Debian package ``chromium``) and measures over ``S`` seconds (default 20):
+
+* the dashboard process's CPU share at 1x real time (percent of one core), printed beside the
+  simulator's in the same run (the baseline: the ratio is what carries to another machine);
+* the sample-to-screen latency: from the wall time the newest waveform block of an orbit
+  refresh reached the dashboard to the browser's next animation frame after the refresh
+  (``window.rrs_latency_ms``, read through the DevTools protocol), p50 and p90.
+
+:class:`Chromium` is the small DevTools-protocol client test/test_dashboard.py uses too.
+"""
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def chromium_path() -> str | None:
+    for name in ('chromium', 'chromium-browser', 'google-chrome'):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+class Chromium:
+    """Headless Chromium driven through the DevTools protocol (one page).
+
+    ``evaluate(js)`` returns the value of a JavaScript expression (awaiting promises),
+    ``screenshot(path)`` writes a PNG of the whole page.  The browser's profile lives in a
+    temporary folder; :meth:`close` ends the process.
+    """
+
+    def __init__(self, width: int = 1760, height: int = 1100):
+        exe = chromium_path()
+        if exe is None:
+            raise RuntimeError('chromium is not installed (apt-get install chromium)')
+        self.profile = tempfile.mkdtemp(prefix='rrs-chromium-')
+        self.port = free_port()
+        self.proc = subprocess.Popen(
+            [exe, '--headless=new', '--no-sandbox', '--disable-gpu', '--no-first-run',
+             '--disable-extensions', '--disable-dev-shm-usage', '--mute-audio',
+             f'--remote-debugging-port={self.port}', '--remote-allow-origins=*',
+             f'--user-data-dir={self.profile}', f'--window-size={width},{height}',
+             'about:blank'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.loop = asyncio.new_event_loop()
+        self.ws = None
+        self.next_id = 0
+        deadline = time.monotonic() + 30.0
+        url = None
+        while time.monotonic() < deadline:
+            try:
+                with urllib.request.urlopen(f'http://127.0.0.1:{self.port}/json/list',
+                                            timeout=2) as r:
+                    pages = [p for p in json.load(r) if p.get('type') == 'page']
+                if pages:
+                    url = pages[0]['webSocketDebuggerUrl']
+                    break
+            except OSError:
+                pass
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.2)
+        if url is None:
+            self.close()
+            raise RuntimeError('chromium did not start its DevTools endpoint')
+        from tornado.websocket import websocket_connect
+
+        async def connect():
+            return await websocket_connect(url, max_message_size=256 << 20)
+        self.ws = self.loop.run_until_complete(connect())
+        self.call('Page.enable')
+        self.call('Runtime.enable')
+
+    def call(self, method: str, params: dict | None = None, timeout: float = 30.0) -> dict:
+        self.next_id += 1
+        mid = self.next_id
+
+        async def go():
+            await self.ws.write_message(json.dumps({'id': mid, 'method': method,
+                                                    'params': params or {}}))
+            while True:
+                raw = await self.ws.read_message()
+                if raw is None:
+                    raise RuntimeError('DevTools connection closed')
+                msg = json.loads(raw)
+                if msg.get('id') == mid:
+                    if 'error' in msg:
+                        raise RuntimeError(f'{method}: {msg["error"]}')
+                    return msg.get('result', {})
+        return self.loop.run_until_complete(asyncio.wait_for(go(), timeout))
+
+    def open(self, url: str, timeout: float = 180.0) -> None:
+        self.call('Page.navigate', {'url': url}, timeout)
+
+    def evaluate(self, expression: str, timeout: float = 30.0):
+        res = self.call('Runtime.evaluate', {'expression': expression, 'returnByValue': True,
+                                             'awaitPromise': True}, timeout)
+        if 'exceptionDetails' in res:
+            raise RuntimeError(f'JavaScript error: {res["exceptionDetails"].get("text")} '
+                               f'{res["exceptionDetails"].get("exception", {}).get("description", "")}')
+        return res.get('result', {}).get('value')
+
+    def wait_for(self, expression: str, timeout: float = 60.0, what: str = ''):
+        deadline = time.monotonic() + timeout
+        value = None
+        while time.monotonic() < deadline:
+            try:
+                value = self.evaluate(expression)
+            except RuntimeError:
+                value = None
+            if value:
+                return value
+            time.sleep(0.25)
+        raise AssertionError(f'timed out after {timeout:.0f} s waiting for {what or expression}'
+                             f' (last value {value!r})')
+
+    def screenshot(self, path) -> Path:
+        metrics = self.call('Page.getLayoutMetrics')
+        size = metrics.get('cssContentSize') or metrics.get('contentSize')
+        res = self.call('Page.captureScreenshot', {
+            'format': 'png', 'captureBeyondViewport': True,
+            'clip': {'x': 0, 'y': 0, 'width': size['width'], 'height': size['height'],
+                     'scale': 1}})
+        path = Path(path)
+        path.write_bytes(base64.b64decode(res['data']))
+        return path
+
+    def close(self) -> None:
+        if self.ws is not None:
+            self.ws.close()
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        self.loop.close()
+        shutil.rmtree(self.profile, ignore_errors=True)
+
+
+#: JavaScript: rows of every named data source of the page (-1 if absent)
+SOURCES = ('orbit_src', 'orbit1_src', 'key_src', 'timebase_src', 'spectrum_src',
+           'full_spectrum_src', 'waterfall_src', 'bode_src', 'polar_src', 'trend_src',
+           'centerline_src', 'poincare_src')
+DIVS = ('motion_div', 'alarms_div', 'label_div', 'status_div')
+
+
+def js_source_rows(names=SOURCES) -> str:
+    return ('(() => { const d = window.Bokeh && Bokeh.documents[0]; if (!d) return null; '
+            'const out = {}; for (const n of %s) { const m = d.get_model_by_name(n); '
+            'out[n] = m ? m.data[Object.keys(m.data)[0]].length : -1; } return out; })()'
+            % json.dumps(list(names)))
+
+
+def js_div_texts(names=DIVS) -> str:
+    return ('(() => { const d = window.Bokeh && Bokeh.documents[0]; if (!d) return null; '
+            'const out = {}; for (const n of %s) { const m = d.get_model_by_name(n); '
+            'out[n] = m ? m.text : null; } return out; })()' % json.dumps(list(names)))
+
+
+def js_model(name: str, attr: str) -> str:
+    return (f'(() => {{ const d = window.Bokeh && Bokeh.documents[0]; if (!d) return null; '
+            f'const m = d.get_model_by_name({json.dumps(name)}); return m ? m.{attr} : null; }})()')
+
+
+def _cpu_s(pid: int) -> float:
+    import psutil
+    t = psutil.Process(pid).cpu_times()
+    return t.user + t.system
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    seconds = float(argv[0]) if argv else 20.0
+    if chromium_path() is None:
+        print('bench_dashboard: chromium is not installed (apt-get install chromium)')
+        return 2
+    from rod_rotor_sim.nodes.isolation import claim_domain_id
+    domain, lock = claim_domain_id(1, 100)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    home = tempfile.mkdtemp(prefix='rrs-bench-dash-')
+    env['ROS_HOME'] = home
+    env['ROS_LOG_DIR'] = os.path.join(home, 'log')
+    bindir = Path(sys.executable).parent
+    port = free_port()
+    procs = {}
+    browser = None
+    try:
+        for name, extra in (('analyzer', []), ('monitor', []),
+                            ('dashboard', ['--port', str(port)]), ('simulator', [])):
+            procs[name] = subprocess.Popen([str(bindir / name)] + extra, env=env,
+                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        browser = Chromium()
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            try:
+                urllib.request.urlopen(f'http://127.0.0.1:{port}/', timeout=2).close()
+                break
+            except OSError:
+                time.sleep(0.5)
+        browser.open(f'http://127.0.0.1:{port}/')
+        browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
+        browser.evaluate('window.rrs_latency_ms = []; 0')
+        c0 = {n: _cpu_s(p.pid) for n, p in procs.items()}
+        w0 = time.monotonic()
+        time.sleep(seconds)
+        wall = time.monotonic() - w0
+        c1 = {n: _cpu_s(p.pid) for n, p in procs.items()}
+        lat = browser.evaluate('window.rrs_latency_ms || []') or []
+        share = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
+        print(f'bench_dashboard: {wall:.1f} s at 1x real time, page open in headless Chromium')
+        for n in ('simulator', 'analyzer', 'monitor', 'dashboard'):
+            print(f'  {n:10s} CPU {share[n]:6.1f} % of a core')
+        print(f'  dashboard / simulator CPU ratio: {share["dashboard"] / max(share["simulator"], 1e-9):.2f}'
+              f'  (target: dashboard <= 25 % of a core)')
+        if lat:
+            import numpy as np
+            a = np.array(lat, dtype=float)
+            print(f'  sample-to-screen latency over {a.size} refreshes: p50 {np.percentile(a, 50):.0f} ms, '
+                  f'p90 {np.percentile(a, 90):.0f} ms (target p50 <= 250 ms; page refresh '
+                  f'every 200 ms)')
+        else:
+            print('  no latency samples (the page did not refresh)')
+    finally:
+        if browser is not None:
+            browser.close()
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        lock.close()
+        shutil.rmtree(home, ignore_errors=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""The dashboard (rod_rotor_sim.nodes.dashboard): its page logic on known signals, and the page in
+a real browser (headless Chromium, DevTools protocol) against a running simulator + analyzer +
+monitor: every panel gets data, the orbit changes between frames, a speed set on the page
+reaches the simulator, and the controls are off where they must be.
+"""
+import math
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+
+from benchmarks.bench_dashboard import (DIVS, SOURCES, Chromium, chromium_path, free_port,
+                                        js_div_texts, js_model, js_source_rows)
+from conftest import console_script, wait_for
+
+STARTUP_S = 240.0           # numba loading + discovery on a loaded 2-core machine
+
+needs_chromium = pytest.mark.skipif(chromium_path() is None,
+                                    reason='chromium not installed (.ci/run installs it)')
+
+
+# ----------------------------------------------------------------------------------------------
+# page logic without a browser: a known orbit in, the displays' numbers out
+
+def _waveform(t, theta, rpm, r_x, r_y):
+    """A PointCloud2 waveform block as the simulator builds it: every DOF column, the disk and
+    journal orbits circles x = r cos(theta), y = r sin(theta) (forward whirl, y down).
+    """
+    from sensor_msgs.msg import PointCloud2, PointField
+
+    from rod_rotor_sim.params.vocabulary import DOF_NAMES
+    cols = {'t': t, 'angle': theta, 'speed_rpm': np.full_like(t, rpm)}
+    for name in DOF_NAMES:
+        if name.startswith('x'):
+            cols[name] = r_x * np.sin(theta)
+        elif name.startswith('y'):
+            cols[name] = r_y * np.cos(theta)
+        else:
+            cols[name] = np.zeros_like(t)
+    names = list(cols)
+    data = np.column_stack([cols[n] for n in names]).astype('<f8')
+    fields = [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1)
+              for i, n in enumerate(names)]
+    return PointCloud2(height=1, width=len(t), fields=fields, is_bigendian=False,
+                       point_step=8 * len(names), row_step=8 * len(names) * len(t),
+                       data=data.tobytes(), is_dense=True)
+
+
+def test_page_computes_orbit_spectrum_and_bode_of_a_known_orbit():
+    from bokeh.document import Document
+
+    from rod_rotor_sim.nodes.dashboard import Page, Store
+    rpm, r = 1805.0, 50e-6                      # 30.08 Hz, a 50 um circular orbit
+    store = Store()
+    f = rpm / 60.0
+    for k in range(20):                         # 20 blocks of one revolution, 256 samples
+        t = (k + np.arange(256) / 256.0) / f
+        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
+    page = Page(Document(), store)
+    page.update()
+    assert 'display error' not in page.d_status.text
+    ox, oy = np.asarray(page.s_orbit.data['x']), np.asarray(page.s_orbit.data['y'])
+    assert np.hypot(ox, oy) == pytest.approx(np.full(ox.size, 50.0), rel=1e-6)     # um
+    assert len(page.s_key.data['x']) == 3                                            # 2 rev
+    # X probe at 45 deg sees the 50 um circle as a 50 um 0-pk sine at 30 Hz
+    f_hz, amp = np.asarray(page.s_spec.data['f']), np.asarray(page.s_spec.data['a'])
+    assert f_hz[np.argmax(amp)] == pytest.approx(rpm / 60.0, abs=0.5)
+    assert amp.max() == pytest.approx(50.0, rel=0.02)
+    # full spectrum: all forward (+30 Hz), no reverse line
+    ff, fa = np.asarray(page.s_full.data['f']), np.asarray(page.s_full.data['a'])
+    assert ff[np.argmax(fa)] == pytest.approx(rpm / 60.0, abs=0.5)
+    assert fa[ff < 0].max(initial=0.0) < 0.01 * fa.max()
+    # Bode: one 10 rpm bin at 1805 rpm with the 50 um 1X
+    assert page.s_bode.data["rpm"] == pytest.approx([1805.0], rel=1e-6)
+    assert page.s_bode.data['amp'] == pytest.approx([50.0], rel=1e-3)
+    # a late (older) block is ignored, a block from before the first one restarts the store
+    v = store.wave_version
+    store.on_waveform(_waveform(t - 1.0 / f, 2 * np.pi * f * (t - 1 / f), rpm, r, r))
+    assert store.wave_version == v
+    store.on_waveform(_waveform(t - 100.0, 2 * np.pi * f * t, rpm, r, r))
+    assert len(store.blocks) == 1
+
+
+def test_bad_arguments_exit_2_with_one_line(tmp_path):
+    import subprocess
+    import sys
+    exe = [sys.executable, '-m', 'rod_rotor_sim.nodes.dashboard']
+    for args, text in ((['--rate', '0'], '--rate 0'), (['--port', '70000'], 'not a TCP port'),
+                       (['--mcap', str(tmp_path / 'no.mcap')], 'no.mcap')):
+        p = subprocess.run(exe + args, capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2, p.stderr
+        assert text in p.stderr
+        assert 'Traceback' not in p.stderr
+
+
+# ----------------------------------------------------------------------------------------------
+# in a real browser against the running rig
+
+@pytest.fixture(scope='module')
+def browser():
+    if chromium_path() is None:
+        pytest.skip('chromium not installed (.ci/run installs it)')
+    b = Chromium()
+    yield b
+    b.close()
+
+
+def _served(port, proc, timeout=STARTUP_S):
+    def up():
+        assert proc.proc.poll() is None, proc.stop()[1]
+        try:
+            urllib.request.urlopen(f'http://127.0.0.1:{port}/', timeout=2).close()
+            return True
+        except OSError:
+            return False
+    wait_for(up, timeout=timeout, interval=0.5, what='the dashboard page')
+
+
+def _get_param(ctx, node_name, name):
+    from rclpy.node import Node
+    from rclpy.parameter_client import AsyncParameterClient
+    node = Node('dash_test_reader', context=ctx)
+    try:
+        client = AsyncParameterClient(node, node_name)
+        from rclpy.executors import SingleThreadedExecutor
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        assert client.wait_for_services(timeout_sec=30.0)
+        fut = client.get_parameters([name])
+        ex.spin_until_future_complete(fut, timeout_sec=30.0)
+        v = fut.result().values[0]
+        return {2: v.integer_value, 3: v.double_value}.get(v.type)
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.ros
+@needs_chromium
+def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context, browser,
+                                                            tmp_path):
+    port = free_port()
+    spawn(console_script('analyzer'))
+    spawn(console_script('monitor'))
+    dash = spawn(console_script('dashboard'), '--port', str(port))
+    spawn(console_script('simulator'), '--ros-args', '-p', 'bearing.model:=short')
+    _served(port, dash)
+    browser.open(f'http://127.0.0.1:{port}/')
+    # every panel has data: the sources and the text panels
+    rows = browser.wait_for(
+        js_source_rows() + ' && (() => { const r = ' + js_source_rows()
+        + '; return Object.values(r).every(n => n > 0) ? r : null; })()',
+        STARTUP_S, 'every data source of the page filled')
+    assert set(rows) == set(SOURCES) and min(rows.values()) > 0, rows
+    texts = browser.wait_for(
+        '(() => { const t = ' + js_div_texts() + '; return t && t.alarms_div.includes("voted")'
+        ' && t.motion_div.includes("bearing_a:") ? t : null; })()', 120.0,
+        'motion class and alarm states on the page')
+    assert set(texts) == set(DIVS) and all(texts.values())
+    # the orbit's data changes between two frames (new revolutions)
+    frame = '[' + js_model('meta_src', 'data.t[0]') + ', ' + js_model('orbit_src',
+                                                                    'data.x.slice(0, 8)') + ']'
+    t1, x1 = browser.evaluate(frame)
+    t2, x2 = browser.wait_for(
+        f'(() => {{ const f = {frame}; return f[0] > {t1} ? f : null; }})()', 30.0,
+        'a later orbit frame')
+    assert t2 > t1 and x2 != x1
+    shot = browser.screenshot(tmp_path / 'dashboard.png')
+    from PIL import Image
+    img = np.asarray(Image.open(shot).convert('L'), dtype=float)
+    assert img.shape[0] > 700 and img.shape[1] > 1500
+    # each of the 12 plot panels (4 x 3 grid below the two text lines) has drawn something:
+    # more than 1 % of its pixels darker than the light grid lines
+    top = 60
+    h, w = (img.shape[0] - top) // 3, img.shape[1] // 4
+    for i in range(3):
+        for j in range(4):
+            cell = img[top + i * h + 30: top + (i + 1) * h - 30, j * w + 40: (j + 1) * w - 60]
+            assert (cell < 150).mean() > 0.01, f'panel row {i} col {j} looks empty'
+    # a speed set on the page reaches the simulator; a bad one is refused with the reason
+    browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 2500.5; 0')
+    browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 60.0,
+                     'the simulator accepting the speed')
+    wait_for(lambda: _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5,
+             timeout=30.0, what='speed_rpm 2500.5 read back from the simulator')
+    browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 99999; 0')
+    text = browser.wait_for(
+        '(() => { const t = ' + js_model('control_div', 'text')
+        + '; return t.includes("rejected") ? t : null; })()', 60.0, 'the rejection')
+    assert 'above the maximum' in text
+    assert _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5
+    import os
+    if os.environ.get('RRS_DASHBOARD_SHOT'):          # docs/dashboard.png is made this way
+        import shutil
+        shutil.copy(shot, os.environ['RRS_DASHBOARD_SHOT'])
+
+
+@pytest.mark.ros
+@needs_chromium
+def test_controls_are_off_on_a_network_address_without_the_token_and_read_only(
+        spawn, ros_env, browser):
+    port = free_port()
+    # 127.0.0.2 is loopback too but not "127.0.0.1": the dashboard treats it as a network
+    # address (no traffic leaves the machine)
+    dash = spawn(console_script('dashboard'), '--port', str(port), '--address', '127.0.0.2',
+                 '--token', 's3cret')
+
+    def page(url):
+        browser.open(url)
+        return browser.wait_for(
+            '(() => { const d = window.Bokeh && Bokeh.documents[0]; if (!d) return null; '
+            'const m = d.get_model_by_name("speed_input"); const c = '
+            'd.get_model_by_name("control_div"); return m ? [m.disabled, c.text] : null; })()',
+            60.0, 'the controls')
+
+    def up():
+        assert dash.proc.poll() is None, dash.stop()[1]
+        try:
+            urllib.request.urlopen(f'http://127.0.0.2:{port}/', timeout=2).close()
+            return True
+        except OSError:
+            return False
+    wait_for(up, timeout=STARTUP_S, interval=0.5, what='the dashboard on 127.0.0.2')
+    disabled, why = page(f'http://127.0.0.2:{port}/')
+    assert disabled and 'token' in why
+    disabled, why = page(f'http://127.0.0.2:{port}/?token=wrong')
+    assert disabled
+    disabled, why = page(f'http://127.0.0.2:{port}/?token=s3cret')
+    assert not disabled and why == ''
+    code, out = dash.stop()
+    assert 'WARNING' in out and '127.0.0.2' in out
+    port = free_port()
+    ro = spawn(console_script('dashboard'), '--port', str(port), '--read-only')
+    _served(port, ro)
+    disabled, why = page(f'http://127.0.0.1:{port}/')
+    assert disabled and '--read-only' in why
+    assert math.isfinite(port)
