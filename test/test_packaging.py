@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from test_wheel import build_wheel, copy_sources
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -39,10 +41,8 @@ def test_setup_pins_are_the_requirements_pins():
 
 
 def test_wheel_declares_the_dependencies_and_carries_the_data(tmp_path):
-    subprocess.run([sys.executable, '-m', 'pip', 'wheel', '--no-deps',
-                    '-q', '-w', str(tmp_path), str(ROOT)], check=True, capture_output=True,
-                   cwd=tmp_path)
-    wheel = next(tmp_path.glob('rod_rotor_sim-*.whl'))
+    # built from a copy: a build in the working tree writes build/ and the egg-info there
+    wheel = build_wheel(copy_sources(tmp_path / 'src'), tmp_path)
     with zipfile.ZipFile(wheel) as z:
         names = z.namelist()
         meta = z.read(next(n for n in names if n.endswith('METADATA'))).decode()
@@ -62,8 +62,8 @@ def test_pip_install_in_a_fresh_venv_runs_simulate(tmp_path):
     venv = tmp_path / 'venv'
     subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True)
     py = venv / 'bin' / 'python'
-    subprocess.run([str(py), '-m', 'pip', 'install', '-q', str(ROOT)], check=True,
-                   timeout=900)
+    subprocess.run([str(py), '-m', 'pip', 'install', '-q', f'{copy_sources(tmp_path / "src")}/'],
+                   check=True, timeout=900, cwd=tmp_path)
     env = {k: v for k, v in os.environ.items() if k not in ('PYTHONPATH', 'VIRTUAL_ENV')}
     res = subprocess.run([str(venv / 'bin' / 'rod-rotor-sim'), 'simulate', '--revs', '5',
                           '--out', str(tmp_path / 'run.npz')], capture_output=True, text=True,
