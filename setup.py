@@ -37,6 +37,8 @@ RUNTIME = [
     'psutil==7.2.2',
     'dask[distributed]==2026.11.0',
     'bokeh==3.9.2',
+    'pyarrow==26.0.1',        # data sets: Parquet (rod-rotor-sim dataset)
+    'scikit-learn==1.9.1',    # data sets: the reference classifier (dataset evaluate)
 ]
 # ROS 2 Jazzy from PyPI wheels, for machines without a ROS install: ``pip install '.[ros]'``.
 # (Always the ros-jazzy-* names: the unprefixed ros-* wheels resolve to Kilted.)
@@ -56,6 +58,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/scenarios', glob('scenarios/*.yaml')),
+        ('share/' + PACKAGE + '/datasets', glob('datasets/*.yaml')),
     ],
     python_requires='>=3.10',
     install_requires=RUNTIME,

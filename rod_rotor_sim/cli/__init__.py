@@ -28,6 +28,7 @@ TOOLS = {
                                        'scenario'),
     'scenario': ('rod_rotor_sim.cli.scenario',
                  'play a scenario (live rig or --offline) and record it with ground truth'),
+    'dataset': ('rod_rotor_sim.cli.dataset', 'labelled fault data sets (Parquet) on Dask; evaluate'),
 }
 NODES = {
     'simulator': 'rod_rotor_sim.nodes.simulator',
