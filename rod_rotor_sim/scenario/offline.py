@@ -27,14 +27,15 @@ import math
 
 import numpy as np
 
-from rod_rotor_sim._stamps import time_ns
+from rod_rotor_sim._stamps import stamp_parts, time_ns
 from rod_rotor_sim.params import ConfigError, find_config, load_config
 from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
                                              RIG_NAMESPACE, SESSION_STATUS, SIMULATOR_NODE)
 
-CHUNK_S = 0.05                 # simulation seconds per core advance
+CHUNK_S = 0.25                # simulation seconds per core advance
 CLOCK_PERIOD_S = 0.01          # /clock period [s simulation time]
 LABEL_PERIOD_S = 1.0           # the label is repeated this often [s simulation time]
+ANALYZER_BATCH_S = 1.0         # the analyzer is fed this much simulation time at once
 # QoS the live publishers offer (docs/NODES.md "QoS"), recorded per channel as rosbag2 does
 _DATA_DEPTH, _OUTPUT_DEPTH = 2000, 8000
 
@@ -106,9 +107,15 @@ class OfflineBackend:
                                         compression=self.compression, chunk_interval=math.inf)
         self._register_topics()
         self._encoders: dict = {}
+        from rod_rotor_sim.nodes.cdr import WaveformEncoder
+        from rod_rotor_sim.nodes.sim_core import WAVEFORM_FIELDS
+        self._waveform = WaveformEncoder(WAVEFORM_FIELDS)
         self._next_clock = 0.0
         self._next_diag = 0.0
         self._next_label = math.inf
+        self._next_analysis = ANALYZER_BATCH_S
+        self._probe_batch: dict = {}
+        self._wave_batch: list = []
         self._declare(SIMULATOR_NODE, self.specs, {'config_file': self.config_file,
                                                    **self.core.values})
         self._declare(ANALYZER_NODE, RP.ANALYZER_SCHEMA, self.analyzer_values)
@@ -237,10 +244,9 @@ class OfflineBackend:
             self._record(out)
 
     def _record(self, out) -> None:
-        from rclpy.serialization import serialize_message
-
-        from rod_rotor_sim.nodes import analyzer_messages as AM
+        from rod_rotor_sim.nodes import cdr
         from rod_rotor_sim.nodes import simulator_messages as SM
+        from rod_rotor_sim.nodes.sim_core import GRID_ANGLE, GRID_RPM
         ns = RIG_NAMESPACE
         core = self.core
         end_ns = time_ns(out.t_end)
@@ -252,34 +258,38 @@ class OfflineBackend:
                 topics += [f'{ns}/{rel}'] * len(msgs)
                 times.append(grid_ns)
                 data += msgs
-            for k, js in SM.speed_samples(out):
+            for k in out.speed_rows:
+                sec, nsec = divmod(int(grid_ns[k]), 1_000_000_000)
                 topics.append(f'{ns}/speed')
                 times.append(grid_ns[k:k + 1])
-                data.append(serialize_message(js))
+                data.append(cdr.joint_state(sec, nsec, 'shaft', ['shaft'],
+                                            [out.grid[k, GRID_ANGLE]],
+                                            [out.grid[k, GRID_RPM] * math.pi / 30.0], []))
         derived = []
         for t_key, rev in out.keyphasors:
-            derived.append((f'{ns}/keyphasor', SM.keyphasor_msg(t_key, rev)))
+            sec, nsec = stamp_parts(t_key)
+            derived.append((f'{ns}/keyphasor',
+                            cdr.time_reference(sec, nsec, 'shaft', sec, nsec, str(rev))))
         for rows in out.waveform:
-            derived.append((f'{ns}/waveform', SM.waveform_msg(rows)))
+            sec, nsec = stamp_parts(rows[0, 0])
+            derived.append((f'{ns}/waveform', self._waveform.encode(sec, nsec, rows)))
         while self._next_clock <= out.t_end + 1e-12:
-            derived.append(('/clock', SM.clock_msg(self._next_clock)))
+            derived.append(('/clock', cdr.clock(*stamp_parts(self._next_clock))))
             self._next_clock = round(self._next_clock + CLOCK_PERIOD_S, 9)
-        # the analyzer: probe samples first (the live node drains its probe queues at every
-        # waveform block), then the blocks
-        results = []
+        # the analyzer, in batches of ANALYZER_BATCH_S (its vectorised path): probe samples
+        # first (the live node drains its probe queues at every waveform block), then blocks
         if len(out.t_grid):
             for s, (vx, vy) in out.volts.items():
                 v = np.column_stack((vx, vy, np.full(len(vx), core.probes[s].zero_voltage)))
-                results += self.analyzer.push_probes(s, out.t_grid, v)
-        if out.waveform:
-            blocks = [(r[:, 0], r[:, 1], r[:, 2], r[:, 3:15], r[:, 15]) for r in out.waveform]
-            results += self.analyzer.push_waveforms(blocks)
-        for topic, msg in AM.to_messages(results, ANALYZER_NODE):
-            derived.append((topic if topic.startswith('/') else f'{ns}/{topic}', msg))
-        for topic, msg in derived:
+                self._probe_batch.setdefault(s, []).append((out.t_grid, v))
+        self._wave_batch += out.waveform
+        if out.t_end + 1e-12 >= self._next_analysis:
+            self._next_analysis = out.t_end + ANALYZER_BATCH_S
+            derived += self._analyse()
+        for topic, raw in derived:
             topics.append(topic)
             times.append(np.array([end_ns], np.int64))
-            data.append(serialize_message(msg))
+            data.append(raw)
         if topics:
             self.writer.write_batch(topics, np.concatenate(times), data)
         if out.new_events:
@@ -290,6 +300,23 @@ class OfflineBackend:
         if self._label is not None and out.t_end + 1e-12 >= self._next_label:
             self._write([(LABEL_TOPIC, self._label_msg())], end_ns)
             self._next_label += LABEL_PERIOD_S
+
+    def _analyse(self) -> list:
+        """Feed the batched probe samples and waveform blocks to the analyzer; its results
+        as (absolute topic, CDR bytes).
+        """
+        results = []
+        for s, parts in self._probe_batch.items():
+            if parts:
+                results += self.analyzer.push_probes(s, np.concatenate([p[0] for p in parts]),
+                                                     np.concatenate([p[1] for p in parts]))
+        self._probe_batch = {}
+        if self._wave_batch:
+            blocks = [(r[:, 0], r[:, 1], r[:, 2], r[:, 3:15], r[:, 15])
+                      for r in self._wave_batch]
+            results += self.analyzer.push_waveforms(blocks)
+            self._wave_batch = []
+        return [encode_result(r) for r in results]
 
     # ------------------------------------------------------------------ engine.Backend
     @property
@@ -326,7 +353,11 @@ class OfflineBackend:
             if self.sim_t >= t_limit:
                 raise RuntimeError(f'timed out after {timeout_s:.0f} s of simulation waiting '
                                    f'for {what}')
-            self._advance_to(min(self.sim_t + self.chunk_s, t_limit))
+            # to where the ramp reaches the target (a step past it), not a whole chunk on
+            ramp = float(self.core.values['speed_ramp_rpm_per_s'])
+            need = abs(self.rpm - target_rpm) / ramp if ramp > 0 else self.chunk_s
+            step = max(min(need, self.chunk_s), self.core.sim.dt or self.chunk_s)
+            self._advance_to(min(self.sim_t + step, t_limit))
 
     def hold(self, seconds: float, what: str) -> None:
         self._advance_to(self.sim_t + seconds)
@@ -337,11 +368,44 @@ class OfflineBackend:
             return 0
         try:
             if self.core is not None:
+                rest = self._analyse()
+                if rest:
+                    self.writer.write_batch([t for t, _ in rest],
+                                            np.full(len(rest), time_ns(self.sim_t), np.int64),
+                                            [raw for _, raw in rest])
                 self._simulator_diagnostics()
                 self._session_status('session done')
         finally:
             self.writer.finish({'backend': 'offline', 'scenario': self.scenario.name})
         return 0
+
+
+def encode_result(result) -> tuple[str, bytes]:
+    """(absolute topic, CDR bytes) of one analyzer result: what the live analyzer publishes
+    (``nodes/analyzer_messages.to_message``; test_cdr checks byte for byte), written directly.
+    """
+    from rod_rotor_sim.analysis import stream
+    from rod_rotor_sim.nodes import cdr
+    ns = RIG_NAMESPACE
+    if isinstance(result, stream.MotionReport):
+        from rclpy.serialization import serialize_message
+
+        from rod_rotor_sim.nodes.analyzer_messages import to_message
+        return '/diagnostics', serialize_message(to_message(result, ANALYZER_NODE)[1])
+    sec, nsec = stamp_parts(result.t)
+    st = result.station
+    if isinstance(result, stream.PoincarePoint):
+        return f'{ns}/analysis/poincare', cdr.point_stamped(sec, nsec, st, result.x, result.y)
+    if isinstance(result, stream.Trend):
+        return f'{ns}/analysis/{st}/trend', cdr.joint_state(
+            sec, nsec, st, result.names, result.position, result.velocity, result.effort)
+    if isinstance(result, stream.Spectrum):
+        return f'{ns}/analysis/{st}/spectrum', cdr.joint_state(
+            sec, nsec, st, [], result.freq_hz, result.orders, result.amp)
+    if isinstance(result, stream.OrderFit):
+        return f'{ns}/analysis/{st}/orders', cdr.joint_state(
+            sec, nsec, st, result.names, result.amp, result.phase_deg, result.order)
+    raise TypeError(f'not an analyzer result: {type(result).__name__}')
 
 
 def _type_name(cls) -> str:
