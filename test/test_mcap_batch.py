@@ -13,7 +13,7 @@ What is checked, against references that are not the batch code itself:
   message record of its channel and log time, and together they list each message once; the
   statistics count each channel's messages; the summary offsets point at their groups;
 * the readers: ``mcap.reader`` (``iter_messages``, ``get_summary``), ``rosbags``, the project's
-  ``McapLog``, ``inspect.summarize`` and ``rod-rotor-sim mcap info``;
+  ``McapLog``, ``logs.summarize`` and ``rod-rotor-sim mcap info``;
 * bad blocks raise a clear error and change nothing; ``close()`` after an error (also one of
   the compression worker's writes) leaves a file that ``mcap recover`` restores; time-bounded
   chunks still reach the disk without ``finish``.
@@ -350,7 +350,7 @@ def test_a_chunk_closes_only_once_past_chunk_size(tmp_path):
 
 
 def test_every_reader_reads_a_batch_file(tmp_path):
-    from rod_rotor_sim.recording import inspect
+    from rod_rotor_sim.recording import logs
     path = tmp_path / 'bag.mcap'
     w = new_writer(path, 'zstd', chunk_size=1 << 16)
     n = 3000
@@ -379,7 +379,7 @@ def test_every_reader_reads_a_batch_file(tmp_path):
             got[c.topic] = got.get(c.topic, 0) + 1
     assert got == {t: n for t in TOPICS}
     # the project's readers
-    s = inspect.summarize(path)
+    s = logs.summarize(path)
     assert s.complete and not s.problems and s.messages == 3 * n and s.has_rosbag2_metadata
     assert {t: st.count for t, st in s.topics.items()} == got
     assert s.topics[TOPICS[0]].rate_hz == pytest.approx(1000.0, rel=1e-3)

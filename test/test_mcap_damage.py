@@ -113,7 +113,7 @@ def rosbags_count(path, tmp) -> int:
 def check_every_reader(bad, tmp, full_count, plot=False):
     """Run every in-process reader on ``bad``; returns the number of recovered messages."""
     from rod_rotor_sim.recording.summary import print_summary
-    from rod_rotor_sim.recording import inspect
+    from rod_rotor_sim.recording import logs as log_info
     # strict read (replay without allow_partial): all messages or a LogError naming an offset
     try:
         n = sum(1 for _ in McapLog(bad).messages())
@@ -125,11 +125,11 @@ def check_every_reader(bad, tmp, full_count, plot=False):
         strict_ok = False
     sink = io.StringIO()
     with redirect_stdout(sink), redirect_stderr(sink):
-        s = inspect.summarize(bad)                  # mcap info
-        inspect.parameter_changes(bad)
-        inspect.collect(bad)                        # mcap plot's data pass
+        s = log_info.summarize(bad)                  # mcap info
+        log_info.parameter_changes(bad)
+        log_info.collect(bad)                        # mcap plot's data pass
         if plot:
-            inspect.plot_log(bad, tmp / 'plots')
+            log_info.plot_log(bad, tmp / 'plots')
         print_summary(bad, None)                    # the demo summary
     if strict_ok:
         assert n == s.messages

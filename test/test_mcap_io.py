@@ -128,7 +128,7 @@ def test_truncated_file_clear_error_and_recover_keeps_complete_chunks(tmp_path):
     assert r.messages == survivors and r.chunks_ok == 4 and not r.complete
     assert 195 <= survivors <= 205
     assert len(list(McapLog(out).messages())) == survivors   # strict read: output intact
-    from rod_rotor_sim.recording.inspect import decoded_messages
+    from rod_rotor_sim.recording.logs import decoded_messages
     xs = [m.vector.x for *_, m in decoded_messages(out, lambda t, ty: True)]
     assert xs == [float(i) for i in range(survivors)]
     assert log.scan.complete                            # the source of the cut was finished

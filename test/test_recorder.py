@@ -185,7 +185,7 @@ def test_parameter_changes_are_recorded_and_sigterm_finishes_the_file(spawn, rcl
         ex.remove_node(node)
         node.destroy_node()
     assert rc == 0, rec_out
-    from rod_rotor_sim.recording.inspect import parameter_changes
+    from rod_rotor_sim.recording.logs import parameter_changes
     log = McapLog(out)
     list(log.messages())
     assert log.scan.complete and 'rosbag2' in log.metadata     # SIGTERM finished the file

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from conftest import console_script, wait_for
-from rod_rotor_sim.recording.inspect import decoded_messages
+from rod_rotor_sim.recording.logs import decoded_messages
 from rod_rotor_sim.recording import McapLog
 
 pytestmark = pytest.mark.ros

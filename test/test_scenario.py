@@ -14,7 +14,7 @@ from conftest import console_script
 from rod_rotor_sim.recording import summary
 from rod_rotor_sim.scenario import timeline as S
 from rod_rotor_sim.recording import McapLog
-from rod_rotor_sim.recording.inspect import parameter_changes
+from rod_rotor_sim.recording.logs import parameter_changes
 
 SHIPPED = sorted((Path(__file__).resolve().parents[1] / 'scenarios').glob('*.yaml'))
 

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from rod_rotor_sim import recording
-from rod_rotor_sim.recording.inspect import format_value, parameter_changes, plot_log, summarize
+from rod_rotor_sim.recording.logs import format_value, parameter_changes, plot_log, summarize
 
 
 def add_arguments(parser):

@@ -675,7 +675,7 @@ class McapFeed:
             s.on_parameter_event(m)
 
     def _run(self) -> None:
-        from rod_rotor_sim.recording.inspect import decoded_messages
+        from rod_rotor_sim.recording.logs import decoded_messages
         wanted_end = ('/waveform', '/trend', '/analysis/poincare', '/analysis/alarms')
 
         def wanted(topic, _type):

@@ -5,7 +5,7 @@ inspection of the rig's logs.  Layer above ``analysis``, below ``nodes`` (docs/A
 * :mod:`.writer` -- :class:`Rosbag2McapWriter`;
 * :mod:`.reader` -- :class:`McapLog` (tolerant reading), :class:`Problem`, :func:`explain`;
 * :mod:`.recover` -- :func:`recover`;
-* :mod:`.inspect` -- statistics, parameter changes, series and plots of a log.
+* :mod:`.logs` -- what is in a log: statistics, parameter changes, series and plots.
 """
 from .reader import LogError, LogScan, McapLog, Problem, explain
 from .recover import RecoverResult, recover

@@ -20,7 +20,7 @@ import bisect
 import math
 from dataclasses import dataclass, field
 
-from rod_rotor_sim.recording.inspect import decoded_messages
+from rod_rotor_sim.recording.logs import decoded_messages
 from rod_rotor_sim.recording.summary import phase_changes, read_labels
 
 ALARM_SUFFIX = '/analysis/alarms'

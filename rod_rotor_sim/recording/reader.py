@@ -13,10 +13,18 @@ the byte offset, never in a ``struct.error`` or a hang.  What is kept:
   not alter the bytes before it);
 * after an unreadable top-level record, the reader looks for the next plausible chunk
   (CRC-checked) and carries on, so a damaged region costs only the chunks it covers.
+
+Reading through the index (:meth:`McapLog.index`, :meth:`McapLog.blocks`): a finished file
+(footer, summary CRC intact) is read from its summary section -- schemas, channels,
+statistics, chunk indexes -- and a reader asking for some channels decompresses only the chunks
+that hold them and takes their messages at the offsets of the chunks' MessageIndex records, a
+block of arrays per chunk and channel (memory: one chunk at a time, whatever the log's length).
+An unfinished or damaged file is read by the tolerant walk above instead, with the same output.
 """
 from __future__ import annotations
 
 import mmap
+import os
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -24,9 +32,11 @@ from io import BytesIO
 from pathlib import Path
 from typing import Iterator
 
+import numpy as np
 import yaml
 from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, DataEnd, Footer, Header, Message, Metadata, Schema
+from mcap.records import (Channel, ChunkIndex, DataEnd, Footer, Header, Message, Metadata,
+                          MetadataIndex, Schema, Statistics)
 
 MAGIC = b'\x89MCAP0\r\n'
 _REC_HEAD = struct.Struct('<BQ')            # opcode, content length
@@ -82,6 +92,41 @@ class LogScan:
         if self.chunks_bad:
             text += f'; {self.chunks_bad} damaged chunk(s) skipped'
         return text
+
+
+@dataclass
+class LogIndex:
+    """The summary section of a finished file: what a reader needs without a scan."""
+
+    schemas: dict[int, Schema]
+    channels: dict[int, Channel]
+    statistics: Statistics | None
+    chunks: list[ChunkIndex]
+    metadata: list[MetadataIndex]
+    summary_start: int
+
+
+@dataclass
+class Block:
+    """Messages of one channel from one chunk, in log-time order (:meth:`McapLog.blocks`).
+
+    ``log_times`` uint64 [ns]; ``payloads`` an (n, size) uint8 array when every message of the
+    block has the same size (fixed-size types such as Vector3Stamped), else a list of n
+    ``bytes``-like objects.
+    """
+
+    channel: Channel
+    schema: Schema | None
+    log_times: np.ndarray
+    payloads: object
+
+    def __len__(self):
+        return len(self.log_times)
+
+    def rows(self):
+        """The payloads one by one (bytes-like)."""
+        p = self.payloads
+        return [p[i] for i in range(len(p))] if isinstance(p, np.ndarray) else p
 
 
 class _Bad(Exception):
@@ -160,8 +205,214 @@ class McapLog:
         self.metadata: dict[str, dict[str, str]] = {}
         self.scan = LogScan()
 
+    # ---------------------------------------------------------------------------- the index
+    def index(self) -> LogIndex | None:
+        """The summary section if the file is finished and its summary intact, else None.
+
+        Also fills :attr:`schemas`, :attr:`channels`, :attr:`header` and :attr:`metadata`
+        (metadata records are read at the offsets of their index).  Read once, then cached.
+        """
+        if hasattr(self, '_index'):
+            return self._index
+        self._index = None
+        try:
+            with open(self.path, 'rb') as fh:
+                size = min(self.size, os.fstat(fh.fileno()).st_size)
+                if size < 8 + 9 + 29 + 8:
+                    return None
+                with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+                    self._index = self._read_index(mm, min(size, len(mm)))
+        except (OSError, ValueError):
+            self._index = None
+        return self._index
+
+    def _read_index(self, mm, size: int) -> LogIndex | None:
+        if mm[size - 8:size] != MAGIC:
+            return None
+        foot = size - 8 - 29
+        op, length = _REC_HEAD.unpack_from(mm, foot)
+        if op != 0x02 or length != 20:
+            return None
+        start, offsets_start, crc = struct.unpack_from('<QQI', mm, foot + 9)
+        if not 8 < start <= foot:
+            return None
+        if crc and zlib.crc32(mm[foot:foot + 9 + 16], zlib.crc32(mm[start:foot])) != crc:
+            return None                     # a damaged summary: the tolerant walk instead
+        end = offsets_start if start < offsets_start <= foot else foot
+        schemas, channels, chunks, metas, stats = {}, {}, [], [], None
+        pos = start
+        try:
+            while pos < end:
+                op, length = _REC_HEAD.unpack_from(mm, pos)
+                content = mm[pos + 9:pos + 9 + length]
+                if op == 0x03:
+                    rec = _parse(Schema, content)
+                    schemas[rec.id] = rec
+                elif op == 0x04:
+                    rec = _parse(Channel, content)
+                    channels[rec.id] = rec
+                elif op == 0x08:
+                    chunks.append(_parse(ChunkIndex, content))
+                elif op == 0x0B:
+                    stats = _parse(Statistics, content)
+                elif op == 0x0D:
+                    metas.append(_parse(MetadataIndex, content))
+                pos += 9 + length
+            head_op, head_len = _REC_HEAD.unpack_from(mm, 8)
+            header = _parse(Header, mm[17:17 + head_len]) if head_op == 0x01 else None
+            metadata = {}
+            for m in metas:
+                op, length = _REC_HEAD.unpack_from(mm, m.offset)
+                if op == 0x0C:
+                    rec = _parse(Metadata, mm[m.offset + 9:m.offset + 9 + length])
+                    metadata[rec.name] = dict(rec.metadata)
+        except (_Bad, struct.error):
+            return None
+        chunks.sort(key=lambda c: c.chunk_start_offset)
+        self.schemas.update(schemas)
+        self.channels.update(channels)
+        self.header = header
+        self.metadata.update(metadata)
+        return LogIndex(schemas, channels, stats, chunks, metas, start)
+
+    def blocks(self, wanted=None, partial: bool = True) -> Iterator[Block]:
+        """:class:`Block` s of the channels where ``wanted(channel, schema)`` (all if None), in
+        file order: per chunk, one block per wanted channel in it.
+
+        A finished file is read through its index: chunks without a wanted channel are not
+        even decompressed, and each message is taken at its MessageIndex offset.  Otherwise
+        (unfinished, damaged) the tolerant walk of :meth:`messages` feeds the same blocks.
+        ``self.scan`` is filled as by :meth:`messages`.
+        """
+        for group in self._chunk_blocks(wanted, partial):
+            yield from group
+
+    def _chunk_blocks(self, wanted, partial: bool) -> Iterator[list[Block]]:
+        """Lists of blocks, one list per chunk (see :meth:`blocks`)."""
+        idx = self.index()
+        if idx is None or not idx.chunks and (idx.statistics and idx.statistics.message_count):
+            for b in self._walk_blocks(wanted, partial):
+                yield [b]
+            return
+        self.scan = LogScan(complete=True, intact_until=self.size)
+        keep = {cid for cid, ch in idx.channels.items()
+                if wanted is None or wanted(ch, idx.schemas.get(ch.schema_id))}
+        if not keep:
+            return
+        try:
+            fh = open(self.path, 'rb')
+        except OSError as exc:
+            raise LogError(f'{self.path}: cannot read ({exc.strerror or exc})') from None
+        with fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            for ci in idx.chunks:
+                ids = [cid for cid in ci.message_index_offsets if cid in keep]
+                if not ids:
+                    continue
+                try:
+                    raw = self._chunk_data(mm, ci)
+                    out = [self._indexed_block(mm, raw, ci, cid, idx) for cid in ids]
+                except _Bad as exc:
+                    self.scan.chunks_bad += 1
+                    self._problem(Problem(ci.chunk_start_offset, 'corrupt-chunk', str(exc)),
+                                  partial)
+                    continue
+                self.scan.chunks_ok += 1
+                out = [b for b in out if len(b)]
+                for b in out:
+                    self.scan.messages += len(b)
+                    self.scan.last_log_ns = int(b.log_times[-1])
+                if out:
+                    yield out
+
+    def _chunk_data(self, mm, ci: ChunkIndex) -> np.ndarray:
+        """The decompressed, CRC-checked records of the chunk at ``ci`` (uint8 array)."""
+        pos = ci.chunk_start_offset
+        op, length = _REC_HEAD.unpack_from(mm, pos)
+        if op != 0x06 or pos + 9 + length > len(mm):
+            raise _Bad('chunk index points at no chunk')
+        head, data = self._chunk_parts(mm[pos + 9:pos + 9 + length])
+        _start, _stop, usize, crc, compression = head
+        raw = _decompress(compression, data, usize, complete=True)
+        if len(raw) != usize:
+            raise _Bad(f'chunk inflates to {len(raw)} bytes, header says {usize}')
+        if crc and zlib.crc32(raw) != crc:
+            raise _Bad(f'CRC mismatch (stored {crc:#010x}, computed {zlib.crc32(raw):#010x})')
+        return np.frombuffer(raw, np.uint8)
+
+    def _indexed_block(self, mm, raw: np.ndarray, ci: ChunkIndex, cid: int, idx) -> Block:
+        pos = ci.message_index_offsets[cid]
+        op, length = _REC_HEAD.unpack_from(mm, pos)
+        if op != 0x07:
+            raise _Bad(f'no MessageIndex record at byte {pos}')
+        _ch, nbytes = struct.unpack_from('<HI', mm, pos + 9)
+        entries = np.frombuffer(mm, '<u8', nbytes // 8, pos + 15).reshape(-1, 2)
+        order = np.lexsort((entries[:, 1], entries[:, 0]))     # log time, then file order
+        times, offs = entries[order, 0].copy(), entries[order, 1].astype(np.int64)
+        if len(offs) and (offs.max() + HEAD_SIZE > len(raw) or offs.min() < 0):
+            raise _Bad('message index offsets outside the chunk')
+        heads = raw[offs[:, None] + np.arange(HEAD_SIZE)].copy().view(_HEAD_DTYPE)[:, 0]
+        if len(offs) and (np.any(heads['opcode'] != 0x05) or np.any(heads['channel'] != cid)):
+            raise _Bad('message index does not match the chunk records')
+        sizes = heads['length'].astype(np.int64) - (HEAD_SIZE - 9)
+        starts = offs + HEAD_SIZE
+        if len(offs) and (np.any(sizes < 0) or (starts + sizes).max() > len(raw)):
+            raise _Bad('message record runs past its chunk')
+        if len(sizes) and np.all(sizes == sizes[0]):
+            size = int(sizes[0])
+            if size <= 512:             # small rows: one gather
+                payloads = raw[starts[:, None] + np.arange(size)]
+            else:                       # large rows (waveform blocks): row copies
+                payloads = np.empty((len(starts), size), np.uint8)
+                for i, a in enumerate(starts.tolist()):
+                    payloads[i] = raw[a:a + size]
+        else:
+            payloads = [raw[a:a + n] for a, n in zip(starts.tolist(), sizes.tolist())]
+        ch = idx.channels[cid]
+        return Block(ch, idx.schemas.get(ch.schema_id), times, payloads)
+
+    def _walk_blocks(self, wanted, partial):
+        """Blocks from the tolerant walk (a file without a usable index)."""
+        cache = {}
+        cur, times, datas = None, [], []
+        for ch, schema, msg in self.messages(partial=partial):
+            ok = cache.get(ch.id)
+            if ok is None:
+                ok = cache[ch.id] = wanted is None or bool(wanted(ch, schema))
+            if not ok:
+                continue
+            if cur is not None and (cur[0].id != ch.id or len(times) >= 1024):
+                yield _block(cur[0], cur[1], times, datas)
+                times, datas = [], []
+            cur = (ch, schema)
+            times.append(msg.log_time)
+            datas.append(msg.data)
+        if times:
+            yield _block(cur[0], cur[1], times, datas)
+
     # ---------------------------------------------------------------------------- iteration
-    def messages(self, partial: bool = False) -> Iterator[tuple[Channel, Schema | None, Message]]:
+    def messages(self, partial: bool = False, wanted=None
+                 ) -> Iterator[tuple[Channel, Schema | None, Message]]:
+        """``(channel, schema, message)`` of every readable message (see the class).
+
+        With ``wanted(channel, schema)`` only those channels, through the index when the file
+        is finished (:meth:`blocks`); messages of a chunk in log-time order either way.
+        """
+        if wanted is not None:
+            for group in self._chunk_blocks(wanted, partial):
+                rows = [(int(t), k, i) for k, b in enumerate(group)
+                        for i, t in enumerate(b.log_times.tolist())]
+                if len(group) > 1:
+                    rows.sort()             # one chunk's channels interleaved by log time
+                data = [b.rows() for b in group]
+                for t, k, i in rows:
+                    b = group[k]
+                    yield b.channel, b.schema, Message(channel_id=b.channel.id, sequence=0,
+                                                       log_time=t, publish_time=t,
+                                                       data=bytes(data[k][i]))
+            return
+        yield from self._messages(partial)
+
+    def _messages(self, partial: bool) -> Iterator[tuple[Channel, Schema | None, Message]]:
         self.scan = LogScan()
         try:
             fh = open(self.path, 'rb')
@@ -424,6 +675,20 @@ class McapLog:
         except yaml.YAMLError:
             return None
         return data if isinstance(data, dict) else None
+
+
+HEAD_SIZE = 31                  # Message record: opcode, length, channel, sequence, times
+_HEAD_DTYPE = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'),
+                        ('sequence', '<u4'), ('log_time', '<u8'), ('publish_time', '<u8')])
+
+
+def _block(channel, schema, times, datas) -> Block:
+    sizes = {len(d) for d in datas}
+    if len(sizes) == 1:
+        payloads = np.frombuffer(b''.join(datas), np.uint8).reshape(len(datas), -1)
+    else:
+        payloads = list(datas)
+    return Block(channel, schema, np.asarray(times, np.uint64), payloads)
 
 
 def _decompress(compression: str, data, usize: int, complete: bool) -> bytes:

@@ -18,7 +18,7 @@ import numpy as np
 from ..analysis.displays import DEFAULT_PROBE_ANGLES_DEG, ShaftRecord, keyphasor_from_angle
 from ..params import SCHEMA
 from ..params.vocabulary import DISPLACEMENT_STATIONS, DOF_NAMES
-from .inspect import decoded_messages, parameter_value
+from .logs import decoded_messages, parameter_value
 from .reader import LogError
 
 
