@@ -431,18 +431,25 @@ def order_fits(t, x, keys, orders=ORDERS):
     """:func:`rod_rotor_sim.analysis.spectra.order_amplitude_phase` of the columns of ``x``
     (n, c) at once: least squares in the shaft-angle domain (angle 2 pi k at key k, linear in
     between) with a constant, by the normal equations (the basis is nearly orthogonal over the
-    window).  Returns (amp (c, orders), phase_deg (c, orders)).
+    window).  ``t`` increasing.  Returns (amp (c, orders), phase_deg (c, orders)).
     """
     keys = keys[(keys >= t[0]) & (keys <= t[-1])]
     if keys.size < 2:
         raise ValueError('need at least two keyphasor pulses inside the record')
-    sel = (t >= keys[0]) & (t < keys[-1])
-    theta = 2.0 * math.pi * np.interp(t[sel], keys, np.arange(keys.size, dtype=float))
-    cols = [np.ones_like(theta)]
-    for o in orders:
-        cols += [np.cos(o * theta), np.sin(o * theta)]
-    a = np.stack(cols, axis=1)
-    xs = x[sel]
+    i0, i1 = np.searchsorted(t, (keys[0], keys[-1]))           # t in [first, last key)
+    theta = 2.0 * math.pi * np.interp(t[i0:i1], keys, np.arange(keys.size, dtype=float))
+    a = np.empty((i1 - i0, 1 + 2 * len(orders)))
+    a[:, 0] = 1.0
+    if tuple(orders) == (0.5, 1.0, 2.0):
+        # the analyzer's orders by double angles: two trigonometric calls instead of six
+        c, s = np.cos(0.5 * theta), np.sin(0.5 * theta)
+        for j in range(3):
+            a[:, 1 + 2 * j], a[:, 2 + 2 * j] = c, s
+            c, s = c * c - s * s, 2.0 * s * c
+    else:
+        for j, o in enumerate(orders):
+            a[:, 1 + 2 * j], a[:, 2 + 2 * j] = np.cos(o * theta), np.sin(o * theta)
+    xs = x[i0:i1]
     try:
         coef = np.linalg.solve(a.T @ a, a.T @ xs)
     except np.linalg.LinAlgError:           # degenerate record: the minimum-norm solution
