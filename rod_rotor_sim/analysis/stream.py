@@ -490,10 +490,14 @@ class _Samples:
         n = len(rows)
         used = self.hi - self.lo
         if self.hi + n - self.base > len(self.arr):
-            cap = max(len(self.arr), 2 * (used + n))
-            new = np.empty((cap, self.arr.shape[1]))
-            new[:used] = self.arr[self.lo - self.base:self.hi - self.base]
-            self.arr, self.base = new, self.lo
+            kept = self.arr[self.lo - self.base:self.hi - self.base]
+            if used + n <= len(self.arr) // 2:        # room: move the kept rows to the front
+                self.arr[:used] = kept.copy()
+            else:                                     # grow (fresh pages cost: not often)
+                new = np.empty((2 * (used + n), self.arr.shape[1]))
+                new[:used] = kept
+                self.arr = new
+            self.base = self.lo
         self.arr[self.hi - self.base:self.hi - self.base + n] = rows
         self.hi += n
 
