@@ -376,3 +376,14 @@ def test_to_messages_levels_and_stamps():
     kv = {k.key: k.value for k in arr.status[0].values}
     assert kv['direct.state'] == 'danger' and float(kv['direct.danger_um']) == pytest.approx(140)
     assert to_messages([], 'x') == []
+
+
+def test_nodes_md_documents_every_monitor_parameter_with_its_default():
+    from pathlib import Path
+
+    from rod_rotor_sim.nodes import ros_params as RP
+    text = (Path(__file__).parents[1] / 'docs' / 'NODES.md').read_text()
+    section = text.split('## Monitor `rotor_monitor`', 1)[1].split('\n## ', 1)[0]
+    for spec in RP.MONITOR_SCHEMA.values():
+        row = f'| `{spec.name}` | {spec.unit or "–"} | {RP._range(spec)} | {RP._fmt(spec.default)} |'
+        assert row in section, f'docs/NODES.md monitor table: {row}'

@@ -235,3 +235,37 @@ def test_controls_are_off_on_a_network_address_without_the_token_and_read_only(
     disabled, why = page(f'http://127.0.0.1:{port}/')
     assert disabled and '--read-only' in why
     assert math.isfinite(port)
+
+
+def test_the_foxglove_layout_names_recorded_topics_and_trend_fields():
+    """docs/foxglove_layout.json: every topic it plots is one the rig records, and every trend
+    index it plots is the field its label says (nodes/analyzer.py trend_names).
+    """
+    import json
+    import re
+    from pathlib import Path
+
+    from rod_rotor_sim.nodes.analyzer import trend_names
+    from rod_rotor_sim.params.vocabulary import (ANALYZER_OUTPUT_TOPICS, BEARING_STATIONS,
+                                                 LABEL_TOPIC, MONITOR_OUTPUT_TOPICS,
+                                                 SIMULATOR_DATA_TOPICS)
+    doc = json.loads((Path(__file__).parents[1] / 'docs' / 'foxglove_layout.json').read_text())
+    known = {f'/rotor/{t}' for t in SIMULATOR_DATA_TOPICS + ANALYZER_OUTPUT_TOPICS
+             + MONITOR_OUTPUT_TOPICS} | {LABEL_TOPIC, '/diagnostics'}
+    paths = []
+    for pid, cfg in doc['configById'].items():
+        paths += [(p['value'], p.get('label', '')) for p in cfg.get('paths', [])]
+        paths += [(cfg[k]['value'], '') for k in ('xAxisPath',) if k in cfg]
+        paths += [(cfg[k], '') for k in ('topicPath', 'topicToRender') if k in cfg]
+    assert len(paths) >= 15
+    for value, label in paths:
+        topic = re.match(r'(/[\w/]+)', value).group(1)
+        assert topic in known, f'{value}: {topic} is not a recorded topic'
+        m = re.match(r'/rotor/analysis/(\w+)/trend\.position\[(\d+)\]', value)
+        if m:
+            name = trend_names(m.group(1) in BEARING_STATIONS)[int(m.group(2))]
+            assert label.split()[0] == name, f'{value} is {name}, labelled {label}'
+    # every panel of the layout tree has a configuration
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])
+    assert set(leaves(doc['layout'])) == set(doc['configById'])
