@@ -63,25 +63,60 @@ def rotor_blocks():
     return blocks, {s: probe_volts(t, q, s) for s in S.PROBED}
 
 
-def fields(r):
-    """A result as comparable plain values."""
-    if isinstance(r, S.MotionReport):
-        return ('MotionReport', r.t, [(s.suffix, s.level, s.message, s.values)
-                                      for s in r.statuses])
-    names = [n for n in r.__slots__]
-    return (type(r).__name__,) + tuple(getattr(r, n) for n in names)
+def _vectors(names, amp, lag):
+    """Complex vectors A exp(-i lag) of the entries that carry a phase, else None."""
+    lag = np.asarray(lag, dtype=float)
+    amp = np.asarray(amp, dtype=float)
+    has = np.isfinite(lag)
+    return has, np.where(has, amp * np.exp(-1j * np.radians(np.where(has, lag, 0.0))), amp)
 
 
-def assert_same(a, b, rtol=1e-12):
+def assert_close(ra, rb, rel=1e-12):
+    """Two results equal to rounding: values within ``rel`` of the result's scale (the largest
+    displacement or voltage it holds), vectors compared as complex numbers (a phase of a
+    vector of nearly zero length is as uncertain as the vector), everything else exact.
+    """
+    assert type(ra) is type(rb)
+    if isinstance(ra, S.MotionReport):
+        assert ra.t == rb.t
+        assert [(s.suffix, s.level, s.message, s.values) for s in ra.statuses] == \
+            [(s.suffix, s.level, s.message, s.values) for s in rb.statuses]
+        return
+    if isinstance(ra, S.PoincarePoint):
+        assert (ra.t, ra.station) == (rb.t, rb.station)
+        assert abs(ra.x - rb.x) <= rel * 1e-3 and abs(ra.y - rb.y) <= rel * 1e-3
+        return
+    assert (ra.t, ra.station) == (rb.t, rb.station)
+    if isinstance(ra, S.Spectrum):
+        assert ra.freq_hz == rb.freq_hz and ra.orders == rb.orders
+        np.testing.assert_allclose(ra.amp, rb.amp, rtol=0, atol=rel * max(ra.amp))
+        return
+    if isinstance(ra, S.OrderFit):
+        names, a, b = ra.names, (ra.amp, ra.phase_deg), (rb.amp, rb.phase_deg)
+        assert ra.order == rb.order
+    else:
+        names, a, b = ra.names, (ra.position, ra.velocity), (rb.position, rb.velocity)
+        assert ra.effort == rb.effort
+    assert names == (rb.names)
+    ha, za = _vectors(names, *a)
+    hb, zb = _vectors(names, *b)
+    np.testing.assert_array_equal(ha, hb)
+    np.testing.assert_array_equal(np.isnan(np.abs(za)), np.isnan(np.abs(zb)))
+    ok = ~np.isnan(np.abs(za))
+    scale = np.abs(za[ok & ha]).max() if (ok & ha).any() else 1.0
+    rpm = [i for i, n in enumerate(names) if n == 'speed_rpm']
+    for i in np.flatnonzero(ok):
+        if i in rpm:
+            assert za[i] == zb[i]
+        else:
+            tol = rel * max(scale, abs(za[i]) if not ha[i] else 0.0)
+            assert abs(za[i] - zb[i]) <= tol, (names[i], za[i], zb[i])
+
+
+def assert_same(a, b, rel=1e-12):
     assert len(a) == len(b)
     for ra, rb in zip(a, b):
-        fa, fb = fields(ra), fields(rb)
-        assert fa[0] == fb[0] and len(fa) == len(fb)
-        for x, y in zip(fa[1:], fb[1:]):
-            if isinstance(x, list) and x and isinstance(x[0], float):
-                np.testing.assert_allclose(x, y, rtol=rtol, atol=0, equal_nan=True)
-            else:
-                assert x == y, (fa[0], x, y)
+        assert_close(ra, rb, rel)
 
 
 def feed(sa, blocks, chunk):
@@ -92,14 +127,19 @@ def feed(sa, blocks, chunk):
     return out
 
 
+@pytest.mark.parametrize('params', [
+    {},
+    # other window lengths (a cubic pulse interpolation from 4 revolutions), off-sample marks
+    {'trend_window_revs': 4, 'trend_every_revs': 3, 'spectrum_every_revs': 5,
+     'window_revs': 8, 'poincare_points': 20, 'keyphasor.mark_deg': 37.0}])
 def test_batch_path_equals_block_path_on_rotor_blocks_with_gap_late_block_and_ramp(
-        rotor_blocks):
+        rotor_blocks, params):
     blocks, probes = rotor_blocks
     # block 40 lost (a gap), block 30 arrives again after 31 (late), the ramp from block 80
     stream = blocks[:32] + [blocks[30]] + blocks[32:40] + blocks[41:]
     runs = {}
     for chunk in (1, 7, 1000):
-        sa = S.StreamAnalyzer(values(), timing=False)
+        sa = S.StreamAnalyzer(values(**params), timing=False)
         out = []
         for b, (t, v) in probes.items():
             out += sa.push_probes(b, t, v)
