@@ -13,9 +13,9 @@ into messages.
 One path, one or many blocks: :meth:`StreamAnalyzer.push_waveforms` takes a list of blocks
 (a live node passes one) and computes the once-per-revolution instants of all blocks, all trend
 windows, all spectra and all order fits of the list in a few vectorised calls, with results
-equal (to rounding, ~1e-15 relative) to feeding the blocks one by one: each block's key pulses
-are found on the block plus the three samples before it, as a block-by-block stream sees them,
-and every window is evaluated on the samples it covers only.
+equal (to rounding, ~1e-15 of a result's scale) to feeding the blocks one by one: each block's
+key pulses are found on the block plus the three samples before it, as a block-by-block stream
+sees them, and every window is evaluated on the samples it covers only.
 
 Robustness (as the node always had it): a block not newer than the newest one seen (late,
 duplicated) is dropped; a gap in the sample times (a dropped block) or a speed change beyond
@@ -658,16 +658,17 @@ class StreamAnalyzer:
         blocks = [b for b in blocks if len(b[0]) >= 2]
         if not blocks:
             return []
-        plan = self._plan(blocks)
-        out = self._run(plan)
+        out = self._run(self._plan(blocks))
         if self.timing:
             self.compute_s += time.perf_counter() - c0
         return out
 
     # ------------------------------------------------------------------ block plan
-    def _plan(self, blocks) -> dict:
-        """Operating-point bookkeeping of every block (late, gap, speed change, restarts),
-        the blocks appended to the sample store, their key pulses and Poincaré points.
+    def _plan(self, blocks) -> list:
+        """Operating-point bookkeeping of every block (late, gap, speed change, restarts) and
+        the kept blocks appended to the sample store.  Returns one step per block:
+        ``('late',)`` or ``('block', gap, speed_restart, first absolute sample, length,
+        restart, has_prev (the window holds samples before it), contact)``.
         """
         v = self.values
         if self.window is None:
@@ -694,7 +695,7 @@ class StreamAnalyzer:
             dts[idx] = np.median(np.diff(tt, axis=1), axis=1)
             rmax[idx], rmin[idx] = rr.max(axis=1), rr.min(axis=1)
             cmax[idx] = np.stack([blocks[i][4] for i in idx]).max(axis=1)
-        steps = []              # per block: (kind, gap, speed_restart, abs start, length)
+        steps = []
         kept = []
         start = self._wave.hi
         for i, b in enumerate(blocks):
@@ -741,13 +742,12 @@ class StreamAnalyzer:
                         rows[:, _Q + VIRTUAL_COLS[2 * j]], rows[:, _Q + VIRTUAL_COLS[2 * j + 1]],
                         a)
             self._wave.append(rows)
-        return {'steps': steps}
+        return steps
 
-    def _run(self, plan) -> list:
+    def _run(self, steps) -> list:
         """Key pulses and Poincaré points of every block, then the windows they close, the
         analyses, and the results in publishing order.
         """
-        steps = plan['steps']
         w = self.window
         G = self._wave.view()
         off = self._wave.lo
