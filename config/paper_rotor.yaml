@@ -44,6 +44,27 @@
     contact:
       kb: 16860000.0
       kr: 443392504930966.5
+    # rotor faults (docs/MODEL.md section 13), all off: the paper's rotor has none
+    bow:
+      disk_1:
+        magnitude: 0.0
+        angle_deg: 0.0
+      disk_2:
+        magnitude: 0.0
+        angle_deg: 0.0
+    misalignment:
+      coupling_stiffness: 0.0   # 0 = no coupling at the drive end
+      coupling_bending_stiffness: 0.0
+      stiffness_ratio: 0.3
+      coupling_angle_deg: 0.0
+      offset_x: 0.0
+      offset_y: 0.0
+      angle_x: 0.0
+      angle_y: 0.0
+    breathing:
+      model: none
+      stiffness_loss: 0.0
+      angle_deg: 0.0
     bearing:
       radius: 0.075
       length: 0.15
