@@ -893,7 +893,7 @@ class StreamAnalyzer:
         koff = self._keys.lo
         vt = self._virtual_trends(G, virtual)
         an = self._analyses(G, off, pp, koff, analyses)
-        pt = {b: self._probe_trends(b, probe_jobs[b]) for b in PROBED}
+        pt = self._probe_trends_all(probe_jobs)
         # pass 3: results and statistics in publishing order
         out = []
         stats = self.stats
@@ -994,41 +994,81 @@ class StreamAnalyzer:
         """
         if not windows:
             return []
+        return self._probe_trends_of([bearing], np.stack(windows), [self._span(bearing,
+                                                                               windows)])[0]
+
+    def _probe_trends_all(self, jobs: dict) -> dict:
+        """:meth:`_probe_trends` of every bearing; bearings with the same windows over the
+        same sample times (the simulator's probes share one grid) in one pass.
+        """
+        out = {b: [] for b in PROBED}
+        todo = [b for b in PROBED if jobs[b]]
+        if len(todo) > 1:
+            kk = np.stack(jobs[todo[0]])
+            spans = [self._span(b, jobs[b]) for b in todo]
+            if all(len(jobs[b]) == len(kk) and np.array_equal(np.stack(jobs[b]), kk)
+                   for b in todo[1:]) and \
+                    all(np.array_equal(sp[0], spans[0][0]) for sp in spans[1:]):
+                for b, r in zip(todo, self._probe_trends_of(todo, kk, spans)):
+                    out[b] = r
+                return out
+        for b in todo:
+            out[b] = self._probe_trends(b, jobs[b])
+        return out
+
+    def _span(self, bearing: str, windows):
+        """(t, v, i0, i1, a0) of the probe samples the windows cover, with two neighbours
+        either side for the cubic (as reading each window from its own samples: the rest of
+        the stream is not touched); i0, i1 the sample at or before each window's start and
+        the first at or after its end, local to the span that starts at sample a0.
+        """
         pb = self.probes[bearing]
-        kk = np.stack(windows)
-        i0 = np.searchsorted(pb.t, kk[:, 0], 'right') - 1
-        i1 = np.searchsorted(pb.t, kk[:, -1], 'left')
-        # the samples the windows cover, with two neighbours either side for the cubic (as
-        # reading each window from its own samples): the rest of the stream is not touched
+        kk0 = np.array([k[0] for k in windows])
+        kk1 = np.array([k[-1] for k in windows])
+        i0 = np.searchsorted(pb.t, kk0, 'right') - 1
+        i1 = np.searchsorted(pb.t, kk1, 'left')
         a0 = max(int(i0.min()) - 2, 0)
-        t, pv = pb.t[a0:int(i1.max()) + 3], pb.v[a0:int(i1.max()) + 3]
-        i0, i1 = i0 - a0, i1 - a0
-        out: list = [None] * len(windows)
+        b0 = int(i1.max()) + 3
+        return pb.t[a0:b0], pb.v[a0:b0], i0 - a0, i1 - a0, a0
+
+    def _probe_trends_of(self, bearings, kk, spans) -> list:
+        """Per bearing, per window: Trend or skip reason; the bearings' spans have equal
+        sample times (one reading of all their X, Y columns).
+        """
+        t, _, i0, i1, a0 = spans[0]
+        n = len(kk)
         missing = i0 < -a0
         step = np.diff(t)
         smax = _segment_reduce(np.maximum, step, np.maximum(i0, 0), i1, -np.inf)
         smin = _segment_reduce(np.minimum, step, np.maximum(i0, 0), i1, np.inf)
         gap = ~missing & (i1 > i0) & (smax > 1.5 * smin)      # lost samples inside the window
         ok = ~missing & ~gap
+        out = []
+        skip = [None] * n
         for i in np.flatnonzero(missing):
-            out[i] = 'trend: probe samples missing'
+            skip[i] = 'trend: probe samples missing'
         for i in np.flatnonzero(gap):
-            out[i] = 'trend: probe gap'
-        if ok.any():
-            kk_ok, a, b = kk[ok], i0[ok], i1[ok]
-            # a 1 kHz probe stream is sparse (28 samples/rev at 2142 rpm): cubic reading
-            rv = window_vectors(t, pv[:, :2], kk_ok, interp='cubic')
-            v0 = _segment_reduce(np.add, pv[:, 2], a, b + 1, NAN) / (b + 1 - a)
-            # order k needs >= 7k samples per revolution (cubic reading within ~1 %)
-            spr = (b - a) / self.trend_w
-            pos, vel = trend_rows(rv, 0, self.sens, v0, max_order=spr / MIN_SAMPLES_PER_ORDER)
-            cx, cy = displays.gap_to_position(rv['mean'][:, 0], rv['mean'][:, 1], v0, self.sens,
-                                              self.probe_deg)
+            skip[i] = 'trend: probe gap'
+        if not ok.any():
+            return [list(skip) for _ in bearings]
+        kk_ok, a, b = kk[ok], i0[ok], i1[ok]
+        # a 1 kHz probe stream is sparse (28 samples/rev at 2142 rpm): cubic reading
+        sig = np.concatenate([sp[1][:, :2] for sp in spans], axis=1)
+        rv = window_vectors(t, sig, kk_ok, interp='cubic')
+        # order k needs >= 7k samples per revolution (cubic reading within ~1 %)
+        max_order = (b - a) / self.trend_w / MIN_SAMPLES_PER_ORDER
+        for j, (bearing, sp) in enumerate(zip(bearings, spans)):
+            res = list(skip)
+            v0 = _segment_reduce(np.add, sp[1][:, 2], a, b + 1, NAN) / (b + 1 - a)
+            pos, vel = trend_rows(rv, 2 * j, self.sens, v0, max_order=max_order)
+            cx, cy = displays.gap_to_position(rv['mean'][:, 2 * j], rv['mean'][:, 2 * j + 1],
+                                              v0, self.sens, self.probe_deg)
             pos = np.column_stack((pos, cx, cy))
             vel = np.column_stack((vel, np.full((len(kk_ok), 2), NAN)))
             names, effort = self.trend_names[bearing], self.trend_effort[bearing]
             for i, p, q in zip(np.flatnonzero(ok), pos.tolist(), vel.tolist()):
-                out[i] = Trend(float(kk[i, -1]), bearing, names, p, q, effort)
+                res[i] = Trend(float(kk[i, -1]), bearing, names, p, q, effort)
+            out.append(res)
         return out
 
     # ------------------------------------------------------------------ analyses
