@@ -26,9 +26,12 @@ TOOLS = {
                                        'run or log'),
     'demo': ('rod_rotor_sim.cli.demo', 'a speed/stiffness session built from flags, played as a '
                                        'scenario'),
+    'warmup': ('rod_rotor_sim.cli.warmup',
+               'compile the simulator kernels into the disk cache (once after an install)'),
     'scenario': ('rod_rotor_sim.cli.scenario',
                  'play a scenario (live rig or --offline) and record it with ground truth'),
-    'dataset': ('rod_rotor_sim.cli.dataset', 'labelled fault data sets (Parquet) on Dask; evaluate'),
+    'dataset': ('rod_rotor_sim.cli.dataset',
+                'labelled fault data sets (Parquet) on Dask, and their baseline classifier'),
 }
 NODES = {
     'simulator': 'rod_rotor_sim.nodes.simulator',

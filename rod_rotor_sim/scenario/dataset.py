@@ -36,7 +36,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 import yaml
@@ -1064,13 +1064,19 @@ def _client(workers: int, scheduler: str | None):
     """A Dask client: an existing cluster (``scheduler``), or a LocalCluster of ``workers``
     single-threaded worker processes (one native thread each) that ends with the run.
     """
+    import dask.config
     from dask.distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler), None
     from rod_rotor_sim._threads import limit_native_threads
     limit_native_threads()          # inherited by the worker processes
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
+    # the worker's statistical profiler samples every thread's stack every 10 ms (holding
+    # the GIL): a cost to a compute-bound task, and nobody reads it here; the event-loop
+    # tick is relaxed for the same reason.  The nannies hand this config to their workers.
+    with dask.config.set({'distributed.worker.profile.enabled': False,
+                          'distributed.admin.tick.interval': '200ms'}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
     return Client(cluster), cluster
 
 
@@ -1087,6 +1093,8 @@ def build(spec: DatasetSpec, out, *, workers: int | None = None, scheduler: str 
     """
     out = Path(out)
     _prepare_out(spec, out)
+    for stale in (out / 'cases').glob('.*.tmp-*'):     # what a killed run was writing
+        stale.unlink(missing_ok=True)
     cases = sample_cases(spec)
     done = {}
     for case in cases:
