@@ -116,8 +116,9 @@ class Chromium:
         res = self.call('Runtime.evaluate', {'expression': expression, 'returnByValue': True,
                                              'awaitPromise': True}, timeout)
         if 'exceptionDetails' in res:
-            raise RuntimeError(f'JavaScript error: {res["exceptionDetails"].get("text")} '
-                               f'{res["exceptionDetails"].get("exception", {}).get("description", "")}')
+            det = res['exceptionDetails']
+            raise RuntimeError(f'JavaScript error: {det.get("text")} '
+                               f'{det.get("exception", {}).get("description", "")}')
         return res.get('result', {}).get('value')
 
     def wait_for(self, expression: str, timeout: float = 60.0, what: str = ''):
@@ -180,7 +181,8 @@ def js_div_texts(names=DIVS) -> str:
 
 def js_model(name: str, attr: str) -> str:
     return (f'(() => {{ const d = window.Bokeh && Bokeh.documents[0]; if (!d) return null; '
-            f'const m = d.get_model_by_name({json.dumps(name)}); return m ? m.{attr} : null; }})()')
+            f'const m = d.get_model_by_name({json.dumps(name)}); '
+            f'return m ? m.{attr} : null; }})()')
 
 
 def _cpu_s(pid: int) -> float:
@@ -232,13 +234,15 @@ def main(argv=None) -> int:
         print(f'bench_dashboard: {wall:.1f} s at 1x real time, page open in headless Chromium')
         for n in ('simulator', 'analyzer', 'monitor', 'dashboard'):
             print(f'  {n:10s} CPU {share[n]:6.1f} % of a core')
-        print(f'  dashboard / simulator CPU ratio: {share["dashboard"] / max(share["simulator"], 1e-9):.2f}'
+        ratio = share['dashboard'] / max(share['simulator'], 1e-9)
+        print(f'  dashboard / simulator CPU ratio: {ratio:.2f}'
               f'  (target: dashboard <= 25 % of a core)')
         if lat:
             import numpy as np
             a = np.array(lat, dtype=float)
-            print(f'  sample-to-screen latency over {a.size} refreshes: p50 {np.percentile(a, 50):.0f} ms, '
-                  f'p90 {np.percentile(a, 90):.0f} ms (target p50 <= 250 ms; page refresh '
+            p50, p90 = np.percentile(a, 50), np.percentile(a, 90)
+            print(f'  sample-to-screen latency over {a.size} refreshes: p50 {p50:.0f} ms, '
+                  f'p90 {p90:.0f} ms (target p50 <= 250 ms; page refresh '
                   f'every 200 ms)')
         else:
             print('  no latency samples (the page did not refresh)')

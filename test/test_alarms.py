@@ -385,5 +385,6 @@ def test_nodes_md_documents_every_monitor_parameter_with_its_default():
     text = (Path(__file__).parents[1] / 'docs' / 'NODES.md').read_text()
     section = text.split('## Monitor `rotor_monitor`', 1)[1].split('\n## ', 1)[0]
     for spec in RP.MONITOR_SCHEMA.values():
-        row = f'| `{spec.name}` | {spec.unit or "–"} | {RP._range(spec)} | {RP._fmt(spec.default)} |'
+        row = (f'| `{spec.name}` | {spec.unit or "–"} | {RP._range(spec)} | '
+               f'{RP._fmt(spec.default)} |')
         assert row in section, f'docs/NODES.md monitor table: {row}'

@@ -114,7 +114,10 @@ def _served(port, proc, timeout=STARTUP_S):
             return True
         except OSError:
             return False
-    wait_for(up, timeout=timeout, interval=0.5, what='the dashboard page')
+    try:
+        wait_for(up, timeout=timeout, interval=0.5, what='the dashboard page')
+    except AssertionError as exc:
+        raise AssertionError(f'{exc}; dashboard output: {proc.stop()[1][-3000:]}') from None
 
 
 def _get_param(ctx, node_name, name):
@@ -158,8 +161,8 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
         'motion class and alarm states on the page')
     assert set(texts) == set(DIVS) and all(texts.values())
     # the orbit's data changes between two frames (new revolutions)
-    frame = '[' + js_model('meta_src', 'data.t[0]') + ', ' + js_model('orbit_src',
-                                                                    'data.x.slice(0, 8)') + ']'
+    frame = ('[' + js_model('meta_src', 'data.t[0]') + ', '
+             + js_model('orbit_src', 'data.x.slice(0, 8)') + ']')
     t1, x1 = browser.evaluate(frame)
     t2, x2 = browser.wait_for(
         f'(() => {{ const f = {frame}; return f[0] > {t1} ? f : null; }})()', 30.0,
@@ -265,6 +268,7 @@ def test_the_foxglove_layout_names_recorded_topics_and_trend_fields():
         if m:
             name = trend_names(m.group(1) in BEARING_STATIONS)[int(m.group(2))]
             assert label.split()[0] == name, f'{value} is {name}, labelled {label}'
+
     # every panel of the layout tree has a configuration
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])

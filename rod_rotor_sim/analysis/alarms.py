@@ -282,9 +282,9 @@ class AlarmMonitor:
         return n
 
     def setpoints(self, probed: bool = True) -> dict[str, tuple[float, float]]:
-        """measurement -> (alert, danger) [m] (vector: ratios to the alert region) of a
-        probe-read station (a bearing), or of a virtually probed one (``probed=False``: a disk,
-        setpoints x ``disk.clearance_scale``).
+        """Setpoints, measurement -> (alert, danger) [m] (vector: ratios to the alert region),
+        of a probe-read station (a bearing) or of a virtually probed one (``probed=False``: a
+        disk, setpoints x ``disk.clearance_scale``).
         """
         cfg = self.cfg
         c = cfg['bearing.clearance'] * (1.0 if probed else cfg['disk.clearance_scale'])
@@ -323,6 +323,7 @@ class AlarmMonitor:
         self.last_t[station] = t
         rpm = get('speed_rpm')
         sp = self.setpoints(probed='X_gap_v' in idx)
+
         def lag(name):
             return get(name, vel)
 

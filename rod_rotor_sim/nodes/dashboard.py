@@ -1,4 +1,4 @@
-"""The live dashboard: ``rotor_dashboard`` (executable ``dashboard``), a Bokeh server page with
+r"""The live dashboard: ``rotor_dashboard`` (executable ``dashboard``), a Bokeh server page with
 the standard condition-monitoring displays updated from the rig's topics while it runs.
 
 ``dashboard [--port P] [--address A [--token T]] [--read-only] [--mcap FILE [--rate R]]
@@ -489,6 +489,7 @@ class Page:
         self.s_trend.stream(new, rollover=TREND_POINTS)
         if cen['t']:
             self.s_center.stream(cen, rollover=TREND_POINTS)
+
     def _update_text(self) -> None:
         st = self.store
         with st.lock:
@@ -516,7 +517,8 @@ class Page:
             self.d_alarms.text = ('<b>alarm states</b> (monitor)<table style="font-size:9pt">'
                                   + ''.join(cells) + '</table>')
         if label:
-            self.d_label.text = (f"<b>ground truth</b>: phase {html.escape(label.get('phase', '?'))}"
+            phase = html.escape(label.get('phase', '?'))
+            self.d_label.text = (f"<b>ground truth</b>: phase {phase}"
                                  f": {html.escape(label.get('label', ''))} "
                                  f"(fault: <b>{html.escape(label.get('fault', ''))}</b>)")
         rpm = params.get('speed_rpm')
@@ -766,8 +768,8 @@ def serve(store: Store, port: int, address: str, controller, read_only: bool, to
     server = Server({'/': Application(FunctionHandler(make_doc))}, port=port, address=address,
                     allow_websocket_origin=origins, num_procs=1)
     server.start()
-    log(f'dashboard: http://{address}:{port}/' + ('' if loopback else
-                                                    '  (WARNING: reachable from the network)'))
+    warn = '' if loopback else '  (WARNING: reachable from the network)'
+    log(f'dashboard: http://{address}:{port}/{warn}')
     if ready is not None:
         ready(server)
     try:
@@ -807,6 +809,7 @@ def main(argv=None) -> int:
                 return 2
             port = args.port or int(feed.port)
             controller = feed
+
         def _term(*_a):
             raise KeyboardInterrupt
         signal.signal(signal.SIGTERM, _term)

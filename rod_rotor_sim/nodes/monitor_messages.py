@@ -54,8 +54,8 @@ def to_status(rec: AlarmRecord, node_fqn: str) -> DiagnosticStatus:
             values.append(_kv(f'{m}.alert{unit}', a * scale))
             values.append(_kv(f'{m}.danger{unit}', d * scale))
     values += [_kv('not_ok', rec.not_ok), _kv('latched', str(rec.latched).lower())]
-    return DiagnosticStatus(level=LEVEL[rec.level], name=status_name(node_fqn, rec.station,
-                                                                      rec.channel),
+    name = status_name(node_fqn, rec.station, rec.channel)
+    return DiagnosticStatus(level=LEVEL[rec.level], name=name,
                             message=rec.message, hardware_id=rec.station, values=values)
 
 
