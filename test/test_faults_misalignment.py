@@ -103,6 +103,13 @@ def _orders(b, ix, iy):
     return x.mean() / C, y.mean() / C, a1, a2
 
 
+def _inner_loop(b) -> bool:
+    """Whether journal A's orbit, forward 1X A e^{i phi} + forward 2X B e^{2 i phi}, loops."""
+    e = np.exp(-1j * b.angle)
+    z = b.q[:, 1] + 1j * b.q[:, 0]
+    return 2 * abs(np.mean(z * e * e)) > abs(np.mean(z * e))
+
+
 def test_misalignment_signature_centerline_shift_and_2x_set_at_runtime():
     # the coupling is part of the machine from the start; the driver moves at run time
     p = RotorParams().with_updates({'shaft.damping_beta': 6e-5,
@@ -112,6 +119,7 @@ def test_misalignment_signature_centerline_shift_and_2x_set_at_runtime():
     sim.advance(120 * 100)
     base = sim.advance(120 * 20)
     before = {st: _orders(base, ix, iy) for st, ix, iy in (('A', 0, 1), ('O1', 2, 3))}
+    loop_before = _inner_loop(base)            # (a Block is a view: read it before advancing)
     sim.set_misalignment(offset_y=-4e-4)        # driver 0.4 mm high
     sim.advance(120 * 100)
     b = sim.advance(120 * 20)
@@ -122,5 +130,8 @@ def test_misalignment_signature_centerline_shift_and_2x_set_at_runtime():
     assert shift >= 0.1, shift                  # >= 10 % of the clearance
     assert ya1 < ya0                            # pulled up toward the driver
     assert a2_1 >= 1.5 * a2_0 and after['O1'][3] >= 1.5 * before['O1'][3]
+    # the orbit at A: 1X + 2X forward circles, z = A e^{i phi} + B e^{2 i phi}, has an inner
+    # loop once 2|B| > |A| (its velocity reverses): none aligned, one at 0.4 mm
+    assert not loop_before and _inner_loop(b)
     with pytest.raises(ConfigError):
         sim.set_misalignment(offset_y=5e-3)     # SCHEMA range +-2 mm
