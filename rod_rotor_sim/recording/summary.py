@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
                                              RIG_NAMESPACE as NAMESPACE, SESSION_STATUS,
                                              SIMULATOR_NODE as SIM_NODE)
-from rod_rotor_sim.recording import logs
+from rod_rotor_sim.recording import logs as log_info
 from rod_rotor_sim.recording.reader import LogError
 
 SETTLE_REVS = 160             # transient (~90 rev) + most of the analyzer's 64-point window
@@ -40,10 +40,10 @@ def wbar1_rpm(declared: dict) -> float | None:
 def declared_parameters(path) -> dict:
     """(node, name) -> value of every parameter declaration ('new' event) in the recording."""
     out = {}
-    for _ch, _schema, _msg, m in logs.decoded_messages(
+    for _ch, _schema, _msg, m in log_info.decoded_messages(
             path, lambda topic, _ty: topic == '/parameter_events'):
         for p in m.new_parameters:
-            out[(m.node, p.name)] = logs.parameter_value(p.value)
+            out[(m.node, p.name)] = log_info.parameter_value(p.value)
     return out
 
 
@@ -83,7 +83,7 @@ def read_back(path) -> Recorded:
             or (topic.startswith(f'{NAMESPACE}/') and topic.endswith('/displacement')) \
             or (topic.startswith(f'{NAMESPACE}/analysis/') and topic.endswith('/orders'))
 
-    for ch, schema, msg, m in logs.decoded_messages(path, wanted):
+    for ch, schema, msg, m in log_info.decoded_messages(path, wanted):
         topic = ch.topic
         if topic == f'{NAMESPACE}/speed':
             if m.velocity:
@@ -122,7 +122,7 @@ def read_back(path) -> Recorded:
                     r.contact = values
         elif topic == '/parameter_events':
             for p in m.new_parameters:
-                r.declared[(m.node, p.name)] = logs.parameter_value(p.value)
+                r.declared[(m.node, p.name)] = log_info.parameter_value(p.value)
     return r
 
 
@@ -152,10 +152,10 @@ def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
             i = min(bisect.bisect_left(logs, c.log_ns), len(t) - 1)
             if any(0.0 <= t[i] - tp < 1.0 for tp in phase_t):
                 continue            # the change a scenario phase made: that phase's cut
-            cuts.append((t[i], f'{c.name} {logs.format_value(c.value)}'))
+            cuts.append((t[i], f'{c.name} {log_info.format_value(c.value)}'))
     out = []
-    for a, b, mean_rpm in logs.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
-                                        min_len_s=0.5):
+    for a, b, mean_rpm in log_info.plateaus(t, rpm, tol_rpm=max(1.0, 1e-4 * max(rpm)),
+                                            min_len_s=0.5):
         edges = [a] + [tc for tc, _ in cuts if a < tc < b] + [b]
         for k, (x0, x1) in enumerate(zip(edges, edges[1:])):
             before = [(tc, lbl) for tc, lbl in cuts if tc <= x0]
@@ -208,10 +208,10 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     """Print the summary from the file; True if the file is finished and every plateau got a
     settled class.
     """
-    s = logs.summarize(path)
+    s = log_info.summarize(path)
     rec = read_back(path)
     w1 = wbar1_rpm(rec.declared)
-    changes = logs.parameter_changes(path)
+    changes = log_info.parameter_changes(path)
     intact = s.complete and not s.problems
     print()
     print(f'=== summary read back from {path} ===')
@@ -284,7 +284,7 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     print(f'parameter changes seen ({len(changes)}):')
     for c in changes:
         print(f'  +{(c.log_ns - s.start_ns) / 1e9:7.2f} s  {c.node}  {c.name} = '
-              f'{logs.format_value(c.value)}')
+              f'{log_info.format_value(c.value)}')
 
     plats = split_plateaus(rec, changes, phases)
     print(f'plateaus (sim time; motion = analyzer /diagnostics reports after the plateau '
@@ -351,7 +351,7 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     paths = []
     if plot_dir is not None:
         try:
-            paths = logs.plot_log(path, plot_dir)
+            paths = log_info.plot_log(path, plot_dir)
         except LogError as exc:
             print(f'plots: not written ({exc})')
         print('plots:')
