@@ -16,6 +16,9 @@ $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -r requirements-test.txt
 	$(BIN)/python -m pip install -q --no-deps -e .
+	# compile the simulator kernels into the disk cache once (about a minute), so that the
+	# first `make run` reaches its first sample in seconds
+	$(ROSENV) $(BIN)/rod-rotor-sim warmup
 	touch $(STAMP)
 
 ## The main job: the default scenario (scenarios/demo.yaml) on simulator + analyzer + recorder

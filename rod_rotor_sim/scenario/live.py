@@ -218,6 +218,7 @@ class Rig:
         self.startup_timeout = startup_timeout
         self.tag = tag
         self.procs: dict[str, subprocess.Popen] = {}
+        self.warm: subprocess.Popen | None = None      # the kernel warm-up beside the start
         self.session: Session | None = None
         self.lock = None
         self.domain = None
@@ -239,31 +240,55 @@ class Rig:
             'analyzer': _exe('analyzer') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
         }
 
-    def start(self) -> Session:
+    def start(self, log=print) -> Session:
+        """Start the rig (docstring of the class); one progress line per stage to ``log``."""
+        t0 = time.monotonic()
+
+        def stage(text):
+            log(f'{self.tag}: {time.monotonic() - t0:5.1f} s  {text}')
         (self.out / 'logs').mkdir(parents=True, exist_ok=True)
         self.domain, self.lock = claim_domain()
         env = isolated_env(self.out.resolve(), self.domain)
         cmds = self.commands()
 
-        def launch(name):
-            log = open(self.out / 'logs' / f'{name}.log', 'w')
-            self.procs[name] = subprocess.Popen(cmds[name], env=env, stdout=log,
-                                                stderr=subprocess.STDOUT, cwd=self.out)
-
-        # the recorder first, and the others only once it listens on /parameter_events: the
-        # nodes declare their parameters (recorded as 'new' events) as they start
+        def launch(name, cmd=None):
+            out = open(self.out / 'logs' / f'{name}.log', 'w')
+            proc = subprocess.Popen(cmd or cmds[name], env=env, stdout=out,
+                                    stderr=subprocess.STDOUT, cwd=self.out)
+            if cmd is None:               # a node: the session fails if it exits
+                self.procs[name] = proc
+            return proc
+        # the simulator's kernels are compiled (first run after an install, about a minute)
+        # or loaded from the disk cache beside the recorder's and analyzer's start-up, so
+        # the simulator process itself only loads them
+        self.warm = warm = launch('warmup', self.warmup_command())
+        stage('starting the recorder and the analyzer; compiling or loading the simulator '
+              'kernels beside them')
+        # recorder and analyzer together: the analyzer publishes nothing before the simulator
+        # runs, and its parameter declarations are announced again to a /parameter_events
+        # reader that matches later (nodes/common.DeclarationAnnouncer)
         launch('recorder')
+        launch('analyzer')
         s = self.session = Session(env)
         s.procs = self.procs
         s.wait(lambda: s.recording(['/parameter_events', '/diagnostics']), self.startup_timeout,
                'the recorder to record /parameter_events')
-        # then the analyzer, and the simulator only once the recorder records every analyzer
-        # output: a result the analyzer published before the recorder found its topic (it polls
-        # the graph) would be missing from the file (CI: the first ~200 revolutions' Poincare
-        # points, on a loaded machine)
-        launch('analyzer')
+        stage('recorder listening')
+        # the simulator only once the recorder records every analyzer output: a result the
+        # analyzer published before the recorder found its topic (it polls the graph) would be
+        # missing from the file (CI: the first ~200 revolutions' Poincare points, loaded)
         s.wait(lambda: s.recording(analyzer_outputs() + ['/parameter_events']),
                self.startup_timeout, 'the recorder to record the analyzer outputs')
+        stage('analyzer up and recorded')
+        if warm.poll() is None:
+            stage('waiting for the simulator kernels (the first run after an install '
+                  'compiles them: about a minute; later runs load them)')
+        s.wait(lambda: warm.poll() is not None, self.startup_timeout + 600.0,
+               'the simulator kernels to compile')
+        if warm.returncode != 0:
+            raise RuntimeError(f'compiling the simulator kernels failed (exit '
+                               f'{warm.returncode}; see {self.out}/logs/warmup.log)')
+        stage('simulator kernels ready; starting the simulator')
         launch('simulator')
         s.wait(lambda: s.client.services_are_ready(), self.startup_timeout,
                'the simulator parameter services')
@@ -273,8 +298,18 @@ class Rig:
         s.wait(lambda: s.node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
                and s.recording(simulator_topics() + ['/parameter_events', '/diagnostics']),
                self.startup_timeout, 'recorder and analyzer subscriptions')
+        stage('simulator up, every topic recorded; waiting for the first sample')
         s.wait(lambda: s.sim_t is not None, self.startup_timeout, 'the first simulator output')
+        stage('first sample')
         return s
+
+    def warmup_command(self) -> list[str]:
+        exe = Path(sys.executable).parent / 'rod-rotor-sim'
+        cmd = ([str(exe)] if exe.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli'])
+        cmd += ['warmup', '--config', str(_config_path(self.config))]
+        if self.bearing:
+            cmd += ['--bearing', self.bearing]
+        return cmd
 
     def _drain_analyzer(self, quiet_s: float = 1.5, limit_s: float = 30.0) -> None:
         """After the source stopped: let the analyzer work off its queue (a loaded machine
@@ -310,6 +345,10 @@ class Rig:
 
     def stop(self) -> int:
         code = 0
+        warm, self.warm = self.warm, None
+        if warm is not None and warm.poll() is None:
+            warm.kill()
+            warm.wait()
         for name in ('simulator', 'analyzer', 'recorder'):
             if name == 'analyzer' and 'simulator' in self.procs:
                 self._drain_analyzer()
@@ -331,6 +370,23 @@ class Rig:
 
 # --------------------------------------------------------------------------------------------
 # the engine's live back-end
+
+def warm_up(config=None, bearing: str | None = None) -> str:
+    """Compile (or load) the kernels the simulator node will run: a :class:`SimulatorCore`
+    with the config's values (and ``bearing``), stepped once.  Returns the bearing model.
+    """
+    from rod_rotor_sim.nodes import ros_params as RP
+    from rod_rotor_sim.nodes.sim_core import SimulatorCore
+    from rod_rotor_sim.params import load_config
+    specs = RP.simulator_specs()
+    values = {name: spec.default for name, spec in specs.items()}
+    values.update({k: v for k, v in load_config(_config_path(config)).values.items()
+                   if k in specs})
+    if bearing:
+        values['bearing.model'] = specs['bearing.model'].validate(bearing)
+    core = SimulatorCore(values)
+    core.advance(2 * int(values['integration.steps_per_rev']))
+    return str(values['bearing.model'])
 
 def _ros_value(value) -> str:
     if isinstance(value, bool):
@@ -380,7 +436,7 @@ class LiveBackend:
     def start(self) -> None:
         self.log(f'scenario: starting recorder, analyzer, simulator in a private ROS domain '
                  f'(localhost only), logs in {self.rig.out / "logs"}')
-        self.session = s = self.rig.start()
+        self.session = s = self.rig.start(log=self.log)
         self.labels = LabelPublisher(s)
         # matched, not only subscribed: a label sent before the recorder's reader is matched
         # with this writer is not in the file (Session.recording)
