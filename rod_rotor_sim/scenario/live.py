@@ -388,6 +388,7 @@ def warm_up(config=None, bearing: str | None = None) -> str:
     core.advance(2 * int(values['integration.steps_per_rev']))
     return str(values['bearing.model'])
 
+
 def _ros_value(value) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
