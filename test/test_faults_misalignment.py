@@ -134,4 +134,4 @@ def test_misalignment_signature_centerline_shift_and_2x_set_at_runtime():
     # loop once 2|B| > |A| (its velocity reverses): none aligned, one at 0.4 mm
     assert not loop_before and _inner_loop(b)
     with pytest.raises(ConfigError):
-        sim.set_misalignment(offset_y=5e-3)     # SCHEMA range +-2 mm
+        sim.set_misalignment(offset_y=2e-3)     # SCHEMA range +-1 mm

@@ -150,24 +150,24 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('misalignment.coupling_stiffness', 0.0, 'N/m', 'mean radial stiffness of the flexible '
        'coupling at the drive end (journal A) that ties the rotor to the driver shaft; 0 = no '
        'coupling (the paper): the misalignment parameters then act only once it is set',
-       0.0, 1e10, runtime=True),
+       0.0, 1e9, runtime=True),
     _p('misalignment.coupling_bending_stiffness', 0.0, 'N m/rad', 'mean angular (bending) '
        'stiffness of the coupling, acting on the slope mismatch with the driver shaft (applied '
-       'as a couple on the journals)', 0.0, 1e9, runtime=True),
+       'as a couple on the journals)', 0.0, 1e8, runtime=True),
     _p('misalignment.stiffness_ratio', 0.3, '', 'coupling anisotropy kappa: rotor-fixed '
        'stiffnesses k (1 + kappa) and k (1 - kappa) (two-flex-plane couplings: the source of '
        'the 2X forcing)', 0.0, 0.9, runtime=True),
     _p('misalignment.coupling_angle_deg', 0.0, 'deg', "angle of the coupling's stiff axis "
        'from the keyphasor notch', -360.0, 360.0, runtime=True),
     _p('misalignment.offset_x', 0.0, 'm', 'parallel misalignment: horizontal offset of the '
-       'driver shaft centre from the bearing centre line at the coupling (+x)', -2e-3, 2e-3,
+       'driver shaft centre from the bearing centre line at the coupling (+x)', -1e-3, 1e-3,
        runtime=True),
     _p('misalignment.offset_y', 0.0, 'm', 'parallel misalignment: vertical offset of the '
-       'driver shaft at the coupling (+y = down)', -2e-3, 2e-3, runtime=True),
+       'driver shaft at the coupling (+y = down)', -1e-3, 1e-3, runtime=True),
     _p('misalignment.angle_x', 0.0, 'rad', 'angular misalignment: slope dx/dz of the driver '
-       'shaft against the bearing centre line', -0.01, 0.01, runtime=True),
+       'shaft against the bearing centre line', -5e-3, 5e-3, runtime=True),
     _p('misalignment.angle_y', 0.0, 'rad', 'angular misalignment: slope dy/dz of the driver '
-       'shaft (+y = down)', -0.01, 0.01, runtime=True),
+       'shaft (+y = down)', -5e-3, 5e-3, runtime=True),
     _p('breathing.model', 'none', '', 'breathing joint / transverse crack at the joint: none; '
        'open = always open (asymmetric shaft); cosine = Mayes-Davies (1 + cos)/2 breathing; '
        'switching = Gasch: open while the bending opens it', runtime=True,
