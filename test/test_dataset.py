@@ -155,8 +155,17 @@ def test_labels_per_revolution_follow_the_scenario_timeline(reference):
 
 
 def test_determinism_one_vs_two_dask_workers(reference, tmp_path):
+    """The command on a LocalCluster of 2 workers writes the in-process run's bytes.
+
+    In a process of its own: the local workers are forked, and a fork of a pytest worker that
+    has run rclpy (DDS threads) can deadlock (test_lint.py).
+    """
     spec, out = reference
-    D.build(spec, tmp_path / 'two', workers=2, log=lambda m: None, tty=False)
+    res = subprocess.run([sys.executable, '-m', 'rod_rotor_sim.cli', 'dataset', str(spec.path),
+                          '--out', str(tmp_path / 'two'), '--workers', '2'],
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert '2 local Dask workers' in res.stdout
     assert _checksums(tmp_path / 'two') == _checksums(out)
     a = pq.read_table(out / 'cases' / 'case_000003.parquet')
     b = pq.read_table(tmp_path / 'two' / 'cases' / 'case_000003.parquet')

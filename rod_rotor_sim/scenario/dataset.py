@@ -858,7 +858,7 @@ def run_case(spec_doc: dict, case: dict, mcap: bool = False) -> dict:
     A pure function of its arguments (the same bytes on any worker); the callers write.
     """
     from rod_rotor_sim.scenario.engine import play
-    t_wall = time.monotonic()
+    t_wall, t_cpu = time.monotonic(), time.process_time()
     spec = spec_from_validated(spec_doc)
     base = Scenario(name='base', description='', phases=[], config=spec.config,
                     bearing=spec.bearing, simulator=spec.simulator)
@@ -897,15 +897,16 @@ def run_case(spec_doc: dict, case: dict, mcap: bool = False) -> dict:
         meta = {'case': case, 'scenario': doc, 'status': 'failed', 'error': str(exc),
                 'phases': [], 'revolutions': 0, 'sim_s': be.sim_t if be and be.core else 0.0,
                 'seal_clearance_m': seal, 'wall_s': time.monotonic() - t_wall}
-        return {'meta': meta, 'parquet': None, 'mcap': None, 'rss_mb': _rss_mb()}
+        return {'meta': meta, 'parquet': None, 'mcap': None, 'rss_mb': _rss_mb(),
+                'pid': os.getpid()}
     table = case_table(case, be.cutter.revs, records, spec.samples_per_rev)
     meta = {'case': case, 'scenario': doc, 'status': 'ok', 'phases': records,
             'revolutions': table.num_rows,
             'sim_s': spec.warmup_s + records[-1]['end_sim_s'] - records[0]['start_sim_s'],
             'seal_clearance_m': seal, 'wall_s': time.monotonic() - t_wall,
-            'contact_events': be.core.contact_events, 'retries': be.core.retries}
+            'cpu_s': time.process_time() - t_cpu, 'contact_events': be.core.contact_events, 'retries': be.core.retries}
     return {'meta': meta, 'parquet': _parquet_bytes(table), 'mcap': mcap_bytes,
-            'rss_mb': _rss_mb()}
+            'rss_mb': _rss_mb(), 'pid': os.getpid()}
 
 
 def _rss_mb() -> float:
@@ -1063,21 +1064,34 @@ class Progress:
 def _client(workers: int, scheduler: str | None):
     """A Dask client: an existing cluster (``scheduler``), or a LocalCluster of ``workers``
     single-threaded worker processes (one native thread each) that ends with the run.
+
+    Local workers are forked (Linux) from this process once it has loaded the compiled rotor
+    kernels (the caller runs a first case here): a worker then starts in well under a second
+    and its first case costs what any other does, instead of loading the kernels from numba's
+    disk cache for several CPU seconds each (measured: first case 1.9 CPU s spawned, 0.06 s
+    forked); they end with this process (PR_SET_PDEATHSIG, as the sweep's pool workers).
     """
+    import multiprocessing as mp
+
     import dask.config
     from dask.distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler), None
     from rod_rotor_sim._threads import limit_native_threads
     limit_native_threads()          # inherited by the worker processes
+    method = 'fork' if 'fork' in mp.get_all_start_methods() else 'spawn'
     # the worker's statistical profiler samples every thread's stack every 10 ms (holding
     # the GIL): a cost to a compute-bound task, and nobody reads it here; the event-loop
     # tick is relaxed for the same reason.  The nannies hand this config to their workers.
     with dask.config.set({'distributed.worker.profile.enabled': False,
-                          'distributed.admin.tick.interval': '200ms'}):
+                          'distributed.admin.tick.interval': '200ms',
+                          'distributed.worker.multiprocessing-method': method}):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=40)
-    return Client(cluster), cluster
+    client = Client(cluster)
+    from rod_rotor_sim.analysis.sweep import worker_init
+    client.run(worker_init)
+    return client, cluster
 
 
 def build(spec: DatasetSpec, out, *, workers: int | None = None, scheduler: str | None = None,
@@ -1113,41 +1127,56 @@ def build(spec: DatasetSpec, out, *, workers: int | None = None, scheduler: str 
         f'{spec.spec_hash[:12]}')
     wall0 = time.monotonic()
     sim_s, rss = 0.0, []
-    bar = Progress(len(cases), len(done), report_every or max(1, len(cases) // 20), tty)
+    bar = None
+
+    def finished(res):
+        nonlocal sim_s
+        meta = _store(out, res)
+        done[meta['case']['case_id']] = meta
+        sim_s += meta['sim_s']
+        rss.append((res['pid'], res['rss_mb']))
+        if bar is not None:
+            bar.update()
+
     try:
-        if todo and scheduler is None and workers <= 1:
-            for case in todo:
-                res = run_case(spec.doc, case, mcap)
-                meta = _store(out, res)
-                done[case['case_id']] = meta
-                sim_s += meta['sim_s']
-                rss.append(res['rss_mb'])
-                bar.update()
+        local = scheduler is None
+        if todo and local:
+            # the first case here: it loads the kernels that forked local workers inherit
+            first = run_case(spec.doc, todo[0], mcap)
+        # the bar (tqdm starts a monitor thread) only once the workers are forked
+        if todo and local and workers <= 1:
+            bar = Progress(len(cases), len(done), report_every or max(1, len(cases) // 20), tty)
+            finished(first)
+            for case in todo[1:]:
+                finished(run_case(spec.doc, case, mcap))
         elif todo:
             from dask.distributed import as_completed
             client, cluster = _client(workers, scheduler)
+            bar = Progress(len(cases), len(done), report_every or max(1, len(cases) // 20), tty)
             try:
+                rest = todo
+                if local:
+                    finished(first)
+                    rest = todo[1:]
                 futs = [client.submit(run_case, spec.doc, c, mcap, pure=False,
                                       key=f'rrs-case-{spec.spec_hash[:12]}-{c["case_id"]}')
-                        for c in todo]
+                        for c in rest]
                 for fut in as_completed(futs):
                     res = fut.result()
                     fut.release()
-                    meta = _store(out, res)
-                    done[meta['case']['case_id']] = meta
-                    sim_s += meta['sim_s']
-                    rss.append(res['rss_mb'])
-                    bar.update()
+                    finished(res)
             finally:
                 client.close()
                 if cluster is not None:
                     cluster.close()
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     wall = time.monotonic() - wall0
     summary = {'cases': len(cases), 'ran': len(todo), 'verified': n_verified,
                'wall_s': wall, 'sim_s': sim_s,
-               'rss_mb_max': max(rss) if rss else math.nan, 'complete': len(done) == len(cases)}
+               'rss_mb_max': max(r for _, r in rss) if rss else math.nan,
+               'rss_mb': rss, 'complete': len(done) == len(cases)}
     if summary['complete']:
         write_manifest(spec, out, [done[c['case_id']] for c in cases])
         write_card(spec, out, [done[c['case_id']] for c in cases])
