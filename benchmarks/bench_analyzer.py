@@ -29,7 +29,11 @@ against the block path (and the old node); ``profile`` adds the batch path's cPr
 """
 from __future__ import annotations
 
-import os
+# one native (BLAS) thread, before numpy, as the nodes and the CLI run: a BLAS pool spinning
+# against the other processes multiplies the cost of small fits (rod_rotor_sim/_threads.py)
+import rod_rotor_sim._threads  # noqa: F401,I100
+
+import os  # noqa: I100
 import random
 import signal
 import statistics
