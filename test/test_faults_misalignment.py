@@ -54,6 +54,31 @@ def test_coupling_force_is_the_closed_form_static_plus_2x():
     assert others.max() < 1e-9 * abs(k * delta)
 
 
+def test_angular_coupling_is_a_couple_on_the_chord():
+    kt, ax, ay, kap, ang, span = 4e6, 3e-4, -2e-4, 0.5, math.radians(25.0), 3.0
+    p = RotorParams().with_updates({
+        'misalignment.coupling_bending_stiffness': kt, 'misalignment.angle_x': ax,
+        'misalignment.angle_y': ay, 'misalignment.stiffness_ratio': kap,
+        'misalignment.coupling_angle_deg': 25.0})
+    on = Simulation(p)
+    off = Simulation(p.with_updates({'misalignment.coupling_bending_stiffness': 0.0}))
+    q = np.random.default_rng(5).normal(0.0, 0.2, 12)
+    v = np.zeros(12)
+    for phi in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
+        f1, f0 = np.zeros(12), np.zeros(12)
+        K.force(q, v, 1.0, 0.0, phi, on._mid, on._pack, on._W, on._par, f1)
+        K.force(q, v, 1.0, 0.0, phi, off._mid, off._pack, off._W, off._par, f0)
+        df = (f1 - f0) * on.scales.force
+        assert np.allclose(df[2:10], 0.0, atol=1e-9)
+        # slope mismatch alpha = a - (w_B - w_A)/l (z = y + i x), moment M = kt (alpha +
+        # kappa e^{2 i psi} conj alpha): the couple -M/l on A, +M/l on B
+        alpha = (ay - (q[11] - q[1]) * C / span) + 1j * (ax - (q[10] - q[0]) * C / span)
+        m = kt * (alpha + kap * np.exp(2j * (phi + ang)) * np.conj(alpha))
+        fb = df[11] + 1j * df[10]
+        fa = df[1] + 1j * df[0]
+        assert abs(fb - m / span) < 1e-9 * abs(m / span) and abs(fa + m / span) < 1e-9 * abs(m)
+
+
 def test_static_preload_matches_the_bearings_own_equilibrium():
     kt, ax = 4e6, 2e-4           # angular part too: a couple -M/l, +M/l on the journals
     # contact.kb = kr = 0: the paper's joint spring acts on XO2 - XO1 and so resists a rigid
