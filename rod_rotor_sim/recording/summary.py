@@ -22,6 +22,7 @@ from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_
 from rod_rotor_sim.recording import logs as log_info
 from rod_rotor_sim.recording.reader import LogError
 
+MIN_PLATEAU_S = 0.5           # shorter pieces of a plateau are no plateau of their own
 SETTLE_REVS = 160             # transient (~90 rev) + most of the analyzer's 64-point window
 
 
@@ -165,6 +166,8 @@ def split_plateaus(rec: Recorded, changes, phases=()) -> list[Plateau]:
                 label = ', '.join(lbl for _, lbl in before) or 'initial contact stiffness'
             if phases and not before:
                 continue            # the rig settling before the scenario's first phase
+            if x1 - x0 < MIN_PLATEAU_S:
+                continue            # a phase change a moment before the speed moves
             out.append(Plateau(x0, x1, mean_rpm, label))
     return out
 
@@ -205,8 +208,8 @@ def _rpm_at(rec, ts):
 
 
 def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
-    """Print the summary from the file; True if the file is finished and every plateau got a
-    settled class.
+    """Print the summary from the file; True if the file is finished and intact (a plateau
+    without a settled class is said, not an error: a ramp or a short phase has none).
     """
     s = log_info.summarize(path)
     rec = read_back(path)
@@ -289,7 +292,6 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
     plats = split_plateaus(rec, changes, phases)
     print(f'plateaus (sim time; motion = analyzer /diagnostics reports after the plateau '
           f'settled: second half, >= {SETTLE_REVS} rev in):')
-    all_classed = bool(plats)
     prev = None
     for i, p in enumerate(plats, 1):
         f = p.rpm / 60.0
@@ -301,7 +303,6 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
         print(f'  [{i}] {p.rpm:.1f} rpm{_wbar_text(p.rpm, w1)}, {p.label}: sim '
               f'{p.t0:.1f}-{p.t1:.1f} s, {(p.t1 - p.t0) * f:.0f} rev')
         if not per:
-            all_classed = False
             print(f'      motion: no settled report (settles from {settle:.1f} s)')
         else:
             n_rep = max(sum(c.values()) for c in per.values())
@@ -359,7 +360,7 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
             print(f'  {p}')
     print(f'recording: {path}   (inspect: rod-rotor-sim mcap info {path}; '
           f'replay: replay {path})')
-    return intact and all_classed
+    return intact
 
 
 # --------------------------------------------------------------------------------------------
