@@ -904,7 +904,8 @@ def run_case(spec_doc: dict, case: dict, mcap: bool = False) -> dict:
             'revolutions': table.num_rows,
             'sim_s': spec.warmup_s + records[-1]['end_sim_s'] - records[0]['start_sim_s'],
             'seal_clearance_m': seal, 'wall_s': time.monotonic() - t_wall,
-            'cpu_s': time.process_time() - t_cpu, 'contact_events': be.core.contact_events, 'retries': be.core.retries}
+            'cpu_s': time.process_time() - t_cpu, 'contact_events': be.core.contact_events,
+            'retries': be.core.retries}
     return {'meta': meta, 'parquet': _parquet_bytes(table), 'mcap': mcap_bytes,
             'rss_mb': _rss_mb(), 'pid': os.getpid()}
 
