@@ -133,6 +133,11 @@ def demo_timeline(seconds: float):
     """Simulate the demo's phases compressed to ``seconds``: a list of chunks (t_end, probe
     samples {bearing: (t, v (m, 3))}, waveform blocks [(t, angle, rpm, q, contact)]).
     """
+    return list(demo_chunks(seconds))
+
+
+def demo_chunks(seconds: float):
+    """:func:`demo_timeline` as a generator (simulated as it is consumed)."""
     from rod_rotor_sim.nodes import ros_params as RP
     from rod_rotor_sim.nodes.sim_core import SimulatorCore
     from rod_rotor_sim.params import load_config
@@ -147,7 +152,6 @@ def demo_timeline(seconds: float):
     phases = [(0.0, {'speed_ramp_rpm_per_s': 300.0}),
               (seconds / 3, {'contact.kb': 0.5 * values['contact.kb']}),
               (seconds * 8 / 15, {'speed_rpm': 3427.0})]
-    chunks = []
     t = 0.0
     while t < seconds - 1e-9:
         while phases and phases[0][0] <= t + 1e-9:
@@ -160,8 +164,7 @@ def demo_timeline(seconds: float):
                                                                    core.probes[s].zero_voltage))))
                   for s, (vx, vy) in out.volts.items()}
         blocks = [(r[:, 0], r[:, 1], r[:, 2], r[:, 3:15], r[:, 15]) for r in out.waveform]
-        chunks.append((out.t_end, probes, blocks))
-    return chunks
+        yield out.t_end, probes, blocks
 
 
 class _ClassifyTimer:
@@ -215,6 +218,49 @@ def run_stream(chunks, mode: str):
                 results += sa.push_waveforms(blocks)
         cpu = time.process_time() - c0
     return results, cpu, ct.cpu
+
+
+def _batches(chunks, per: int):
+    """Group ``per`` chunks: (probes {bearing: (t, v)}, blocks) per group."""
+    part = []
+    for c in chunks:
+        part.append(c)
+        if len(part) == per:
+            yield _merge(part)
+            part = []
+    if part:
+        yield _merge(part)
+
+
+def _merge(part):
+    probes = {b: (np.concatenate([c[1][b][0] for c in part]),
+                  np.concatenate([c[1][b][1] for c in part])) for b in part[0][1]}
+    return probes, [blk for c in part for blk in c[2]]
+
+
+def run_pipeline(seconds: float, process: bool) -> tuple[float, int]:
+    """Simulate and analyse the timeline together, one analyzer push per BATCH_S: in this
+    process after each batch, or (``process``) in an AnalyzerProcess that analyses batch k
+    while this process simulates batch k + 1.  Returns (wall time [s], results).
+    """
+    from rod_rotor_sim.analysis.stream import AnalyzerProcess, StreamAnalyzer
+    per = max(1, round(BATCH_S / CHUNK_S))
+    n = 0
+    w0 = time.perf_counter()
+    if process:
+        with AnalyzerProcess(_values()) as ap:
+            for probes, blocks in _batches(demo_chunks(seconds), per):
+                ap.push(probes, blocks)
+                if ap.outstanding > 1:          # one batch in flight
+                    n += len(ap.results())
+            n += len(ap.close())
+    else:
+        sa = StreamAnalyzer(_values(), timing=False)
+        for probes, blocks in _batches(demo_chunks(seconds), per):
+            for b, (t, v) in probes.items():
+                n += len(sa.push_probes(b, t, v))
+            n += len(sa.push_waveforms(blocks))
+    return time.perf_counter() - w0, n
 
 
 def run_old_node(chunks, path: str):
@@ -291,6 +337,10 @@ def offline(argv) -> int:
         costs[path] = cpu
         print(f'old node {path}: {cpu / seconds:.4f} CPU s per sim s (classifier '
               f'{ccpu / seconds:.4f})', flush=True)
+    seq, n_seq = run_pipeline(seconds, process=False)
+    par, n_par = run_pipeline(seconds, process=True)
+    print(f'simulation + analysis, wall: one process {seq:.2f} s, analyzer in a second process '
+          f'{par:.2f} s (ratio {par / seq:.2f}; {n_seq} = {n_par} results)', flush=True)
     base = costs['block']
     print('ratios (block path = 1): ' + ', '.join(
         f'{k} {v / base:.3f}' for k, v in costs.items()))

@@ -96,7 +96,7 @@ def assert_close(ra, rb, rel=1e-12):
         assert ra.order == rb.order
     else:
         names, a, b = ra.names, (ra.position, ra.velocity), (rb.position, rb.velocity)
-        assert ra.effort == rb.effort
+        np.testing.assert_array_equal(ra.effort, rb.effort)        # NaN where no vector
     assert names == (rb.names)
     ha, za = _vectors(names, *a)
     hb, zb = _vectors(names, *b)
@@ -417,3 +417,49 @@ def test_parameters_inputs_and_errors():
     sa.push_probes('bearing_a', [1.0, 2.0, 2.0, 1.5, 3.0], np.zeros((5, 3)))
     assert sa.probes['bearing_a'].t.tolist() == [1.0, 2.0, 3.0]
     assert sa.stats['probe_late'] == 2
+
+
+def test_analyzer_process_gives_the_in_process_results_in_push_order(rotor_blocks):
+    blocks, probes = rotor_blocks
+    pieces = [(i, i + 13) for i in range(0, 60, 13)]
+
+    def probes_of(i, j):
+        t0, t1 = blocks[i][0][0], blocks[j - 1][0][-1]
+        return {b: (t[(t >= t0) & (t <= t1)], v[(t >= t0) & (t <= t1)])
+                for b, (t, v) in probes.items()}
+    sa = S.StreamAnalyzer(values(), timing=False)
+    ref = []
+    for n, (i, j) in enumerate(pieces):
+        if n == 2:
+            sa.set_values({'trend_every_revs': 2})
+        for b, (t, v) in probes_of(i, j).items():
+            ref.append(sa.push_probes(b, t, v))
+        ref[-1] = ref[-1] + sa.push_waveforms(blocks[i:j])
+    got = []
+    with S.AnalyzerProcess(values()) as ap:
+        for n, (i, j) in enumerate(pieces):
+            if n == 2:
+                ap.set_values({'trend_every_revs': 2})
+            ap.push(probes_of(i, j), blocks[i:j])
+        got.append(ap.results())                       # the first, while the rest runs
+        rest = ap.close()
+    assert ap.stats == dict(sa.stats)
+    flat_ref = [r for group in ref for r in group]
+    assert_same(got[0] + rest, flat_ref, rel=0)
+    # encoded in the child (what the offline engine would write)
+    with S.AnalyzerProcess(values(), encode=_kind_and_time) as ap:
+        for i, j in pieces[:2]:
+            ap.push(probes_of(i, j), blocks[i:j])
+        enc = ap.close()
+    assert enc == [_kind_and_time(r) for r in flat_ref[:len(enc)]] and len(enc) > 100
+    ap = S.AnalyzerProcess(values())
+    with pytest.raises(ValueError, match='not changeable'):
+        ap.set_values({'window_revs': 8})
+    ap.push({'disk_1': ([0.0], [[0.0, 0.0, 0.0]])})
+    with pytest.raises(RuntimeError, match='no probe stream'):
+        ap.results()
+    ap.close()
+
+
+def _kind_and_time(r):
+    return type(r).__name__, r.t

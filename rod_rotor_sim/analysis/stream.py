@@ -1168,3 +1168,116 @@ def _motion_status(station: str, c: classify.Classification, running_hz: float,
     if 'underlying' in c.details:
         values.append(('underlying', c.details['underlying']))
     return Status(f'{station} motion', level, f'{c.motion}, dominant order {dom or "-"}', values)
+
+
+# ---------------------------------------------------------------------------- second core
+def _worker(conn, values: dict, timing: bool, encode) -> None:
+    """The child of :class:`AnalyzerProcess`: a StreamAnalyzer answering requests."""
+    sa = StreamAnalyzer(values, timing=timing)
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:                    # the parent went away
+            return
+        if msg[0] == 'close':
+            conn.send(('ok', (dict(sa.stats), sa.compute_s)))
+            return
+        try:
+            if msg[0] == 'push':
+                out = []
+                for bearing, (t, v) in msg[1].items():
+                    out += sa.push_probes(bearing, t, v)
+                out += sa.push_waveforms(msg[2])
+                conn.send(('ok', [encode(r) for r in out] if encode else out))
+            elif msg[0] == 'set':                 # checked by the parent: no answer
+                sa.set_values(msg[1])
+            else:
+                conn.send(('error', f'unknown request {msg[0]!r}'))
+        except Exception as exc:            # noqa: BLE001  reported to the parent, raised there
+            conn.send(('error', f'{type(exc).__name__}: {exc}'))
+
+
+class AnalyzerProcess:
+    """A :class:`StreamAnalyzer` in a child process, so that its work overlaps the caller's
+    (the offline engine's simulation on one core, the analysis on the other).
+
+    :meth:`push` sends probe samples and waveform blocks (as :meth:`StreamAnalyzer.push_probes`
+    then :meth:`StreamAnalyzer.push_waveforms` take them) and returns at once;
+    :meth:`results` returns the results of the oldest outstanding push, waiting for them if
+    need be -- the same results, in the same order, as the in-process analyzer gives for the
+    same pushes.  Pushes of ~0.5-1 s of simulation amortise the per-call cost.  ``start``:
+    the multiprocessing start method (default 'fork' where there is one: no second interpreter
+    start-up or imports; the caller must not hold threads a fork would break, e.g. a DDS
+    context).  ``encode``: a function applied to every result in the child, whose return
+    values :meth:`results` gives instead (e.g. to CDR bytes: the results' own pickling cost
+    the caller about half of what the analysis saved it, measured).  An error in the child
+    raises RuntimeError at :meth:`results`.
+    """
+
+    def __init__(self, values: dict, *, timing: bool = False, start: str | None = None,
+                 encode=None):
+        import multiprocessing as mp
+        missing = [k for k in _REQUIRED if k not in values]
+        if missing:                         # fail here, not in the child
+            raise ValueError(f'StreamAnalyzer: missing parameter(s) {", ".join(missing)}')
+        if start is None:
+            start = 'fork' if 'fork' in mp.get_all_start_methods() else 'spawn'
+        ctx = mp.get_context(start)
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_worker, args=(child, dict(values), timing, encode),
+                                 daemon=True, name='stream-analyzer')
+        self._proc.start()
+        child.close()
+        self.outstanding = 0
+        self.stats: dict | None = None      # the child's statistics, after close()
+        self.compute_s: float | None = None
+
+    def push(self, probes: dict | None = None, blocks=()) -> None:
+        """Queue probe samples ``{bearing: (t, v)}`` and then waveform blocks."""
+        self._conn.send(('push', dict(probes or {}), list(blocks)))
+        self.outstanding += 1
+
+    def set_values(self, changes: dict) -> None:
+        """:meth:`StreamAnalyzer.set_values`, applied after the pushes sent before it."""
+        bad = [k for k in changes if k not in RUNTIME]
+        if bad:
+            raise ValueError(f'not changeable while running: {", ".join(bad)}')
+        self._conn.send(('set', dict(changes)))
+
+    def results(self) -> list:
+        """The results of the oldest outstanding push (waits for the child)."""
+        if not self.outstanding:
+            return []
+        try:
+            kind, payload = self._conn.recv()
+        except EOFError:
+            raise RuntimeError('the analyzer process ended unexpectedly') from None
+        self.outstanding -= 1
+        if kind == 'error':
+            raise RuntimeError(f'analyzer process: {payload}')
+        return payload or []
+
+    def close(self) -> list:
+        """Collect the outstanding results (returned, in push order), stop the child, keep
+        its final ``stats`` and ``compute_s``.
+        """
+        out = []
+        if self._proc.is_alive():
+            while self.outstanding:
+                out += self.results()
+            self._conn.send(('close',))
+            kind, payload = self._conn.recv()
+            self.stats, self.compute_s = payload
+        self._proc.join(timeout=10)
+        self._conn.close()
+        return out
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if exc[0] is None:
+            self.close()
+        else:                               # an error on our side: do not wait for results
+            self._proc.kill()
+            self._proc.join(timeout=10)
