@@ -1,0 +1,108 @@
+"""The scenario engine's two back-ends on the demo scenario (scenarios/demo.yaml, ~45 s of
+simulation, everything written), measured in one run.
+
+    python -m benchmarks.bench_scenario [--scenario demo] [--no-live] [--cold] [--repeat N]
+
+Rows (wall and CPU seconds; "x real time" = simulated seconds per wall second):
+
+* ``offline play``: :class:`~rod_rotor_sim.scenario.offline.OfflineBackend` started (kernels
+  loaded beforehand), the timeline played and the file finished, in this process -- the
+  engine's own cost; the MCAP compression thread's CPU is in the process CPU column;
+* ``offline command``: the whole ``rod-rotor-sim scenario run demo --offline`` process (import,
+  kernel load, play, the summary read back from the file, no plots), warm cache;
+* ``live command``: the same scenario on the live rig (three node processes over DDS),
+  including its start-up; its time to the first sample is read from the rig's progress lines;
+* ``--cold``: the kernels compiled into an empty numba cache (``rod-rotor-sim warmup`` with a
+  fresh NUMBA_CACHE_DIR): what the first run after an install costs before the first sample.
+
+The ratios (offline vs live, in the same run) are what the numbers are for: the machine's load
+moves absolute times (the CPU columns move less).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _command(args, env=None) -> tuple[float, float, str]:
+    exe = Path(sys.executable).parent / 'rod-rotor-sim'
+    cpu0, t0 = _children_cpu(), time.monotonic()
+    res = subprocess.run([str(exe)] + args, capture_output=True, text=True, env=env)
+    wall, cpu = time.monotonic() - t0, _children_cpu() - cpu0
+    if res.returncode != 0:
+        print(res.stdout[-2000:], res.stderr[-2000:], file=sys.stderr)
+        raise SystemExit(f'{" ".join(args)}: exit {res.returncode}')
+    return wall, cpu, res.stdout
+
+
+def offline_play(name: str, out: Path) -> tuple[float, float, float]:
+    """(wall s, process CPU s, simulated s) of the offline back-end alone."""
+    from rod_rotor_sim.scenario import engine
+    from rod_rotor_sim.scenario.live import warm_up
+    from rod_rotor_sim.scenario.offline import OfflineBackend
+    from rod_rotor_sim.scenario.timeline import load_scenario
+    sc = load_scenario(name)
+    warm_up(sc.config, sc.bearing)                 # the kernels: loaded, not measured
+    path = out / f'{sc.name}.mcap'
+    backend = OfflineBackend(sc, path, log=lambda m: None)
+    cpu0, t0 = time.process_time(), time.monotonic()
+    backend.start()
+    engine.play(backend, sc, log=lambda m: None)
+    backend.stop()
+    return time.monotonic() - t0, time.process_time() - cpu0, backend.sim_t
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--scenario', default='demo')
+    ap.add_argument('--no-live', action='store_true', help='skip the live rig (~2 minutes)')
+    ap.add_argument('--cold', action='store_true', help='also compile into an empty cache')
+    ap.add_argument('--repeat', type=int, default=3, help='offline runs (best is kept)')
+    args = ap.parse_args(argv)
+    print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}')
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        runs = [offline_play(args.scenario, tmp / f'play{k}') for k in range(args.repeat)]
+        wall, cpu, sim = min(runs)
+        print(f'{"row":18s} {"wall s":>8s} {"CPU s":>8s} {"sim s":>7s} {"x real time":>12s}')
+        print(f'{"offline play":18s} {wall:8.2f} {cpu:8.2f} {sim:7.1f} {sim / wall:12.1f}')
+        cmd = ['scenario', 'run', args.scenario, '--no-plots', '--offline']
+        best = min(_command(cmd + ['--out', str(tmp / f'cmd{k}')])[:2]
+                   for k in range(args.repeat))
+        print(f'{"offline command":18s} {best[0]:8.2f} {best[1]:8.2f} {sim:7.1f} '
+              f'{sim / best[0]:12.1f}')
+        if not args.no_live:
+            lwall, lcpu, text = _command(['scenario', 'run', args.scenario, '--no-plots',
+                                          '--out', str(tmp / 'live')])
+            first = re.search(r'^scenario:\s+([\d.]+) s  first sample$', text, re.M)
+            lsim = re.search(r'played ([\d.]+) s of simulation', text)
+            lsim = float(lsim.group(1)) if lsim else sim
+            print(f'{"live command":18s} {lwall:8.2f} {lcpu:8.2f} {lsim:7.1f} '
+                  f'{lsim / lwall:12.1f}')
+            if first:
+                print(f'live rig: first sample {float(first.group(1)):.1f} s after the start '
+                      '(warm kernel cache)')
+            print(f'ratio: offline play {lwall / wall:.1f}x, offline command '
+                  f'{lwall / best[0]:.1f}x faster than the live command')
+        if args.cold:
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / 'numba_cache'))
+            cwall, ccpu, _ = _command(['warmup'], env=env)
+            wwall, wcpu, _ = _command(['warmup'], env=env)
+            print(f'kernels, empty cache: {cwall:.1f} s wall, {ccpu:.1f} CPU s; then loaded '
+                  f'in {wwall:.1f} s ({cwall / wwall:.0f}x)')
+
+
+if __name__ == '__main__':
+    main()
