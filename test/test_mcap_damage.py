@@ -125,7 +125,9 @@ def check_every_reader(bad, tmp, full_count, plot=False):
         strict_ok = False
     sink = io.StringIO()
     with redirect_stdout(sink), redirect_stderr(sink):
-        s = log_info.summarize(bad)                  # mcap info
+        s = log_info.summarize(bad, verify=True)     # mcap info --verify
+        quick = log_info.summarize(bad)              # mcap info (the summary section)
+        assert quick.complete or quick.problems
         log_info.parameter_changes(bad)
         log_info.collect(bad)                        # mcap plot's data pass
         if plot:

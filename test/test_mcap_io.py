@@ -180,3 +180,203 @@ def test_cli_info_and_recover(tmp_path, ros_env):
     res = subprocess.run([exe, 'mcap', 'info', str(tmp_path / 'missing.mcap')],
                          capture_output=True, text=True)
     assert res.returncode == 1 and 'no such file' in res.stderr and 'Traceback' not in res.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 21, item 12: reading through the index, blocks decoded as arrays, streamed trends
+
+def _mixed_log(path, frames=('a', 'bc', 'def')):
+    """Three topics in chunks of their own and shared ones: probes (frame ids of three
+    lengths, padded to one message size), waveform blocks (float64 rows, two widths), a
+    keyphasor; returns what was written per topic: [(log time, serialized bytes)].
+    """
+    import numpy as np
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import PointCloud2, PointField, TimeReference
+    clock = FakeClock()
+    w = Rosbag2McapWriter(path, chunk_interval=0.049, monotonic=clock)
+    topics = {'/r/bearing_a/displacement': 'geometry_msgs/msg/Vector3Stamped',
+              '/r/waveform': 'sensor_msgs/msg/PointCloud2',
+              '/r/keyphasor': 'sensor_msgs/msg/TimeReference'}
+    for t, ty in topics.items():
+        w.add_topic(t, ty, [recording.qos_dict(depth=10)])
+    names = ['t', 'angle', 'xA', 'yA']
+    fields = [PointField(name=n, offset=8 * k, datatype=PointField.FLOAT64, count=1)
+              for k, n in enumerate(names)]
+    written = {t: [] for t in topics}
+    done = {t: [] for t in topics}
+    t0 = 1_700_000_000_000_000_000
+    rng = np.random.default_rng(3)
+    for i in range(600):
+        clock.t = (i // 40) * 0.05
+        phase = (i // 40) % 3            # 0: probes only, 1: waveform only, 2: all
+        stamp = divmod(i * 1_000_000, 1_000_000_000)
+        if phase in (0, 2):
+            m = Vector3Stamped()
+            m.header.stamp.sec, m.header.stamp.nanosec = stamp
+            m.header.frame_id = frames[i % len(frames)]
+            m.vector.x, m.vector.y, m.vector.z = rng.normal(size=3)
+            written['/r/bearing_a/displacement'].append((t0 + i * 1_000_000,
+                                                         serialize_message(m)))
+        if phase in (1, 2) and i % 4 == 0:
+            n = 8 if i % 8 else 5
+            rows = rng.normal(size=(n, 4))
+            rows[:, 0] = i * 1e-3 + np.arange(n) * 1e-5
+            m = PointCloud2(height=1, width=n, fields=fields, point_step=32, row_step=32 * n,
+                            data=rows.tobytes(), is_dense=True)
+            m.header.stamp.sec, m.header.stamp.nanosec = stamp
+            m.header.frame_id = 'rotor'
+            written['/r/waveform'].append((t0 + i * 1_000_000 + 1, serialize_message(m)))
+        if phase == 2 and i % 10 == 0:
+            m = TimeReference(source=str(i))
+            m.header.stamp.sec, m.header.stamp.nanosec = stamp
+            written['/r/keyphasor'].append((t0 + i * 1_000_000 + 2, serialize_message(m)))
+        for t in topics:
+            while len(done[t]) < len(written[t]):
+                log_ns, data = written[t][len(done[t])]
+                w.write(t, data, log_ns)
+                done[t].append(log_ns)
+    w.finish()
+    return written
+
+
+def test_indexed_reading_equals_the_tolerant_walk_and_skips_other_chunks(
+        tmp_path, monkeypatch):
+    from rod_rotor_sim.recording import reader
+    path = tmp_path / 'mixed.mcap'
+    written = _mixed_log(path)
+    log = McapLog(path)
+    idx = log.index()
+    assert idx is not None and idx.statistics.message_count == sum(map(len, written.values()))
+    for topic in written:
+        def wanted(ch, _sc, topic=topic):
+            return ch.topic == topic
+        got = [(m.log_time, m.data) for _, _, m in McapLog(path).messages(wanted=wanted)]
+        walk = [(m.log_time, m.data) for ch, _, m in McapLog(path).messages()
+                if ch.topic == topic]
+        assert got == walk == sorted(written[topic])
+    # chunks that hold no wanted channel are not even decompressed
+    calls = []
+    real = reader._decompress
+    monkeypatch.setattr(reader, '_decompress', lambda *a, **k: calls.append(1) or real(*a, **k))
+    n = sum(len(b) for b in McapLog(path).blocks(lambda ch, _sc: ch.topic == '/r/keyphasor'))
+    with_key = sum(1 for c in idx.chunks if any(
+        idx.channels[cid].topic == '/r/keyphasor' for cid in c.message_index_offsets))
+    assert n == len(written['/r/keyphasor']) and len(calls) == with_key < len(idx.chunks)
+    # every channel, interleaved by log time within a chunk: the walk's order
+    allm = [(ch.topic, m.log_time) for ch, _, m in McapLog(path).messages(wanted=lambda *_: 1)]
+    assert allm == [(ch.topic, m.log_time) for ch, _, m in McapLog(path).messages()]
+
+
+def test_index_is_not_trusted_when_the_summary_is_damaged_or_missing(tmp_path):
+    path = tmp_path / 'mixed.mcap'
+    written = _mixed_log(path)
+    data = bytearray(path.read_bytes())
+    log = McapLog(path)
+    start = log.index().summary_start
+    data[start + 20] ^= 0xFF                    # inside the summary: its CRC fails
+    bad = tmp_path / 'bad_summary.mcap'
+    bad.write_bytes(bytes(data))
+    assert McapLog(bad).index() is None
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(path.read_bytes()[:start - 5])
+    assert McapLog(cut).index() is None
+    for p in (bad, cut):                        # the tolerant walk answers instead
+        got = [m.data for _, _, m in McapLog(p).messages(
+            partial=True, wanted=lambda ch, _sc: ch.topic == '/r/waveform')]
+        assert got == [d for _, d in sorted(written['/r/waveform'])][:len(got)] and got
+
+
+def test_summary_from_the_index_equals_the_full_pass(tmp_path):
+    from rod_rotor_sim.recording import logs
+    path = tmp_path / 'mixed.mcap'
+    _mixed_log(path)
+    quick, full = logs.summarize(path), logs.summarize(path, verify=True)
+    assert not quick.verified and full.verified and quick.complete and full.complete
+    assert (quick.start_ns, quick.end_ns, quick.messages) == \
+        (full.start_ns, full.end_ns, full.messages)
+    for t, a in full.topics.items():
+        b = quick.topics[t]
+        assert (b.type_name, b.count, b.first_ns, b.last_ns, b.bytes) == \
+            (a.type_name, a.count, a.first_ns, a.last_ns, a.bytes), t
+
+
+def test_array_decoders_equal_the_generic_decoder(tmp_path):
+    import numpy as np
+    from rod_rotor_sim.recording import arrays
+    from rod_rotor_sim.recording.logs import decoded_messages
+    path = tmp_path / 'mixed.mcap'
+    _mixed_log(path)
+    ref = [(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.vector.x, m.vector.y,
+            m.vector.z, m.header.frame_id) for _, _, _, m in decoded_messages(
+                path, lambda t, _ty: t.endswith('/displacement'))]
+    got = []
+    for b in McapLog(path).blocks(lambda ch, _sc: ch.topic.endswith('/displacement')):
+        assert isinstance(b.payloads, np.ndarray)      # fixed size: one uint8 array
+        t, xyz = arrays.vector3_stamped(b.payloads)
+        rows = np.column_stack([t, xyz]).tolist()
+        got += [(*row, f) for row, f in zip(rows, arrays.frame_ids(b.payloads))]
+    assert len({r[4] for r in ref}) == 3 and got == ref
+    # waveform blocks: float64 rows, blocks of two widths (the list path and the array path)
+    ref = np.vstack([np.frombuffer(bytes(m.data), '<f8').reshape(m.width, -1)
+                     for _, _, _, m in decoded_messages(path, lambda t, _ty: 'waveform' in t)])
+    cache, parts = {}, []
+    for b in McapLog(path).blocks(lambda ch, _sc: 'waveform' in ch.topic):
+        names, rows, stamps = arrays.waveform_rows(b.payloads, cache)
+        assert names == ['t', 'angle', 'xA', 'yA'] and len(stamps) and len(rows)
+        parts.append(rows)
+    assert np.array_equal(np.vstack(parts), ref)
+    with pytest.raises(arrays.NotThisLayout):
+        arrays.vector3_stamped(np.zeros((2, 64), np.uint8))      # not little-endian CDR
+
+
+def _rotor_log(path, revs=160, spr=50, rpm=1800.0):
+    """A waveform of ``revs`` revolutions (1X + 0.5X at bearing_a, a slow run-up)."""
+    import numpy as np
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import PointCloud2, PointField
+    from rod_rotor_sim.params.vocabulary import DOF_NAMES
+    names = ['t', 'angle', 'speed_rpm', *DOF_NAMES]
+    fields = [PointField(name=nm, offset=8 * k, datatype=PointField.FLOAT64, count=1)
+              for k, nm in enumerate(names)]
+    w = Rosbag2McapWriter(path, chunk_size=1 << 16)
+    w.add_topic('/rotor/waveform', 'sensor_msgs/msg/PointCloud2', [recording.qos_dict()])
+    n = revs * spr
+    t = np.arange(n) * (60.0 / rpm / spr)
+    w0 = rpm * np.pi / 30
+    ang = w0 * t + 0.02 * t ** 2
+    q = np.zeros((n, len(DOF_NAMES)))
+    q[:, 0] = 3e-6 * np.cos(ang - 0.4) + 1e-6 * np.cos(0.5 * ang)
+    q[:, 1] = 2e-6 * np.sin(ang - 0.4) + 5e-7
+    rows = np.column_stack([t, ang, np.gradient(ang, t) * 30 / np.pi, q])
+    t0 = 1_700_000_000_000_000_000
+    for k in range(0, n, spr):
+        blk = rows[k:k + spr]
+        m = PointCloud2(height=1, width=len(blk), fields=fields, point_step=8 * len(names),
+                        row_step=8 * len(names) * len(blk), data=blk.tobytes(), is_dense=True)
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(round(blk[0, 0] * 1e9)),
+                                                            1_000_000_000)
+        w.write('/rotor/waveform', serialize_message(m), t0 + int(blk[0, 0] * 1e9))
+    w.finish()
+
+
+def test_streamed_trend_equals_the_whole_record_trend(tmp_path):
+    import numpy as np
+    from rod_rotor_sim.analysis.display_figures import trend_vectors
+    from rod_rotor_sim.analysis.displays import keyphasor_from_angle
+    from rod_rotor_sim.recording.series import StreamedRecord, load_record
+    path = tmp_path / 'rotor.mcap'
+    _rotor_log(path)
+    whole = load_record(path)
+    whole.keyphasor = keyphasor_from_angle(whole.t, whole.angle)    # as the streamed one
+    for w in (2, 4):
+        ref = trend_vectors(whole, 'bearing_a', w)
+        rec = StreamedRecord(path, 'bearing_a', segment_samples=1500)   # ~30 revolutions
+        got = trend_vectors(rec, 'bearing_a', w)
+        assert rec.samples >= len(whole.t) and len(ref[0][1]) > 100
+        for (na, a), (nb, b) in zip(ref, got):
+            assert na == nb and len(a) == len(b)
+            for f in ('t0', 't1', 'rpm', 'direct_pp', 'mean', 'x1', 'x2', 'x05'):
+                x, y = getattr(a, f), getattr(b, f)
+                assert np.allclose(x, y, rtol=1e-8, atol=1e-14, equal_nan=True), (w, na, f)

@@ -75,7 +75,10 @@ def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = Fal
     opt = opt or Options()
     if kind not in KINDS:
         raise DisplayError(f'unknown display {kind!r} (one of {", ".join(KINDS)})')
-    if len(rec.keyphasor) < 3:
+    streamed = hasattr(rec, 'segments')     # a long recording read segment by segment
+    if streamed and kind != 'trend':
+        raise DisplayError(f'{kind}: a streamed record gives the trend only')
+    if not streamed and len(rec.keyphasor) < 3:
         raise DisplayError(f'{rec.source}: fewer than 3 keyphasor pulses (need 2 revolutions)')
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -306,13 +309,64 @@ def _orbit(plt, rec, station, opt, label, scale, ulab, akind):
                   f'probes X at {ax_deg:g} deg, Y at {ay_deg:g} deg from top dead centre'])
 
 
+#: key pulses at a segment's ends whose windows a streamed trend leaves to the neighbouring
+#: segment (the key-time spline's end effects decay well inside this)
+_EDGE_KEYS = 10
+
+
+def trend_vectors(rec, station: str, window_revs: int) -> list:
+    """``[(probe label, RevolutionVectors)]`` of the X and Y probes at ``station``.
+
+    ``rec`` is a ShaftRecord, or a streamed record (``segments(overlap_keys)`` yielding
+    ``(ShaftRecord, last)``): each segment's windows are computed on that segment, keeping
+    those that start after the last one kept and end at least :data:`_EDGE_KEYS` pulses before
+    its end (all of them in the last segment), so the result equals the whole record's
+    computation (to the spline's end effects, ~1e-9 relative) with one segment in memory.
+    """
+    w = int(window_revs)
+    if not hasattr(rec, 'segments'):
+        return [(name, D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=w))
+                for name, sig in _probes(rec, station)]
+    pieces, names, last_t0 = [], None, -math.inf
+    for seg, last in rec.segments(overlap_keys=w + 2 * _EDGE_KEYS + 2):
+        if len(seg.keyphasor) < w + 1:
+            continue
+        probes = _probes(seg, station)
+        names = [n for n, _ in probes]
+        rvs = [D.revolution_vectors(seg.t, sig, seg.keyphasor, window_revs=w)
+               for _, sig in probes]
+        keys = seg.keyphasor[(seg.keyphasor >= seg.t[0]) & (seg.keyphasor <= seg.t[-1])]
+        end = keys[-1 - _EDGE_KEYS] if not last and len(keys) > _EDGE_KEYS else math.inf
+        t0 = rvs[0].t0
+        k = (t0 > last_t0 + 1e-9) & (rvs[0].t1 <= end + 1e-9)
+        if k.any():
+            pieces.append([_take(rv, k) for rv in rvs])
+            last_t0 = float(t0[k][-1])
+    if not pieces:
+        raise DisplayError(f'{rec.source}: fewer than {w + 1} keyphasor pulses (need '
+                           f'{w} revolutions)')
+    return [(name, _join([p[i] for p in pieces])) for i, name in enumerate(names)]
+
+
+def _take(rv, k):
+    return D.RevolutionVectors(*(getattr(rv, f)[k] for f in _RV_FIELDS))
+
+
+def _join(rvs):
+    return D.RevolutionVectors(*(np.concatenate([getattr(rv, f) for rv in rvs])
+                                 for f in _RV_FIELDS))
+
+
+_RV_FIELDS = ('t0', 't1', 'rpm', 'direct_pp', 'mean', 'x1', 'x2', 'x05')
+
+
 def _trend(plt, rec, station, opt, label, scale, ulab, akind):
     fac = scale * D.AMP_FACTOR[opt.amp]
-    fig = _fig(plt, f'Trends, {station}', rec, figsize=(9, 7))
+    vectors = trend_vectors(rec, station, opt.filter_revs)    # before the title: a streamed
+    fig = _fig(plt, f'Trends, {station}', rec, figsize=(9, 7))  # record learns its source
     axes = [fig.add_subplot(4, 1, i + 1) for i in range(4)]
     header, cols = ['t_s', 'rpm'], None
-    for name, sig in _probes(rec, station):
-        rv = D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=opt.filter_revs)
+    for name, rv in vectors:
         if cols is None:
             cols = [rv.t_mid, rv.rpm]
         tag = name.split(' ')[0]

@@ -1,7 +1,9 @@
 """``rod-rotor-sim mcap info|plot|recover``: look into, plot and salvage MCAP logs.
 
-- ``info FILE``: topics, types, message counts, rates (from the log times) and the time span;
-  whether the file was finished; the parameter changes recorded on ``/parameter_events``.
+- ``info FILE [--verify]``: topics, types, message counts, rates (from the log times) and the
+  time span; whether the file was finished; the parameter changes recorded on
+  ``/parameter_events``.  A finished file is read from its summary section and indexes
+  (seconds for an hour-long log); ``--verify`` reads and CRC-checks every chunk.
 - ``plot FILE --out DIR``: orbits, Poincaré maps, amplitude spectra and the speed profile of the
   simulator's topics (docs/NODES.md) found in the log; PNG files, paths printed.
 - ``recover IN OUT``: copy every complete, intact chunk of an unfinished or damaged file into a
@@ -25,6 +27,9 @@ def add_arguments(parser):
     p.add_argument('file')
     p.add_argument('--params', action=argparse_bool(), default=True,
                    help='list parameter changes (default on; --no-params to skip)')
+    p.add_argument('--verify', action='store_true',
+                   help='read and CRC-check every chunk (a finished file is otherwise '
+                        'summarised from its summary section and indexes alone)')
     p = sub.add_parser('plot', help='orbits, Poincaré maps, spectra and speed profile')
     p.add_argument('file')
     p.add_argument('--out', required=True, help='folder for the PNG files')
@@ -44,7 +49,7 @@ def argparse_bool():
 def run(args) -> int:
     try:
         if args.mcap_command == 'info':
-            return cmd_info(args.file, params=args.params)
+            return cmd_info(args.file, params=args.params, verify=args.verify)
         if args.mcap_command == 'plot':
             from . import check_output
             check_output(args.out, flag='--out', folder=True)
@@ -61,12 +66,14 @@ def run(args) -> int:
     return 2
 
 
-def cmd_info(path, params=True) -> int:
-    s = summarize(path)
+def cmd_info(path, params=True, verify=False) -> int:
+    s = summarize(path, verify=verify)
     print(f'file      : {s.path} ({s.size / 1e6:.2f} MB)')
     print(f'profile   : {s.profile or "?"}   library: {s.library or "?"}   '
           f'rosbag2 metadata: {"yes" if s.has_rosbag2_metadata else "no"}')
     state = 'finished' if s.complete and not s.problems else 'NOT finished / damaged'
+    if state == 'finished' and not s.verified:
+        state += ' (from the summary section; --verify reads and checks every chunk)'
     print(f'status    : {state}')
     for p in s.problems:
         print(f'  problem : {p}')

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
             print(f'rod-rotor-sim plot: error: {flag} must be >= 1', file=sys.stderr)
             return 2
     try:
-        rec = load_record(args.file, args.namespace)
+        rec = _record(args)
         if args.slow_roll is not None:
             rec = _slow_roll(rec, args.slow_roll, args.filter_revs)
         files = render(rec, args.kind, args.station, args.out, csv=args.csv,
@@ -60,6 +60,21 @@ def run(args: argparse.Namespace) -> int:
     for f in files:
         print(f)
     return 0
+
+
+#: an MCAP file larger than this is trended segment by segment (memory: one segment)
+STREAM_BYTES = 200 << 20
+
+
+def _record(args):
+    """The displays' input; a long MCAP recording's trend is read as a streamed record."""
+    from pathlib import Path
+    from ..recording.series import StreamedRecord
+    p = Path(args.file)
+    if (args.kind == 'trend' and args.slow_roll is None and p.suffix == '.mcap'
+            and p.is_file() and p.stat().st_size > STREAM_BYTES):
+        return StreamedRecord(p, args.station, args.namespace)
+    return load_record(args.file, args.namespace)
 
 
 def _slow_roll(rec, text: str, filter_revs: int):

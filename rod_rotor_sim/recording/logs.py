@@ -44,6 +44,7 @@ class LogSummary:
     library: str = ''
     profile: str = ''
     has_rosbag2_metadata: bool = False
+    verified: bool = True           # every chunk read (False: from the summary section)
 
     @property
     def messages(self) -> int:
@@ -54,9 +55,37 @@ class LogSummary:
         return ((self.end_ns - self.start_ns) / 1e9) if self.start_ns is not None else 0.0
 
 
-def summarize(path) -> LogSummary:
-    """Counts, rates and span of every topic (reads what is readable, notes problems)."""
+def summarize(path, verify: bool = False) -> LogSummary:
+    """Counts, rates and span of every topic (reads what is readable, notes problems).
+
+    A finished file is summarised from its summary section and MessageIndex records (no
+    message is read: seconds for an hour-long log); an unfinished or damaged one, or any file
+    with ``verify``, by a tolerant pass over every chunk (CRC-checked: damage inside the data
+    section, which the summary cannot show, is found and located).
+    """
     log = McapLog(path)
+    stats = None if verify else log.channel_stats()
+    if stats is not None:
+        topics = {}
+        for cid, ch in sorted(log.channels.items()):
+            schema = log.schemas.get(ch.schema_id)
+            n, lo, hi, nb = stats.get(cid, (0, 0, 0, 0))
+            st = topics.get(ch.topic)
+            if st is None:
+                topics[ch.topic] = TopicStats(ch.topic, schema.name if schema else '?', n, lo,
+                                              hi, nb)
+            elif n:                         # one topic on two channels: merged
+                st.first_ns = min(st.first_ns, lo) if st.count else lo
+                st.last_ns = max(st.last_ns, hi)
+                st.count += n
+                st.bytes += nb
+        spans = [(t.first_ns, t.last_ns) for t in topics.values() if t.count]
+        return LogSummary(log.path, log.size, True, [], topics,
+                          min(a for a, _ in spans) if spans else None,
+                          max(b for _, b in spans) if spans else None,
+                          log.header.library if log.header else '',
+                          log.header.profile if log.header else '', 'rosbag2' in log.metadata,
+                          verified=False)
     topics: dict[str, TopicStats] = {}
     lo = hi = None
     for ch, schema, msg in log.messages(partial=True):
@@ -109,15 +138,11 @@ def decoded_messages(path, wanted, report_damage: bool = True):
     from mcap_ros2.decoder import DecoderFactory
     factory = DecoderFactory()
     log = McapLog(path)
-    cache = {}
     decoders = {}
     bad = set()
-    for ch, schema, msg in log.messages(partial=True):
-        ok = cache.get(ch.id)
-        if ok is None:
-            ok = cache[ch.id] = bool(schema) and wanted(ch.topic, schema.name)
-        if not ok:
-            continue
+    # only the wanted channels, through the file's index when it is finished
+    for ch, schema, msg in log.messages(partial=True, wanted=lambda c, sc: bool(sc) and bool(
+            wanted(c.topic, sc.name))):
         if ch.id not in decoders:
             try:
                 decoders[ch.id] = factory.decoder_for(ch.message_encoding, schema)
@@ -182,46 +207,114 @@ class Series:
 
 
 def collect(path):
-    """One pass: displacement, speed, keyphasor, analyzer Poincaré, parameter changes."""
-    disp: dict[str, Series] = defaultdict(Series)
-    poincare: dict[str, Series] = defaultdict(Series)
+    """One pass: displacement, speed, keyphasor, analyzer Poincaré, parameter changes.
+
+    Only these channels are read (through the index of a finished file), and the fixed-size
+    displacement and Poincaré topics are decoded a chunk at a time as arrays
+    (:mod:`.arrays`); ``Series`` of those hold numpy arrays.
+    """
+    import numpy as np
+    from . import arrays
+    disp_parts: dict[str, list] = defaultdict(list)
+    poin_parts: dict[str, list] = defaultdict(list)
     speed = Series()
     speed_log = []          # (log_ns, sim_s) pairs, to put parameter changes on the sim axis
     keys = []
     changes = []
+    vec = {'geometry_msgs/msg/Vector3Stamped': '/displacement',
+           'geometry_msgs/msg/PointStamped': '/analysis/poincare'}
 
-    def wanted(topic, ty):
-        return (ty == 'geometry_msgs/msg/Vector3Stamped' and topic.endswith('/displacement')) \
-            or (ty == 'sensor_msgs/msg/JointState' and topic.endswith('/speed')) \
+    def fast(topic, ty):
+        return ty in vec and topic.endswith(vec[ty])
+
+    def slow(topic, ty):
+        return (ty == 'sensor_msgs/msg/JointState' and topic.endswith('/speed')) \
             or (ty == 'sensor_msgs/msg/TimeReference' and topic.endswith('/keyphasor')) \
-            or (ty == 'geometry_msgs/msg/PointStamped' and topic.endswith('/analysis/poincare')) \
             or (ty == 'rcl_interfaces/msg/ParameterEvent')
 
-    for ch, schema, msg, m in decoded_messages(path, wanted):
-        ty = schema.name
-        if ty == 'geometry_msgs/msg/Vector3Stamped':
-            s = disp[ch.topic.rsplit('/displacement', 1)[0].lstrip('/')]
-            s.t.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
-            s.x.append(m.vector.x)
-            s.y.append(m.vector.y)
-        elif ty == 'sensor_msgs/msg/JointState':
-            t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-            if m.velocity:
-                speed.t.append(t)
-                speed.x.append(m.velocity[0] * 60.0 / (2 * math.pi))
-                speed_log.append((msg.log_time, t))
-        elif ty == 'sensor_msgs/msg/TimeReference':
-            keys.append(m.time_ref.sec + m.time_ref.nanosec * 1e-9)
-        elif ty == 'geometry_msgs/msg/PointStamped':
-            ns = ch.topic.rsplit('/analysis/poincare', 1)[0].lstrip('/')
-            s = poincare[f'{ns}/{m.header.frame_id}' if ns else m.header.frame_id]
-            s.t.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
-            s.x.append(m.point.x)
-            s.y.append(m.point.y)
-        elif ty == 'rcl_interfaces/msg/ParameterEvent':
-            for p in m.changed_parameters:
-                changes.append((msg.log_time, m.node, p.name, parameter_value(p.value)))
+    log = McapLog(path)
+    decoders = {}
+    for b in log.blocks(lambda ch, sc: bool(sc) and (fast(ch.topic, sc.name)
+                                                     or slow(ch.topic, sc.name))):
+        ty, topic = b.schema.name, b.channel.topic
+        if fast(topic, ty):
+            rows = b.payloads if isinstance(b.payloads, np.ndarray) else None
+            try:
+                if rows is None:
+                    raise arrays.NotThisLayout('rows of different sizes')
+                t, xyz = arrays.vector3_stamped(rows)
+                frames = None
+            except arrays.NotThisLayout:
+                dec = _decoder(decoders, b, path)
+                if dec is None:
+                    continue
+                ms = [dec(bytes(d)) for d in b.rows()]
+                t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ms])
+                xyz = np.array([[_xyz(m)[0], _xyz(m)[1], 0.0] for m in ms]).reshape(-1, 3)
+                frames = [m.header.frame_id for m in ms]
+            if ty == 'geometry_msgs/msg/Vector3Stamped':
+                disp_parts[topic.rsplit('/displacement', 1)[0].lstrip('/')].append(
+                    (t, xyz[:, 0], xyz[:, 1]))
+            else:
+                frames = np.asarray(arrays.frame_ids(rows) if frames is None else frames,
+                                    object)
+                ns = topic.rsplit('/analysis/poincare', 1)[0].lstrip('/')
+                for f in sorted(set(frames.tolist())):
+                    m = frames == f
+                    poin_parts[f'{ns}/{f}' if ns else f].append((t[m], xyz[m, 0], xyz[m, 1]))
+            continue
+        dec = _decoder(decoders, b, path)
+        if dec is None:
+            continue
+        for log_ns, data in zip(b.log_times.tolist(), b.rows()):
+            try:
+                m = dec(bytes(data))
+            except Exception:               # damaged payload (salvaged data): skip it
+                continue
+            if ty == 'sensor_msgs/msg/JointState':
+                t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                if m.velocity:
+                    speed.t.append(t)
+                    speed.x.append(m.velocity[0] * 60.0 / (2 * math.pi))
+                    speed_log.append((log_ns, t))
+            elif ty == 'sensor_msgs/msg/TimeReference':
+                keys.append(m.time_ref.sec + m.time_ref.nanosec * 1e-9)
+            else:
+                for p in m.changed_parameters:
+                    changes.append((log_ns, m.node, p.name, parameter_value(p.value)))
+    for problem in log.scan.problems:
+        _report(path, f'{problem}; read what is intact before it (salvage: rod-rotor-sim '
+                      f'mcap recover {path} OUT.mcap)')
+
+    def joined(parts):
+        out = {}
+        for name, ps in parts.items():
+            t, x, y = (np.concatenate(c) for c in zip(*ps))
+            o = np.argsort(t, kind='stable')
+            out[name] = Series(t[o], x[o], y[o])
+        return out
+    disp = defaultdict(Series, joined(disp_parts))
+    poincare = defaultdict(Series, joined(poin_parts))
     return disp, poincare, speed, speed_log, keys, changes
+
+
+def _xyz(m):
+    v = getattr(m, 'vector', None) or getattr(m, 'point')
+    return v.x, v.y
+
+
+def _decoder(decoders, block, path):
+    """The cached mcap_ros2 decoder of a block's channel (None, said once, if unusable)."""
+    cid = block.channel.id
+    if cid not in decoders:
+        from .arrays import generic_decoder
+        try:
+            decoders[cid] = generic_decoder(block.schema, block.channel.message_encoding)
+        except Exception as exc:            # a damaged schema text: skip the topic, say so
+            decoders[cid] = None
+            _report(path, f'{block.channel.topic}: schema {block.schema.name} unusable '
+                          f'({exc}); topic skipped')
+    return decoders[cid]
 
 
 def plateaus(t, rpm, tol_rpm=2.0, min_len_s=0.5):

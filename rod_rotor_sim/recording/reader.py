@@ -27,6 +27,8 @@ import mmap
 import os
 import struct
 import zlib
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
@@ -47,6 +49,8 @@ OP = {0x01: 'Header', 0x02: 'Footer', 0x03: 'Schema', 0x04: 'Channel', 0x05: 'Me
       0x0E: 'SummaryOffset', 0x0F: 'DataEnd'}
 _COMPRESSIONS = ('', 'zstd', 'lz4')
 _MAX_INFLATE = 1 << 31                      # refuse a chunk claiming > 2 GiB uncompressed
+_READ_THREADS = 2                           # chunks decompressed at once (indexed reading)
+_READ_AHEAD = 4                             # chunks unpacked ahead of the one handed out
 
 
 # --------------------------------------------------------------------------------------------
@@ -303,19 +307,40 @@ class McapLog:
             fh = open(self.path, 'rb')
         except OSError as exc:
             raise LogError(f'{self.path}: cannot read ({exc.strerror or exc})') from None
-        with fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-            for ci in idx.chunks:
-                ids = [cid for cid in ci.message_index_offsets if cid in keep]
-                if not ids:
-                    continue
+        todo = [(ci, [cid for cid in ci.message_index_offsets if cid in keep])
+                for ci in idx.chunks]
+        todo = [(ci, ids) for ci, ids in todo if ids]
+        with fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm, \
+                ThreadPoolExecutor(max_workers=_READ_THREADS) as pool:
+            def unpack(ci):
                 try:
-                    raw = self._chunk_data(mm, ci)
+                    return self._chunk_data(mm, ci)
+                except _Bad as exc:
+                    return exc
+            # decompression and CRC release the GIL: the next chunks are unpacked on other
+            # cores while this one is handed out (at most _READ_AHEAD chunks in memory)
+            ahead = deque()
+            it = iter(todo)
+            for ci, ids in it:
+                ahead.append((ci, ids, pool.submit(unpack, ci)))
+                if len(ahead) >= _READ_AHEAD:
+                    break
+            while ahead:
+                ci, ids, fut = ahead.popleft()
+                for nxt in it:
+                    ahead.append((nxt[0], nxt[1], pool.submit(unpack, nxt[0])))
+                    break
+                raw = fut.result()
+                try:
+                    if isinstance(raw, _Bad):
+                        raise raw
                     out = [self._indexed_block(mm, raw, ci, cid, idx) for cid in ids]
                 except _Bad as exc:
                     self.scan.chunks_bad += 1
                     self._problem(Problem(ci.chunk_start_offset, 'corrupt-chunk', str(exc)),
                                   partial)
                     continue
+                del raw
                 self.scan.chunks_ok += 1
                 out = [b for b in out if len(b)]
                 for b in out:
@@ -323,6 +348,60 @@ class McapLog:
                     self.scan.last_log_ns = int(b.log_times[-1])
                 if out:
                     yield out
+
+    def channel_stats(self) -> dict[int, tuple[int, int, int, int]] | None:
+        """Per channel id ``(messages, first log time, last log time [ns], payload bytes)``
+        of a finished file from its MessageIndex records alone (no chunk is decompressed);
+        None without a usable index.
+
+        Payload bytes are the distances between consecutive records of a chunk less the
+        record header; in the chunks where a channel first appears (which may also hold the
+        Schema and Channel records written with it) the records' own lengths are read
+        instead (those few chunks are decompressed).
+        """
+        idx = self.index()
+        if idx is None or not idx.chunks and (idx.statistics and idx.statistics.message_count):
+            return None
+        acc: dict[int, list] = {}
+        seen: set[int] = set()
+        with open(self.path, 'rb') as fh, \
+                mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            for ci in idx.chunks:
+                first = not seen.issuperset(ci.message_index_offsets)
+                seen.update(ci.message_index_offsets)
+                ids, offs, times = [], [], []
+                for cid, pos in ci.message_index_offsets.items():
+                    e = _message_index(mm, pos, cid, ci.uncompressed_size)
+                    if e is None:
+                        return None         # a damaged index: the caller reads the chunks
+                    if not len(e):
+                        continue
+                    ids.append(np.full(len(e), cid))
+                    times.append(e[:, 0])
+                    offs.append(e[:, 1].astype(np.int64))
+                if not ids:
+                    continue
+                ch, t, off = (np.concatenate(a) for a in (ids, times, offs))
+                order = np.argsort(off, kind='stable')
+                ch, t, off = ch[order], t[order], off[order]
+                if first:                   # Schema/Channel records may sit in between
+                    try:
+                        raw = self._chunk_data(mm, ci)
+                    except _Bad:
+                        return None
+                    lens = raw[off[:, None] + np.arange(1, 9)].copy().view('<u8')[:, 0]
+                    size = lens.astype(np.int64) - (HEAD_SIZE - 9)
+                    del raw
+                else:
+                    size = np.diff(np.append(off, ci.uncompressed_size)) - HEAD_SIZE
+                for cid in np.unique(ch).tolist():
+                    m = ch == cid
+                    n, lo, hi, nb = len(t[m]), int(t[m].min()), int(t[m].max()), \
+                        int(size[m].sum())
+                    a = acc.get(cid)
+                    acc[cid] = [n, lo, hi, nb] if a is None else \
+                        [a[0] + n, min(a[1], lo), max(a[2], hi), a[3] + nb]
+        return {cid: tuple(v) for cid, v in acc.items()}
 
     def _chunk_data(self, mm, ci: ChunkIndex) -> np.ndarray:
         """The decompressed, CRC-checked records of the chunk at ``ci`` (uint8 array)."""
@@ -340,23 +419,22 @@ class McapLog:
         return np.frombuffer(raw, np.uint8)
 
     def _indexed_block(self, mm, raw: np.ndarray, ci: ChunkIndex, cid: int, idx) -> Block:
-        pos = ci.message_index_offsets[cid]
-        op, length = _REC_HEAD.unpack_from(mm, pos)
-        if op != 0x07:
-            raise _Bad(f'no MessageIndex record at byte {pos}')
-        _ch, nbytes = struct.unpack_from('<HI', mm, pos + 9)
-        entries = np.frombuffer(mm, '<u8', nbytes // 8, pos + 15).reshape(-1, 2)
-        order = np.lexsort((entries[:, 1], entries[:, 0]))     # log time, then file order
-        times, offs = entries[order, 0].copy(), entries[order, 1].astype(np.int64)
-        if len(offs) and (offs.max() + HEAD_SIZE > len(raw) or offs.min() < 0):
-            raise _Bad('message index offsets outside the chunk')
-        heads = raw[offs[:, None] + np.arange(HEAD_SIZE)].copy().view(_HEAD_DTYPE)[:, 0]
-        if len(offs) and (np.any(heads['opcode'] != 0x05) or np.any(heads['channel'] != cid)):
-            raise _Bad('message index does not match the chunk records')
-        sizes = heads['length'].astype(np.int64) - (HEAD_SIZE - 9)
-        starts = offs + HEAD_SIZE
-        if len(offs) and (np.any(sizes < 0) or (starts + sizes).max() > len(raw)):
-            raise _Bad('message record runs past its chunk')
+        entries = _message_index(mm, ci.message_index_offsets[cid], cid, len(raw))
+        ok = entries is not None
+        if ok:
+            order = np.lexsort((entries[:, 1], entries[:, 0]))     # log time, file order
+            times, offs = entries[order, 0].copy(), entries[order, 1].astype(np.int64)
+            heads = raw[offs[:, None] + np.arange(HEAD_SIZE)].copy().view(_HEAD_DTYPE)[:, 0]
+            sizes = heads['length'].astype(np.int64) - (HEAD_SIZE - 9)
+            starts = offs + HEAD_SIZE
+            ok = not len(offs) or not (
+                np.any(heads['opcode'] != 0x05) or np.any(heads['channel'] != cid)
+                or np.any(heads['log_time'] != times) or np.any(sizes < 0)
+                or (starts + sizes).max() > len(raw))
+        if not ok:
+            # the MessageIndex record (outside every CRC) is damaged: find the channel's
+            # records in the (CRC-checked) chunk itself
+            times, starts, sizes = _scan_chunk(raw, cid)
         if len(sizes) and np.all(sizes == sizes[0]):
             size = int(sizes[0])
             if size <= 512:             # small rows: one gather
@@ -675,6 +753,47 @@ class McapLog:
         except yaml.YAMLError:
             return None
         return data if isinstance(data, dict) else None
+
+
+def _message_index(mm, pos: int, cid: int, limit: int) -> np.ndarray | None:
+    """(log time, offset) pairs of the MessageIndex record of channel ``cid`` at ``pos``, or
+    None if the record is not one (a damaged index: nothing covers it with a CRC).
+    """
+    try:
+        op, length = _REC_HEAD.unpack_from(mm, pos)
+        ch, nbytes = struct.unpack_from('<HI', mm, pos + 9)
+    except struct.error:
+        return None
+    if op != 0x07 or ch != cid or nbytes % 16 or length != 6 + nbytes \
+            or pos + 15 + nbytes > len(mm):
+        return None
+    e = np.frombuffer(mm[pos + 15:pos + 15 + nbytes], '<u8').reshape(-1, 2)
+    if len(e) and e[:, 1].max() + HEAD_SIZE > limit:
+        return None
+    return e
+
+
+def _scan_chunk(raw: np.ndarray, cid: int):
+    """(log times, payload starts, sizes) of channel ``cid``'s Message records in a chunk's
+    records, found by walking them (log-time order, as the index would give them).
+    """
+    buf = raw.tobytes()
+    times, starts, sizes = [], [], []
+    pos, n = 0, len(buf)
+    while pos + 9 <= n:
+        op, length = _REC_HEAD.unpack_from(buf, pos)
+        if pos + 9 + length > n:
+            break
+        if op == 0x05 and length >= HEAD_SIZE - 9:
+            ch, _seq, log_time = struct.unpack_from('<HIQ', buf, pos + 9)
+            if ch == cid:
+                times.append(log_time)
+                starts.append(pos + HEAD_SIZE)
+                sizes.append(length - (HEAD_SIZE - 9))
+        pos += 9 + length
+    order = np.argsort(np.asarray(times, np.uint64), kind='stable')
+    return (np.asarray(times, np.uint64)[order], np.asarray(starts, np.int64)[order],
+            np.asarray(sizes, np.int64)[order])
 
 
 HEAD_SIZE = 31                  # Message record: opcode, length, channel, sequence, times

@@ -10,6 +10,7 @@ parameter declarations on ``/parameter_events`` (defaults of SCHEMA / the node o
 """
 from __future__ import annotations
 
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -18,8 +19,9 @@ import numpy as np
 from ..analysis.displays import DEFAULT_PROBE_ANGLES_DEG, ShaftRecord, keyphasor_from_angle
 from ..params import SCHEMA
 from ..params.vocabulary import DISPLACEMENT_STATIONS, DOF_NAMES
-from .logs import decoded_messages, parameter_value
-from .reader import LogError
+from . import arrays
+from .logs import parameter_value
+from .reader import LogError, McapLog
 
 
 class SeriesError(ValueError):
@@ -149,59 +151,133 @@ def _split(topic: str, suffix: str) -> str:
     return topic[:-len(suffix)].rstrip('/')
 
 
-def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
-    wave = defaultdict(list)          # ns -> [array (n, fields)]
-    wave_fields = {}
-    disp = defaultdict(lambda: defaultdict(list))     # ns -> station -> [(t, x, y)]
-    probes = defaultdict(lambda: defaultdict(list))   # ns -> station -> [(t, vx, vy, v0)]
-    angle = defaultdict(list)          # ns -> [(t, angle, rpm)]
-    keys = defaultdict(list)
-    params = {}
+def _wanted(topic, ty) -> bool:
+    return ((ty == 'sensor_msgs/msg/PointCloud2' and topic.endswith('/waveform'))
+            or (ty == 'geometry_msgs/msg/Vector3Stamped'
+                and topic.endswith(('/displacement', '/probes')))
+            or (ty == 'sensor_msgs/msg/JointState' and topic.endswith('/speed'))
+            or (ty == 'sensor_msgs/msg/TimeReference' and topic.endswith('/keyphasor'))
+            or ty == 'rcl_interfaces/msg/ParameterEvent')
 
-    def wanted(topic, ty):
-        return ((ty == 'sensor_msgs/msg/PointCloud2' and topic.endswith('/waveform'))
-                or (ty == 'geometry_msgs/msg/Vector3Stamped'
-                    and topic.endswith(('/displacement', '/probes')))
-                or (ty == 'sensor_msgs/msg/JointState' and topic.endswith('/speed'))
-                or (ty == 'sensor_msgs/msg/TimeReference' and topic.endswith('/keyphasor'))
-                or ty == 'rcl_interfaces/msg/ParameterEvent')
 
-    try:
-        for ch, schema, _, m in decoded_messages(p, wanted):
-            topic, ty = ch.topic, schema.name
-            if ty == 'sensor_msgs/msg/PointCloud2':
-                ns = _split(topic, 'waveform')
-                names = [f.name for f in m.fields]
-                offs = [f.offset for f in m.fields]
-                if m.width == 0 or m.point_step != 8 * len(names) or offs != \
-                        [8 * i for i in range(len(names))]:
-                    continue          # not this project's float64 layout
-                wave_fields.setdefault(ns, names)
-                if names != wave_fields[ns]:
-                    continue
-                dt = '>f8' if m.is_bigendian else '<f8'
-                wave[ns].append(np.frombuffer(bytes(m.data), dt).reshape(m.width, len(names)))
-            elif ty == 'geometry_msgs/msg/Vector3Stamped':
-                if topic.endswith('/displacement'):
+class _McapPass:
+    """One pass over the channels the displays use (through the index of a finished file):
+    the waveform blocks and the Vector3Stamped topics decoded as arrays a chunk at a time
+    (:mod:`.arrays`), the few others with the generic decoder.  ``on_wave(ns, names, rows)``
+    takes the waveform rows instead of keeping them (a streamed record).
+    """
+
+    def __init__(self, p: Path, on_wave=None, keep_disp: bool = True):
+        self.wave = defaultdict(list)       # ns -> [array (n, fields)]
+        self.wave_fields = {}
+        self.disp = defaultdict(lambda: defaultdict(list))    # ns -> station -> [(t, x, y)]
+        self.probes = defaultdict(lambda: defaultdict(list))  # ns -> station -> [(t,vx,vy,v0)]
+        self.angle = defaultdict(list)      # ns -> [(t, angle, rpm)]
+        self.keys = defaultdict(list)
+        self.params = {}
+        self._caches = defaultdict(dict)
+        self._decoders = {}
+        self._on_wave = on_wave
+        self._keep_disp = keep_disp
+        log = McapLog(p)
+        try:
+            for b in log.blocks(lambda ch, sc: bool(sc) and _wanted(ch.topic, sc.name)):
+                self._block(b, p)
+        except LogError as exc:
+            raise SeriesError(str(exc)) from exc
+        for problem in log.scan.problems:
+            print(f'{p}: {problem}; read what is intact before it (salvage: rod-rotor-sim '
+                  f'mcap recover {p} OUT.mcap)', file=sys.stderr)
+
+    def _block(self, b, p):
+        topic, ty = b.channel.topic, b.schema.name
+        if ty == 'sensor_msgs/msg/PointCloud2':
+            ns = _split(topic, 'waveform')
+            names, rows, _ = arrays.waveform_rows(b.payloads, self._caches[topic])
+            if not len(rows):
+                return
+            self.wave_fields.setdefault(ns, names)
+            if names != self.wave_fields[ns]:
+                return
+            if self._on_wave is not None:
+                self._on_wave(ns, names, rows)
+            else:
+                self.wave[ns].append(rows)
+            return
+        if ty == 'geometry_msgs/msg/Vector3Stamped':
+            xyz = self._vectors(b)
+            if xyz is None:
+                return
+            t, v = xyz
+            if topic.endswith('/displacement'):
+                if self._keep_disp:
                     ns, st = topic[:-len('/displacement')].rpartition('/')[::2]
-                    disp[ns][st].append((_stamp(m.header), m.vector.x, m.vector.y))
-                else:
-                    ns, st = topic[:-len('/probes')].rpartition('/')[::2]
-                    probes[ns][st].append((_stamp(m.header), m.vector.x, m.vector.y,
-                                           m.vector.z))
-            elif ty == 'sensor_msgs/msg/JointState':
+                    self.disp[ns][st].append((t, v[:, 0], v[:, 1]))
+            else:
+                ns, st = topic[:-len('/probes')].rpartition('/')[::2]
+                self.probes[ns][st].append((t, v[:, 0], v[:, 1], v[:, 2]))
+            return
+        dec = self._decoder(b, p)
+        if dec is None:
+            return
+        for data in b.rows():
+            try:
+                m = dec(bytes(data))
+            except Exception:               # damaged payload (salvaged data): skip it
+                continue
+            if ty == 'sensor_msgs/msg/JointState':
                 if m.position and m.velocity:
-                    angle[_split(topic, 'speed')].append(
+                    self.angle[_split(topic, 'speed')].append(
                         (_stamp(m.header), m.position[0], m.velocity[0] * 30.0 / np.pi))
             elif ty == 'sensor_msgs/msg/TimeReference':
-                keys[_split(topic, 'keyphasor')].append(
+                self.keys[_split(topic, 'keyphasor')].append(
                     m.time_ref.sec + m.time_ref.nanosec * 1e-9)
             else:
                 for group in (m.new_parameters, m.changed_parameters):
                     for pv in group:
-                        params.setdefault((m.node, pv.name), parameter_value(pv.value))
-    except LogError as exc:
-        raise SeriesError(str(exc)) from exc
+                        self.params.setdefault((m.node, pv.name), parameter_value(pv.value))
+
+    def _vectors(self, b):
+        if isinstance(b.payloads, np.ndarray):
+            try:
+                return arrays.vector3_stamped(b.payloads)
+            except arrays.NotThisLayout:
+                pass
+        dec = self._decoder(b, None)
+        if dec is None:
+            return None
+        ms = []
+        for data in b.rows():
+            try:
+                ms.append(dec(bytes(data)))
+            except Exception:
+                continue
+        return (np.array([_stamp(m.header) for m in ms]),
+                np.array([[m.vector.x, m.vector.y, m.vector.z] for m in ms]).reshape(-1, 3))
+
+    def _decoder(self, b, p):
+        cid = b.channel.id
+        if cid not in self._decoders:
+            try:
+                self._decoders[cid] = arrays.generic_decoder(b.schema,
+                                                             b.channel.message_encoding)
+            except Exception as exc:        # a damaged schema text: skip the topic, say so
+                self._decoders[cid] = None
+                print(f'{p}: {b.channel.topic}: schema {b.schema.name} unusable ({exc}); '
+                      'topic skipped', file=sys.stderr)
+        return self._decoders[cid]
+
+    def param(self, ns: str, name: str, default):
+        for (node, pname), v in self.params.items():
+            if pname == name and (not ns or node.startswith(ns + '/')):
+                return v
+        return default
+
+
+def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
+    got = _McapPass(p)
+    wave, wave_fields, disp, probes = got.wave, got.wave_fields, got.disp, got.probes
+    angle, keys = got.angle, got.keys
     spaces = sorted(set(wave) | set(disp))
     if not spaces:
         raise SeriesError(f'{p}: no waveform or displacement topics (docs/NODES.md) in the log')
@@ -215,10 +291,7 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
         ns = spaces[0]
 
     def param(name, default):
-        for (node, pname), v in params.items():
-            if pname == name and (not ns or node.startswith(ns + '/')):
-                return v
-        return default
+        return got.param(ns, name, default)
 
     if ns in wave:
         data = np.vstack(wave[ns])
@@ -235,7 +308,10 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
                     for s, (ix, iy) in DISPLACEMENT_STATIONS.items()}
         ang, rpm = col['angle'], col.get('speed_rpm')
     else:
-        st_data = {s: np.array(sorted(v)) for s, v in disp[ns].items()}
+        st_data = {}
+        for st, parts in disp[ns].items():
+            a = np.column_stack([np.concatenate(c) for c in zip(*parts)])
+            st_data[st] = a[np.lexsort(a.T[::-1])]          # sorted as rows, as before
         t = st_data[min(st_data, key=lambda s: -len(st_data[s]))][:, 0]
         stations = {s: (np.interp(t, a[:, 0], a[:, 1]), np.interp(t, a[:, 0], a[:, 2]))
                     for s, a in st_data.items()}
@@ -253,8 +329,9 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
     else:
         raise SeriesError(f'{p}: no keyphasor topic and no shaft angle under {ns or "/"}')
     gap = {}
-    for st, rows in probes.get(ns, {}).items():
-        a = np.array(sorted(rows))
+    for st, parts in probes.get(ns, {}).items():
+        a = np.column_stack([np.concatenate(c) for c in zip(*parts)])
+        a = a[np.lexsort(a.T[::-1])]
         gap[st] = (a[:, 0], a[:, 1], a[:, 2], float(np.median(a[:, 3])))
     return ShaftRecord(
         t=t, stations=stations, keyphasor=kp, angle=ang, speed_rpm=rpm,
@@ -264,3 +341,155 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
                           float(param('probes.y_angle_deg', DEFAULT_PROBE_ANGLES_DEG[1]))),
         sensitivity=float(param('probes.sensitivity_v_per_mm', 7.87)) * 1e3,
         source=f'{p}{" " + ns if ns else ""}')
+
+
+# --------------------------------------------------------------------------------------------
+# A long recording, segment by segment
+
+class StreamedRecord:
+    """A recording read a segment at a time, for the displays computed per revolution (the
+    trend): memory holds one segment (``segment_samples`` waveform rows of five columns, ~80 MB
+    at the default), whatever the log's length.
+
+    Only the ``waveform`` blocks of the namespace (time, angle, speed and the station's two
+    DOFs) and the parameter declarations are read; key pulses come from the shaft angle (the
+    simulator's own definition, at ``keyphasor.mark_deg``).  :meth:`segments` yields
+    ``(ShaftRecord, last)``; consecutive segments share the samples of their last
+    ``overlap_keys`` key pulses, so a per-revolution window computed near a segment's end is
+    computed again, whole, in the next one.
+    """
+
+    def __init__(self, path, station: str, namespace: str | None = None,
+                 segment_samples: int = 2_000_000):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise SeriesError(f'{self.path}: no such file')
+        if station not in DISPLACEMENT_STATIONS:
+            raise SeriesError(f'no station {station!r} (have {", ".join(DISPLACEMENT_STATIONS)})')
+        self.station = station
+        self.namespace = namespace
+        self.segment_samples = int(segment_samples)
+        self.source = str(self.path)
+        self.probe_angles_deg = DEFAULT_PROBE_ANGLES_DEG
+        self.clearance = SCHEMA['bearing.clearance'].default
+        self.sensitivity = 7.87e3
+        self.samples = 0                    # rows read by the last pass of segments()
+
+    def segments(self, overlap_keys: int = 24):
+        """Yield ``(ShaftRecord, last)`` segment by segment (see the class)."""
+        want_ns = None
+        if self.namespace is not None:
+            ns = self.namespace.strip('/')
+            want_ns = '/' + ns if ns else ''
+        ix, iy = DISPLACEMENT_STATIONS[self.station]
+        cols = ('t', 'angle', 'speed_rpm', DOF_NAMES[ix], DOF_NAMES[iy])
+        params, cache, decoders = {}, {}, {}
+        parts, n, tail = [], 0, None
+        found = set()
+        self.samples = 0
+        log = McapLog(self.path)
+
+        def wanted(ch, sc):
+            return bool(sc) and (
+                (sc.name == 'sensor_msgs/msg/PointCloud2' and ch.topic.endswith('/waveform'))
+                or sc.name == 'rcl_interfaces/msg/ParameterEvent')
+        try:
+            blocks = log.blocks(wanted)
+            pending = None
+            for b in blocks:
+                if b.schema.name == 'rcl_interfaces/msg/ParameterEvent':
+                    _declarations(b, params, decoders)
+                    continue
+                ns = _split(b.channel.topic, 'waveform')
+                found.add(ns)
+                if want_ns is None:
+                    want_ns = ns
+                if ns != want_ns:
+                    continue
+                names, rows, _ = arrays.waveform_rows(b.payloads, cache)
+                if not len(rows):
+                    continue
+                try:
+                    take = [names.index(c) if c in names else None for c in cols]
+                except ValueError:
+                    continue
+                if take[1] is None or take[3] is None or take[4] is None:
+                    raise SeriesError(f'{self.path}: waveform without fields angle, '
+                                      f'{cols[3]}, {cols[4]}')
+                sel = np.column_stack([rows[:, k] if k is not None else np.full(len(rows),
+                                                                                np.nan)
+                                       for k in take])
+                parts.append(sel)
+                n += len(sel)
+                self.samples += len(sel)
+                if n >= self.segment_samples:
+                    if pending is not None:
+                        yield pending, False
+                    seg, tail = self._segment(parts, tail, params, overlap_keys)
+                    pending = seg
+                    parts, n = [], 0
+            if parts or pending is None:
+                if pending is not None:
+                    yield pending, False
+                pending, tail = self._segment(parts, tail, params, overlap_keys)
+            if pending is None:
+                raise SeriesError(f'{self.path}: no waveform topic'
+                                  + (f' under {want_ns or "/"} (found '
+                                     f'{", ".join(s or "/" for s in sorted(found))})'
+                                     if found else ' (docs/NODES.md) in the log'))
+            yield pending, True
+        except LogError as exc:
+            raise SeriesError(str(exc)) from exc
+        for problem in log.scan.problems:
+            print(f'{self.path}: {problem}; read what is intact before it (salvage: '
+                  f'rod-rotor-sim mcap recover {self.path} OUT.mcap)', file=sys.stderr)
+
+    def _segment(self, parts, tail, params, overlap_keys):
+        """(ShaftRecord of ``tail`` + ``parts``, the rows the next segment starts with)."""
+        if not parts and tail is None:
+            return None, None
+        data = np.vstack(([tail] if tail is not None else []) + parts)
+        data = data[np.argsort(data[:, 0], kind='stable')]
+        keep = np.concatenate(([True], np.diff(data[:, 0]) > 0))     # duplicated blocks
+        data = data[keep]
+        t, ang = data[:, 0], data[:, 1]
+        ns_params = {name: v for (_node, name), v in params.items()}
+        mark = float(ns_params.get('keyphasor.mark_deg', 0.0))
+        self.probe_angles_deg = (
+            float(ns_params.get('probes.x_angle_deg', DEFAULT_PROBE_ANGLES_DEG[0])),
+            float(ns_params.get('probes.y_angle_deg', DEFAULT_PROBE_ANGLES_DEG[1])))
+        self.clearance = float(ns_params.get('bearing.clearance', self.clearance))
+        self.sensitivity = float(ns_params.get('probes.sensitivity_v_per_mm', 7.87)) * 1e3
+        kp = keyphasor_from_angle(t, ang, mark) if len(t) >= 8 else np.zeros(0)
+        if len(kp) > overlap_keys:
+            start = max(int(np.searchsorted(t, kp[-overlap_keys])) - 4, 0)
+            tail = data[start:]
+        else:
+            tail = data
+        rpm = data[:, 2] if np.isfinite(data[:, 2]).all() else None
+        rec = ShaftRecord(t=t, stations={self.station: (data[:, 3], data[:, 4])},
+                          keyphasor=kp, angle=ang, speed_rpm=rpm, clearance=self.clearance,
+                          probe_angles_deg=self.probe_angles_deg,
+                          sensitivity=self.sensitivity, source=self.source)
+        return rec, tail
+
+
+def _declarations(block, params: dict, decoders: dict) -> None:
+    """Parameter values of ParameterEvent messages (new and changed, first seen kept)."""
+    cid = block.channel.id
+    if cid not in decoders:
+        try:
+            decoders[cid] = arrays.generic_decoder(block.schema, block.channel.message_encoding)
+        except Exception:
+            decoders[cid] = None
+    dec = decoders[cid]
+    if dec is None:
+        return
+    for data in block.rows():
+        try:
+            m = dec(bytes(data))
+        except Exception:
+            continue
+        for group in (m.new_parameters, m.changed_parameters):
+            for pv in group:
+                params.setdefault((m.node, pv.name), parameter_value(pv.value))

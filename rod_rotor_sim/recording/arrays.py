@@ -1,0 +1,225 @@
+"""Blocks of serialized messages decoded as numpy arrays (no ROS, no per-message objects).
+
+The readers of long logs (``plot``, ``mcap plot``, the summaries) take the rig's high-rate topics
+a chunk at a time from :meth:`McapLog.blocks`: fixed-size ``geometry_msgs/Vector3Stamped`` (and
+``PointStamped``, the same layout) rows as one ``(n, size)`` uint8 array, the simulator's
+``waveform`` ``sensor_msgs/PointCloud2`` blocks of float64 rows.  Decoding them here costs a few
+numpy operations per chunk instead of a Python object per message (mcap_ros2: ~20 us per
+Vector3Stamped, ~150 us per waveform block); every other type goes through
+:func:`generic_decoder`.
+
+CDR (ROS 2, little endian, the only encoding ROS 2 writes on x86/ARM): a 4-byte encapsulation
+header ``00 01 00 00``, then the fields in order, each aligned to its size counted from the
+end of that header; a string is a uint32 length (with the NUL) and its bytes; a sequence a
+uint32 count and its elements.  Anything else (big-endian CDR, another layout) is left to the
+generic decoder, so a foreign log still reads, only slower.
+"""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+FLOAT64 = 8                     # sensor_msgs/PointField datatype
+_U32 = struct.Struct('<I')
+
+
+class NotThisLayout(ValueError):
+    """The bytes are not the layout a fast decoder handles (use :func:`generic_decoder`)."""
+
+
+def _align(pos: int, n: int) -> int:
+    """``pos`` (counted from the end of the encapsulation header) rounded up to ``n``."""
+    return pos + (-pos) % n
+
+
+def stamps(rows: np.ndarray) -> np.ndarray:
+    """``header.stamp`` [s] of serialized messages that start with a std_msgs/Header, from an
+    ``(n, size)`` uint8 array: float64 seconds (sec + nanosec 1e-9).
+    """
+    sec = rows[:, 4:8].copy().view('<i4')[:, 0].astype(np.float64)
+    nsec = rows[:, 8:12].copy().view('<u4')[:, 0].astype(np.float64)
+    return sec + nsec * 1e-9
+
+
+def stamps_ns(rows: np.ndarray) -> np.ndarray:
+    """``header.stamp`` as int64 nanoseconds (exact) of rows as for :func:`stamps`."""
+    sec = rows[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+    nsec = rows[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+    return sec * 1_000_000_000 + nsec
+
+
+def frame_ids(rows: np.ndarray) -> np.ndarray:
+    """``header.frame_id`` of serialized messages that start with a std_msgs/Header, from an
+    ``(n, size)`` uint8 array: an object array of str.
+    """
+    n = len(rows)
+    out = np.empty(n, object)
+    strlen = rows[:, 12:16].copy().view('<u4')[:, 0].astype(np.int64)
+    for ln in np.unique(strlen).tolist():
+        m = strlen == ln
+        k = max(ln - 1, 0)                  # without the NUL
+        if k == 0 or 16 + k > rows.shape[1]:
+            out[m] = ''
+            continue
+        raw = np.ascontiguousarray(rows[m, 16:16 + k]).view(f'S{k}')[:, 0]
+        uniq, inv = np.unique(raw, return_inverse=True)
+        names = np.array([u.decode('utf-8', 'replace') for u in uniq.tolist()], object)
+        out[m] = names[inv]
+    return out
+
+
+def vector3_stamped(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(stamp [s] (n,), xyz (n, 3))`` of serialized Vector3Stamped / PointStamped rows.
+
+    ``rows``: an ``(n, size)`` uint8 array (one serialized message per row, as
+    :class:`~rod_rotor_sim.recording.reader.Block` gives fixed-size messages).  The frame id
+    may differ in length from row to row (the padding before the doubles absorbs it): each
+    distinct layout is read with one slice.  Raises :class:`NotThisLayout` for big-endian CDR.
+    """
+    rows = np.asarray(rows, np.uint8)
+    n, size = rows.shape
+    if n == 0:
+        return np.zeros(0), np.zeros((0, 3))
+    if np.any(rows[:, :4] != np.frombuffer(ENCAPSULATION_LE, np.uint8)):
+        raise NotThisLayout('not little-endian CDR')
+    strlen = rows[:, 12:16].copy().view('<u4')[:, 0].astype(np.int64)
+    # the doubles start at the frame id's end, aligned to 8 from the encapsulation's end
+    start = 4 + (12 + strlen + 7) // 8 * 8
+    if np.any(start + 24 > size):
+        raise NotThisLayout('rows too short for a Vector3Stamped')
+    xyz = np.empty((n, 3))
+    for s0 in np.unique(start).tolist():
+        m = start == s0
+        xyz[m] = rows[m, s0:s0 + 24].copy().view('<f8')
+    return stamps(rows), xyz
+
+
+class PointCloudLayout:
+    """The part of a PointCloud2 that stays the same from block to block of a topic: field
+    names and layout, and where the data start (for a given frame id length).
+    """
+
+    __slots__ = ('names', 'fields_bytes', 'fields_at', 'data_at', 'float64_rows')
+
+    def __init__(self, names, fields_bytes, fields_at, data_at, float64_rows):
+        self.names = names
+        self.fields_bytes = fields_bytes      # bytes from the field count to the data length
+        self.fields_at = fields_at            # their offset in the message
+        self.data_at = data_at                # offset of the data sequence's length
+        self.float64_rows = float64_rows      # this project's layout: float64 fields, packed
+
+
+def point_cloud_layout(msg) -> tuple[PointCloudLayout, int, int]:
+    """Parse one serialized PointCloud2 (bytes-like): ``(layout, height * width, point_step)``.
+
+    Raises :class:`NotThisLayout` for big-endian CDR or a message that does not parse.
+    """
+    b = bytes(msg[:4096]) if len(msg) > 4096 else bytes(msg)
+    try:
+        if b[:4] != ENCAPSULATION_LE:
+            raise NotThisLayout('not little-endian CDR')
+        p = 12                                          # after stamp sec, nanosec
+        (slen,) = _U32.unpack_from(b, p)
+        p = 4 + _align(p - 4 + 4 + slen, 4)
+        height, width = struct.unpack_from('<II', b, p)
+        p += 8
+        fields_at = p
+        (nf,) = _U32.unpack_from(b, p)
+        p += 4
+        names, offsets, types, counts = [], [], [], []
+        for _ in range(nf):
+            (ln,) = _U32.unpack_from(b, p)
+            names.append(b[p + 4:p + 4 + ln - 1].decode('utf-8', 'replace'))
+            p = 4 + _align(p - 4 + 4 + ln, 4)
+            off, dtype = struct.unpack_from('<IB', b, p)
+            p = 4 + _align(p - 4 + 5, 4)
+            (cnt,) = _U32.unpack_from(b, p)
+            p += 4
+            offsets.append(off)
+            types.append(dtype)
+            counts.append(cnt)
+        big = b[p]
+        p = 4 + _align(p - 4 + 1, 4)
+        point_step, _row_step = struct.unpack_from('<II', b, p)
+        p += 8
+        data_at = p
+    except (struct.error, IndexError) as exc:
+        raise NotThisLayout(f'not a PointCloud2 ({exc})') from None
+    rows_ok = (not big and point_step == 8 * nf and offsets == [8 * i for i in range(nf)]
+               and all(t == FLOAT64 for t in types) and all(c == 1 for c in counts))
+    layout = PointCloudLayout(names, b[fields_at:data_at - 8], fields_at, data_at, rows_ok)
+    return layout, height * width, point_step
+
+
+def waveform_rows(payloads, cache: dict | None = None):
+    """Float64 rows of the rig's waveform blocks (PointCloud2, one float64 per field).
+
+    ``payloads``: a Block's payloads (an ``(n, size)`` uint8 array or a list of bytes-like).
+    Returns ``(names, data (rows, fields), header stamps [s] of the blocks)``; blocks whose
+    layout differs from the first one (other fields) are skipped, as are blocks not in this
+    project's layout.  ``cache`` (a dict kept by the caller per topic) keeps the parsed layout,
+    so most blocks are read with one comparison of their field description.
+    """
+    cache = {} if cache is None else cache
+    blocks, stamp_list = [], []
+    names = cache.get('names')
+    items = payloads if not isinstance(payloads, np.ndarray) else None
+    if isinstance(payloads, np.ndarray) and len(payloads):
+        # one size: one layout for all if their field descriptions match the first's
+        lay, count, step = _layout(payloads[0], cache)
+        if lay is not None and lay.float64_rows and (names is None or lay.names == names):
+            a, b = lay.fields_at, lay.fields_at + len(lay.fields_bytes)
+            same = np.all(payloads[:, a:b] == payloads[0, a:b], axis=1)
+            if same.all():
+                nf = len(lay.names)
+                d0 = lay.data_at + 4
+                data = payloads[:, d0:d0 + count * step].copy().view('<f8')
+                cache['names'] = lay.names
+                return lay.names, data.reshape(-1, nf), stamps(payloads)
+        items = [payloads[i] for i in range(len(payloads))]
+    for msg in items or []:
+        lay, count, step = _layout(msg, cache)
+        if lay is None or not lay.float64_rows:
+            continue
+        if names is None:
+            names = cache['names'] = lay.names
+        if lay.names != names:
+            continue
+        d0 = lay.data_at + 4
+        (dlen,) = _U32.unpack_from(bytes(msg[lay.data_at:d0]), 0)
+        if dlen < count * step or d0 + count * step > len(msg):
+            continue
+        blocks.append(np.frombuffer(bytes(msg[d0:d0 + count * step]), '<f8').reshape(
+            count, len(names)))
+        raw = np.frombuffer(bytes(msg[:12]), np.uint8)[None, :]
+        stamp_list.append(stamps(raw)[0])
+    if not blocks:
+        return names or [], np.zeros((0, len(names or []))), np.zeros(0)
+    return names, np.vstack(blocks), np.asarray(stamp_list)
+
+
+def _layout(msg, cache):
+    """(layout, rows, point_step) of one block, reusing the cached layout when its field
+    description bytes are the same at the same place; (None, 0, 0) if it does not parse.
+    """
+    lay = cache.get('layout')
+    if lay is not None:
+        a = lay.fields_at
+        if bytes(msg[a:a + len(lay.fields_bytes)]) == lay.fields_bytes:
+            height, width = struct.unpack_from('<II', bytes(msg[a - 8:a]), 0)
+            step = 8 * len(lay.names)
+            return lay, height * width, step
+    try:
+        lay, count, step = point_cloud_layout(msg)
+    except NotThisLayout:
+        return None, 0, 0
+    cache['layout'] = lay
+    return lay, count, step
+
+
+def generic_decoder(schema, encoding: str = 'cdr'):
+    """A ``bytes -> message object`` function for any ros2msg schema (mcap_ros2)."""
+    from mcap_ros2.decoder import DecoderFactory
+    return DecoderFactory().decoder_for(encoding, schema)
