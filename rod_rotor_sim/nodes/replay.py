@@ -227,7 +227,9 @@ class Replay(Node):
             self._pass_end = self._log_end
         self.playing = True
         try:
-            for channel, _, msg in self.log.messages(partial=self.partial):
+            # only the played channels, through the index of a finished file
+            for channel, _, msg in self.log.messages(
+                    partial=self.partial, wanted=lambda ch, _sc: ch.id in self.pubs):
                 pub = self.pubs.get(channel.id)
                 if pub is None:
                     continue
