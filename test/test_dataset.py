@@ -252,6 +252,12 @@ def test_mcap_path_gives_the_same_arrays_and_a_recording(reference, tmp_path):
     labels = summary.read_labels(path)
     faults = {p.values.get('fault') for p in summary.phase_changes(labels)}
     assert {'none', case['fault']} <= faults
+    # the analyzer's motion reports in the recording, attributed to the case's phases
+    from rod_rotor_sim.scenario.dataset_eval import analyzer_motion
+    rep = analyzer_motion(path, res['meta']['phases'], 0.0)
+    assert rep and {f for f, _ in rep} <= {'none', case['fault']}
+    import re
+    assert all(re.fullmatch(r'period-\d+|quasi-periodic|chaotic|rub', m) for _, m in rep)
 
 
 def test_order_features_recover_a_synthetic_signal():

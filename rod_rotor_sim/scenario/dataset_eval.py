@@ -10,7 +10,9 @@ are in the same phase, past ``settle_s`` of it, and neither straddles a change.
 
 A random forest (scikit-learn, fixed ``random_state``) is trained on the ``train`` cases and
 scored per class (precision, recall, support) with the confusion matrix on ``test`` and on
-``unseen`` (held-out speeds and severities).  Splits are by case: no case contributes windows to
+``unseen`` (held-out speeds and severities).  For a data set made with ``--mcap``, also the
+analyzer's own motion classes (its ``/diagnostics`` reports in the recordings) against the
+ground truth (:func:`motion_table`).  Splits are by case: no case contributes windows to
 two splits (checked here, and in the tests).
 """
 from __future__ import annotations
@@ -161,5 +163,63 @@ def evaluate(out, *, settle_s: float = 0.3, per_case: int = 60, trees: int = 200
         for i, c in enumerate(labels):
             if cm[i].sum():
                 log(f'  {c:16s}' + ' '.join(f'{v:6d}' for v in cm[i]))
+    motion = motion_table(out, settle_s)
+    if motion is not None:
+        report['analyzer_motion'] = motion
+        log_motion_table(motion, log)
     (Path(out) / 'evaluation.json').write_text(json.dumps(report, indent=1))
     return report
+
+
+def analyzer_motion(mcap_path, phases: list[dict], settle_s: float) -> list[tuple[str, str]]:
+    """(ground-truth fault, the analyzer's motion class) of every settled motion report in a
+    case's recording (``/diagnostics`` statuses ``<station> motion``), each attributed to the
+    phase in force at its stamp and kept when past ``settle_s`` of that phase.
+    """
+    from rod_rotor_sim.recording import logs
+    out = []
+    starts = [(p['start_sim_s'], p['end_sim_s'], p['fault']) for p in phases]
+
+    def wanted(topic, ty):
+        return topic == '/diagnostics'
+
+    for _ch, _schema, _msg, m in logs.decoded_messages(mcap_path, wanted):
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        ph = [f for a, b, f in starts if a + settle_s <= t < b]
+        if not ph:
+            continue
+        for st in m.status:
+            if st.name.rsplit(':', 1)[-1].strip().endswith(' motion'):
+                values = {kv.key: kv.value for kv in st.values}
+                out.append((ph[0], values.get('motion', st.message)))
+    return out
+
+
+def motion_table(out, settle_s: float = 0.3):
+    """The analyzer's motion classes against the ground truth over the test and unseen cases
+    of a data set made with ``--mcap`` (None without recordings): counts of settled motion
+    reports (every station) per (fault class, motion class).
+    """
+    import pyarrow.parquet as pq
+    out = Path(out)
+    man = [r for r in pq.read_table(out / 'manifest.parquet').to_pylist()
+           if r['status'] == 'ok' and r['mcap_file'] and r['split'] != 'train']
+    if not man:
+        return None
+    counts: dict = {}
+    for row in man:
+        meta = json.loads((out / row['file']).with_suffix('.json').read_text())
+        for fault, motion in analyzer_motion(out / row['mcap_file'], meta['phases'], settle_s):
+            counts.setdefault(fault, {}).setdefault(motion, 0)
+            counts[fault][motion] += 1
+    return {'cases': len(man), 'counts': counts}
+
+
+def log_motion_table(motion: dict, log=print) -> None:
+    classes = sorted({m for row in motion['counts'].values() for m in row})
+    log(f'\nanalyzer motion class vs ground truth ({motion["cases"]} test + unseen cases with '
+        'MCAP; settled /diagnostics motion reports, every station)')
+    log('  ' + ' ' * 16 + ' '.join(f'{c[:14]:>14s}' for c in classes))
+    for fault in sorted(motion['counts']):
+        row = motion['counts'][fault]
+        log(f'  {fault:16s}' + ' '.join(f'{row.get(c, 0):14d}' for c in classes))
