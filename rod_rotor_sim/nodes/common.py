@@ -150,7 +150,7 @@ class DeclarationAnnouncer:
     matched; each time the number grows (the first time included) it publishes the
     declarations again, one ``new_parameters`` event per parameter as rclpy does, with the
     current values.  Readers take declarations idempotently (``recording/series.py``,
-    ``launch/demo.py``), so a subscriber that had them already only sees them twice.
+    the scenario engine's live rig), so a subscriber that had them already only sees them twice.
     """
 
     PERIOD_S = 0.25         # steady-clock check of the matched count (works with sim time)
