@@ -579,7 +579,7 @@ def test_sigint_during_recorder_start_up_is_no_traceback(delay_s, ros_env, tmp_p
 
 
 def test_clash_message_waits_for_the_other_nodes_name():
-    """rmw reports a publisher before its node's name (`_NODE_NAME_UNKNOWN_`): the refusal
+    """The rmw reports a publisher before its node's name (`_NODE_NAME_UNKNOWN_`): the refusal
     waits for the name, and says so in words if it never comes.
     """
     from types import SimpleNamespace
