@@ -24,8 +24,11 @@ data goes through the analyzer several ways, CPU time [s per simulated second] e
 (the offline engine's simulation chunk), ``batch`` one push per 1 s of simulation, and with
 OLD_ANALYZER.py an analyzer node file of before the move (e.g. ``git show
 9a72dd1:rod_rotor_sim/nodes/analyzer.py``) driven in-process through its callbacks.  Printed:
-the costs, the classifier's share of each, message building (``to_messages``), and the ratios
-against the block path (and the old node); ``profile`` adds the batch path's cProfile top 25.
+the costs, the classifier's share of each, message building (``to_messages``), the wall time of
+simulating and analysing together (one push per second) in one process and with the analyzer
+in a second process (:class:`~rod_rotor_sim.analysis.stream.AnalyzerProcess`: it gains only
+with a free core), and the ratios against the block path (and the old node); ``profile`` adds
+the batch path's cProfile top 25.
 """
 from __future__ import annotations
 

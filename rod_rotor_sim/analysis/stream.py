@@ -15,7 +15,10 @@ One path, one or many blocks: :meth:`StreamAnalyzer.push_waveforms` takes a list
 windows, all spectra and all order fits of the list in a few vectorised calls, with results
 equal (to rounding, ~1e-15 of a result's scale) to feeding the blocks one by one: each block's
 key pulses are found on the block plus the three samples before it, as a block-by-block stream
-sees them, and every window is evaluated on the samples it covers only.
+sees them, and every window is evaluated on the samples it covers only.  Pushes of 0.5-1 s of
+simulation cost least per simulated second (a push has a fixed cost of a few ms; much longer
+ones leave the caches).  :class:`AnalyzerProcess` runs one in a child process, for a caller
+that has a core to spare.
 
 Robustness (as the node always had it): a block not newer than the newest one seen (late,
 duplicated) is dropped; a gap in the sample times (a dropped block) or a speed change beyond
