@@ -260,6 +260,39 @@ def test_mcap_path_gives_the_same_arrays_and_a_recording(reference, tmp_path):
     assert all(re.fullmatch(r'period-\d+|quasi-periodic|chaotic|rub', m) for _, m in rep)
 
 
+def test_waveforms_are_keyphasor_aligned_as_the_analyzer_sees_them(tmp_path):
+    """The 1X vector of the per-revolution arrays (keyphasor-aligned resampling + DFT) equals
+    the analyzer's own order fit (its least squares over the raw waveform between key pulses,
+    in the --mcap recording of the same case) at steady state: an independent path.
+    """
+    from rod_rotor_sim.recording import logs
+    from rod_rotor_sim.scenario.dataset_eval import feature_names, order_features
+    spec = D.load_spec(_tiny(tmp_path, classes={'none': {'cases': 1}}, duration_s=2.0,
+                             conditions={'steady': {'speed_rpm': 2000.0}}, probes={}))
+    res = D.run_case(spec.doc, D.sample_cases(spec)[0], mcap=True)
+    (tmp_path / 'c.mcap').write_bytes(res['mcap'])
+    import pyarrow as pa
+    table = pq.read_table(pa.BufferReader(res['parquet']))
+    S = spec.samples_per_rev
+    waves = {ch: table.column(ch).combine_chunks().flatten().to_numpy().reshape(-1, S)
+             for ch in D.CHANNELS}
+    ok = np.ones(table.num_rows, bool)
+    ok[0] = False
+    feats = dict(zip(feature_names(), order_features(waves, ok)[-1]))
+    last = None
+    for _c, _s, _m, m in logs.decoded_messages(tmp_path / 'c.mcap',
+                                               lambda t, ty: t.endswith('disk_1/orders')):
+        last = dict(zip(m.name, zip(m.position, m.velocity)))
+    assert last is not None
+    for axis in ('x', 'y'):
+        amp, lag = last[f'{axis}_1X']         # [m, 0-pk], [deg] behind the key pulse
+        mine = feats[f'disk_1_{axis}_1x_amp'] * 1e-6
+        phase = math.degrees(math.atan2(feats[f'disk_1_{axis}_1x_sin'],
+                                        feats[f'disk_1_{axis}_1x_cos']))
+        assert mine == pytest.approx(amp, rel=2e-3)
+        assert (phase + lag + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=0.3)
+
+
 def test_order_features_recover_a_synthetic_signal():
     """Known 0.5X, 1X, 2X, 3X amplitudes and phases, DC, a spike: the closed form back."""
     from rod_rotor_sim.scenario.dataset_eval import feature_names, order_features

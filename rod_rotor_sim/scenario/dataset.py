@@ -62,7 +62,7 @@ SPEC_KEYS = {'name', 'description', 'seed', 'config', 'bearing', 'simulator', 'd
              'warmup_s', 'samples_per_rev', 'baseline_fraction', 'from_start_fraction',
              'conditions', 'probes', 'classes', 'split'}
 CONDITION_KEYS = {'weight', 'speed_rpm', 'ramp_rpm_per_s'}
-PROBE_KEYS = {'noise_v', 'runout_um'}
+PROBE_KEYS = {'noise_v', 'runout_um', 'glitch_rate_hz'}
 CLASS_KEYS = {'cases', 'severity', 'threshold_rpm'}
 SPLIT_KEYS = {'test_fraction', 'unseen_fraction', 'unseen_speed_rpm', 'unseen_severity_top'}
 
@@ -286,6 +286,8 @@ def spec_from_doc(doc, path) -> DatasetSpec:
     probes['noise_v'] = _range(pr.get('noise_v', 0.0), f'{path}: probes: noise_v', 0.0, 10.0)
     probes['runout_um'] = _range(pr.get('runout_um', 0.0), f'{path}: probes: runout_um', 0.0,
                                  1000.0)
+    probes['glitch_rate_hz'] = _range(pr.get('glitch_rate_hz', 0.0),
+                                      f'{path}: probes: glitch_rate_hz', 0.0, 1000.0)
     from rod_rotor_sim.nodes.ros_params import simulator_specs
     specs = simulator_specs()
     raw_classes = _mapping(body.get('classes'), f'{path}: classes')
@@ -496,7 +498,9 @@ def sample_cases(spec: DatasetSpec) -> list[dict]:
                 'duration_s': spec.duration_s, 'warmup_s': spec.warmup_s,
                 'probe_noise_v': round(_draw(rng, *spec.probes['noise_v']), 9),
                 'probe_runout_um': round(_draw(rng, *spec.probes['runout_um']), 6),
-                'probe_seed': int(rng.integers(0, 2**31 - 1 - 10_000)), **extra})
+                'probe_seed': int(rng.integers(0, 2**31 - 1 - 10_000)), **extra,
+                # drawn last: the draws before it do not depend on whether it is in the spec
+                'probe_glitch_rate_hz': round(_draw(rng, *spec.probes['glitch_rate_hz']), 6)})
             cid += 1
     return cases
 
@@ -539,7 +543,8 @@ def case_scenario_doc(spec: DatasetSpec, case: dict, values: dict,
     sim = dict(spec.simulator)
     sim.update({'speed_rpm': case['speed_start_rpm'], 'probes.seed': case['probe_seed'],
                 'probes.noise_v': case['probe_noise_v'],
-                'probes.runout_um': case['probe_runout_um']})
+                'probes.runout_um': case['probe_runout_um'],
+                'probes.glitch_rate_hz': case['probe_glitch_rate_hz']})
     if case['ramp_rpm_per_s'] > 0:
         sim['speed_ramp_rpm_per_s'] = case['ramp_rpm_per_s']
     fault = _fault_changes(case, values)
@@ -1198,7 +1203,8 @@ def build(spec: DatasetSpec, out, *, workers: int | None = None, scheduler: str 
 MANIFEST_FIELDS = ('case_id', 'fault', 'severity', 'severity_unit', 'split', 'unseen_by',
                    'condition', 'speed_start_rpm', 'speed_end_rpm', 'ramp_rpm_per_s',
                    'from_start', 'baseline_s', 'duration_s', 'warmup_s', 'probe_noise_v',
-                   'probe_runout_um', 'probe_seed', 'angle_deg', 'phase_shift_deg')
+                   'probe_runout_um', 'probe_glitch_rate_hz', 'probe_seed', 'angle_deg',
+                   'phase_shift_deg')
 
 
 def write_manifest(spec: DatasetSpec, out: Path, metas: list[dict]) -> None:
