@@ -217,7 +217,7 @@ def main(argv=None) -> int:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             try:
-                urllib.request.urlopen(f'http://127.0.0.1:{port}/', timeout=2).close()
+                urllib.request.urlopen(f'http://127.0.0.1:{port}/ready', timeout=2).close()
                 break
             except OSError:
                 time.sleep(0.5)

@@ -110,7 +110,7 @@ def _served(port, proc, timeout=STARTUP_S):
     def up():
         assert proc.proc.poll() is None, proc.stop()[1]
         try:
-            urllib.request.urlopen(f'http://127.0.0.1:{port}/', timeout=2).close()
+            urllib.request.urlopen(f'http://127.0.0.1:{port}/ready', timeout=2).close()
             return True
         except OSError:
             return False
@@ -219,7 +219,7 @@ def test_controls_are_off_on_a_network_address_without_the_token_and_read_only(
     def up():
         assert dash.proc.poll() is None, dash.stop()[1]
         try:
-            urllib.request.urlopen(f'http://127.0.0.2:{port}/', timeout=2).close()
+            urllib.request.urlopen(f'http://127.0.0.2:{port}/ready', timeout=2).close()
             return True
         except OSError:
             return False

@@ -19,6 +19,8 @@ topic and ``/parameter_events`` (the simulator's clearance, speed and kb).  ``--
 plays a recording into the same page instead (no ROS; controls off), at ``--rate`` times its
 recorded pace.
 
+``GET /ready`` answers ``ok`` without building a page (a readiness probe).
+
 Security: the server binds 127.0.0.1 unless ``--address`` names another address; then it warns,
 and the controls are off unless ``--token T`` was given at start and the page is opened as
 ``http://HOST:P/?token=T``.  ``--read-only`` turns the controls off everywhere.  BokehJS is served
@@ -640,8 +642,11 @@ class RosFeed:
         fut.add_done_callback(done)
 
     def close(self) -> None:
+        # the spinning thread ends before the node and the context go (a thread still inside
+        # rcl's wait at exit aborts the process)
         try:
-            self.executor.shutdown(timeout_sec=1.0)
+            self.executor.shutdown(timeout_sec=2.0)
+            self.thread.join(timeout=5.0)
             self.node.destroy_node()
         finally:
             self.rclpy.try_shutdown()
@@ -764,9 +769,17 @@ def serve(store: Store, port: int, address: str, controller, read_only: bool, to
                        'controls off: served on a network address without --token')
         Page(doc, store, controller, controls, why)
 
+    from tornado.web import RequestHandler
+
+    class Ready(RequestHandler):
+        # a readiness probe that builds no page (every GET / builds a whole session)
+        def get(self):
+            self.write('ok')
+
     origins = [f'{h}:{port}' for h in ('localhost', '127.0.0.1', address)]
     server = Server({'/': Application(FunctionHandler(make_doc))}, port=port, address=address,
-                    allow_websocket_origin=origins, num_procs=1)
+                    allow_websocket_origin=origins, num_procs=1,
+                    extra_patterns=[(r'/ready', Ready)])
     server.start()
     warn = '' if loopback else '  (WARNING: reachable from the network)'
     log(f'dashboard: http://{address}:{port}/{warn}')
@@ -782,7 +795,9 @@ def serve(store: Store, port: int, address: str, controller, read_only: bool, to
 
 def main(argv=None) -> int:
     """Entry point of ``dashboard`` / ``ros2 run rod_rotor_sim dashboard`` (argv incl. name)."""
+    import faulthandler
     import signal
+    faulthandler.register(signal.SIGUSR1)       # `kill -USR1 <pid>`: where every thread is
     argv = list(sys.argv if argv is None else argv)
     args = parse_args(argv)
     if args.address not in LOOPBACK:
