@@ -163,31 +163,41 @@ def test_batch_path_equals_block_path_on_rotor_blocks_with_gap_late_block_and_ra
 
 
 def test_trend_values_do_not_depend_on_when_the_probe_samples_arrive(rotor_blocks):
+    """All probe samples first, or trickling in after the blocks: one at a time (a window is
+    evaluated with just one sample past its end) or in pieces of random size.
+    """
     blocks, probes = rotor_blocks
-    first = S.StreamAnalyzer(values(), timing=False)
-    a = []
-    for b, (t, v) in probes.items():
-        a += first.push_probes(b, t, v)
-    a += feed(first, blocks[:60], 5)
-    late = S.StreamAnalyzer(values(), timing=False)
-    b_out = []
-    rng = np.random.default_rng(3)
-    cuts = {b: np.sort(rng.integers(0, len(t), 40)) for b, (t, _) in probes.items()}
-    parts = {b: np.split(np.arange(len(t)), cuts[b]) for b, (t, _) in probes.items()}
-    for i in range(60):
-        b_out += late.push_waveform(*blocks[i])
-        for b, (t, v) in probes.items():           # probe pieces of random size, lagging
-            for idx in parts[b][i * len(parts[b]) // 60:(i + 1) * len(parts[b]) // 60]:
-                b_out += late.push_probes(b, t[idx], v[idx])
-    for b, (t, v) in probes.items():
-        b_out += late.push_probes(b, t[parts[b][-1]], v[parts[b][-1]])
-
-    def trends(res):
-        return {(r.station, r.t): r for r in res if isinstance(r, S.Trend)}
-    ta, tb = trends(a), trends(b_out)
-    assert set(ta) == set(tb) and len(ta) > 200
-    for k in ta:
-        np.testing.assert_allclose(ta[k].position, tb[k].position, rtol=1e-13, equal_nan=True)
+    n = 40
+    runs = []
+    for how in ('first', 'one by one', 'pieces'):
+        sa = S.StreamAnalyzer(values(), timing=False)
+        out = []
+        if how == 'first':
+            for b, (t, v) in probes.items():
+                out += sa.push_probes(b, t, v)
+            out += feed(sa, blocks[:n], 5)
+        else:
+            rng = np.random.default_rng(3)
+            sent = {b: 0 for b in probes}
+            for i in range(n):
+                out += sa.push_waveform(*blocks[i])
+                for b, (t, v) in probes.items():          # lagging the blocks
+                    end = np.searchsorted(t, blocks[max(i - 1, 0)][0][-1])
+                    while sent[b] < end:
+                        k = 1 if how == 'one by one' else int(rng.integers(1, 60))
+                        k = min(k, end - sent[b])
+                        out += sa.push_probes(b, t[sent[b]:sent[b] + k], v[sent[b]:sent[b] + k])
+                        sent[b] += k
+            for b, (t, v) in probes.items():
+                out += sa.push_probes(b, t[sent[b]:], v[sent[b]:])
+        runs.append({(r.station, r.t): r for r in out if isinstance(r, S.Trend)})
+    ref = runs[0]
+    assert len(ref) > 100
+    for other in runs[1:]:
+        assert set(other) == set(ref)
+        for k in ref:
+            np.testing.assert_allclose(other[k].position, ref[k].position, rtol=1e-13,
+                                       equal_nan=True)
 
 
 def test_key_pulses_and_points_of_many_records_equal_the_one_record_functions(rotor_blocks):

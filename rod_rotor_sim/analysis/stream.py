@@ -39,9 +39,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal as sps
 
-from rod_rotor_sim.analysis import classify, displays, poincare
+from rod_rotor_sim.analysis import classify, displays, poincare, spectra
 from rod_rotor_sim.params.vocabulary import BEARING_STATIONS, DISPLACEMENT_STATIONS
 
 #: (station, x column, y column) of the waveform's q for every displacement station
@@ -337,16 +336,45 @@ def _linear_read(tq, t, s) -> np.ndarray:
     return s[i] * (1.0 - f) + s[i + 1] * f
 
 
+def _cubic_bounded(tq, t, s, lo, hi) -> np.ndarray:
+    """``displays._cubic4`` with query j reading only samples ``lo[j]:hi[j]`` of ``t``, ``s``
+    (the same arithmetic as that function on the slice, element for element; linear where a
+    slice has fewer than 4 samples, as there).
+    """
+    out = np.empty((tq.size, s.shape[1]))
+    few = hi - lo < 4
+    if few.any():
+        j = np.flatnonzero(few)
+        i = np.minimum(np.maximum(np.searchsorted(t, tq[j]) - 1, lo[j]), hi[j] - 2)
+        f = np.minimum(np.maximum((tq[j] - t[i]) / (t[i + 1] - t[i]), 0.0), 1.0)[:, None]
+        out[j] = s[i] * (1.0 - f) + s[i + 1] * f
+    j = np.flatnonzero(~few)
+    tj = tq[j]
+    i0 = np.minimum(np.maximum(np.searchsorted(t, tj) - 2, lo[j]), hi[j] - 4)
+    tn = t[i0[:, None] + np.arange(4)]                   # (q, 4) node times
+    d = tj[:, None] - tn
+    acc = 0.0
+    for a in range(4):
+        w = np.ones(tj.shape)
+        for b in range(4):
+            if b != a:
+                w = w * d[:, b] / (tn[:, a] - tn[:, b])
+        acc = acc + w[:, None] * s[i0 + a]
+    out[j] = acc
+    return out
+
+
 def window_vectors(t, s, kk, interp: str = 'linear',
-                   samples_per_rev: int = TREND_SAMPLES_PER_REV) -> dict:
+                   samples_per_rev: int = TREND_SAMPLES_PER_REV, bounds=None) -> dict:
     """:func:`rod_rotor_sim.analysis.displays.revolution_vectors` of many windows at once.
 
     ``t`` [s] (n,), ``s`` (n, m) signals, ``kk`` (W, w + 1) the key pulses of W windows of w
     revolutions each (inside ``[t[0], t[-1]]``).  Every window is read from the samples it
     covers only (``interp`` 'linear' or 'cubic' as there), so the result of a window does not
-    depend on the others.  Returns arrays with a leading axis of W: ``rpm`` (W,), and
-    ``direct_pp``, ``mean`` (W, m), ``x1``, ``x2``, ``x05`` complex 0-pk (W, m) (x05 NaN for
-    an odd w).
+    depend on the others; ``bounds`` (lo, hi) (W,) restricts the cubic reading of window i to
+    samples ``lo[i]:hi[i]`` (as revolution_vectors on that slice).  Returns arrays with a
+    leading axis of W: ``rpm`` (W,), and ``direct_pp``, ``mean`` (W, m), ``x1``, ``x2``,
+    ``x05`` complex 0-pk (W, m) (x05 NaN for an odd w).
     """
     t = np.asarray(t, dtype=float)
     s = np.asarray(s, dtype=float)
@@ -359,7 +387,11 @@ def window_vectors(t, s, kk, interp: str = 'linear',
     base = kk[:, :1]
     tgrid = base + (kk - base) @ grid.T                           # (W, w N)
     tq = tgrid.ravel()
-    if interp == 'cubic' and t.size >= 4:
+    if interp == 'cubic' and bounds is not None:
+        per = w * N
+        v = _cubic_bounded(tq, t, s, np.repeat(np.asarray(bounds[0]), per),
+                           np.repeat(np.asarray(bounds[1]), per))
+    elif interp == 'cubic' and t.size >= 4:
         v = displays._cubic4(tq, t, s)
     else:
         v = _linear_read(tq, t, s)
@@ -408,20 +440,13 @@ def trend_rows(rv: dict, col: int, scale: float = 1.0, v0=None, max_order=None):
     return np.column_stack(pos), np.column_stack(vel)
 
 
-@functools.lru_cache(maxsize=32)
-def _hann(n: int) -> np.ndarray:
-    w = sps.get_window('hann', n, fftbins=True)        # as spectra.amplitude_spectrum
-    w.setflags(write=False)
-    return w
-
-
 def amplitude_spectra(x: np.ndarray, n_keep: int) -> np.ndarray:
     """:func:`rod_rotor_sim.analysis.spectra.amplitude_spectrum` (Hann, constant detrend,
     one FFT) of the rows of ``x`` (r, n), the first ``n_keep`` lines: peak amplitude in the
     unit of ``x``.
     """
     n = x.shape[-1]
-    w = _hann(n)
+    w = spectra._window('hann', n)      # amplitude_spectrum's window (cached, read-only)
     spec = np.fft.rfft((x - x.mean(axis=-1, keepdims=True)) * w, axis=-1)[:, :n_keep]
     amp = 2.0 * np.abs(spec) / w.sum()
     amp[:, 0] *= 0.5
@@ -1055,9 +1080,12 @@ class StreamAnalyzer:
         if not ok.any():
             return [list(skip) for _ in bearings]
         kk_ok, a, b = kk[ok], i0[ok], i1[ok]
-        # a 1 kHz probe stream is sparse (28 samples/rev at 2142 rpm): cubic reading
+        # a 1 kHz probe stream is sparse (28 samples/rev at 2142 rpm): cubic reading, each
+        # window from its samples up to the first at or after its end -- what is there when
+        # the window becomes ready whenever the rest arrives, so the values do not depend on it
         sig = np.concatenate([sp[1][:, :2] for sp in spans], axis=1)
-        rv = window_vectors(t, sig, kk_ok, interp='cubic')
+        rv = window_vectors(t, sig, kk_ok, interp='cubic',
+                            bounds=(np.maximum(a - 2, 0), b + 1))
         # order k needs >= 7k samples per revolution (cubic reading within ~1 %)
         max_order = (b - a) / self.trend_w / MIN_SAMPLES_PER_ORDER
         for j, (bearing, sp) in enumerate(zip(bearings, spans)):
@@ -1102,7 +1130,7 @@ class StreamAnalyzer:
         by_len = collections.defaultdict(list)
         for p in prep:
             by_len[len(p[2])].append(p)
-        spectra = {}
+        by_job = {}
         for n, group in by_len.items():
             ts = np.stack([p[2] for p in group])
             fs = 1.0 / np.median(np.diff(ts, axis=1), axis=1)
@@ -1122,9 +1150,9 @@ class StreamAnalyzer:
                 x = np.stack([p[1][:, qcols].T for p in part]).reshape(-1, n)
                 amp = amplitude_spectra(x, max(n_keep, 1)).reshape(len(part), len(cols), -1)
                 for g, p in enumerate(part):
-                    spectra[p[0]] = (float(fs[c0 + g]), keeps[c0 + g], amp[g])
+                    by_job[p[0]] = (float(fs[c0 + g]), keeps[c0 + g], amp[g])
         for j, seg, t, keys, running_hz in prep:
-            fs, (freq, orders, keep), amp = spectra[j]
+            fs, (freq, orders, keep), amp = by_job[j]
             t_end = float(t[-1])
             nk = int(np.count_nonzero(keep))
             contact = bool(np.any(pp[jobs[j][2] - koff:jobs[j][3] - koff, 13] > 0.5))
