@@ -10,7 +10,9 @@ user), and prints per row: cases/s, simulated seconds per wall second, the worke
 per case (what machine load does not hide the way wall time does), and the resident memory of
 every worker process after its first and its last case (flat = no growth over the run; the
 first case of a Dask run runs in this process, whose kernels the forked workers inherit).  Then
-the ratio 2 workers vs 1 (cases/s) and the projection of the whole spec at the 2-worker rate.
+the ratio 2 workers vs 1 (cases/s), the cores the cases actually got (their CPU seconds per wall
+second: on a shared machine other jobs take the rest), and the projection of the whole spec at
+the 2-worker rate and at the in-process CPU per case on two idle cores.
 ``--full`` runs the whole ``--spec`` on two workers instead (cm_faults: ~10 CPU minutes).
 ``--mcap-spec`` also times that spec with ``--mcap`` on two workers (0 cases: skip).
 """
@@ -52,13 +54,15 @@ def _row(name, spec, out, summary) -> dict:
     r = {'name': name, 'cases': summary['ran'], 'wall_s': wall,
          'cases_per_s': summary['ran'] / wall, 'sim_per_wall': summary['sim_s'] / wall,
          'cpu_per_case': float(np.nanmean(cpu)) if cpu else np.nan,
+         'cores': float(np.nansum(cpu)) / wall if cpu else np.nan,
          'mem': {pid: (v[0], v[-1], max(v)) for pid, v in per_pid.items()},
          'failed': len(summary.get('failed', []))}
     import os
     mem = '; '.join(f'{"this process " if pid == os.getpid() else ""}{a:.0f} -> {b:.0f} MB '
                     f'(max {c:.0f})' for pid, (a, b, c) in r['mem'].items())
     print(f'{name:22s} {r["cases"]:5d} cases {wall:7.1f} s wall {r["cases_per_s"]:6.2f} cases/s '
-          f'{r["sim_per_wall"]:6.1f} sim s/wall s {r["cpu_per_case"]:6.3f} CPU s/case  '
+          f'{r["sim_per_wall"]:6.1f} sim s/wall s {r["cpu_per_case"]:6.3f} CPU s/case '
+          f'{r["cores"]:4.2f} cores used  '
           f'memory per worker: {mem}' + (f'  ({r["failed"]} failed)' if r['failed'] else ''),
           flush=True)
     return r
@@ -106,7 +110,9 @@ def main(argv=None) -> int:
         print(f'2 Dask workers vs 1 Dask worker: {two["cases_per_s"] / one["cases_per_s"]:.2f}x '
               f'cases/s; vs 1 in-process: {two["cases_per_s"] / base["cases_per_s"]:.2f}x; '
               f'CPU per case 2 workers / in-process: '
-              f'{two["cpu_per_case"] / base["cpu_per_case"]:.2f}')
+              f'{two["cpu_per_case"] / base["cpu_per_case"]:.2f}; cores the cases got: '
+              f'{two["cores"]:.2f} vs {one["cores"]:.2f} (other jobs take the rest: the wall '
+              'ratio is the cores ratio over the CPU-per-case ratio)')
         proj = full.n_cases / two['cases_per_s']
         print(f'projection: the whole {args.spec} ({full.n_cases} cases) at the 2-worker rate: '
               f'{proj / 60:.1f} min ({full.n_cases * (full.duration_s + full.warmup_s) / proj:.1f}'
