@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import signal as sps
 
 
 @dataclass(frozen=True)
@@ -53,18 +52,39 @@ class Spectrum:
         return float(self.freq_hz[k]), float(self.amp[k])
 
 
+def hann_periodic(n: int) -> np.ndarray:
+    """The periodic ("DFT-even") Hann window of ``n`` points, computed as SciPy's
+    ``get_window('hann', n, fftbins=True)`` does, bit for bit (test_spectra_window): importing
+    ``scipy.signal`` for it costs about a second of every process start.
+    """
+    if n <= 1:
+        return np.ones(max(int(n), 0))
+    fac = np.linspace(-np.pi, np.pi, n + 1)
+    w = np.zeros(n + 1)
+    for k, a in enumerate((0.5, 0.5)):      # general cosine window, as SciPy sums it
+        w += a * np.cos(k * fac)
+    return w[:-1]
+
+
+def _get_window(name, n: int) -> np.ndarray:
+    if isinstance(name, str) and name in ('hann', 'hanning'):
+        return hann_periodic(n)
+    from scipy import signal as sps
+    return sps.get_window(name, n, fftbins=True)
+
+
 def _window(name: str, n: int) -> np.ndarray:
     # the analyzer asks for the same few windows at every spectrum: SciPy builds each anew
     # (6 % of the analyzer's time, measured); the cached array is read-only
     try:
         return _cached_window(name, int(n))
     except TypeError:                   # an unhashable window spec (a list): not cached
-        return sps.get_window(name, n, fftbins=True)
+        return _get_window(name, n)
 
 
 @lru_cache(maxsize=32)
 def _cached_window(name: str, n: int) -> np.ndarray:
-    w = sps.get_window(name, n, fftbins=True)
+    w = _get_window(name, n)
     w.setflags(write=False)
     return w
 
@@ -96,12 +116,16 @@ def amplitude_spectrum(x, fs: float, running_hz: float | None = None, *, window:
         raise ValueError('need at least two samples')
     if method == 'welch':
         seg = min(n, nperseg or max(n // 4, 16))
+        from scipy import signal as sps
         f, pxx = sps.welch(x, fs=fs, window=window, nperseg=seg, detrend=detrend,
                            scaling='spectrum')
         amp = np.sqrt(2.0 * pxx)                   # 'spectrum' scaling gives A^2/2 per line
         amp[0] = math.sqrt(pxx[0])
     elif method == 'fft':
-        if detrend:
+        if detrend == 'constant':
+            x = x - np.mean(x, axis=-1, keepdims=True)      # as scipy.signal.detrend does
+        elif detrend:
+            from scipy import signal as sps
             x = sps.detrend(x, type=detrend)
         w = _window(window, n)
         spec = np.fft.rfft(x * w)
