@@ -5,6 +5,7 @@ Clearance c = 100 um throughout, so the default setpoints are round numbers: dir
 5 um, danger 25 um.
 """
 import math
+import time
 
 import pytest
 
@@ -388,3 +389,83 @@ def test_nodes_md_documents_every_monitor_parameter_with_its_default():
         row = (f'| `{spec.name}` | {spec.unit or "–"} | {RP._range(spec)} | '
                f'{RP._fmt(spec.default)} |')
         assert row in section, f'docs/NODES.md monitor table: {row}'
+
+
+@pytest.mark.ros
+def test_monitor_node_publishes_states_rejects_bad_settings_and_resets(spawn, rclpy_context):
+    """The node over DDS: trend messages in, DiagnosticArray states out (stamped with the trend's
+    simulation time, mirrored on /diagnostics), a bad runtime setting refused with the reason,
+    the latch released by ~/reset.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+
+    from conftest import console_script, wait_for
+    mon = spawn(console_script('monitor'), '--ros-args', '-p', f'bearing.clearance:={C}',
+                '-p', 'danger_delay_s:=0.1', '-p', 'alert_delay_s:=0.1')
+    node = Node('alarm_test', context=rclpy_context)
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(node)
+    got, mirror = [], []
+    node.create_subscription(DiagnosticArray, '/rotor/analysis/alarms', got.append, 100)
+    node.create_subscription(DiagnosticArray, '/diagnostics', mirror.append, 100)
+    pub = node.create_publisher(JointState, '/rotor/analysis/bearing_a/trend', 100)
+
+    def spin():
+        ex.spin_once(timeout_sec=0.05)
+    wait_for(lambda: pub.get_subscription_count() > 0 and mon.proc.poll() is None, 120, spin,
+             what='the monitor subscribed to the trend')
+    time.sleep(1.0)                  # the subscriber side of the match completes later
+
+    def send(t, x):
+        names, pos, vel = trend(x=x)
+        msg = JointState(name=names, position=pos, velocity=vel)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+        msg.header.frame_id = 'bearing_a'
+        pub.publish(msg)
+
+    high = {'direct': 150.0, 'x1': 70.0}
+    for k in range(6):
+        send(10.0 + 0.04 * k, high)
+        spin()
+
+    def voted(arrs):
+        return [(a.header.stamp.sec + 1e-9 * a.header.stamp.nanosec, s) for a in arrs
+                for s in a.status if s.name.endswith('bearing_a voted')]
+    wait_for(lambda: any(s.level == DiagnosticStatus.ERROR for _, s in voted(got)), 30, spin,
+             what='a danger state')
+    t, st = next((t, s) for t, s in voted(got) if s.level == DiagnosticStatus.ERROR)
+    assert t == pytest.approx(10.12, abs=1e-6)           # first point 0.1 s after 10.0 s
+    assert 'direct danger' in st.message
+    wait_for(lambda: voted(mirror), 10, spin, what='the /diagnostics mirror')
+    # a bad setting is refused with the reason; a good one accepted
+    cli = node.create_client(SetParameters, '/rotor/rotor_monitor/set_parameters')
+    assert cli.wait_for_service(timeout_sec=30)
+
+    def set_param(name, value):
+        fut = cli.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        ex.spin_until_future_complete(fut, timeout_sec=30)
+        return fut.result().results[0]
+    res = set_param('x1.alert_fraction', 0.9)
+    assert not res.successful and 'above x1.danger_fraction' in res.reason
+    assert set_param('voting', '2oo2').successful
+    # the condition clears but the danger stays latched; ~/reset releases it
+    for k in range(3):
+        send(11.0 + 0.04 * k, {})
+        spin()
+    reset = node.create_client(Trigger, '/rotor/rotor_monitor/reset')
+    assert reset.wait_for_service(timeout_sec=30)
+    n_before = len(got)
+    fut = reset.call_async(Trigger.Request())
+    ex.spin_until_future_complete(fut, timeout_sec=30)
+    assert fut.result().success and 'released' in fut.result().message
+    send(11.2, {})
+    wait_for(lambda: any(s.level == DiagnosticStatus.OK for _, s in voted(got[n_before:])), 30,
+             spin, what='OK after the reset')
+    node.destroy_node()
