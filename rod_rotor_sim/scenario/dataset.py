@@ -1233,6 +1233,27 @@ def write_manifest(spec: DatasetSpec, out: Path, metas: list[dict]) -> None:
     _write_atomic(out / 'manifest.csv', buf.getvalue())
 
 
+CARD_COLUMNS = (
+    ('case_id', '', 'the case (manifest row)'),
+    ('rev', '', 'revolution number (keyphasor count since the start)'),
+    ('t_s', 's', 'keyphasor time at the revolution start (simulation time)'),
+    ('period_s', 's', 'to the next keyphasor'),
+    ('speed_rpm', 'rpm', '60 / period_s'),
+    ('phase', '', 'scenario phase in force at t_s (1, 2, ...)'),
+    ('fault', '', "that phase's fault class: the label"),
+    ('severity', 'class unit', 'the case severity in a fault phase, 0 in a healthy one'),
+    ('t_in_phase_s', 's', 't_s minus the phase start'),
+    ('transition', '', 'a phase change falls inside this revolution'),
+    ('split', '', 'train, test or unseen (by case)'),
+    ('contact', '', 'share of samples with a journal at the bearing wall'),
+    ('bearing_{a,b}_probe_{x,y}', 'um', 'X/Y proximity probe reading, gap change toward the '
+     'probe (45 deg either side of top), incl. runout, noise, glitches; samples_per_rev '
+     'float32 at shaft angles mark + 2 pi (n + k / S)'),
+    ('disk_{1,2}_{x,y}', 'um', 'disk centre displacement, x horizontal, y down (true motion); '
+     'same samples'),
+)
+
+
 def write_card(spec: DatasetSpec, out: Path, metas: list[dict]) -> None:
     """``DATASET_CARD.md``: what the data set is (docs/DATASETS.md has the column tables)."""
     counts: dict = {}
@@ -1269,6 +1290,11 @@ def write_card(spec: DatasetSpec, out: Path, metas: list[dict]) -> None:
         lines.append(f'| {cname} | {sev} | ' + ' | '.join(str(counts.get((cname, s), 0))
                                                           for s in SPLITS)
                      + f' | {sum(revs.get((cname, s), 0) for s in SPLITS)} |')
+    lines += ['', '## Columns of a case file (one row per revolution)', '',
+              '| column | unit | meaning |', '|---|---|---|']
+    lines += [f'| `{k}` | {u} | {d} |' for k, u, d in CARD_COLUMNS]
+    lines += ['', 'Labels: a revolution carries the phase in force at its keyphasor time '
+              '(`t_s`); `transition` marks the revolution a phase change falls into.']
     lines += ['', '## Severity definitions', '']
     lines += [f'- `{c}`: {FAULTS[c].severity}' for c in spec.classes]
     band = spec.split['unseen_speed_rpm']
