@@ -166,6 +166,10 @@ def test_determinism_one_vs_two_dask_workers(reference, tmp_path):
                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert '2 local Dask workers' in res.stdout
+    # no terminal: one plain progress line per case here (8 cases, a line per 1/20th)
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith('dataset: ')]
+    assert lines[-1].startswith(f'dataset: {spec.n_cases}/{spec.n_cases} cases') and \
+        len(lines) == spec.n_cases
     assert _checksums(tmp_path / 'two') == _checksums(out)
     a = pq.read_table(out / 'cases' / 'case_000003.parquet')
     b = pq.read_table(tmp_path / 'two' / 'cases' / 'case_000003.parquet')
