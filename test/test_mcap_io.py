@@ -380,3 +380,28 @@ def test_streamed_trend_equals_the_whole_record_trend(tmp_path):
             for f in ('t0', 't1', 'rpm', 'direct_pp', 'mean', 'x1', 'x2', 'x05'):
                 x, y = getattr(a, f), getattr(b, f)
                 assert np.allclose(x, y, rtol=1e-8, atol=1e-14, equal_nan=True), (w, na, f)
+
+
+def test_streamed_reading_holds_memory_independent_of_the_log_length(tmp_path):
+    """Peak Python/numpy allocation (tracemalloc) of a streamed trend and of reading every
+    waveform block: a log 4x longer must not need more than a little extra memory.
+    """
+    import tracemalloc
+    from rod_rotor_sim.analysis.display_figures import trend_vectors
+    from rod_rotor_sim.recording import arrays
+    from rod_rotor_sim.recording.series import StreamedRecord
+    peaks = {}
+    for revs in (200, 200, 800):        # the first pass warms up (imports, caches)
+        path = tmp_path / f'r{revs}.mcap'
+        if not path.exists():
+            _rotor_log(path, revs=revs)
+        tracemalloc.start()
+        trend_vectors(StreamedRecord(path, 'bearing_a', segment_samples=2000), 'bearing_a', 2)
+        cache = {}
+        for b in McapLog(path).blocks(lambda ch, _sc: 'waveform' in ch.topic):
+            arrays.waveform_rows(b.payloads, cache)
+        peaks[revs] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    # the per-revolution results (8 fields x revolutions) grow; the samples held do not
+    # (the whole record: 2.4 MB -> 9.6 MB here)
+    assert peaks[800] < 1.3 * peaks[200], peaks

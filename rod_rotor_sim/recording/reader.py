@@ -310,8 +310,11 @@ class McapLog:
         todo = [(ci, [cid for cid in ci.message_index_offsets if cid in keep])
                 for ci in idx.chunks]
         todo = [(ci, ids) for ci, ids in todo if ids]
-        with fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm, \
-                ThreadPoolExecutor(max_workers=_READ_THREADS) as pool:
+        # pread, not a memory map: pages of a mapped file count in the process's resident
+        # memory (and ru_maxrss) once touched, so a long log's would grow with its length
+        with fh, ThreadPoolExecutor(max_workers=_READ_THREADS) as pool:
+            mm = _PRead(fh)
+
             def unpack(ci):
                 try:
                     return self._chunk_data(mm, ci)
@@ -364,8 +367,8 @@ class McapLog:
             return None
         acc: dict[int, list] = {}
         seen: set[int] = set()
-        with open(self.path, 'rb') as fh, \
-                mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+        with open(self.path, 'rb') as fh:
+            mm = _PRead(fh)
             for ci in idx.chunks:
                 first = not seen.issuperset(ci.message_index_offsets)
                 seen.update(ci.message_index_offsets)
@@ -406,7 +409,7 @@ class McapLog:
     def _chunk_data(self, mm, ci: ChunkIndex) -> np.ndarray:
         """The decompressed, CRC-checked records of the chunk at ``ci`` (uint8 array)."""
         pos = ci.chunk_start_offset
-        op, length = _REC_HEAD.unpack_from(mm, pos)
+        op, length = _REC_HEAD.unpack(mm[pos:pos + 9])
         if op != 0x06 or pos + 9 + length > len(mm):
             raise _Bad('chunk index points at no chunk')
         head, data = self._chunk_parts(mm[pos + 9:pos + 9 + length])
@@ -755,13 +758,31 @@ class McapLog:
         return data if isinstance(data, dict) else None
 
 
+_INDEX_HEAD = struct.Struct('<BQHI')        # MessageIndex: opcode, length, channel, bytes
+
+
+class _PRead:
+    """Slices of an open file read with ``os.pread`` (``obj[a:b]`` -> bytes, ``len(obj)``)."""
+
+    def __init__(self, fh):
+        self._fd = fh.fileno()
+        self._size = os.fstat(self._fd).st_size
+
+    def __len__(self):
+        return self._size
+
+    def __getitem__(self, sl: slice) -> bytes:
+        a = max(sl.start or 0, 0)
+        b = min(self._size if sl.stop is None else sl.stop, self._size)
+        return os.pread(self._fd, b - a, a) if b > a else b''
+
+
 def _message_index(mm, pos: int, cid: int, limit: int) -> np.ndarray | None:
     """(log time, offset) pairs of the MessageIndex record of channel ``cid`` at ``pos``, or
     None if the record is not one (a damaged index: nothing covers it with a CRC).
     """
     try:
-        op, length = _REC_HEAD.unpack_from(mm, pos)
-        ch, nbytes = struct.unpack_from('<HI', mm, pos + 9)
+        op, length, ch, nbytes = _INDEX_HEAD.unpack(mm[pos:pos + 15])
     except struct.error:
         return None
     if op != 0x07 or ch != cid or nbytes % 16 or length != 6 + nbytes \

@@ -295,11 +295,14 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
 
     if ns in wave:
         data = np.vstack(wave[ns])
+        del wave[ns]
         names = wave_fields[ns]
-        data = data[np.argsort(data[:, names.index('t')], kind='stable')]
         t = data[:, names.index('t')]
-        keep = np.concatenate(([True], np.diff(t) > 0))     # duplicated blocks
-        data, t = data[keep], t[keep]
+        if np.any(np.diff(t) <= 0):     # blocks out of order or duplicated (rare): sort
+            data = data[np.argsort(t, kind='stable')]
+            t = data[:, names.index('t')]
+            keep = np.concatenate(([True], np.diff(t) > 0))     # duplicated blocks
+            data, t = data[keep], t[keep]
         col = {n: data[:, i] for i, n in enumerate(names)}
         missing = [n for n in ('angle',) + DOF_NAMES if n not in col]
         if missing:
