@@ -303,7 +303,11 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
             t = data[:, names.index('t')]
             keep = np.concatenate(([True], np.diff(t) > 0))     # duplicated blocks
             data, t = data[keep], t[keep]
-        col = {n: data[:, i] for i, n in enumerate(names)}
+        # one contiguous array per field: numpy.interp copies a strided column at every
+        # call (the displays read the signals window by window)
+        data = np.ascontiguousarray(data.T)
+        t = data[names.index('t')]
+        col = {n: data[i] for i, n in enumerate(names)}
         missing = [n for n in ('angle',) + DOF_NAMES if n not in col]
         if missing:
             raise SeriesError(f'{p}: waveform without fields {", ".join(missing)}')
@@ -455,7 +459,8 @@ class StreamedRecord:
         data = data[np.argsort(data[:, 0], kind='stable')]
         keep = np.concatenate(([True], np.diff(data[:, 0]) > 0))     # duplicated blocks
         data = data[keep]
-        t, ang = data[:, 0], data[:, 1]
+        cols = np.ascontiguousarray(data.T)     # contiguous fields (numpy.interp copies
+        t, ang = cols[0], cols[1]               # strided ones at every call)
         ns_params = {name: v for (_node, name), v in params.items()}
         mark = float(ns_params.get('keyphasor.mark_deg', 0.0))
         self.probe_angles_deg = (
@@ -469,8 +474,8 @@ class StreamedRecord:
             tail = data[start:]
         else:
             tail = data
-        rpm = data[:, 2] if np.isfinite(data[:, 2]).all() else None
-        rec = ShaftRecord(t=t, stations={self.station: (data[:, 3], data[:, 4])},
+        rpm = cols[2] if np.isfinite(cols[2]).all() else None
+        rec = ShaftRecord(t=t, stations={self.station: (cols[3], cols[4])},
                           keyphasor=kp, angle=ang, speed_rpm=rpm, clearance=self.clearance,
                           probe_angles_deg=self.probe_angles_deg,
                           sensitivity=self.sensitivity, source=self.source)
