@@ -423,8 +423,9 @@ def sample_cases(spec: DatasetSpec) -> list[dict]:
     Per class, ``round(cases * unseen_fraction)`` cases are "unseen": their speed inside
     ``unseen_speed_rpm`` or their severity in the top ``unseen_severity_top`` of the class's
     range (by the parity of the case's index in its class; classes whose speed is their
-    severity or that have none use the one that applies); of the others ``round(n * test_fraction)`` are "test", the rest "train", and
-    no train or test case draws a speed or severity in the held-out bands.
+    severity or that have none use the one that applies); of the others
+    ``round(n * test_fraction)`` are "test", the rest "train", and no train or test case draws
+    a speed or severity in the held-out bands.
     """
     cases = []
     sp = spec.split
