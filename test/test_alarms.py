@@ -157,7 +157,7 @@ def test_spikes_make_a_channel_not_ok():
 
 def test_1x_vector_leaves_its_acceptance_region():
     settings = {'vector.settle_s': 0.2, 'vector.baseline_points': 3, 'alert_delay_s': 0.0,
-                'danger_delay_s': 0.0}
+                'danger_delay_s': 0.0, 'vector.danger_scale': 2.0}
     base = {'x1': 12.0, 'lag1': 90.0}
     warm = [(round(0.1 * k, 1), base, base) for k in range(6)]   # 0.2..0.4 s: the baseline
 
@@ -242,8 +242,8 @@ def test_record_message_says_what_and_why():
 
 def test_disk_stations_use_scaled_setpoints():
     mon = monitor()
-    assert mon.setpoints(probed=False)['x1'] == pytest.approx((100 * UM, 200 * UM))   # x 4
-    # 60 um 1X: danger at a bearing (50 um), nothing at a disk (alert 100 um)
+    assert mon.setpoints(probed=False)['x1'] == pytest.approx((200 * UM, 400 * UM))   # x 8
+    # 60 um 1X: danger at a bearing (50 um), nothing at a disk (alert 200 um)
     disk_names = [n for n in NAMES if 'gap' not in n and 'centerline' not in n]
     _, pos, vel = trend(x={'x1': 60.0, 'direct': 120.0})
     keep = [i for i, n in enumerate(NAMES) if n in disk_names]
@@ -469,3 +469,20 @@ def test_monitor_node_publishes_states_rejects_bad_settings_and_resets(spawn, rc
     wait_for(lambda: any(s.level == DiagnosticStatus.OK for _, s in voted(got[n_before:])), 30,
              spin, what='OK after the reset')
     node.destroy_node()
+
+
+def test_vector_region_alerts_only_by_default_and_latches_survive_not_ok():
+    # default: no danger region, however far the vector moves
+    settings = {'vector.settle_s': 0.2, 'vector.baseline_points': 3, 'alert_delay_s': 0.0,
+                'danger_delay_s': 0.0}
+    base = {'x1': 12.0, 'lag1': 90.0}
+    mon = monitor(**settings)
+    run(mon, [(round(0.1 * k, 1), base, base) for k in range(6)])
+    r = run(mon, [(1.0, {'x1': 12.0, 'lag1': 250.0}, base)])[1.0]
+    assert r[0].asserted == {'vector': 'alert'} and r[2].level == 'alert'
+    # the X probe then fails (gap out of range): its latched alert keeps its vote, nothing new
+    r = run(mon, [(1.1, {'x1': 12.0, 'lag1': 250.0, 'gap': -0.5}, base)])[1.1]
+    assert r[0].level == 'not_ok' and r[0].asserted == {'vector': 'alert'}
+    assert r[2].asserted == {'vector': 'alert'}
+    with pytest.raises(ConfigError, match='vector.danger_scale'):
+        monitor(**{'vector.danger_scale': 0.5})

@@ -169,17 +169,22 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
         'a later orbit frame')
     assert t2 > t1 and x2 != x1
     shot = browser.screenshot(tmp_path / 'dashboard.png')
+    import os
+    import shutil
+    if os.environ.get('RRS_DASHBOARD_SHOT'):          # docs/dashboard.png is made this way
+        shutil.copy(shot, os.environ['RRS_DASHBOARD_SHOT'])
     from PIL import Image
-    img = np.asarray(Image.open(shot).convert('L'), dtype=float)
+    img = np.asarray(Image.open(shot).convert('RGB'), dtype=int)
     assert img.shape[0] > 700 and img.shape[1] > 1500
-    # each of the 12 plot panels (4 x 3 grid below the two text lines) has drawn something:
-    # more than 1 % of its pixels darker than the light grid lines
+    # each of the 10 plots (figures 420 x 300 px in a 4-column grid under two text lines) has
+    # drawn data: coloured pixels (every glyph has a saturated colour; text, axes, grid lines
+    # and the clearance circle are grey) inside its frame, away from the toolbar
+    sat = img.max(axis=2) - img.min(axis=2)
     top = 60
-    h, w = (img.shape[0] - top) // 3, img.shape[1] // 4
-    for i in range(3):
-        for j in range(4):
-            cell = img[top + i * h + 30: top + (i + 1) * h - 30, j * w + 40: (j + 1) * w - 60]
-            assert (cell < 150).mean() > 0.01, f'panel row {i} col {j} looks empty'
+    for i, j in [(i, j) for i in range(3) for j in range(4) if i < 2 or j < 2]:
+        y0, x0 = top + i * 300, j * 420
+        cell = sat[y0 + 40: y0 + 270, x0 + 50: x0 + 370]
+        assert (cell > 60).sum() >= 20, f'plot in row {i}, column {j} looks empty'
     # a speed set on the page reaches the simulator; a bad one is refused with the reason
     browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 2500.5; 0')
     browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 60.0,
@@ -192,10 +197,6 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
         + '; return t.includes("rejected") ? t : null; })()', 60.0, 'the rejection')
     assert 'above the maximum' in text
     assert _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5
-    import os
-    if os.environ.get('RRS_DASHBOARD_SHOT'):          # docs/dashboard.png is made this way
-        import shutil
-        shutil.copy(shot, os.environ['RRS_DASHBOARD_SHOT'])
 
 
 @pytest.mark.ros

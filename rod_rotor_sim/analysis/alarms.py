@@ -12,13 +12,13 @@ setpoint:
 * ``x05``, ``x1``, ``x2`` -- the filtered 0.5X / 1X / 2X amplitudes [m 0-pk];
 * ``vector`` -- the 1X vector's change from a baseline learned at the same steady speed: an
   acceptance region in amplitude and phase (an annular sector around the baseline vector, the
-  shape System 1's acceptance regions have); the danger region is the alert region scaled by
-  ``vector.danger_scale``.
+  shape System 1's acceptance regions have); it raises alerts, and dangers too if
+  ``vector.danger_scale`` (>= 1) scales the region into a danger region.
 
 The setpoints are fractions of the bearing's radial clearance ``c`` (direct: of the diametral
 clearance ``2c``, the largest pk-pk a journal can have), so they follow the rotor's geometry; a
-disk (no wall around it, and between the bearings it moves more: ~0.5 c 1X on the paper rotor
-at wbar 1) uses them times ``disk.clearance_scale``.
+disk (no wall around it, and between the bearings it moves more: ~1 c 1X on the paper rotor
+at wbar 1 with in-phase unbalance) uses them times ``disk.clearance_scale``.
 These defaults are this rig's choices (read against the shipped scenarios' trends), not a
 standard's numbers: API 670 prescribes how a monitor's alarms behave (delays, voting, not-OK
 inhibit), not their levels, which belong to the machine.
@@ -30,8 +30,8 @@ inhibit), not their levels, which belong to the machine.
   probe's linear range: open or shorted cable, probe backed off or touching), or whose direct
   pk-pk is ``not_ok.crest_ratio`` times the pk-pk of all its filtered components (single-sample
   spikes: a loose connector), is *not OK* for at least ``not_ok.hold_s``: its alarms are
-  inhibited (delay timers restart, nothing trips; a latched alarm stays latched) and it does not
-  vote.  Virtual probes (disks: no gap voltage) are never gap-not-OK;
+  inhibited (delay timers restart, nothing trips; a latched alarm stays latched and keeps its
+  vote) and it does not vote otherwise.  Virtual probes (disks: no gap voltage) are never gap-not-OK;
 * **voting** per station and measurement: ``1oo2`` (either channel) or ``2oo2`` (both);
 * **latching**: with ``latching`` an asserted alarm stays asserted until :meth:`reset` (the
   node's ``~/reset`` service) is called while its condition has cleared.
@@ -57,7 +57,7 @@ _p = ParamSpec
 ALARM_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('bearing.clearance', 1.95e-4, 'm', "radial bearing clearance c the setpoints are "
        "fractions of (keep equal to the simulator's)", 1e-6, 0.1, runtime=True),
-    _p('disk.clearance_scale', 4.0, '', 'stations without a gap voltage (the disks: virtual '
+    _p('disk.clearance_scale', 8.0, '', 'stations without a gap voltage (the disks: virtual '
        'probes, no bearing wall around them) use setpoints this many times larger', 0.1,
        1000.0, runtime=True),
     _p('direct.alert_fraction', 0.40, '2c', 'direct pk-pk alert setpoint, fraction of the '
@@ -82,8 +82,8 @@ ALARM_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        'differs from the baseline by more than this', 0.0, 180.0, runtime=True),
     _p('vector.min_amp_fraction', 0.02, 'c', 'amplitude tolerance floor of the region and the '
        'smallest amplitude whose phase is compared, fraction of c', 0.0, 10.0, runtime=True),
-    _p('vector.danger_scale', 2.0, '', 'danger region = the alert region scaled by this',
-       1.0, 100.0, runtime=True),
+    _p('vector.danger_scale', 0.0, '', 'danger region = the alert region scaled by this (>= 1); '
+       '0 = the acceptance region raises alerts only', 0.0, 100.0, runtime=True),
     _p('vector.baseline_points', 32, '', 'trend points averaged into a baseline 1X vector',
        1, 100000, runtime=True),
     _p('vector.settle_s', 2.0, 's', 'simulation time at a steady speed before a baseline is '
@@ -124,6 +124,9 @@ def check_consistency(values: Mapping[str, Any]) -> str:
         a, d = values[f'{m}.alert_fraction'], values[f'{m}.danger_fraction']
         if a > d:
             return f'{m}.alert_fraction ({a:g}) is above {m}.danger_fraction ({d:g})'
+    if 0.0 < values['vector.danger_scale'] < 1.0:
+        return (f"vector.danger_scale ({values['vector.danger_scale']:g}) must be 0 (off) or "
+                ">= 1 (the danger region contains the alert region)")
     if values['gap.ok_min_v'] >= values['gap.ok_max_v']:
         return (f"gap.ok_min_v ({values['gap.ok_min_v']:g} V) must be below gap.ok_max_v "
                 f"({values['gap.ok_max_v']:g} V)")
@@ -292,7 +295,8 @@ class AlarmMonitor:
                          2 * c * cfg['direct.danger_fraction'])}
         for m in ('x05', 'x1', 'x2'):
             sp[m] = (c * cfg[f'{m}.alert_fraction'], c * cfg[f'{m}.danger_fraction'])
-        sp['vector'] = (1.0, cfg['vector.danger_scale'])
+        # no danger region: an infinite setpoint never trips
+        sp['vector'] = (1.0, cfg['vector.danger_scale'] or math.inf)
         return sp
 
     # ------------------------------------------------------------------ input
@@ -413,9 +417,9 @@ class AlarmMonitor:
         asserted = {}
         for m in MEASUREMENTS:
             for lvl in ('danger', 'alert'):
-                # a not-OK channel does not vote (its latched alarms still count once OK)
-                votes = sum(1 for r in records if r.level != 'not_ok' and
-                            _RANK[r.asserted.get(m, 'ok')] >= _RANK[lvl])
+                # a not-OK channel votes only with what it had latched before (its record
+                # asserts nothing else): a failing probe neither trips nor clears a latch
+                votes = sum(1 for r in records if _RANK[r.asserted.get(m, 'ok')] >= _RANK[lvl])
                 if votes >= need:
                     asserted[m] = lvl
                     break

@@ -302,7 +302,7 @@ class Page:
         f_center.scatter('x', 'y', source=self.s_center, size=4, color='#2e7d32')
         f_poinc = _fig('Poincare points (once per rev), um', match_aspect=True)
         f_poinc.y_range.flipped = True
-        f_poinc.scatter('x', 'y', source=self.s_poinc, size=4, color='#4e342e')
+        f_poinc.scatter('x', 'y', source=self.s_poinc, size=4, color='#d84315')
 
         self.d_motion = Div(text='motion class: waiting for the analyzer', name='motion_div',
                             width=420)
