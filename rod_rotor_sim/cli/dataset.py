@@ -48,7 +48,12 @@ def run(args) -> int:
     from rod_rotor_sim.scenario import dataset
     spec = dataset.load_spec(args.spec)
     out = check_output(args.out, folder=True)
-    summary = dataset.build(spec, out, workers=args.workers, scheduler=args.scheduler,
-                            mcap=args.mcap, report_every=args.report_every,
-                            log=lambda m: print(m, flush=True))
+    try:
+        summary = dataset.build(spec, out, workers=args.workers, scheduler=args.scheduler,
+                                mcap=args.mcap, report_every=args.report_every,
+                                log=lambda m: print(m, flush=True))
+    except RuntimeError as exc:
+        import sys
+        print(f'rod-rotor-sim dataset: error: {exc}', file=sys.stderr)
+        return 1
     return 0 if summary['complete'] else 1

@@ -1169,7 +1169,11 @@ def build(spec: DatasetSpec, out, *, workers: int | None = None, scheduler: str 
                                       key=f'rrs-case-{spec.spec_hash[:12]}-{c["case_id"]}')
                         for c in rest]
                 for fut in as_completed(futs):
-                    res = fut.result()
+                    try:
+                        res = fut.result()
+                    except Exception as exc:     # a worker died (KilledWorker), a lost cluster
+                        raise RuntimeError(f'{fut.key}: {type(exc).__name__}: {exc} (the '
+                                           'finished cases are kept: rerun to resume)') from exc
                     fut.release()
                     finished(res)
             finally:
