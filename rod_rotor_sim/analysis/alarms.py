@@ -31,7 +31,8 @@ inhibit), not their levels, which belong to the machine.
   pk-pk is ``not_ok.crest_ratio`` times the pk-pk of all its filtered components (single-sample
   spikes: a loose connector), is *not OK* for at least ``not_ok.hold_s``: its alarms are
   inhibited (delay timers restart, nothing trips; a latched alarm stays latched and keeps its
-  vote) and it does not vote otherwise.  Virtual probes (disks: no gap voltage) are never gap-not-OK;
+  vote) and it does not vote otherwise.  Virtual probes (disks: no gap voltage) are never
+  gap-not-OK;
 * **voting** per station and measurement: ``1oo2`` (either channel) or ``2oo2`` (both);
 * **latching**: with ``latching`` an asserted alarm stays asserted until :meth:`reset` (the
   node's ``~/reset`` service) is called while its condition has cleared.
