@@ -7,16 +7,18 @@ coast-downs), the instrument background (probe noise and runout ranges), the fau
 :func:`sample_cases` draws every **case** from the seed alone (one generator per case,
 ``default_rng([seed, case_id])``): its class, severity, condition, speeds, baseline length and
 split.  A case is one scenario (a healthy baseline then the fault, or the fault from the
-start; :func:`case_scenario`) played by the scenario engine's :func:`~.engine.play` on
+start; :func:`case_scenario_doc`) played by the scenario engine's :func:`~.engine.play` on
 
-* :class:`ArrayBackend` -- the simulator core (:class:`~rod_rotor_sim.nodes.sim_core.
-  SimulatorCore`) stepped in simulation time with nothing else: the fast path; or
+* the array back-end (:func:`_array_backend`): the offline back-end with its recording taken
+  out -- the simulator core (:class:`~rod_rotor_sim.nodes.sim_core.SimulatorCore`) stepped in
+  simulation time with nothing else: the fast path; or
 * with ``--mcap``, :class:`~.offline.OfflineBackend` (analyzer + the MCAP of the whole rig)
-  with the same arrays taken from the same core outputs (:class:`McapArrayBackend`).
+  with the same arrays taken from the same core outputs (:func:`_mcap_backend`).
 
-Both step the core in the same chunks (:data:`~.offline.CHUNK_S`), so the arrays are the same
-with and without ``--mcap`` (tested).  Per case the worker returns one Parquet file
-(:func:`case_table`: one row per shaft revolution, keyphasor-aligned waveforms of every probe at
+Both step the core with the offline back-end's own stepping (chunks of
+:data:`~.offline.CHUNK_S`), so the arrays are the same with and without ``--mcap`` (tested).
+Per case the worker returns one Parquet file (:func:`case_table`: one row per shaft
+revolution, keyphasor-aligned waveforms of every probe at
 ``samples_per_rev`` samples, speed, keyphasor time, labels) and its metadata; the client writes
 it to a temporary name and renames it when complete, then writes the case's ``.json`` (with the
 SHA-256 of the files) the same way.  A rerun verifies those checksums and skips finished cases
@@ -696,75 +698,43 @@ class RevolutionCutter:
         self._rows = [data[max(cut, 0):]]
 
 
-class ArrayBackend:
+def _array_backend(scenario: Scenario, values: dict, samples_per_rev: int):
     """An ``engine.Backend`` that steps the simulator core alone (no analyzer, no MCAP) and
-    cuts its waveform into revolutions: the fast path.  The stepping is the offline
-    back-end's (chunks of ``CHUNK_S`` simulation seconds), so its arrays equal
-    :class:`McapArrayBackend`'s.
+    cuts its waveform into revolutions: the fast path.
+
+    It is the offline back-end with its recording taken out -- the same stepping
+    (``_advance_to``, ``hold``, ``wait_speed``, ``set`` are the offline back-end's own: chunks of
+    ``CHUNK_S``, phase changes at the same steps), so its arrays equal those of the ``--mcap``
+    path, whatever that stepping becomes.
     """
+    from rod_rotor_sim.nodes.ros_params import simulator_specs
+    from rod_rotor_sim.scenario.offline import OfflineBackend
 
-    def __init__(self, scenario: Scenario, values: dict, samples_per_rev: int):
-        from rod_rotor_sim.nodes.ros_params import simulator_specs
-        from rod_rotor_sim.scenario.offline import CHUNK_S
-        self.scenario, self.values, self.S = scenario, values, samples_per_rev
-        self.specs = simulator_specs()
-        self.chunk_s = CHUNK_S
-        self.labels: list[dict] = []
-        self.core = None
-        self.cutter: RevolutionCutter | None = None
+    class ArrayBackend(OfflineBackend):
+        def start(self):
+            from rod_rotor_sim.nodes.sim_core import SimulatorCore
+            self.specs = simulator_specs()
+            self.labels = []
+            self.core = SimulatorCore(values)
+            self.cutter = RevolutionCutter(self.core, samples_per_rev)
+            self._advance_to(0.0)
 
-    def start(self) -> None:
-        from rod_rotor_sim.nodes.sim_core import SimulatorCore
-        self.core = SimulatorCore(self.values)
-        self.cutter = RevolutionCutter(self.core, self.S)
-        self._advance_to(0.0)
-
-    def _advance_to(self, t_target: float) -> None:
-        core = self.core
-        while True:
-            n = core.steps_until(min(t_target, core.sim_time + self.chunk_s))
-            if n <= 0:
-                return
-            out = core.advance(n)
-            if out is None:
-                raise RuntimeError(f'the simulation diverged at t = {core.sim_time:.3f} s and '
-                                   f'could not be healed: {core.paused_reason}')
+        def _record(self, out):
             self.cutter.push(out)
 
-    @property
-    def sim_t(self) -> float:
-        return self.core.sim_time
+        def _simulator_diagnostics(self, only_contact=False):
+            pass                    # nothing is recorded
 
-    @property
-    def rpm(self) -> float:
-        return float(self.core.sim.speed_rpm)
+        def _parameter_event(self, changes):
+            pass
 
-    def get(self, name: str):
-        return self.core.values[name]
+        def label(self, values):
+            self.labels.append(dict(values))
 
-    def set(self, changes: dict) -> None:
-        from rod_rotor_sim.nodes import ros_params as RP
-        _, reason = RP.validate_changes(self.specs, self.core.values, changes)
-        if reason:
-            raise RuntimeError(f'rejected {changes}: {reason}')
-        self.core.apply({k: self.specs[k].validate(v) for k, v in changes.items()})
+        def stop(self):
+            return 0
 
-    def label(self, values: dict) -> None:
-        self.labels.append(dict(values))
-
-    def wait_speed(self, target_rpm: float, timeout_s: float, what: str) -> None:
-        tol = max(1.0, 1e-4 * target_rpm)
-        t_limit = self.sim_t + timeout_s
-        while abs(self.rpm - target_rpm) > tol:
-            if self.sim_t >= t_limit:
-                raise RuntimeError(f'timed out waiting for {what}')
-            self._advance_to(min(self.sim_t + self.chunk_s, t_limit))
-
-    def hold(self, seconds: float, what: str) -> None:
-        self._advance_to(self.sim_t + seconds)
-
-    def stop(self) -> int:
-        return 0
+    return ArrayBackend(scenario, None, log=lambda m: None)
 
 
 def _mcap_backend(scenario, mcap_path, samples_per_rev):
@@ -847,7 +817,7 @@ def _rub_seal(scenario: Scenario, values: dict, spec_doc: dict, severity: float)
     """Seal clearance of a rub case: ``(1 - severity)`` x the largest disk orbit radius of a
     pre-run without the seal (warm-up + 0.5 s at the case's start speed) [m].
     """
-    be = ArrayBackend(scenario, values, 16)
+    be = _array_backend(scenario, values, 16)
     be.start()
     be.hold(spec_doc['warmup_s'] + 0.5, 'pre-run')
     last = be.cutter.revs[-10:]
@@ -892,7 +862,7 @@ def run_case(spec_doc: dict, case: dict, mcap: bool = False) -> dict:
                     be.stop()
                 mcap_bytes = path.read_bytes()
         else:
-            be = ArrayBackend(scenario, values, spec.samples_per_rev)
+            be = _array_backend(scenario, values, spec.samples_per_rev)
             be.start()
             be.hold(spec.warmup_s, 'warm-up')
             records = play(be, scenario, log=lambda m: None)
