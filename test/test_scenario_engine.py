@@ -72,6 +72,13 @@ def _rclpy_repr(type_name, raw):
     return repr(deserialize_message(raw, _TYPES[type_name]))
 
 
+def _reserialized(type_name, raw):
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from rod_rotor_sim.nodes.recorder import import_message_type
+    return serialize_message(deserialize_message(raw, import_message_type(type_name)))
+
+
 def _stamp(h):
     return h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
 
@@ -194,3 +201,47 @@ def test_live_and_offline_give_the_same_physics(ros_env, scenario_file, offline_
             assert abs((pl - po + 180.0) % 360.0 - 180.0) < 1.0, station
     # and the changed unbalance shows (here the larger disk-1 weight partly cancels the couple)
     assert abs(vec_off[1]['disk_1'][0] / vec_off[0]['disk_1'][0] - 1.0) > 0.2
+
+
+def test_offline_recording_reads_in_rosbags_and_every_project_reader(offline_runs, tmp_path):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from rod_rotor_sim.recording import McapLog
+    path, _ = offline_runs[0]
+    log = McapLog(path)
+    n = sum(1 for _ in log.messages())                 # strict read: finished and intact
+    assert log.scan.complete and not log.scan.problems
+    # rosbags, an independent reader, as a rosbag2 folder with the file's own metadata.yaml
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / path.name).symlink_to(path)
+    (bag / 'metadata.yaml').write_text(log.metadata['rosbag2']['serialized_metadata'])
+    from rosbags.serde import SerdeError
+    store = get_typestore(Stores.ROS2_JAZZY)
+    seen, refused = Counter(), set()
+    with Reader(bag) as reader:
+        assert reader.message_count == n
+        for conn, _, raw in reader.messages():
+            if seen[conn.topic] < 3:                   # a few of every topic decode
+                try:
+                    store.deserialize_cdr(raw, conn.msgtype)
+                except SerdeError:
+                    # rosbags' strict size check refuses what Fast CDR (rclpy, every live
+                    # recording) writes after an empty float64 sequence: its 8-byte
+                    # alignment. The bytes are rclpy's own: it round-trips them exactly
+                    refused.add(conn.msgtype)
+                    assert len(_reserialized(conn.msgtype, raw)) == len(raw)
+            seen[conn.topic] += 1
+    assert sum(seen.values()) == n and len(seen) >= 28
+    assert refused <= {'rcl_interfaces/msg/ParameterEvent', 'sensor_msgs/msg/JointState'}
+    # the project's command-line readers
+    for args in (['mcap', 'info', str(path)],
+                 ['plot', str(path), '--kind', 'trend', '--station', 'disk_1', '--out',
+                  str(tmp_path / 'plots')],
+                 ['plot', str(path), '--kind', 'orbit', '--station', 'bearing_a', '--out',
+                  str(tmp_path / 'plots')]):
+        res = subprocess.run([console_script('rod-rotor-sim')] + args, capture_output=True,
+                             text=True, timeout=300)
+        assert res.returncode == 0 and 'Traceback' not in res.stderr, (args, res.stderr)
+    assert len(list((tmp_path / 'plots').glob('*.png'))) >= 2
