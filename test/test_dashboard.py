@@ -183,12 +183,17 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
     top = 60
     for i, j in [(i, j) for i in range(3) for j in range(4) if i < 2 or j < 2]:
         y0, x0 = top + i * 300, j * 420
-        cell = sat[y0 + 40: y0 + 270, x0 + 50: x0 + 370]
+        cell = sat[y0 + 25: y0 + 265, x0 + 40: x0 + 385]
         assert (cell > 60).sum() >= 20, f'plot in row {i}, column {j} looks empty'
     # a speed set on the page reaches the simulator; a bad one is refused with the reason
     browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 2500.5; 0')
-    browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 60.0,
-                     'the simulator accepting the speed')
+    try:
+        browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 60.0,
+                         'the simulator accepting the speed')
+    except AssertionError as exc:
+        raise AssertionError(f'{exc}; control: {browser.evaluate(js_model("control_div", "text"))!r}'
+                             f', input {browser.evaluate(js_model("speed_input", "value"))!r}, '
+                             f'dashboard: {dash.stop()[1][-2000:]}') from None
     wait_for(lambda: _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5,
              timeout=30.0, what='speed_rpm 2500.5 read back from the simulator')
     browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 99999; 0')

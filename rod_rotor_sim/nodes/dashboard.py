@@ -224,6 +224,8 @@ class Page:
         self.bode_rows: list = []
         self.bode_last = -math.inf
         self.last_point = None
+        self.quiet = False
+        self.shown_params: set = set()
 
         def src(name, **cols):
             return ColumnDataSource({k: [] for k in cols}, name=name)
@@ -239,6 +241,7 @@ class Page:
         self.s_fall = src('waterfall_src', xs=0, ys=0, t=0)
         self.s_bode = src('bode_src', rpm=0, amp=0, lag=0)
         self.s_polar = src('polar_src', x=0, y=0, rpm=0)
+        self.s_polar_now = src('polar_now_src', x=0, y=0)           # the latest vector
         self.s_trend = src('trend_src', t=0, direct=0, x1=0, x05=0)
         self.s_center = src('centerline_src', x=0, y=0, t=0)
         self.s_center_circle = src('centerline_circle_src', x=0, y=0)
@@ -275,8 +278,10 @@ class Page:
         f_fall.xaxis.axis_label, f_fall.yaxis.axis_label = 'frequency [Hz]', 'sim time [s]'
 
         f_bode = _fig('Bode: 1X (X probe), um 0-pk / lag deg', height=300)
-        f_bode.scatter('rpm', 'amp', source=self.s_bode, color='#1565c0', legend_label='amp')
-        from bokeh.models import LinearAxis, Range1d
+        amp_r = f_bode.scatter('rpm', 'amp', source=self.s_bode, color='#1565c0',
+                               legend_label='amp')
+        from bokeh.models import DataRange1d, LinearAxis, Range1d
+        f_bode.y_range = DataRange1d(renderers=[amp_r])      # the lags have their own axis
         f_bode.extra_y_ranges = {'lag': Range1d(360, 0)}
         f_bode.add_layout(LinearAxis(y_range_name='lag', axis_label='lag [deg]'), 'right')
         f_bode.scatter('rpm', 'lag', source=self.s_bode, y_range_name='lag', color='#ef6c00',
@@ -284,8 +289,9 @@ class Page:
         f_bode.xaxis.axis_label = 'speed [rpm]'
         f_bode.legend.label_text_font_size = '8pt'
         f_polar = _fig('polar: 1X vector (X probe), um', match_aspect=True)
+        f_polar.segment(0, 0, 'x', 'y', source=self.s_polar_now, color='#ef6c00', line_width=2)
         f_polar.scatter('x', 'y', source=self.s_polar, color='#1565c0')
-        f_polar.line('x', 'y', source=self.s_polar, color='#90caf9')
+        f_polar.line('x', 'y', source=self.s_polar, color='#1565c0')
         f_polar.scatter([0], [0], marker='cross', size=10, color='black')
 
         f_trend = _fig('trends (X probe), um (direct pk-pk, 1X/0.5X 0-pk)')
@@ -352,9 +358,23 @@ class Page:
 
     # ------------------------------------------------------------------ controls
     def _set(self, name: str, value) -> None:
-        if value is None:
+        if value is None or self.quiet:
             return
         self.controller.set(name, value)
+
+    def _show_current(self, params) -> None:
+        """Put the simulator's current values into the inputs the user has not typed in yet
+        (known only once the simulator answered); not a set.
+        """
+        self.quiet = True
+        try:
+            for widget, name in ((self.speed, 'speed_rpm'), (self.kb, 'contact.kb')):
+                v = params.get(name)
+                if v is not None and name not in self.shown_params and not widget.value:
+                    widget.value = float(v)
+                    self.shown_params.add(name)
+        finally:
+            self.quiet = False
 
     def _select(self, station: str) -> None:
         self.station = station
@@ -363,7 +383,8 @@ class Page:
         self.last_spectrum_t = -math.inf
         self.bode_rows = []
         self.bode_last = -math.inf
-        for s in (self.s_trend, self.s_center, self.s_fall, self.s_bode, self.s_polar):
+        for s in (self.s_trend, self.s_center, self.s_fall, self.s_bode, self.s_polar,
+                  self.s_polar_now):
             s.data = {k: [] for k in s.data}
         self._circles()
 
@@ -463,6 +484,8 @@ class Page:
             # polar: amplitude as radius, lag clockwise from the top (as the polar plot)
             r = np.radians(lag)
             self.s_polar.data = {'x': amp * np.sin(r), 'y': amp * np.cos(r), 'rpm': bins.rpm}
+            self.s_polar_now.data = {'x': [amp[-1] * np.sin(r[-1])],
+                                     'y': [amp[-1] * np.cos(r[-1])]}
 
     def _update_trend(self) -> None:
         count, rows, index = self.store.trend_since(self.station, self.trend_count)
@@ -523,6 +546,7 @@ class Page:
             self.d_label.text = (f"<b>ground truth</b>: phase {phase}"
                                  f": {html.escape(label.get('label', ''))} "
                                  f"(fault: <b>{html.escape(label.get('fault', ''))}</b>)")
+        self._show_current(params)
         rpm = params.get('speed_rpm')
         kb = params.get('contact.kb')
         self.d_status.text = (f'simulator: speed_rpm {rpm if rpm is not None else "?"}, '
