@@ -172,6 +172,8 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
     intact = summary.print_summary(mcap_path, out / 'plots' if plots else None,
                                    bearing=scenario.bearing, phases=cuts)
     summary.print_ground_truth(mcap_path)
+    from rod_rotor_sim.recording import detection
+    detection.print_detection(mcap_path)
     log(f'scenario: total wall time {time.monotonic() - wall0:.1f} s')
     return code or (0 if intact else 1)
 

@@ -32,6 +32,7 @@ from rod_rotor_sim.params import ConfigError, find_config, load_config
 from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
                                              RIG_NAMESPACE, SESSION_STATUS, SIMULATOR_NODE)
 
+MONITOR_NODE = f'{RIG_NAMESPACE}/rotor_monitor'
 CHUNK_S = 0.25                # simulation seconds per core advance
 CLOCK_PERIOD_S = 0.01          # /clock period [s simulation time]
 LABEL_PERIOD_S = 1.0           # the label is repeated this often [s simulation time]
@@ -103,6 +104,13 @@ class OfflineBackend:
             if k in self.analyzer_values and k in values and k in RP.ANALYZER_SCHEMA:
                 self.analyzer_values[k] = values[k]
         self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
+        # the alarm monitor (nodes/monitor.py) on the analyzer's trend results
+        from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
+        from rod_rotor_sim.nodes.monitor_messages import ChangeGate
+        self.monitor_values = {name: spec.default for name, spec in RP.MONITOR_SCHEMA.items()}
+        self.monitor = AlarmMonitor({k: v for k, v in self.monitor_values.items()
+                                     if k in ALARM_SCHEMA})
+        self.monitor_gate = ChangeGate(self.monitor_values['heartbeat_s'])
         self.writer = Rosbag2McapWriter(self.mcap_path, overwrite=False,
                                         compression=self.compression, chunk_interval=math.inf)
         self._register_topics()
@@ -119,6 +127,7 @@ class OfflineBackend:
         self._declare(SIMULATOR_NODE, self.specs, {'config_file': self.config_file,
                                                    **self.core.values})
         self._declare(ANALYZER_NODE, RP.ANALYZER_SCHEMA, self.analyzer_values)
+        self._declare(MONITOR_NODE, RP.MONITOR_SCHEMA, self.monitor_values)
         self._session_status('session started')
         self._advance_to(0.0)
 
@@ -142,6 +151,9 @@ class OfflineBackend:
             if not rel.startswith('/'):
                 w.add_topic(f'{RIG_NAMESPACE}/{rel}', _type_name(cls), _qos(_OUTPUT_DEPTH))
         w.add_topic(LABEL_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray', _qos(10))
+        from rod_rotor_sim.nodes.monitor_messages import ALARMS_TOPIC
+        w.add_topic(f'{RIG_NAMESPACE}/{ALARMS_TOPIC}', 'diagnostic_msgs/msg/DiagnosticArray',
+                    _qos(_OUTPUT_DEPTH))
 
     def _core_log(self, level: str, text: str) -> None:
         if level in ('warning', 'error'):
@@ -316,7 +328,27 @@ class OfflineBackend:
                       for r in self._wave_batch]
             results += self.analyzer.push_waveforms(blocks)
             self._wave_batch = []
-        return [encode_result(r) for r in results]
+        out = [encode_result(r) for r in results]
+        return out + self._alarms(results)
+
+    def _alarms(self, results) -> list:
+        """The monitor's alarm states for the trend results, as the monitor node publishes
+        them (at every change, else a heartbeat), as (absolute topic, CDR bytes).
+        """
+        from rclpy.serialization import serialize_message
+
+        from rod_rotor_sim.analysis import stream
+        from rod_rotor_sim.nodes.monitor_messages import to_messages
+        out = []
+        for r in results:
+            if isinstance(r, stream.Trend):
+                records = self.monitor.push_trend(r.station, r.t, r.names, r.position,
+                                                  r.velocity)
+                if self.monitor_gate(records):
+                    out += [(t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}',
+                             serialize_message(m)) for t, m in to_messages(records,
+                                                                            MONITOR_NODE)]
+        return out
 
     # ------------------------------------------------------------------ engine.Backend
     @property
