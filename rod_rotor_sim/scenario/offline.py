@@ -345,9 +345,9 @@ class OfflineBackend:
                 records = self.monitor.push_trend(r.station, r.t, r.names, r.position,
                                                   r.velocity)
                 if self.monitor_gate(records):
-                    out += [(t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}',
-                             serialize_message(m)) for t, m in to_messages(records,
-                                                                            MONITOR_NODE)]
+                    for t, m in to_messages(records, MONITOR_NODE):
+                        topic = t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}'
+                        out.append((topic, serialize_message(m)))
         return out
 
     # ------------------------------------------------------------------ engine.Backend
