@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 
 from rod_rotor_sim.nodes.isolation import claim_domain_id
-from rod_rotor_sim.params.vocabulary import ANALYZER_OUTPUT_TOPICS, SIMULATOR_DATA_TOPICS
+from rod_rotor_sim.params.vocabulary import (ANALYZER_OUTPUT_TOPICS, MONITOR_OUTPUT_TOPICS,
+                                             SIMULATOR_DATA_TOPICS)
 
 from rod_rotor_sim._stamps import stamp_parts
 from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
@@ -31,8 +32,10 @@ def simulator_topics() -> list[str]:
 
 
 def analyzer_outputs() -> list[str]:
-    """The analyzer's result topics in the rig's namespace (each must be recorded)."""
-    return [f'{NAMESPACE}/{t}' for t in ANALYZER_OUTPUT_TOPICS]
+    """The analyzer's and the alarm monitor's result topics in the rig's namespace (each must
+    be recorded).
+    """
+    return [f'{NAMESPACE}/{t}' for t in ANALYZER_OUTPUT_TOPICS + MONITOR_OUTPUT_TOPICS]
 
 
 # --------------------------------------------------------------------------------------------
@@ -238,6 +241,7 @@ class Rig:
                                             '-p', f'output:={self.mcap_path.resolve()}'],
             'simulator': sim,
             'analyzer': _exe('analyzer') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
+            'monitor': _exe('monitor') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
         }
 
     def start(self, log=print) -> Session:
@@ -262,13 +266,14 @@ class Rig:
         # or loaded from the disk cache beside the recorder's and analyzer's start-up, so
         # the simulator process itself only loads them
         self.warm = warm = launch('warmup', self.warmup_command())
-        stage('starting the recorder and the analyzer; compiling or loading the simulator '
-              'kernels beside them')
+        stage('starting the recorder, the analyzer and the alarm monitor; compiling or loading '
+              'the simulator kernels beside them')
         # recorder and analyzer together: the analyzer publishes nothing before the simulator
         # runs, and its parameter declarations are announced again to a /parameter_events
         # reader that matches later (nodes/common.DeclarationAnnouncer)
         launch('recorder')
         launch('analyzer')
+        launch('monitor')
         s = self.session = Session(env)
         s.procs = self.procs
         s.wait(lambda: s.recording(['/parameter_events', '/diagnostics']), self.startup_timeout,
@@ -349,7 +354,7 @@ class Rig:
         if warm is not None and warm.poll() is None:
             warm.kill()
             warm.wait()
-        for name in ('simulator', 'analyzer', 'recorder'):
+        for name in ('simulator', 'analyzer', 'monitor', 'recorder'):
             if name == 'analyzer' and 'simulator' in self.procs:
                 self._drain_analyzer()
             if name == 'analyzer' and self.session is not None:
