@@ -10,7 +10,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .reader import McapLog
+from .reader import Block, McapLog, merged_messages
 
 
 # --------------------------------------------------------------------------------------------
@@ -128,21 +128,25 @@ def parameter_value(pv):
             9: list(pv.string_array_value)}.get(t)
 
 
-def decoded_messages(path, wanted, report_damage: bool = True):
+def decoded_messages(path, wanted, report_damage: bool = True, blocks=None):
     """Yield ``(channel, schema, message, decoded)`` for channels where ``wanted(topic, type)``.
 
-    A truncated or damaged log yields what is intact; with ``report_damage`` the problems
-    found (byte offset and kind) are said once on stderr at the end, so a display drawn from
-    such a log never passes for a complete one.
+    Only those channels are read (through the index of a finished file).  Channels where
+    ``blocks(topic, type)`` come as ``(channel, schema, Block, None)`` instead, one
+    :class:`~.reader.Block` per chunk, for a caller that decodes them as arrays
+    (:mod:`.arrays`).  A truncated or damaged log yields what is intact; with
+    ``report_damage`` the problems found (byte offset and kind) are said once on stderr at the
+    end, so a display drawn from such a log never passes for a complete one.
     """
     from mcap_ros2.decoder import DecoderFactory
     factory = DecoderFactory()
     log = McapLog(path)
     decoders = {}
     bad = set()
-    # only the wanted channels, through the file's index when it is finished
-    for ch, schema, msg in log.messages(partial=True, wanted=lambda c, sc: bool(sc) and bool(
-            wanted(c.topic, sc.name))):
+    for ch, schema, msg in _wanted_items(log, wanted, blocks):
+        if isinstance(msg, Block):
+            yield ch, schema, msg, None
+            continue
         if ch.id not in decoders:
             try:
                 decoders[ch.id] = factory.decoder_for(ch.message_encoding, schema)
@@ -166,6 +170,23 @@ def decoded_messages(path, wanted, report_damage: bool = True):
         for problem in log.scan.problems:
             _report(path, f'{problem}; read what is intact before it (salvage: rod-rotor-sim '
                           f'mcap recover {path} OUT.mcap)')
+
+
+def _wanted_items(log, wanted, blocks):
+    """``(channel, schema, Message or Block)`` of the wanted channels (see decoded_messages)."""
+    def want(c, sc):
+        return bool(sc) and bool(wanted(c.topic, sc.name))
+    if blocks is None:
+        yield from log.messages(partial=True, wanted=want)
+        return
+    for group in log.chunk_groups(want, partial=True):
+        rest = []
+        for b in group:
+            if blocks(b.channel.topic, b.schema.name):
+                yield b.channel, b.schema, b
+            else:
+                rest.append(b)
+        yield from merged_messages(rest)
 
 
 def _report(path, text):

@@ -480,18 +480,13 @@ class McapLog:
         """
         if wanted is not None:
             for group in self._chunk_blocks(wanted, partial):
-                rows = [(int(t), k, i) for k, b in enumerate(group)
-                        for i, t in enumerate(b.log_times.tolist())]
-                if len(group) > 1:
-                    rows.sort()             # one chunk's channels interleaved by log time
-                data = [b.rows() for b in group]
-                for t, k, i in rows:
-                    b = group[k]
-                    yield b.channel, b.schema, Message(channel_id=b.channel.id, sequence=0,
-                                                       log_time=t, publish_time=t,
-                                                       data=bytes(data[k][i]))
+                yield from merged_messages(group)
             return
         yield from self._messages(partial)
+
+    def chunk_groups(self, wanted=None, partial: bool = True) -> Iterator[list[Block]]:
+        """The blocks of :meth:`blocks` grouped per chunk (one list per chunk)."""
+        return self._chunk_blocks(wanted, partial)
 
     def _messages(self, partial: bool) -> Iterator[tuple[Channel, Schema | None, Message]]:
         self.scan = LogScan()
@@ -820,6 +815,21 @@ def _scan_chunk(raw: np.ndarray, cid: int):
 HEAD_SIZE = 31                  # Message record: opcode, length, channel, sequence, times
 _HEAD_DTYPE = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'),
                         ('sequence', '<u4'), ('log_time', '<u8'), ('publish_time', '<u8')])
+
+
+def merged_messages(group: list[Block]):
+    """``(channel, schema, Message)`` of one chunk's blocks, interleaved by log time (ties in
+    block order), as the tolerant walk yields a chunk's messages.
+    """
+    rows = [(int(t), k, i) for k, b in enumerate(group)
+            for i, t in enumerate(b.log_times.tolist())]
+    if len(group) > 1:
+        rows.sort()
+    data = [b.rows() for b in group]
+    for t, k, i in rows:
+        b = group[k]
+        yield b.channel, b.schema, Message(channel_id=b.channel.id, sequence=0, log_time=t,
+                                           publish_time=t, data=bytes(data[k][i]))
 
 
 def _block(channel, schema, times, datas) -> Block:

@@ -84,9 +84,14 @@ def read_back(path) -> Recorded:
             or (topic.startswith(f'{NAMESPACE}/') and topic.endswith('/displacement')) \
             or (topic.startswith(f'{NAMESPACE}/analysis/') and topic.endswith('/orders'))
 
-    for ch, schema, msg, m in log_info.decoded_messages(path, wanted):
+    def as_arrays(topic, _ty):      # decoded a chunk at a time as arrays (recording.arrays)
+        return topic == f'{NAMESPACE}/waveform' or topic.endswith('/displacement')
+
+    for ch, schema, msg, m in log_info.decoded_messages(path, wanted, blocks=as_arrays):
         topic = ch.topic
-        if topic == f'{NAMESPACE}/speed':
+        if m is None:
+            _read_block(r, topic, msg)
+        elif topic == f'{NAMESPACE}/speed':
             if m.velocity:
                 r.speed.append((_stamp(m.header), m.velocity[0] * 30.0 / math.pi, msg.log_time))
         elif topic.endswith('/displacement'):
@@ -125,6 +130,32 @@ def read_back(path) -> Recorded:
             for p in m.new_parameters:
                 r.declared[(m.node, p.name)] = log_info.parameter_value(p.value)
     return r
+
+
+def _read_block(r: Recorded, topic: str, block) -> None:
+    """A chunk's waveform blocks (first stamp, rows, last time) or displacement stamps [ns],
+    decoded as arrays; what does not decode so is decoded message by message.
+    """
+    import numpy as np
+    from rod_rotor_sim.recording import arrays
+    rows = block.payloads if isinstance(block.payloads, np.ndarray) else None
+    if topic.endswith('/displacement'):
+        if rows is not None and len(rows) and bytes(rows[0, :4]) == arrays.ENCAPSULATION_LE:
+            r.grid[topic] += arrays.stamps_ns(rows).tolist()
+            return
+        dec = arrays.generic_decoder(block.schema, block.channel.message_encoding)
+        for data in block.rows():
+            try:
+                h = dec(bytes(data)).header
+            except Exception:               # damaged payload (salvaged data): skip it
+                continue
+            r.grid[topic].append(h.stamp.sec * 1_000_000_000 + h.stamp.nanosec)
+        return
+    cache: dict = {}
+    for data in block.rows():
+        _names, vals, _ = arrays.waveform_rows([data], cache)
+        if len(vals):
+            r.wave.append((float(vals[0, 0]), len(vals), float(vals[-1, 0])))
 
 
 @dataclass
