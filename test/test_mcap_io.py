@@ -405,3 +405,25 @@ def test_streamed_reading_holds_memory_independent_of_the_log_length(tmp_path):
     # the per-revolution results (8 fields x revolutions) grow; the samples held do not
     # (the whole record: 2.4 MB -> 9.6 MB here)
     assert peaks[800] < 1.3 * peaks[200], peaks
+
+
+def test_streamed_record_draws_the_per_revolution_displays_only(tmp_path):
+    import numpy as np
+    from rod_rotor_sim.analysis import displays as D
+    from rod_rotor_sim.analysis.display_figures import DisplayError, render, trend_vectors
+    from rod_rotor_sim.analysis.displays import keyphasor_from_angle
+    from rod_rotor_sim.recording.series import StreamedRecord, load_record
+    path = tmp_path / 'rotor.mcap'
+    _rotor_log(path)
+    whole = load_record(path)
+    whole.keyphasor = keyphasor_from_angle(whole.t, whole.angle)
+    rec = StreamedRecord(path, 'bearing_a', segment_samples=1500)
+    for (_, a), (_, b) in zip(trend_vectors(whole, 'bearing_a', 2),
+                              trend_vectors(rec, 'bearing_a', 2)):
+        ba, bb = D.bin_by_speed(a, 10.0), D.bin_by_speed(b, 10.0)       # the Bode table
+        assert np.allclose(ba.rpm, bb.rpm) and np.allclose(ba.vec, bb.vec, rtol=1e-8)
+    for kind in ('trend', 'bode', 'polar'):
+        files = render(rec, kind, 'bearing_a', tmp_path / 'out', csv=True)
+        assert [f.suffix for f in files] == ['.png', '.csv'] and files[0].stat().st_size
+    with pytest.raises(DisplayError, match='streamed record gives trend, bode, polar only'):
+        render(rec, 'orbit', 'bearing_a', tmp_path / 'out')

@@ -16,6 +16,8 @@ from . import displays as D
 
 KINDS = ('bode', 'polar', 'cascade', 'waterfall', 'full-spectrum', 'centerline', 'orbit', 'trend')
 BEARING_STATIONS = ('bearing_a', 'bearing_b')
+#: the displays computed per revolution, which a long recording gives segment by segment
+STREAMED_KINDS = ('trend', 'bode', 'polar')
 
 
 class DisplayError(ValueError):
@@ -76,8 +78,8 @@ def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = Fal
     if kind not in KINDS:
         raise DisplayError(f'unknown display {kind!r} (one of {", ".join(KINDS)})')
     streamed = hasattr(rec, 'segments')     # a long recording read segment by segment
-    if streamed and kind != 'trend':
-        raise DisplayError(f'{kind}: a streamed record gives the trend only')
+    if streamed and kind not in STREAMED_KINDS:
+        raise DisplayError(f'{kind}: a streamed record gives {", ".join(STREAMED_KINDS)} only')
     if not streamed and len(rec.keyphasor) < 3:
         raise DisplayError(f'{rec.source}: fewer than 3 keyphasor pulses (need 2 revolutions)')
     out = Path(out_dir)
@@ -106,8 +108,7 @@ def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = Fal
 def _bode_table(rec, station, opt, scale, ulab, akind):
     cols, header = None, ['rpm', 'revolutions']
     data = []
-    for name, sig in _probes(rec, station):
-        rv = D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=opt.filter_revs)
+    for name, rv in trend_vectors(rec, station, opt.filter_revs):     # streamed too
         b = D.bin_by_speed(rv, opt.rpm_bin)
         if cols is None:
             cols = [b.rpm, b.count]

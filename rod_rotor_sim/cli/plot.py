@@ -62,16 +62,20 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-#: an MCAP file larger than this is trended segment by segment (memory: one segment)
+#: an MCAP file larger than this gives the per-revolution displays (trend, Bode, polar)
+#: segment by segment (memory: one segment)
 STREAM_BYTES = 200 << 20
 
 
 def _record(args):
-    """The displays' input; a long MCAP recording's trend is read as a streamed record."""
+    """The displays' input; a long MCAP recording is read as a streamed record for the
+    displays computed per revolution.
+    """
     from pathlib import Path
+    from ..analysis.display_figures import STREAMED_KINDS
     from ..recording.series import StreamedRecord
     p = Path(args.file)
-    if (args.kind == 'trend' and args.slow_roll is None and p.suffix == '.mcap'
+    if (args.kind in STREAMED_KINDS and args.slow_roll is None and p.suffix == '.mcap'
             and p.is_file() and p.stat().st_size > STREAM_BYTES):
         return StreamedRecord(p, args.station, args.namespace)
     return load_record(args.file, args.namespace)
