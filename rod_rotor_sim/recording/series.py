@@ -294,19 +294,21 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
         return got.param(ns, name, default)
 
     if ns in wave:
-        data = np.vstack(wave[ns])
-        del wave[ns]
+        # fields x samples, one contiguous row per field: numpy.interp copies a strided column
+        # at every call (the displays read the signals window by window); transposed chunk
+        # by chunk (cache-sized pieces: 5x faster than one transpose of the whole)
+        parts = wave.pop(ns)
+        data = np.empty((parts[0].shape[1], sum(len(w) for w in parts)))
+        np.concatenate([w.T for w in parts], axis=1, out=data)
+        del parts
         names = wave_fields[ns]
-        t = data[:, names.index('t')]
-        if np.any(np.diff(t) <= 0):     # blocks out of order or duplicated (rare): sort
-            data = data[np.argsort(t, kind='stable')]
-            t = data[:, names.index('t')]
-            keep = np.concatenate(([True], np.diff(t) > 0))     # duplicated blocks
-            data, t = data[keep], t[keep]
-        # one contiguous array per field: numpy.interp copies a strided column at every
-        # call (the displays read the signals window by window)
-        data = np.ascontiguousarray(data.T)
         t = data[names.index('t')]
+        if np.any(np.diff(t) <= 0):     # blocks out of order or duplicated (rare): sort
+            data = data[:, np.argsort(t, kind='stable')]
+            t = data[names.index('t')]
+            keep = np.concatenate(([True], np.diff(t) > 0))     # duplicated blocks
+            data = np.ascontiguousarray(data[:, keep])
+            t = data[names.index('t')]
         col = {n: data[i] for i, n in enumerate(names)}
         missing = [n for n in ('angle',) + DOF_NAMES if n not in col]
         if missing:
