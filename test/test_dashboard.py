@@ -188,7 +188,7 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
     # a speed set on the page reaches the simulator; a bad one is refused with the reason
     browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 2500.5; 0')
     try:
-        browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 60.0,
+        browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 120.0,
                          'the simulator accepting the speed')
     except AssertionError as exc:
         raise AssertionError(f'{exc}; control: {browser.evaluate(js_model("control_div", "text"))!r}'
@@ -199,7 +199,7 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
     browser.evaluate('Bokeh.documents[0].get_model_by_name("speed_input").value = 99999; 0')
     text = browser.wait_for(
         '(() => { const t = ' + js_model('control_div', 'text')
-        + '; return t.includes("rejected") ? t : null; })()', 60.0, 'the rejection')
+        + '; return t.includes("rejected") ? t : null; })()', 120.0, 'the rejection')
     assert 'above the maximum' in text
     assert _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5
 

@@ -397,12 +397,14 @@ class Page:
 
     # ------------------------------------------------------------------ update
     def update(self) -> None:
-        try:
-            self._update_wave()
-            self._update_trend()
-            self._update_text()
-        except Exception as exc:        # a display error must not stop the page's updates
-            self.d_status.text = f'<b>display error:</b> {html.escape(repr(exc))}'
+        errors = []
+        for part in (self._update_text, self._update_wave, self._update_trend):
+            try:
+                part()
+            except Exception as exc:    # one display's error must not stop the others
+                errors.append(f'{part.__name__}: {exc!r}')
+        if errors:
+            self.d_status.text = '<b>display error:</b> ' + html.escape('; '.join(errors))
 
     def _update_wave(self) -> None:
         w = self.store.wave()
@@ -569,7 +571,7 @@ class RosFeed:
 
     def __init__(self, store: Store, args):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.executors import MultiThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
         from rclpy.signals import SignalHandlerOptions
@@ -601,9 +603,13 @@ class RosFeed:
         node.create_subscription(DiagnosticArray, LABEL_TOPIC, store.on_label, 10)
         node.create_subscription(ParameterEvent, '/parameter_events', store.on_parameter_event,
                                  qos_profile_parameter_events)
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
         from rclpy.parameter_client import AsyncParameterClient
-        self.params = AsyncParameterClient(node, SIMULATOR)
-        self.executor = SingleThreadedExecutor()
+        # the parameter client's answers in a group of their own, on a second executor thread:
+        # a backlog of data messages (a loaded machine) does not delay what the page shows
+        self.params = AsyncParameterClient(node, SIMULATOR,
+                                           callback_group=MutuallyExclusiveCallbackGroup())
+        self.executor = MultiThreadedExecutor(num_threads=2)
         self.executor.add_node(node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
