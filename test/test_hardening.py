@@ -275,18 +275,23 @@ def test_cli_output_paths_are_checked_before_computing(tmp_path):
     one_clear_line(res, 'exists')
 
 
-def test_demo_keeps_an_earlier_recording(tmp_path, monkeypatch):
-    from rod_rotor_sim.cli import demo
+@pytest.mark.parametrize('command', [['demo'], ['scenario', 'run', 'demo']])
+def test_demo_keeps_an_earlier_recording(tmp_path, monkeypatch, command):
+    # one policy for every session the engine plays: an earlier <name>.mcap is kept under
+    # another name before the new one records, never deleted or overwritten
+    from rod_rotor_sim.cli import main
+    from rod_rotor_sim.scenario import engine
     out = tmp_path / 'demo'
     out.mkdir()
     (out / 'demo.mcap').write_bytes(b'earlier run')
     seen = {}
-    monkeypatch.setattr(demo, 'run_demo', lambda args: seen.setdefault('files', sorted(
-        p.name for p in out.iterdir())) and 0)
-    import argparse
-    p = argparse.ArgumentParser()
-    demo.add_arguments(p)
-    demo.run(p.parse_args(['--out', str(out)]))
+
+    def no_rig(kind, scenario, out_dir, mcap_path, **_):
+        seen['files'] = sorted(p.name for p in out.iterdir())
+        raise SystemExit(0)                 # stop before any rig starts
+    monkeypatch.setattr(engine, 'make_backend', no_rig)
+    with pytest.raises(SystemExit):
+        main(command + ['--out', str(out)])
     kept = [n for n in seen['files'] if n.startswith('demo-') and n.endswith('.mcap')]
     assert kept and 'demo.mcap' not in seen['files']
     assert (out / kept[0]).read_bytes() == b'earlier run'
