@@ -200,7 +200,8 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
     text = browser.wait_for(
         '(() => { const t = ' + js_model('control_div', 'text')
         + '; return t.includes("rejected") ? t : null; })()', 120.0, 'the rejection')
-    assert 'above the maximum' in text
+    # the simulator's reason, as its parameter service gives it (rclpy's range check)
+    assert '20000' in text and ('out of range' in text or 'above the maximum' in text)
     assert _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5
 
 
