@@ -11,6 +11,7 @@ engine prints after a session, live or offline, and what tests check.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections import Counter, defaultdict
@@ -404,9 +405,23 @@ class LabelRecord:
     values: dict
 
 
+def _file_key(path) -> tuple:
+    """(path, size, mtime): a finished recording read twice gives the same answer."""
+    import os
+    st = os.stat(path)
+    return (os.path.realpath(path), st.st_size, st.st_mtime_ns)
+
+
 def read_labels(path) -> list[LabelRecord]:
     """Every ground-truth label message of a recording, in log order (repeats included)."""
+    return list(_read_labels(_file_key(path)))
+
+
+@functools.lru_cache(maxsize=4)
+def _read_labels(key) -> tuple:
+    # the summary asks three times; the label topic is in every chunk of a file
     from rod_rotor_sim.recording.logs import decoded_messages
+    path = key[0]
     out = []
     for _ch, _schema, msg, m in decoded_messages(path, lambda t, ty: t == LABEL_TOPIC):
         for st in m.status:
@@ -414,7 +429,7 @@ def read_labels(path) -> list[LabelRecord]:
                 out.append(LabelRecord(msg.log_time,
                                        m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
                                        {kv.key: kv.value for kv in st.values}))
-    return out
+    return tuple(out)
 
 
 def phase_changes(labels: list[LabelRecord]) -> list[LabelRecord]:
@@ -454,15 +469,39 @@ def phase_table(path) -> list[dict]:
     def wanted(topic, _ty):
         return topic.endswith('/orders') or topic.endswith('/probes')
 
-    for ch, _schema, _msg, m in decoded_messages(path, wanted):
+    def as_arrays(topic, _ty):      # 1 kHz probe voltages: a chunk at a time as arrays
+        return topic.endswith('/probes')
+
+    from rod_rotor_sim.recording import arrays
+    for ch, _schema, msg, m in decoded_messages(path, wanted, blocks=as_arrays):
+        station = ch.topic.split('/')[-2]
+        if m is None:                   # a block of probe messages
+            rows = msg.payloads if isinstance(msg.payloads, np.ndarray) else None
+            try:
+                if rows is None:
+                    raise arrays.NotThisLayout('variable-size rows')
+                t, xyz = arrays.vector3_stamped(rows)
+            except arrays.NotThisLayout:
+                dec = arrays.generic_decoder(msg.schema, msg.channel.message_encoding)
+                got = []
+                for data in msg.rows():
+                    try:
+                        v = dec(bytes(data))
+                    except Exception:       # damaged payload (salvaged data): skip it
+                        continue
+                    got.append((_stamp(v.header), v.vector.x, v.vector.y, v.vector.z))
+                a = np.array(got, float).reshape(-1, 4)
+                t, xyz = a[:, 0], a[:, 1:]
+            if len(t):
+                t_last = max(t_last, float(t.max()))
+                probes.setdefault(station, []).append((t, xyz[:, 0]))
+            continue
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         t_last = max(t_last, t)
-        station = ch.topic.split('/')[-2]
-        if ch.topic.endswith('/orders'):
-            orders.setdefault(station, []).append((t, dict(zip(m.name, zip(m.position,
-                                                                           m.velocity)))))
-        else:
-            probes.setdefault(station, []).append((t, m.vector.x, m.vector.y))
+        orders.setdefault(station, []).append((t, dict(zip(m.name, zip(m.position,
+                                                                       m.velocity)))))
+    probes = {st: (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+              for st, parts in probes.items()}
     rows = []
     for lab, t0, t1 in _phase_windows(labels, t_last):
         row = {'phase': lab.values.get('phase'), 'label': lab.values.get('label'),
@@ -477,8 +516,8 @@ def phase_table(path) -> list[dict]:
                     'y_1X_m': a1, 'y_1X_phase_deg': ph1,
                     'half_X_m': float(np.hypot(v.get('x_0.5X', (0.0,))[0],
                                                v.get('y_0.5X', (0.0,))[0]))}
-        for station, series in probes.items():
-            vx = np.array([x for t, x, _ in series if t0 <= t <= t1])
+        for station, (tp, xp) in probes.items():
+            vx = xp[(tp >= t0) & (tp <= t1)]
             if len(vx):
                 row['probes'][station] = {'x_gap_v': float(vx.mean()),
                                           'x_direct_pp_v': float(np.ptp(vx))}
