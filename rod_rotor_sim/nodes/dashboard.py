@@ -14,7 +14,7 @@ The numbers are those of ``plot`` (:mod:`rod_rotor_sim.analysis.displays`: orbit
 signals, spectrum windows, speed bins); this module only moves messages into them and their
 results into Bokeh's streaming ``ColumnDataSource``\\ s.  Input: the ``waveform`` blocks (all
 channels at 256 samples/rev: cheaper than the 1 kHz per-station topics), ``analysis/<station>/
-trend``, ``analysis/poincare``, ``/diagnostics`` (motion class), ``analysis/alarms``, the label
+trend``, ``/diagnostics`` (motion class), ``analysis/alarms``, the label
 topic and ``/parameter_events`` (the simulator's clearance, speed and kb).  ``--mcap FILE``
 plays a recording into the same page instead (no ROS; controls off), at ``--rate`` times its
 recorded pace.
@@ -49,6 +49,7 @@ NODE_NAME = 'rotor_dashboard'
 NAMESPACE = '/rotor'
 SIMULATOR = 'rotor_simulator'
 DEFAULT_PORT = 5006
+DRAW_EVERY = 2                  # orbit and timebase: every 2nd waveform sample drawn
 UPDATE_MS = 200                 # page refresh period (sample-to-screen latency ~ half of it)
 WAVE_REVS = 24                  # revolutions of waveform kept (spectrum: 8, orbit: 2)
 SPECTRUM_REVS = 8
@@ -91,8 +92,10 @@ class Store:
         self.trend_names: dict[str, dict] = {}
         self.trend_count = {s: 0 for s in STATIONS}
         self.poincare = {s: collections.deque(maxlen=POINCARE_POINTS) for s in STATIONS}
+        self.tail = None                # the previous waveform block's end (key crossings)
         self.motion: dict[str, str] = {}
         self.alarms: dict[tuple[str, str], tuple[str, str]] = {}
+        self.alarms_raw: dict[str, bytes] = {}
         self.label: dict = {}
         self.params = {'bearing.clearance': 1.95e-4}
         self.control: collections.deque = collections.deque(maxlen=8)
@@ -116,29 +119,46 @@ class Store:
             if self.blocks and block[0][0] <= self.blocks[-1][0][-1]:
                 if block[0][0] < self.blocks[0][0][0]:
                     self.blocks.clear()             # time went back: a new session
+                    self.tail = None
                 else:
                     return                          # late or duplicated
             self.blocks.append(block)
+            self._poincare_points(block[0], block[1], block[3])
             while len(self.blocks) > WAVE_REVS + 1:
                 self.blocks.popleft()
             self.wave_version += 1
 
     def on_trend(self, station: str, msg) -> None:
+        """A trend message, or its serialised bytes (decoded only when a page shows that
+        station: 4 x 36 messages/s at 2142 rpm would cost more to decode than the page).
+        """
         with self.lock:
-            names = tuple(msg.name)
-            if names not in self.trend_names:
-                self.trend_names[names] = {n: i for i, n in enumerate(names)}
-            self.trend[station].append((_stamp(msg.header), names, list(msg.position),
-                                        list(msg.velocity)))
+            self.trend[station].append(msg)
             self.trend_count[station] += 1
 
-    def on_poincare(self, msg) -> None:
-        s = msg.header.frame_id
-        if s in self.poincare:
-            with self.lock:
-                self.poincare[s].append((msg.point.x, msg.point.y))
+    def _poincare_points(self, t, angle, q) -> None:
+        """Positions of every station at the block's key pulses (the crossing from the previous
+        block included): the Poincare points, as the analyzer samples them.
+        """
+        if self.tail is not None:
+            ta, aa = np.concatenate((self.tail[0], t)), np.concatenate((self.tail[1], angle))
+            qa = np.vstack((self.tail[2], q))
+        else:
+            ta, aa, qa = t, angle, q
+        keys = displays.keyphasor_from_angle(ta, aa, self.mark_deg)
+        keys = keys[keys > (self.tail[0][-1] if self.tail is not None else -np.inf)]
+        self.tail = (t[-2:], angle[-2:], q[-2:])
+        for s, (ix, iy) in DISPLACEMENT_STATIONS.items():
+            for x, y in zip(np.interp(keys, ta, qa[:, ix]), np.interp(keys, ta, qa[:, iy])):
+                self.poincare[s].append((float(x), float(y)))
 
     def on_diagnostics(self, msg) -> None:
+        if isinstance(msg, bytes):          # serialised: only the analyzer's motion statuses
+            if b' motion' not in msg:
+                return
+            from diagnostic_msgs.msg import DiagnosticArray
+            from rclpy.serialization import deserialize_message
+            msg = deserialize_message(msg, DiagnosticArray)
         for st in msg.status:
             if st.name.endswith(' motion') and ': ' in st.name:
                 station = st.name.rsplit(': ', 1)[1][:-len(' motion')]
@@ -146,6 +166,31 @@ class Store:
                     self.motion[station] = st.message
 
     def on_alarms(self, msg) -> None:
+        """The monitor's states of one station: a message, or its serialised bytes (only the
+        latest per station is decoded, when a page reads them).
+        """
+        if isinstance(msg, bytes):
+            for s in STATIONS:
+                if s.encode() in msg:
+                    with self.lock:
+                        self.alarms_raw[s] = msg
+                    return
+            return
+        self._alarm_states(msg)
+
+    def alarm_states(self) -> dict:
+        """(station, channel) -> (level, message), decoding what arrived since the last call."""
+        with self.lock:
+            raw, self.alarms_raw = self.alarms_raw, {}
+        if raw:
+            from diagnostic_msgs.msg import DiagnosticArray
+            from rclpy.serialization import deserialize_message
+            for data in raw.values():
+                self._alarm_states(deserialize_message(data, DiagnosticArray))
+        with self.lock:
+            return dict(self.alarms)
+
+    def _alarm_states(self, msg) -> None:
         with self.lock:
             for st in msg.status:
                 kv = {k.key: k.value for k in st.values}
@@ -185,13 +230,24 @@ class Store:
                 blocks[-1][4])
 
     def trend_since(self, station: str, count: int):
-        """(new count, rows after the count-th) of a station's trend."""
+        """(new count, rows (t, names, position, velocity) after the count-th, name index) of a
+        station's trend.
+        """
         with self.lock:
             total = self.trend_count[station]
-            rows = list(self.trend[station])
-            index = dict(self.trend_names)
-        new = min(total - count, len(rows))
-        return total, rows[len(rows) - new:] if new > 0 else [], index
+            msgs = list(self.trend[station])
+        new = min(total - count, len(msgs))
+        rows = []
+        for m in (msgs[len(msgs) - new:] if new > 0 else []):
+            if isinstance(m, bytes):
+                from rclpy.serialization import deserialize_message
+                from sensor_msgs.msg import JointState
+                m = deserialize_message(m, JointState)
+            names = tuple(m.name)
+            if names not in self.trend_names:
+                self.trend_names[names] = {n: i for i, n in enumerate(names)}
+            rows.append((_stamp(m.header), names, list(m.position), list(m.velocity)))
+        return total, rows, dict(self.trend_names)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -383,8 +439,9 @@ class Page:
         self.last_spectrum_t = -math.inf
         self.bode_rows = []
         self.bode_last = -math.inf
+        self.last_point = None
         for s in (self.s_trend, self.s_center, self.s_fall, self.s_bode, self.s_polar,
-                  self.s_polar_now):
+                  self.s_polar_now, self.s_poinc):
             s.data = {k: [] for k in s.data}
         self._circles()
 
@@ -417,18 +474,21 @@ class Page:
         ix, iy = DISPLACEMENT_STATIONS[self.station]
         x, y = q[:, ix], q[:, iy]
         ow = displays.orbit_window(t, x, y, keys, revs=2)
-        self.s_orbit.data = {'x': ow.x * UM, 'y': ow.y * UM}
-        self.s_orbit1.data = {'x': ow.x1 * UM, 'y': ow.y1 * UM}
+        # every DRAW_EVERY-th sample drawn (128 per revolution: smooth on screen, half the
+        # bytes to the browser at every refresh)
+        dec = slice(None, None, DRAW_EVERY)
+        self.s_orbit.data = {'x': ow.x[dec] * UM, 'y': ow.y[dec] * UM}
+        self.s_orbit1.data = {'x': ow.x1[dec] * UM, 'y': ow.y1[dec] * UM}
         self.s_key.data = {'x': ow.kx * UM, 'y': ow.ky * UM}
         px = displays.probe_signal(ow.x, ow.y, self.angles[0]) * UM
         py = displays.probe_signal(ow.x, ow.y, self.angles[1]) * UM
-        self.s_tb.data = {'t': ow.t - ow.t[-1], 'x': px, 'y': py}
+        self.s_tb.data = {'t': (ow.t - ow.t[-1])[dec], 'x': px[dec], 'y': py[dec]}
         kv = np.interp(ow.keys, ow.t, px)
         self.s_tbk.data = {'t': ow.keys - ow.t[-1], 'v': kv}
         self.s_meta.stream({'recv': [recv * 1e3], 't': [float(t[-1])]}, rollover=1)
-        # spectra every SPECTRUM_REVS / 2 revolutions of simulation time
+        # spectra every SPECTRUM_REVS revolutions of simulation time (a new window)
         period = 60.0 / max(float(rpm[-1]), 1e-6)
-        if t[-1] - self.last_spectrum_t >= 0.5 * SPECTRUM_REVS * period and \
+        if t[-1] - self.last_spectrum_t >= SPECTRUM_REVS * period and \
                 len(keys) > SPECTRUM_REVS:
             self.last_spectrum_t = float(t[-1])
             k = keys[-(SPECTRUM_REVS + 1):]
@@ -452,9 +512,13 @@ class Page:
         with self.store.lock:
             pts = list(self.store.poincare[self.station])
         if pts and pts[-1] != self.last_point:
+            # stream only the points after the last one shown (all of them the first time)
+            new = pts
+            if self.last_point is not None and self.last_point in pts:
+                new = pts[len(pts) - pts[::-1].index(self.last_point):]
             self.last_point = pts[-1]
-            a = np.array(pts) * UM
-            self.s_poinc.data = {'x': a[:, 0], 'y': a[:, 1]}
+            a = np.array(new) * UM
+            self.s_poinc.stream({'x': a[:, 0], 'y': a[:, 1]}, rollover=POINCARE_POINTS)
 
     def _update_bode(self, t, x, y, keys) -> None:
         """Bode / polar: the X probe's 1X vector of every new revolution
@@ -521,11 +585,11 @@ class Page:
         st = self.store
         with st.lock:
             motion = dict(st.motion)
-            alarms = dict(st.alarms)
             label = dict(st.label)
             control = list(st.control)
             params = dict(st.params)
             blocks = len(st.blocks)
+        alarms = st.alarm_states()
         m = motion.get(self.station)
         self.d_motion.text = ('<b>motion class</b> (analyzer): '
                               + ('; '.join(f'{s}: {html.escape(motion[s])}' for s in STATIONS
@@ -566,12 +630,29 @@ class Page:
 # ----------------------------------------------------------------------------------------------
 # ROS side and MCAP player
 
+def _polled_group():
+    from rclpy.callback_groups import CallbackGroup
+
+    class Polled(CallbackGroup):
+        """A callback group no executor runs: its subscriptions are read in batches."""
+
+        def can_execute(self, entity) -> bool:
+            return False
+
+        def beginning_execution(self, entity) -> bool:
+            return False
+
+        def ending_execution(self, entity) -> None:
+            pass
+    return Polled()
+
+
 class RosFeed:
     """The node: subscriptions into the store, the simulator's parameter client for controls."""
 
     def __init__(self, store: Store, args):
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
         from rclpy.signals import SignalHandlerOptions
@@ -588,18 +669,24 @@ class RosFeed:
                                                       read_only=True)).value
         self.store = store
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PointStamped
         from rcl_interfaces.msg import ParameterEvent
         from rclpy.qos import qos_profile_parameter_events
         from sensor_msgs.msg import JointState, PointCloud2
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(PointCloud2, 'waveform', store.on_waveform, qos)
-        for s in STATIONS:
-            node.create_subscription(JointState, f'analysis/{s}/trend',
-                                     lambda m, s=s: store.on_trend(s, m), qos)
-        node.create_subscription(PointStamped, 'analysis/poincare', store.on_poincare, qos)
-        node.create_subscription(DiagnosticArray, '/diagnostics', store.on_diagnostics, 50)
-        node.create_subscription(DiagnosticArray, 'analysis/alarms', store.on_alarms, 50)
+        # the trends (4 x 36 messages/s at 2142 rpm) are taken in batches by a 10 Hz timer as
+        # serialised bytes: an executor callback per message cost more than the page itself
+        group = _polled_group()
+        self.trend_subs = {s: node.create_subscription(
+            JointState, f'analysis/{s}/trend', lambda m, s=s: store.on_trend(s, m), qos,
+            raw=True, callback_group=group) for s in STATIONS}
+        from rclpy.clock import Clock, ClockType
+        node.create_timer(0.1, self._poll_trends, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # (the Poincare points are the waveform's positions at the key pulses: no subscription)
+        node.create_subscription(DiagnosticArray, '/diagnostics', store.on_diagnostics, 50,
+                                 raw=True)
+        node.create_subscription(DiagnosticArray, 'analysis/alarms', store.on_alarms, 50,
+                                 raw=True)
         node.create_subscription(DiagnosticArray, LABEL_TOPIC, store.on_label, 10)
         node.create_subscription(ParameterEvent, '/parameter_events', store.on_parameter_event,
                                  qos_profile_parameter_events)
@@ -609,11 +696,22 @@ class RosFeed:
         # a backlog of data messages (a loaded machine) does not delay what the page shows
         self.params = AsyncParameterClient(node, SIMULATOR,
                                            callback_group=MutuallyExclusiveCallbackGroup())
-        self.executor = MultiThreadedExecutor(num_threads=2)
+        self.executor = SingleThreadedExecutor()
         self.executor.add_node(node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
         self._initial()
+
+    def _poll_trends(self) -> None:
+        from rclpy.exceptions import InvalidHandle
+        from sensor_msgs.msg import JointState
+        for s, sub in self.trend_subs.items():
+            try:
+                with sub.handle:
+                    while (got := sub.handle.take_message(JointState, True)) is not None:
+                        self.store.on_trend(s, got[0])
+            except InvalidHandle:           # shutting down
+                return
 
     def _spin(self) -> None:
         try:
@@ -700,8 +798,6 @@ class McapFeed:
             s.on_waveform(m)
         elif topic.endswith('/trend'):
             s.on_trend(topic.split('/')[-2], m)
-        elif topic.endswith('/analysis/poincare'):
-            s.on_poincare(m)
         elif topic == '/diagnostics':
             s.on_diagnostics(m)
         elif topic.endswith('/analysis/alarms'):
@@ -713,7 +809,7 @@ class McapFeed:
 
     def _run(self) -> None:
         from rod_rotor_sim.recording.logs import decoded_messages
-        wanted_end = ('/waveform', '/trend', '/analysis/poincare', '/analysis/alarms')
+        wanted_end = ('/waveform', '/trend', '/analysis/alarms')
 
         def wanted(topic, _type):
             return topic.endswith(wanted_end) or topic in ('/diagnostics', LABEL_TOPIC,
