@@ -191,8 +191,9 @@ def test_the_page_shows_every_panel_live_and_sets_the_speed(spawn, rclpy_context
         browser.wait_for(js_model('control_div', 'text') + '.includes("accepted")', 120.0,
                          'the simulator accepting the speed')
     except AssertionError as exc:
-        raise AssertionError(f'{exc}; control: {browser.evaluate(js_model("control_div", "text"))!r}'
-                             f', input {browser.evaluate(js_model("speed_input", "value"))!r}, '
+        control = browser.evaluate(js_model('control_div', 'text'))
+        raise AssertionError(f'{exc}; control: {control!r}, input '
+                             f'{browser.evaluate(js_model("speed_input", "value"))!r}, '
                              f'dashboard: {dash.stop()[1][-2000:]}') from None
     wait_for(lambda: _get_param(rclpy_context, '/rotor/rotor_simulator', 'speed_rpm') == 2500.5,
              timeout=30.0, what='speed_rpm 2500.5 read back from the simulator')
