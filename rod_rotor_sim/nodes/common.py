@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import rclpy
+import rclpy.callback_groups
 import rclpy.clock
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import KeyValue
@@ -31,6 +32,37 @@ def kv(key: str, value) -> KeyValue:
     if isinstance(value, float):
         value = f'{value:.6g}'
     return KeyValue(key=key, value=str(value))
+
+
+class PolledGroup(rclpy.callback_groups.CallbackGroup):
+    """A callback group no executor runs: its subscriptions are read by the node itself in
+    batches (:func:`take_all`, e.g. from a 10 Hz timer) instead of one executor callback per
+    message, which costs more than most handlers at a hundred messages a second.
+    """
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def take_all(sub, msg_type, raw: bool = False) -> list:
+    """Every message waiting on ``sub`` (of a :class:`PolledGroup`), decoded or serialised
+    bytes (``raw``); [] while the node shuts down.
+    """
+    from rclpy.exceptions import InvalidHandle
+    out = []
+    try:
+        with sub.handle:
+            while (got := sub.handle.take_message(msg_type, raw)) is not None:
+                out.append(got[0])
+    except InvalidHandle:
+        pass
+    return out
 
 
 class StartupError(Exception):

@@ -630,23 +630,6 @@ class Page:
 # ----------------------------------------------------------------------------------------------
 # ROS side and MCAP player
 
-def _polled_group():
-    from rclpy.callback_groups import CallbackGroup
-
-    class Polled(CallbackGroup):
-        """A callback group no executor runs: its subscriptions are read in batches."""
-
-        def can_execute(self, entity) -> bool:
-            return False
-
-        def beginning_execution(self, entity) -> bool:
-            return False
-
-        def ending_execution(self, entity) -> None:
-            pass
-    return Polled()
-
-
 class RosFeed:
     """The node: subscriptions into the store, the simulator's parameter client for controls."""
 
@@ -676,7 +659,8 @@ class RosFeed:
         node.create_subscription(PointCloud2, 'waveform', store.on_waveform, qos)
         # the trends (4 x 36 messages/s at 2142 rpm) are taken in batches by a 10 Hz timer as
         # serialised bytes: an executor callback per message cost more than the page itself
-        group = _polled_group()
+        from rod_rotor_sim.nodes.common import PolledGroup
+        group = PolledGroup()
         self.trend_subs = {s: node.create_subscription(
             JointState, f'analysis/{s}/trend', lambda m, s=s: store.on_trend(s, m), qos,
             raw=True, callback_group=group) for s in STATIONS}
@@ -703,15 +687,12 @@ class RosFeed:
         self._initial()
 
     def _poll_trends(self) -> None:
-        from rclpy.exceptions import InvalidHandle
         from sensor_msgs.msg import JointState
+
+        from rod_rotor_sim.nodes.common import take_all
         for s, sub in self.trend_subs.items():
-            try:
-                with sub.handle:
-                    while (got := sub.handle.take_message(JointState, True)) is not None:
-                        self.store.on_trend(s, got[0])
-            except InvalidHandle:           # shutting down
-                return
+            for raw in take_all(sub, JointState, raw=True):
+                self.store.on_trend(s, raw)
 
     def _spin(self) -> None:
         try:

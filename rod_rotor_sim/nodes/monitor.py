@@ -15,6 +15,7 @@ import rod_rotor_sim._threads  # noqa: F401,I100  one native thread, before nump
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -22,7 +23,7 @@ from std_srvs.srv import Trigger
 
 from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
 from rod_rotor_sim.nodes import ros_params as RP
-from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, run_node
+from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, PolledGroup, run_node, take_all
 from rod_rotor_sim.nodes.monitor_messages import (ALARMS_TOPIC, DIAGNOSTICS_TOPIC, ChangeGate,
                                                   to_messages)
 from rod_rotor_sim.params import ConfigError
@@ -46,15 +47,24 @@ class MonitorNode(Node):
         self.pubs = {ALARMS_TOPIC: self.create_publisher(DiagnosticArray, ALARMS_TOPIC, qos),
                      DIAGNOSTICS_TOPIC: self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                               50)}
-        for s in STATIONS:
-            self.create_subscription(JointState, f'analysis/{s}/trend',
-                                     lambda msg, s=s: self._on_trend(s, msg), qos)
+        # 4 x 36 trend messages/s at 2142 rpm: taken in batches by a 10 Hz steady timer (an
+        # executor callback each cost ~10 % of a core); states keep the trends' own stamps
+        group = PolledGroup()
+        self.trend_subs = {s: self.create_subscription(
+            JointState, f'analysis/{s}/trend', lambda msg, s=s: self._on_trend(s, msg), qos,
+            callback_group=group) for s in STATIONS}
+        self.create_timer(0.1, self._poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.trend_points = 0
         self.get_logger().info(f'{self.fqn}: alarms on {self.resolve_topic_name(ALARMS_TOPIC)} '
                                f'({self.values["voting"]}, latching '
                                f'{str(self.values["latching"]).lower()})')
+
+    def _poll(self) -> None:
+        for s, sub in self.trend_subs.items():
+            for msg in take_all(sub, JointState):
+                self._on_trend(s, msg)
 
     def _on_trend(self, station: str, msg: JointState) -> None:
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
