@@ -759,7 +759,8 @@ def _mcap_backend(scenario, mcap_path, samples_per_rev):
             self.labels.append(dict(values))
             super().label(values)
 
-    return McapArrayBackend(scenario, mcap_path, log=lambda m: None)
+    # cases are the parallel unit: the analyzer stays in the case's process
+    return McapArrayBackend(scenario, mcap_path, log=lambda m: None, parallel=False)
 
 
 def case_table(case: dict, revs: list[dict], records: list[dict], samples_per_rev: int):

@@ -24,6 +24,7 @@ work on it unchanged.  What differs, by design (docs/SCENARIOS.md, "Offline"):
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -54,11 +55,12 @@ class OfflineBackend:
     """
 
     def __init__(self, scenario, mcap_path, *, log=print, chunk_s: float = CHUNK_S,
-                 compression: str = 'zstd'):
+                 compression: str = 'zstd', parallel: bool | None = None):
         self.scenario = scenario
         self.mcap_path = mcap_path
         self.log = log
         self.chunk_s = float(chunk_s)
+        self.parallel = parallel        # analyzer in a second process (None: if 2+ cores)
         self.compression = compression
         self.writer = None
         self.core = None
@@ -103,14 +105,23 @@ class OfflineBackend:
                   'probes.y_angle_deg'):
             if k in self.analyzer_values and k in values and k in RP.ANALYZER_SCHEMA:
                 self.analyzer_values[k] = values[k]
-        self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
-        # the alarm monitor (nodes/monitor.py) on the analyzer's trend results
-        from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
-        from rod_rotor_sim.nodes.monitor_messages import ChangeGate
         self.monitor_values = {name: spec.default for name, spec in RP.MONITOR_SCHEMA.items()}
-        self.monitor = AlarmMonitor({k: v for k, v in self.monitor_values.items()
-                                     if k in ALARM_SCHEMA})
-        self.monitor_gate = ChangeGate(self.monitor_values['heartbeat_s'])
+        encoder = ResultEncoder(self.monitor_values)
+        # the analyzer and the alarm monitor on the second core when there is one: a forked
+        # child (before the writer's compression thread exists) gets each batch while this
+        # process simulates the next; same results, in the same order (analysis/stream.py)
+        if self.parallel is None:
+            import multiprocessing as mp
+            # (not inside a daemonic worker, which may not have children: Dask's, a pool's)
+            self.parallel = ((os.cpu_count() or 1) > 1 and 'fork' in mp.get_all_start_methods()
+                             and not mp.current_process().daemon)
+        if self.parallel:
+            from rod_rotor_sim.analysis.stream import AnalyzerProcess
+            self.analyzer = AnalyzerProcess(self.analyzer_values, timing=False, start='fork',
+                                            encode=encoder)
+        else:
+            self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
+            self.encoder = encoder
         self.writer = Rosbag2McapWriter(self.mcap_path, overwrite=False,
                                         compression=self.compression, chunk_interval=math.inf)
         self._register_topics()
@@ -313,41 +324,33 @@ class OfflineBackend:
             self._write([(LABEL_TOPIC, self._label_msg())], end_ns)
             self._next_label += LABEL_PERIOD_S
 
-    def _analyse(self) -> list:
-        """Feed the batched probe samples and waveform blocks to the analyzer; its results
-        as (absolute topic, CDR bytes).
+    def _analyse(self, final: bool = False) -> list:
+        """Feed the batched probe samples and waveform blocks to the analyzer; the results
+        ready now as (absolute topic, CDR bytes): in this process those of this batch, from
+        the analyzer process those of the batch before (this one is computed while the caller
+        simulates the next), all that are left when ``final``.
         """
-        results = []
-        for s, parts in self._probe_batch.items():
-            if parts:
-                results += self.analyzer.push_probes(s, np.concatenate([p[0] for p in parts]),
-                                                     np.concatenate([p[1] for p in parts]))
-        self._probe_batch = {}
-        if self._wave_batch:
-            blocks = [(r[:, 0], r[:, 1], r[:, 2], r[:, 3:15], r[:, 15])
-                      for r in self._wave_batch]
-            results += self.analyzer.push_waveforms(blocks)
-            self._wave_batch = []
-        out = [encode_result(r) for r in results]
-        return out + self._alarms(results)
-
-    def _alarms(self, results) -> list:
-        """The monitor's alarm states for the trend results, as the monitor node publishes
-        them (at every change, else a heartbeat), as (absolute topic, CDR bytes).
-        """
-        from rclpy.serialization import serialize_message
-
-        from rod_rotor_sim.analysis import stream
-        from rod_rotor_sim.nodes.monitor_messages import to_messages
+        probes = {s: (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+                  for s, parts in self._probe_batch.items() if parts}
+        blocks = [(r[:, 0], r[:, 1], r[:, 2], r[:, 3:15], r[:, 15]) for r in self._wave_batch]
+        self._probe_batch, self._wave_batch = {}, []
+        if not self.parallel:
+            results = []
+            for s, (t, v) in probes.items():
+                results += self.analyzer.push_probes(s, t, v)
+            if blocks:
+                results += self.analyzer.push_waveforms(blocks)
+            return [item for r in results for item in self.encoder(r)]
+        # the previous batch's results first, then this batch: the child may be blocked
+        # sending results (a full pipe) until they are read, and a push into its full pipe
+        # meanwhile would wait for it forever
         out = []
-        for r in results:
-            if isinstance(r, stream.Trend):
-                records = self.monitor.push_trend(r.station, r.t, r.names, r.position,
-                                                  r.velocity)
-                if self.monitor_gate(records):
-                    for t, m in to_messages(records, MONITOR_NODE):
-                        topic = t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}'
-                        out.append((topic, serialize_message(m)))
+        while self.analyzer.outstanding:
+            out += [item for items in self.analyzer.results() for item in items]
+        if probes or blocks:
+            self.analyzer.push(probes, blocks)
+        while final and self.analyzer.outstanding:
+            out += [item for items in self.analyzer.results() for item in items]
         return out
 
     # ------------------------------------------------------------------ engine.Backend
@@ -400,7 +403,9 @@ class OfflineBackend:
             return 0
         try:
             if self.core is not None:
-                rest = self._analyse()
+                rest = self._analyse(final=True)
+                if self.parallel:
+                    self.analyzer.close()
                 if rest:
                     self.writer.write_batch([t for t, _ in rest],
                                             np.full(len(rest), time_ns(self.sim_t), np.int64),
@@ -410,6 +415,36 @@ class OfflineBackend:
         finally:
             self.writer.finish({'backend': 'offline', 'scenario': self.scenario.name})
         return 0
+
+
+class ResultEncoder:
+    """Analyzer results -> [(absolute topic, CDR bytes)]: the result itself
+    (:func:`encode_result`) and, for a trend, the alarm monitor's states as the monitor node
+    publishes them (at every change, else a heartbeat; ``nodes/monitor.py``).  Holds the
+    monitor's state, so it runs where the analyzer runs (this process or its child).
+    """
+
+    def __init__(self, monitor_values: dict):
+        from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
+        from rod_rotor_sim.nodes.monitor_messages import ChangeGate
+        self.monitor = AlarmMonitor({k: v for k, v in monitor_values.items()
+                                     if k in ALARM_SCHEMA})
+        self.gate = ChangeGate(monitor_values['heartbeat_s'])
+
+    def __call__(self, result) -> list:
+        from rclpy.serialization import serialize_message
+
+        from rod_rotor_sim.analysis import stream
+        from rod_rotor_sim.nodes.monitor_messages import to_messages
+        out = [encode_result(result)]
+        if isinstance(result, stream.Trend):
+            records = self.monitor.push_trend(result.station, result.t, result.names,
+                                              result.position, result.velocity)
+            if self.gate(records):
+                for t, m in to_messages(records, MONITOR_NODE):
+                    topic = t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}'
+                    out.append((topic, serialize_message(m)))
+        return out
 
 
 def encode_result(result) -> tuple[str, bytes]:
