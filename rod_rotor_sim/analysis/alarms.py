@@ -52,6 +52,8 @@ PROBES = ('X', 'Y')
 VOTED = 'voted'
 # trend name of the amplitude each measurement reads (per probe P)
 _TREND_NAME = {'direct': '{p}_direct_pp', 'x05': '{p}_0.5X', 'x1': '{p}_1X', 'x2': '{p}_2X'}
+_PROBE_NAMES = {p: tuple((m, name.format(p=p)) for m, name in _TREND_NAME.items())
+                for p in ('X', 'Y')}
 
 _p = ParamSpec
 #: Every alarm setting (ROS parameters of the monitor node; all changeable at run time).
@@ -264,6 +266,7 @@ class AlarmMonitor:
         self.last_t: dict[str, float] = {}
         self._index: dict[tuple, dict] = {}
         self.latest: dict[tuple[str, str], AlarmRecord] = {}
+        self._setpoints: dict[bool, tuple] = {}
 
     # ------------------------------------------------------------------ settings
     def configure(self, changes: Mapping[str, Any]) -> None:
@@ -327,7 +330,12 @@ class AlarmMonitor:
                 self.channels.pop((station, p), None)
         self.last_t[station] = t
         rpm = get('speed_rpm')
-        sp = self.setpoints(probed='X_gap_v' in idx)
+        # the setpoints change only with the settings (configure() replaces self.cfg)
+        probed = 'X_gap_v' in idx
+        cached = self._setpoints.get(probed)
+        if cached is None or cached[0] is not self.cfg:
+            cached = self._setpoints[probed] = (self.cfg, self.setpoints(probed=probed))
+        sp = cached[1]
 
         def lag(name):
             return get(name, vel)
@@ -343,7 +351,7 @@ class AlarmMonitor:
         ch = self.channels.get((station, p))
         if ch is None:
             ch = self.channels[(station, p)] = _Channel()
-        values = {m: get(name.format(p=p)) for m, name in _TREND_NAME.items()}
+        values = {m: get(name) for m, name in _PROBE_NAMES[p]}
         # the 1X vector change against the baseline at this speed
         amp, lag1 = values['x1'], lag(f'{p}_1X')
         vec = amp * cmath.exp(-1j * math.radians(lag1)) if math.isfinite(amp) and \
