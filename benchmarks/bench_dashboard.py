@@ -224,16 +224,33 @@ def main(argv=None) -> int:
         browser.open(f'http://127.0.0.1:{port}/')
         browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
         browser.evaluate('window.rrs_latency_ms = []; 0')
+        import psutil
+        tree = [psutil.Process(browser.proc.pid)]
+        tree += tree[0].children(recursive=True)
+
+        def browser_cpu():
+            total = 0.0
+            for p in tree:
+                try:
+                    t = p.cpu_times()
+                    total += t.user + t.system
+                except psutil.Error:
+                    pass
+            return total
+        b0 = browser_cpu()
         c0 = {n: _cpu_s(p.pid) for n, p in procs.items()}
         w0 = time.monotonic()
         time.sleep(seconds)
         wall = time.monotonic() - w0
         c1 = {n: _cpu_s(p.pid) for n, p in procs.items()}
+        b1 = browser_cpu()
         lat = browser.evaluate('window.rrs_latency_ms || []') or []
         share = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
         print(f'bench_dashboard: {wall:.1f} s at 1x real time, page open in headless Chromium')
         for n in ('simulator', 'analyzer', 'monitor', 'dashboard'):
             print(f'  {n:10s} CPU {share[n]:6.1f} % of a core')
+        print(f'  {"chromium":10s} CPU {100.0 * (b1 - b0) / wall:6.1f} % of a core (the page '
+              'drawing; not the dashboard)')
         ratio = share['dashboard'] / max(share['simulator'], 1e-9)
         print(f'  dashboard / simulator CPU ratio: {ratio:.2f}'
               f'  (target: dashboard <= 25 % of a core)')

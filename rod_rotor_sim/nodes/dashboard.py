@@ -50,6 +50,7 @@ NAMESPACE = '/rotor'
 SIMULATOR = 'rotor_simulator'
 DEFAULT_PORT = 5006
 DRAW_EVERY = 2                  # orbit and timebase: every 2nd waveform sample drawn
+ACK_WAIT_S = 2.0                # longest wait for the browser's acknowledgement of a refresh
 UPDATE_MS = 200                 # page refresh period (sample-to-screen latency ~ half of it)
 WAVE_REVS = 24                  # revolutions of waveform kept (spectrum: 8, orbit: 2)
 SPECTRUM_REVS = 8
@@ -282,6 +283,7 @@ class Page:
         self.last_point = None
         self.quiet = False
         self.shown_params: set = set()
+        self.skipped = 0
 
         def src(name, **cols):
             return ColumnDataSource({k: [] for k in cols}, name=name)
@@ -302,7 +304,7 @@ class Page:
         self.s_center = src('centerline_src', x=0, y=0, t=0)
         self.s_center_circle = src('centerline_circle_src', x=0, y=0)
         self.s_poinc = src('poincare_src', x=0, y=0)
-        self.s_meta = src('meta_src', recv=0, t=0)
+        self.s_meta = src('meta_src', recv=0, t=0, seq=0)
 
         # orbit: model coordinates, y down (as `plot`), clearance circle, keyphasor dot
         f_orbit = _fig('orbit (last 2 rev), um; keyphasor: dot', match_aspect=True)
@@ -394,6 +396,15 @@ class Page:
         doc.add_root(column(row(self.d_label), row(self.d_status), *grid, name='dashboard'))
         doc.title = 'rod_rotor_sim dashboard'
         doc.add_root(self.s_meta)           # no glyph draws it: a root of its own
+        # flow control: the browser acknowledges every drawn refresh; the server sends a new
+        # one only while at most one is unacknowledged, so a slow browser or a loaded machine
+        # sees fewer refreshes, never a growing backlog of old ones
+        self.sent = 0
+        self.sent_at = 0.0
+        self.acked = 0
+        self.ack = Div(text='0', name='ack_div', visible=False)
+        self.ack.on_change('text', lambda attr, old, new: self._on_ack(new))
+        doc.add_root(self.ack)
         self._latency_js(doc)
         self._circles()
         doc.add_periodic_callback(self.update, UPDATE_MS)
@@ -404,13 +415,22 @@ class Page:
         it through the DevTools protocol).
         """
         from bokeh.models import CustomJS
-        self.s_meta.js_on_change('streaming', CustomJS(args={'src': self.s_meta}, code="""
-            const recv = src.data.recv[src.data.recv.length - 1];
+        self.s_meta.js_on_change('streaming', CustomJS(args={'src': self.s_meta,
+                                                              'ack': self.ack}, code="""
+            const n = src.data.recv.length - 1;
+            const recv = src.data.recv[n], seq = src.data.seq[n];
             requestAnimationFrame(() => {
                 window.rrs_latency_ms = window.rrs_latency_ms || [];
                 window.rrs_latency_ms.push(Date.now() - recv);
                 window.rrs_frames = (window.rrs_frames || 0) + 1;
+                ack.text = String(seq);
             });"""))
+
+    def _on_ack(self, text) -> None:
+        try:
+            self.acked = max(self.acked, int(text))
+        except (TypeError, ValueError):
+            pass
 
     # ------------------------------------------------------------------ controls
     def _set(self, name: str, value) -> None:
@@ -454,6 +474,13 @@ class Page:
 
     # ------------------------------------------------------------------ update
     def update(self) -> None:
+        # the browser has not drawn the last two refreshes yet (once it acknowledges at all:
+        # refreshes made before it connected are never acknowledged; and never for more than
+        # 2 s, so a lost acknowledgement cannot freeze the page)
+        if self.acked and self.sent - self.acked > 1 and \
+                time.monotonic() - self.sent_at < ACK_WAIT_S:
+            self.skipped += 1
+            return
         errors = []
         for part in (self._update_text, self._update_wave, self._update_trend):
             try:
@@ -485,7 +512,10 @@ class Page:
         self.s_tb.data = {'t': (ow.t - ow.t[-1])[dec], 'x': px[dec], 'y': py[dec]}
         kv = np.interp(ow.keys, ow.t, px)
         self.s_tbk.data = {'t': ow.keys - ow.t[-1], 'v': kv}
-        self.s_meta.stream({'recv': [recv * 1e3], 't': [float(t[-1])]}, rollover=1)
+        self.sent += 1
+        self.sent_at = time.monotonic()
+        self.s_meta.stream({'recv': [recv * 1e3], 't': [float(t[-1])], 'seq': [self.sent]},
+                           rollover=1)
         # spectra every SPECTRUM_REVS revolutions of simulation time (a new window)
         period = 60.0 / max(float(rpm[-1]), 1e-6)
         if t[-1] - self.last_spectrum_t >= SPECTRUM_REVS * period and \
