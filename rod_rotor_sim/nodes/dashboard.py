@@ -415,8 +415,8 @@ class Page:
         it through the DevTools protocol).
         """
         from bokeh.models import CustomJS
-        self.s_meta.js_on_change('streaming', CustomJS(args={'src': self.s_meta,
-                                                              'ack': self.ack}, code="""
+        args = {'src': self.s_meta, 'ack': self.ack}
+        self.s_meta.js_on_change('streaming', CustomJS(args=args, code="""
             const n = src.data.recv.length - 1;
             const recv = src.data.recv[n], seq = src.data.seq[n];
             requestAnimationFrame(() => {
