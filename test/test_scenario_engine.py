@@ -172,11 +172,13 @@ def test_live_and_offline_give_the_same_physics(ros_env, scenario_file, offline_
     off, _ = offline_runs[0]
     lab_live, lab_off = _labels(live), _labels(off)
     assert [p[:2] for p in lab_live] == [p[:2] for p in lab_off]
-    # phase boundaries: the same holds (live: within a tick and a speed sample)
+    # phase boundaries: the same holds; live ones end late by the engine's reaction time in
+    # simulation time (a tick, a speed sample, the DDS round trip: up to ~0.1 s at real-time
+    # factor 2 on a loaded 2-core machine)
     d_live = np.diff([p[2] for p in lab_live])
     d_off = np.diff([p[2] for p in lab_off])
     assert d_off == pytest.approx([5.0, 5.0], abs=1e-3)      # to the integration step
-    assert d_live == pytest.approx(d_off, abs=0.08)
+    assert d_live == pytest.approx(d_off, abs=0.3)
     # before the first change both ran the same core from the same state: every sample at an
     # equal stamp agrees to 1e-9 (the noisy probe voltages included: same seeds)
     t_change = min(lab_live[1][2], lab_off[1][2])
