@@ -241,7 +241,9 @@ class Rig:
                                             '-p', f'output:={self.mcap_path.resolve()}'],
             'simulator': sim,
             'analyzer': _exe('analyzer') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
-            'monitor': _exe('monitor') + ['--ros-args', '-r', f'__ns:={NAMESPACE}'],
+            # the alarm setpoints are fractions of the bearing clearance: the rotor's own
+            'monitor': _exe('monitor') + ['--ros-args', '-r', f'__ns:={NAMESPACE}', '-p',
+                                          f'bearing.clearance:={self.clearance()!r}'],
         }
 
     def start(self, log=print) -> Session:
@@ -307,6 +309,15 @@ class Rig:
         s.wait(lambda: s.sim_t is not None, self.startup_timeout, 'the first simulator output')
         stage('first sample')
         return s
+
+    def clearance(self) -> float:
+        """The rotor's radial bearing clearance [m] (config, then a simulator override)."""
+        from rod_rotor_sim.params import load_config
+        for item in self.sim_params:
+            name, _, value = item.partition(':=')
+            if name == 'bearing.clearance':
+                return float(value)
+        return float(load_config(_config_path(self.config)).values['bearing.clearance'])
 
     def warmup_command(self) -> list[str]:
         exe = Path(sys.executable).parent / 'rod-rotor-sim'

@@ -106,6 +106,8 @@ class OfflineBackend:
             if k in self.analyzer_values and k in values and k in RP.ANALYZER_SCHEMA:
                 self.analyzer_values[k] = values[k]
         self.monitor_values = {name: spec.default for name, spec in RP.MONITOR_SCHEMA.items()}
+        # the alarm setpoints are fractions of the bearing clearance: the rotor's own
+        self.monitor_values['bearing.clearance'] = float(values['bearing.clearance'])
         encoder = ResultEncoder(self.monitor_values)
         # the analyzer and the alarm monitor on the second core when there is one: a forked
         # child (before the writer's compression thread exists) gets each batch while this
