@@ -295,7 +295,7 @@ def _one_line(exc) -> str:
 
 CLASH_WAIT_S = 0.5             # discovery time granted at start to see an older simulator
 CLASH_CHECK_PERIOD_S = 2.0     # later checks (two simulators started at the same time)
-CLASH_YOUNG_S = 6.0            # a clash seen this soon after start (slow discovery): refuse
+CLASH_YOUNG_S = 20.0           # a clash seen this soon after start (slow discovery): refuse
 
 
 def _endpoints(node, topic: str) -> list:
