@@ -247,3 +247,30 @@ def test_offline_recording_reads_in_rosbags_and_every_project_reader(offline_run
                              text=True, timeout=300)
         assert res.returncode == 0 and 'Traceback' not in res.stderr, (args, res.stderr)
     assert len(list((tmp_path / 'plots').glob('*.png'))) >= 2
+
+
+def test_an_interrupted_offline_run_finishes_its_file_and_leaves_no_child(tmp_path):
+    # Ctrl-C reaches the whole process group (the engine and its analyzer child): the engine
+    # finishes the recording, says so in one line, exits 130; the child does not outlive it
+    import os
+    import signal
+    import time
+    out = tmp_path / 'out'
+    proc = subprocess.Popen([console_script('rod-rotor-sim'), 'scenario', 'run', 'demo',
+                             '--offline', '--no-plots', '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    mcap = out / 'demo.mcap'
+    t_end = time.monotonic() + 120
+    while time.monotonic() < t_end and (not mcap.exists() or mcap.stat().st_size < 2e6):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert 'Traceback' not in err and 'interrupted' in err and err.count('\n') == 1, err
+    from rod_rotor_sim.recording import McapLog
+    log = McapLog(mcap)
+    assert sum(1 for _ in log.messages()) > 1000 and log.scan.complete
+    time.sleep(1.0)
+    children = subprocess.run(['pgrep', '-g', str(proc.pid)], capture_output=True, text=True)
+    assert not children.stdout.strip(), 'a process of the run outlived it'

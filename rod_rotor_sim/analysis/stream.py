@@ -35,6 +35,7 @@ from __future__ import annotations
 import collections
 import functools
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -1202,13 +1203,29 @@ def _motion_status(station: str, c: classify.Classification, running_hz: float,
 
 
 # ---------------------------------------------------------------------------- second core
-def _worker(conn, values: dict, timing: bool, encode) -> None:
+def _worker(conn, values: dict, timing: bool, encode, parent_end=None) -> None:
     """The child of :class:`AnalyzerProcess`: a StreamAnalyzer answering requests."""
+    import signal
+    if parent_end is not None:
+        # a forked child inherits the parent's end of the pipe: closed here, a parent killed
+        # outright gives EOF on recv and a broken pipe on send instead of a child that waits
+        # forever (on a full pipe it would be reading itself)
+        parent_end.close()
+    # Ctrl-C reaches the whole process group: the parent decides (it finishes its file and
+    # closes this child); the child itself ignores it
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     sa = StreamAnalyzer(values, timing=timing)
+    parent = os.getppid()
     while True:
         try:
+            # a forked child holds the parent's end of the pipe too, so a parent killed
+            # outright gives no EOF here: it is noticed by the child's new parent process id
+            if not conn.poll(0.5):
+                if os.getppid() != parent:
+                    return
+                continue
             msg = conn.recv()
-        except EOFError:                    # the parent went away
+        except (EOFError, OSError):         # the parent went away
             return
         if msg[0] == 'close':
             conn.send(('ok', (dict(sa.stats), sa.compute_s)))
@@ -1224,8 +1241,13 @@ def _worker(conn, values: dict, timing: bool, encode) -> None:
                 sa.set_values(msg[1])
             else:
                 conn.send(('error', f'unknown request {msg[0]!r}'))
+        except (BrokenPipeError, ConnectionError):     # the parent went away
+            return
         except Exception as exc:            # noqa: BLE001  reported to the parent, raised there
-            conn.send(('error', f'{type(exc).__name__}: {exc}'))
+            try:
+                conn.send(('error', f'{type(exc).__name__}: {exc}'))
+            except OSError:
+                return
 
 
 class AnalyzerProcess:
@@ -1255,7 +1277,9 @@ class AnalyzerProcess:
             start = 'fork' if 'fork' in mp.get_all_start_methods() else 'spawn'
         ctx = mp.get_context(start)
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_worker, args=(child, dict(values), timing, encode),
+        self._proc = ctx.Process(target=_worker,
+                                 args=(child, dict(values), timing, encode,
+                                       self._conn if start == 'fork' else None),
                                  daemon=True, name='stream-analyzer')
         self._proc.start()
         child.close()

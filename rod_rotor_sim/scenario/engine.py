@@ -144,6 +144,7 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
     rig = make_backend(backend, scenario, out, mcap_path, startup_timeout=startup_timeout,
                        log=log)
     code, records = 0, []
+    interrupted = False
     try:
         rig.start()
         log(f'scenario: rig up after {time.monotonic() - wall0:.1f} s')
@@ -151,8 +152,15 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
     except (RuntimeError, OSError) as exc:
         print(f'scenario: error: {exc}', file=sys.stderr)
         code = 1
+    except KeyboardInterrupt:
+        interrupted = True
     finally:
         code = rig.stop() or code
+    if interrupted:
+        print(f'scenario: interrupted; the recording {mcap_path} is finished up to where it '
+              'stopped (no summary)' if mcap_path.exists() else
+              'scenario: interrupted before the recording started', file=sys.stderr)
+        return 130
     wall_play = time.monotonic() - wall0
     if not mcap_path.exists():
         print(f'scenario: no recording at {mcap_path}', file=sys.stderr)

@@ -66,6 +66,8 @@ class OfflineBackend:
         self.core = None
         self.analyzer = None
         self._label: dict | None = None
+        self._probe_batch: dict = {}           # what the analyzer gets at the next batch
+        self._wave_batch: list = []
 
     # ------------------------------------------------------------------ set-up
     def _values(self):
@@ -404,10 +406,14 @@ class OfflineBackend:
         if self.writer is None:
             return 0
         try:
-            if self.core is not None:
-                rest = self._analyse(final=True)
-                if self.parallel:
-                    self.analyzer.close()
+            if self.core is not None and self.analyzer is not None:
+                try:
+                    rest = self._analyse(final=True)
+                    if self.parallel:
+                        self.analyzer.close()
+                except RuntimeError as exc:         # the analyzer child failed: say so,
+                    self.log(f'scenario: {exc}; its last results are not in the file')
+                    rest = []                       # and finish the file all the same
                 if rest:
                     self.writer.write_batch([t for t, _ in rest],
                                             np.full(len(rest), time_ns(self.sim_t), np.int64),
