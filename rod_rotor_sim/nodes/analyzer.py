@@ -25,7 +25,6 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
@@ -37,7 +36,7 @@ from rod_rotor_sim.analysis.stream import (DISPLACEMENT, PROBED, TREND_PENDING_M
                                            StreamAnalyzer, trend_names)
 from rod_rotor_sim.nodes import analyzer_messages as AM
 from rod_rotor_sim.nodes import ros_params as RP
-from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, run_node
+from rod_rotor_sim.nodes.common import DEFAULT_NAMESPACE, PolledGroup, run_node
 from rod_rotor_sim.nodes.fast_publish import ENCAPSULATION_LE, Vector3StampedEncoder
 from rod_rotor_sim.params.vocabulary import DOF_NAMES
 
@@ -56,21 +55,6 @@ def parse_waveform(msg: PointCloud2) -> dict[str, np.ndarray]:
     data = np.frombuffer(bytes(msg.data), dtype='>f8' if msg.is_bigendian else '<f8')
     data = data.reshape(n, nf)
     return {f.name: data[:, f.offset // 8] for f in msg.fields}
-
-
-class Polled(CallbackGroup):
-    """A callback group no executor runs: its subscriptions are read by the node itself
-    (``take_message`` in batches) instead of one executor callback per message.
-    """
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
 
 
 class ProbeStream:
@@ -153,12 +137,12 @@ class AnalyzerNode(Node):
             self._pubs[AM.trend_topic(s)] = self.pub_trend[s]
 
         # 2 x 1000 probe messages/s: an executor callback each would cost ~5x the rest of
-        # the analyzer (measured), so the executor never sees these subscriptions (Polled);
+        # the analyzer (measured), so the executor never sees these subscriptions (PolledGroup);
         # their queues (10 s deep) are emptied as serialised bytes at every waveform block and
         # by a 10 Hz steady timer (slow roll: a block can take seconds), decoded in batches
         self.probe_streams = {b: ProbeStream(f'{b}/probes') for b in PROBED}
         pq = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
-        group = Polled()
+        group = PolledGroup()
         self.probe_subs = {b: self.create_subscription(
             Vector3Stamped, f'{b}/probes', lambda raw, b=b: self._on_probe(b, raw), pq,
             callback_group=group, raw=True) for b in PROBED}
