@@ -160,8 +160,15 @@ def test_second_simulator_in_the_same_namespace_refuses_to_start(spawn, rclpy_co
     keys = col.msgs['/dup/keyphasor']
     col.wait(lambda: len(keys) >= 3, STARTUP_S, 'first simulator')
     second = simulator(spawn, 'publish_rate_hz:=200.0', ns='dup')
-    second.proc.wait(timeout=STARTUP_S)
-    rc, out = second.stop()
+    # read its output while waiting: a process writing into a full, unread pipe never exits
+    try:
+        out, _ = second.proc.communicate(timeout=STARTUP_S)
+    except subprocess.TimeoutExpired:
+        second.proc.kill()
+        out, _ = second.proc.communicate()
+        raise AssertionError(f'the second simulator did not refuse within {STARTUP_S} s; its '
+                             f'output (end):\n{out[-4000:]}') from None
+    rc = second.proc.returncode
     assert rc == 2 and 'another simulator already runs in namespace /dup' in out, out
     assert '/dup/rotor_simulator' in out and 'Traceback' not in out
     n = len(keys)
