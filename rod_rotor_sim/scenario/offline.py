@@ -68,6 +68,8 @@ class OfflineBackend:
         self._label: dict | None = None
         self._probe_batch: dict = {}           # what the analyzer gets at the next batch
         self._wave_batch: list = []
+        self._interrupt = False                 # a deferred Ctrl-C (_defer_sigint)
+        self._sigint_before = None
 
     # ------------------------------------------------------------------ set-up
     def _values(self):
@@ -144,7 +146,33 @@ class OfflineBackend:
         self._declare(ANALYZER_NODE, RP.ANALYZER_SCHEMA, self.analyzer_values)
         self._declare(MONITOR_NODE, RP.MONITOR_SCHEMA, self.monitor_values)
         self._session_status('session started')
+        self._defer_sigint()
         self._advance_to(0.0)
+
+    def _defer_sigint(self) -> None:
+        """Ctrl-C from here on ends the run at the next chunk boundary (``_advance_to``), not
+        wherever it lands: a KeyboardInterrupt in the middle of a pipe message to the analyzer
+        child left the stream half-written and ``stop`` waiting for an answer that could never
+        come (a CI hang), and one inside a batch write would leave the writer inconsistent.
+        A chunk is ~20 ms of wall time, so the run still stops at once.  Only in the main
+        thread (the only one signals reach; a Dask worker's thread keeps its default).
+        """
+        import signal
+        import threading
+        self._interrupt = False
+        self._sigint_before = None
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def request_stop(signum, frame):
+            self._interrupt = True
+        self._sigint_before = signal.signal(signal.SIGINT, request_stop)
+
+    def _restore_sigint(self) -> None:
+        import signal
+        if self._sigint_before is not None:
+            signal.signal(signal.SIGINT, self._sigint_before)
+            self._sigint_before = None
 
     def _register_topics(self) -> None:
         from rod_rotor_sim.nodes import analyzer_messages as AM
@@ -259,6 +287,8 @@ class OfflineBackend:
         """Integrate to ``t_target`` [s] in chunks, writing everything the rig publishes."""
         core = self.core
         while True:
+            if self._interrupt:
+                raise KeyboardInterrupt     # a deferred Ctrl-C (_defer_sigint): a safe point
             t_next = min(t_target, core.sim_time + self.chunk_s)
             n = core.steps_until(t_next)
             if n <= 0:
@@ -404,6 +434,7 @@ class OfflineBackend:
     def stop(self) -> int:
         """Finish the recording (the engine's summary reads it back)."""
         if self.writer is None:
+            self._restore_sigint()
             return 0
         try:
             if self.core is not None and self.analyzer is not None:
@@ -421,7 +452,10 @@ class OfflineBackend:
                 self._simulator_diagnostics()
                 self._session_status('session done')
         finally:
-            self.writer.finish({'backend': 'offline', 'scenario': self.scenario.name})
+            try:
+                self.writer.finish({'backend': 'offline', 'scenario': self.scenario.name})
+            finally:                        # a Ctrl-C while finishing waits for the file
+                self._restore_sigint()
         return 0
 
 
