@@ -27,8 +27,12 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
-  <!-- numba, mcap, mcap-ros2-support and dask have no rosdep keys: pip install -r
-       requirements-native.txt (see README, "ROS-native path") -->
+  <!-- the data sets' reference classifier (rod-rotor-sim dataset evaluate) -->
+  <exec_depend>python3-sklearn</exec_depend>
+  <!-- mcap, mcap-ros2-support, dask, bokeh and pyarrow have no rosdep keys, and numba's
+       (python3-numba) is the distribution's, older than the numba this package pins (its
+       cache internals, rod_rotor_sim/_jit.py): pip install -r requirements-native.txt
+       (see README, "ROS-native path") -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
