@@ -20,8 +20,7 @@ import bisect
 import math
 from dataclasses import dataclass, field
 
-from rod_rotor_sim.recording.logs import decoded_messages
-from rod_rotor_sim.recording.summary import phase_changes, read_labels
+from rod_rotor_sim.recording.summary import contents, phase_changes, read_labels
 
 ALARM_SUFFIX = '/analysis/alarms'
 KEYPHASOR_SUFFIX = '/keyphasor'
@@ -85,26 +84,31 @@ def _float(text, default=math.nan) -> float:
 
 def read_states(path) -> list[StateRecord]:
     """Every alarm status of the recording, in simulation-time order."""
+    c = contents(path)
     out = []
-    for _ch, _schema, _msg, m in decoded_messages(
-            path, lambda t, ty: t.endswith(ALARM_SUFFIX) and ty.endswith('DiagnosticArray')):
-        t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-        for st in m.status:
-            kv = {k.key: k.value for k in st.values}
-            if 'station' not in kv or 'channel' not in kv:
-                continue
-            out.append(StateRecord(_float(kv.get('t_sim_s'), t), kv['station'], kv['channel'],
-                                   kv.get('level', 'ok'),
-                                   {m_: kv.get(f'{m_}.state', 'ok') for m_ in MEASUREMENTS},
-                                   _float(kv.get('speed_rpm'))))
+    for topic in c.topics():
+        if not (topic.endswith(ALARM_SUFFIX) and c.types[topic].endswith('DiagnosticArray')):
+            continue
+        for _log_ns, (sec, nsec, statuses) in c.messages[topic]:
+            t = sec + 1e-9 * nsec
+            for _name, _message, kvs in statuses:
+                kv = dict(kvs)
+                if 'station' not in kv or 'channel' not in kv:
+                    continue
+                out.append(StateRecord(_float(kv.get('t_sim_s'), t), kv['station'],
+                                       kv['channel'], kv.get('level', 'ok'),
+                                       {m_: kv.get(f'{m_}.state', 'ok') for m_ in MEASUREMENTS},
+                                       _float(kv.get('speed_rpm'))))
     out.sort(key=lambda r: r.t)
     return out
 
 
 def _key_pulses(path) -> list[float]:
-    keys = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-            for _c, _s, _m, m in decoded_messages(
-                path, lambda t, ty: t.endswith(KEYPHASOR_SUFFIX), report_damage=False)]
+    keys = []
+    for _log_ns, m in contents(path).topic_messages(lambda t: t.endswith(KEYPHASOR_SUFFIX)):
+        sec, nsec = m[:2] if isinstance(m, tuple) else (m.header.stamp.sec,
+                                                        m.header.stamp.nanosec)
+        keys.append(sec + 1e-9 * nsec)
     return sorted(keys)
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import functools
 import json
 import math
+import struct
+import sys
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 
@@ -42,8 +44,7 @@ def wbar1_rpm(declared: dict) -> float | None:
 def declared_parameters(path) -> dict:
     """(node, name) -> value of every parameter declaration ('new' event) in the recording."""
     out = {}
-    for _ch, _schema, _msg, m in log_info.decoded_messages(
-            path, lambda topic, _ty: topic == '/parameter_events'):
+    for _log_ns, m in contents(path).topic_messages(lambda t: t == '/parameter_events'):
         for p in m.new_parameters:
             out[(m.node, p.name)] = log_info.parameter_value(p.value)
     return out
@@ -75,88 +76,367 @@ class Recorded:
 
 
 def read_back(path) -> Recorded:
-    import numpy as np
+    """What :func:`print_summary` needs from the recording (its one pass: :func:`contents`)."""
+    c = contents(path)
     r = Recorded()
-
-    def wanted(topic, ty):
-        return topic == '/diagnostics' or topic == '/parameter_events' \
-            or topic == f'{NAMESPACE}/speed' or topic == f'{NAMESPACE}/keyphasor' \
-            or topic == f'{NAMESPACE}/waveform' \
-            or (topic.startswith(f'{NAMESPACE}/') and topic.endswith('/displacement')) \
-            or (topic.startswith(f'{NAMESPACE}/analysis/') and topic.endswith('/orders'))
-
-    def as_arrays(topic, _ty):      # decoded a chunk at a time as arrays (recording.arrays)
-        return topic == f'{NAMESPACE}/waveform' or topic.endswith('/displacement')
-
-    for ch, schema, msg, m in log_info.decoded_messages(path, wanted, blocks=as_arrays):
-        topic = ch.topic
-        if m is None:
-            _read_block(r, topic, msg)
-        elif topic == f'{NAMESPACE}/speed':
-            if m.velocity:
-                r.speed.append((_stamp(m.header), m.velocity[0] * 30.0 / math.pi, msg.log_time))
-        elif topic.endswith('/displacement'):
-            r.grid[topic].append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
-        elif topic == f'{NAMESPACE}/keyphasor':
-            try:
-                r.revs.append(int(m.source))
-            except ValueError:
-                pass
-        elif topic == f'{NAMESPACE}/waveform':
-            n = m.width * m.height
-            data = np.frombuffer(bytes(m.data), '<f8').reshape(n, -1) if n else None
-            if data is not None:
-                r.wave.append((float(data[0, 0]), n, float(data[-1, 0])))
-        elif topic.endswith('/orders'):
+    ns = NAMESPACE
+    for topic in c.topics():
+        if topic == f'{ns}/speed':
+            for log_ns, (sec, nsec, _names, _pos, vel) in c.messages[topic]:
+                if vel:
+                    r.speed.append((sec + nsec * 1e-9, vel[0] * 30.0 / math.pi, log_ns))
+        elif topic.startswith(f'{ns}/') and topic.endswith('/displacement'):
+            r.grid[topic] = [x for part in c.grid.get(topic, ()) for x in part.tolist()]
+        elif topic == f'{ns}/keyphasor':
+            for _log_ns, (_sec, _nsec, source) in c.messages[topic]:
+                try:
+                    r.revs.append(int(source))
+                except ValueError:
+                    pass
+        elif topic == f'{ns}/waveform':
+            r.wave = list(c.wave)
+        elif topic.startswith(f'{ns}/analysis/') and topic.endswith('/orders'):
             station = topic.split('/')[-2]
-            r.orders[station].append((_stamp(m.header), dict(zip(m.name, m.position))))
+            r.orders[station] += [(sec + nsec * 1e-9, dict(zip(names, pos)))
+                                  for _log_ns, (sec, nsec, names, pos, _vel)
+                                  in c.messages[topic]]
         elif topic == '/diagnostics':
-            for st in m.status:
-                values = {kv.key: kv.value for kv in st.values}
-                name = st.name.rsplit(':', 1)[-1].strip()
-                if name.endswith(' motion'):
-                    order = values.get('dominant_order') or ''
-                    r.motion.append((_stamp(m.header), name[: -len(' motion')],
-                                     values.get('motion', st.message),
-                                     float(order) if order else None))
-                elif st.name == f'{ANALYZER_NODE}: input':
-                    r.analyzer_input = values
-                elif st.name == SESSION_STATUS:
-                    r.session = values
-                elif st.name.startswith(f'{SIM_NODE}:') and name == 'pacing':
-                    r.pacing = values
-                elif st.name.startswith(f'{SIM_NODE}:') and name == 'contact':
-                    r.contact = values
+            _read_diagnostics(r, c.messages[topic])
         elif topic == '/parameter_events':
-            for p in m.new_parameters:
-                r.declared[(m.node, p.name)] = log_info.parameter_value(p.value)
+            for _log_ns, m in c.messages[topic]:
+                for p in m.new_parameters:
+                    r.declared[(m.node, p.name)] = log_info.parameter_value(p.value)
     return r
 
 
-def _read_block(r: Recorded, topic: str, block) -> None:
-    """A chunk's waveform blocks (first stamp, rows, last time) or displacement stamps [ns],
-    decoded as arrays; what does not decode so is decoded message by message.
+def _read_diagnostics(r: Recorded, items) -> None:
+    for _log_ns, (sec, nsec, statuses) in items:
+        stamp = sec + nsec * 1e-9
+        for st_name, st_message, kvs in statuses:
+            name = st_name.rsplit(':', 1)[-1].strip()
+            if name.endswith(' motion'):
+                values = dict(kvs)
+                order = values.get('dominant_order') or ''
+                r.motion.append((stamp, name[: -len(' motion')],
+                                 values.get('motion', st_message),
+                                 float(order) if order else None))
+            elif st_name == f'{ANALYZER_NODE}: input':
+                r.analyzer_input = dict(kvs)
+            elif st_name == SESSION_STATUS:
+                r.session = dict(kvs)
+            elif st_name.startswith(f'{SIM_NODE}:') and name == 'pacing':
+                r.pacing = dict(kvs)
+            elif st_name.startswith(f'{SIM_NODE}:') and name == 'contact':
+                r.contact = dict(kvs)
+
+
+# --------------------------------------------------------------------------------------------
+# one pass over the file for every summary (print_summary, print_ground_truth, detection)
+
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+_DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
+_JOINT = 'sensor_msgs/msg/JointState'
+_TIMEREF = 'sensor_msgs/msg/TimeReference'
+
+
+def _summary_topic(topic: str, type_name: str) -> bool:
+    """The channels a summary reads (the union of what each of them needs)."""
+    return (topic in ('/diagnostics', '/parameter_events', LABEL_TOPIC)
+            or topic == f'{NAMESPACE}/speed' or topic == f'{NAMESPACE}/waveform'
+            or topic.endswith('/keyphasor') or topic.endswith('/orders')
+            or topic.endswith('/probes') or topic.endswith('/displacement')
+            or (topic.endswith('/analysis/alarms') and type_name.endswith('DiagnosticArray')))
+
+
+class Contents:
+    """The channels the summaries read, decoded in one pass over the file (:func:`contents`).
+
+    ``messages[topic]``: ``[(log ns, decoded)]`` in the order of the file (a chunk's messages
+    by log time), decoded as ``(sec, nanosec, [(name, message, [(key, value)])])`` for a
+    DiagnosticArray, ``(sec, nanosec, names, position, velocity)`` for a JointState,
+    ``(sec, nanosec, source)`` for a TimeReference, else the mcap_ros2 message object;
+    ``grid[topic]``: the stamps [ns] (int64 arrays) of the displacement topics; ``wave``:
+    (first time [s], rows, last time [s]) per waveform block; ``probes[station]``: (stamps
+    [s], X voltage [V]) arrays per chunk; ``types[topic]``: the schema name.
+    """
+
+    def __init__(self):
+        self.messages: dict[str, list] = defaultdict(list)
+        self.grid: dict[str, list] = defaultdict(list)
+        self.wave: list = []
+        self.probes: dict[str, list] = defaultdict(list)
+        self.types: dict[str, str] = {}
+
+    def topics(self) -> list[str]:
+        """The topics read, in order of first appearance."""
+        return list(self.types)
+
+    def topic_messages(self, want) -> list:
+        """``[(log ns, decoded)]`` of the topics where ``want(topic)``, topic by topic."""
+        return [m for t in self.topics() if want(t) for m in self.messages.get(t, ())]
+
+
+def contents(path) -> Contents:
+    """The summaries' channels of the recording at ``path``, read once (cached per file:
+    path, size and modification time); what is damaged is skipped and said on stderr once.
+    """
+    return _contents(_file_key(path))
+
+
+@functools.lru_cache(maxsize=2)
+def _contents(key) -> Contents:
+    import numpy as np
+    path = key[0]
+    c = Contents()
+    bad: set = set()
+    decoders: dict = {}
+    from rod_rotor_sim.recording.reader import McapLog
+    log = McapLog(path)
+    for chunk in log.chunk_groups(lambda ch, sc: bool(sc) and _summary_topic(ch.topic, sc.name),
+                                  partial=True):
+        group: dict = {}                # a chunk's blocks by topic (a topic may have channels)
+        for b in chunk:
+            group.setdefault(b.channel.topic, []).append(b)
+        for topic, blocks in group.items():
+            schema = blocks[0].schema
+            c.types.setdefault(topic, schema.name if schema else '?')
+            name = schema.name if schema else ''
+            if topic.endswith('/displacement') and topic.startswith(f'{NAMESPACE}/'):
+                for b in blocks:
+                    c.grid[topic].append(_grid_stamps(b, decoders))
+            elif topic == f'{NAMESPACE}/waveform':
+                for b in blocks:
+                    _read_waveforms(c.wave, b)
+            elif topic.endswith('/probes'):
+                station = topic.split('/')[-2]
+                for b in blocks:
+                    t, x = _probe_samples(b, decoders)
+                    if len(t):
+                        c.probes[station].append((t, x))
+            else:
+                fast = {_DIAG: _diagnostic_array, _JOINT: _joint_state,
+                        _TIMEREF: _time_reference}.get(name)
+                out = c.messages[topic]
+                for log_ns, data in _merged_rows(blocks):
+                    try:
+                        if fast is None:
+                            raise ValueError('no fast decoder')
+                        m = fast(data)
+                    except Exception:       # another layout (big endian ...): mcap_ros2
+                        try:
+                            m = _generic(decoders, blocks[0], data, name)
+                        except Exception as exc:    # damaged payload: skipped, said once
+                            if topic not in bad:
+                                bad.add(topic)
+                                print(f'{path}: {topic}: a message at log time {log_ns} does '
+                                      f'not decode ({type(exc).__name__}); such messages are '
+                                      'skipped', file=sys.stderr)
+                            continue
+                    out.append((log_ns, m))
+    for problem in log.scan.problems:
+        print(f'{path}: {problem}; read what is intact before it (salvage: rod-rotor-sim mcap '
+              f'recover {path} OUT.mcap)', file=sys.stderr)
+    for st, parts in c.probes.items():
+        c.probes[st] = [(np.concatenate([p[0] for p in parts]),
+                         np.concatenate([p[1] for p in parts]))]
+    return c
+
+
+def _merged_rows(blocks):
+    """(log ns, payload bytes) of a topic's blocks in one chunk, by log time (ties in block
+    order), as the message-by-message reader yields them.
+    """
+    rows = [(int(t), k, i) for k, b in enumerate(blocks) for i, t in
+            enumerate(b.log_times.tolist())]
+    if len(blocks) > 1:
+        rows.sort()
+    data = [b.rows() for b in blocks]
+    return [(t, bytes(data[k][i])) for t, k, i in rows]
+
+
+def _generic(decoders, block, data, type_name):
+    """A payload decoded by mcap_ros2, in the fast decoders' shapes for their types."""
+    cid = block.channel.id
+    dec = decoders.get(cid)
+    if dec is None:
+        from rod_rotor_sim.recording import arrays
+        dec = decoders[cid] = arrays.generic_decoder(block.schema,
+                                                     block.channel.message_encoding)
+    m = dec(data)
+    if type_name == _DIAG:
+        return (m.header.stamp.sec, m.header.stamp.nanosec,
+                [(st.name, st.message, [(kv.key, kv.value) for kv in st.values])
+                 for st in m.status])
+    if type_name == _JOINT:
+        return (m.header.stamp.sec, m.header.stamp.nanosec, list(m.name), list(m.position),
+                list(m.velocity))
+    if type_name == _TIMEREF:
+        return m.header.stamp.sec, m.header.stamp.nanosec, m.source
+    return m
+
+
+def _string(b: bytes, p: int) -> tuple[str, int]:
+    """A CDR string at ``p`` (4-aligned from the encapsulation's end): (text, next offset)."""
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    if n <= 1:                          # serializers differ: '' is length 0 or 1
+        return '', p + 4 + n
+    end = p + 4 + n
+    if end > len(b):
+        raise ValueError('string past the end')
+    return b[p + 4:end - 1].decode('utf-8'), end
+
+
+def _check_le(b: bytes) -> None:
+    if b[:2] != b'\x00\x01':
+        raise ValueError('not little-endian CDR')
+
+
+def _diagnostic_array(b: bytes):
+    """(sec, nanosec, [(name, message, [(key, value)])]) of a DiagnosticArray (CDR LE)."""
+    _check_le(b)
+    sec, nsec = _STAMP.unpack_from(b, 4)
+    _frame, p = _string(b, 12)
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    p += 4
+    out = []
+    string = _string
+    u32 = _U32.unpack_from
+    size = len(b)
+    for _ in range(n):
+        p += 1                          # level (byte)
+        name, p = string(b, p)
+        message, p = string(b, p)
+        _hw, p = string(b, p)
+        p += -(p - 4) & 3
+        (nv,) = u32(b, p)
+        p += 4
+        kvs = []
+        for _ in range(nv):             # _string inlined: most of a summary's strings
+            p += -(p - 4) & 3
+            (k,) = u32(b, p)
+            key = b[p + 4:p + 3 + k].decode('utf-8') if k > 1 else ''
+            p += 4 + k
+            p += -(p - 4) & 3
+            (k,) = u32(b, p)
+            value = b[p + 4:p + 3 + k].decode('utf-8') if k > 1 else ''
+            p += 4 + k
+            kvs.append((key, value))
+        if p > size:
+            raise ValueError('string past the end')
+        out.append((name, message, kvs))
+    return sec, nsec, out
+
+
+def _f64s(b: bytes, p: int) -> tuple[list, int]:
+    import numpy as np
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    p += 4
+    if not n:
+        return [], p
+    p += -(p - 4) & 7                   # (aligned only when there is an element: mcap_ros2)
+    if p + 8 * n > len(b):
+        raise ValueError('sequence past the end')
+    return np.frombuffer(b, '<f8', n, p).tolist(), p + 8 * n
+
+
+def _joint_state(b: bytes):
+    """(sec, nanosec, names, position, velocity) of a JointState (CDR LE)."""
+    _check_le(b)
+    sec, nsec = _STAMP.unpack_from(b, 4)
+    _frame, p = _string(b, 12)
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    p += 4
+    names = []
+    for _ in range(n):
+        s, p = _string(b, p)
+        names.append(s)
+    pos, p = _f64s(b, p)
+    vel, p = _f64s(b, p)
+    _f64s(b, p)                         # effort: checked, not kept
+    return sec, nsec, names, pos, vel
+
+
+def _time_reference(b: bytes):
+    """(sec, nanosec, source) of a TimeReference (CDR LE)."""
+    _check_le(b)
+    sec, nsec = _STAMP.unpack_from(b, 4)
+    _frame, p = _string(b, 12)
+    p += -(p - 4) & 3
+    p += 8                              # time_ref
+    source, _ = _string(b, p)
+    return sec, nsec, source
+
+
+def _grid_stamps(block, decoders):
+    """Header stamps [ns] (int64 array) of a chunk's displacement messages."""
+    import numpy as np
+    from rod_rotor_sim.recording import arrays
+    rows = block.payloads if isinstance(block.payloads, np.ndarray) else None
+    if rows is not None and len(rows) and bytes(rows[0, :4]) == arrays.ENCAPSULATION_LE:
+        return arrays.stamps_ns(rows)
+    out = []
+    for data in block.rows():
+        try:
+            h = _generic(decoders, block, bytes(data), '').header
+        except Exception:               # damaged payload (salvaged data): skip it
+            continue
+        out.append(h.stamp.sec * 1_000_000_000 + h.stamp.nanosec)
+    return np.asarray(out, np.int64)
+
+
+def _read_waveforms(wave: list, block) -> None:
+    """(first time, rows, last time) of a chunk's waveform blocks: read from the first and
+    last rows alone when every block has this project's layout, else decoded one by one.
     """
     import numpy as np
     from rod_rotor_sim.recording import arrays
     rows = block.payloads if isinstance(block.payloads, np.ndarray) else None
-    if topic.endswith('/displacement'):
-        if rows is not None and len(rows) and bytes(rows[0, :4]) == arrays.ENCAPSULATION_LE:
-            r.grid[topic] += arrays.stamps_ns(rows).tolist()
-            return
-        dec = arrays.generic_decoder(block.schema, block.channel.message_encoding)
-        for data in block.rows():
-            try:
-                h = dec(bytes(data)).header
-            except Exception:               # damaged payload (salvaged data): skip it
-                continue
-            r.grid[topic].append(h.stamp.sec * 1_000_000_000 + h.stamp.nanosec)
-        return
+    if rows is not None and len(rows):
+        try:
+            lay, count, step = arrays.point_cloud_layout(rows[0])
+        except arrays.NotThisLayout:
+            lay = None
+        if lay is not None and lay.float64_rows and count:
+            a, z = lay.fields_at, lay.fields_at + len(lay.fields_bytes)
+            d0 = lay.data_at + 4
+            if np.all(rows[:, a:z] == rows[0, a:z]) and d0 + count * step <= rows.shape[1]:
+                first = rows[:, d0:d0 + 8].copy().view('<f8')[:, 0]
+                e = d0 + (count - 1) * step
+                last = rows[:, e:e + 8].copy().view('<f8')[:, 0]
+                wave += [(f, count, g) for f, g in zip(first.tolist(), last.tolist())]
+                return
     cache: dict = {}
     for data in block.rows():
         _names, vals, _ = arrays.waveform_rows([data], cache)
         if len(vals):
-            r.wave.append((float(vals[0, 0]), len(vals), float(vals[-1, 0])))
+            wave.append((float(vals[0, 0]), len(vals), float(vals[-1, 0])))
+
+
+def _probe_samples(block, decoders):
+    """(stamps [s], X voltage [V]) of a chunk's probe messages (Vector3Stamped)."""
+    import numpy as np
+    from rod_rotor_sim.recording import arrays
+    rows = block.payloads if isinstance(block.payloads, np.ndarray) else None
+    try:
+        if rows is None:
+            raise arrays.NotThisLayout('variable-size rows')
+        t, xyz = arrays.vector3_stamped(rows)
+        return t, xyz[:, 0]
+    except arrays.NotThisLayout:
+        got = []
+        for data in block.rows():
+            try:
+                v = _generic(decoders, block, bytes(data), '')
+            except Exception:       # damaged payload (salvaged data): skip it
+                continue
+            got.append((_stamp(v.header), v.vector.x))
+        a = np.array(got, float).reshape(-1, 2)
+        return a[:, 0], a[:, 1]
 
 
 @dataclass
@@ -285,12 +565,12 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
 
     # completeness: the sample grid, revolution numbers and waveform blocks have no holes
     print('completeness (from the first recorded sample on):')
+    import numpy as np
     for topic, st in sorted(rec.grid.items()):
-        st = sorted(st)
-        steps = sorted(b - a for a, b in zip(st, st[1:]))
-        step = steps[len(steps) // 2] if steps else 0
-        missing = sum(round((b - a) / step) - 1 for a, b in zip(st, st[1:])
-                      if step and b - a > 1.5 * step)
+        st = np.sort(np.asarray(st, np.int64))
+        d = np.diff(st)
+        step = int(np.sort(d)[len(d) // 2]) if len(d) else 0
+        missing = sum(round(b / step) - 1 for b in d[d > 1.5 * step].tolist()) if step else 0
         print(f'  {topic}: {len(st)} samples, grid {1e9 / step if step else 0:.0f} Hz, '
               f'{missing} missing')
     if rec.revs:
@@ -419,16 +699,13 @@ def read_labels(path) -> list[LabelRecord]:
 
 @functools.lru_cache(maxsize=4)
 def _read_labels(key) -> tuple:
-    # the summary asks three times; the label topic is in every chunk of a file
-    from rod_rotor_sim.recording.logs import decoded_messages
-    path = key[0]
+    # the summary asks three times (read once with the rest: _contents)
     out = []
-    for _ch, _schema, msg, m in decoded_messages(path, lambda t, ty: t == LABEL_TOPIC):
-        for st in m.status:
-            if st.name == LABEL_STATUS:
-                out.append(LabelRecord(msg.log_time,
-                                       m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                       {kv.key: kv.value for kv in st.values}))
+    for log_ns, (sec, nsec, statuses) in _contents(key).topic_messages(
+            lambda t: t == LABEL_TOPIC):
+        for name, _message, kvs in statuses:
+            if name == LABEL_STATUS:
+                out.append(LabelRecord(log_ns, sec + nsec * 1e-9, dict(kvs)))
     return tuple(out)
 
 
@@ -460,48 +737,21 @@ def phase_table(path) -> list[dict]:
     """
     import numpy as np
 
-    from rod_rotor_sim.recording.logs import decoded_messages
     labels = phase_changes(read_labels(path))
+    c = contents(path)
     orders: dict[str, list] = {}
-    probes: dict[str, list] = {}
     t_last = 0.0
-
-    def wanted(topic, _ty):
-        return topic.endswith('/orders') or topic.endswith('/probes')
-
-    def as_arrays(topic, _ty):      # 1 kHz probe voltages: a chunk at a time as arrays
-        return topic.endswith('/probes')
-
-    from rod_rotor_sim.recording import arrays
-    for ch, _schema, msg, m in decoded_messages(path, wanted, blocks=as_arrays):
-        station = ch.topic.split('/')[-2]
-        if m is None:                   # a block of probe messages
-            rows = msg.payloads if isinstance(msg.payloads, np.ndarray) else None
-            try:
-                if rows is None:
-                    raise arrays.NotThisLayout('variable-size rows')
-                t, xyz = arrays.vector3_stamped(rows)
-            except arrays.NotThisLayout:
-                dec = arrays.generic_decoder(msg.schema, msg.channel.message_encoding)
-                got = []
-                for data in msg.rows():
-                    try:
-                        v = dec(bytes(data))
-                    except Exception:       # damaged payload (salvaged data): skip it
-                        continue
-                    got.append((_stamp(v.header), v.vector.x, v.vector.y, v.vector.z))
-                a = np.array(got, float).reshape(-1, 4)
-                t, xyz = a[:, 0], a[:, 1:]
-            if len(t):
-                t_last = max(t_last, float(t.max()))
-                probes.setdefault(station, []).append((t, xyz[:, 0]))
+    for topic in c.topics():
+        if not topic.endswith('/orders'):
             continue
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        t_last = max(t_last, t)
-        orders.setdefault(station, []).append((t, dict(zip(m.name, zip(m.position,
-                                                                       m.velocity)))))
-    probes = {st: (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
-              for st, parts in probes.items()}
+        station = topic.split('/')[-2]
+        for _log_ns, (sec, nsec, names, pos, vel) in c.messages[topic]:
+            t = sec + nsec * 1e-9
+            t_last = max(t_last, t)
+            orders.setdefault(station, []).append((t, dict(zip(names, zip(pos, vel)))))
+    probes = {st: parts[0] for st, parts in c.probes.items()}
+    for tp, _xp in probes.values():
+        t_last = max(t_last, float(tp.max()))
     rows = []
     for lab, t0, t1 in _phase_windows(labels, t_last):
         row = {'phase': lab.values.get('phase'), 'label': lab.values.get('label'),
