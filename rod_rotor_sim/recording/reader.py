@@ -147,32 +147,46 @@ def _parse(cls, content: bytes, length: int | None = None):
     return rec
 
 
-def _inner_records(data, limit_end: int | None = None):
-    """Records inside (the decompressed prefix of) a chunk.
-
-    Yields ``(opcode, record)``; stops at the first record that does not fit completely.
-    Returns ``(consumed_bytes, error_text or '')`` through StopIteration.value.
+def _frames(data):
+    """``(opcode, content start, content length)`` of the records framed in ``data`` (a
+    chunk's records, bytes-like), in order; stops at the first record that does not fit
+    completely.  Returns ``(consumed_bytes, error_text or '')`` through StopIteration.value.
+    The one walk over a chunk's records (:func:`_inner_records`, :func:`_scan_chunk`).
     """
     pos, n = 0, len(data)
+    unpack = _REC_HEAD.unpack_from
     while pos < n:
         if n - pos < 9:
             return pos, f'{n - pos} byte(s) of a record header'
-        op, length = _REC_HEAD.unpack_from(data, pos)
+        op, length = unpack(data, pos)
         if length > n - pos - 9:
             return pos, f'{OP.get(op, hex(op))} record needs {length} bytes, {n - pos - 9} left'
-        content = bytes(data[pos + 9:pos + 9 + length])
-        if op == 0x05:
-            rec = _parse(Message, content, length)
-        elif op == 0x04:
-            rec = _parse(Channel, content)
-        elif op == 0x03:
-            rec = _parse(Schema, content)
-        else:
-            rec = None                                  # unknown inner record: skip
+        yield op, pos + 9, length
         pos += 9 + length
-        if rec is not None:
-            yield op, rec
     return pos, ''
+
+
+def _inner_records(data):
+    """Records inside (the decompressed prefix of) a chunk.
+
+    Yields ``(opcode, record)`` of its Message, Channel and Schema records; stops at the
+    first record that does not fit completely.  Returns ``(consumed_bytes, error_text or '')``
+    through StopIteration.value.
+    """
+    frames = _frames(data)
+    while True:
+        try:
+            op, a, length = next(frames)
+        except StopIteration as stop:
+            return stop.value
+        if op not in _INNER:
+            continue                                    # unknown inner record: skip
+        content = bytes(data[a:a + length])
+        yield op, (_parse(Message, content, length) if op == 0x05
+                   else _parse(_INNER[op], content))
+
+
+_INNER = {0x05: Message, 0x04: Channel, 0x03: Schema}
 
 
 class McapLog:
@@ -208,6 +222,8 @@ class McapLog:
         self.channels: dict[int, Channel] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.scan = LogScan()
+        #: chunks decompressed so far (all reading paths): what a reader cost
+        self.chunks_unpacked = 0
 
     # ---------------------------------------------------------------------------- the index
     def index(self) -> LogIndex | None:
@@ -279,7 +295,8 @@ class McapLog:
         self.metadata.update(metadata)
         return LogIndex(schemas, channels, stats, chunks, metas, start)
 
-    def blocks(self, wanted=None, partial: bool = True) -> Iterator[Block]:
+    def blocks(self, wanted=None, partial: bool = True, *, log_ranges=None,
+               reverse: bool = False) -> Iterator[Block]:
         """:class:`Block` s of the channels where ``wanted(channel, schema)`` (all if None), in
         file order: per chunk, one block per wanted channel in it.
 
@@ -287,17 +304,40 @@ class McapLog:
         even decompressed, and each message is taken at its MessageIndex offset.  Otherwise
         (unfinished, damaged) the tolerant walk of :meth:`messages` feeds the same blocks.
         ``self.scan`` is filled as by :meth:`messages`.
+
+        ``log_ranges``: ``[(lo, hi), ...]`` log times [ns]: through the index only the chunks
+        whose time range meets one of them are read (a time window of an hour-long log costs
+        its own chunks); the walk drops the messages outside them.  Blocks may hold messages
+        just outside a range (a chunk is read whole): the caller trims.  ``reverse``: chunks
+        from the end of the file back (through the index; the walk ignores it).
         """
-        for group in self._chunk_blocks(wanted, partial):
+        for group in self._chunk_blocks(wanted, partial, log_ranges, reverse):
             yield from group
 
-    def _chunk_blocks(self, wanted, partial: bool) -> Iterator[list[Block]]:
-        """Lists of blocks, one list per chunk (see :meth:`blocks`)."""
+    def chunk_groups(self, wanted=None, partial: bool = True, *, log_ranges=None,
+                     reverse: bool = False) -> Iterator[list[Block]]:
+        """The blocks of :meth:`blocks` grouped per chunk (one list per chunk)."""
+        return self._chunk_blocks(wanted, partial, log_ranges, reverse)
+
+    def indexed(self) -> bool:
+        """True if the file is read through its index (finished, summary intact)."""
         idx = self.index()
-        if idx is None or not idx.chunks and (idx.statistics and idx.statistics.message_count):
+        return not (idx is None or not idx.chunks
+                    and (idx.statistics and idx.statistics.message_count))
+
+    def _chunk_blocks(self, wanted, partial: bool, log_ranges=None,
+                      reverse: bool = False) -> Iterator[list[Block]]:
+        """Lists of blocks, one list per chunk (see :meth:`blocks`)."""
+        ranges = None if log_ranges is None else np.asarray(
+            [(int(a), int(b)) for a, b in log_ranges], np.float64).reshape(-1, 2)
+        if not self.indexed():
             for b in self._walk_blocks(wanted, partial):
-                yield [b]
+                if ranges is not None:
+                    b = _in_ranges(b, ranges)
+                if len(b):
+                    yield [b]
             return
+        idx = self.index()
         self.scan = LogScan(complete=True, intact_until=self.size)
         keep = {cid for cid, ch in idx.channels.items()
                 if wanted is None or wanted(ch, idx.schemas.get(ch.schema_id))}
@@ -308,8 +348,12 @@ class McapLog:
         except OSError as exc:
             raise LogError(f'{self.path}: cannot read ({exc.strerror or exc})') from None
         todo = [(ci, [cid for cid in ci.message_index_offsets if cid in keep])
-                for ci in idx.chunks]
+                for ci in idx.chunks
+                if ranges is None or _meets(ci.message_start_time, ci.message_end_time,
+                                            ranges)]
         todo = [(ci, ids) for ci, ids in todo if ids]
+        if reverse:
+            todo.reverse()
         # pread, not a memory map: pages of a mapped file count in the process's resident
         # memory (and ru_maxrss) once touched, so a long log's would grow with its length
         with fh, ThreadPoolExecutor(max_workers=_READ_THREADS) as pool:
@@ -334,6 +378,7 @@ class McapLog:
                     ahead.append((nxt[0], nxt[1], pool.submit(unpack, nxt[0])))
                     break
                 raw = fut.result()
+                self.chunks_unpacked += 1
                 try:
                     if isinstance(raw, _Bad):
                         raise raw
@@ -362,9 +407,9 @@ class McapLog:
         Schema and Channel records written with it) the records' own lengths are read
         instead (those few chunks are decompressed).
         """
-        idx = self.index()
-        if idx is None or not idx.chunks and (idx.statistics and idx.statistics.message_count):
+        if not self.indexed():
             return None
+        idx = self.index()
         acc: dict[int, list] = {}
         seen: set[int] = set()
         with open(self.path, 'rb') as fh:
@@ -392,6 +437,7 @@ class McapLog:
                         raw = self._chunk_data(mm, ci)
                     except _Bad:
                         return None
+                    self.chunks_unpacked += 1
                     lens = raw[off[:, None] + np.arange(1, 9)].copy().view('<u8')[:, 0]
                     size = lens.astype(np.int64) - (HEAD_SIZE - 9)
                     del raw
@@ -412,14 +458,7 @@ class McapLog:
         op, length = _REC_HEAD.unpack(mm[pos:pos + 9])
         if op != 0x06 or pos + 9 + length > len(mm):
             raise _Bad('chunk index points at no chunk')
-        head, data = self._chunk_parts(mm[pos + 9:pos + 9 + length])
-        _start, _stop, usize, crc, compression = head
-        raw = _decompress(compression, data, usize, complete=True)
-        if len(raw) != usize:
-            raise _Bad(f'chunk inflates to {len(raw)} bytes, header says {usize}')
-        if crc and zlib.crc32(raw) != crc:
-            raise _Bad(f'CRC mismatch (stored {crc:#010x}, computed {zlib.crc32(raw):#010x})')
-        return np.frombuffer(raw, np.uint8)
+        return np.frombuffer(_unpack_chunk(mm[pos + 9:pos + 9 + length])[1], np.uint8)
 
     def _indexed_block(self, mm, raw: np.ndarray, ci: ChunkIndex, cid: int, idx) -> Block:
         entries = _message_index(mm, ci.message_index_offsets[cid], cid, len(raw))
@@ -483,10 +522,6 @@ class McapLog:
                 yield from merged_messages(group)
             return
         yield from self._messages(partial)
-
-    def chunk_groups(self, wanted=None, partial: bool = True) -> Iterator[list[Block]]:
-        """The blocks of :meth:`blocks` grouped per chunk (one list per chunk)."""
-        return self._chunk_blocks(wanted, partial)
 
     def _messages(self, partial: bool) -> Iterator[tuple[Channel, Schema | None, Message]]:
         self.scan = LogScan()
@@ -605,14 +640,8 @@ class McapLog:
 
     def _chunk(self, content: bytes, offset: int) -> list[Message]:
         """Messages of a complete chunk (sorted by log time); _Bad if it fails any check."""
-        head, data = self._chunk_parts(content)
-        start, stop, usize, crc, compression = head
-        raw = _decompress(compression, data, usize, complete=True)
-        if len(raw) != usize:
-            raise _Bad(f'chunk inflates to {len(raw)} bytes, header says {usize}')
-        if crc and zlib.crc32(raw) != crc:
-            raise _Bad(f'CRC mismatch (stored {crc:#010x}, computed {zlib.crc32(raw):#010x})')
-        gen = _inner_records(raw)
+        self.chunks_unpacked += 1
+        gen = _inner_records(_unpack_chunk(content)[1])
         msgs = []
         while True:
             try:
@@ -629,31 +658,12 @@ class McapLog:
         msgs.sort(key=lambda m: m.log_time)
         return msgs
 
-    @staticmethod
-    def _chunk_parts(content):
-        """((start, end, usize, crc, compression), compressed data) of a chunk's content."""
-        try:
-            start, stop, usize, crc, clen = _CHUNK_HEAD.unpack_from(content, 0)
-            p = _CHUNK_HEAD.size
-            compression = bytes(content[p:p + clen]).decode()
-            p += clen
-            (dlen,) = struct.unpack_from('<Q', content, p)
-            p += 8
-        except (struct.error, UnicodeDecodeError):
-            raise _Bad('unreadable chunk header') from None
-        if compression not in _COMPRESSIONS:
-            raise _Bad(f'unknown chunk compression {compression[:20]!r}')
-        if usize > _MAX_INFLATE:
-            raise _Bad(f'chunk claims {usize} bytes uncompressed')
-        data = content[p:p + dlen]
-        return (start, stop, usize, crc, compression), data
-
     def _partial_chunk(self, mm, pos: int, size: int, partial: bool):
         """The intact messages of a trailing chunk cut short by the end of the file."""
         if not partial:
             return
         try:
-            head, data = self._chunk_parts(mm[pos + 9:size])
+            head, data = _chunk_parts(mm[pos + 9:size])
             start, stop, usize, _crc, compression = head
             raw = _decompress(compression, data, usize, complete=False)
         except _Bad:
@@ -709,11 +719,10 @@ class McapLog:
         if _CHUNK_HEAD.size + clen + 8 + dlen != length:
             return False
         try:
-            head, data = self._chunk_parts(mm[pos + 9:pos + 9 + length])
-            raw = _decompress(head[4], data, head[2], complete=True)
+            _unpack_chunk(mm[pos + 9:pos + 9 + length])
         except _Bad:
             return False
-        return len(raw) == usize and zlib.crc32(raw) == crc
+        return True
 
     # ------------------------------------------------------------------------------ records
     def _note(self, rec):
@@ -795,18 +804,13 @@ def _scan_chunk(raw: np.ndarray, cid: int):
     """
     buf = raw.tobytes()
     times, starts, sizes = [], [], []
-    pos, n = 0, len(buf)
-    while pos + 9 <= n:
-        op, length = _REC_HEAD.unpack_from(buf, pos)
-        if pos + 9 + length > n:
-            break
+    for op, a, length in _frames(buf):
         if op == 0x05 and length >= HEAD_SIZE - 9:
-            ch, _seq, log_time = struct.unpack_from('<HIQ', buf, pos + 9)
+            ch, _seq, log_time = struct.unpack_from('<HIQ', buf, a)
             if ch == cid:
                 times.append(log_time)
-                starts.append(pos + HEAD_SIZE)
+                starts.append(a - 9 + HEAD_SIZE)
                 sizes.append(length - (HEAD_SIZE - 9))
-        pos += 9 + length
     order = np.argsort(np.asarray(times, np.uint64), kind='stable')
     return (np.asarray(times, np.uint64)[order], np.asarray(starts, np.int64)[order],
             np.asarray(sizes, np.int64)[order])
@@ -832,6 +836,24 @@ def merged_messages(group: list[Block]):
                                            publish_time=t, data=bytes(data[k][i]))
 
 
+def _meets(lo: int, hi: int, ranges: np.ndarray) -> bool:
+    """True if the log-time span [lo, hi] meets one of ``ranges`` ((k, 2) array) [ns]."""
+    return bool(np.any((ranges[:, 0] <= hi) & (ranges[:, 1] >= lo)))
+
+
+def _in_ranges(b: Block, ranges: np.ndarray) -> Block:
+    """The messages of ``b`` whose log time lies in one of ``ranges`` [ns]."""
+    t = b.log_times.astype(np.float64)
+    k = np.zeros(len(t), bool)
+    for lo, hi in ranges:
+        k |= (t >= lo) & (t <= hi)
+    if k.all():
+        return b
+    p = b.payloads
+    rows = p[k] if isinstance(p, np.ndarray) else [d for d, keep in zip(p, k) if keep]
+    return Block(b.channel, b.schema, b.log_times[k], rows)
+
+
 def _block(channel, schema, times, datas) -> Block:
     sizes = {len(d) for d in datas}
     if len(sizes) == 1:
@@ -841,12 +863,47 @@ def _block(channel, schema, times, datas) -> Block:
     return Block(channel, schema, np.asarray(times, np.uint64), payloads)
 
 
+def _chunk_parts(content):
+    """((start, end, usize, crc, compression), compressed data) of a chunk's content (the
+    data a view into ``content``, not a copy); _Bad if the header does not parse.
+    """
+    try:
+        start, stop, usize, crc, clen = _CHUNK_HEAD.unpack_from(content, 0)
+        p = _CHUNK_HEAD.size
+        compression = bytes(content[p:p + clen]).decode()
+        p += clen
+        (dlen,) = struct.unpack_from('<Q', content, p)
+        p += 8
+    except (struct.error, UnicodeDecodeError):
+        raise _Bad('unreadable chunk header') from None
+    if compression not in _COMPRESSIONS:
+        raise _Bad(f'unknown chunk compression {compression[:20]!r}')
+    if usize > _MAX_INFLATE:
+        raise _Bad(f'chunk claims {usize} bytes uncompressed')
+    data = memoryview(content)[p:p + dlen]
+    return (start, stop, usize, crc, compression), data
+
+
+def _unpack_chunk(content) -> tuple[tuple, bytes]:
+    """``(header, records)`` of a complete Chunk record's content: decompressed, its size and
+    CRC checked (_Bad naming the failed check).  The one place a whole chunk is unpacked (the
+    indexed reading, the tolerant walk, the resync).
+    """
+    head, data = _chunk_parts(content)
+    _start, _stop, usize, crc, compression = head
+    raw = _decompress(compression, data, usize, complete=True)
+    if len(raw) != usize:
+        raise _Bad(f'chunk inflates to {len(raw)} bytes, header says {usize}')
+    if crc and zlib.crc32(raw) != crc:
+        raise _Bad(f'CRC mismatch (stored {crc:#010x}, computed {zlib.crc32(raw):#010x})')
+    return head, raw
+
+
 def _decompress(compression: str, data, usize: int, complete: bool) -> bytes:
     """Chunk content; with ``complete=False`` the decodable prefix of a truncated chunk."""
-    data = bytes(data)
     try:
         if compression == '':
-            return data
+            return bytes(data)
         if compression == 'zstd':
             import zstandard
             if complete:
