@@ -96,6 +96,109 @@ def vector3_stamped(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return stamps(rows), xyz
 
 
+def _string_end(b: bytes, p: int) -> int:
+    """Offset after the CDR string whose uint32 length is at ``p`` (aligned already)."""
+    (ln,) = _U32.unpack_from(b, p)
+    if ln > len(b) - p - 4:
+        raise struct.error('string past the end')
+    return p + 4 + ln
+
+
+def _joint_state_offsets(b: bytes):
+    """``[(offset, count) of position, of velocity], structure regions`` of one serialized
+    JointState (header, name[], position[], velocity[], ...): the regions are the byte ranges
+    that do not hold values (frame id, names, counts and padding), which rows of one layout
+    share.
+    """
+    p = _string_end(b, 12)                              # after stamp, frame id
+    p = 4 + _align(p - 4, 4)
+    (n_names,) = _U32.unpack_from(b, p)
+    p += 4
+    for _ in range(n_names):
+        p = _string_end(b, 4 + _align(p - 4, 4))
+    seqs, regions, start = [], [], 12
+    for _ in range(2):                                  # position, velocity
+        p = 4 + _align(p - 4, 4)
+        (n,) = _U32.unpack_from(b, p)
+        p += 4
+        if n:
+            p = 4 + _align(p - 4, 8)
+        if p + 8 * n > len(b):
+            raise struct.error('sequence past the end')
+        seqs.append((p, n))
+        regions.append((start, p))
+        p += 8 * n
+        start = p
+    return seqs, regions
+
+
+def joint_states(payloads) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(header stamp [s], position[0], velocity[0])`` of serialized sensor_msgs/JointState
+    messages (NaN where a sequence is empty): the simulator's ``speed`` topic (shaft angle
+    [rad], speed [rad/s]).  ``payloads`` as a Block's; rows of one layout are read with one
+    slice each, others one by one with :mod:`struct` (no message objects either way).
+    Raises :class:`NotThisLayout` for big-endian CDR or a message that does not parse.
+    """
+    rows = _rows(payloads)
+    if not len(rows):
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    try:
+        if isinstance(payloads, np.ndarray):
+            b0 = payloads[0].tobytes()
+            if b0[:4] != ENCAPSULATION_LE:
+                raise NotThisLayout('not little-endian CDR')
+            seqs, regions = _joint_state_offsets(b0)
+            same = np.ones(len(payloads), bool)
+            for lo, hi in regions:
+                same &= np.all(payloads[:, lo:hi] == payloads[0, lo:hi], axis=1)
+            if same.all():
+                def col(at, n):
+                    if not n:
+                        return np.full(len(payloads), np.nan)
+                    return payloads[:, at:at + 8].copy().view('<f8')[:, 0]
+                return (stamps(payloads),) + tuple(col(at, n) for at, n in seqs)
+        out = np.empty((len(rows), 3))
+        for i, r in enumerate(rows):
+            b = bytes(r)
+            if b[:4] != ENCAPSULATION_LE:
+                raise NotThisLayout('not little-endian CDR')
+            seqs, _ = _joint_state_offsets(b)
+            sec, nsec = struct.unpack_from('<iI', b, 4)
+            out[i, 0] = sec + nsec * 1e-9
+            for j, (at, n) in enumerate(seqs):
+                out[i, j + 1] = struct.unpack_from('<d', b, at)[0] if n else np.nan
+        return out[:, 0], out[:, 1], out[:, 2]
+    except (struct.error, IndexError) as exc:
+        raise NotThisLayout(f'not a JointState ({exc})') from None
+
+
+def time_references(payloads) -> tuple[np.ndarray, np.ndarray]:
+    """``(header stamp [s], time_ref [s])`` of serialized sensor_msgs/TimeReference messages
+    (the simulator's ``keyphasor``: time_ref is the key pulse's instant).  The ``source``
+    string after them may differ in length from message to message (a list of payloads):
+    read one by one with :mod:`struct`.  Raises :class:`NotThisLayout` for big-endian CDR.
+    """
+    rows = _rows(payloads)
+    out = np.empty((len(rows), 2))
+    try:
+        for i, r in enumerate(rows):
+            b = bytes(r[:512]) if len(r) > 512 else bytes(r)
+            if b[:4] != ENCAPSULATION_LE:
+                raise NotThisLayout('not little-endian CDR')
+            sec, nsec, ln = struct.unpack_from('<iII', b, 4)
+            p = 4 + _align(12 + ln - 4 + 4, 4)           # after the frame id, aligned to 4
+            rs, rn = struct.unpack_from('<iI', b, p)
+            out[i] = (sec + nsec * 1e-9, rs + rn * 1e-9)
+    except struct.error as exc:
+        raise NotThisLayout(f'not a TimeReference ({exc})') from None
+    return out[:, 0], out[:, 1]
+
+
+def _rows(payloads) -> list:
+    """A Block's payloads as a sequence of rows (the array's rows are views)."""
+    return payloads if not isinstance(payloads, np.ndarray) else list(payloads)
+
+
 class PointCloudLayout:
     """The part of a PointCloud2 that stays the same from block to block of a topic: field
     names and layout, and where the data start (for a given frame id length).
@@ -198,6 +301,49 @@ def waveform_rows(payloads, cache: dict | None = None):
     if not blocks:
         return names or [], np.zeros((0, len(names or []))), np.zeros(0)
     return names, np.vstack(blocks), np.asarray(stamp_list)
+
+
+def waveform_columns(payloads, wanted, cache: dict | None = None):
+    """Only the fields ``wanted`` (names) of the rig's waveform blocks: ``(names of the
+    blocks, data (rows, len(wanted)) float64, NaN for a field the blocks lack, header stamps
+    [s] of the blocks)``, as :func:`waveform_rows` would give them selected afterwards.
+
+    Blocks of one size and layout (the rig's) are read through a strided view of the
+    payloads: only the wanted columns' bytes are copied (5 of 16 fields for a display: a
+    third of the copying of :func:`waveform_rows`).
+    """
+    cache = {} if cache is None else cache
+    if isinstance(payloads, np.ndarray) and len(payloads) and payloads.flags.c_contiguous:
+        names = cache.get('names')
+        lay, count, step = _layout(payloads[0], cache)
+        if lay is not None and lay.float64_rows and (names is None or lay.names == names):
+            a, b = lay.fields_at, lay.fields_at + len(lay.fields_bytes)
+            counts = payloads[:, a - 8:a].copy().view('<u4')      # height, width per block
+            if (np.all(payloads[:, a:b] == payloads[0, a:b], axis=1).all()
+                    and np.all(counts == counts[0])):
+                nf = len(lay.names)
+                n, size = payloads.shape
+                view = np.ndarray((n, count, nf), '<f8', payloads, lay.data_at + 4,
+                                  (size, 8 * nf, 8))
+                out = np.empty((n, count, len(wanted)))
+                have = [j for j, w in enumerate(wanted) if w in lay.names]
+                src = [lay.names.index(wanted[j]) for j in have]
+                if have == list(range(len(wanted))) and src == list(range(src[0],
+                                                                          src[0] + len(src))):
+                    out[...] = view[:, :, src[0]:src[0] + len(src)]     # one strided copy
+                else:
+                    out[...] = np.nan
+                    for j, k in zip(have, src):
+                        out[:, :, j] = view[:, :, k]
+                out = out.reshape(n * count, len(wanted))
+                cache['names'] = lay.names
+                return lay.names, out, stamps(payloads)
+    names, rows, st = waveform_rows(payloads, cache)
+    out = np.full((len(rows), len(wanted)), np.nan)
+    for j, w in enumerate(wanted):
+        if w in names:
+            out[:, j] = rows[:, names.index(w)]
+    return names, out, st
 
 
 def _layout(msg, cache):

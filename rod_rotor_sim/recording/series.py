@@ -415,19 +415,12 @@ class StreamedRecord:
                     want_ns = ns
                 if ns != want_ns:
                     continue
-                names, rows, _ = arrays.waveform_rows(b.payloads, cache)
-                if not len(rows):
+                names, sel, _ = arrays.waveform_columns(b.payloads, cols, cache)
+                if not len(sel):
                     continue
-                try:
-                    take = [names.index(c) if c in names else None for c in cols]
-                except ValueError:
-                    continue
-                if take[1] is None or take[3] is None or take[4] is None:
+                if any(c not in names for c in (cols[1], cols[3], cols[4])):
                     raise SeriesError(f'{self.path}: waveform without fields angle, '
                                       f'{cols[3]}, {cols[4]}')
-                sel = np.column_stack([rows[:, k] if k is not None else np.full(len(rows),
-                                                                                np.nan)
-                                       for k in take])
                 parts.append(sel)
                 n += len(sel)
                 self.samples += len(sel)
@@ -457,12 +450,16 @@ class StreamedRecord:
         """(ShaftRecord of ``tail`` + ``parts``, the rows the next segment starts with)."""
         if not parts and tail is None:
             return None, None
-        data = np.vstack(([tail] if tail is not None else []) + parts)
-        data = data[np.argsort(data[:, 0], kind='stable')]
-        keep = np.concatenate(([True], np.diff(data[:, 0]) > 0))     # duplicated blocks
-        data = data[keep]
-        cols = np.ascontiguousarray(data.T)     # contiguous fields (numpy.interp copies
-        t, ang = cols[0], cols[1]               # strided ones at every call)
+        # one copy per column, straight into contiguous arrays (numpy.interp copies strided
+        # ones at every call); sorted only if the blocks are out of order or duplicated
+        cols = [np.concatenate(([tail[j]] if tail is not None else [])
+                               + [p[:, j] for p in parts]) for j in range(5)]
+        if np.any(np.diff(cols[0]) <= 0):
+            order = np.argsort(cols[0], kind='stable')
+            cols = [c[order] for c in cols]
+            keep = np.concatenate(([True], np.diff(cols[0]) > 0))     # duplicated blocks
+            cols = [c[keep] for c in cols]
+        t, ang = cols[0], cols[1]
         ns_params = {name: v for (_node, name), v in params.items()}
         mark = float(ns_params.get('keyphasor.mark_deg', 0.0))
         self.probe_angles_deg = (
@@ -471,11 +468,9 @@ class StreamedRecord:
         self.clearance = float(ns_params.get('bearing.clearance', self.clearance))
         self.sensitivity = float(ns_params.get('probes.sensitivity_v_per_mm', 7.87)) * 1e3
         kp = keyphasor_from_angle(t, ang, mark) if len(t) >= 8 else np.zeros(0)
-        if len(kp) > overlap_keys:
-            start = max(int(np.searchsorted(t, kp[-overlap_keys])) - 4, 0)
-            tail = data[start:]
-        else:
-            tail = data
+        start = max(int(np.searchsorted(t, kp[-overlap_keys])) - 4, 0) \
+            if len(kp) > overlap_keys else 0
+        tail = [c[start:].copy() for c in cols]     # a copy: not the whole segment kept
         rpm = cols[2] if np.isfinite(cols[2]).all() else None
         rec = ShaftRecord(t=t, stations={self.station: (cols[3], cols[4])},
                           keyphasor=kp, angle=ang, speed_rpm=rpm, clearance=self.clearance,
