@@ -87,3 +87,24 @@ def to_messages(results, node_fqn: str) -> list[tuple[str, object]]:
     its diagnostic statuses.
     """
     return [to_message(r, node_fqn) for r in results]
+
+
+_LEVEL_BYTE = {k: int.from_bytes(v, 'little') if isinstance(v, bytes) else int(v)
+               for k, v in _LEVEL.items()}
+
+
+def _text(value) -> str:
+    """A key/value's value as ``nodes/common.kv`` writes it."""
+    return f'{value:.6g}' if isinstance(value, float) else str(value)
+
+
+def motion_report_cdr(result: stream.MotionReport, node_fqn: str) -> bytes:
+    """The ``/diagnostics`` message of :func:`to_message` for a MotionReport, serialised
+    directly (the same bytes as rclpy's serializer; test_cdr).
+    """
+    from rod_rotor_sim._stamps import stamp_parts
+    from rod_rotor_sim.nodes import cdr
+    sec, nsec = stamp_parts(result.t)
+    return cdr.diagnostic_array(sec, nsec, [
+        (_LEVEL_BYTE[s.level], f'{node_fqn}: {s.suffix}', str(s.message), node_fqn,
+         [(str(k), _text(v)) for k, v in s.values]) for s in result.statuses])

@@ -169,3 +169,99 @@ def point_stamped(sec: int, nanosec: int, frame_id: str, x: float, y: float,
     head = bytearray(prefix)
     _STAMP.pack_into(head, 4, sec, nanosec)
     return bytes(head) + _XYZ.pack(x, y, z)
+
+
+# ---------------------------------------------------------------------------------------------
+# Added for the offline engine's analyzer child (issue 18): the alarm monitor's and the
+# analyzer's DiagnosticArrays (built as rclpy objects and serialised they cost ~0.3 CPU-s per
+# demo), and JointStates whose layout repeats (the trends: one template per station).
+
+_PAD = (b'', b'\x00', b'\x00\x00', b'\x00\x00\x00')
+_CDR_STRINGS: dict[str, bytes] = {}
+_CDR_STRINGS_MAX = 4096
+
+
+def _cdr_string(s: str) -> bytes:
+    """A CDR string without its alignment: uint32 length (with the NUL), UTF-8, NUL."""
+    raw = _CDR_STRINGS.get(s)
+    if raw is None:
+        b = s.encode('utf-8')
+        raw = _U32.pack(len(b) + 1) + b + b'\x00'
+        if len(_CDR_STRINGS) < _CDR_STRINGS_MAX:     # keys and names repeat, values less
+            _CDR_STRINGS[s] = raw
+    return raw
+
+
+def diagnostic_array(sec: int, nanosec: int, statuses, frame_id: str = '') -> bytes:
+    """``diagnostic_msgs/DiagnosticArray``: ``statuses`` [(level (int 0..3), name, message,
+    hardware_id, [(key, value)])], every text a str.
+    """
+    buf = bytearray(ENCAPSULATION_LE)
+    buf += _STAMP.pack(sec, nanosec)
+    buf += _cdr_string(frame_id)
+    pad, string, u32 = _PAD, _cdr_string, _U32.pack
+    buf += pad[-len(buf) & 3]               # (len - 4) and len have the same remainder mod 4
+    buf += u32(len(statuses))
+    for level, name, message, hardware_id, values in statuses:
+        buf.append(level)                   # byte: no alignment
+        buf += pad[-len(buf) & 3]
+        buf += string(name)
+        buf += pad[-len(buf) & 3]
+        buf += string(message)
+        buf += pad[-len(buf) & 3]
+        buf += string(hardware_id)
+        buf += pad[-len(buf) & 3]
+        buf += u32(len(values))
+        for key, value in values:
+            buf += pad[-len(buf) & 3]
+            buf += string(key)
+            buf += pad[-len(buf) & 3]
+            buf += string(value)
+    return bytes(buf)
+
+
+class JointStateEncoder:
+    """``sensor_msgs/JointState`` messages of repeating layouts (frame id, names, sequence
+    lengths): everything but the stamp and the numbers is written once per layout; the same
+    bytes as :func:`joint_state`.
+    """
+
+    def __init__(self):
+        self._layouts: dict[tuple, tuple] = {}
+
+    def _layout(self, key):
+        frame_id, names, n_pos, n_vel, n_eff = key
+        w = CdrWriter()
+        w.header(0, 0, frame_id)
+        w.strings(names)
+        parts = []
+        for n in (n_pos, n_vel, n_eff):
+            w.u32(n)
+            w.align(8)
+            parts.append(bytes(w.buf))
+            w.buf = bytearray(len(w.buf) + 8 * n)      # (only the length matters from here)
+        head = parts[0]
+        # the bytes between the sequences' data: their length fields and padding
+        mid = [parts[i][len(parts[i - 1]) + 8 * n:]
+               for i, n in ((1, n_pos), (2, n_vel))]
+        lay = (head, mid[0], mid[1], struct.Struct(f'<{n_pos}d'),
+               struct.Struct(f'<{n_vel}d'), struct.Struct(f'<{n_eff}d'))
+        self._layouts[key] = lay
+        return lay
+
+    def encode(self, sec: int, nanosec: int, frame_id: str, names, position, velocity,
+               effort) -> bytes:
+        """One message (``names`` a list or tuple of str; the numbers sequences of float)."""
+        key = (frame_id, tuple(names), len(position), len(velocity), len(effort))
+        lay = self._layouts.get(key)
+        if lay is None:
+            lay = self._layout(key)
+        head, mid1, mid2, p, v, e = lay
+        out = bytearray(head)
+        _STAMP.pack_into(out, 4, sec, nanosec)
+        out += p.pack(*position)
+        out += mid1
+        out += v.pack(*velocity)
+        out += mid2
+        out += e.pack(*effort)
+        return bytes(out)

@@ -96,3 +96,48 @@ class ChangeGate:
             return False
         self.last[station] = (t, key)
         return True
+
+
+_LEVEL_BYTE = {k: int.from_bytes(v, 'little') if isinstance(v, bytes) else int(v)
+               for k, v in LEVEL.items()}
+
+
+def _text(value) -> str:
+    """A key/value's value as :func:`_kv` writes it."""
+    if isinstance(value, float):
+        return 'nan' if math.isnan(value) else f'{value:.6g}'
+    return str(value)
+
+
+def status_values(rec: AlarmRecord, node_fqn: str) -> tuple:
+    """(level, name, message, hardware_id, [(key, value)]) of :func:`to_status`, as text."""
+    values = [('level', rec.level), ('station', rec.station), ('channel', rec.channel),
+              ('t_sim_s', _text(rec.t)), ('speed_rpm', _text(rec.speed_rpm))]
+    for m in MEASUREMENTS:
+        values.append((f'{m}.state', str(rec.asserted.get(m, 'ok'))))
+        v = rec.values.get(m)
+        if v is not None:
+            if m == 'vector':
+                a, d = rec.setpoints[m]
+                values += [('vector.value', _text(v * 1.0)), ('vector.alert', _text(a * 1.0)),
+                           ('vector.danger', _text(d * 1.0))]
+            else:
+                a, d = rec.setpoints[m]
+                values += [(f'{m}.value_um', _text(v * 1e6)), (f'{m}.alert_um', _text(a * 1e6)),
+                           (f'{m}.danger_um', _text(d * 1e6))]
+    values += [('not_ok', _text(rec.not_ok)), ('latched', str(rec.latched).lower())]
+    return (_LEVEL_BYTE[rec.level], status_name(node_fqn, rec.station, rec.channel),
+            rec.message, str(rec.station), values)
+
+
+def to_cdr(records: list[AlarmRecord], node_fqn: str) -> list[tuple[str, bytes]]:
+    """:func:`to_messages` serialised (the same bytes as rclpy's serializer; test_cdr): both
+    topics carry one message, encoded once (``nodes/cdr.diagnostic_array``).
+    """
+    if not records:
+        return []
+    from rod_rotor_sim._stamps import stamp_parts
+    from rod_rotor_sim.nodes import cdr
+    sec, nsec = stamp_parts(max(r.t for r in records))
+    raw = cdr.diagnostic_array(sec, nsec, [status_values(r, node_fqn) for r in records])
+    return [(ALARMS_TOPIC, raw), (DIAGNOSTICS_TOPIC, raw)]

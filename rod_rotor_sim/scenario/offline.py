@@ -463,58 +463,62 @@ class ResultEncoder:
     """Analyzer results -> [(absolute topic, CDR bytes)]: the result itself
     (:func:`encode_result`) and, for a trend, the alarm monitor's states as the monitor node
     publishes them (at every change, else a heartbeat; ``nodes/monitor.py``).  Holds the
-    monitor's state, so it runs where the analyzer runs (this process or its child).
+    monitor's state, so it runs where the analyzer runs (this process or its child).  Every
+    message is written by the direct CDR encoders (``nodes/cdr.py``; test_cdr and
+    test_offline_encoders check them byte for byte against rclpy's serializer).
     """
 
     def __init__(self, monitor_values: dict):
         from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
+        from rod_rotor_sim.nodes.cdr import JointStateEncoder
         from rod_rotor_sim.nodes.monitor_messages import ChangeGate
         self.monitor = AlarmMonitor({k: v for k, v in monitor_values.items()
                                      if k in ALARM_SCHEMA})
         self.gate = ChangeGate(monitor_values['heartbeat_s'])
+        self.joint_states = JointStateEncoder()
 
     def __call__(self, result) -> list:
-        from rclpy.serialization import serialize_message
-
         from rod_rotor_sim.analysis import stream
-        from rod_rotor_sim.nodes.monitor_messages import to_messages
-        out = [encode_result(result)]
+        from rod_rotor_sim.nodes.monitor_messages import to_cdr
+        out = [encode_result(result, self.joint_states)]
         if isinstance(result, stream.Trend):
             records = self.monitor.push_trend(result.station, result.t, result.names,
                                               result.position, result.velocity)
             if self.gate(records):
-                for t, m in to_messages(records, MONITOR_NODE):
-                    topic = t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}'
-                    out.append((topic, serialize_message(m)))
+                for t, raw in to_cdr(records, MONITOR_NODE):
+                    out.append((t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}', raw))
         return out
 
 
-def encode_result(result) -> tuple[str, bytes]:
+def encode_result(result, joint_states=None) -> tuple[str, bytes]:
     """(absolute topic, CDR bytes) of one analyzer result: what the live analyzer publishes
     (``nodes/analyzer_messages.to_message``; test_cdr checks byte for byte), written directly.
+    ``joint_states``: a ``nodes/cdr.JointStateEncoder`` to reuse (its layouts are cached).
     """
     from rod_rotor_sim.analysis import stream
     from rod_rotor_sim.nodes import cdr
     ns = RIG_NAMESPACE
-    if isinstance(result, stream.MotionReport):
-        from rclpy.serialization import serialize_message
-
-        from rod_rotor_sim.nodes.analyzer_messages import to_message
-        return '/diagnostics', serialize_message(to_message(result, ANALYZER_NODE)[1])
+    if not isinstance(result, (stream.PoincarePoint, stream.MotionReport, stream.Trend,
+                               stream.Spectrum, stream.OrderFit)):
+        raise TypeError(f'not an analyzer result: {type(result).__name__}')
     sec, nsec = stamp_parts(result.t)
-    st = result.station
     if isinstance(result, stream.PoincarePoint):
-        return f'{ns}/analysis/poincare', cdr.point_stamped(sec, nsec, st, result.x, result.y)
+        return f'{ns}/analysis/poincare', cdr.point_stamped(sec, nsec, result.station,
+                                                            result.x, result.y)
+    if isinstance(result, stream.MotionReport):
+        from rod_rotor_sim.nodes.analyzer_messages import motion_report_cdr
+        return '/diagnostics', motion_report_cdr(result, ANALYZER_NODE)
+    js = (joint_states or cdr.JointStateEncoder()).encode
+    st = result.station
     if isinstance(result, stream.Trend):
-        return f'{ns}/analysis/{st}/trend', cdr.joint_state(
+        return f'{ns}/analysis/{st}/trend', js(
             sec, nsec, st, result.names, result.position, result.velocity, result.effort)
     if isinstance(result, stream.Spectrum):
-        return f'{ns}/analysis/{st}/spectrum', cdr.joint_state(
-            sec, nsec, st, [], result.freq_hz, result.orders, result.amp)
+        return f'{ns}/analysis/{st}/spectrum', js(
+            sec, nsec, st, (), result.freq_hz, result.orders, result.amp)
     if isinstance(result, stream.OrderFit):
-        return f'{ns}/analysis/{st}/orders', cdr.joint_state(
+        return f'{ns}/analysis/{st}/orders', js(
             sec, nsec, st, result.names, result.amp, result.phase_deg, result.order)
-    raise TypeError(f'not an analyzer result: {type(result).__name__}')
 
 
 def _type_name(cls) -> str:
