@@ -68,16 +68,23 @@ STREAM_BYTES = 200 << 20
 
 
 def _record(args):
-    """The displays' input; a long MCAP recording is read as a streamed record for the
-    displays computed per revolution.
+    """The displays' input.  An MCAP recording is read through its index for what the
+    display shows: the per-revolution displays (trend, Bode, polar) of a long recording
+    segment by segment, the displays of a window (orbit, spectra, centerline) from the
+    chunks of that window; anything else, or a file without an index, is read whole.
     """
     from pathlib import Path
-    from ..analysis.display_figures import STREAMED_KINDS
-    from ..recording.series import StreamedRecord
+    from ..analysis.display_figures import MAX_ROWS, STREAMED_KINDS
     p = Path(args.file)
-    if (args.kind in STREAMED_KINDS and args.slow_roll is None and p.suffix == '.mcap'
-            and p.is_file() and p.stat().st_size > STREAM_BYTES):
-        return StreamedRecord(p, args.station, args.namespace)
+    if args.slow_roll is None and p.suffix == '.mcap' and p.is_file():
+        if args.kind in STREAMED_KINDS and p.stat().st_size > STREAM_BYTES:
+            from ..recording.series import StreamedRecord
+            return StreamedRecord(p, args.station, args.namespace)
+        from ..recording.windows import display_record
+        rec = display_record(p, args.kind, args.station, args.namespace, args.revs,
+                             max_rows=MAX_ROWS)
+        if rec is not None:
+            return rec
     return load_record(args.file, args.namespace)
 
 

@@ -123,6 +123,7 @@ class Block:
     schema: Schema | None
     log_times: np.ndarray
     payloads: object
+    chunk_offset: int = -1          # file offset of the chunk (-1: from the tolerant walk)
 
     def __len__(self):
         return len(self.log_times)
@@ -131,6 +132,10 @@ class Block:
         """The payloads one by one (bytes-like)."""
         p = self.payloads
         return [p[i] for i in range(len(p))] if isinstance(p, np.ndarray) else p
+
+    def within(self, log_ranges) -> Block:
+        """The messages whose log time lies in one of ``log_ranges`` ([(lo, hi)] [ns])."""
+        return _in_ranges(self, np.asarray(log_ranges, np.float64).reshape(-1, 2))
 
 
 class _Bad(Exception):
@@ -307,9 +312,9 @@ class McapLog:
 
         ``log_ranges``: ``[(lo, hi), ...]`` log times [ns]: through the index only the chunks
         whose time range meets one of them are read (a time window of an hour-long log costs
-        its own chunks); the walk drops the messages outside them.  Blocks may hold messages
-        just outside a range (a chunk is read whole): the caller trims.  ``reverse``: chunks
-        from the end of the file back (through the index; the walk ignores it).
+        its own chunks), each whole (:meth:`Block.within` trims a block); the walk hands out
+        only the messages inside them.  ``reverse``: chunks from the end of the file back
+        (through the index; the walk ignores it).
         """
         for group in self._chunk_blocks(wanted, partial, log_ranges, reverse):
             yield from group
@@ -328,8 +333,9 @@ class McapLog:
     def _chunk_blocks(self, wanted, partial: bool, log_ranges=None,
                       reverse: bool = False) -> Iterator[list[Block]]:
         """Lists of blocks, one list per chunk (see :meth:`blocks`)."""
+        # float ns (+-inf for open ends): 0.3 us resolution at today's Unix times
         ranges = None if log_ranges is None else np.asarray(
-            [(int(a), int(b)) for a, b in log_ranges], np.float64).reshape(-1, 2)
+            [(float(a), float(b)) for a, b in log_ranges], np.float64).reshape(-1, 2)
         if not self.indexed():
             for b in self._walk_blocks(wanted, partial):
                 if ranges is not None:
@@ -452,6 +458,29 @@ class McapLog:
                         [a[0] + n, min(a[1], lo), max(a[2], hi), a[3] + nb]
         return {cid: tuple(v) for cid, v in acc.items()}
 
+    def message_times(self, channel_id: int) -> list[tuple[int, np.ndarray]] | None:
+        """``[(chunk offset, log times [ns])]`` of one channel's messages per chunk, in file
+        order (a chunk's times sorted, as :meth:`blocks` hands them out), of a finished file,
+        from its MessageIndex records alone (no chunk decompressed); None without a usable
+        index.  A display picks its windows from them (e.g. the key pulses' messages): the
+        n-th message of the channel is the n-th of this list's concatenation.
+        """
+        if not self.indexed():
+            return None
+        out = []
+        with open(self.path, 'rb') as fh:
+            mm = _PRead(fh)
+            for ci in self.index().chunks:
+                pos = ci.message_index_offsets.get(channel_id)
+                if pos is None:
+                    continue
+                e = _message_index(mm, pos, channel_id, ci.uncompressed_size)
+                if e is None:
+                    return None             # a damaged index: the caller reads the chunks
+                order = np.lexsort((e[:, 1], e[:, 0]))      # log time, file order
+                out.append((ci.chunk_start_offset, e[order, 0].copy()))
+        return out
+
     def _chunk_data(self, mm, ci: ChunkIndex) -> np.ndarray:
         """The decompressed, CRC-checked records of the chunk at ``ci`` (uint8 array)."""
         pos = ci.chunk_start_offset
@@ -488,7 +517,7 @@ class McapLog:
         else:
             payloads = [raw[a:a + n] for a, n in zip(starts.tolist(), sizes.tolist())]
         ch = idx.channels[cid]
-        return Block(ch, idx.schemas.get(ch.schema_id), times, payloads)
+        return Block(ch, idx.schemas.get(ch.schema_id), times, payloads, ci.chunk_start_offset)
 
     def _walk_blocks(self, wanted, partial):
         """Blocks from the tolerant walk (a file without a usable index)."""
@@ -851,7 +880,7 @@ def _in_ranges(b: Block, ranges: np.ndarray) -> Block:
         return b
     p = b.payloads
     rows = p[k] if isinstance(p, np.ndarray) else [d for d, keep in zip(p, k) if keep]
-    return Block(b.channel, b.schema, b.log_times[k], rows)
+    return Block(b.channel, b.schema, b.log_times[k], rows, b.chunk_offset)
 
 
 def _block(channel, schema, times, datas) -> Block:
