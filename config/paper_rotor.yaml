@@ -65,6 +65,18 @@
       model: none
       stiffness_loss: 0.0
       angle_deg: 0.0
+    # bearing supports (docs/MODEL.md section 14): rigid = the paper; the pedestal values act
+    # only with model: pedestal
+    support:
+      model: rigid
+      mass: 100.0
+      stiffness_x: 100000000.0
+      stiffness_y: 100000000.0
+      damping_x: 20000.0
+      damping_y: 20000.0
+      looseness_stiffness: 0.0   # 0 = no hold-down contact (no looseness)
+      looseness_gap: 0.0
+      looseness_bearing: b
     bearing:
       radius: 0.075
       length: 0.15

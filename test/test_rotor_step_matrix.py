@@ -34,7 +34,7 @@ def test_condensed_solve_matches_a_dense_solve(config, tangent):
         dt = 2 * np.pi / (120 * w)
         gam, alp = sim._par[K.P_GAMMA], sim._par[K.P_ALPHA]
         a0, c1 = 1.0 / (alp * dt * dt), gam / (alp * dt)
-        K._condense(c1, a0, w, beta, sim._M, sim._G, sim._K, ws, piv)
+        K._condense(c1, a0, w, beta, sim._M, sim._G, sim._K, sim._par, ws, piv)
         # the velocity matrix the step uses
         assert np.allclose(ws[K.WS_D], w * sim._G + beta * sim._K, rtol=0, atol=1e-15)
         for _ in range(5):

@@ -92,6 +92,14 @@ class DimensionlessModel:
     crack_model: str = 'none'
     crack_loss: float = 0.0
     crack_angle: float = 0.0            # rad
+    # bearing supports (docs/MODEL.md section 14); 'rigid' = the paper
+    support_model: str = 'rigid'
+    ped_mass: float = 0.0               # housing mass / m
+    ped_k: tuple[float, float] = (0.0, 0.0)         # pedestal stiffness (x, y) k c/(m g)
+    ped_c: tuple[float, float] = (0.0, 0.0)         # pedestal damping (x, y) c_p c omega_ref/(m g)
+    loose_k: float = 0.0                # hold-down contact stiffness k_c c/(m g)
+    loose_gap: float = 0.0              # hold-down free play / c
+    loose_bearing: str = 'b'            # 'a', 'b' or 'both'
 
     def sigma(self, wbar: float) -> float:
         """Bearing number sigma = mu omega B R^3/(m g c^2) at dimensionless speed ``wbar``."""
@@ -178,6 +186,25 @@ def to_dimensionless(params: RotorParams) -> DimensionlessModel:
         beam_ei=v['shaft.youngs_modulus'] * math.pi * v['shaft.diameter'] ** 4 / 64.0,
         joint_pos=v['shaft.joint_position'],
         **fault_fields(v, c, mg),
+        **support_fields(v, c, mg, scales.omega_ref),
+    )
+
+
+def support_fields(v, c: float, mg: float, omega_ref: float) -> dict:
+    """The support fields of :class:`DimensionlessModel` from the SI values ``v``
+    (docs/MODEL.md section 14): mass / m, stiffness k c/(m g), damping c_p c omega_ref/(m g)
+    (a force per velocity in clearances per T = omega_ref t), gap / c.
+    """
+    m = mg / v['gravity']
+    return dict(
+        support_model=v['support.model'],
+        ped_mass=v['support.mass'] / m,
+        ped_k=(v['support.stiffness_x'] * c / mg, v['support.stiffness_y'] * c / mg),
+        ped_c=(v['support.damping_x'] * c * omega_ref / mg,
+               v['support.damping_y'] * c * omega_ref / mg),
+        loose_k=v['support.looseness_stiffness'] * c / mg,
+        loose_gap=v['support.looseness_gap'] / c,
+        loose_bearing=v['support.looseness_bearing'],
     )
 
 

@@ -177,6 +177,31 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
     _p('breathing.angle_deg', 0.0, 'deg', 'angle of the weak direction (the open side of the '
        'joint) from the keyphasor notch, in the direction of rotation', -360.0, 360.0,
        runtime=True),
+    # --- bearing supports (docs/MODEL.md section 14): rigid = the paper ---
+    _p('support.model', 'rigid', '', 'bearing supports: rigid = the paper (bearing housings '
+       'fixed; 12 DOFs); pedestal = each bearing housing a mass on springs and dampers in x '
+       'and y (16 DOFs): the oil film acts between journal and housing, the bearing probes '
+       'measure the journal relative to its housing', choices=('rigid', 'pedestal')),
+    _p('support.mass', 100.0, 'kg', 'moving mass of each bearing housing and pedestal '
+       '(support.model = pedestal)', 0.1, 1e5),
+    _p('support.stiffness_x', 1.0e8, 'N/m', 'horizontal stiffness of each pedestal to the '
+       'foundation (support.model = pedestal)', 1e4, 1e13),
+    _p('support.stiffness_y', 1.0e8, 'N/m', 'vertical stiffness of each pedestal '
+       '(support.model = pedestal)', 1e4, 1e13),
+    _p('support.damping_x', 2.0e4, 'N s/m', 'horizontal viscous damping of each pedestal '
+       '(support.model = pedestal)', 0.0, 1e8),
+    _p('support.damping_y', 2.0e4, 'N s/m', 'vertical viscous damping of each pedestal '
+       '(support.model = pedestal)', 0.0, 1e8),
+    _p('support.looseness_stiffness', 0.0, 'N/m', "loose hold-down (fault 'looseness'): "
+       'stiffness k_c of the hold-down contact that adds to the pedestal stiffness beyond '
+       'the gap (a bilinear support: k within +-gap of the rest position, k + k_c beyond; '
+       'gap 0 = a tight hold-down, k + k_c everywhere); 0 = no hold-down contact',
+       0.0, 1e10, runtime=True),
+    _p('support.looseness_gap', 0.0, 'm', 'free play of the loose hold-down: within this '
+       'distance of its rest position (x and y) the housing moves on the pedestal stiffness '
+       'alone; 0 = tight', 0.0, 1e-3, runtime=True),
+    _p('support.looseness_bearing', 'b', '', 'which pedestal is loose: a, b or both',
+       choices=('a', 'b', 'both')),
     # --- journal bearings ---
     _p('bearing.radius', 0.075, 'm', 'journal radius R', 1e-4, 10.0),
     _p('bearing.length', 0.15, 'm', 'bearing length B (paper: B/D = 1)', 1e-4, 10.0),

@@ -74,7 +74,14 @@ P_CR_SIGN = 70      # model.k_sign: the y-plane tilt DOF is s theta_x
 P_CR_A = 71         # disk 1, 2 axial positions a_j/l (the chord under the joint)
 P_CR_KP = 73        # 36 values: the intact shaft's plane stiffness Kp (6 x 6, row-major) on
 #                     (wA, w1, w1', w2, w2', wB), w' = thy (x plane) or s thx (y plane)
-N_PAR = 109
+# --- bearing pedestals (support.model = pedestal, docs/MODEL.md section 14) -------------------
+P_PED_C = 109       # 4 values: viscous damping of the housing DOFs (xHA, yHA, xHB, yHB)
+#                     [m g/(c omega_ref)] (the stiffness and mass are in K and M)
+P_LOOSE_ON = 113    # 1: loose hold-down on (fault 'looseness', section 14.2)
+P_LOOSE_GAP = 114   # free play about the rest position [c]
+P_LOOSE_K = 115     # 2 values: hold-down contact stiffness at housings A, B [m g/c]
+P_PED_REST = 117    # 4 values: rest positions of the housing DOFs [c] (centre of the free play)
+N_PAR = 121
 
 # --- indices into the clock vector -------------------------------------------------------------
 C_T = 0             # time T
@@ -107,7 +114,12 @@ ST_OK = 0
 ST_DIVERGED = 1
 ST_EVENTS_FULL = 2
 
-N = 12
+N = 12             # rotor DOFs; the rigid-support model has exactly these
+#: support.model = pedestal: 4 housing DOFs (xHA, yHA, xHB, yHB) follow the rotor's, so q has
+#: N_PED entries.  Every function takes its size from its arrays: a 12-entry state is the
+#: rigid-support model, on the same arithmetic as before the pedestals existed.
+N_PED = 16
+H0 = 12            # first housing DOF
 # Functions that call the film force: cached, and recompiled when any bearing source changes
 # (numba itself only watches this file).
 _FILM_SOURCES = BD.SOURCES
@@ -176,6 +188,9 @@ def _seal(X, Y, Xd, Yd, wbar, par):
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
     _force_rotor(q, v, wbar, wdot, phi, W, par, f)
+    if q.shape[0] > N:
+        _force_housed(q, v, wbar, mid, pk, par, f)
+        return
     fx, fy = _station(q[0], q[1], v[0], v[1], wbar, mid, pk, par)
     f[0] += fx
     f[1] += fy
@@ -184,13 +199,55 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     f[11] += fy
 
 
+# The pedestals' functions are called, not inlined: inlined, their code (the film again) slowed
+# the rigid-support loop by ~15 % although it never runs there.
+@njit_cached(*_FILM_SOURCES, **HOT)
+def _force_housed(q, v, wbar, mid, pk, par, f):
+    """Pedestal model (docs/MODEL.md 14.1): the film and the bearing wall act on the journal
+    relative to its housing (the bore moves with the housing), and equal and opposite on the
+    housing.
+    """
+    for s in range(2):
+        o = 10 * s
+        h = H0 + 2 * s
+        fx, fy = _station(q[o] - q[h], q[o + 1] - q[h + 1], v[o] - v[h], v[o + 1] - v[h + 1],
+                          wbar, mid, pk, par)
+        f[o] += fx
+        f[o + 1] += fy
+        f[h] -= fx
+        f[h + 1] -= fy
+
+
+@njit(cache=True, **HOT)
+def _looseness(q, par, f):
+    """Loose hold-down (docs/MODEL.md 14.2): beyond the free play ``g`` about its rest
+    position the housing also meets the hold-down's contact stiffness k_c (a bilinear,
+    dead-band spring per direction; the pedestal's own k_p is linear and in K).
+    """
+    g = par[P_LOOSE_GAP]
+    for s in range(2):
+        kc = par[P_LOOSE_K + s]
+        if kc == 0.0:
+            continue
+        for k in range(2):
+            i = H0 + 2 * s + k
+            d = q[i] - par[P_PED_REST + 2 * s + k]
+            if d > g:
+                f[i] -= kc * (d - g)
+            elif d < -g:
+                f[i] -= kc * (d + g)
+
+
 @njit(cache=True, inline='always', **HOT)
 def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
     """Every term of :func:`force` but the journals' film and wall forces, written into ``f``:
-    gravity, unbalance, the spin-up term, the cubic joint stiffness and the seal rub.
+    gravity, unbalance, the spin-up term, the cubic joint stiffness, the seal rub, the rotor
+    faults and the loose hold-down.
     """
     g = par[P_GRAV]
     for i in range(N):
+        f[i] = g * W[i]
+    for i in range(N, W.shape[0]):      # housings (pedestals)
         f[i] = g * W[i]
     w2 = wbar * wbar
     for j in range(2):
@@ -232,6 +289,8 @@ def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
         _coupling(q, phi, par, f)
     if par[P_CR_MODEL] != 0.0:
         _breathing(q, phi, par, f)
+    if par[P_LOOSE_ON] != 0.0:
+        _looseness(q, par, f)
 
 
 @njit(cache=True, inline='always', **HOT)
@@ -375,13 +434,17 @@ def lu_solve(a, piv, b, n):
 
 
 @njit(cache=True, **HOT)
-def _residual_acc(q, v, wbar, f, minv, G, K, beta, out):
-    """Acceleration out = M^-1 (f - (wbar G + beta K) v - K q) (M diagonal; beta K: damping)."""
+def _residual_acc(q, v, wbar, f, minv, G, K, beta, par, out):
+    """Acceleration out = M^-1 (f - (wbar G + beta K) v - K q) (M diagonal; beta K: damping);
+    the housing DOFs of the pedestal model (if any): M^-1 (f - k_p q - c_p v).
+    """
     for i in range(N):
         s = f[i]
         for j in range(N):
             s -= wbar * G[i, j] * v[j] + K[i, j] * (q[j] + beta * v[j])
         out[i] = s * minv[i]
+    for i in range(N, q.shape[0]):      # housings: diagonal, their own damping (not beta)
+        out[i] = (f[i] - K[i, i] * q[i] - par[P_PED_C + i - N] * v[i]) * minv[i]
 
 
 @njit(cache=True, **HOT)
@@ -410,15 +473,24 @@ def step_size(wbar, par):
 # eliminated once (_condense) and each step factors only the 4x4 journal Schur complement
 # (_factor_journals); a solve (_solve_step) is then three small mat-vecs and a 4x4 LU solve,
 # ~6x cheaper than an LU of K~ and its solve.
+# Pedestals (16 DOFs): the film acts on r = x_journal - x_housing (E: +1 on the journal, -1 on
+# its housing) and a housing couples to nothing else, so its K0 block is diagonal (D_h =
+# k_p + a0 m_p + c1 c_p).  Its two rows, D_h x_h + J (x_j - x_h) = b_h, give x_h = Q (b_h -
+# J x_j) with the 2x2 Q = (D_h - J)^-1, and the journal block becomes S - J - J Q J with the
+# right-hand side b_j - J Q b_h: the rotor is condensed exactly as on rigid supports and each
+# step adds only 2x2 products per bearing (_factor_journals, _solve_step).
 N_ROTOR = 8         # DOFs 2 ... 9 (disks); rotor index i is DOF 2 + i
 N_JOURNAL = 4       # DOFs 0, 1, 10, 11; journal index l is DOF l (l < 2) or l + 8
-#: workspace planes ``ws[k]`` (12 x 12 each, :func:`workspace`)
-WS_D = 0            # D = wbar G + beta K (velocity matrix)
-WS_K0 = 1           # K0 (scratch of _condense)
-WS_COND = 2         # [:8, :8] RR^-1, [:8, 8:] B = RR^-1 K0_RJ, [8:, :8] K0_JR, [8:, 8:] Schur S
-WS_STEP = 3         # [:4, :4] LU of S - J (per step), row 4: w (8), row 5: x (4); scratch
+#: workspace planes ``ws[k]`` (n x n each, :func:`workspace`)
+WS_D = 0            # D = wbar G + beta K (velocity matrix; + C_h on the housings)
+WS_K0 = 1           # K0 (kept: its housing diagonal D_h is read per step)
+WS_COND = 2         # [:8, :8] RR^-1, [:8, 8:12] B = RR^-1 K0_RJ, [8:12, :8] K0_JR,
+#                     [8:12, 8:12] Schur S
+WS_STEP = 3         # [:4, :4] LU of the journal block (per step), row 4: w (8), row 5: x (4);
+#                     rows 6, 7: pedestal A, B: Q, J Q, Q J (2x2 row-major each); scratch
 WS_VEC = 4          # rows: scratch vectors of run_block
 N_WS = 5
+ROW_Q = 6           # WS_STEP row of bearing A's Q, J Q, Q J (B: ROW_Q + 1)
 
 
 @njit(cache=True, inline='always', **HOT)
@@ -427,20 +499,22 @@ def _jdof(i):
     return i if i < 2 else i + 8
 
 
-def workspace():
-    """``(ws, piv, jac)`` for :func:`run_block`: the condensed step matrix (kept between calls,
-    so it is only rebuilt when the step, the speed or a parameter changes), its pivots, the
-    journal Jacobian and scratch.
+def workspace(n: int = N):
+    """``(ws, piv, jac)`` for :func:`run_block` on ``n`` DOFs (12 rigid, 16 on pedestals):
+    the condensed step matrix (kept between calls, so it is only rebuilt when the step, the
+    speed or a parameter changes), its pivots, the journal Jacobian and scratch.
     """
-    return np.zeros((N_WS, N, N)), np.zeros(N, dtype=np.int64), np.zeros((2, 2, 4))
+    return np.zeros((N_WS, n, n)), np.zeros(n, dtype=np.int64), np.zeros((2, 2, 4))
 
 
 @njit(cache=True, **HOT)
-def _condense(c1, a0, w1, beta, M, G, K, ws, piv):
+def _condense(c1, a0, w1, beta, M, G, K, par, ws, piv):
     """Eliminate the rotor DOFs from K0 = (1 + c1 beta) K + a0 M + c1 wbar G into ``ws``.
 
     Writes D = wbar G + beta K, RR^-1 (inverse of K0's 8x8 rotor block), B = RR^-1 K0_RJ (8x4),
     K0_JR (4x8) and the Schur complement S = K0_JJ - K0_JR B (4x4) (layout: ``WS_*``).
+    Pedestals (16 DOFs): the housings' diagonal of D (C_h: their damping; the shaft's beta
+    does not act on the pedestal) and of K0 (D_h = k_p + a0 m_p + c1 c_p).
     """
     D = ws[WS_D]
     A0 = ws[WS_K0]
@@ -450,6 +524,10 @@ def _condense(c1, a0, w1, beta, M, G, K, ws, piv):
         for c in range(N):
             D[r, c] = w1 * G[r, c] + beta * K[r, c]
             A0[r, c] = K[r, c] * (1.0 + c1 * beta) + a0 * M[r, c] + c1 * w1 * G[r, c]
+    for i in range(N, M.shape[0]):
+        ch = par[P_PED_C + i - N]
+        D[i, i] = ch
+        A0[i, i] = K[i, i] + a0 * M[i, i] + c1 * ch
     for i in range(N_ROTOR):
         for j in range(N_ROTOR):
             SC[i, j] = A0[2 + i, 2 + j]
@@ -481,14 +559,17 @@ def _condense(c1, a0, w1, beta, M, G, K, ws, piv):
 @njit(cache=True, inline='always', **HOT)
 def _factor_journals(ws, piv, jac, c1, tangent):
     """LU of S - J, the journal block of K~ after elimination (J = 0: explicit), into
-    ws[WS_STEP][:4, :4] with pivots ``piv[:4]``.
+    ws[WS_STEP][:4, :4] with pivots ``piv[:4]``.  Pedestals: of S - J - J Q J, with Q, J Q and
+    Q J kept for :func:`_solve_step` (see above).
     """
     CD = ws[WS_COND]
     C = ws[WS_STEP]
     for i in range(N_JOURNAL):
         for k in range(N_JOURNAL):
             C[i, k] = CD[N_ROTOR + i, N_ROTOR + k]
-    if tangent:
+    if CD.shape[0] > N:
+        _factor_housings(ws, jac, c1, tangent)
+    elif tangent:
         for s in range(2):
             for r in range(2):
                 for c in range(2):
@@ -496,11 +577,58 @@ def _factor_journals(ws, piv, jac, c1, tangent):
     lu_factor(C, piv, N_JOURNAL)
 
 
+@njit(cache=True, **HOT)
+def _factor_housings(ws, jac, c1, tangent):
+    """Pedestals: per bearing Q = (D_h - J)^-1, J Q, Q J into ws[WS_STEP] rows ROW_Q + s, and
+    the journal block (ws[WS_STEP][:4, :4]) reduced by J + J Q J.
+    """
+    A0 = ws[WS_K0]
+    C = ws[WS_STEP]
+    for s in range(2):
+        h = H0 + 2 * s
+        j00 = j01 = j10 = j11 = 0.0
+        if tangent:
+            j00 = jac[s, 0, 0] + c1 * jac[s, 0, 2]
+            j01 = jac[s, 0, 1] + c1 * jac[s, 0, 3]
+            j10 = jac[s, 1, 0] + c1 * jac[s, 1, 2]
+            j11 = jac[s, 1, 1] + c1 * jac[s, 1, 3]
+        d00 = A0[h, h] - j00
+        d11 = A0[h + 1, h + 1] - j11
+        det = d00 * d11 - j01 * j10
+        q00 = d11 / det
+        q01 = j01 / det
+        q10 = j10 / det
+        q11 = d00 / det
+        jq00 = j00 * q00 + j01 * q10
+        jq01 = j00 * q01 + j01 * q11
+        jq10 = j10 * q00 + j11 * q10
+        jq11 = j10 * q01 + j11 * q11
+        row = C[ROW_Q + s]
+        row[0] = q00
+        row[1] = q01
+        row[2] = q10
+        row[3] = q11
+        row[4] = jq00
+        row[5] = jq01
+        row[6] = jq10
+        row[7] = jq11
+        row[8] = q00 * j00 + q01 * j10
+        row[9] = q00 * j01 + q01 * j11
+        row[10] = q10 * j00 + q11 * j10
+        row[11] = q10 * j01 + q11 * j11
+        o = 2 * s
+        C[o, o] -= j00 + jq00 * j00 + jq01 * j10
+        C[o, o + 1] -= j01 + jq00 * j01 + jq01 * j11
+        C[o + 1, o] -= j10 + jq10 * j00 + jq11 * j10
+        C[o + 1, o + 1] -= j11 + jq10 * j01 + jq11 * j11
+
+
 @njit(cache=True, inline='always', **HOT)
 def _solve_step(b, ws, piv):
     """Solve K~ x = b in place (``b`` <- x) with the factors of :func:`_condense` and
     :func:`_factor_journals`: w = RR^-1 b_rotor, x_journal = (S - J)^-1 (b_journal - K0_JR w),
-    x_rotor = w - B x_journal.
+    x_rotor = w - B x_journal.  Pedestals: x_journal from b_journal - K0_JR w - J Q b_h, then
+    x_h = Q b_h - Q J x_journal.
     """
     CD = ws[WS_COND]
     C = ws[WS_STEP]
@@ -516,6 +644,9 @@ def _solve_step(b, ws, piv):
         for j in range(N_ROTOR):
             s -= CD[N_ROTOR + i, j] * w8[j]
         x4[i] = s
+    ped = b.shape[0] > N
+    if ped:
+        _housing_rhs(b, C, x4)
     lu_solve(C, piv, x4, N_JOURNAL)
     for i in range(N_ROTOR):
         s = w8[i]
@@ -524,16 +655,46 @@ def _solve_step(b, ws, piv):
         b[2 + i] = s
     for i in range(N_JOURNAL):
         b[_jdof(i)] = x4[i]
+    if ped:
+        _housing_back(b, C, x4)
+
+
+@njit(cache=True, **HOT)
+def _housing_rhs(b, C, x4):
+    """Pedestals: the journal right-hand side ``x4`` less J Q b_h (see _solve_step)."""
+    for s_ in range(2):
+        row = C[ROW_Q + s_]
+        h = H0 + 2 * s_
+        x4[2 * s_] -= row[4] * b[h] + row[5] * b[h + 1]
+        x4[2 * s_ + 1] -= row[6] * b[h] + row[7] * b[h + 1]
+
+
+@njit(cache=True, **HOT)
+def _housing_back(b, C, x4):
+    """Pedestals: the housings x_h = Q b_h - Q J x_journal into ``b`` (see _solve_step)."""
+    for s_ in range(2):
+        row = C[ROW_Q + s_]
+        h = H0 + 2 * s_
+        bx = b[h]
+        by = b[h + 1]
+        xj = x4[2 * s_]
+        yj = x4[2 * s_ + 1]
+        b[h] = row[0] * bx + row[1] * by - (row[8] * xj + row[9] * yj)
+        b[h + 1] = row[2] * bx + row[3] * by - (row[10] * xj + row[11] * yj)
 
 
 @njit(cache=True, **HOT)
 def _residual_acc_d(q, v, f, minv, D, K, out):
-    """Acceleration out = M^-1 (f - D v - K q) with D = wbar G + beta K from :func:`_condense`."""
+    """Acceleration out = M^-1 (f - D v - K q) with D = wbar G + beta K (+ C_h) from
+    :func:`_condense`.  The housings (if any) couple to nothing in D and K: diagonal there.
+    """
     for i in range(N):
         s = f[i]
         for j in range(N):
             s -= D[i, j] * v[j] + K[i, j] * q[j]
         out[i] = s * minv[i]
+    for i in range(N, q.shape[0]):
+        out[i] = (f[i] - D[i, i] * v[i] - K[i, i] * q[i]) * minv[i]
 
 
 @njit_cached(*_FILM_SOURCES, **HOT)
@@ -558,8 +719,9 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     c4 = gam / alp - 1.0
     c5 = dt * (0.5 * gam / alp - 1.0)
     D = ws[WS_D]
+    n = q.shape[0]
     if dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
-        _condense(c1, a0, w1, par[P_BETA], M, G, K, ws, piv)
+        _condense(c1, a0, w1, par[P_BETA], M, G, K, par, ws, piv)
         clock[C_DT_LAST] = dt
         clock[C_W_LAST] = w1
         clock[C_DIRTY] = 0.0
@@ -573,12 +735,31 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     for r in range(N):
         pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
         dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
+    for r in range(N, n):     # housings (pedestals)
+        pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
+        dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
     for r in range(N):
         s = 0.0
         for c in range(N):
             s += D[r, c] * dq[c]
         pt[r] += f[r] + s
-    if tangent:
+    for r in range(N, n):               # housings: diagonal D
+        pt[r] += f[r] + D[r, r] * dq[r]
+    if tangent and n > N:
+        # pedestals: the same on the journal-housing relative motion r, reaction on the housing
+        for s_ in range(2):
+            o = 10 * s_
+            h = H0 + 2 * s_
+            for r in range(2):
+                acc = 0.0
+                for c in range(2):
+                    jq = jac[s_, r, c]
+                    jv = jac[s_, r, 2 + c]
+                    acc += -(jq + c1 * jv) * (q[o + c] - q[h + c]) \
+                        - jv * ((c4 + 1.0) * (v[o + c] - v[h + c]) + c5 * (a[o + c] - a[h + c]))
+                pt[o + r] += acc
+                pt[h + r] -= acc
+    elif tangent:
         # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
         for s_ in range(2):
             o = 10 * s_
@@ -596,6 +777,11 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         d = q1[r] - q[r]
         a1[r] = a0 * d - c2 * v[r] - c3 * a[r]
         v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
+    for r in range(N, n):     # housings (pedestals)
+        q1[r] = pt[r]
+        d = q1[r] - q[r]
+        a1[r] = a0 * d - c2 * v[r] - c3 * a[r]
+        v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
     # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
     nc = max(ncorr, 1)
     for k in range(nc):
@@ -603,9 +789,15 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         _residual_acc_d(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
+        for r in range(N, n):     # housings (pedestals)
+            dq[r] = (dq[r] - a1[r]) * M[r, r]
         _solve_step(dq, ws, piv)
         if k < ncorr:              # ncorr = 0: the correction only measures the error
             for r in range(N):
+                q1[r] += dq[r]
+                v1[r] += c1 * dq[r]
+                a1[r] += a0 * dq[r]
+            for r in range(N, n):     # housings (pedestals)
                 q1[r] += dq[r]
                 v1[r] += c1 * dq[r]
                 a1[r] += a0 * dq[r]
@@ -615,7 +807,14 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
             e = abs(dq[r])
             if not e <= err:        # also NaN -> inf below
                 err = e if e == e else math.inf
+    for r in range(N, n):     # housings (pedestals): lengths
+        e = abs(dq[r])
+        if not e <= err:
+            err = e if e == e else math.inf
     for r in range(N):
+        if not (abs(q1[r]) < par[P_DIVERGE] and abs(v1[r]) < 1e3 * par[P_DIVERGE]):
+            return math.inf
+    for r in range(N, n):     # housings (pedestals)
         if not (abs(q1[r]) < par[P_DIVERGE] and abs(v1[r]) < 1e3 * par[P_DIVERGE]):
             return math.inf
     return err
@@ -629,7 +828,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     State ``q, v = dq/dT, a = d2q/dT2`` and ``clock`` are updated in place; ``ws, piv, jac``
     (:func:`workspace`) hold the condensed step matrix between calls and the scratch.  Returns
     ``(steps_done, status)``; on ``ST_DIVERGED`` the state is left at the last good step and
-    the offending values are in ``a`` (not copied out).  Events: rows of ``ev`` are
+    the offending values are in ``a`` (not copied out).  ``q_out`` rows: q (12 or 16 DOFs);
+    on pedestals it may have 4 more columns, which get the housings' velocities dq/dT.  Events: rows of ``ev`` are
     (T, station, eps, penetration, normal force); ``ev_kind`` 0 = start, 1 = end.
 
     Step control: each output step ``dt`` is integrated in ``m`` equal sub-steps (m = 1, 2, 4,
@@ -653,6 +853,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     qw = vec[6]
     vw = vec[7]
     aw = vec[8]
+    nd = q.shape[0]             # DOFs: 12, or 16 on pedestals
+    hv = q_out.shape[1] > nd    # pedestals: the housings' velocities follow q in q_out
     tol = par[P_SUB_TOL]
     base_tan = par[P_TANGENT] > 0.0
     # levels: explicit base: 0..n_exp-1 explicit with m = 2^level, then tangent m = 2^(l-n_exp)
@@ -662,7 +864,7 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
-        _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], a)
+        _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], par, a)
     lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):
         dt = step_size(clock[C_W], par)
@@ -693,11 +895,15 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                         qw[r] = q1[r]
                         vw[r] = v1[r]
                         aw[r] = a1[r]
+                    for r in range(N, nd):     # housings (pedestals)
+                        qw[r] = q1[r]
+                        vw[r] = v1[r]
+                        aw[r] = a1[r]
                 ww = w1
                 phw = phi1
                 wdw = wdot
             if emax == math.inf and lev >= top:
-                for r in range(N):
+                for r in range(nd):
                     a[r] = q1[r]     # hand the offending state to the caller for the message
                 clock[C_SUB_M] = lev
                 return i, ST_DIVERGED
@@ -724,6 +930,10 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
             q[r] = q1[r]
             v[r] = v1[r]
             a[r] = a1[r]
+        for r in range(N, nd):     # housings (pedestals)
+            q[r] = q1[r]
+            v[r] = v1[r]
+            a[r] = a1[r]
         clock[C_T] += dt
         clock[C_PHI] = phw
         clock[C_W] = ww
@@ -733,6 +943,11 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
         w_out[i] = ww
         for r in range(N):
             q_out[i, r] = q1[r]
+        for r in range(N, nd):     # housings (pedestals)
+            q_out[i, r] = q1[r]
+        if hv:
+            for r in range(nd - N):
+                q_out[i, nd + r] = v1[N + r]
         full = _track_contacts(q, clock[C_T], par, ev, ev_kind, ev_n, cstate, cpeak)
         if full and i + 1 < n:
             clock[C_SUB_M] = lev
@@ -749,14 +964,22 @@ def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
     ``fast`` film off the wall: analytic (:func:`_film_jacobian`, the exact derivative of the
     table's interpolant; the force comes from the same call).  Every other model, and a
     journal within 1e-6 c of the wall (rub is not smooth there): forward differences of the
-    whole station force (:func:`_station_fd_jacobian`).
+    whole station force (:func:`_station_fd_jacobian`).  Pedestals: of the journal relative
+    to its housing, the force's reaction on the housing (the Jacobian is the same for both).
     """
+    ped = q.shape[0] > N
     for s in range(2):
         o = 10 * s
+        h = H0 + 2 * s
         x0 = q[o]
         y0 = q[o + 1]
         u0 = v[o]
         w0 = v[o + 1]
+        if ped:
+            x0 -= q[h]
+            y0 -= q[h + 1]
+            u0 -= v[h]
+            w0 -= v[h + 1]
         near_wall = par[P_KRUB] > 0.0 and \
             math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
         if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
@@ -766,6 +989,9 @@ def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
             _station_fd_jacobian(x0, y0, u0, w0, fx, fy, wbar, mid, pk, par, jac, s)
         f[o] += fx
         f[o + 1] += fy
+        if ped:
+            f[h] -= fx
+            f[h + 1] -= fy
 
 
 @njit_cached(*_FILM_SOURCES, inline='always', **HOT)
@@ -840,11 +1066,17 @@ def _station_fd_jacobian(x0, y0, u0, w0, fx0, fy0, wbar, mid, pk, par, jac, s):
 
 @njit(cache=True, **HOT)
 def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
-    """Record wall-contact start/end events of both journals; True when the buffer is full."""
+    """Record wall-contact start/end events of both journals; True when the buffer is full.
+    ``q`` has the 12 rotor DOFs, or more with the pedestals' housings (journal relative to
+    its housing then).
+    """
     cap = ev.shape[0]
     for s in range(2):
         ix = 0 if s == 0 else 10
-        eps = math.sqrt(q[ix] ** 2 + q[ix + 1] ** 2)
+        if q.shape[0] > N:
+            eps = math.sqrt((q[ix] - q[H0 + 2 * s]) ** 2 + (q[ix + 1] - q[H0 + 2 * s + 1]) ** 2)
+        else:
+            eps = math.sqrt(q[ix] ** 2 + q[ix + 1] ** 2)
         pen = eps - par[P_RUB_EPS]
         if pen > 0.0:
             fn = par[P_KRUB] * pen
@@ -881,9 +1113,10 @@ def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
 @njit_cached(*_FILM_SOURCES, **HOT)
 def rhs(y, wbar, wdot, phi, mid, pk, minv, G, K, W, par, f, dy):
     """First-order form for the SciPy integrators: y = [q, q.], dy = [q., q..]."""
-    q = y[:N]
-    v = y[N:]
+    n = y.shape[0] // 2
+    q = y[:n]
+    v = y[n:]
     force(q, v, wbar, wdot, phi, mid, pk, W, par, f)
-    for i in range(N):
+    for i in range(n):
         dy[i] = v[i]
-    _residual_acc(q, v, wbar, f, minv, G, K, par[P_BETA], dy[N:])
+    _residual_acc(q, v, wbar, f, minv, G, K, par[P_BETA], par, dy[n:])

@@ -25,6 +25,19 @@ from ..params.vocabulary import (DOF_NAMES, IS_TRANSLATION, N_DOF, TX1, TX2,  # 
 
 #: DOFs that are lengths (scaled by c); the others are tilts in rad.
 TRANSLATION = np.array(IS_TRANSLATION, dtype=bool)
+#: support.model = pedestal (docs/MODEL.md section 14): the four housing DOFs after the 12
+#: rotor DOFs, absolute displacements [c] of the bearing housings A and B
+HOUSING_DOF_NAMES = ('xHA', 'yHA', 'xHB', 'yHB')
+XHA, YHA, XHB, YHB = range(N_DOF, N_DOF + 4)
+N_DOF_PEDESTAL = N_DOF + 4
+#: journal DOFs (x, y) of bearings A, B and their housings' DOFs
+JOURNALS = ((XA, YA), (XB, YB))
+HOUSINGS = ((XHA, YHA), (XHB, YHB))
+
+
+def n_dof(dm: DimensionlessModel) -> int:
+    """DOFs of the model: 12 on rigid supports, 16 on pedestals."""
+    return N_DOF_PEDESTAL if dm.support_model == 'pedestal' else N_DOF
 
 
 def mass_matrix(dm: DimensionlessModel) -> np.ndarray:
@@ -155,8 +168,67 @@ def gravity_vector(dm: DimensionlessModel) -> np.ndarray:
     return w
 
 
+def static_bearing_loads(dm: DimensionlessModel) -> tuple[float, float]:
+    """Vertical static loads [m g] the journals A and B put on their bearings under gravity:
+    the journal's own weight plus its share of the disks' (lever rule; a two-bearing shaft is
+    statically determinate, so this holds whatever its stiffness).
+    """
+    a = [p / dm.span for p in dm.disk_pos]
+    ra = dm.m_a + sum(m * (1.0 - x) for m, x in zip(dm.m_disk, a))
+    rb = dm.m_b + sum(m * x for m, x in zip(dm.m_disk, a))
+    return ra, rb
+
+
+def loose_stiffness(dm: DimensionlessModel) -> tuple[float, float]:
+    """Hold-down contact stiffness k_c [m g/c] at housings A and B (the loose one(s))."""
+    on = {'a': (1.0, 0.0), 'b': (0.0, 1.0), 'both': (1.0, 1.0)}[dm.loose_bearing]
+    return on[0] * dm.loose_k, on[1] * dm.loose_k
+
+
+def housing_rest(dm: DimensionlessModel) -> np.ndarray:
+    """Rest positions [c] of the housings (xHA, yHA, xHB, yHB): the static deflection of a
+    tight pedestal (stiffness k_p + k_c) under the bearing load and the housing's weight.
+    The loose hold-down's free play is centred on it (docs/MODEL.md 14.2).
+    """
+    loads = static_bearing_loads(dm)
+    kc = loose_stiffness(dm)
+    return np.array([0.0, (loads[0] + dm.ped_mass) / (dm.ped_k[1] + kc[0]),
+                     0.0, (loads[1] + dm.ped_mass) / (dm.ped_k[1] + kc[1])])
+
+
+def pad_pedestal(dm: DimensionlessModel, M, G, K, W):
+    """The 12-DOF matrices extended by the four housing DOFs (docs/MODEL.md 14.1): housing
+    mass, pedestal stiffness on the diagonal, no gyroscopic term, the housings' weight.  The
+    housings couple to the rotor only through the oil film (a force in the compiled loop).
+    """
+    n = N_DOF_PEDESTAL
+    m2, g2, k2, w2 = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
+    m2[:N_DOF, :N_DOF], g2[:N_DOF, :N_DOF], k2[:N_DOF, :N_DOF], w2[:N_DOF] = M, G, K, W
+    for hx, hy in HOUSINGS:
+        m2[hx, hx] = m2[hy, hy] = dm.ped_mass
+        k2[hx, hx], k2[hy, hy] = dm.ped_k
+        w2[hy] = dm.ped_mass
+    return m2, g2, k2, w2
+
+
+def full_stiffness(dm: DimensionlessModel, kb: float | None = None) -> np.ndarray:
+    """Kbar of the whole model: :func:`stiffness_matrix`, padded by the pedestals' diagonal
+    stiffness with ``support.model = pedestal``.
+    """
+    k = stiffness_matrix(dm, kb)
+    if n_dof(dm) == N_DOF:
+        return k
+    out = np.zeros((N_DOF_PEDESTAL, N_DOF_PEDESTAL))
+    out[:N_DOF, :N_DOF] = k
+    for hx, hy in HOUSINGS:
+        out[hx, hx], out[hy, hy] = dm.ped_k
+    return out
+
+
 def si_scale(dm: DimensionlessModel) -> np.ndarray:
-    """Per-DOF factor dimensionless -> SI (c for translations [m], 1 for tilts [rad])."""
+    """Per-DOF factor dimensionless -> SI (c for translations [m], 1 for tilts [rad]) of the
+    12 rotor DOFs (the housings' are translations: c).
+    """
     return np.where(TRANSLATION, dm.scales.clearance, 1.0)
 
 
@@ -173,10 +245,10 @@ class LinearModel:
         """Undamped eigenfrequencies [in units of omega_ref, i.e. critical wbar] of
         ``M q.. + wbar G q. + K q = 0``, sorted, positive imaginary parts only.
 
-        ``pinned_journals`` removes the journal DOFs (rigid bearings).  Without it the four
-        rigid-body modes give zeros.
+        ``pinned_journals`` removes the journal DOFs (rigid bearings; and the housings of the
+        pedestal model).  Without it the four rigid-body modes give zeros.
         """
-        keep = np.arange(N_DOF)
+        keep = np.arange(len(self.M))
         if pinned_journals:
             keep = np.array([XO1, YO1, TX1, TY1, XO2, YO2, TX2, TY2])
         m, g, k = (a[np.ix_(keep, keep)] for a in (self.M, self.G, self.K))
@@ -192,8 +264,11 @@ class LinearModel:
 
 
 def build_linear(dm: DimensionlessModel) -> LinearModel:
-    return LinearModel(mass_matrix(dm), gyro_matrix(dm), stiffness_matrix(dm),
-                       gravity_vector(dm))
+    """M, G, K, W of ``dm``: 12 x 12 on rigid supports, 16 x 16 on pedestals."""
+    mats = (mass_matrix(dm), gyro_matrix(dm), stiffness_matrix(dm), gravity_vector(dm))
+    if n_dof(dm) != N_DOF:
+        mats = pad_pedestal(dm, *mats)
+    return LinearModel(*mats)
 
 
 def radius_over_clearance(params) -> float:
@@ -207,8 +282,8 @@ def mechanical_energy(lin: LinearModel, kr: float, q: np.ndarray, qdot: np.ndarr
     ``q``, ``qdot`` (..., 12) with qdot = dq/dT.  Gyroscopic forces do no work, so with the film,
     gravity, unbalance and rub removed this is conserved.
     """
-    q = np.atleast_2d(q)
-    qdot = np.atleast_2d(qdot)
+    q = np.atleast_2d(q)[:, :len(lin.M)]
+    qdot = np.atleast_2d(qdot)[:, :len(lin.M)]
     ke = 0.5 * np.einsum('ni,ij,nj->n', qdot, lin.M, qdot)
     pe = 0.5 * np.einsum('ni,ij,nj->n', q, lin.K, q)
     dx = q[:, XO2] - q[:, XO1]

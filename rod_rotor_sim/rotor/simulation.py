@@ -17,8 +17,8 @@ from ..params import SCHEMA, ConfigError, RotorParams, to_dimensionless
 from ..params.vocabulary import BEARING_LETTERS
 from . import _kernels as K
 from . import faults
-from .model import DOF_NAMES, N_DOF, build_linear, radius_over_clearance, si_scale, \
-    stiffness_matrix
+from .model import DOF_NAMES, HOUSING_DOF_NAMES, HOUSINGS, JOURNALS, N_DOF, build_linear, \
+    full_stiffness, housing_rest, loose_stiffness, n_dof, radius_over_clearance, si_scale
 
 #: dimensionless step size never grows beyond that of this speed (slow-roll / stand-still)
 WBAR_DT_MIN = 0.5
@@ -79,12 +79,16 @@ class Block:
 
     t: np.ndarray             # s, (n,)
     angle: np.ndarray         # rad, continuous, (n,)
-    q: np.ndarray             # m / rad, (n, 12)
-    q_dimless: np.ndarray     # clearances / rad, (n, 12)
+    q: np.ndarray             # m / rad, (n, 12); journals relative to their housings
+    q_dimless: np.ndarray     # clearances / rad, (n, 12); likewise
     speed_rpm: np.ndarray     # rpm, (n,)
     contact: np.ndarray       # bool (n,): any journal beyond the wall
     events: list = field(default_factory=list)
     warnings: list = field(default_factory=list)   # model-validity warnings of this block
+    # support.model = pedestal only (else None): the bearing housings' absolute displacement
+    # [m] and velocity [m/s], columns xHA, yHA, xHB, yHB (docs/MODEL.md section 14)
+    housing: np.ndarray | None = None
+    housing_velocity: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -105,7 +109,8 @@ def _bearing_pack(name: str, dm):
 
 
 class Simulation:
-    """Streaming simulation of the 12-DOF rotor.
+    """Streaming simulation of the 12-DOF rotor (16 DOFs with ``support.model = pedestal``:
+    the bearing housings' x, y follow the rotor's DOFs in the state, docs/MODEL.md 14).
 
     ``bearing``: a model of :data:`params.BEARING_MODELS` with a compiled kernel, or ``'none'``
     (no film: conservation tests).  ``integrator``: 'improved-newmark' | 'newmark' | 'rk'.
@@ -133,6 +138,8 @@ class Simulation:
         self.rk_nfev = 0      # right-hand-side evaluations of the 'rk' integrator so far
         self._mid, self._pack = _bearing_pack(self.bearing, dm)
         lin = build_linear(dm)
+        self.n_dof = n_dof(dm)            # 12, or 16 on pedestals
+        self.pedestal = self.n_dof > N_DOF
         self.linear = lin
         self._M, self._G, self._K, self._W = lin.M, lin.G, lin.K.copy(), lin.W
         self._minv = 1.0 / np.diag(lin.M)
@@ -173,22 +180,25 @@ class Simulation:
         self._par = par
         self._set_unbalance_par(dm)
         par[K.P_KR] = dm.kr
-        faults.fill(par, dm, self._K)
+        faults.fill(par, dm, self._K[:N_DOF, :N_DOF])
+        if self.pedestal:
+            self._fill_support(dm)
         clock = np.zeros(K.N_CLOCK)
         clock[K.C_W] = clock[K.C_WT] = dm.wbar
         clock[K.C_DT_LAST] = -1.0
         clock[K.C_DIRTY] = 1.0
         self._clock = clock
-        self._q = np.zeros(N_DOF)
-        self._v = np.zeros(N_DOF)
-        self._a = np.zeros(N_DOF)
-        self._ws, self._piv, self._jac = K.workspace()     # kept between blocks
+        nd = self.n_dof
+        self._q = np.zeros(nd)
+        self._v = np.zeros(nd)
+        self._a = np.zeros(nd)
+        self._ws, self._piv, self._jac = K.workspace(nd)     # kept between blocks
         self._ev = np.zeros((event_capacity, 5))
         self._ev_kind = np.zeros(event_capacity, dtype=np.int64)
         self._ev_n = np.zeros(1, dtype=np.int64)
         self._cstate = np.zeros(2, dtype=np.int64)
         self._cpeak = np.zeros((2, 3))
-        self._f = np.zeros(N_DOF)
+        self._f = np.zeros(nd)
         self._cap = 0
         self._alloc(1)
         self.validity: dict = {}          # maxima of the last advance() (see _check_validity)
@@ -197,7 +207,7 @@ class Simulation:
             if initial_state != 'static':
                 raise ConfigError(f"initial_state: expected None, 'static' or (q, q'), "
                                   f'got {initial_state!r}')
-            self.set_state(self.static_equilibrium(), np.zeros(N_DOF))
+            self.set_state(self.static_equilibrium(), np.zeros(nd))
         elif initial_state is not None:
             q0, qp0 = initial_state
             self.set_state(q0, qp0)
@@ -212,8 +222,14 @@ class Simulation:
         self._phi = np.zeros(n)
         self._w = np.zeros(n)
         self._rpm = np.zeros(n)
-        self._qd = np.zeros((n, N_DOF))
+        # pedestals: the kernel writes q (16) and the housings' dq/dT (4) per row; the probe
+        # view (_qp: journals relative to their housings) and the housings' SI are derived
+        self._qd = np.zeros((n, self.n_dof + 4 if self.pedestal else N_DOF))
         self._qs = np.zeros((n, N_DOF))
+        if self.pedestal:
+            self._qp = np.zeros((n, N_DOF))
+            self._hs = np.zeros((n, 4))
+            self._hv = np.zeros((n, 4))
         self._contact = np.zeros(n, dtype=bool)
         self._eps_work = np.zeros(n)
 
@@ -248,7 +264,10 @@ class Simulation:
     def _finish(self, n: int, events) -> Block:
         sc = self.scales
         np.multiply(self._T[:n], 1.0 / sc.omega_ref, out=self._t[:n])
-        np.multiply(self._qd[:n], self._scale, out=self._qs[:n])
+        qv = self._qd[:n]                    # what the probes see (dimensionless)
+        if self.pedestal:
+            qv = self._probe_view(n)
+        np.multiply(qv, self._scale, out=self._qs[:n])
         np.multiply(self._w[:n], sc.rpm_from_wbar(1.0), out=self._rpm[:n])
         rub = self._par[K.P_RUB_EPS]
         c = self._contact[:n]
@@ -256,12 +275,30 @@ class Simulation:
         e = self._eps_work[:n]
         eps_max = [0.0, 0.0]
         for k, ix in enumerate((0, 10)):
-            np.hypot(self._qd[:n, ix], self._qd[:n, ix + 1], out=e)
+            np.hypot(qv[:, ix], qv[:, ix + 1], out=e)
             c |= e > rub
             if n:
                 eps_max[k] = float(e.max())
-        return Block(self._t[:n], self._phi[:n], self._qs[:n], self._qd[:n], self._rpm[:n],
-                     c, events, self._check_validity(n, eps_max))
+        block = Block(self._t[:n], self._phi[:n], self._qs[:n], qv, self._rpm[:n],
+                      c, events, self._check_validity(n, eps_max))
+        if self.pedestal:
+            block.housing, block.housing_velocity = self._hs[:n], self._hv[:n]
+        return block
+
+    def _probe_view(self, n: int) -> np.ndarray:
+        """Pedestals: the 12 rotor DOFs with each journal relative to its housing (what a
+        proximity probe mounted on the housing measures; the disks' probes stand on the
+        foundation: absolute), and the housings' displacement [m] and velocity [m/s].
+        """
+        qd, qp = self._qd[:n], self._qp[:n]
+        qp[:] = qd[:, :N_DOF]
+        for (jx, jy), (hx, hy) in zip(JOURNALS, HOUSINGS):
+            qp[:, jx] -= qd[:, hx]
+            qp[:, jy] -= qd[:, hy]
+        c = self.scales.clearance
+        np.multiply(qd[:, N_DOF:N_DOF + 4], c, out=self._hs[:n])
+        np.multiply(qd[:, N_DOF + 4:N_DOF + 8], c * self.scales.omega_ref, out=self._hv[:n])
+        return qp
 
     def _check_validity(self, n: int, eps_max) -> list:
         """Model-validity check of the last ``n`` samples: journal far past the wall, disk
@@ -310,7 +347,8 @@ class Simulation:
 
     def _diverged(self, q_bad: np.ndarray):
         t = self._clock[K.C_T] / self.scales.omega_ref
-        names = ', '.join(f'{nm}={val:.4g}' for nm, val in zip(DOF_NAMES, q_bad))
+        names = ', '.join(f'{nm}={val:.4g}' for nm, val in zip(DOF_NAMES + HOUSING_DOF_NAMES,
+                                                                q_bad))
         raise SimulationDiverged(
             f'simulation diverged at t = {t:.6g} s (revolution {self.revolutions:.2f}, '
             f'{self.speed_rpm:.1f} rpm, {self.integrator}, {self.bearing}): dimensionless '
@@ -319,6 +357,7 @@ class Simulation:
     def _advance_rk(self, n: int, events: list) -> None:
         from scipy.integrate import solve_ivp
         clock, par = self._clock, self._par
+        nd = self.n_dof
         # the step grid and the speed/angle profile follow the same rules as the Newmark loop
         T0, phi0, w0 = clock[K.C_T], clock[K.C_PHI], clock[K.C_W]
         wt, rate = clock[K.C_WT], clock[K.C_RATE]
@@ -342,13 +381,13 @@ class Simulation:
                                  + wt * (s - t_reach))
             return wt, 0.0, phi0 + wt * s
 
-        f, dy = self._f, np.zeros(2 * N_DOF)
+        f, dy = self._f, np.zeros(2 * nd)
         mid, pack = self._mid, self._pack
         minv, G, Km, W = self._minv, self._G, self._K, self._W
 
         def fun(Tq, y):
             wq, wd, ph = profile(Tq)
-            out = np.empty(2 * N_DOF)
+            out = np.empty(2 * nd)
             K.rhs(y, wq, wd, ph, mid, pack, minv, G, Km, W, par, f, out)
             return out
 
@@ -360,18 +399,20 @@ class Simulation:
         self.rk_nfev += int(sol.nfev)
         ok = sol.status == 0 and sol.y.shape[1] == n and np.all(np.isfinite(sol.y))
         if ok:
-            ok = np.max(np.abs(sol.y[:N_DOF])) < DIVERGE_LIMIT
+            ok = np.max(np.abs(sol.y[:nd])) < DIVERGE_LIMIT
         if not ok:
-            bad = sol.y[:N_DOF, -1] if sol.y.size else self._q
+            bad = sol.y[:nd, -1] if sol.y.size else self._q
             self._diverged(np.array(bad))
-        self._qd[:n] = sol.y[:N_DOF].T
-        self._q[:] = sol.y[:N_DOF, -1]
-        self._v[:] = sol.y[N_DOF:, -1]
+        self._qd[:n, :nd] = sol.y[:nd].T
+        if self.pedestal:                     # the housings' velocities (see _alloc)
+            self._qd[:n, nd:] = sol.y[nd + N_DOF:].T
+        self._q[:] = sol.y[:nd, -1]
+        self._v[:] = sol.y[nd:, -1]
         clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
         clock[K.C_WDOT] = profile(Tg[-1])[1]
         K.rhs(np.ascontiguousarray(sol.y[:, -1]), wg[-1], clock[K.C_WDOT], phig[-1], mid, pack,
               minv, G, Km, W, par, f, dy)
-        self._a[:] = dy[N_DOF:]
+        self._a[:] = dy[nd:]
         # contact events from the samples (the adaptive steps in between are not inspected)
         for i in range(n):
             K._track_contacts(self._qd[i], Tg[i], par, self._ev, self._ev_kind, self._ev_n,
@@ -409,10 +450,10 @@ class Simulation:
             return
         self.params = self.params.with_updates(upd)
         dm = to_dimensionless(self.params)     # honours rotor_type / integral_reading
-        self._K[:] = stiffness_matrix(dm, kb=dm.kb)
+        self._K[:] = full_stiffness(dm, kb=dm.kb)
         self._par[K.P_KR] = dm.kr
-        faults.fill_bow(self._par, dm, self._K)          # both act through K
-        faults.fill_breathing(self._par, dm, self._K)
+        faults.fill_bow(self._par, dm, self._K[:N_DOF, :N_DOF])      # both act through K
+        faults.fill_breathing(self._par, dm, self._K[:N_DOF, :N_DOF])
         self._clock[K.C_DIRTY] = 1.0
 
     def set_unbalance(self, disk: int, eccentricity_m: float | None = None,
@@ -449,7 +490,7 @@ class Simulation:
             raise ConfigError(f'disk must be 1 or 2, got {disk!r}')
         dm = self._update(f'bow.disk_{disk}', {'magnitude': magnitude_m, 'angle_deg': angle_deg})
         if dm is not None:
-            faults.fill_bow(self._par, dm, self._K)
+            faults.fill_bow(self._par, dm, self._K[:N_DOF, :N_DOF])
 
     def set_misalignment(self, offset_x: float | None = None, offset_y: float | None = None,
                          angle_x: float | None = None, angle_y: float | None = None,
@@ -477,12 +518,39 @@ class Simulation:
         dm = self._update('breathing', {'model': model, 'stiffness_loss': stiffness_loss,
                                         'angle_deg': angle_deg})
         if dm is not None:
-            faults.fill_breathing(self._par, dm, self._K)
+            faults.fill_breathing(self._par, dm, self._K[:N_DOF, :N_DOF])
+
+    def set_looseness(self, gap_m: float | None = None,
+                      stiffness_n_per_m: float | None = None) -> None:
+        """Change the loose hold-down (docs/MODEL.md 14.2): free play [m] about the housing's
+        rest position, hold-down contact stiffness [N/m].  The values are kept on rigid
+        supports too, where they act only once ``support.model = pedestal``.
+        """
+        dm = self._update('support', {'looseness_gap': gap_m,
+                                      'looseness_stiffness': stiffness_n_per_m})
+        if dm is not None and self.pedestal:
+            self._fill_support(dm)
+
+    def _fill_support(self, dm) -> None:
+        """The pedestal slots of the compiled parameter vector (docs/MODEL.md 14)."""
+        par = self._par
+        cx, cy = dm.ped_c
+        par[K.P_PED_C:K.P_PED_C + 4] = (cx, cy, cx, cy)
+        kc = loose_stiffness(dm)
+        par[K.P_LOOSE_ON] = 1.0 if max(kc) > 0.0 else 0.0
+        par[K.P_LOOSE_GAP] = dm.loose_gap
+        par[K.P_LOOSE_K], par[K.P_LOOSE_K + 1] = kc
+        par[K.P_PED_REST:K.P_PED_REST + 4] = housing_rest(dm)
 
     def set_fault_parameter(self, name: str, value) -> bool:
-        """Route one runtime fault parameter (a ``bow.*``, ``misalignment.*`` or
-        ``breathing.*`` SCHEMA name, SI) to its setter; False if ``name`` is not one.
+        """Route one runtime fault parameter (a ``bow.*``, ``misalignment.*``,
+        ``breathing.*`` or ``support.looseness_*`` SCHEMA name, SI) to its setter; False if
+        ``name`` is not one.
         """
+        if name in ('support.looseness_gap', 'support.looseness_stiffness'):
+            self.set_looseness(**{('gap_m' if name.endswith('gap')
+                                   else 'stiffness_n_per_m'): value})
+            return True
         head, _, rest = name.partition('.')
         if head == 'bow':
             disk, _, key = rest.partition('.')
@@ -502,8 +570,8 @@ class Simulation:
 
     def set_state(self, q, q_prime) -> None:
         """Set the dimensionless state: q [clearances / rad] and q' = dq/dtau."""
-        q = np.asarray(q, dtype=float).reshape(N_DOF)
-        qp = np.asarray(q_prime, dtype=float).reshape(N_DOF)
+        q = np.asarray(q, dtype=float).reshape(self.n_dof)
+        qp = np.asarray(q_prime, dtype=float).reshape(self.n_dof)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qp))):
             raise ValueError('state must be finite')
         self._q[:] = q
@@ -514,8 +582,8 @@ class Simulation:
         """Set the state in the integrator's own variables: q and dq/dT (T = omega_ref t), so
         that the physical velocity does not depend on the speed (``state_T``).
         """
-        q = np.asarray(q, dtype=float).reshape(N_DOF)
-        qt = np.asarray(q_dot, dtype=float).reshape(N_DOF)
+        q = np.asarray(q, dtype=float).reshape(self.n_dof)
+        qt = np.asarray(q_dot, dtype=float).reshape(self.n_dof)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qt))):
             raise ValueError('state must be finite')
         self._q[:] = q
@@ -530,18 +598,24 @@ class Simulation:
         par = faults.static_off(self._par)
         par[K.P_ECC1] = par[K.P_ECC2] = 0.0
         w = self._clock[K.C_W]
-        zero = np.zeros(N_DOF)
-        f = np.zeros(N_DOF)
+        nd = self.n_dof
+        zero = np.zeros(nd)
+        f = np.zeros(nd)
 
         def res(q):
             K.force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f)
             return f - self._K @ q
 
         # start: journals at eps = 0.3 below centre, disks sagging on the pinned shaft
-        q0 = np.zeros(N_DOF)
+        q0 = np.zeros(nd)
         q0[1] = q0[11] = 0.3
         jr = [0, 1, 10, 11]
-        dr = [i for i in range(N_DOF) if i not in jr]
+        if self.pedestal:      # housings at their rest, the journals 0.3 c below their centre
+            q0[N_DOF:] = par[K.P_PED_REST:K.P_PED_REST + 4]
+            q0[1] += q0[N_DOF + 1]
+            q0[11] += q0[N_DOF + 3]
+            jr += list(range(N_DOF, nd))
+        dr = [i for i in range(nd) if i not in jr]
         kdd = self._K[np.ix_(dr, dr)]
         q0[dr] = np.linalg.solve(kdd, self._W[dr] - self._K[np.ix_(dr, jr)] @ q0[jr])
         sol = root(res, q0, method='hybr', tol=1e-13)
