@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and value < 1:
             print(f'rod-rotor-sim plot: error: {flag} must be >= 1', file=sys.stderr)
             return 2
+    _preload(args.kind)
     try:
         rec = _record(args)
         if args.slow_roll is not None:
@@ -62,8 +63,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _preload(kind: str) -> None:
+    """Import the drawing (matplotlib) and, for the per-revolution displays, SciPy's spline
+    in a thread while the log is read: ~1 CPU-s of imports that would otherwise come after
+    the reading; pread, zstd and numpy's copies release the GIL, so on two cores the two
+    overlap (the main thread's own import of them waits for this one).
+    """
+    import threading
+
+    def work():
+        try:
+            import matplotlib
+            matplotlib.use('Agg')
+            import matplotlib.pyplot  # noqa: F401
+            if kind in ('trend', 'bode', 'polar', 'full-spectrum', 'centerline'):
+                import scipy.interpolate  # noqa: F401
+        except Exception:           # the main thread's import reports it
+            pass
+    threading.Thread(target=work, name='plot-preload', daemon=True).start()
+
+
 #: an MCAP file larger than this gives the per-revolution displays (trend, Bode, polar)
-#: segment by segment (memory: one segment)
+#: segment by segment (memory: one segment) even without an index; a finished file with a
+#: waveform topic always does (5 of its 16 fields read: 2x faster on the 48-s demo, the
+#: tables equal to 2e-6 relative -- key pulses from the angle instead of the keyphasor topic)
 STREAM_BYTES = 200 << 20
 
 
@@ -77,7 +100,8 @@ def _record(args):
     from ..analysis.display_figures import MAX_ROWS, STREAMED_KINDS
     p = Path(args.file)
     if args.slow_roll is None and p.suffix == '.mcap' and p.is_file():
-        if args.kind in STREAMED_KINDS and p.stat().st_size > STREAM_BYTES:
+        if args.kind in STREAMED_KINDS and (p.stat().st_size > STREAM_BYTES
+                                            or _has_waveform(p)):
             from ..recording.series import StreamedRecord
             return StreamedRecord(p, args.station, args.namespace)
         from ..recording.windows import display_record
@@ -86,6 +110,17 @@ def _record(args):
         if rec is not None:
             return rec
     return load_record(args.file, args.namespace)
+
+
+def _has_waveform(p) -> bool:
+    """True if ``p`` is a finished MCAP file (index intact) with a ``waveform`` topic."""
+    from ..recording import LogError, McapLog
+    try:
+        log = McapLog(p)
+        return log.indexed() and any(
+            ch.topic.endswith('/waveform') for ch in log.channels.values())
+    except LogError:
+        return False
 
 
 def _slow_roll(rec, text: str, filter_revs: int):

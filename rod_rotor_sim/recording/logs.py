@@ -227,85 +227,27 @@ class Series:
     y: list = field(default_factory=list)
 
 
-def collect(path):
-    """One pass: displacement, speed, keyphasor, analyzer Poincaré, parameter changes.
+def collect(path, window_s: float | None = None):
+    """Displacement, speed, keyphasor, analyzer Poincaré, parameter changes of a log.
 
-    Only these channels are read (through the index of a finished file), and the fixed-size
-    displacement and Poincaré topics are decoded a chunk at a time as arrays
-    (:mod:`.arrays`); ``Series`` of those hold numpy arrays.
+    Only these channels are read (through the index of a finished file), every high-rate
+    one decoded a chunk at a time as arrays (:mod:`.arrays`; ``Series`` of the displacement
+    and Poincaré topics hold numpy arrays).  With ``window_s`` (what :func:`plot_log` draws
+    from the displacement: the last ``window_s`` of each speed plateau) a finished file is
+    read in two passes: everything but the displacement, then the displacement of those
+    windows only (their chunks), so memory does not grow with the log's length.
     """
     import numpy as np
-    from . import arrays
-    disp_parts: dict[str, list] = defaultdict(list)
-    poin_parts: dict[str, list] = defaultdict(list)
-    speed = Series()
-    speed_log = []          # (log_ns, sim_s) pairs, to put parameter changes on the sim axis
-    keys = []
-    changes = []
-    vec = {'geometry_msgs/msg/Vector3Stamped': '/displacement',
-           'geometry_msgs/msg/PointStamped': '/analysis/poincare'}
-
-    def fast(topic, ty):
-        return ty in vec and topic.endswith(vec[ty])
-
-    def slow(topic, ty):
-        return (ty == 'sensor_msgs/msg/JointState' and topic.endswith('/speed')) \
-            or (ty == 'sensor_msgs/msg/TimeReference' and topic.endswith('/keyphasor')) \
-            or (ty == 'rcl_interfaces/msg/ParameterEvent')
-
     log = McapLog(path)
-    decoders = {}
-    for b in log.blocks(lambda ch, sc: bool(sc) and (fast(ch.topic, sc.name)
-                                                     or slow(ch.topic, sc.name))):
-        ty, topic = b.schema.name, b.channel.topic
-        if fast(topic, ty):
-            rows = b.payloads if isinstance(b.payloads, np.ndarray) else None
-            try:
-                if rows is None:
-                    raise arrays.NotThisLayout('rows of different sizes')
-                t, xyz = arrays.vector3_stamped(rows)
-                frames = None
-            except arrays.NotThisLayout:
-                dec = _decoder(decoders, b, path)
-                if dec is None:
-                    continue
-                ms = [dec(bytes(d)) for d in b.rows()]
-                t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ms])
-                xyz = np.array([[_xyz(m)[0], _xyz(m)[1], 0.0] for m in ms]).reshape(-1, 3)
-                frames = [m.header.frame_id for m in ms]
-            if ty == 'geometry_msgs/msg/Vector3Stamped':
-                disp_parts[topic.rsplit('/displacement', 1)[0].lstrip('/')].append(
-                    (t, xyz[:, 0], xyz[:, 1]))
-            else:
-                frames = np.asarray(arrays.frame_ids(rows) if frames is None else frames,
-                                    object)
-                ns = topic.rsplit('/analysis/poincare', 1)[0].lstrip('/')
-                for f in sorted(set(frames.tolist())):
-                    m = frames == f
-                    poin_parts[f'{ns}/{f}' if ns else f].append((t[m], xyz[m, 0], xyz[m, 1]))
-            continue
-        dec = _decoder(decoders, b, path)
-        if dec is None:
-            continue
-        for log_ns, data in zip(b.log_times.tolist(), b.rows()):
-            try:
-                m = dec(bytes(data))
-            except Exception:               # damaged payload (salvaged data): skip it
-                continue
-            if ty == 'sensor_msgs/msg/JointState':
-                t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-                if m.velocity:
-                    speed.t.append(t)
-                    speed.x.append(m.velocity[0] * 60.0 / (2 * math.pi))
-                    speed_log.append((log_ns, t))
-            elif ty == 'sensor_msgs/msg/TimeReference':
-                keys.append(m.time_ref.sec + m.time_ref.nanosec * 1e-9)
-            else:
-                for p in m.changed_parameters:
-                    changes.append((log_ns, m.node, p.name, parameter_value(p.value)))
-    for problem in log.scan.problems:
-        _report(path, f'{problem}; read what is intact before it (salvage: rod-rotor-sim '
-                      f'mcap recover {path} OUT.mcap)')
+    got = _Collected()
+    two_pass = window_s is not None and log.indexed()
+    log_ranges = None
+    if two_pass:
+        got.read(log, path, lambda topic, ty: not _is_disp(topic, ty))
+        log_ranges = _plateau_ranges(got, window_s)
+        two_pass = log_ranges is not None
+    got.read(log, path, (lambda topic, ty: _is_disp(topic, ty)) if two_pass else None,
+             log_ranges)
 
     def joined(parts):
         out = {}
@@ -314,9 +256,133 @@ def collect(path):
             o = np.argsort(t, kind='stable')
             out[name] = Series(t[o], x[o], y[o])
         return out
-    disp = defaultdict(Series, joined(disp_parts))
-    poincare = defaultdict(Series, joined(poin_parts))
-    return disp, poincare, speed, speed_log, keys, changes
+    disp = defaultdict(Series, joined(got.disp))
+    poincare = defaultdict(Series, joined(got.poin))
+    return disp, poincare, got.speed, got.speed_log, got.keys, got.changes
+
+
+_VEC = {'geometry_msgs/msg/Vector3Stamped': '/displacement',
+        'geometry_msgs/msg/PointStamped': '/analysis/poincare'}
+
+
+def _is_disp(topic, ty) -> bool:
+    return ty == 'geometry_msgs/msg/Vector3Stamped' and topic.endswith('/displacement')
+
+
+def _plot_topic(topic, ty) -> bool:
+    return (ty in _VEC and topic.endswith(_VEC[ty])) \
+        or (ty == 'sensor_msgs/msg/JointState' and topic.endswith('/speed')) \
+        or (ty == 'sensor_msgs/msg/TimeReference' and topic.endswith('/keyphasor')) \
+        or ty == 'rcl_interfaces/msg/ParameterEvent'
+
+
+def _plateau_ranges(got, window_s):
+    """Log-time ranges [ns] of the displacement :func:`plot_log` draws (the last ``window_s``
+    of each plateau), or None if they cannot be told before reading it (no speed topic) or
+    it is needed whole (no analyzer Poincaré topic: the maps are sampled from it).
+    """
+    import numpy as np
+    if not got.speed.t or (not got.poin and got.keys):
+        return None
+    plats = plateaus(got.speed.t, got.speed.x) or [
+        (got.speed.t[0], got.speed.t[-1], float(np.mean(got.speed.x)))]
+    lg = np.array([p[0] for p in got.speed_log], dtype=float)
+    st = np.array([p[1] for p in got.speed_log])
+    margin = 0.5e9                                  # log vs stamp times of the topics [ns]
+    return [(float(np.interp(max(a, b - window_s), st, lg)) - margin,
+             float(np.interp(b, st, lg)) + margin) for a, b, _ in plats]
+
+
+class _Collected:
+    """What :func:`collect` gathers, pass by pass."""
+
+    def __init__(self):
+        self.disp: dict[str, list] = defaultdict(list)
+        self.poin: dict[str, list] = defaultdict(list)
+        self.speed = Series()
+        self.speed_log = []     # (log_ns, sim_s) pairs, to put parameter changes on the sim axis
+        self.keys = []
+        self.changes = []
+        self._decoders = {}
+        self._said = set()
+
+    def read(self, log, path, only=None, log_ranges=None):
+        """One pass over the plot's channels (those where ``only(topic, type)`` if given)."""
+        def want(ch, sc):
+            return bool(sc) and _plot_topic(ch.topic, sc.name) and (
+                only is None or only(ch.topic, sc.name))
+        for b in log.blocks(want, log_ranges=log_ranges):
+            if log_ranges is not None:
+                b = b.within(log_ranges)
+            if len(b):
+                self._block(b, path)
+        for problem in log.scan.problems:
+            text = (f'{problem}; read what is intact before it (salvage: rod-rotor-sim mcap '
+                    f'recover {path} OUT.mcap)')
+            if text not in self._said:              # once, not once per pass
+                self._said.add(text)
+                _report(path, text)
+
+    def _block(self, b, path):
+        import numpy as np
+        from . import arrays
+        ty, topic = b.schema.name, b.channel.topic
+        if ty in _VEC:
+            got = self._vectors(b, path)
+            if got is None:
+                return
+            t, xyz, frames = got
+            if ty == 'geometry_msgs/msg/Vector3Stamped':
+                self.disp[topic.rsplit('/displacement', 1)[0].lstrip('/')].append(
+                    (t, xyz[:, 0], xyz[:, 1]))
+                return
+            ns = topic.rsplit('/analysis/poincare', 1)[0].lstrip('/')
+            for f in sorted(set(frames.tolist())):
+                m = frames == f
+                self.poin[f'{ns}/{f}' if ns else f].append((t[m], xyz[m, 0], xyz[m, 1]))
+            return
+        try:
+            if ty == 'sensor_msgs/msg/JointState':
+                t, _pos, vel = arrays.joint_states(b.payloads)
+                k = np.isfinite(vel)
+                self.speed.t += t[k].tolist()
+                self.speed.x += (vel[k] * 60.0 / (2 * math.pi)).tolist()
+                self.speed_log += list(zip(b.log_times[k].tolist(), t[k].tolist()))
+                return
+            if ty == 'sensor_msgs/msg/TimeReference':
+                self.keys += arrays.time_references(b.payloads)[1].tolist()
+                return
+        except arrays.NotThisLayout:
+            return
+        dec = _decoder(self._decoders, b, path)
+        if dec is None:
+            return
+        for log_ns, data in zip(b.log_times.tolist(), b.rows()):
+            try:
+                m = dec(bytes(data))
+            except Exception:               # damaged payload (salvaged data): skip it
+                continue
+            for p in m.changed_parameters:
+                self.changes.append((log_ns, m.node, p.name, parameter_value(p.value)))
+
+    def _vectors(self, b, path):
+        """(stamps [s], xyz (n, 3), frame ids (object array)) of a vector block."""
+        import numpy as np
+        from . import arrays
+        rows = b.payloads if isinstance(b.payloads, np.ndarray) else None
+        try:
+            if rows is None:
+                raise arrays.NotThisLayout('rows of different sizes')
+            t, xyz = arrays.vector3_stamped(rows)
+            return t, xyz, np.asarray(arrays.frame_ids(rows), object)
+        except arrays.NotThisLayout:
+            dec = _decoder(self._decoders, b, path)
+            if dec is None:
+                return None
+            ms = [dec(bytes(d)) for d in b.rows()]
+            t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ms])
+            xyz = np.array([[_xyz(m)[0], _xyz(m)[1], 0.0] for m in ms]).reshape(-1, 3)
+            return t, xyz, np.asarray([m.header.frame_id for m in ms], object)
 
 
 def _xyz(m):
@@ -360,7 +426,7 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    disp, poin, speed, speed_log, keys, changes = collect(path)
+    disp, poin, speed, speed_log, keys, changes = collect(path, window_s)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
