@@ -186,14 +186,14 @@ def loose_stiffness(dm: DimensionlessModel) -> tuple[float, float]:
 
 
 def housing_rest(dm: DimensionlessModel) -> np.ndarray:
-    """Rest positions [c] of the housings (xHA, yHA, xHB, yHB): the static deflection of a
-    tight pedestal (stiffness k_p + k_c) under the bearing load and the housing's weight.
-    The loose hold-down's free play is centred on it (docs/MODEL.md 14.2).
+    """Rest positions [c] of the housings (xHA, yHA, xHB, yHB): the static deflection of the
+    pedestal (k_p) under the bearing load and the housing's weight.  The loose hold-down's free
+    play is centred on it and its contact spring is unstressed there, so the static state is
+    the same loose or tight (docs/MODEL.md 14.2).
     """
     loads = static_bearing_loads(dm)
-    kc = loose_stiffness(dm)
-    return np.array([0.0, (loads[0] + dm.ped_mass) / (dm.ped_k[1] + kc[0]),
-                     0.0, (loads[1] + dm.ped_mass) / (dm.ped_k[1] + kc[1])])
+    return np.array([0.0, (loads[0] + dm.ped_mass) / dm.ped_k[1],
+                     0.0, (loads[1] + dm.ped_mass) / dm.ped_k[1]])
 
 
 def pad_pedestal(dm: DimensionlessModel, M, G, K, W):
