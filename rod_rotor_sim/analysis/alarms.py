@@ -247,6 +247,9 @@ class _Baselines:
 class _Channel:
     def __init__(self):
         self.timers = {(m, lvl): _Timer() for m in MEASUREMENTS for lvl in ('alert', 'danger')}
+        # the same timers in MEASUREMENTS x (alert, danger) order, for the per-point loop
+        self.timer_list = [self.timers[(m, lvl)] for m in MEASUREMENTS
+                           for lvl in ('alert', 'danger')]
         self.baselines = _Baselines()
         self.not_ok_until = -math.inf
         self.not_ok_reason = ''
@@ -315,89 +318,97 @@ class AlarmMonitor:
         names = tuple(names)
         idx = self._index.get(names)
         if idx is None:
-            idx = self._index[names] = {n: i for i, n in enumerate(names)}
+            idx = self._index[names] = _layout(names)
         pos = list(position)
         vel = list(velocity) if velocity is not None and len(velocity) else [math.nan] * len(pos)
-
-        def get(name, arr=pos):
-            i = idx.get(name)
-            v = arr[i] if i is not None and i < len(arr) else math.nan
-            return float(v) if v is not None else math.nan
-
         t = float(t)
         if t < self.last_t.get(station, -math.inf):
             for p in PROBES:
                 self.channels.pop((station, p), None)
         self.last_t[station] = t
-        rpm = get('speed_rpm')
+        rpm = _read(pos, idx['speed'])
         # the setpoints change only with the settings (configure() replaces self.cfg)
-        probed = 'X_gap_v' in idx
+        probed = idx['probed']
         cached = self._setpoints.get(probed)
         if cached is None or cached[0] is not self.cfg:
-            cached = self._setpoints[probed] = (self.cfg, self.setpoints(probed=probed))
-        sp = cached[1]
-
-        def lag(name):
-            return get(name, vel)
-
-        records = [self._channel(station, p, t, rpm, get, lag, sp) for p in PROBES]
+            cached = self._setpoints[probed] = (self.cfg, self.setpoints(probed=probed),
+                                                _Settings(self.cfg))
+        sp, settings = cached[1], cached[2]
+        records = [self._channel(station, p, t, rpm, pos, vel, idx[p], sp, settings)
+                   for p in PROBES]
         records.append(self._vote(station, t, rpm, records, sp))
         for r in records:
             self.latest[(station, r.channel)] = r
         return records
 
-    def _channel(self, station, p, t, rpm, get, lag, sp) -> AlarmRecord:
-        cfg = self.cfg
+    def _channel(self, station, p, t, rpm, pos, vel, at, sp, cfg) -> AlarmRecord:
+        """One channel's record; ``at``: where its values are in the message (_layout),
+        ``cfg``: the settings as attributes (_Settings).
+        """
         ch = self.channels.get((station, p))
         if ch is None:
             ch = self.channels[(station, p)] = _Channel()
-        values = {m: get(name) for m, name in _PROBE_NAMES[p]}
+        direct, x05, x1, x2 = (_read(pos, i) for i in at[0])
+        values = {'direct': direct, 'x05': x05, 'x1': x1, 'x2': x2}
         # the 1X vector change against the baseline at this speed
-        amp, lag1 = values['x1'], lag(f'{p}_1X')
-        vec = amp * cmath.exp(-1j * math.radians(lag1)) if math.isfinite(amp) and \
-            math.isfinite(lag1) else complex(math.nan, math.nan)
-        base = ch.baselines.find(rpm, cfg['vector.speed_tolerance']) if math.isfinite(rpm) \
-            else None
-        values['vector'] = self._vector_ratio(vec, base) if base is not None else math.nan
+        isfinite = math.isfinite
+        lag1 = _read(vel, at[2])
+        vec = x1 * cmath.exp(-1j * math.radians(lag1)) if isfinite(x1) and \
+            isfinite(lag1) else complex(math.nan, math.nan)
+        base = ch.baselines.find(rpm, cfg.speed_tolerance) if isfinite(rpm) else None
+        vector = values['vector'] = self._vector_ratio(vec, base) if base is not None \
+            else math.nan
         # not OK: gap voltage outside the linear range, or spikes (direct >> filtered)
         reason = ''
-        gap = get(f'{p}_gap_v')
-        if math.isfinite(gap) and not (cfg['gap.ok_min_v'] <= gap <= cfg['gap.ok_max_v']):
-            reason = (f"gap {gap:.2f} V outside {cfg['gap.ok_min_v']:g} .. "
-                      f"{cfg['gap.ok_max_v']:g} V")
-        ratio = cfg['not_ok.crest_ratio']
-        filt = 2.0 * sum(values[m] for m in ('x05', 'x1', 'x2') if math.isfinite(values[m]))
-        direct = values['direct']
+        gap = _read(pos, at[1])
+        if isfinite(gap) and not (cfg.gap_min <= gap <= cfg.gap_max):
+            reason = (f"gap {gap:.2f} V outside {cfg.gap_min:g} .. "
+                      f"{cfg.gap_max:g} V")
+        ratio = cfg.crest_ratio
+        filt = 2.0 * sum(v for v in (x05, x1, x2) if isfinite(v))
         # (only with the 1X known: a sparse probe stream has no filtered values to compare)
-        if not reason and ratio > 0 and math.isfinite(direct) and math.isfinite(values['x1']) \
-                and \
-                direct > 2 * cfg['bearing.clearance'] * cfg['not_ok.crest_min_fraction'] and \
-                direct > ratio * filt:
+        if not reason and ratio > 0 and isfinite(direct) and isfinite(x1) \
+                and direct > cfg.crest_min and direct > ratio * filt:
             reason = (f'direct {direct * 1e6:.0f} um pk-pk, {filt * 1e6:.0f} um of it '
                       'filtered (spikes)')
         if reason:
-            ch.not_ok_until = t + cfg['not_ok.hold_s']
+            ch.not_ok_until = t + cfg.hold_s
             ch.not_ok_reason = reason
         not_ok = t <= ch.not_ok_until
         if not not_ok:
             ch.not_ok_reason = ''
             if cmath.isfinite(vec):
-                ch.baselines.learn(t, rpm, vec, cfg)
+                ch.baselines.learn(t, rpm, vec, self.cfg)
         asserted = {}
-        delays = {'alert': cfg['alert_delay_s'], 'danger': cfg['danger_delay_s']}
-        for m in MEASUREMENTS:
-            for k, lvl in enumerate(('alert', 'danger')):
-                timer = ch.timers[(m, lvl)]
-                if not_ok:
-                    timer.inhibit()
-                    on = timer.on
-                else:
-                    v = values[m]
-                    on = timer.update(t, math.isfinite(v) and v > sp[m][k], delays[lvl],
-                                      cfg['latching'])
-                if on:
-                    asserted[m] = lvl
-        latched = any(tm.latched for tm in ch.timers.values())
+        timers = ch.timer_list
+        if not_ok:
+            for k, m in enumerate(MEASUREMENTS):
+                for j, lvl in ((0, 'alert'), (1, 'danger')):
+                    timer = timers[2 * k + j]
+                    timer.since = None              # _Timer.inhibit
+                    timer.on = timer.latched
+                    if timer.on:
+                        asserted[m] = lvl
+        else:
+            latching = cfg.latching
+            delays = cfg.delays
+            for k, (m, v) in enumerate(zip(MEASUREMENTS, (direct, x05, x1, x2, vector))):
+                fin = isfinite(v)
+                for j, lvl in ((0, 'alert'), (1, 'danger')):
+                    timer = timers[2 * k + j]
+                    # _Timer.update, inlined (the loop is most of a trend point's cost)
+                    if fin and v > sp[m][j]:
+                        if timer.since is None:
+                            timer.since = t
+                        if t - timer.since >= delays[j] - 1e-12:
+                            timer.on = True
+                            timer.latched = latching
+                    else:
+                        timer.since = None
+                        timer.on = timer.latched
+                    if timer.on:
+                        asserted[m] = lvl
+        latched = any(tm.latched for tm in timers)
         if not_ok:
             level = 'not_ok'
         else:
@@ -424,14 +435,15 @@ class AlarmMonitor:
     def _vote(self, station, t, rpm, records, sp) -> AlarmRecord:
         need = 1 if self.cfg['voting'] == '1oo2' else 2
         asserted = {}
+        rank = _RANK
         for m in MEASUREMENTS:
-            for lvl in ('danger', 'alert'):
-                # a not-OK channel votes only with what it had latched before (its record
-                # asserts nothing else): a failing probe neither trips nor clears a latch
-                votes = sum(1 for r in records if _RANK[r.asserted.get(m, 'ok')] >= _RANK[lvl])
-                if votes >= need:
-                    asserted[m] = lvl
-                    break
+            # a not-OK channel votes only with what it had latched before (its record
+            # asserts nothing else): a failing probe neither trips nor clears a latch
+            ranks = [rank[r.asserted.get(m, 'ok')] for r in records]
+            if sum(1 for x in ranks if x >= 2) >= need:
+                asserted[m] = 'danger'
+            elif sum(1 for x in ranks if x >= 1) >= need:
+                asserted[m] = 'alert'
         bad = [r for r in records if r.level == 'not_ok']
         level = _worst(asserted.values())
         if level == 'ok' and bad:
@@ -439,6 +451,38 @@ class AlarmMonitor:
         reason = '; '.join(f'{r.channel}: {r.not_ok}' for r in bad)
         return AlarmRecord(t, station, VOTED, level, rpm, asserted, {}, sp, reason,
                            any(r.latched for r in records))
+
+
+class _Settings:
+    """The settings a trend point reads, as attributes (read once per settings)."""
+
+    def __init__(self, cfg):
+        self.speed_tolerance = cfg['vector.speed_tolerance']
+        self.gap_min, self.gap_max = cfg['gap.ok_min_v'], cfg['gap.ok_max_v']
+        self.crest_ratio = cfg['not_ok.crest_ratio']
+        self.crest_min = 2 * cfg['bearing.clearance'] * cfg['not_ok.crest_min_fraction']
+        self.hold_s = cfg['not_ok.hold_s']
+        self.latching = cfg['latching']
+        self.delays = (cfg['alert_delay_s'], cfg['danger_delay_s'])
+
+
+def _layout(names: tuple) -> dict:
+    """Where a trend message's values are: per probe ((direct, 0.5X, 1X, 2X), gap, 1X lag)
+    indexes into position / velocity (None: not in the message), the speed's, and whether
+    the station is probe-read (has a gap voltage).
+    """
+    at = {n: i for i, n in enumerate(names)}
+    out = {'speed': at.get('speed_rpm'), 'probed': 'X_gap_v' in at}
+    for p in PROBES:
+        out[p] = (tuple(at.get(name) for _m, name in _PROBE_NAMES[p]), at.get(f'{p}_gap_v'),
+                  at.get(f'{p}_1X'))
+    return out
+
+
+def _read(arr, i) -> float:
+    """``arr[i]`` as a float, NaN where the message has no such value."""
+    v = arr[i] if i is not None and i < len(arr) else math.nan
+    return float(v) if v is not None else math.nan
 
 
 _RANK = {'ok': 0, 'alert': 1, 'danger': 2}

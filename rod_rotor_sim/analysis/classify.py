@@ -31,7 +31,6 @@ from functools import lru_cache
 
 import numpy as np
 
-from .chaos import zero_one_test
 
 MOTIONS_NONPERIODIC = ('quasi-periodic', 'chaotic', 'rub')
 ZERO_ONE_DECISIVE_POINTS = 100   # Poincaré points from which a decisive K (<= 0.2, >= 0.8) decides
@@ -49,8 +48,8 @@ def return_trend(pts: np.ndarray, d: np.ndarray) -> tuple[int, float]:
     half = pts.shape[0] // 2
     if half < 2 * n + 1:
         return n, float('nan')
-    d1 = return_distances(pts[:half], n)[n - 1]
-    d2 = return_distances(pts[half:], n)[n - 1]
+    d1 = _return_distance(pts[:half], n)
+    d2 = _return_distance(pts[half:], n)
     return n, float(d2 / d1) if d1 > 0 else float('nan')
 
 
@@ -87,8 +86,117 @@ def return_distances(pts: np.ndarray, max_period: int) -> np.ndarray:
     d = np.full(max_period, np.inf)
     for n in range(1, max_period + 1):
         if pts.shape[0] >= 2 * n + 1:            # at least two full returns
-            d[n - 1] = np.sqrt(((pts[n:] - pts[:-n]) ** 2).sum(axis=1)).max()
+            d[n - 1] = _return_distance(pts, n)
     return d
+
+
+def _return_distance(pts: np.ndarray, n: int) -> float:
+    """max_j |p[j+n] - p[j]| (:func:`return_distances` of period n alone)."""
+    if pts.shape[0] < 2 * n + 1:
+        return np.inf
+    return np.sqrt(((pts[n:] - pts[:-n]) ** 2).sum(axis=1)).max()
+
+
+@lru_cache(maxsize=16)
+def _hann(n: int) -> np.ndarray:
+    """``np.hanning(n)``, read-only (the analyzer's records have a few lengths)."""
+    w = np.hanning(n)
+    w.setflags(write=False)
+    return w
+
+
+# ---------------------------------------------------------------------------- the 0-1 test
+# chaos.zero_one_test, with its cost (the cumulative sums and the mean-square displacement of
+# every frequency and lag: two thirds of a quasi-periodic record's classification) in one
+# compiled loop that does the same floating-point operations in the same order -- numpy's
+# pairwise summation of a mean included -- so K is equal bit for bit (test_classify_fast).
+# numpy sums up to 128 terms with 8 accumulators and splits longer ones recursively; the
+# compiled loop does the former, longer records take chaos.zero_one_test.
+_PAIRWISE_BLOCK = 128
+_msd_kernel = None
+
+
+def _msd_compiled():
+    """The compiled mean-square-displacement loop (compiled or loaded once, on first use)."""
+    global _msd_kernel
+    if _msd_kernel is None:
+        from rod_rotor_sim._jit import njit_cached
+
+        @njit_cached()
+        def msd(phi, cos_arg, sin_arg, n_cut, out, p, q, r):
+            n_c, n = cos_arg.shape
+            for c in range(n_c):
+                sp = 0.0
+                sq = 0.0
+                for j in range(n):              # np.cumsum(phi * cos_arg), sequential
+                    a = phi[j] * cos_arg[c, j]
+                    b = phi[j] * sin_arg[c, j]
+                    if j == 0:
+                        sp = a
+                        sq = b
+                    else:
+                        sp = sp + a
+                        sq = sq + b
+                    p[j] = sp
+                    q[j] = sq
+                for k in range(n_cut):          # mean of dp*dp + dq*dq, numpy's order
+                    lag = k + 1
+                    w = n - lag
+                    if w < 8:
+                        res = 0.0
+                        for i in range(w):
+                            dp = p[i + lag] - p[i]
+                            dq = q[i + lag] - q[i]
+                            res += dp * dp + dq * dq
+                    else:
+                        for i in range(8):
+                            dp = p[i + lag] - p[i]
+                            dq = q[i + lag] - q[i]
+                            r[i] = dp * dp + dq * dq
+                        i = 8
+                        while i < w - (w % 8):
+                            for j in range(8):
+                                dp = p[i + j + lag] - p[i + j]
+                                dq = q[i + j + lag] - q[i + j]
+                                r[j] += dp * dp + dq * dq
+                            i += 8
+                        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+                        while i < w:
+                            dp = p[i + lag] - p[i]
+                            dq = q[i + lag] - q[i]
+                            res += dp * dp + dq * dq
+                            i += 1
+                    out[c, k] = res / w
+            return out
+        _msd_kernel = msd
+    return _msd_kernel
+
+
+def zero_one_k(phi) -> float:
+    """:func:`.chaos.zero_one_test` ``(phi)`` with the default frequencies, equal bit for bit
+    (see the section comment); dimensionless K.
+    """
+    from . import chaos
+    phi = np.asarray(phi, dtype=float).ravel()
+    n = phi.size
+    if n < 20 or n - 1 > _PAIRWISE_BLOCK:
+        return chaos.zero_one_test(phi)
+    if np.ptp(phi) <= 1e-12 * max(1.0, np.abs(phi).max()):
+        return 0.0
+    phi = (phi - phi.mean()) / phi.std()
+    _c, cos_arg, sin_arg, osc_num, osc_den = chaos._tables(
+        n, 100, chaos.DEFAULT_SEED, (np.pi / 5, 4 * np.pi / 5))
+    n_cut = max(n // 10, 3)
+    lags = np.arange(1, n_cut + 1)
+    m = _msd_compiled()(phi, cos_arg, sin_arg, n_cut, np.empty((cos_arg.shape[0], n_cut)),
+                        np.empty(n), np.empty(n), np.empty(8))
+    mean2 = phi.mean() ** 2
+    d = m - mean2 * osc_num / osc_den
+    lc = lags - lags.mean()
+    dc = d - d.mean(axis=1, keepdims=True)
+    denom = np.sqrt((lc * lc).sum() * (dc * dc).sum(axis=1))
+    kc = np.where(denom > 0, (dc * lc).sum(axis=1) / np.where(denom > 0, denom, 1.0), 0.0)
+    return float(np.median(kc))
 
 
 def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
@@ -129,7 +237,7 @@ def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
     x = np.asarray(x, dtype=float)
     x = x - x.mean()
     n = x.size
-    w = np.hanning(n)
+    w = _hann(n)
     power = np.abs(np.fft.rfft(x * w)) ** 2
     orders = np.fft.rfftfreq(n, 1.0 / fs) / running_hz
     res = orders[1] if n > 1 else 1.0                # order resolution of the record
@@ -252,7 +360,7 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
         out = Classification(motion, n, float(np.clip(conf, 0.5, 1.0)), dominant, details,
                              centres)
     else:
-        k_vals = [zero_one_test(pts[:, j]) for j in range(pts.shape[1])
+        k_vals = [zero_one_k(pts[:, j]) for j in range(pts.shape[1])
                   if m >= 20 and np.ptp(pts[:, j]) > 0]
         k01 = float(np.median(k_vals)) if k_vals else None
         details['zero_one_K'] = k01

@@ -23,6 +23,7 @@ work on it unchanged.  What differs, by design (docs/SCENARIOS.md, "Offline"):
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -190,6 +191,9 @@ class OfflineBackend:
         for rel in SIMULATOR_DATA_TOPICS:
             w.add_topic(f'{RIG_NAMESPACE}/{rel}', types[rel.rsplit('/', 1)[-1]],
                         _qos(_DATA_DEPTH))
+        from rod_rotor_sim.params.vocabulary import HOUSING_TOPICS
+        for rel in HOUSING_TOPICS if self.core.sim.pedestal else ():   # support.model pedestal
+            w.add_topic(f'{RIG_NAMESPACE}/{rel}', types['probes'], _qos(_DATA_DEPTH))
         for rel, cls in AM.output_topics():
             if not rel.startswith('/'):
                 w.add_topic(f'{RIG_NAMESPACE}/{rel}', _type_name(cls), _qos(_OUTPUT_DEPTH))
@@ -476,16 +480,17 @@ class ResultEncoder:
                                      if k in ALARM_SCHEMA})
         self.gate = ChangeGate(monitor_values['heartbeat_s'])
         self.joint_states = JointStateEncoder()
+        from rod_rotor_sim.analysis.stream import Trend
+        from rod_rotor_sim.nodes.monitor_messages import to_cdr
+        self._trend, self._to_cdr = Trend, to_cdr     # (an import per call cost ~5 us)
 
     def __call__(self, result) -> list:
-        from rod_rotor_sim.analysis import stream
-        from rod_rotor_sim.nodes.monitor_messages import to_cdr
         out = [encode_result(result, self.joint_states)]
-        if isinstance(result, stream.Trend):
+        if isinstance(result, self._trend):
             records = self.monitor.push_trend(result.station, result.t, result.names,
                                               result.position, result.velocity)
             if self.gate(records):
-                for t, raw in to_cdr(records, MONITOR_NODE):
+                for t, raw in self._to_cdr(records, MONITOR_NODE):
                     out.append((t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}', raw))
         return out
 
@@ -495,8 +500,7 @@ def encode_result(result, joint_states=None) -> tuple[str, bytes]:
     (``nodes/analyzer_messages.to_message``; test_cdr checks byte for byte), written directly.
     ``joint_states``: a ``nodes/cdr.JointStateEncoder`` to reuse (its layouts are cached).
     """
-    from rod_rotor_sim.analysis import stream
-    from rod_rotor_sim.nodes import cdr
+    stream, cdr = _encoding_modules()
     ns = RIG_NAMESPACE
     if not isinstance(result, (stream.PoincarePoint, stream.MotionReport, stream.Trend,
                                stream.Spectrum, stream.OrderFit)):
@@ -519,6 +523,16 @@ def encode_result(result, joint_states=None) -> tuple[str, bytes]:
     if isinstance(result, stream.OrderFit):
         return f'{ns}/analysis/{st}/orders', js(
             sec, nsec, st, result.names, result.amp, result.phase_deg, result.order)
+
+
+@functools.lru_cache(maxsize=1)
+def _encoding_modules():
+    """(analysis.stream, nodes.cdr), imported once (not at this module's import: it stays
+    light for the engine's start-up).
+    """
+    from rod_rotor_sim.analysis import stream
+    from rod_rotor_sim.nodes import cdr
+    return stream, cdr
 
 
 def _type_name(cls) -> str:
