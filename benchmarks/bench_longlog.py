@@ -59,13 +59,19 @@ def _motion(t, drift_s: float, rng):
     return ang, x, y
 
 
-def write_log(path: Path, seconds: float, compression: str = 'zstd') -> dict:
-    """Write the synthetic recording (see the module docstring); returns counts."""
+def write_log(path: Path, seconds: float, compression: str = 'zstd', *,
+              chunk_size: int = 4 << 20, poincare: bool = False) -> dict:
+    """Write the synthetic recording (see the module docstring); returns counts.
+
+    ``chunk_size`` [bytes] as the recorder's; ``poincare`` adds the analyzer's
+    ``analysis/poincare`` points (one PointStamped per revolution and station).
+    """
     from rod_rotor_sim import recording
     from rod_rotor_sim.nodes import cdr
     from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder
     from rod_rotor_sim.params.vocabulary import RIG_NAMESPACE as NS
-    w = recording.Rosbag2McapWriter(path, compression=compression, overwrite=False)
+    w = recording.Rosbag2McapWriter(path, compression=compression, overwrite=False,
+                                    chunk_size=chunk_size)
     q = [recording.qos_dict(depth=2000)]
     w.add_topic(f'{NS}/waveform', 'sensor_msgs/msg/PointCloud2', q)
     for t in VECTOR_TOPICS:
@@ -74,6 +80,8 @@ def write_log(path: Path, seconds: float, compression: str = 'zstd') -> dict:
     w.add_topic(f'{NS}/speed', 'sensor_msgs/msg/JointState', q)
     w.add_topic('/clock', 'rosgraph_msgs/msg/Clock', q)
     w.add_topic('/parameter_events', 'rcl_interfaces/msg/ParameterEvent', q)
+    if poincare:
+        w.add_topic(f'{NS}/analysis/poincare', 'geometry_msgs/msg/PointStamped', q)
     _declarations(w, T0_NS)
     enc = cdr.WaveformEncoder(FIELDS)
     vec = {t: Vector3StampedEncoder(t.split('/')[0]) for t in VECTOR_TOPICS}
@@ -109,6 +117,13 @@ def write_log(path: Path, seconds: float, compression: str = 'zstd') -> dict:
                                    'rotor', int(s), int(round((s % 1) * 1e9)) % 1_000_000_000,
                                    str(int(round(s / rev_s)))) for s in kt]
         w.write_batch(f'{NS}/keyphasor', T0_NS + np.round(kt * 1e9).astype(np.int64), keys)
+        if poincare and len(kt):
+            _, px, py = _motion(kt, max(seconds / 3, 10.0), rng)
+            ns_k = np.round(kt * 1e9).astype(np.int64)
+            for st in ('bearing_a', 'bearing_b'):      # a PointStamped is a Vector3Stamped's
+                w.write_batch(f'{NS}/analysis/poincare', T0_NS + ns_k,     # bytes
+                              Vector3StampedEncoder(st).encode_array(
+                                  ns_k // 1_000_000_000, ns_k % 1_000_000_000, px, py))
         ts = k + np.arange(80) / 80
         w.write_batch(f'{NS}/speed', T0_NS + np.round(ts * 1e9).astype(np.int64),
                       [cdr.joint_state(int(s), int(round((s % 1) * 1e9)) % 1_000_000_000,

@@ -1,0 +1,160 @@
+"""Readers that read only what a display shows: chunks decompressed, channels decoded, and the
+same tables as from the whole record (issue 21, "Readers that stream").
+
+The log is the benchmark's synthetic rig recording (benchmarks/bench_longlog.py: waveform,
+displacements, probes, keyphasor, speed, /clock, parameter declarations, the analyzer's
+Poincaré points), 6 s in 512 KiB chunks (~30 chunks).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rod_rotor_sim.recording import McapLog, reader
+from rod_rotor_sim.recording.series import load_record, read_csv_table
+
+
+@pytest.fixture(scope='module')
+def rig_log(tmp_path_factory):
+    from benchmarks.bench_longlog import write_log
+    path = tmp_path_factory.mktemp('windows') / 'rig.mcap'
+    write_log(path, 6.0, chunk_size=1 << 19, poincare=True)
+    return path
+
+
+@pytest.fixture
+def unpacked(monkeypatch):
+    """A list that gets one entry per chunk decompressed (every reading path)."""
+    calls = []
+    real = reader._decompress
+    monkeypatch.setattr(reader, '_decompress',
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    return calls
+
+
+def _table(rec, kind, out):
+    from rod_rotor_sim.analysis.display_figures import render
+    return read_csv_table(render(rec, kind, 'bearing_a', out, csv=True)[1])
+
+
+def test_log_ranges_read_only_the_chunks_of_the_window(rig_log, unpacked):
+    log = McapLog(rig_log)
+    chunks = log.index().chunks
+    assert len(chunks) > 20
+    mid = chunks[len(chunks) // 2]
+    lo, hi = mid.message_start_time, mid.message_end_time
+    got = [b for b in log.blocks(lambda ch, _sc: ch.topic.endswith('/speed'),
+                                 log_ranges=[(lo, hi)])]
+    # the chunks meeting [lo, hi]: the middle one and at most its two neighbours
+    assert 1 <= len(unpacked) <= 3 and log.chunks_unpacked == len(unpacked)
+    inside = np.concatenate([b.within([(lo, hi)]).log_times for b in got])
+    every = np.concatenate([b.log_times for b in McapLog(rig_log).blocks(
+        lambda ch, _sc: ch.topic.endswith('/speed'))])
+    assert np.array_equal(inside, every[(every >= lo) & (every <= hi)]) and len(inside) > 10
+
+
+def test_window_displays_read_their_chunks_and_equal_the_whole_record(
+        rig_log, unpacked, tmp_path, monkeypatch):
+    from rod_rotor_sim.analysis import display_figures
+    from rod_rotor_sim.recording.windows import display_record
+    n_chunks = len(McapLog(rig_log).index().chunks)
+    whole = load_record(rig_log)
+    monkeypatch.setattr(display_figures, 'MAX_ROWS', 2)     # 2 spectra over 214 revolutions
+    # the tail kinds: the last revolutions +- 0.5 s of margin (~3 chunks each side) and the
+    # chunk of the parameter declarations; the spectra: 2 windows of 8 revolutions and the
+    # log's ends
+    for kind, most in (('orbit', 8), ('full-spectrum', 9), ('cascade', n_chunks * 2 // 3),
+                       ('waterfall', n_chunks * 2 // 3)):
+        unpacked.clear()
+        rec = display_record(rig_log, kind, 'bearing_a', max_rows=2)
+        assert rec is not None and 0 < len(unpacked) <= most, (kind, len(unpacked), n_chunks)
+        assert len(rec.t) < len(whole.t) / 3
+        ref, got = _table(whole, kind, tmp_path / 'w'), _table(rec, kind, tmp_path / 'r')
+        for col in ref:
+            assert np.allclose(ref[col], got[col], rtol=1e-12, atol=0, equal_nan=True), \
+                (kind, col)
+
+
+def test_centerline_decodes_no_waveform(rig_log, tmp_path, monkeypatch):
+    from rod_rotor_sim.recording import arrays
+    from rod_rotor_sim.recording.windows import display_record
+    whole = load_record(rig_log)
+
+    def refuse(*_a, **_k):
+        raise AssertionError('a waveform block was decoded')
+    monkeypatch.setattr(arrays, 'waveform_columns', refuse)
+    monkeypatch.setattr(arrays, 'waveform_rows', refuse)
+    rec = display_record(rig_log, 'centerline', 'bearing_a')
+    ref, got = _table(whole, 'centerline', tmp_path / 'w'), _table(rec, 'centerline',
+                                                                   tmp_path / 'r')
+    assert len(ref['t_s']) > 200
+    for col in ref:
+        assert np.allclose(ref[col], got[col], rtol=1e-12, equal_nan=True), col
+
+
+def test_an_unfinished_file_is_read_whole(rig_log, tmp_path):
+    from rod_rotor_sim.recording.windows import display_record
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(rig_log.read_bytes()[: rig_log.stat().st_size * 3 // 5])
+    assert display_record(cut, 'orbit', 'bearing_a') is None         # no index: the caller
+    rec = load_record(cut)                                           # reads it whole
+    assert 0.5 * 6.0 < rec.t[-1] - rec.t[0] < 0.7 * 6.0
+    # the walk hands out only the messages of the ranges asked for
+    t0 = McapLog(rig_log).index().chunks[0].message_start_time
+    got = [b for b in McapLog(cut).blocks(lambda ch, _sc: ch.topic.endswith('/speed'),
+                                          log_ranges=[(t0, t0 + 1e9)])]
+    t = np.concatenate([b.log_times for b in got])
+    assert len(t) == 81 and t.min() >= t0     # 80 Hz, both ends and t.max() <= t0 + 1e9
+
+
+def test_speed_and_keyphasor_arrays_equal_the_generic_decoder(rig_log):
+    from rod_rotor_sim.nodes import cdr
+    from rod_rotor_sim.recording import arrays
+    seen = set()
+    for b in McapLog(rig_log).blocks(lambda ch, _sc: ch.topic.endswith(('/speed',
+                                                                        '/keyphasor'))):
+        dec = arrays.generic_decoder(b.schema)
+        ms = [dec(bytes(d)) for d in b.rows()]
+        if b.channel.topic.endswith('/speed'):
+            t, pos, vel = arrays.joint_states(b.payloads)
+            assert np.array_equal(pos, [m.position[0] for m in ms])
+            assert np.array_equal(vel, [m.velocity[0] for m in ms])
+        else:
+            t, ref = arrays.time_references(b.payloads)
+            assert np.array_equal(ref, [m.time_ref.sec + m.time_ref.nanosec * 1e-9
+                                        for m in ms])
+        assert np.array_equal(t, [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                                  for m in ms])
+        seen.add(b.channel.topic)
+    assert len(seen) == 2
+    # rows of different layouts (frame ids, names, empty sequences): one by one
+    msgs = [cdr.joint_state(3, 7, 'r' * (i % 3), ['a', 'bcd', 'ef'][:i % 3],
+                            [0.5 * i] * (i % 2), [2.0 * i, 1.0], [1.0] * i) for i in range(6)]
+    t, pos, vel = arrays.joint_states(msgs)
+    assert np.array_equal(np.isnan(pos), [i % 2 == 0 for i in range(6)])
+    assert np.array_equal(pos[1::2], [0.5, 1.5, 2.5]) and np.array_equal(vel, 2.0 * np.arange(6))
+    with pytest.raises(arrays.NotThisLayout):
+        arrays.joint_states([b'\x00\x01\x00\x00' + b'\x00' * 6])
+
+
+def test_mcap_plot_reads_the_displacement_of_its_windows_only(rig_log, tmp_path):
+    import hashlib
+    from rod_rotor_sim.recording import logs
+    full = logs.collect(rig_log)
+    part = logs.collect(rig_log, 2.0)
+    for name, s in full[0].items():
+        p = part[0][name]
+        assert 0 < len(p.t) < 0.6 * len(s.t)            # the last 2 s (+ margins) of 6 s
+        k = s.t >= s.t[-1] - 2.0
+        assert np.array_equal(p.t[p.t >= s.t[-1] - 2.0], s.t[k])
+    assert all(np.array_equal(full[1][n].x, part[1][n].x) for n in full[1])
+    a = logs.plot_log(rig_log, tmp_path / 'a')
+    orig = logs.collect
+    logs.collect = lambda path, window_s=None: orig(path)      # the whole-record reading
+    try:
+        b = logs.plot_log(rig_log, tmp_path / 'b')
+    finally:
+        logs.collect = orig
+    assert [f.name for f in a] == ['orbits.png', 'spectra.png', 'poincare.png', 'speed.png']
+    assert [hashlib.md5(f.read_bytes()).digest() for f in a] == \
+        [hashlib.md5(f.read_bytes()).digest() for f in b]
