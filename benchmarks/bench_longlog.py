@@ -8,15 +8,17 @@ fields, 21 kHz), eight Vector3Stamped topics at 160 Hz (displacements, probes, s
 parameter declarations -- for ``--minutes`` of simulated time, and the same for the 48 s of the
 demo (or reads ``--demo FILE``, a real demo recording).  The rotor's motion is a 1X orbit
 whose amplitude drifts slowly, plus a 0.5X component and sensor-like noise in the low digits
-(so zstd compresses it about as much as real data).  Then, each in its own process (wall time
-and peak resident memory from ``wait4``):
-
-- ``rod-rotor-sim plot DEMO --kind trend`` and ``--kind orbit`` (target: <= 1.5 s),
-- ``rod-rotor-sim plot LONG --kind trend`` (a streamed trend; target <= 60 s, <= 1 GB),
-- ``rod-rotor-sim mcap info LONG`` (summary section and indexes; target <= 5 s),
-
-printing the long/demo ratios of the same run.  Generating an hour takes about a minute and
-~7 GB of disk (in ``--keep`` or a temporary folder, removed at the end unless kept).
+(so zstd compresses it about as much as real data).  Then, each in its own process (wall time,
+CPU = user + system of the process and its threads, and peak resident memory from ``wait4``),
+the rows of ``--only`` (:data:`ROWS`; default :data:`DEFAULT_ROWS`) on the demo and the long
+log: ``plot --kind trend`` (streamed; target <= 60 s and <= 1 GB for the hour), ``orbit``
+(the last revolutions), ``cascade`` (spectra spread over the log), ``centerline``,
+``mcap plot``, ``mcap info`` (summary section and indexes; target <= 5 s) and replay's
+preparation (``McapLog.channel_stats``, the index alone); the plot of the demo: target
+<= 1.5 s.  The load average is printed before and after (wall times on a shared machine
+are unreliable: compare the CPU column).  Printed: the long/demo ratios of the same run.
+Generating an hour takes 1-3 minutes and ~9 GB of disk (in ``--keep`` or a temporary
+folder, removed at the end unless kept).
 
 ``--compression FILE`` instead measures the recorder's chunk compression choices (zstd, lz4,
 none) on the messages of a real recording: size and writer CPU per hour (docs/RECORDING.md).
@@ -152,6 +154,29 @@ def _declarations(w, log_ns: int) -> None:
     w.write('/parameter_events', serialize_message(ev), log_ns)
 
 
+#: the rows: which log, then the command (FILE, OUT replaced) or a Python snippet
+ROWS = {
+    'demo trend': ('demo', 'plot FILE --kind trend --out OUT'),
+    'demo orbit': ('demo', 'plot FILE --kind orbit --out OUT'),
+    'demo cascade': ('demo', 'plot FILE --kind cascade --out OUT'),
+    'demo centerline': ('demo', 'plot FILE --kind centerline --out OUT'),
+    'demo mcap-plot': ('demo', 'mcap plot FILE --out OUT'),
+    'demo info': ('demo', 'mcap info FILE'),
+    'demo prepare': ('demo', 'import rod_rotor_sim.recording as r; '
+                             'assert r.McapLog("FILE").channel_stats()'),
+    'long info': ('long', 'mcap info FILE'),
+    'long prepare': ('long', 'import rod_rotor_sim.recording as r; '
+                             'assert r.McapLog("FILE").channel_stats()'),
+    'long orbit': ('long', 'plot FILE --kind orbit --out OUT'),
+    'long cascade': ('long', 'plot FILE --kind cascade --out OUT'),
+    'long trend': ('long', 'plot FILE --kind trend --out OUT'),
+    'long centerline': ('long', 'plot FILE --kind centerline --out OUT'),
+    'long mcap-plot': ('long', 'mcap plot FILE --out OUT'),
+}
+DEFAULT_ROWS = ('demo trend,demo orbit,demo cascade,demo info,demo prepare,long info,'
+                'long prepare,long orbit,long cascade,long trend')
+
+
 def _run(label: str, args: list[str]) -> dict:
     """Run a command; wall [s], peak RSS [MB], return code."""
     t0 = time.perf_counter()
@@ -222,6 +247,8 @@ def main(argv=None) -> int:
     ap.add_argument('--demo', default=None, help='a demo recording to compare with (default: '
                     'a synthetic 48 s one)')
     ap.add_argument('--keep', default=None, help='folder for the logs (kept); default temporary')
+    ap.add_argument('--only', default=DEFAULT_ROWS, help='comma-separated rows to run (default '
+                    f'{DEFAULT_ROWS}; all: {",".join(ROWS)})')
     a = ap.parse_args(argv)
     exe = str(Path(sys.executable).parent / 'rod-rotor-sim')
     folder = Path(a.keep) if a.keep else Path(tempfile.mkdtemp(prefix='bench_longlog_'))
@@ -248,26 +275,30 @@ def main(argv=None) -> int:
                   f'{long.stat().st_size / 1e9:.2f} GB in {time.perf_counter() - t0:.1f} s')
         out = folder / 'plots'
         print(f'readers (each in its own process; demo {demo.stat().st_size / 1e6:.0f} MB, '
-              f'long {long.stat().st_size / 1e9:.2f} GB):')
+              f'long {long.stat().st_size / 1e9:.2f} GB; load average '
+              f'{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):')
         r = {}
-        r['demo trend'] = _run('plot demo --kind trend', [exe, 'plot', str(demo), '--kind',
-                                                          'trend', '--out', str(out)])
-        r['demo orbit'] = _run('plot demo --kind orbit', [exe, 'plot', str(demo), '--kind',
-                                                          'orbit', '--out', str(out)])
-        r['demo info'] = _run('mcap info demo', [exe, 'mcap', 'info', str(demo)])
-        r['long info'] = _run('mcap info long', [exe, 'mcap', 'info', str(long)])
-        r['long trend'] = _run('plot long --kind trend', [exe, 'plot', str(long), '--kind',
-                                                          'trend', '--out', str(out)])
+        for name in a.only.split(','):
+            if name not in ROWS:
+                ap.error(f'--only: no row {name!r} (rows: {", ".join(ROWS)})')
+            which, args = ROWS[name]
+            path = str(demo if which == 'demo' else long)
+            cmd = [sys.executable, '-c', args.replace('FILE', path)] if args.startswith(
+                'import') else [exe] + [path if x == 'FILE' else str(out) if x == 'OUT' else x
+                                        for x in args.split()]
+            r[name] = _run(name, cmd)
+        print(f'load average after: {os.getloadavg()[0]:.1f}')
         ratio = 60.0 * a.minutes / 48.0
-        lt, dt, li, di = r['long trend'], r['demo trend'], r['long info'], r['demo info']
-        print(f'\nsame run, long ({a.minutes:g} min) / demo (48 s) = {ratio:.0f}x the data:')
-        print(f'  plot --kind trend : {lt["wall"]:.1f} s vs {dt["wall"]:.2f} s = '
-              f'{lt["wall"] / dt["wall"]:.1f}x (target <= 60 s); peak memory '
-              f'{lt["rss_mb"]:.0f} MB vs {dt["rss_mb"]:.0f} MB (target <= 1024 MB)')
-        print(f'  mcap info         : {li["wall"]:.2f} s vs {di["wall"]:.2f} s = '
-              f'{li["wall"] / di["wall"]:.1f}x (target <= 5 s)')
-        print(f'  plot demo         : trend {dt["wall"]:.2f} s, orbit '
-              f'{r["demo orbit"]["wall"]:.2f} s (target <= 1.5 s)')
+        print(f'\nsame run, long ({a.minutes:g} min) / demo (48 s) = {ratio:.0f}x the data '
+              '(wall; CPU = user + system of the process and its threads):')
+        for name in r:
+            if name.startswith('long ') and 'demo ' + name[5:] in r:
+                lg, dm = r[name], r['demo ' + name[5:]]
+                print(f'  {name[5:]:18s}: {lg["wall"]:6.1f} s vs {dm["wall"]:5.2f} s wall = '
+                      f'{lg["wall"] / dm["wall"]:5.1f}x, CPU {lg["cpu"]:5.1f} vs '
+                      f'{dm["cpu"]:4.2f} s, peak {lg["rss_mb"]:4.0f} vs {dm["rss_mb"]:3.0f} MB')
+        print('  targets: plot of the demo <= 1.5 s; a 1-hour trend <= 60 s and <= 1 GB; '
+              'mcap info of the hour <= 5 s')
     finally:
         if not a.keep:
             shutil.rmtree(folder, ignore_errors=True)

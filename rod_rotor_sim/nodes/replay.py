@@ -125,7 +125,15 @@ class Replay(Node):
 
     # preparation ----------------------------------------------------------------------------
     def prepare(self):
-        """Check the whole file and create publishers; raises ReplayError with the reason."""
+        """Check the file and create publishers; raises ReplayError with the reason.
+
+        A finished file (summary and indexes intact) is prepared from its index alone:
+        message counts and span per channel from the MessageIndex records, no chunk read
+        (seconds for an hour-long log); its chunks' CRCs are checked as playback reaches
+        them (a damaged one stops a strict replay there, exit 1, or is skipped with
+        ``allow_partial``).  Any other file is read whole first, so a truncated or damaged
+        one is refused (or its readable part measured) before anything is published.
+        """
         path = self.get_parameter('input').value
         if not path:
             raise ReplayError('no input file: give FILE or -p input:=FILE')
@@ -133,11 +141,7 @@ class Replay(Node):
         pats = [re.compile(t) for t in self.get_parameter('topics').value if t]
         try:
             self.log = recording.McapLog(path)
-            counts, first, last = {}, None, None
-            for channel, schema, msg in self.log.messages(partial=self.partial):
-                counts[channel.id] = counts.get(channel.id, 0) + 1
-                first = msg.log_time if first is None else min(first, msg.log_time)
-                last = msg.log_time if last is None else max(last, msg.log_time)
+            counts, first, last = self._spans()
         except recording.LogError as exc:
             raise ReplayError(str(exc)) from None
         for problem in self.log.scan.problems:
@@ -187,6 +191,22 @@ class Replay(Node):
         self._log_first, self._log_end = first, last
         self.get_logger().info(f'{self.log.path}: {sum(counts.values())} messages on '
                                f'{len(self.pubs)} topics over {(last - first) / 1e9:.2f} s')
+
+    def _spans(self):
+        """({channel id: messages}, first, last log time [ns]) of the readable messages."""
+        stats = self.log.channel_stats()
+        if stats is not None:
+            stats = {cid: v for cid, v in stats.items() if v[0]}
+            if not stats:
+                return {}, None, None
+            return ({cid: v[0] for cid, v in stats.items()},
+                    min(v[1] for v in stats.values()), max(v[2] for v in stats.values()))
+        counts, first, last = {}, None, None
+        for channel, _schema, msg in self.log.messages(partial=self.partial):
+            counts[channel.id] = counts.get(channel.id, 0) + 1
+            first = msg.log_time if first is None else min(first, msg.log_time)
+            last = msg.log_time if last is None else max(last, msg.log_time)
+        return counts, first, last
 
     def _tick_clock(self):
         if not self.playing:
