@@ -34,8 +34,9 @@ BEARINGS = [(s, ix, iy) for s, (ix, iy) in BEARING_STATIONS.items()]
 WAVEFORM_FIELDS = ['t', 'angle', 'speed_rpm'] + list(DOF_NAMES) + ['contact']
 # diagnostic_msgs/DiagnosticStatus levels (the byte values), without importing the message
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
-# columns of the publish-grid array ``Output.grid``: the 12 DOFs, the shaft angle, the speed
-GRID_ANGLE, GRID_RPM = 12, 13
+# columns of the publish-grid array ``Output.grid``: the 12 DOFs, the shaft angle, the speed;
+# support.model = pedestal: then the housings' velocities (xHA, yHA, xHB, yHB) [m/s]
+GRID_ANGLE, GRID_RPM, GRID_HOUSING = 12, 13, 14
 
 
 @dataclass
@@ -55,7 +56,8 @@ class Output:
     """What one :meth:`SimulatorCore.advance` produced (times are simulation time [s]).
 
     ``t_grid`` (m,) publish-grid times; ``grid`` (m, 14) the 12 DOFs [m, rad], the shaft angle
-    [rad] and the speed [rpm] at them; ``volts`` per bearing the X, Y probe voltages [V] (m,);
+    [rad] and the speed [rpm] at them (m, 18 with pedestals: + the housings' velocities
+    [m/s]); ``volts`` per bearing the X, Y probe voltages [V] (m,);
     ``speed_rows`` indices into the grid where a ``speed`` sample is due; ``keyphasors``
     (time, revolution number); ``waveform`` complete waveform blocks, each (n, 16) in
     :data:`WAVEFORM_FIELDS` order; ``t_end`` the simulation time reached; ``new_events`` True
@@ -254,7 +256,9 @@ class SimulatorCore:
         new_events = self._note_validity(getattr(block, 'warnings', [])) or new_events
 
         # per-sample topics on the publish grid
-        tg, yg = self.resampler.push(t, np.column_stack((q, angle, rpm)))
+        hv = getattr(block, 'housing_velocity', None)     # pedestals only
+        cols = (q, angle, rpm) if hv is None else (q, angle, rpm, hv)
+        tg, yg = self.resampler.push(t, np.column_stack(cols))
         dt = 1.0 / self.values['publish_rate_hz']
         # the voltages are computed whoever listens: the probes' noise and glitch sequence
         # does not depend on subscribers

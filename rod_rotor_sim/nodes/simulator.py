@@ -92,6 +92,9 @@ class SimulatorNode(Node):
         self._sample_pubs = {f'{s}/{kind}': p for kind, group in (
             ('displacement', self.pub_disp), ('swing', self.pub_swing),
             ('probes', self.pub_probe)) for s, p in group.items()}
+        if self.core.sim.pedestal:     # support.model = pedestal: the housings' velocities
+            self._sample_pubs.update({f'{s}/housing_velocity': pub(
+                Vector3Stamped, f'{s}/housing_velocity', qos) for s, _, _ in BEARINGS})
         self._encoders: dict = {}                      # by frame_id, built on first use
         self._step_cost = 2e-5                         # wall s per step, learnt as we go
 

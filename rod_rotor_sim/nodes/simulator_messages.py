@@ -19,8 +19,8 @@ from sensor_msgs.msg import JointState, PointCloud2, PointField, TimeReference
 
 from rod_rotor_sim._stamps import stamp_parts
 from rod_rotor_sim.nodes.common import kv, to_stamp
-from rod_rotor_sim.nodes.sim_core import (BEARINGS, DISPLACEMENT, GRID_ANGLE, GRID_RPM, SWING,
-                                          WAVEFORM_FIELDS)
+from rod_rotor_sim.nodes.sim_core import (BEARINGS, DISPLACEMENT, GRID_ANGLE, GRID_HOUSING,
+                                          GRID_RPM, SWING, WAVEFORM_FIELDS)
 
 
 def waveform_fields() -> list[PointField]:
@@ -80,7 +80,8 @@ def diagnostic_array(t: float, statuses, node_fqn: str) -> DiagnosticArray:
 
 def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=None):
     """The 1 kHz topics of one core output as (relative topic, encoded CDR) pairs in publish
-    order: displacements, swings, probes.  ``encoders`` caches one encoder per frame id;
+    order: displacements, swings, probes (and, with pedestals, the housings' velocities [m/s]).
+    ``encoders`` caches one encoder per frame id;
     ``wanted(topic)`` skips topics nobody listens to; ``zero_voltage`` per bearing [V].
     """
     from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
@@ -102,6 +103,12 @@ def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=No
         if wanted(topic):
             vx, vy = out.volts[s]
             data = enc(topic).encode(sec, nsec, vx, vy, zero_voltage[s])
+            streams.append((topic, data))
+    for k, (s, _, _) in enumerate(BEARINGS if yg.shape[1] > GRID_HOUSING else ()):
+        topic = f'{s}/housing_velocity'          # support.model = pedestal only
+        if wanted(topic):
+            c = GRID_HOUSING + 2 * k
+            data = enc(f'{s}_housing').encode(sec, nsec, yg[:, c], yg[:, c + 1])
             streams.append((topic, data))
     return streams
 

@@ -31,6 +31,9 @@ SIMULATOR_DATA_TOPICS = (tuple(f'{s}/displacement' for s in DISPLACEMENT_STATION
                          + tuple(f'{s}/swing' for s in SWING_STATIONS)
                          + tuple(f'{s}/probes' for s in BEARING_STATIONS)
                          + ('speed', 'keyphasor', 'waveform'))
+#: support.model = pedestal only: each bearing housing's absolute velocity [m/s] (x, y), beside
+#: the probes that measure the journal relative to it (docs/MODEL.md section 14).
+HOUSING_TOPICS = tuple(f'{s}/housing_velocity' for s in BEARING_STATIONS)
 #: The analyzer's result topics.
 ANALYZER_OUTPUT_TOPICS = ('analysis/poincare',) + tuple(
     f'analysis/{s}/{kind}' for s in STATIONS for kind in ('spectrum', 'orders', 'trend'))
