@@ -1,7 +1,8 @@
 """Benchmark of the live rig: simulator + analyzer together, against a plain rclpy baseline.
 
-``python -m benchmarks.bench_nodes [seconds] [--publishing] [--tick]`` (default 10 s per
-measurement; ``--publishing``: only section 4; ``--tick``: only section 5).
+``python -m benchmarks.bench_nodes [seconds] [--publishing] [--tick] [--rig]`` (default 10 s
+per measurement; ``--publishing``: only section 4; ``--tick``: only section 5 and then section
+6; ``--rig``: only section 6).
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
@@ -19,6 +20,14 @@ measurement; ``--publishing``: only section 4; ``--tick``: only section 5).
    against the former 2 ms tick with the handlers, same run.  The simulator publishes only
    the sample topics somebody subscribes to, so a last row runs the 10 ms tick with the
    recorder (another process) subscribed to every topic.
+6. The rig at 1x real time: CPU per process -- simulator, analyzer, monitor (the alarms),
+   recorder on every topic, dashboard with its page open in headless Chromium when installed
+   (the browser's drawing is printed apart: not the rig's) -- and the rig's total; the
+   simulator alone (CPU at 1x, achievable real-time factor with the probe as its one
+   subscriber) with its former run and publish paths patched back in (an executor timer for
+   the tick, typed speed/keyphasor/waveform//clock messages) against today's, same run; every
+   CPU figure also as a ratio to a bare rclpy process publishing Vector3Stamped at 1 kHz (the
+   least a Python publisher pays here), measured in the same run.
 
 Metrics: delivered rate [msg/s wall]; loss (missing stamps on the 1 ms grid / missing sequence
 numbers); latency = receive wall time minus the sample's due time, the due time being the
@@ -192,6 +201,177 @@ def publishing_cost(probe, env, seconds) -> None:
     print(f'CPU ratio at 1x (pre-serialised / typed, same run): {b / a:.2f}')
 
 
+# the simulator with its run loop and derived-topic publishing switched (the former ones: an
+# executor timer for the tick, typed speed/keyphasor/waveform//clock messages)
+RIG_SIM = r"""
+import os, sys
+from rod_rotor_sim.nodes import simulator as S
+S.TICK_THREAD = os.environ.get('BENCH_TICK_THREAD', '1') == '1'
+S.RAW_DERIVED = os.environ.get('BENCH_RAW_DERIVED', '1') == '1'
+sys.exit(S.main(['simulator'] + sys.argv[1:]))
+"""
+
+
+def _baseline_cpu(probe, env, seconds) -> float:
+    """CPU share [cores] of the bare rclpy 1 kHz Vector3Stamped publisher (BASELINE)."""
+    p = _start([sys.executable, '-c', BASELINE], env)
+    try:
+        probe.spin_for(30.0, until=lambda: probe.node.count_publishers('/bench/baseline') > 0)
+        probe.spin_for(1.0)
+        c0, w0 = _cpu_seconds(p.pid), time.monotonic()
+        probe.spin_for(seconds)
+        return (_cpu_seconds(p.pid) - c0) / (time.monotonic() - w0)
+    finally:
+        _stop(p)
+
+
+PACING = '/rotor/rotor_simulator: pacing'
+
+
+def _pacing_mark(probe, pids) -> tuple[float, float, dict]:
+    """(simulation time [s], wall time, CPU seconds per pid) at the arrival of the next
+    pacing status of the simulator (1 Hz): simulation-time progress and CPU over the same span.
+    """
+    n = probe.diag_seen.get(PACING, 0)
+    probe.spin_for(5.0, until=lambda: probe.diag_seen.get(PACING, 0) > n)
+    wall = time.monotonic()
+    cpu = {k: _cpu_seconds(pid) for k, pid in pids.items()}
+    return float(probe.diag.get(PACING, {}).get('sim_time_s', 'nan')), wall, cpu
+
+
+def _measure_sim_per_sim_s(probe, env, cmd, seconds) -> dict:
+    """The simulator alone: at real_time_factor 1 its CPU share and CPU seconds per simulated
+    second, the latency of bearing_a/displacement; at 0 the achieved factor and the simulated
+    seconds per CPU second (what it would reach on a core of its own: robust to the load).
+    """
+    res = {}
+    for rtf in ('1.0', '0.0'):
+        p = _start(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}'], env)
+        try:
+            probe.diag.clear()
+            probe.spin_for(120.0, until=lambda: float(
+                probe.diag.get(PACING, {}).get('sim_time_s', 0)) > 1.0)
+            s0, w0, c0 = _pacing_mark(probe, {'sim': p.pid})
+            probe.record(seconds)
+            s1, w1, c1 = _pacing_mark(probe, {'sim': p.pid})
+        finally:
+            _stop(p)
+        cpu, sim, wall = c1['sim'] - c0['sim'], s1 - s0, w1 - w0
+        if rtf == '1.0':
+            st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
+            res.update(cpu=cpu / wall, cpu_per_sim=cpu / sim, rtf1=sim / wall,
+                       p50=st['p50_ms'], p99=st['p99_ms'], rate=st['rate'])
+        else:
+            res.update(rtf0=sim / wall, rtf0_per_cpu=sim / cpu)
+    return res
+
+
+def rig_cost(probe, env, seconds) -> None:
+    """Section 6: the simulator before/after (alone) and the whole rig at 1x; see the module
+    docstring.
+    """
+    base = _baseline_cpu(probe, env, seconds)
+    print(f'\nbaseline: bare rclpy 1 kHz Vector3Stamped publisher {base:.1%} of a core '
+          f'(load {os.getloadavg()[0]:.2f})')
+    print('\n| simulator alone, defaults | CPU at 1x, % of a core | CPU s per simulated s '
+          '| / baseline | latency p50 / p99, ms | real-time factor at RTF 0: achieved / '
+          'per CPU s (own core) |')
+    print('|---|---|---|---|---|---|')
+    former = None
+    for label, tick_thread, raw in (('former: executor timer, typed derived topics', '0', '0'),
+                                    ('now: own tick loop, CDR derived topics', '1', '1')):
+        e = dict(env, BENCH_TICK_THREAD=tick_thread, BENCH_RAW_DERIVED=raw)
+        r = _measure_sim_per_sim_s(probe, e, [sys.executable, '-c', RIG_SIM], seconds)
+        ratio = '' if former is None else (
+            f" ({r['cpu_per_sim'] / former['cpu_per_sim']:.2f} / "
+            f"{r['rtf0_per_cpu'] / former['rtf0_per_cpu']:.2f} of the former)")
+        former = former or r
+        print(f"| {label}{ratio} | {r['cpu']:.0%} (achieved {r['rtf1']:.2f}x) | "
+              f"{r['cpu_per_sim']:.3f} | {r['cpu_per_sim'] / base:.2f} | "
+              f"{r['p50']:.1f} / {r['p99']:.1f} | {r['rtf0']:.1f} / {r['rtf0_per_cpu']:.1f} |",
+              flush=True)
+    _rig_at_1x(probe, env, seconds, base)
+
+
+def _rig_at_1x(probe, env, seconds, base) -> None:
+    from benchmarks.bench_dashboard import Chromium, chromium_path, free_port, js_model
+    port = free_port()
+    tmp = tempfile.mkdtemp(prefix='bench_rig_')
+    procs = {}
+    browser = None
+    try:
+        for name, args in (('analyzer', []), ('monitor', []),
+                           ('recorder', ['--ros-args', '-p',
+                                         f'output:={Path(tmp) / "rig.mcap"}']),
+                           ('dashboard', ['--port', str(port)]), ('simulator', [])):
+            procs[name] = _start([BIN / name] + args, env)
+        probe.diag.clear()
+        probe.spin_for(120.0, until=lambda: float(
+            probe.diag.get(PACING, {}).get('sim_time_s', 0)) > 1.0)
+        lat_note = 'no browser (chromium not installed): the dashboard serves no page'
+        tree = []
+        if chromium_path() is not None:
+            import urllib.request
+            browser = Chromium()
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                try:
+                    urllib.request.urlopen(f'http://127.0.0.1:{port}/ready', timeout=2).close()
+                    break
+                except OSError:
+                    probe.spin_for(0.5)
+            browser.open(f'http://127.0.0.1:{port}/')
+            browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
+            browser.evaluate('window.rrs_latency_ms = []; 0')
+            import psutil
+            tree = [psutil.Process(browser.proc.pid)]
+            tree += tree[0].children(recursive=True)
+        probe.spin_for(1.0)
+
+        def browser_cpu():
+            total = 0.0
+            for q in tree:
+                try:
+                    t = q.cpu_times()
+                    total += t.user + t.system
+                except Exception:           # a renderer that ended
+                    pass
+            return total
+        pids = {n: q.pid for n, q in procs.items()}
+        b0 = browser_cpu()
+        s0, w0, c0 = _pacing_mark(probe, pids)
+        probe.record(seconds)
+        s1, w1, c1 = _pacing_mark(probe, pids)
+        b1 = browser_cpu()
+        wall, sim = w1 - w0, s1 - s0
+        if browser is not None:
+            lat = np.array(browser.evaluate('window.rrs_latency_ms || []') or [], dtype=float)
+            lat_note = (f'dashboard sample-to-screen latency p50 {np.percentile(lat, 50):.0f} ms, '
+                        f'p90 {np.percentile(lat, 90):.0f} ms over {lat.size} refreshes'
+                        if lat.size else 'no dashboard refresh drawn')
+        rc = {n: q.poll() for n, q in procs.items()}
+    finally:
+        if browser is not None:
+            browser.close()
+        _stop(*procs.values())
+    share = {n: (c1[n] - c0[n]) / wall for n in procs}
+    per_sim = {n: (c1[n] - c0[n]) / sim for n in procs}
+    total, total_sim = sum(share.values()), sum(per_sim.values())
+    print(f'\nthe rig at 1x real time ({wall:.1f} s wall, {sim:.1f} s simulated: achieved '
+          f'real-time factor {sim / wall:.2f}; load {os.getloadavg()[0]:.2f}):\n')
+    print('| process | CPU, % of a core | CPU s per simulated s (= % of a core at 1x when '
+          'keeping up) | / baseline |')
+    print('|---|---|---|---|')
+    for n in ('simulator', 'analyzer', 'monitor', 'recorder', 'dashboard'):
+        dead = '' if rc[n] is None else f' (exited {rc[n]})'
+        print(f'| {n}{dead} | {share[n]:.0%} | {per_sim[n]:.3f} | {per_sim[n] / base:.2f} |')
+    print(f'| **rig total** | **{total:.0%}** | **{total_sim:.3f}** | {total_sim / base:.2f} |')
+    if tree:
+        print(f'| (chromium drawing the page: not the rig) | {(b1 - b0) / wall:.0%} | '
+              f'{(b1 - b0) / sim:.3f} | – |')
+    print(lat_note, flush=True)
+
+
 def _env() -> dict:
     env = dict(os.environ)
     env.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(150, 200)))
@@ -235,9 +415,12 @@ class Probe:
             'poincare', lambda m: (_stamp(m.header.stamp), 0.0) if m.header.frame_id ==
             'disk_1' else (None, None)), 500)
 
+        self.diag_seen: dict[str, int] = {}     # status name -> messages received
+
         def diag(msg):
             for st in msg.status:
                 self.diag[st.name] = {v.key: v.value for v in st.values}
+                self.diag_seen[st.name] = self.diag_seen.get(st.name, 0) + 1
         self.node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
 
     def spin_for(self, seconds: float, until=None) -> None:
@@ -310,7 +493,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     only_pub = '--publishing' in argv
     only_tick = '--tick' in argv
-    argv = [a for a in argv if a not in ('--publishing', '--tick')]
+    only_rig = '--rig' in argv
+    argv = [a for a in argv if a not in ('--publishing', '--tick', '--rig')]
     seconds = float(argv[0]) if argv and argv[0].replace('.', '').isdigit() else 10.0
     env = _env()
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
@@ -324,6 +508,10 @@ def main(argv=None) -> int:
             return 0
         if only_tick:
             tick_cost(probe, env, seconds)
+            rig_cost(probe, env, seconds)
+            return 0
+        if only_rig:
+            rig_cost(probe, env, seconds)
             return 0
         # 1. baseline
         base = _start([sys.executable, '-c', BASELINE], env)
@@ -407,6 +595,8 @@ def main(argv=None) -> int:
         publishing_cost(probe, env, seconds)
         # 5. the cost of the integration tick
         tick_cost(probe, env, seconds)
+        # 6. the rig at 1x, and the simulator's run/publish paths before and after
+        rig_cost(probe, env, seconds)
     finally:
         probe.close()
     return 0

@@ -139,3 +139,45 @@ def test_only_subscribed_sample_topics_are_encoded_and_published(rclpy_context):
         ex.shutdown()
         listener.destroy_node()
         sim.destroy_node()
+
+
+def test_derived_topics_go_out_as_the_bytes_of_the_typed_messages(rclpy_context, monkeypatch):
+    """speed, keyphasor, waveform and /clock leave the node as pre-serialised CDR
+    (RAW_DERIVED) that decodes to exactly the typed messages built from the same core output,
+    byte for byte what rclpy serialises (alignment bytes aside).
+    """
+    from rclpy.parameter import Parameter
+    from rclpy.publisher import Publisher
+    from rclpy.serialization import deserialize_message, serialize_message
+    from rod_rotor_sim.nodes import simulator_messages as M
+    from rod_rotor_sim.nodes.simulator import RAW_DERIVED, SimulatorNode
+    assert RAW_DERIVED
+    sim = SimulatorNode(context=rclpy_context,
+                        parameter_overrides=[Parameter('bearing.model', value='short')])
+    try:
+        sim.pacer.set_rtf(0.0, 0.0, 0.0)
+        sent = {}
+        # the class's publish (the node's own path: nothing replaced on the instances)
+        monkeypatch.setattr(Publisher, 'publish',
+                            lambda self, m: sent.setdefault(self.topic_name, []).append(m))
+        outs = []
+        advance = sim.core.advance
+        sim.core.advance = lambda n: outs.append(advance(n)) or outs[-1]
+        while len(sent.get('/rotor/waveform', [])) < 3:
+            sim._tick()
+        expected = {'/rotor/speed': [m for o in outs for _, m in M.speed_samples(o)],
+                    '/rotor/keyphasor': [M.keyphasor_msg(t, n) for o in outs
+                                         for t, n in o.keyphasors],
+                    '/rotor/waveform': [M.waveform_msg(r) for o in outs for r in o.waveform],
+                    '/clock': [M.clock_msg(o.t_end) for o in outs]}
+        for topic, msgs in expected.items():
+            got = sent.get(topic, [])
+            assert len(got) == len(msgs) > 0, topic
+            for raw, msg in zip(got, msgs):
+                assert type(raw) is bytes, topic
+                assert deserialize_message(raw, type(msg)) == msg, topic
+                ref = serialize_message(msg)
+                assert len(raw) == len(ref) and all(
+                    a == b or a == 0 for a, b in zip(raw, ref)), topic
+    finally:
+        sim.destroy_node()

@@ -35,16 +35,25 @@ def kv(key: str, value) -> KeyValue:
 
 
 class PolledGroup(rclpy.callback_groups.CallbackGroup):
-    """A callback group no executor runs: its subscriptions are read by the node itself in
-    batches (:func:`take_all`, e.g. from a 10 Hz timer) instead of one executor callback per
-    message, which costs more than most handlers at a hundred messages a second.
+    """A callback group whose subscriptions the node reads itself, in batches
+    (:func:`take_all`), instead of one executor callback per message, which costs more than
+    most handlers at a hundred messages a second.
+
+    ``executed=False`` (default): no executor runs them; the node polls them, e.g. from a
+    10 Hz timer (monitor, dashboard, analyzer).  ``executed=True``: the executor waits on them
+    and hands a ready subscription's first message to its callback, which takes the rest of
+    its queue itself (the recorder: one dispatch per wake-up, not per message).
     """
 
+    def __init__(self, executed: bool = False):
+        super().__init__()
+        self.executed = bool(executed)
+
     def can_execute(self, entity) -> bool:
-        return False
+        return self.executed
 
     def beginning_execution(self, entity) -> bool:
-        return False
+        return self.executed
 
     def ending_execution(self, entity) -> None:
         pass
@@ -248,7 +257,12 @@ def run_node(node_cls, args=None) -> int:
             return 2
         warn_startup(node)
         node.declaration_announcer = DeclarationAnnouncer(node)
-        rclpy.spin(node)
+        # a node with its own loop (the simulator's tick) runs it; the others spin
+        run = getattr(node, 'run_until_shutdown', None)
+        if run is not None:
+            run()
+        else:
+            rclpy.spin(node)
     except StartupError as exc:     # raised from a callback early in the node's life
         print(f'{name}: error: {exc}', file=sys.stderr)
         return 2

@@ -19,7 +19,8 @@ topic and ``/parameter_events`` (the simulator's clearance, speed and kb).  ``--
 plays a recording into the same page instead (no ROS; controls off), at ``--rate`` times its
 recorded pace.
 
-``GET /ready`` answers ``ok`` without building a page (a readiness probe).
+``GET /ready`` answers ``ok`` without building a page (a readiness probe); ``GET /ack?page=ID&
+seq=N`` is the page's acknowledgement of a drawn refresh (flow control).
 
 Security: the server binds 127.0.0.1 unless ``--address`` names another address; then it warns,
 and the controls are off unless ``--token T`` was given at start and the page is opened as
@@ -35,9 +36,11 @@ import collections
 import html
 import math
 import os
+import secrets
 import sys
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -61,6 +64,7 @@ UM = 1e6
 LOOPBACK = ('127.0.0.1', 'localhost', '::1')
 LEVEL_COLOUR = {'ok': '#2e7d32', 'alert': '#f9a825', 'danger': '#c62828', 'not_ok': '#757575'}
 _LEVEL_NUM = {0: 'ok', 1: 'alert', 2: 'danger', 3: 'not_ok'}
+PAGES: weakref.WeakValueDictionary = weakref.WeakValueDictionary()   # page id -> open Page
 
 
 def _stamp(h) -> float:
@@ -402,9 +406,12 @@ class Page:
         self.sent = 0
         self.sent_at = 0.0
         self.acked = 0
-        self.ack = Div(text='0', name='ack_div', visible=False)
-        self.ack.on_change('text', lambda attr, old, new: self._on_ack(new))
-        doc.add_root(self.ack)
+        # the acknowledgement is a plain GET /ack (AckHandler), not a model change: a change
+        # made in the browser comes back as a document patch that Bokeh validates, applies and
+        # dispatches (~1/3 of the server's work per refresh)
+        self.page_id = secrets.token_hex(8)
+        PAGES[self.page_id] = self
+        doc.on_session_destroyed(lambda _ctx, pid=self.page_id: PAGES.pop(pid, None))
         self._latency_js(doc)
         self._circles()
         doc.add_periodic_callback(self.update, UPDATE_MS)
@@ -415,7 +422,7 @@ class Page:
         it through the DevTools protocol).
         """
         from bokeh.models import CustomJS
-        args = {'src': self.s_meta, 'ack': self.ack}
+        args = {'src': self.s_meta, 'page': self.page_id}
         self.s_meta.js_on_change('streaming', CustomJS(args=args, code="""
             const n = src.data.recv.length - 1;
             const recv = src.data.recv[n], seq = src.data.seq[n];
@@ -423,7 +430,7 @@ class Page:
                 window.rrs_latency_ms = window.rrs_latency_ms || [];
                 window.rrs_latency_ms.push(Date.now() - recv);
                 window.rrs_frames = (window.rrs_frames || 0) + 1;
-                ack.text = String(seq);
+                fetch(`ack?page=${page}&seq=${seq}`, {cache: 'no-store'}).catch(() => {});
             });"""))
 
     def _on_ack(self, text) -> None:
@@ -686,24 +693,29 @@ class RosFeed:
         from rclpy.qos import qos_profile_parameter_events
         from sensor_msgs.msg import JointState, PointCloud2
         qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
-        node.create_subscription(PointCloud2, 'waveform', store.on_waveform, qos)
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        def subscribe(*args, **kw):
+            # no QoS-event handlers: each is an entry of the wait set that rclpy's executor
+            # rebuilds in Python at every wake-up (~50 a second here)
+            return node.create_subscription(*args, **kw, event_callbacks=(
+                SubscriptionEventCallbacks(use_default_callbacks=False)))
+        subscribe(PointCloud2, 'waveform', store.on_waveform, qos)
         # the trends (4 x 36 messages/s at 2142 rpm) are taken in batches by a 10 Hz timer as
         # serialised bytes: an executor callback per message cost more than the page itself
         from rod_rotor_sim.nodes.common import PolledGroup
         group = PolledGroup()
-        self.trend_subs = {s: node.create_subscription(
+        self.trend_subs = {s: subscribe(
             JointState, f'analysis/{s}/trend', lambda m, s=s: store.on_trend(s, m), qos,
             raw=True, callback_group=group) for s in STATIONS}
         from rclpy.clock import Clock, ClockType
         node.create_timer(0.1, self._poll_trends, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # (the Poincare points are the waveform's positions at the key pulses: no subscription)
-        node.create_subscription(DiagnosticArray, '/diagnostics', store.on_diagnostics, 50,
-                                 raw=True)
-        node.create_subscription(DiagnosticArray, 'analysis/alarms', store.on_alarms, 50,
-                                 raw=True)
-        node.create_subscription(DiagnosticArray, LABEL_TOPIC, store.on_label, 10)
-        node.create_subscription(ParameterEvent, '/parameter_events', store.on_parameter_event,
-                                 qos_profile_parameter_events)
+        subscribe(DiagnosticArray, '/diagnostics', store.on_diagnostics, 50, raw=True)
+        subscribe(DiagnosticArray, 'analysis/alarms', store.on_alarms, 50, raw=True)
+        subscribe(DiagnosticArray, LABEL_TOPIC, store.on_label, 10)
+        subscribe(ParameterEvent, '/parameter_events', store.on_parameter_event,
+                  qos_profile_parameter_events)
         from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
         from rclpy.parameter_client import AsyncParameterClient
         # the parameter client's answers in a group of their own, on a second executor thread:
@@ -913,10 +925,19 @@ def serve(store: Store, port: int, address: str, controller, read_only: bool, to
         def get(self):
             self.write('ok')
 
+    class Ack(RequestHandler):
+        # the browser drew refresh ``seq`` of page ``page`` (Page flow control); runs on the
+        # server's loop, as the pages' callbacks do
+        def get(self):
+            page = PAGES.get(self.get_argument('page', ''))
+            if page is not None:
+                page._on_ack(self.get_argument('seq', ''))
+            self.set_status(204)
+
     origins = [f'{h}:{port}' for h in ('localhost', '127.0.0.1', address)]
     server = Server({'/': Application(FunctionHandler(make_doc))}, port=port, address=address,
                     allow_websocket_origin=origins, num_procs=1,
-                    extra_patterns=[(r'/ready', Ready)])
+                    extra_patterns=[(r'/ready', Ready), (r'/ack', Ack)])
     server.start()
     warn = '' if loopback else '  (WARNING: reachable from the network)'
     log(f'dashboard: http://{address}:{port}/{warn}')

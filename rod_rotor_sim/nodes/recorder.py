@@ -68,7 +68,6 @@ try:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.callback_groups import CallbackGroup
     from rclpy.exceptions import NameValidationException, ParameterException
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
@@ -77,7 +76,8 @@ try:
     from rclpy.type_support import check_is_valid_msg_type
 
     from rod_rotor_sim import recording
-    from rod_rotor_sim.nodes.common import StartupError, check_ros_args, init_ros, warn_startup
+    from rod_rotor_sim.nodes.common import (PolledGroup, StartupError, check_ros_args, init_ros,
+                                            warn_startup)
 finally:
     for _sig, _handler in _PREVIOUS_HANDLERS.items():
         if signal.getsignal(_sig) is _remember_signal:
@@ -122,23 +122,6 @@ class _Sub:
 
     def __init__(self, topic, cls, sub):
         self.topic, self.cls, self.sub = topic, cls, sub
-
-
-class _Drained(CallbackGroup):
-    """The recorded topics' callback group: the executor waits on them and hands the first
-    message of a ready topic to :meth:`Recorder._on_ready`, which takes the rest of its queue
-    itself (``take_message`` in a loop): one executor dispatch per wake-up, not per message
-    (an executor callback per message limits a Python subscriber to ~3k messages/s).
-    """
-
-    def can_execute(self, entity) -> bool:
-        return True
-
-    def beginning_execution(self, entity) -> bool:
-        return True
-
-    def ending_execution(self, entity) -> None:
-        pass
 
 
 class RecordingFailed(Exception):
@@ -200,9 +183,11 @@ class Recorder(Node):
     """Records selected topics to one MCAP file; see the module docstring for parameters.
 
     Every recorded topic is a raw subscription (serialized CDR bytes) in one callback group
-    (:class:`_Drained`); the node's executor waits on them with its own entities (parameter
-    services), and a ready topic's whole queue (up to :attr:`BATCH` messages) is written
-    straight into the MCAP writer in one dispatch.  The graph is polled in :meth:`run` too.
+    (``PolledGroup(executed=True)``: an executor callback per message limits a Python
+    subscriber to ~3k messages/s); the node's executor waits on them with its own entities
+    (parameter services), and a ready topic's whole queue (up to :attr:`BATCH` messages) is
+    written straight into the MCAP writer in one dispatch.  The graph is polled in
+    :meth:`run` too.
     """
 
     #: at most this many messages are taken from one topic before the others get a turn
@@ -243,7 +228,7 @@ class Recorder(Node):
             raise
         self._subs: dict[str, _Sub] = {}
         self._skipped: set[str] = set()
-        self._group = _Drained()
+        self._group = PolledGroup(executed=True)
         self._started_ns = time.time_ns()
         self._stop = False
         self.failure: OSError | None = None     # the write error that ended the recording
@@ -325,11 +310,18 @@ class Recorder(Node):
         self._pub_status.publish(msg)
 
     def _subscribe(self, topic, cls, mcap_topic, qos) -> None:
-        """A raw subscription in the drained group (:class:`_Drained`)."""
+        """A raw subscription in the drained group (``PolledGroup(executed=True)``), without
+        QoS-event handlers: rclpy's executor rebuilds its wait set in Python at every wake-up,
+        and each handler is an entry of it (the recorder's QoS is the strongest every publisher
+        offers when it subscribes: what the handler would say, rclpy's log line on an
+        incompatible QoS, concerns only a publisher that appears later with a weaker one).
+        """
+        from rclpy.event_handler import SubscriptionEventCallbacks
         entry = _Sub(mcap_topic, cls, None)
         entry.sub = self.create_subscription(
             cls, topic, lambda data, info, e=entry: self._on_ready(e, data, info), qos,
-            callback_group=self._group, raw=True)
+            callback_group=self._group, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._subs[topic] = entry
 
     def _subscription_qos(self, pubs) -> QoSProfile:
@@ -346,34 +338,36 @@ class Recorder(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
     # data path ------------------------------------------------------------------------------
-    def _write(self, sub: _Sub, data, info) -> None:
-        # log time = reception (system clock, ns); publish time = the sender's stamp
-        recv = info.get('received_timestamp') or time.time_ns()
-        try:
-            self.writer.write(sub.topic, data, recv, info.get('source_timestamp') or recv)
-        except OSError as exc:
-            raise RecordingFailed(exc) from exc
-
     def _on_ready(self, sub: _Sub, data, info) -> None:
         """Executor callback of a ready topic: its first message, then the rest of its queue."""
-        self._write(sub, data, info)
-        self.drain(sub, self.BATCH - 1)
+        self.drain(sub, self.BATCH, first=(data, info))
 
-    def drain(self, sub: _Sub, limit: int | None = None) -> int:
-        """Take up to ``limit`` queued messages of one topic into the file; returns the count."""
+    def drain(self, sub: _Sub, limit: int | None = None, first=None) -> int:
+        """Take up to ``limit`` queued messages of one topic (after ``first``, a (data, info)
+        already taken) into the file, in one :meth:`Rosbag2McapWriter.write_batch`; returns
+        the count.
+        """
         limit = self.BATCH if limit is None else limit
-        cls, write = sub.cls, self._write
-        n = 0
-        handle = sub.sub.handle
-        with handle:
-            take = handle.take_message
-            while n < limit:
+        payloads, recv, sent = [], [], []
+        got = first
+        with sub.sub.handle:
+            take, cls = sub.sub.handle.take_message, sub.cls
+            while True:
+                if got is not None:
+                    data, info = got
+                    # log time = reception (system clock, ns); publish time = the sender's
+                    r = info.get('received_timestamp') or time.time_ns()
+                    payloads.append(data)
+                    recv.append(r)
+                    sent.append(info.get('source_timestamp') or r)
+                if len(payloads) >= limit:
+                    break
                 got = take(cls, True)
                 if got is None:
                     break
-                write(sub, *got)
-                n += 1
-        return n
+        if payloads:
+            self._writer_call(self.writer.write_batch, sub.topic, recv, payloads, sent)
+        return len(payloads)
 
     def request_stop(self, *_):
         """Ask :meth:`run` to drain what is queued, finish the file and return."""

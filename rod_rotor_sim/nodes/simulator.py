@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import rod_rotor_sim._threads  # noqa: F401,I100  one native thread, before numpy is imported
 
-import contextlib
+import functools
 import math
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -51,7 +52,22 @@ TICK_S = 0.010
 MAX_TICK_COMPUTE_S = 0.02      # at most this much wall time (integration + publishing) per tick,
 #                                so that services and parameter changes stay live
 MAX_TICK_REVS = 64             # and at most this many revolutions per tick (bounds the block)
+# how the node runs and publishes (benchmarks/bench_nodes.py switches them off for its same-run
+# baseline of the former behaviour)
+TICK_THREAD = True             # run_node: the tick in its own loop, the executor in a thread
+RAW_DERIVED = True             # speed, keyphasor, waveform, /clock as pre-serialised CDR
 __all__ = ['BEARINGS', 'DISPLACEMENT', 'SWING', 'WAVEFORM_FIELDS', 'SimulatorNode', 'main']
+
+
+def _locked(method):
+    """Run ``method`` under the node's lock (the executor thread's callbacks against the tick
+    loop of :meth:`SimulatorNode.run_until_shutdown`).
+    """
+    @functools.wraps(method)
+    def run(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+    return run
 
 
 class SimulatorNode(Node):
@@ -96,6 +112,10 @@ class SimulatorNode(Node):
             self._sample_pubs.update({f'{s}/housing_velocity': pub(
                 Vector3Stamped, f'{s}/housing_velocity', qos) for s, _, _ in BEARINGS})
         self._encoders: dict = {}                      # by frame_id, built on first use
+        self._wave_cdr = M.WaveformCdr()
+        # the tick (its own loop, run_until_shutdown) and the executor's callbacks (parameter
+        # changes, reset, diagnostics) share the core: one of them at a time
+        self._lock = threading.RLock()
         self._step_cost = 2e-5                         # wall s per step, learnt as we go
 
         now = time.monotonic()
@@ -177,6 +197,55 @@ class SimulatorNode(Node):
                                    + 0.2 * (time.perf_counter() - t0) / n)
         self.pace = self.pacer.update(time.monotonic(), core.sim_time)
 
+    def run_until_shutdown(self) -> None:
+        """:func:`~rod_rotor_sim.nodes.common.run_node`'s loop: the tick in this thread every
+        ``TICK_S`` (a plain sleep), the executor -- parameter services, ``reset``, the
+        diagnostics and start-up timers -- in a second thread that sleeps in ``rcl_wait``
+        until one of them is due.  rclpy's executor rebuilds its whole wait set in Python on
+        every wake-up (~0.3 ms here); as a 100 Hz timer the tick paid that a hundred times a
+        second.  Returns when the context shuts down (SIGINT/SIGTERM); an exception of a
+        callback (e.g. the start-up guard's :class:`StartupError`) is raised here.
+        """
+        import rclpy
+        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+        if not TICK_THREAD:
+            rclpy.spin(self)
+            return
+        self.destroy_timer(self.timer)        # an executor spinning the node ticks it itself
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
+        stop = threading.Event()
+        failed: list[BaseException] = []
+
+        def serve():
+            try:
+                executor.spin()
+            except ExternalShutdownException:
+                pass
+            except BaseException as exc:      # noqa: B902  handed to the tick loop
+                failed.append(exc)
+            finally:
+                stop.set()
+        thread = threading.Thread(target=serve, name='rotor_simulator executor', daemon=True)
+        thread.start()
+        try:
+            due = time.monotonic()
+            while self.context.ok() and not stop.is_set():
+                due += TICK_S
+                delay = due - time.monotonic()
+                if delay > 0.0:
+                    stop.wait(delay)
+                else:                         # late: the next tick now, no catch-up burst
+                    due = time.monotonic()
+                with self._lock:
+                    if self.context.ok():
+                        self._tick()
+        finally:
+            executor.shutdown(timeout_sec=2.0)
+            thread.join(timeout=2.0)
+        if failed:
+            raise failed[0]
+
     def _data_publishers(self):
         return (list(self.pub_disp.values()) + list(self.pub_swing.values())
                 + list(self.pub_probe.values()) + [self.pub_speed, self.pub_key, self.pub_wave])
@@ -207,6 +276,7 @@ class SimulatorNode(Node):
         self.pace = self.pacer.update(now, self.sim_time)
         return True
 
+    @_locked
     def _on_reset(self, request, response):
         response.success, response.message = self.core.reset()
         if response.success:
@@ -217,15 +287,26 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ publishing
     def _publish(self, out) -> None:
-        """Publish one core output: grid samples, keyphasors, waveform blocks, clock."""
+        """Publish one core output: grid samples, keyphasors, waveform blocks, clock.
+
+        Pre-serialised CDR (``Publisher.publish(bytes)``, the bytes of the typed builders:
+        test/test_cdr.py); a publish replaced on the instance (tests, tools) gets the typed
+        messages of :mod:`~rod_rotor_sim.nodes.simulator_messages` as before.
+        """
         if len(out.t_grid):
             self._publish_samples(out)
+        raw = RAW_DERIVED
+        pub = self.pub_key
         for t_key, rev in out.keyphasors:
-            self.pub_key.publish(M.keyphasor_msg(t_key, rev))
+            pub.publish(M.keyphasor_cdr(t_key, rev) if raw and _native(pub)
+                        else M.keyphasor_msg(t_key, rev))
+        pub = self.pub_wave
         for rows in out.waveform:
-            self.pub_wave.publish(M.waveform_msg(rows))
-        if self.pub_clock is not None:
-            self.pub_clock.publish(M.clock_msg(out.t_end))
+            pub.publish(self._wave_cdr(rows) if raw and _native(pub) else M.waveform_msg(rows))
+        pub = self.pub_clock
+        if pub is not None:
+            pub.publish(M.clock_cdr(out.t_end) if raw and _native(pub)
+                        else M.clock_msg(out.t_end))
         if out.new_events:
             now = time.monotonic()
             if now - self._last_event_diag > 0.1:      # rate-limit event bursts to 10 Hz
@@ -233,39 +314,50 @@ class SimulatorNode(Node):
                 self._publish_diagnostics(only_contact=True)
 
     def _publish_samples(self, out) -> None:
-        guard = contextlib.ExitStack()
+        """The 1 kHz sample topics (one ``Vector3Stamped`` per sample and topic, topic after
+        topic) and the ``speed`` samples of one core output.
+        """
         calls = {}
 
         def wanted(topic):
             """A topic nobody subscribes to is neither encoded nor published (the usual ROS
             practice for costly topics; a subscriber that matches later gets the next block,
             as a volatile topic would give it anyway).  The rcl publisher's publish_raw is
-            held for the block: what Publisher.publish(bytes) calls after its per-call type
-            checks and context entry (~1/3 of its cost); a publish replaced on the instance
-            (tests, tools) is honoured.
+            called with its handle held once for the block: what Publisher.publish(bytes)
+            calls after its per-call type checks and context entry (~1/3 of its cost); a
+            publish replaced on the instance (tests, tools) is honoured.
             """
-            publisher = self._sample_pubs[topic]
-            if 'publish' in vars(publisher):
-                calls[topic] = publisher.publish
+            publisher = self._sample_pubs.get(topic)
+            if publisher is None:             # not one of this node's (housings: pedestals)
+                return False
+            if not _native(publisher):
+                calls[topic] = (None, publisher.publish)
             elif publisher.get_subscription_count() == 0:
                 return False
             else:
-                h = publisher.handle
-                guard.enter_context(h)
-                calls[topic] = h.publish_raw
+                calls[topic] = (publisher.handle, publisher.handle.publish_raw)
             return True
         zero = {s: self.probes[s].zero_voltage for s, _, _ in BEARINGS}
-        with guard:
-            streams = [(calls[topic], msgs) for topic, msgs in
-                       M.grid_streams(out, self._encoders, wanted, zero)]
-            speed = dict(M.speed_samples(out))
-            for k in range(len(out.t_grid)):
-                for publish, msgs in streams:
-                    publish(msgs[k])
-                if k in speed:
-                    self.pub_speed.publish(speed[k])
+        for topic, msgs in M.grid_streams(out, self._encoders, wanted, zero):
+            handle, publish = calls[topic]
+            if handle is None:
+                for m in msgs:
+                    publish(m)
+            else:
+                with handle:
+                    for m in msgs:
+                        publish(m)
+        pub = self.pub_speed
+        if len(out.speed_rows):
+            if RAW_DERIVED and _native(pub):
+                for _, m in M.speed_samples_cdr(out):
+                    pub.publish(m)
+            else:
+                for _, m in M.speed_samples(out):
+                    pub.publish(m)
 
     # ------------------------------------------------------------------ diagnostics
+    @_locked
     def _publish_diagnostics(self, only_contact: bool = False) -> None:
         core = self.core
         statuses = [core.contact_status(), core.validity_status()]
@@ -290,6 +382,7 @@ class SimulatorNode(Node):
                                                  self.get_fully_qualified_name()))
 
     # ------------------------------------------------------------------ parameters
+    @_locked
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
         coerced, reason = RP.validate_changes(self.specs, self.values, changes)
@@ -298,6 +391,7 @@ class SimulatorNode(Node):
             return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
+    @_locked
     def _apply_parameters(self, params) -> None:
         changes = {p.name: self.specs[p.name].validate(p.value)
                    for p in params if p.name in self.specs}
@@ -306,6 +400,11 @@ class SimulatorNode(Node):
             self.pacer.set_rtf(self.values['real_time_factor'], time.monotonic(), self.sim_time)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{k} = {v}' for k, v in changes.items()))
+
+
+def _native(publisher) -> bool:
+    """False if ``publish`` was replaced on the instance (tests, tools: typed messages)."""
+    return 'publish' not in vars(publisher)
 
 
 def main(args=None) -> int:

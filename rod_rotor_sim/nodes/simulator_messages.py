@@ -117,3 +117,48 @@ def speed_samples(out) -> list[tuple[int, JointState]]:
     """(grid index, ``speed`` message) of the samples due in one core output."""
     return [(int(k), speed_msg(float(out.t_grid[k]), float(out.grid[k, GRID_ANGLE]),
                                float(out.grid[k, GRID_RPM]))) for k in out.speed_rows]
+
+
+# -- the same messages as pre-serialised CDR (nodes/cdr.py: byte for byte what rclpy's
+# serialiser writes for the typed builders above, test/test_cdr.py), for
+# ``Publisher.publish(bytes)``: building and converting a typed message costs 15-140 us per
+# message from Python, which at real_time_factor 30 is most of the live node's time
+
+def keyphasor_cdr(t_key: float, rev: int) -> bytes:
+    """:func:`keyphasor_msg`, serialised."""
+    from rod_rotor_sim.nodes import cdr
+    sec, nsec = stamp_parts(t_key)
+    return cdr.time_reference(sec, nsec, 'shaft', sec, nsec, str(rev))
+
+
+def clock_cdr(t: float) -> bytes:
+    """:func:`clock_msg`, serialised."""
+    from rod_rotor_sim.nodes import cdr
+    return cdr.clock(*stamp_parts(t))
+
+
+def speed_samples_cdr(out) -> list[tuple[int, bytes]]:
+    """:func:`speed_samples`, serialised: (grid index, ``speed`` CDR)."""
+    from rod_rotor_sim.nodes import cdr
+    rows = out.speed_rows.tolist()
+    t = out.t_grid[out.speed_rows].tolist()
+    angle = out.grid[out.speed_rows, GRID_ANGLE].tolist()
+    rpm = out.grid[out.speed_rows, GRID_RPM].tolist()
+    return [(k, cdr.joint_state(*stamp_parts(tk), 'shaft', _SHAFT, [a], [r * math.pi / 30.0],
+                                ())) for k, tk, a, r in zip(rows, t, angle, rpm)]
+
+
+_SHAFT = ('shaft',)
+
+
+class WaveformCdr:
+    """:func:`waveform_msg`, serialised (one :class:`~rod_rotor_sim.nodes.cdr.WaveformEncoder`
+    header template per block width).
+    """
+
+    def __init__(self):
+        from rod_rotor_sim.nodes.cdr import WaveformEncoder
+        self._enc = WaveformEncoder(WAVEFORM_FIELDS)
+
+    def __call__(self, rows: np.ndarray) -> bytes:
+        return self._enc.encode(*stamp_parts(float(rows[0, 0])), rows)
