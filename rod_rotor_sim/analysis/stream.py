@@ -1203,7 +1203,44 @@ def _motion_status(station: str, c: classify.Classification, running_hz: float,
 
 
 # ---------------------------------------------------------------------------- second core
-def _worker(conn, values: dict, timing: bool, encode, parent_end=None) -> None:
+#: bytes of the memory a forked :class:`AnalyzerProcess` shares with its child for the pushed
+#: arrays (the demo's 1 s batches are ~2 MB); a larger push goes through the pipe
+SHARED_PUSH_BYTES = 8 << 20
+
+
+def _to_shared(buf: np.ndarray, probes: dict, blocks) -> tuple | None:
+    """Copy a push's arrays into ``buf`` (float64); their (offset, shape) layout, or None if
+    they do not fit (or are not numbers).
+    """
+    off = 0
+
+    def put(a):
+        nonlocal off
+        a = np.asarray(a, dtype=float)
+        n = a.size
+        if off + n > buf.size:
+            raise OverflowError
+        np.copyto(buf[off:off + n].reshape(a.shape), a)
+        off += n
+        return off - n, a.shape
+    try:
+        return ({b: (put(t), put(v)) for b, (t, v) in probes.items()},
+                [tuple(put(a) for a in blk) for blk in blocks])
+    except (OverflowError, TypeError, ValueError):
+        return None
+
+
+def _from_shared(buf: np.ndarray, layout) -> tuple[dict, list]:
+    """The arrays of :func:`_to_shared`, copied out (the parent reuses the memory)."""
+    def get(m):
+        off, shape = m
+        return buf[off:off + math.prod(shape)].reshape(shape).copy()
+    probes, blocks = layout
+    return ({b: (get(t), get(v)) for b, (t, v) in probes.items()},
+            [tuple(get(m) for m in blk) for blk in blocks])
+
+
+def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=None) -> None:
     """The child of :class:`AnalyzerProcess`: a StreamAnalyzer answering requests."""
     import signal
     if parent_end is not None:
@@ -1231,11 +1268,13 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None) -> None:
             conn.send(('ok', (dict(sa.stats), sa.compute_s)))
             return
         try:
-            if msg[0] == 'push':
+            if msg[0] in ('push', 'push_shared'):
+                probes, blocks = (msg[1], msg[2]) if msg[0] == 'push' else \
+                    _from_shared(shared, msg[1])
                 out = []
-                for bearing, (t, v) in msg[1].items():
+                for bearing, (t, v) in probes.items():
                     out += sa.push_probes(bearing, t, v)
-                out += sa.push_waveforms(msg[2])
+                out += sa.push_waveforms(blocks)
                 conn.send(('ok', [encode(r) for r in out] if encode else out))
             elif msg[0] == 'set':                 # checked by the parent: no answer
                 sa.set_values(msg[1])
@@ -1277,9 +1316,17 @@ class AnalyzerProcess:
             start = 'fork' if 'fork' in mp.get_all_start_methods() else 'spawn'
         ctx = mp.get_context(start)
         self._conn, child = ctx.Pipe()
+        # forked: the pushed arrays through memory both processes map (a copy in, a copy
+        # out) instead of pickled through the pipe (the demo's 66 MB of waveform cost the
+        # parent ~0.2 CPU-s pickling and writing, the child as much reading)
+        self._shared = None
+        if start == 'fork':
+            import mmap
+            self._shared = np.frombuffer(mmap.mmap(-1, SHARED_PUSH_BYTES), dtype=np.float64)
         self._proc = ctx.Process(target=_worker,
                                  args=(child, dict(values), timing, encode,
-                                       self._conn if start == 'fork' else None),
+                                       self._conn if start == 'fork' else None,
+                                       self._shared),
                                  daemon=True, name='stream-analyzer')
         self._proc.start()
         child.close()
@@ -1289,7 +1336,15 @@ class AnalyzerProcess:
 
     def push(self, probes: dict | None = None, blocks=()) -> None:
         """Queue probe samples ``{bearing: (t, v)}`` and then waveform blocks."""
-        self._conn.send(('push', dict(probes or {}), list(blocks)))
+        probes, blocks = dict(probes or {}), list(blocks)
+        # the shared memory only when the child has answered every push: it is idle, done
+        # with the memory (it copies a push out before working on it)
+        layout = _to_shared(self._shared, probes, blocks) \
+            if self._shared is not None and not self.outstanding else None
+        if layout is not None:
+            self._conn.send(('push_shared', layout))
+        else:
+            self._conn.send(('push', probes, blocks))
         self.outstanding += 1
 
     def set_values(self, changes: dict) -> None:

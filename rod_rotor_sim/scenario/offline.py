@@ -133,9 +133,10 @@ class OfflineBackend:
                                         compression=self.compression, chunk_interval=math.inf)
         self._register_topics()
         self._encoders: dict = {}
-        from rod_rotor_sim.nodes.cdr import WaveformEncoder
+        from rod_rotor_sim.nodes.cdr import JointStateEncoder, WaveformEncoder
         from rod_rotor_sim.nodes.sim_core import WAVEFORM_FIELDS
         self._waveform = WaveformEncoder(WAVEFORM_FIELDS)
+        self._joint_states = JointStateEncoder()
         self._next_clock = 0.0
         self._next_diag = 0.0
         self._next_label = math.inf
@@ -319,13 +320,13 @@ class OfflineBackend:
                 topics += [f'{ns}/{rel}'] * len(msgs)
                 times.append(grid_ns)
                 data += msgs
+            js = self._joint_states.encode          # (cdr.joint_state's bytes, templated)
             for k in out.speed_rows:
                 sec, nsec = divmod(int(grid_ns[k]), 1_000_000_000)
                 topics.append(f'{ns}/speed')
                 times.append(grid_ns[k:k + 1])
-                data.append(cdr.joint_state(sec, nsec, 'shaft', ['shaft'],
-                                            [out.grid[k, GRID_ANGLE]],
-                                            [out.grid[k, GRID_RPM] * math.pi / 30.0], []))
+                data.append(js(sec, nsec, 'shaft', ('shaft',), (float(out.grid[k, GRID_ANGLE]),),
+                               (float(out.grid[k, GRID_RPM] * math.pi / 30.0),), ()))
         derived = []
         for t_key, rev in out.keyphasors:
             sec, nsec = stamp_parts(t_key)
