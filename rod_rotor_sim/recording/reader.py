@@ -670,20 +670,32 @@ class McapLog:
     def _chunk(self, content: bytes, offset: int) -> list[Message]:
         """Messages of a complete chunk (sorted by log time); _Bad if it fails any check."""
         self.chunks_unpacked += 1
-        gen = _inner_records(_unpack_chunk(content)[1])
+        return self._chunk_messages(_unpack_chunk(content)[1], complete=True)
+
+    def _chunk_messages(self, raw, complete: bool, span=None) -> list[Message]:
+        """The Message records of a chunk's records sorted by log time (its Schema and
+        Channel records noted).  ``complete``: a damaged record raises _Bad; otherwise (the
+        decompressible prefix of a truncated chunk) reading stops there, and only messages
+        inside ``span`` (the chunk's own time range) are kept.
+        """
+        gen = _inner_records(raw)
         msgs = []
         while True:
             try:
                 op, rec = next(gen)
             except StopIteration as stop_:
                 used, err = stop_.value
-                if err:
+                if err and complete:
                     raise _Bad(f'chunk content damaged at inner byte {used}: {err}') from None
                 break
-            if op == 0x05:
-                msgs.append(rec)
-            else:
+            except _Bad:
+                if complete:
+                    raise
+                break
+            if op != 0x05:
                 self._note(rec)
+            elif span is None or span[0] <= rec.log_time <= span[1]:
+                msgs.append(rec)                # outside its chunk's range: damaged
         msgs.sort(key=lambda m: m.log_time)
         return msgs
 
@@ -697,23 +709,8 @@ class McapLog:
             raw = _decompress(compression, data, usize, complete=False)
         except _Bad:
             return
-        gen = _inner_records(raw)
-        msgs = []
-        while True:
-            try:
-                op, rec = next(gen)
-            except StopIteration:
-                break
-            except _Bad:
-                break
-            if op == 0x05:
-                if start <= rec.log_time <= stop:      # outside its chunk's range: damaged
-                    msgs.append(rec)
-            else:
-                self._note(rec)
-        msgs.sort(key=lambda m: m.log_time)
         kept = 0
-        for msg in msgs:
+        for msg in self._chunk_messages(raw, complete=False, span=(start, stop)):
             out = self._resolve(msg, pos, True)
             if out is not None:
                 kept += 1
