@@ -154,7 +154,7 @@ class Contents:
 
     ``messages[topic]``: ``[(log ns, decoded)]`` in the order of the file (a chunk's messages
     by log time), decoded as ``(sec, nanosec, [(name, message, [(key, value)])])`` for a
-    DiagnosticArray, ``(sec, nanosec, names, position, velocity)`` for a JointState,
+    DiagnosticArray (on ``/diagnostics`` only the statuses :func:`read_back` reads), ``(sec, nanosec, names, position, velocity)`` for a JointState,
     ``(sec, nanosec, source)`` for a TimeReference, else the mcap_ros2 message object;
     ``grid[topic]``: the stamps [ns] (int64 arrays) of the displacement topics; ``wave``:
     (first time [s], rows, last time [s]) per waveform block; ``probes[station]``: (stamps
@@ -217,6 +217,8 @@ def _contents(key) -> Contents:
             else:
                 fast = {_DIAG: _diagnostic_array, _JOINT: _joint_state,
                         _TIMEREF: _time_reference}.get(name)
+                if topic == '/diagnostics' and fast is _diagnostic_array:
+                    fast = _summary_diagnostics
                 out = c.messages[topic]
                 for log_ns, data in _merged_rows(blocks):
                     try:
@@ -241,6 +243,21 @@ def _contents(key) -> Contents:
         c.probes[st] = [(np.concatenate([p[0] for p in parts]),
                          np.concatenate([p[1] for p in parts]))]
     return c
+
+
+def _summary_status(name: str) -> bool:
+    """The ``/diagnostics`` statuses :func:`read_back` reads (``_read_diagnostics``)."""
+    short = name.rsplit(':', 1)[-1].strip()
+    return (short.endswith(' motion') or name == f'{ANALYZER_NODE}: input'
+            or name == SESSION_STATUS
+            or (name.startswith(f'{SIM_NODE}:') and short in ('pacing', 'contact')))
+
+
+def _summary_diagnostics(b: bytes):
+    """:func:`_diagnostic_array` of the statuses a summary reads (the alarm monitor's mirror
+    on ``/diagnostics``, most of the topic, is stepped over).
+    """
+    return _diagnostic_array(b, _summary_status)
 
 
 def _merged_rows(blocks):
@@ -293,8 +310,10 @@ def _check_le(b: bytes) -> None:
         raise ValueError('not little-endian CDR')
 
 
-def _diagnostic_array(b: bytes):
-    """(sec, nanosec, [(name, message, [(key, value)])]) of a DiagnosticArray (CDR LE)."""
+def _diagnostic_array(b: bytes, keep=None):
+    """(sec, nanosec, [(name, message, [(key, value)])]) of a DiagnosticArray (CDR LE); with
+    ``keep(name)``, only those statuses (the others' values are stepped over, not decoded).
+    """
     _check_le(b)
     sec, nsec = _STAMP.unpack_from(b, 4)
     _frame, p = _string(b, 12)
@@ -313,6 +332,13 @@ def _diagnostic_array(b: bytes):
         p += -(p - 4) & 3
         (nv,) = u32(b, p)
         p += 4
+        if keep is not None and not keep(name):
+            for _ in range(2 * nv):
+                p += -(p - 4) & 3
+                p += 4 + u32(b, p)[0]
+            if p > size:
+                raise ValueError('string past the end')
+            continue
         kvs = []
         for _ in range(nv):             # _string inlined: most of a summary's strings
             p += -(p - 4) & 3

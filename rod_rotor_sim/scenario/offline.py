@@ -321,10 +321,11 @@ class OfflineBackend:
                 times.append(grid_ns)
                 data += msgs
             js = self._joint_states.encode          # (cdr.joint_state's bytes, templated)
-            for k in out.speed_rows:
+            rows = list(out.speed_rows)
+            topics += [f'{ns}/speed'] * len(rows)
+            times.append(grid_ns[rows] if rows else grid_ns[:0])
+            for k in rows:
                 sec, nsec = divmod(int(grid_ns[k]), 1_000_000_000)
-                topics.append(f'{ns}/speed')
-                times.append(grid_ns[k:k + 1])
                 data.append(js(sec, nsec, 'shaft', ('shaft',), (float(out.grid[k, GRID_ANGLE]),),
                                (float(out.grid[k, GRID_RPM] * math.pi / 30.0),), ()))
         derived = []
@@ -348,10 +349,10 @@ class OfflineBackend:
         if out.t_end + 1e-12 >= self._next_analysis:
             self._next_analysis = out.t_end + ANALYZER_BATCH_S
             derived += self._analyse()
-        for topic, raw in derived:
-            topics.append(topic)
-            times.append(np.array([end_ns], np.int64))
-            data.append(raw)
+        if derived:
+            topics += [topic for topic, _ in derived]
+            times.append(np.full(len(derived), end_ns, np.int64))
+            data += [raw for _, raw in derived]
         if topics:
             self.writer.write_batch(topics, np.concatenate(times), data)
         if out.new_events:
