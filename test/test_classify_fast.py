@@ -40,3 +40,18 @@ def test_constant_short_and_long_records():
     seqs = _sequences()
     assert classify.zero_one_k(seqs[-3]) > 0.8              # logistic map at r = 3.99
     assert classify.zero_one_k(seqs[-2]) < 0.2              # quasi-periodic
+
+
+def test_return_distances_of_all_periods_at_once_equal_one_period_at_a_time():
+    rng = np.random.default_rng(7)
+    for m in range(1, 40):
+        for dim in (1, 2, 3):
+            pts = rng.normal(size=(m, dim))
+            want = np.full(8, np.inf)
+            for n in range(1, 9):
+                if m >= 2 * n + 1:
+                    want[n - 1] = np.sqrt(((pts[n:] - pts[:-n]) ** 2).sum(axis=1)).max()
+            np.testing.assert_array_equal(classify.return_distances(pts, 8), want)
+    # a period-3 orbit returns exactly after 3 revolutions
+    orbit = np.tile(rng.normal(size=(3, 2)), (7, 1))
+    assert classify.return_distances(orbit, 8)[2] == 0.0

@@ -84,9 +84,17 @@ def _points(poincare_xy) -> np.ndarray:
 def return_distances(pts: np.ndarray, max_period: int) -> np.ndarray:
     """d[n-1] = max_j |p[j+n] - p[j]| for n = 1..max_period (inf where too few points)."""
     d = np.full(max_period, np.inf)
-    for n in range(1, max_period + 1):
-        if pts.shape[0] >= 2 * n + 1:            # at least two full returns
-            d[n - 1] = _return_distance(pts, n)
+    m = pts.shape[0]
+    top = min(max_period, (m - 1) // 2)          # at least two full returns
+    if top < 1:
+        return d
+    # every period at once: the pairs (j, j + n) of all n in one gather, the largest
+    # distance per period by reduceat (the same elementwise arithmetic as one period alone)
+    lens = m - np.arange(1, top + 1)
+    j = np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens)
+    n = np.repeat(np.arange(1, top + 1), lens)
+    dist = np.sqrt(((pts[j + n] - pts[j]) ** 2).sum(axis=1))
+    d[:top] = np.maximum.reduceat(dist, np.cumsum(lens) - lens)
     return d
 
 
@@ -196,7 +204,11 @@ def zero_one_k(phi) -> float:
     dc = d - d.mean(axis=1, keepdims=True)
     denom = np.sqrt((lc * lc).sum() * (dc * dc).sum(axis=1))
     kc = np.where(denom > 0, (dc * lc).sum(axis=1) / np.where(denom > 0, denom, 1.0), 0.0)
-    return float(np.median(kc))
+    if np.isnan(kc).any():
+        return float(np.median(kc))
+    s = np.sort(kc)                         # np.median: the middle one or the mean of two
+    h = s.size // 2
+    return float(s[h]) if s.size % 2 else float((s[h - 1] + s[h]) / 2.0)
 
 
 def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
