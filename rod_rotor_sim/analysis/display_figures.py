@@ -326,16 +326,13 @@ def trend_vectors(rec, station: str, window_revs: int) -> list:
     """
     w = int(window_revs)
     if not hasattr(rec, 'segments'):
-        return [(name, D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=w))
-                for name, sig in _probes(rec, station)]
+        return _probe_vectors(rec, station, w)
     pieces, names, last_t0 = [], None, -math.inf
     for seg, last in rec.segments(overlap_keys=w + 2 * _EDGE_KEYS + 2):
         if len(seg.keyphasor) < w + 1:
             continue
-        probes = _probes(seg, station)
-        names = [n for n, _ in probes]
-        rvs = [D.revolution_vectors(seg.t, sig, seg.keyphasor, window_revs=w)
-               for _, sig in probes]
+        pv = _probe_vectors(seg, station, w)
+        names, rvs = [n for n, _ in pv], [rv for _, rv in pv]
         keys = seg.keyphasor[(seg.keyphasor >= seg.t[0]) & (seg.keyphasor <= seg.t[-1])]
         end = keys[-1 - _EDGE_KEYS] if not last and len(keys) > _EDGE_KEYS else math.inf
         t0 = rvs[0].t0
@@ -347,6 +344,18 @@ def trend_vectors(rec, station: str, window_revs: int) -> list:
         raise DisplayError(f'{rec.source}: fewer than {w + 1} keyphasor pulses (need '
                            f'{w} revolutions)')
     return [(name, _join([p[i] for p in pieces])) for i, name in enumerate(names)]
+
+
+def _probe_vectors(rec, station, w):
+    """``[(probe label, RevolutionVectors)]`` of both probes, in one pass over the
+    revolutions (revolution_vectors of a 2-D signal: 0.6x the time of two passes).
+    """
+    probes = _probes(rec, station)
+    rv = D.revolution_vectors(rec.t, np.column_stack([s for _, s in probes]), rec.keyphasor,
+                              window_revs=w)
+    return [(name, D.RevolutionVectors(
+        rv.t0, rv.t1, rv.rpm, *(getattr(rv, f)[:, i] for f in _RV_FIELDS[3:])))
+        for i, (name, _) in enumerate(probes)]
 
 
 def _take(rv, k):
