@@ -92,6 +92,15 @@ def test_centerline_decodes_no_waveform(rig_log, tmp_path, monkeypatch):
         assert np.allclose(ref[col], got[col], rtol=1e-12, equal_nan=True), col
 
 
+def test_a_wrong_namespace_is_one_line_before_any_chunk_is_read(rig_log, unpacked):
+    from rod_rotor_sim.recording.series import SeriesError
+    from rod_rotor_sim.recording.windows import display_record
+    with pytest.raises(SeriesError, match="no rotor under namespace 'other' "
+                                          r'\(found /rotor\)'):
+        display_record(rig_log, 'orbit', 'bearing_a', namespace='other')
+    assert not unpacked
+
+
 def test_an_unfinished_file_is_read_whole(rig_log, tmp_path):
     from rod_rotor_sim.recording.windows import display_record
     cut = tmp_path / 'cut.mcap'

@@ -118,9 +118,11 @@ def _ns(topic: str, suffix: str) -> str:
 
 
 def _namespace(log, chans, namespace):
-    """The rotor namespace to read ('' for none), as load_record picks it; None if none."""
-    spaces = sorted(set(chans['waveform']) | {
-        _ns(ch.topic, 'displacement') for ch in log.channels.values()
+    """The rotor namespace to read ('' for none), as load_record picks it; None if the log
+    has none; SeriesError if ``namespace`` is not one of them.
+    """
+    spaces = sorted(set(chans['waveform']) | {      # <ns>/<station>/displacement
+        ch.topic[:-len('/displacement')].rpartition('/')[0] for ch in log.channels.values()
         if ch.topic.endswith('/displacement')})
     if not spaces:
         return None
@@ -128,7 +130,10 @@ def _namespace(log, chans, namespace):
         return spaces[0]
     ns = namespace.strip('/')
     ns = '/' + ns if ns else ''
-    return ns if ns in spaces else None          # load_record says which ones there are
+    if ns not in spaces:                        # as load_record says it, without a pass
+        raise SeriesError(f'{log.path}: no rotor under namespace {namespace!r} '
+                          f'(found {", ".join(s or "/" for s in spaces)})')
+    return ns
 
 
 def _params(log, chans):
