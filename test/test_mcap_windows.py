@@ -99,6 +99,10 @@ def test_a_wrong_namespace_is_one_line_before_any_chunk_is_read(rig_log, unpacke
                                           r'\(found /rotor\)'):
         display_record(rig_log, 'orbit', 'bearing_a', namespace='other')
     assert not unpacked
+    from rod_rotor_sim.cli import plot
+    rc = plot.main([str(rig_log), '--kind', 'trend', '--namespace', 'other', '--out',
+                    str(rig_log.parent / 'none')])
+    assert rc == 2 and not unpacked
 
 
 def test_an_unfinished_file_is_read_whole(rig_log, tmp_path):

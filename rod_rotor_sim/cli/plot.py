@@ -103,6 +103,8 @@ def _record(args):
         if args.kind in STREAMED_KINDS and (p.stat().st_size > STREAM_BYTES
                                             or _has_waveform(p)):
             from ..recording.series import StreamedRecord
+            from ..recording.windows import check_namespace
+            check_namespace(p, args.namespace)      # before a pass over the whole log
             return StreamedRecord(p, args.station, args.namespace)
         from ..recording.windows import display_record
         rec = display_record(p, args.kind, args.station, args.namespace, args.revs,

@@ -92,6 +92,20 @@ def _record(log, kind, station, namespace, revs, max_rows):
                           max_rows)
 
 
+def check_namespace(path, namespace: str | None) -> None:
+    """SeriesError (one line) if a finished log has no rotor under ``namespace`` (from its
+    index: no chunk read); nothing to say otherwise.
+    """
+    if namespace is None:
+        return
+    try:
+        log = McapLog(path)
+        if log.indexed():
+            _namespace(log, _channels(log), namespace)
+    except LogError as exc:
+        raise SeriesError(str(exc)) from exc
+
+
 # ------------------------------------------------------------------------------------ parts
 
 def _channels(log):
