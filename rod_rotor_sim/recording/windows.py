@@ -93,8 +93,8 @@ def _record(log, kind, station, namespace, revs, max_rows):
 
 
 def check_namespace(path, namespace: str | None) -> None:
-    """SeriesError (one line) if a finished log has no rotor under ``namespace`` (from its
-    index: no chunk read); nothing to say otherwise.
+    """Raise SeriesError (one line) if a finished log has no rotor under ``namespace``
+    (from its index: no chunk read); nothing to say otherwise.
     """
     if namespace is None:
         return
