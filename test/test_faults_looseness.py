@@ -142,10 +142,10 @@ def test_condensed_step_with_housings_matches_a_dense_solve(tangent):
         np.testing.assert_allclose(ws[K.WS_D], dmat, rtol=0, atol=1e-12)
         for _ in range(5):
             jac = rng.normal(size=(2, 2, 4)) * 10.0 ** rng.uniform(0, 4)
-            K._factor_journals(ws, piv, jac, c1, tangent)
+            K._factor_journals_ped(ws, piv, jac, c1, tangent)
             b = rng.normal(size=16)
             x = b.copy()
-            K._solve_step(x, ws, piv)
+            K._solve_step_ped(x, ws, piv)
             kt = sim._K + a0 * sim._M + c1 * dmat
             if tangent:
                 for s, ((jx, jy), (hx, hy)) in enumerate(zip(JOURNALS, HOUSINGS)):

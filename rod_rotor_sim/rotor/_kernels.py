@@ -186,11 +186,23 @@ def _seal(X, Y, Xd, Yd, wbar, par):
 
 @njit_cached(*_FILM_SOURCES, inline='always', **HOT)
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
-    """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``."""
-    _force_rotor(q, v, wbar, wdot, phi, W, par, f)
+    """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``
+    (12 DOFs: rigid supports; 16: pedestals).
+    """
     if q.shape[0] > N:
-        _force_housed(q, v, wbar, mid, pk, par, f)
-        return
+        _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f)
+    else:
+        _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f)
+
+
+# The Newmark loop has one step function per support model (_newmark_step, _newmark_step_ped)
+# and each its own force, Jacobian and solve: pedestal code inlined into the rigid-support step,
+# even where it never runs, made that step ~15 % slower (larger function, other register and
+# unrolling choices), and called out of line it cost the pedestal step ~20 %.
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f):
+    """:func:`force` on rigid supports."""
+    _force_rotor(q, v, wbar, wdot, phi, W, par, f)
     fx, fy = _station(q[0], q[1], v[0], v[1], wbar, mid, pk, par)
     f[0] += fx
     f[1] += fy
@@ -199,9 +211,25 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     f[11] += fy
 
 
-# The pedestals' functions are called, not inlined: inlined, their code (the film again) slowed
-# the rigid-support loop by ~15 % although it never runs there.
-@njit_cached(*_FILM_SOURCES, **HOT)
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+def _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f):
+    """:func:`force` on pedestals."""
+    _force_rotor(q, v, wbar, wdot, phi, W, par, f)
+    _force_ped_rest(q, W, par, f)
+    _force_housed(q, v, wbar, mid, pk, par, f)
+
+
+@njit(cache=True, inline='always', **HOT)
+def _force_ped_rest(q, W, par, f):
+    """Pedestals: the housings' weight and the loose hold-down (the film: _force_housed)."""
+    g = par[P_GRAV]
+    for i in range(N, N_PED):
+        f[i] = g * W[i]
+    if par[P_LOOSE_ON] != 0.0:
+        _looseness(q, par, f)
+
+
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
 def _force_housed(q, v, wbar, mid, pk, par, f):
     """Pedestal model (docs/MODEL.md 14.1): the film and the bearing wall act on the journal
     relative to its housing (the bore moves with the housing), and equal and opposite on the
@@ -218,7 +246,7 @@ def _force_housed(q, v, wbar, mid, pk, par, f):
         f[h + 1] -= fy
 
 
-@njit(cache=True, **HOT)
+@njit(cache=True, inline='always', **HOT)
 def _looseness(q, par, f):
     """Loose hold-down (docs/MODEL.md 14.2): beyond the free play ``g`` about its rest
     position the housing also meets the hold-down's contact stiffness k_c (a bilinear,
@@ -241,13 +269,11 @@ def _looseness(q, par, f):
 @njit(cache=True, inline='always', **HOT)
 def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
     """Every term of :func:`force` but the journals' film and wall forces, written into ``f``:
-    gravity, unbalance, the spin-up term, the cubic joint stiffness, the seal rub, the rotor
-    faults and the loose hold-down.
+    gravity, unbalance, the spin-up term, the cubic joint stiffness, the seal rub and the rotor
+    faults (the 12 rotor DOFs; the housings': _force_ped_rest).
     """
     g = par[P_GRAV]
     for i in range(N):
-        f[i] = g * W[i]
-    for i in range(N, W.shape[0]):      # housings (pedestals)
         f[i] = g * W[i]
     w2 = wbar * wbar
     for j in range(2):
@@ -289,8 +315,6 @@ def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
         _coupling(q, phi, par, f)
     if par[P_CR_MODEL] != 0.0:
         _breathing(q, phi, par, f)
-    if par[P_LOOSE_ON] != 0.0:
-        _looseness(q, par, f)
 
 
 @njit(cache=True, inline='always', **HOT)
@@ -559,17 +583,14 @@ def _condense(c1, a0, w1, beta, M, G, K, par, ws, piv):
 @njit(cache=True, inline='always', **HOT)
 def _factor_journals(ws, piv, jac, c1, tangent):
     """LU of S - J, the journal block of K~ after elimination (J = 0: explicit), into
-    ws[WS_STEP][:4, :4] with pivots ``piv[:4]``.  Pedestals: of S - J - J Q J, with Q, J Q and
-    Q J kept for :func:`_solve_step` (see above).
+    ws[WS_STEP][:4, :4] with pivots ``piv[:4]``.
     """
     CD = ws[WS_COND]
     C = ws[WS_STEP]
     for i in range(N_JOURNAL):
         for k in range(N_JOURNAL):
             C[i, k] = CD[N_ROTOR + i, N_ROTOR + k]
-    if CD.shape[0] > N:
-        _factor_housings(ws, jac, c1, tangent)
-    elif tangent:
+    if tangent:
         for s in range(2):
             for r in range(2):
                 for c in range(2):
@@ -577,7 +598,21 @@ def _factor_journals(ws, piv, jac, c1, tangent):
     lu_factor(C, piv, N_JOURNAL)
 
 
-@njit(cache=True, **HOT)
+@njit(cache=True, inline='always', **HOT)
+def _factor_journals_ped(ws, piv, jac, c1, tangent):
+    """Pedestals: LU of S - J - J Q J, with Q, J Q and Q J kept for :func:`_solve_step_ped`
+    (see above).
+    """
+    CD = ws[WS_COND]
+    C = ws[WS_STEP]
+    for i in range(N_JOURNAL):
+        for k in range(N_JOURNAL):
+            C[i, k] = CD[N_ROTOR + i, N_ROTOR + k]
+    _factor_housings(ws, jac, c1, tangent)
+    lu_factor(C, piv, N_JOURNAL)
+
+
+@njit(cache=True, inline='always', **HOT)
 def _factor_housings(ws, jac, c1, tangent):
     """Pedestals: per bearing Q = (D_h - J)^-1, J Q, Q J into ws[WS_STEP] rows ROW_Q + s, and
     the journal block (ws[WS_STEP][:4, :4]) reduced by J + J Q J.
@@ -627,8 +662,7 @@ def _factor_housings(ws, jac, c1, tangent):
 def _solve_step(b, ws, piv):
     """Solve K~ x = b in place (``b`` <- x) with the factors of :func:`_condense` and
     :func:`_factor_journals`: w = RR^-1 b_rotor, x_journal = (S - J)^-1 (b_journal - K0_JR w),
-    x_rotor = w - B x_journal.  Pedestals: x_journal from b_journal - K0_JR w - J Q b_h, then
-    x_h = Q b_h - Q J x_journal.
+    x_rotor = w - B x_journal.
     """
     CD = ws[WS_COND]
     C = ws[WS_STEP]
@@ -644,9 +678,6 @@ def _solve_step(b, ws, piv):
         for j in range(N_ROTOR):
             s -= CD[N_ROTOR + i, j] * w8[j]
         x4[i] = s
-    ped = b.shape[0] > N
-    if ped:
-        _housing_rhs(b, C, x4)
     lu_solve(C, piv, x4, N_JOURNAL)
     for i in range(N_ROTOR):
         s = w8[i]
@@ -655,11 +686,40 @@ def _solve_step(b, ws, piv):
         b[2 + i] = s
     for i in range(N_JOURNAL):
         b[_jdof(i)] = x4[i]
-    if ped:
-        _housing_back(b, C, x4)
 
 
-@njit(cache=True, **HOT)
+@njit(cache=True, inline='always', **HOT)
+def _solve_step_ped(b, ws, piv):
+    """Pedestals: :func:`_solve_step` with x_journal from b_journal - K0_JR w - J Q b_h, then
+    x_h = Q b_h - Q J x_journal (the factors of :func:`_factor_journals_ped`).
+    """
+    CD = ws[WS_COND]
+    C = ws[WS_STEP]
+    w8 = C[4]
+    x4 = C[5]
+    for i in range(N_ROTOR):
+        s = 0.0
+        for j in range(N_ROTOR):
+            s += CD[i, j] * b[2 + j]
+        w8[i] = s
+    for i in range(N_JOURNAL):
+        s = b[_jdof(i)]
+        for j in range(N_ROTOR):
+            s -= CD[N_ROTOR + i, j] * w8[j]
+        x4[i] = s
+    _housing_rhs(b, C, x4)
+    lu_solve(C, piv, x4, N_JOURNAL)
+    for i in range(N_ROTOR):
+        s = w8[i]
+        for k in range(N_JOURNAL):
+            s -= CD[i, N_ROTOR + k] * x4[k]
+        b[2 + i] = s
+    for i in range(N_JOURNAL):
+        b[_jdof(i)] = x4[i]
+    _housing_back(b, C, x4)
+
+
+@njit(cache=True, inline='always', **HOT)
 def _housing_rhs(b, C, x4):
     """Pedestals: the journal right-hand side ``x4`` less J Q b_h (see _solve_step)."""
     for s_ in range(2):
@@ -669,7 +729,7 @@ def _housing_rhs(b, C, x4):
         x4[2 * s_ + 1] -= row[6] * b[h] + row[7] * b[h + 1]
 
 
-@njit(cache=True, **HOT)
+@njit(cache=True, inline='always', **HOT)
 def _housing_back(b, C, x4):
     """Pedestals: the housings x_h = Q b_h - Q J x_journal into ``b`` (see _solve_step)."""
     for s_ in range(2):
@@ -719,7 +779,6 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     c4 = gam / alp - 1.0
     c5 = dt * (0.5 * gam / alp - 1.0)
     D = ws[WS_D]
-    n = q.shape[0]
     if dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
         _condense(c1, a0, w1, par[P_BETA], M, G, K, par, ws, piv)
         clock[C_DT_LAST] = dt
@@ -730,12 +789,9 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         _force_rotor(q, v, w1, wdot, phi1, W, par, f)
         _journal_forces_jac(q, v, w1, mid, pk, par, f, jac)
     else:
-        force(q, v, w1, wdot, phi1, mid, pk, W, par, f)
+        _force_rigid(q, v, w1, wdot, phi1, mid, pk, W, par, f)
     _factor_journals(ws, piv, jac, c1, tangent)
     for r in range(N):
-        pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
-        dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
-    for r in range(N, n):     # housings (pedestals)
         pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
         dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
     for r in range(N):
@@ -743,23 +799,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         for c in range(N):
             s += D[r, c] * dq[c]
         pt[r] += f[r] + s
-    for r in range(N, n):               # housings: diagonal D
-        pt[r] += f[r] + D[r, r] * dq[r]
-    if tangent and n > N:
-        # pedestals: the same on the journal-housing relative motion r, reaction on the housing
-        for s_ in range(2):
-            o = 10 * s_
-            h = H0 + 2 * s_
-            for r in range(2):
-                acc = 0.0
-                for c in range(2):
-                    jq = jac[s_, r, c]
-                    jv = jac[s_, r, 2 + c]
-                    acc += -(jq + c1 * jv) * (q[o + c] - q[h + c]) \
-                        - jv * ((c4 + 1.0) * (v[o + c] - v[h + c]) + c5 * (a[o + c] - a[h + c]))
-                pt[o + r] += acc
-                pt[h + r] -= acc
-    elif tangent:
+    if tangent:
         # linearly implicit journal forces: f(q1, v1) ~ f + Jq dq + Jv dv, dv from Newmark
         for s_ in range(2):
             o = 10 * s_
@@ -777,6 +817,94 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         d = q1[r] - q[r]
         a1[r] = a0 * d - c2 * v[r] - c3 * a[r]
         v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
+    # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
+    nc = max(ncorr, 1)
+    for k in range(nc):
+        _force_rigid(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
+        _residual_acc_d(q1, v1, f, minv, D, K, dq)
+        for r in range(N):
+            dq[r] = (dq[r] - a1[r]) * M[r, r]
+        _solve_step(dq, ws, piv)
+        if k < ncorr:              # ncorr = 0: the correction only measures the error
+            for r in range(N):
+                q1[r] += dq[r]
+                v1[r] += c1 * dq[r]
+                a1[r] += a0 * dq[r]
+    err = 0.0
+    for r in range(N):
+        if IS_LENGTH[r]:
+            e = abs(dq[r])
+            if not e <= err:        # also NaN -> inf below
+                err = e if e == e else math.inf
+    for r in range(N):
+        if not (abs(q1[r]) < par[P_DIVERGE] and abs(v1[r]) < 1e3 * par[P_DIVERGE]):
+            return math.inf
+    return err
+
+
+@njit_cached(*_FILM_SOURCES, **HOT)
+def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws,
+                      piv, q1, v1, a1, f, pt, dq, jac, tangent):
+    """:func:`_newmark_step` on pedestals (16 DOFs: the housings' x, y follow the rotor's 12):
+    the film on the journals relative to their housings, the housings eliminated per step.
+    """
+    gam = par[P_GAMMA]
+    alp = par[P_ALPHA]
+    ncorr = int(par[P_NCORR])
+    a0 = 1.0 / (alp * dt * dt)
+    c1 = gam / (alp * dt)
+    c2 = 1.0 / (alp * dt)
+    c3 = 0.5 / alp - 1.0
+    c4 = gam / alp - 1.0
+    c5 = dt * (0.5 * gam / alp - 1.0)
+    D = ws[WS_D]
+    n = N_PED
+    if dt != clock[C_DT_LAST] or w1 != clock[C_W_LAST] or clock[C_DIRTY] > 0.0:
+        _condense(c1, a0, w1, par[P_BETA], M, G, K, par, ws, piv)
+        clock[C_DT_LAST] = dt
+        clock[C_W_LAST] = w1
+        clock[C_DIRTY] = 0.0
+    # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
+    if tangent:
+        _force_rotor(q, v, w1, wdot, phi1, W, par, f)
+        _force_ped_rest(q, W, par, f)
+        _journal_forces_jac_ped(q, v, w1, mid, pk, par, f, jac)
+    else:
+        _force_ped(q, v, w1, wdot, phi1, mid, pk, W, par, f)
+    _factor_journals_ped(ws, piv, jac, c1, tangent)
+    for r in range(N):
+        pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
+        dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
+    for r in range(N, n):     # housings (pedestals)
+        pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
+        dq[r] = c1 * q[r] + c4 * v[r] + c5 * a[r]
+    for r in range(N):
+        s = 0.0
+        for c in range(N):
+            s += D[r, c] * dq[c]
+        pt[r] += f[r] + s
+    for r in range(N, n):               # housings: diagonal D
+        pt[r] += f[r] + D[r, r] * dq[r]
+    if tangent:
+        # pedestals: the same on the journal-housing relative motion r, reaction on the housing
+        for s_ in range(2):
+            o = 10 * s_
+            h = H0 + 2 * s_
+            for r in range(2):
+                acc = 0.0
+                for c in range(2):
+                    jq = jac[s_, r, c]
+                    jv = jac[s_, r, 2 + c]
+                    acc += -(jq + c1 * jv) * (q[o + c] - q[h + c]) \
+                        - jv * ((c4 + 1.0) * (v[o + c] - v[h + c]) + c5 * (a[o + c] - a[h + c]))
+                pt[o + r] += acc
+                pt[h + r] -= acc
+    _solve_step_ped(pt, ws, piv)
+    for r in range(N):
+        q1[r] = pt[r]
+        d = q1[r] - q[r]
+        a1[r] = a0 * d - c2 * v[r] - c3 * a[r]
+        v1[r] = c1 * d - c4 * v[r] - c5 * a[r]
     for r in range(N, n):     # housings (pedestals)
         q1[r] = pt[r]
         d = q1[r] - q[r]
@@ -785,13 +913,13 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
     nc = max(ncorr, 1)
     for k in range(nc):
-        force(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
+        _force_ped(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
         _residual_acc_d(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
         for r in range(N, n):     # housings (pedestals)
             dq[r] = (dq[r] - a1[r]) * M[r, r]
-        _solve_step(dq, ws, piv)
+        _solve_step_ped(dq, ws, piv)
         if k < ncorr:              # ncorr = 0: the correction only measures the error
             for r in range(N):
                 q1[r] += dq[r]
@@ -829,8 +957,10 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     (:func:`workspace`) hold the condensed step matrix between calls and the scratch.  Returns
     ``(steps_done, status)``; on ``ST_DIVERGED`` the state is left at the last good step and
     the offending values are in ``a`` (not copied out).  ``q_out`` rows: q (12 or 16 DOFs);
-    on pedestals it may have 4 more columns, which get the housings' velocities dq/dT.  Events: rows of ``ev`` are
-    (T, station, eps, penetration, normal force); ``ev_kind`` 0 = start, 1 = end.
+    on pedestals it may have 4 more columns, and then gets the probes' view: the journals
+    relative to their housings, the housings absolute, then the housings' velocities dq/dT.
+    Events: rows of ``ev`` are (T, station, eps, penetration, normal force); ``ev_kind`` 0 =
+    start, 1 = end.
 
     Step control: each output step ``dt`` is integrated in ``m`` equal sub-steps (m = 1, 2, 4,
     ... ``par[P_SUB_MAX]``).  A sub-step whose error estimate (:func:`_newmark_step`) exceeds
@@ -882,8 +1012,13 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                 w1, dphi, wdot = speed_profile(ww, clock[C_WT], clock[C_RATE], h)
                 phi1 = phw + dphi
                 q0, v0, a0 = (q, v, a) if _j == 0 else (qw, vw, aw)
-                e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
-                                  q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
+                if nd > N:
+                    e = _newmark_step_ped(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par,
+                                          clock, q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq,
+                                          jac, lin)
+                else:
+                    e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
+                                      q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
                 if not e <= emax:
                     emax = e
                 if not e <= tol and lev < top:
@@ -945,7 +1080,10 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
             q_out[i, r] = q1[r]
         for r in range(N, nd):     # housings (pedestals)
             q_out[i, r] = q1[r]
-        if hv:
+        if hv:      # pedestals: the probes' view (journals relative to their housings)
+            for s_ in range(2):
+                for k in range(2):
+                    q_out[i, 10 * s_ + k] -= q1[H0 + 2 * s_ + k]
             for r in range(nd - N):
                 q_out[i, nd + r] = v1[N + r]
         full = _track_contacts(q, clock[C_T], par, ev, ev_kind, ev_n, cstate, cpeak)
@@ -964,22 +1102,14 @@ def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
     ``fast`` film off the wall: analytic (:func:`_film_jacobian`, the exact derivative of the
     table's interpolant; the force comes from the same call).  Every other model, and a
     journal within 1e-6 c of the wall (rub is not smooth there): forward differences of the
-    whole station force (:func:`_station_fd_jacobian`).  Pedestals: of the journal relative
-    to its housing, the force's reaction on the housing (the Jacobian is the same for both).
+    whole station force (:func:`_station_fd_jacobian`).
     """
-    ped = q.shape[0] > N
     for s in range(2):
         o = 10 * s
-        h = H0 + 2 * s
         x0 = q[o]
         y0 = q[o + 1]
         u0 = v[o]
         w0 = v[o + 1]
-        if ped:
-            x0 -= q[h]
-            y0 -= q[h + 1]
-            u0 -= v[h]
-            w0 -= v[h + 1]
         near_wall = par[P_KRUB] > 0.0 and \
             math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
         if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
@@ -989,9 +1119,31 @@ def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
             _station_fd_jacobian(x0, y0, u0, w0, fx, fy, wbar, mid, pk, par, jac, s)
         f[o] += fx
         f[o + 1] += fy
-        if ped:
-            f[h] -= fx
-            f[h + 1] -= fy
+
+
+@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+def _journal_forces_jac_ped(q, v, wbar, mid, pk, par, f, jac):
+    """Pedestals: :func:`_journal_forces_jac` of each journal relative to its housing (the
+    film and the wall are the housing's), the force's reaction added to the housing.
+    """
+    for s in range(2):
+        o = 10 * s
+        h = H0 + 2 * s
+        x0 = q[o] - q[h]
+        y0 = q[o + 1] - q[h + 1]
+        u0 = v[o] - v[h]
+        w0 = v[o + 1] - v[h + 1]
+        near_wall = par[P_KRUB] > 0.0 and \
+            math.sqrt(x0 * x0 + y0 * y0) - par[P_RUB_EPS] > -1e-6
+        if mid == MODEL_FAST and par[P_FILM_ON] > 0.0 and not near_wall:
+            fx, fy = _film_jacobian(x0, y0, u0, w0, wbar, mid, pk, par, jac, s)
+        else:
+            fx, fy = _station(x0, y0, u0, w0, wbar, mid, pk, par)
+            _station_fd_jacobian(x0, y0, u0, w0, fx, fy, wbar, mid, pk, par, jac, s)
+        f[o] += fx
+        f[o + 1] += fy
+        f[h] -= fx
+        f[h + 1] -= fy
 
 
 @njit_cached(*_FILM_SOURCES, inline='always', **HOT)

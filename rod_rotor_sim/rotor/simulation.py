@@ -222,12 +222,11 @@ class Simulation:
         self._phi = np.zeros(n)
         self._w = np.zeros(n)
         self._rpm = np.zeros(n)
-        # pedestals: the kernel writes q (16) and the housings' dq/dT (4) per row; the probe
-        # view (_qp: journals relative to their housings) and the housings' SI are derived
+        # pedestals: the kernel writes per row the probes' view of the 12 rotor DOFs (journals
+        # relative to their housings), the housings (4) and their dq/dT (4)
         self._qd = np.zeros((n, self.n_dof + 4 if self.pedestal else N_DOF))
         self._qs = np.zeros((n, N_DOF))
         if self.pedestal:
-            self._qp = np.zeros((n, N_DOF))
             self._hs = np.zeros((n, 4))
             self._hv = np.zeros((n, 4))
         self._contact = np.zeros(n, dtype=bool)
@@ -266,7 +265,10 @@ class Simulation:
         np.multiply(self._T[:n], 1.0 / sc.omega_ref, out=self._t[:n])
         qv = self._qd[:n]                    # what the probes see (dimensionless)
         if self.pedestal:
-            qv = self._probe_view(n)
+            qv = self._qd[:n, :N_DOF]
+            c = self.scales.clearance
+            np.multiply(self._qd[:n, N_DOF:N_DOF + 4], c, out=self._hs[:n])
+            np.multiply(self._qd[:n, N_DOF + 4:], c * self.scales.omega_ref, out=self._hv[:n])
         np.multiply(qv, self._scale, out=self._qs[:n])
         np.multiply(self._w[:n], sc.rpm_from_wbar(1.0), out=self._rpm[:n])
         rub = self._par[K.P_RUB_EPS]
@@ -285,21 +287,6 @@ class Simulation:
             block.housing, block.housing_velocity = self._hs[:n], self._hv[:n]
         return block
 
-    def _probe_view(self, n: int) -> np.ndarray:
-        """Pedestals: the 12 rotor DOFs with each journal relative to its housing (what a
-        proximity probe mounted on the housing measures; the disks' probes stand on the
-        foundation: absolute), and the housings' displacement [m] and velocity [m/s].
-        """
-        qd, qp = self._qd[:n], self._qp[:n]
-        qp[:] = qd[:, :N_DOF]
-        for (jx, jy), (hx, hy) in zip(JOURNALS, HOUSINGS):
-            qp[:, jx] -= qd[:, hx]
-            qp[:, jy] -= qd[:, hy]
-        c = self.scales.clearance
-        np.multiply(qd[:, N_DOF:N_DOF + 4], c, out=self._hs[:n])
-        np.multiply(qd[:, N_DOF + 4:N_DOF + 8], c * self.scales.omega_ref, out=self._hv[:n])
-        return qp
-
     def _check_validity(self, n: int, eps_max) -> list:
         """Model-validity check of the last ``n`` samples: journal far past the wall, disk
         deflection beyond ``DEFLECTION_SPAN_MAX`` of the span.  Updates :attr:`validity` and
@@ -311,10 +298,14 @@ class Simulation:
         dm = self.dm
         c_m = self.scales.clearance
         defl = [0.0, 0.0]
+        jxa, jya, jxb, jyb = qd[:, 0], qd[:, 1], qd[:, 10], qd[:, 11]
+        if self.pedestal:        # the chord through the journals where they are (absolute)
+            jxa, jya, jxb, jyb = (qd[:, j] + qd[:, h] for (j, h) in
+                                  ((0, 12), (1, 13), (10, 14), (11, 15)))
         for j, (xo, yo) in enumerate(((2, 3), (6, 7))):
             a = dm.disk_pos[j] / dm.span
-            ux = qd[:, xo] - (1.0 - a) * qd[:, 0] - a * qd[:, 10]
-            uy = qd[:, yo] - (1.0 - a) * qd[:, 1] - a * qd[:, 11]
+            ux = qd[:, xo] - (1.0 - a) * jxa - a * jxb
+            uy = qd[:, yo] - (1.0 - a) * jya - a * jyb
             defl[j] = float(np.sqrt(np.max(ux * ux + uy * uy))) * c_m
         rub = self._par[K.P_RUB_EPS]
         v = {'journal_eps_max': max(eps_max), 'disk_deflection_max_m': max(defl),
@@ -404,8 +395,11 @@ class Simulation:
             bad = sol.y[:nd, -1] if sol.y.size else self._q
             self._diverged(np.array(bad))
         self._qd[:n, :nd] = sol.y[:nd].T
-        if self.pedestal:                     # the housings' velocities (see _alloc)
+        if self.pedestal:                     # as run_block writes it (see _alloc)
             self._qd[:n, nd:] = sol.y[nd + N_DOF:].T
+            for (jx, jy), (hx, hy) in zip(JOURNALS, HOUSINGS):
+                self._qd[:n, jx] -= self._qd[:n, hx]
+                self._qd[:n, jy] -= self._qd[:n, hy]
         self._q[:] = sol.y[:nd, -1]
         self._v[:] = sol.y[nd:, -1]
         clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
@@ -415,8 +409,8 @@ class Simulation:
         self._a[:] = dy[nd:]
         # contact events from the samples (the adaptive steps in between are not inspected)
         for i in range(n):
-            K._track_contacts(self._qd[i], Tg[i], par, self._ev, self._ev_kind, self._ev_n,
-                              self._cstate, self._cpeak)
+            K._track_contacts(np.ascontiguousarray(sol.y[:nd, i]), Tg[i], par, self._ev,
+                              self._ev_kind, self._ev_n, self._cstate, self._cpeak)
             if self._ev_n[0] >= self._ev.shape[0] - 2:
                 self._collect_events(events)
         self._collect_events(events)
