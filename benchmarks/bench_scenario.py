@@ -7,7 +7,9 @@ Rows (wall and CPU seconds; "x real time" = simulated seconds per wall second):
 
 * ``offline play``: :class:`~rod_rotor_sim.scenario.offline.OfflineBackend` started (kernels
   loaded beforehand), the timeline played and the file finished, in this process -- the
-  engine's own cost; the MCAP compression thread's CPU is in the process CPU column;
+  engine's own cost; the MCAP compression thread's CPU is in the process CPU column, the
+  forked analyzer child's (analysis, alarms, encoding) in the ``child CPU s`` column: the
+  play's wall time is at least the larger of the two (its critical path on 2 cores);
 * ``offline command``: the whole ``rod-rotor-sim scenario run demo --offline`` process (import,
   kernel load, play, the summary read back from the file, no plots), warm cache;
 * ``live command``: the same scenario on the live rig (three node processes over DDS),
@@ -47,8 +49,10 @@ def _command(args, env=None) -> tuple[float, float, str]:
     return wall, cpu, res.stdout
 
 
-def offline_play(name: str, out: Path) -> tuple[float, float, float]:
-    """(wall s, process CPU s, simulated s) of the offline back-end alone."""
+def offline_play(name: str, out: Path) -> tuple[float, float, float, float]:
+    """(wall s, process CPU s, analyzer child CPU s, simulated s) of the offline back-end
+    alone.
+    """
     from rod_rotor_sim.scenario import engine
     from rod_rotor_sim.scenario.live import warm_up
     from rod_rotor_sim.scenario.offline import OfflineBackend
@@ -57,11 +61,12 @@ def offline_play(name: str, out: Path) -> tuple[float, float, float]:
     warm_up(sc.config, sc.bearing)                 # the kernels: loaded, not measured
     path = out / f'{sc.name}.mcap'
     backend = OfflineBackend(sc, path, log=lambda m: None)
-    cpu0, t0 = time.process_time(), time.monotonic()
+    cpu0, child0, t0 = time.process_time(), _children_cpu(), time.monotonic()
     backend.start()
     engine.play(backend, sc, log=lambda m: None)
-    backend.stop()
-    return time.monotonic() - t0, time.process_time() - cpu0, backend.sim_t
+    backend.stop()                  # (the child has ended: its CPU is in RUSAGE_CHILDREN)
+    return (time.monotonic() - t0, time.process_time() - cpu0, _children_cpu() - child0,
+            backend.sim_t)
 
 
 def main(argv=None) -> None:
@@ -75,13 +80,21 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         runs = [offline_play(args.scenario, tmp / f'play{k}') for k in range(args.repeat)]
-        wall, cpu, sim = min(runs)
-        print(f'{"row":18s} {"wall s":>8s} {"CPU s":>8s} {"sim s":>7s} {"x real time":>12s}')
-        print(f'{"offline play":18s} {wall:8.2f} {cpu:8.2f} {sim:7.1f} {sim / wall:12.1f}')
+        wall, cpu, child, sim = min(runs)
+        # the CPU columns: each one's least over the runs (the load moves them less)
+        cpu_min, child_min = min(r[1] for r in runs), min(r[2] for r in runs)
+        print(f'{"row":18s} {"wall s":>8s} {"CPU s":>8s} {"child CPU s":>12s} {"sim s":>7s} '
+              f'{"x real time":>12s}')
+        print(f'{"offline play":18s} {wall:8.2f} {cpu:8.2f} {child:12.2f} {sim:7.1f} '
+              f'{sim / wall:12.1f}')
+        crit = max(cpu_min, child_min)
+        print(f'offline play critical path: {crit:.2f} CPU s (least of {args.repeat} runs: '
+              f'process {cpu_min:.2f}, analyzer child {child_min:.2f}); {sim / crit:.1f}x real '
+              f'time if each had a core to itself; load now {os.getloadavg()[0]:.1f}')
         cmd = ['scenario', 'run', args.scenario, '--no-plots', '--offline']
         best = min(_command(cmd + ['--out', str(tmp / f'cmd{k}')])[:2]
                    for k in range(args.repeat))
-        print(f'{"offline command":18s} {best[0]:8.2f} {best[1]:8.2f} {sim:7.1f} '
+        print(f'{"offline command":18s} {best[0]:8.2f} {best[1]:8.2f} {"":>12s} {sim:7.1f} '
               f'{sim / best[0]:12.1f}')
         if not args.no_live:
             lwall, lcpu, text = _command(['scenario', 'run', args.scenario, '--no-plots',
@@ -89,7 +102,7 @@ def main(argv=None) -> None:
             first = re.search(r'^scenario:\s+([\d.]+) s  first sample$', text, re.M)
             lsim = re.search(r'played ([\d.]+) s of simulation', text)
             lsim = float(lsim.group(1)) if lsim else sim
-            print(f'{"live command":18s} {lwall:8.2f} {lcpu:8.2f} {lsim:7.1f} '
+            print(f'{"live command":18s} {lwall:8.2f} {lcpu:8.2f} {"":>12s} {lsim:7.1f} '
                   f'{lsim / lwall:12.1f}')
             if first:
                 print(f'live rig: first sample {float(first.group(1)):.1f} s after the start '

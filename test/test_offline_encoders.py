@@ -44,8 +44,8 @@ def _diag(sec, nsec, statuses, frame_id=''):
 CASES = [
     [],
     [(0, '', '', '', [])],
-    [(1, 'a', 'bc', 'def', [('k', ''), ('', 'v'), ('key', 'value')]), (3, 'x' * 7, 'é ü', '',
-                                                                     [])],
+    [(1, 'a', 'bc', 'def', [('k', ''), ('', 'v'), ('key', 'value')]),
+     (3, 'x' * 7, 'é ü', '', [])],
     [(2, f'/rotor/rotor_monitor: disk_{i} X', 'danger: x05 danger', f'disk_{i}',
       [(f'k{j}', f'{j * 1.5:.6g}') for j in range(i + 3)]) for i in range(4)],
 ]

@@ -154,7 +154,8 @@ class Contents:
 
     ``messages[topic]``: ``[(log ns, decoded)]`` in the order of the file (a chunk's messages
     by log time), decoded as ``(sec, nanosec, [(name, message, [(key, value)])])`` for a
-    DiagnosticArray (on ``/diagnostics`` only the statuses :func:`read_back` reads), ``(sec, nanosec, names, position, velocity)`` for a JointState,
+    DiagnosticArray (on ``/diagnostics`` only the statuses :func:`read_back` reads),
+    ``(sec, nanosec, names, position, velocity)`` for a JointState,
     ``(sec, nanosec, source)`` for a TimeReference, else the mcap_ros2 message object;
     ``grid[topic]``: the stamps [ns] (int64 arrays) of the displacement topics; ``wave``:
     (first time [s], rows, last time [s]) per waveform block; ``probes[station]``: (stamps
