@@ -352,3 +352,35 @@ def test_looseness_scenario_shows_subharmonics_and_harmonics(looseness_rows):
         assert r['2X'] > 10 * tight['2X'], r
         assert r['v'][2.0] > 0.3 * r['v'][1.0], r
         assert r['v'][3.0] > 3 * tight['v'][3.0], r
+
+
+def test_simulator_core_publishes_the_housing_velocity_topics():
+    """The simulator's core and message layer (live node and offline engine share them): with
+    pedestals the publish grid carries the housings' velocities and grid_streams encodes
+    ``bearing_a|b/housing_velocity`` from them (m/s); on rigid supports neither exists.
+    """
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.serialization import deserialize_message
+
+    from rod_rotor_sim.nodes import ros_params as RP
+    from rod_rotor_sim.nodes import simulator_messages as SM
+    from rod_rotor_sim.nodes.sim_core import GRID_HOUSING, SimulatorCore
+    from rod_rotor_sim.params.vocabulary import HOUSING_TOPICS
+    base = {k: s.default for k, s in RP.simulator_specs().items()}
+    for model in ('rigid', 'pedestal'):
+        core = SimulatorCore({**base, **PED, 'support.model': model})
+        core.advance(600)
+        out = core.advance(600)
+        zero = {s: p.zero_voltage for s, p in core.probes.items()}
+        streams = dict(SM.grid_streams(out, {}, zero_voltage=zero))
+        if model == 'rigid':
+            assert out.grid.shape[1] == GRID_HOUSING
+            assert not set(HOUSING_TOPICS) & set(streams)
+            continue
+        assert out.grid.shape[1] == GRID_HOUSING + 4 and set(HOUSING_TOPICS) <= set(streams)
+        msgs = [deserialize_message(b, Vector3Stamped)
+                for b in streams['bearing_b/housing_velocity']]
+        assert len(msgs) == len(out.t_grid) and msgs[0].header.frame_id == 'bearing_b_housing'
+        vy = np.array([m.vector.y for m in msgs])
+        np.testing.assert_array_equal(vy, out.grid[:, GRID_HOUSING + 3])
+        assert 1e-5 < np.abs(vy).max() < 1.0          # m/s: tens of um at 36 rev/s

@@ -36,7 +36,7 @@ HOUSINGS = ((XHA, YHA), (XHB, YHB))
 
 
 def n_dof(dm: DimensionlessModel) -> int:
-    """DOFs of the model: 12 on rigid supports, 16 on pedestals."""
+    """Number of DOFs of the model: 12 on rigid supports, 16 on pedestals."""
     return N_DOF_PEDESTAL if dm.support_model == 'pedestal' else N_DOF
 
 

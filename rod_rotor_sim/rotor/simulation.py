@@ -338,8 +338,8 @@ class Simulation:
 
     def _diverged(self, q_bad: np.ndarray):
         t = self._clock[K.C_T] / self.scales.omega_ref
-        names = ', '.join(f'{nm}={val:.4g}' for nm, val in zip(DOF_NAMES + HOUSING_DOF_NAMES,
-                                                                q_bad))
+        labels = DOF_NAMES + HOUSING_DOF_NAMES
+        names = ', '.join(f'{nm}={val:.4g}' for nm, val in zip(labels, q_bad))
         raise SimulationDiverged(
             f'simulation diverged at t = {t:.6g} s (revolution {self.revolutions:.2f}, '
             f'{self.speed_rpm:.1f} rpm, {self.integrator}, {self.bearing}): dimensionless '
