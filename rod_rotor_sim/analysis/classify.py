@@ -26,6 +26,7 @@ and ``period``.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -114,70 +115,117 @@ def _hann(n: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- the 0-1 test
-# chaos.zero_one_test, with its cost (the cumulative sums and the mean-square displacement of
-# every frequency and lag: two thirds of a quasi-periodic record's classification) in one
-# compiled loop that does the same floating-point operations in the same order -- numpy's
-# pairwise summation of a mean included -- so K is equal bit for bit (test_classify_fast).
-# numpy sums up to 128 terms with 8 accumulators and splits longer ones recursively; the
-# compiled loop does the former, longer records take chaos.zero_one_test.
+# chaos.zero_one_test in one compiled function (its numpy form was two thirds of a
+# quasi-periodic record's classification) that does the same floating-point operations in
+# the same order -- numpy's pairwise summation of every sum and mean included -- so K is equal
+# bit for bit (test_classify_fast).  numpy sums up to 128 terms with 8 accumulators and splits
+# longer ones recursively: the compiled code does the former, longer records (and any record
+# giving a NaN) take chaos.zero_one_test.  Compiled (or loaded from numba's cache) at the first
+# call; module-level plain functions, so that numba caches them (a closure it would not).
 _PAIRWISE_BLOCK = 128
-_msd_kernel = None
+_k01_kernel = None
+_psum_nb = None
 
 
-def _msd_compiled():
-    """The compiled mean-square-displacement loop (compiled or loaded once, on first use)."""
-    global _msd_kernel
-    if _msd_kernel is None:
+def _psum_py(a, n):
+    """numpy's pairwise sum of ``a[0:n]``, n <= 128 (compiled by :func:`_k01_compiled`)."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+def _k01_py(phi, cos_arg, sin_arg, osc_num, osc_den, lc, n_cut, w):
+    """K of chaos.zero_one_test (phi not constant), NaN where it would take np.median's NaN
+    path; ``w`` scratch (4 n + n_c (n_cut + 3) floats).  Compiled by :func:`_k01_compiled`.
+    """
+    psum = _psum_nb
+    n_c, n = cos_arg.shape
+    x = w[:n]
+    p = w[n:2 * n]
+    q = w[2 * n:3 * n]
+    t = w[3 * n:4 * n]
+    kc = w[4 * n:4 * n + n_c]
+    row = w[4 * n + n_c:4 * n + n_c + n_cut]
+    # phi = (phi - phi.mean()) / phi.std()
+    mean = psum(phi, n) / n
+    for j in range(n):
+        d0 = phi[j] - mean
+        t[j] = d0 * d0
+    std = math.sqrt(psum(t, n) / n)
+    for j in range(n):
+        x[j] = (phi[j] - mean) / std
+    m2 = psum(x, n) / n
+    mean2 = m2 ** 2
+    for k in range(n_cut):
+        row[k] = lc[k] * lc[k]
+    lc2 = psum(row, n_cut)
+    for c in range(n_c):
+        sp = 0.0
+        sq = 0.0
+        for j in range(n):              # np.cumsum(phi * cos_arg), sequential
+            a = x[j] * cos_arg[c, j]
+            b = x[j] * sin_arg[c, j]
+            if j == 0:
+                sp = a
+                sq = b
+            else:
+                sp = sp + a
+                sq = sq + b
+            p[j] = sp
+            q[j] = sq
+        for k in range(n_cut):          # the mean square displacement of lag k + 1
+            lag = k + 1
+            nw = n - lag
+            for i in range(nw):
+                dp = p[i + lag] - p[i]
+                dq = q[i + lag] - q[i]
+                t[i] = dp * dp + dq * dq
+            row[k] = psum(t, nw) / nw - mean2 * osc_num[c, k] / osc_den[c, 0]
+        dmean = psum(row, n_cut) / n_cut
+        for k in range(n_cut):
+            row[k] = row[k] - dmean
+        for k in range(n_cut):
+            t[k] = row[k] * row[k]
+        dc2 = psum(t, n_cut)
+        for k in range(n_cut):
+            t[k] = row[k] * lc[k]
+        num = psum(t, n_cut)
+        denom = math.sqrt(lc2 * dc2)
+        kc[c] = num / denom if denom > 0 else 0.0
+        if kc[c] != kc[c]:
+            return math.nan
+    s = np.sort(kc)
+    h = n_c // 2
+    return s[h] if n_c % 2 else (s[h - 1] + s[h]) / 2.0
+
+
+def _k01_compiled():
+    """The compiled 0-1 test (compiled, or loaded from numba's cache, once per process)."""
+    global _k01_kernel, _psum_nb
+    if _k01_kernel is None:
         from rod_rotor_sim._jit import njit_cached
-
-        @njit_cached()
-        def msd(phi, cos_arg, sin_arg, n_cut, out, p, q, r):
-            n_c, n = cos_arg.shape
-            for c in range(n_c):
-                sp = 0.0
-                sq = 0.0
-                for j in range(n):              # np.cumsum(phi * cos_arg), sequential
-                    a = phi[j] * cos_arg[c, j]
-                    b = phi[j] * sin_arg[c, j]
-                    if j == 0:
-                        sp = a
-                        sq = b
-                    else:
-                        sp = sp + a
-                        sq = sq + b
-                    p[j] = sp
-                    q[j] = sq
-                for k in range(n_cut):          # mean of dp*dp + dq*dq, numpy's order
-                    lag = k + 1
-                    w = n - lag
-                    if w < 8:
-                        res = 0.0
-                        for i in range(w):
-                            dp = p[i + lag] - p[i]
-                            dq = q[i + lag] - q[i]
-                            res += dp * dp + dq * dq
-                    else:
-                        for i in range(8):
-                            dp = p[i + lag] - p[i]
-                            dq = q[i + lag] - q[i]
-                            r[i] = dp * dp + dq * dq
-                        i = 8
-                        while i < w - (w % 8):
-                            for j in range(8):
-                                dp = p[i + j + lag] - p[i + j]
-                                dq = q[i + j + lag] - q[i + j]
-                                r[j] += dp * dp + dq * dq
-                            i += 8
-                        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-                        while i < w:
-                            dp = p[i + lag] - p[i]
-                            dq = q[i + lag] - q[i]
-                            res += dp * dp + dq * dq
-                            i += 1
-                    out[c, k] = res / w
-            return out
-        _msd_kernel = msd
-    return _msd_kernel
+        _psum_nb = njit_cached()(_psum_py)
+        _k01_kernel = njit_cached()(_k01_py)
+    return _k01_kernel
 
 
 def zero_one_k(phi) -> float:
@@ -185,30 +233,20 @@ def zero_one_k(phi) -> float:
     (see the section comment); dimensionless K.
     """
     from . import chaos
-    phi = np.asarray(phi, dtype=float).ravel()
+    phi = np.ascontiguousarray(phi, dtype=float).ravel()
     n = phi.size
-    if n < 20 or n - 1 > _PAIRWISE_BLOCK:
+    if n < 20 or n > _PAIRWISE_BLOCK:
         return chaos.zero_one_test(phi)
     if np.ptp(phi) <= 1e-12 * max(1.0, np.abs(phi).max()):
         return 0.0
-    phi = (phi - phi.mean()) / phi.std()
     _c, cos_arg, sin_arg, osc_num, osc_den = chaos._tables(
         n, 100, chaos.DEFAULT_SEED, (np.pi / 5, 4 * np.pi / 5))
     n_cut = max(n // 10, 3)
     lags = np.arange(1, n_cut + 1)
-    m = _msd_compiled()(phi, cos_arg, sin_arg, n_cut, np.empty((cos_arg.shape[0], n_cut)),
-                        np.empty(n), np.empty(n), np.empty(8))
-    mean2 = phi.mean() ** 2
-    d = m - mean2 * osc_num / osc_den
     lc = lags - lags.mean()
-    dc = d - d.mean(axis=1, keepdims=True)
-    denom = np.sqrt((lc * lc).sum() * (dc * dc).sum(axis=1))
-    kc = np.where(denom > 0, (dc * lc).sum(axis=1) / np.where(denom > 0, denom, 1.0), 0.0)
-    if np.isnan(kc).any():
-        return float(np.median(kc))
-    s = np.sort(kc)                         # np.median: the middle one or the mean of two
-    h = s.size // 2
-    return float(s[h]) if s.size % 2 else float((s[h - 1] + s[h]) / 2.0)
+    k = _k01_compiled()(phi, cos_arg, sin_arg, osc_num, osc_den, lc, n_cut,
+                        np.empty(4 * n + cos_arg.shape[0] + n_cut))
+    return chaos.zero_one_test(phi) if math.isnan(k) else float(k)
 
 
 def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rod_rotor_sim.analysis import classify, displays, poincare, spectra
+from rod_rotor_sim.analysis import classify, displays, poincare, slow_roll, spectra
 from rod_rotor_sim.params.vocabulary import BEARING_STATIONS, DISPLACEMENT_STATIONS
 
 #: (station, x column, y column) of the waveform's q for every displacement station
@@ -638,6 +638,8 @@ class StreamAnalyzer:
         self.probes = {b: ProbeBuffer() for b in PROBED}
         self.trend_names = {s: trend_names(s in BEARING_STATIONS) for s, _, _ in DISPLACEMENT}
         self.trend_effort = {s: trend_orders(n) for s, n in self.trend_names.items()}
+        # slow_roll.low_rpm/high_rpm: 1X vectors published minus the slow-roll vector
+        self.slow_roll = slow_roll.SlowRollCompensator.from_values(self.values)
 
     # ------------------------------------------------------------------ parameters
     def set_values(self, changes: dict) -> None:
@@ -670,8 +672,8 @@ class StreamAnalyzer:
         if bearing not in self.probes:
             raise ValueError(f'no probe stream {bearing!r}: one of {", ".join(PROBED)}')
         self.probes[bearing].push(t, v)
-        out = self._count_probe_results(
-            self._probe_trends(bearing, self._ready_probe_windows(bearing)))
+        out = self.slow_roll(self._count_probe_results(
+            self._probe_trends(bearing, self._ready_probe_windows(bearing))))
         self._trim_probes(bearing)
         self._probe_stats()
         if self.timing:
@@ -687,7 +689,7 @@ class StreamAnalyzer:
         blocks = [b for b in blocks if len(b[0]) >= 2]
         if not blocks:
             return []
-        out = self._run(self._plan(blocks))
+        out = self.slow_roll(self._run(self._plan(blocks)))
         if self.timing:
             self.compute_s += time.perf_counter() - c0
         return out
@@ -1251,6 +1253,12 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=No
     # Ctrl-C reaches the whole process group: the parent decides (it finishes its file and
     # closes this child); the child itself ignores it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if parent_end is not None:
+        # forked: what the parent left here (~140k objects) stays for the child's life; out
+        # of the collector's generations, a full collection does not walk it (~0.1 CPU-s
+        # each) nor copy its pages
+        import gc
+        gc.freeze()
     sa = StreamAnalyzer(values, timing=timing)
     parent = os.getppid()
     while True:
