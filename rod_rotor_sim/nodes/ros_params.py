@@ -81,6 +81,11 @@ ANALYZER_SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        "toward +x (keep equal to the simulator's; disks: virtual probes)", -180.0, 180.0),
     _p('probes.y_angle_deg', -45.0, 'deg', "Y probe position from top dead centre, positive "
        "toward +x (keep equal to the simulator's; disks: virtual probes)", -180.0, 180.0),
+    _p('slow_roll.low_rpm', 0.0, 'rpm', 'slow-roll compensation (analysis/slow_roll.py): lower '
+       'end of the speed range whose mean 1X vector is subtracted from every published 1X '
+       'vector (trend X_1X/Y_1X, orders x/y 1X)', 0.0, 20000.0),
+    _p('slow_roll.high_rpm', 0.0, 'rpm', 'upper end of the slow-roll speed range; 0 = no '
+       'compensation', 0.0, 20000.0),
 ]}
 
 # The monitor node: its own heartbeat, then every alarm setting (rod_rotor_sim.analysis.alarms).
