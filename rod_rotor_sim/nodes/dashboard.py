@@ -411,7 +411,11 @@ class Page:
         # dispatches (~1/3 of the server's work per refresh)
         self.page_id = secrets.token_hex(8)
         PAGES[self.page_id] = self
-        doc.on_session_destroyed(lambda _ctx, pid=self.page_id: PAGES.pop(pid, None))
+        page_id = self.page_id
+
+        def forget(session_context):
+            PAGES.pop(page_id, None)
+        doc.on_session_destroyed(forget)
         self._latency_js(doc)
         self._circles()
         doc.add_periodic_callback(self.update, UPDATE_MS)
