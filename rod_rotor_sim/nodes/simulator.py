@@ -56,6 +56,7 @@ MAX_TICK_REVS = 64             # and at most this many revolutions per tick (bou
 # baseline of the former behaviour)
 TICK_THREAD = True             # run_node: the tick in its own loop, the executor in a thread
 RAW_DERIVED = True             # speed, keyphasor, waveform, /clock as pre-serialised CDR
+MATCH_CHECK_S = 0.05           # the sample topics' subscriber counts are read this often (wall)
 __all__ = ['BEARINGS', 'DISPLACEMENT', 'SWING', 'WAVEFORM_FIELDS', 'SimulatorNode', 'main']
 
 
@@ -113,6 +114,8 @@ class SimulatorNode(Node):
                 Vector3Stamped, f'{s}/housing_velocity', qos) for s, _, _ in BEARINGS})
         self._encoders: dict = {}                      # by frame_id, built on first use
         self._wave_cdr = M.WaveformCdr()
+        self._matched: dict = {}                       # sample topic -> subscribers (cached)
+        self._matched_at = -math.inf
         # the tick (its own loop, run_until_shutdown) and the executor's callbacks (parameter
         # changes, reset, diagnostics) share the core: one of them at a time
         self._lock = threading.RLock()
@@ -318,21 +321,26 @@ class SimulatorNode(Node):
         topic) and the ``speed`` samples of one core output.
         """
         calls = {}
+        now = time.monotonic()
+        if now - self._matched_at >= MATCH_CHECK_S:
+            self._matched_at = now
+            self._matched = {t: p.get_subscription_count() for t, p in self._sample_pubs.items()}
 
         def wanted(topic):
             """A topic nobody subscribes to is neither encoded nor published (the usual ROS
-            practice for costly topics; a subscriber that matches later gets the next block,
-            as a volatile topic would give it anyway).  The rcl publisher's publish_raw is
-            called with its handle held once for the block: what Publisher.publish(bytes)
-            calls after its per-call type checks and context entry (~1/3 of its cost); a
-            publish replaced on the instance (tests, tools) is honoured.
+            practice for costly topics; a subscriber that matches later gets the blocks from
+            at most MATCH_CHECK_S later on, as a volatile topic would give it anyway).  The
+            rcl publisher's publish_raw is called with its handle held once for the block:
+            what Publisher.publish(bytes) calls after its per-call type checks and context
+            entry (~1/3 of its cost); a publish replaced on the instance (tests, tools) is
+            honoured.
             """
             publisher = self._sample_pubs.get(topic)
             if publisher is None:             # not one of this node's (housings: pedestals)
                 return False
             if not _native(publisher):
                 calls[topic] = (None, publisher.publish)
-            elif publisher.get_subscription_count() == 0:
+            elif not self._matched.get(topic):
                 return False
             else:
                 calls[topic] = (publisher.handle, publisher.handle.publish_raw)

@@ -139,16 +139,41 @@ def clock_cdr(t: float) -> bytes:
 
 def speed_samples_cdr(out) -> list[tuple[int, bytes]]:
     """:func:`speed_samples`, serialised: (grid index, ``speed`` CDR)."""
-    from rod_rotor_sim.nodes import cdr
     rows = out.speed_rows.tolist()
     t = out.t_grid[out.speed_rows].tolist()
     angle = out.grid[out.speed_rows, GRID_ANGLE].tolist()
     rpm = out.grid[out.speed_rows, GRID_RPM].tolist()
-    return [(k, cdr.joint_state(*stamp_parts(tk), 'shaft', _SHAFT, [a], [r * math.pi / 30.0],
-                                ())) for k, tk, a, r in zip(rows, t, angle, rpm)]
+    return [(k, _speed_cdr(tk, a, r)) for k, tk, a, r in zip(rows, t, angle, rpm)]
+
+
+def _speed_template():
+    """The ``speed`` message's CDR with the stamp and the two values as holes: (template,
+    offset of position[0], offset of velocity[0]); ``cdr.joint_state`` writes it, sentinel
+    values locate the holes (the layout is fixed: one name, one position, one velocity).
+    """
+    import struct
+
+    from rod_rotor_sim.nodes import cdr
+    a, b = struct.pack('<d', 1.0 / 3.0), struct.pack('<d', -2.0 / 7.0)
+    tpl = cdr.joint_state(0, 0, 'shaft', _SHAFT, [1.0 / 3.0], [-2.0 / 7.0], ())
+    return tpl, tpl.index(a), tpl.index(b)
 
 
 _SHAFT = ('shaft',)
+_SPEED: list = []
+
+
+def _speed_cdr(t: float, angle_rad: float, rpm: float) -> bytes:
+    """:func:`speed_msg`, serialised (the template of :func:`_speed_template`)."""
+    import struct
+    if not _SPEED:
+        _SPEED.extend(_speed_template())
+    tpl, i_pos, i_vel = _SPEED
+    buf = bytearray(tpl)
+    struct.pack_into('<iI', buf, 4, *stamp_parts(t))
+    struct.pack_into('<d', buf, i_pos, angle_rad)
+    struct.pack_into('<d', buf, i_vel, rpm * math.pi / 30.0)
+    return bytes(buf)
 
 
 class WaveformCdr:

@@ -37,12 +37,20 @@ def cubic_interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
     idx = lo[:, None] + np.arange(p)                      # (m, p) stencil indices
     xs = x[idx]
     d = xq[:, None] - xs                                  # (m, p)
-    w = np.ones_like(d)
-    for j in range(p):
-        for m in range(p):
-            if m != j:
-                w[:, j] *= d[:, m] / (xs[:, j] - xs[:, m])
+    # Lagrange weights w_j = prod_{m != j} d_m / (x_j - x_m), the factors in ascending m: the
+    # same floating-point operations, in the same order, as a loop over j and m (so the same
+    # bits), as a few whole-array operations instead of p (p - 1) small ones
+    others = _OTHERS[p]                                   # (p, p - 1): m != j, ascending
+    q = d[:, others] / (xs[:, :, None] - xs[:, others])   # (m, p, p - 1)
+    w = q[:, :, 0]
+    for k in range(1, p - 1):
+        w = w * q[:, :, k]
     return np.einsum('mp,mpk->mk', w, y[idx])
+
+
+# per stencil size p: for each node j the other nodes m != j in ascending order
+_OTHERS = {p: np.array([[m for m in range(p) if m != j] for j in range(p)], dtype=np.intp)
+           for p in (2, 3, 4)}
 
 
 class _Carry:
