@@ -365,36 +365,33 @@ class McapLog:
         with fh, ThreadPoolExecutor(max_workers=_READ_THREADS) as pool:
             mm = _PRead(fh)
 
-            def unpack(ci):
+            def unpack(ci, ids):
                 try:
-                    return self._chunk_data(mm, ci)
+                    raw = self._chunk_data(mm, ci)
+                    return [self._indexed_block(mm, raw, ci, cid, idx) for cid in ids]
                 except _Bad as exc:
                     return exc
-            # decompression and CRC release the GIL: the next chunks are unpacked on other
-            # cores while this one is handed out (at most _READ_AHEAD chunks in memory)
+            # decompression, CRC and the payloads' copies release the GIL: the next chunks
+            # are unpacked into blocks on other cores while this one is handed out (at most
+            # _READ_AHEAD chunks in memory)
             ahead = deque()
             it = iter(todo)
             for ci, ids in it:
-                ahead.append((ci, ids, pool.submit(unpack, ci)))
+                ahead.append((ci, pool.submit(unpack, ci, ids)))
                 if len(ahead) >= _READ_AHEAD:
                     break
             while ahead:
-                ci, ids, fut = ahead.popleft()
+                ci, fut = ahead.popleft()
                 for nxt in it:
-                    ahead.append((nxt[0], nxt[1], pool.submit(unpack, nxt[0])))
+                    ahead.append((nxt[0], pool.submit(unpack, *nxt)))
                     break
-                raw = fut.result()
+                out = fut.result()
                 self.chunks_unpacked += 1
-                try:
-                    if isinstance(raw, _Bad):
-                        raise raw
-                    out = [self._indexed_block(mm, raw, ci, cid, idx) for cid in ids]
-                except _Bad as exc:
+                if isinstance(out, _Bad):
                     self.scan.chunks_bad += 1
-                    self._problem(Problem(ci.chunk_start_offset, 'corrupt-chunk', str(exc)),
+                    self._problem(Problem(ci.chunk_start_offset, 'corrupt-chunk', str(out)),
                                   partial)
                     continue
-                del raw
                 self.scan.chunks_ok += 1
                 out = [b for b in out if len(b)]
                 for b in out:

@@ -340,8 +340,8 @@ def _from_mcap(p: Path, namespace: str | None) -> ShaftRecord:
     gap = {}
     for st, parts in probes.get(ns, {}).items():
         a = np.column_stack([np.concatenate(c) for c in zip(*parts)])
-        a = a[np.lexsort(a.T[::-1])]
-        gap[st] = (a[:, 0], a[:, 1], a[:, 2], float(np.median(a[:, 3])))
+        a = np.ascontiguousarray(a[np.lexsort(a.T[::-1])].T)    # contiguous columns:
+        gap[st] = (a[0], a[1], a[2], float(np.median(a[3])))    # numpy.interp copies others
     return ShaftRecord(
         t=t, stations=stations, keyphasor=kp, angle=ang, speed_rpm=rpm,
         clearance=float(param('bearing.clearance', SCHEMA['bearing.clearance'].default)),

@@ -282,12 +282,16 @@ def _centerline_record(log, ns, station, probe, key, chans):
         return None
     a = np.concatenate(parts)
     a = a[np.lexsort(a.T[::-1])]
+    # contiguous columns: numpy.interp copies a strided one at every call (the centerline
+    # reads the signals once per revolution: 128,000 copies of the hour's time column)
+    t, vx, vy, vc = (np.ascontiguousarray(a[:, j]) for j in range(4))
+    del a
     mark, angles, clearance, sens = _settings(_params(log, chans), ns)
     from ..analysis.displays import gap_to_position
-    v0 = float(np.median(a[:, 3]))
-    x, y = gap_to_position(a[:, 1], a[:, 2], v0, sens, angles)
-    return ShaftRecord(t=a[:, 0], stations={station: (x, y)},
+    v0 = float(np.median(vc))
+    x, y = gap_to_position(vx, vy, v0, sens, angles)
+    return ShaftRecord(t=t, stations={station: (x, y)},
                        keyphasor=np.unique(np.concatenate(keys)),
-                       clearance=clearance, gap={station: (a[:, 0], a[:, 1], a[:, 2], v0)},
+                       clearance=clearance, gap={station: (t, vx, vy, v0)},
                        probe_angles_deg=angles, sensitivity=sens,
                        source=f'{log.path}{" " + ns if ns else ""}')
