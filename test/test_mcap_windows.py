@@ -85,6 +85,9 @@ def test_centerline_decodes_no_waveform(rig_log, tmp_path, monkeypatch):
     monkeypatch.setattr(arrays, 'waveform_columns', refuse)
     monkeypatch.setattr(arrays, 'waveform_rows', refuse)
     rec = display_record(rig_log, 'centerline', 'bearing_a')
+    # numpy.interp copies a strided array at every call (once per revolution: the hour's
+    # centerline took 404 CPU-s with a column of the (n, 4) table)
+    assert all(a.flags.c_contiguous for a in rec.gap['bearing_a'][:3] + (rec.t,))
     ref, got = _table(whole, 'centerline', tmp_path / 'w'), _table(rec, 'centerline',
                                                                    tmp_path / 'r')
     assert len(ref['t_s']) > 200
