@@ -228,6 +228,13 @@ def _k01_compiled():
     return _k01_kernel
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the compiled 0-1 test now, not at an analyzer's
+    first classification (``rod-rotor-sim warmup``; a cold compile is a few CPU seconds).
+    """
+    zero_one_k(np.sin(np.arange(32.0)))
+
+
 def zero_one_k(phi) -> float:
     """:func:`.chaos.zero_one_test` ``(phi)`` with the default frequencies, equal bit for bit
     (see the section comment); dimensionless K.

@@ -402,6 +402,8 @@ def warm_up(config=None, bearing: str | None = None) -> str:
         values['bearing.model'] = specs['bearing.model'].validate(bearing)
     core = SimulatorCore(values)
     core.advance(2 * int(values['integration.steps_per_rev']))
+    from rod_rotor_sim.analysis import classify
+    classify.warm_up()                  # the analyzer's compiled 0-1 test (issue 18)
     return str(values['bearing.model'])
 
 
