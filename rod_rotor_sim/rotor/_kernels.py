@@ -153,7 +153,7 @@ def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     return fx, fy
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _wall(X, Y, Xd, Yd, r, pen, damping, wbar, par):
     """Contact force [m g] of a rigid circular wall on a point at (X, Y), r = |(X, Y)|, pressed
     ``pen`` > 0 clearances into it: penalty ``par[P_KRUB]`` + ``damping`` on the penetration
@@ -172,7 +172,7 @@ def _wall(X, Y, Xd, Yd, r, pen, damping, wbar, par):
     return -fn * nx + ft * tx, -fn * ny + ft * ty
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _seal(X, Y, Xd, Yd, wbar, par):
     """Seal/casing rub at a disk [m g]: the bearing-wall model (:func:`_wall`) on a circle of
     radius ``par[P_SEAL_EPS]`` clearances about the bearing centre line.
@@ -184,7 +184,7 @@ def _seal(X, Y, Xd, Yd, wbar, par):
     return _wall(X, Y, Xd, Yd, r, pen, par[P_SEAL_C], wbar, par)
 
 
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **HOT)
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``
     (12 DOFs: rigid supports; 16: pedestals).
@@ -317,7 +317,7 @@ def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
         _breathing(q, phi, par, f)
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _bow(phi, par, f):
     """Shaft bow (docs/MODEL.md 13.1): the shaft's elastic force acts on the deflection from
     its bowed, stress-free shape q_b(phi), which turns with the shaft, so -K (q - q_b) adds
@@ -329,7 +329,7 @@ def _bow(phi, par, f):
         f[i] += par[P_BOW_S + i] * s + par[P_BOW_C + i] * c
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _coupling(q, phi, par, f):
     """Flexible coupling at journal A to a misaligned driver (docs/MODEL.md 13.2).
 
@@ -359,7 +359,7 @@ def _coupling(q, phi, par, f):
         f[11] += my
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _breathing(q, phi, par, f):
     """Breathing joint / crack (docs/MODEL.md 13.3): the shaft loses the fraction
     ``loss * g`` of its stiffness in the rotor-fixed weak direction n = (sin psi, cos psi),
@@ -405,7 +405,7 @@ _PX = (0, 2, 5, 6, 9, 10)       # x-plane DOF of plane pair i (XA, XO1, TY1, XO2
 _PY = (1, 3, 4, 7, 8, 11)       # y-plane DOF (YA, YO1, TX1, YO2, TX2, YB)
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _ps_factor(i, sg):
     """Factor of the y-plane DOF of pair i: s for the tilts (w' = s thx), 1 otherwise."""
     return sg if (i == 2 or i == 4) else 1.0

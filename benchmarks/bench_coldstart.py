@@ -1,0 +1,129 @@
+"""The live rig's start-up to the first sample on a fresh install (an empty numba cache) against
+the same start-up with the kernels cached (the baseline), measured in one run.
+
+    python -m benchmarks.bench_coldstart [--scenario demo] [--warm-only] [--kernels]
+
+Each row starts the live rig of the scenario (recorder, analyzer, monitor, the kernel warm-up
+and the simulator, :class:`~rod_rotor_sim.scenario.live.Rig`) with ``NUMBA_CACHE_DIR`` set to a
+fresh temporary folder, stops it at the first sample, then starts it again on the now filled
+folder (warm).  Printed per row: the wall time of each progress line the rig printed (its
+stages), the first sample, the CPU seconds each process had used by then (``/proc``; the
+warm-up process from its exit status) and the load average.  The ratio cold / warm is the
+number to read: with other work on the machine the absolute wall times move, and the CPU
+columns say what the start-up itself costs.  ``--kernels``: also the kernel compile alone
+(``rod-rotor-sim warmup`` into an empty cache, then loaded from it), per compile group.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _proc_cpu(pid: int) -> float:
+    """User + system CPU seconds of a live process (``/proc/PID/stat``), NaN if gone."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return float('nan')
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def start_once(scenario, out: Path, cache: Path) -> dict:
+    """Start the scenario's live rig with ``NUMBA_CACHE_DIR=cache``, stop it at the first
+    sample.  Returns ``{'stages': [(s, text)], 'first': s, 'cpu': {proc: s}, 'load': x}``.
+    """
+    from rod_rotor_sim.scenario.live import LiveBackend
+    os.environ['NUMBA_CACHE_DIR'] = str(cache)
+    backend = LiveBackend(scenario, out, out / 'start.mcap', log=lambda m: None)
+    rig = backend.rig
+    stages = []
+    t0 = time.monotonic()
+    own0, kids0 = time.process_time(), _children_cpu()
+
+    def log(text):
+        m = re.match(r'^\w+:\s+([\d.]+) s  (.*)$', text)
+        stages.append((time.monotonic() - t0, m.group(2) if m else text))
+    try:
+        rig.start(log=log)
+        first = time.monotonic() - t0
+        cpu = {name: _proc_cpu(p.pid) for name, p in rig.procs.items()}
+        # the warm-up processes have exited (the rig waited for them): their CPU is in
+        # RUSAGE_CHILDREN
+        cpu['warmup'] = _children_cpu() - kids0
+        cpu['engine (this process)'] = time.process_time() - own0
+    finally:
+        rig.stop()
+        os.environ.pop('NUMBA_CACHE_DIR', None)
+    return {'stages': stages, 'first': first, 'cpu': cpu, 'load': os.getloadavg()[0]}
+
+
+def kernels_once(cache: Path) -> tuple[float, float, str]:
+    """``rod-rotor-sim warmup`` with ``NUMBA_CACHE_DIR=cache``: (wall s, CPU s, its output)."""
+    exe = Path(sys.executable).parent / 'rod-rotor-sim'
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli']
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    cpu0, t0 = _children_cpu(), time.monotonic()
+    res = subprocess.run(cmd + ['warmup'], capture_output=True, text=True, env=env)
+    if res.returncode != 0:
+        raise SystemExit(f'warmup: exit {res.returncode}\n{res.stdout}{res.stderr}')
+    return time.monotonic() - t0, _children_cpu() - cpu0, res.stdout
+
+
+def _print_row(name: str, r: dict, base: dict | None) -> None:
+    ratio = f' ({r["first"] / base["first"]:.2f}x warm)' if base else ''
+    print(f'\n{name}: first sample {r["first"]:.1f} s{ratio}, load {r["load"]:.1f}')
+    for t, text in r['stages']:
+        print(f'  {t:6.1f} s  {text}')
+    total = sum(v for v in r['cpu'].values() if v == v)
+    print('  CPU s by then: ' + ', '.join(f'{k} {v:.1f}' for k, v in r['cpu'].items())
+          + f'; total {total:.1f}')
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--scenario', default='demo')
+    ap.add_argument('--warm-only', action='store_true',
+                    help='only the warm start (the cache filled first, not measured)')
+    ap.add_argument('--kernels', action='store_true',
+                    help='also the kernel compile alone (rod-rotor-sim warmup), cold and warm')
+    args = ap.parse_args(argv)
+    from rod_rotor_sim.scenario.timeline import load_scenario
+    sc = load_scenario(args.scenario)
+    print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; scenario '
+          f'{sc.name}, bearing {sc.bearing or "(config)"}')
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cache = tmp / 'numba_cache'
+        cold = None
+        if args.warm_only:
+            kernels_once(cache)
+        else:
+            cold = start_once(sc, tmp / 'cold', cache)
+        warm = start_once(sc, tmp / 'warm', cache)
+        _print_row('warm (kernels cached; the baseline)', warm, None)
+        if cold is not None:
+            _print_row('cold (empty numba cache: a fresh install)', cold, warm)
+        if args.kernels:
+            kc = tmp / 'kernels_cache'
+            cw, cc, text = kernels_once(kc)
+            ww, wc, _ = kernels_once(kc)
+            print(f'\nkernels alone (rod-rotor-sim warmup): empty cache {cw:.1f} s wall, '
+                  f'{cc:.1f} CPU s; loaded {ww:.1f} s wall, {wc:.1f} CPU s ({cw / ww:.0f}x)')
+            for line in text.splitlines():
+                print(f'  {line}')
+
+
+if __name__ == '__main__':
+    main()
