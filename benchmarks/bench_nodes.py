@@ -1,8 +1,9 @@
 """Benchmark of the live rig: simulator + analyzer together, against a plain rclpy baseline.
 
-``python -m benchmarks.bench_nodes [seconds] [--publishing] [--tick] [--rig]`` (default 10 s
-per measurement; ``--publishing``: only section 4; ``--tick``: only section 5 and then section
-6; ``--rig``: only section 6).
+``python -m benchmarks.bench_nodes [seconds] [--publishing] [--tick] [--rig] [--before TREE]``
+(default 10 s per measurement; ``--publishing``: only section 4; ``--tick``: only section 5 and
+then section 6; ``--rig``: only section 6; ``--before TREE``: section 6 against the code in
+TREE, e.g. ``mkdir /tmp/old && git archive COMMIT rod_rotor_sim | tar -x -C /tmp/old``).
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
@@ -266,9 +267,10 @@ def _measure_sim_per_sim_s(probe, env, cmd, seconds) -> dict:
     return res
 
 
-def rig_cost(probe, env, seconds) -> None:
-    """Section 6: the simulator before/after (alone) and the whole rig at 1x; see the module
-    docstring.
+def rig_cost(probe, env, seconds, before: str | None = None) -> None:
+    """Section 6: the simulator alone and the whole rig at 1x, now against the former run and
+    publish paths (switched back in the same code) or, with ``before`` (a source tree of an
+    earlier commit, e.g. ``git archive``), against that code; see the module docstring.
     """
     base = _baseline_cpu(probe, env, seconds)
     print(f'\nbaseline: bare rclpy 1 kHz Vector3Stamped publisher {base:.1%} of a core '
@@ -277,11 +279,19 @@ def rig_cost(probe, env, seconds) -> None:
           '| / baseline | latency p50 / p99, ms | real-time factor at RTF 0: achieved / '
           'per CPU s (own core) |')
     print('|---|---|---|---|---|---|')
+    rig_sim = [sys.executable, '-c', RIG_SIM]
+    if before:
+        old_env = dict(env, PYTHONPATH=os.pathsep.join(
+            [before] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]))
+        variants = ((f'before ({before})', old_env, [BIN / 'simulator']),
+                    ('now', env, rig_sim))
+    else:
+        variants = (('former: executor timer, typed derived topics',
+                     dict(env, BENCH_TICK_THREAD='0', BENCH_RAW_DERIVED='0'), rig_sim),
+                    ('now: own tick loop, CDR derived topics', env, rig_sim))
     former = None
-    for label, tick_thread, raw in (('former: executor timer, typed derived topics', '0', '0'),
-                                    ('now: own tick loop, CDR derived topics', '1', '1')):
-        e = dict(env, BENCH_TICK_THREAD=tick_thread, BENCH_RAW_DERIVED=raw)
-        r = _measure_sim_per_sim_s(probe, e, [sys.executable, '-c', RIG_SIM], seconds)
+    for label, e, cmd in variants:
+        r = _measure_sim_per_sim_s(probe, e, cmd, seconds)
         ratio = '' if former is None else (
             f" ({r['cpu_per_sim'] / former['cpu_per_sim']:.2f} / "
             f"{r['rtf0_per_cpu'] / former['rtf0_per_cpu']:.2f} of the former)")
@@ -290,10 +300,40 @@ def rig_cost(probe, env, seconds) -> None:
               f"{r['cpu_per_sim']:.3f} | {r['cpu_per_sim'] / base:.2f} | "
               f"{r['p50']:.1f} / {r['p99']:.1f} | {r['rtf0']:.1f} / {r['rtf0_per_cpu']:.1f} |",
               flush=True)
-    _rig_at_1x(probe, env, seconds, base)
+    rigs = [(label, _rig_at_1x(probe, e, seconds)) for label, e, _ in
+            (variants if before else variants[1:])]
+    _print_rigs(rigs, base)
 
 
-def _rig_at_1x(probe, env, seconds, base) -> None:
+RIG = ('simulator', 'analyzer', 'monitor', 'recorder', 'dashboard')
+
+
+def _print_rigs(rigs, base) -> None:
+    for label, r in rigs:
+        print(f"\nthe rig at 1x real time, {label}: {r['wall']:.1f} s wall, {r['sim']:.1f} s "
+              f"simulated (achieved real-time factor {r['sim'] / r['wall']:.2f}), load "
+              f"{r['load']:.2f}; {r['latency']}")
+    print('\n| process | ' + ' | '.join(
+        f'{label}: CPU % of a core / CPU s per simulated s / per baseline' for label, _ in rigs)
+        + (' | ratio (last / first, per simulated s) |' if len(rigs) > 1 else ' |'))
+    print('|---|' + '---|' * (len(rigs) + (len(rigs) > 1)))
+    for n in RIG + ('**rig total**', '(chromium, not the rig)'):
+        cells = []
+        for _, r in rigs:
+            share, per_sim = r['share'].get(n), r['per_sim'].get(n)
+            cells.append('–' if share is None else
+                         f"{share:.0%} / {per_sim:.3f} / {per_sim / base:.2f}"
+                         + ('' if r['rc'].get(n) is None else f" (exited {r['rc'][n]})"))
+        if len(rigs) > 1:
+            a, b = rigs[0][1]['per_sim'].get(n), rigs[-1][1]['per_sim'].get(n)
+            cells.append(f'{b / a:.2f}' if a and b else '–')
+        print(f'| {n} | ' + ' | '.join(cells) + ' |', flush=True)
+
+
+def _rig_at_1x(probe, env, seconds) -> dict:
+    """The rig's processes at 1x (the page open in Chromium when installed): CPU share and
+    CPU seconds per simulated second of each, their total, and the page's latency.
+    """
     from benchmarks.bench_dashboard import Chromium, chromium_path, free_port, js_model
     port = free_port()
     tmp = tempfile.mkdtemp(prefix='bench_rig_')
@@ -308,7 +348,7 @@ def _rig_at_1x(probe, env, seconds, base) -> None:
         probe.diag.clear()
         probe.spin_for(120.0, until=lambda: float(
             probe.diag.get(PACING, {}).get('sim_time_s', 0)) > 1.0)
-        lat_note = 'no browser (chromium not installed): the dashboard serves no page'
+        latency = 'no browser (chromium not installed): the dashboard serves no page'
         tree = []
         if chromium_path() is not None:
             import urllib.request
@@ -343,33 +383,25 @@ def _rig_at_1x(probe, env, seconds, base) -> None:
         probe.record(seconds)
         s1, w1, c1 = _pacing_mark(probe, pids)
         b1 = browser_cpu()
-        wall, sim = w1 - w0, s1 - s0
         if browser is not None:
             lat = np.array(browser.evaluate('window.rrs_latency_ms || []') or [], dtype=float)
-            lat_note = (f'dashboard sample-to-screen latency p50 {np.percentile(lat, 50):.0f} ms, '
-                        f'p90 {np.percentile(lat, 90):.0f} ms over {lat.size} refreshes'
-                        if lat.size else 'no dashboard refresh drawn')
+            latency = (f'dashboard sample-to-screen latency p50 {np.percentile(lat, 50):.0f} '
+                       f'ms, p90 {np.percentile(lat, 90):.0f} ms over {lat.size} refreshes'
+                       if lat.size else 'no dashboard refresh drawn')
         rc = {n: q.poll() for n, q in procs.items()}
     finally:
         if browser is not None:
             browser.close()
         _stop(*procs.values())
+    wall, sim = w1 - w0, s1 - s0
     share = {n: (c1[n] - c0[n]) / wall for n in procs}
     per_sim = {n: (c1[n] - c0[n]) / sim for n in procs}
-    total, total_sim = sum(share.values()), sum(per_sim.values())
-    print(f'\nthe rig at 1x real time ({wall:.1f} s wall, {sim:.1f} s simulated: achieved '
-          f'real-time factor {sim / wall:.2f}; load {os.getloadavg()[0]:.2f}):\n')
-    print('| process | CPU, % of a core | CPU s per simulated s (= % of a core at 1x when '
-          'keeping up) | / baseline |')
-    print('|---|---|---|---|')
-    for n in ('simulator', 'analyzer', 'monitor', 'recorder', 'dashboard'):
-        dead = '' if rc[n] is None else f' (exited {rc[n]})'
-        print(f'| {n}{dead} | {share[n]:.0%} | {per_sim[n]:.3f} | {per_sim[n] / base:.2f} |')
-    print(f'| **rig total** | **{total:.0%}** | **{total_sim:.3f}** | {total_sim / base:.2f} |')
+    share['**rig total**'], per_sim['**rig total**'] = sum(share.values()), sum(per_sim.values())
     if tree:
-        print(f'| (chromium drawing the page: not the rig) | {(b1 - b0) / wall:.0%} | '
-              f'{(b1 - b0) / sim:.3f} | – |')
-    print(lat_note, flush=True)
+        share['(chromium, not the rig)'] = (b1 - b0) / wall
+        per_sim['(chromium, not the rig)'] = (b1 - b0) / sim
+    return {'wall': wall, 'sim': sim, 'share': share, 'per_sim': per_sim, 'rc': rc,
+            'latency': latency, 'load': os.getloadavg()[0]}
 
 
 def _env() -> dict:
@@ -494,6 +526,15 @@ def main(argv=None) -> int:
     only_pub = '--publishing' in argv
     only_tick = '--tick' in argv
     only_rig = '--rig' in argv
+    before = None
+    if '--before' in argv:
+        i = argv.index('--before')
+        if i + 1 >= len(argv) or not Path(argv[i + 1], 'rod_rotor_sim').is_dir():
+            print('bench_nodes: --before needs a source tree with rod_rotor_sim/ in it',
+                  file=sys.stderr)
+            return 2
+        before = str(Path(argv[i + 1]).resolve())
+        del argv[i:i + 2]
     argv = [a for a in argv if a not in ('--publishing', '--tick', '--rig')]
     seconds = float(argv[0]) if argv and argv[0].replace('.', '').isdigit() else 10.0
     env = _env()
@@ -508,10 +549,10 @@ def main(argv=None) -> int:
             return 0
         if only_tick:
             tick_cost(probe, env, seconds)
-            rig_cost(probe, env, seconds)
+            rig_cost(probe, env, seconds, before)
             return 0
         if only_rig:
-            rig_cost(probe, env, seconds)
+            rig_cost(probe, env, seconds, before)
             return 0
         # 1. baseline
         base = _start([sys.executable, '-c', BASELINE], env)
@@ -596,7 +637,7 @@ def main(argv=None) -> int:
         # 5. the cost of the integration tick
         tick_cost(probe, env, seconds)
         # 6. the rig at 1x, and the simulator's run/publish paths before and after
-        rig_cost(probe, env, seconds)
+        rig_cost(probe, env, seconds, before)
     finally:
         probe.close()
     return 0
