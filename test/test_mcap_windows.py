@@ -174,3 +174,34 @@ def test_mcap_plot_reads_the_displacement_of_its_windows_only(rig_log, tmp_path)
     assert [f.name for f in a] == ['orbits.png', 'spectra.png', 'poincare.png', 'speed.png']
     assert [hashlib.md5(f.read_bytes()).digest() for f in a] == \
         [hashlib.md5(f.read_bytes()).digest() for f in b]
+
+
+def test_key_pulses_outside_the_waveform_shift_the_windows_as_the_display_does(
+        tmp_path, monkeypatch):
+    """Key pulses logged before the first waveform block and after the last one: the display
+    drops them (its pulse filter), which moves its windows; the windowed record follows.
+    """
+    from benchmarks.bench_longlog import write_log
+    from rod_rotor_sim import recording
+    from rod_rotor_sim.recording.windows import display_record
+    src, path = tmp_path / 'src.mcap', tmp_path / 'cut.mcap'
+    write_log(src, 3.0, chunk_size=1 << 18)
+    log = McapLog(src)
+    w = recording.Rosbag2McapWriter(path, chunk_size=1 << 18)
+    t0 = log.index().chunks[0].message_start_time
+    for ch, sc, m in log.messages():
+        if ch.topic not in w.topics:
+            w.add_topic(ch.topic, sc.name)
+        if ch.topic.endswith('/waveform') and not 0.2e9 < m.log_time - t0 < 2.7e9:
+            continue                    # the waveform from 0.2 s to 2.7 s only
+        w.write(ch.topic, m.data, m.log_time)
+    w.finish()
+    whole = load_record(path)
+    assert whole.keyphasor[0] < whole.t[0] and whole.keyphasor[-1] > whole.t[-1]
+    from rod_rotor_sim.analysis import display_figures
+    monkeypatch.setattr(display_figures, 'MAX_ROWS', 2)     # windows with gaps between
+    for kind in ('orbit', 'full-spectrum', 'cascade', 'waterfall'):
+        rec = display_record(path, kind, 'bearing_a', max_rows=2)
+        ref, got = _table(whole, kind, tmp_path / 'w'), _table(rec, kind, tmp_path / 'r')
+        for col in ref:
+            assert np.allclose(ref[col], got[col], rtol=1e-12, equal_nan=True), (kind, col)

@@ -163,14 +163,13 @@ def _params(log, chans):
 
 
 def _settings(params, ns):
-    """(mark [deg], probe angles [deg], clearance [m], sensitivity [V/m]) of namespace ns."""
+    """(probe angles [deg], clearance [m], sensitivity [V/m]) of namespace ``ns``."""
     from ..params import SCHEMA
     got = {}
     for (node, name), v in params.items():
         if not ns or node.startswith(ns + '/'):
             got.setdefault(name, v)
-    return (float(got.get('keyphasor.mark_deg', 0.0)),
-            (float(got.get('probes.x_angle_deg', DEFAULT_PROBE_ANGLES_DEG[0])),
+    return ((float(got.get('probes.x_angle_deg', DEFAULT_PROBE_ANGLES_DEG[0])),
              float(got.get('probes.y_angle_deg', DEFAULT_PROBE_ANGLES_DEG[1]))),
             float(got.get('bearing.clearance', SCHEMA['bearing.clearance'].default)),
             float(got.get('probes.sensitivity_v_per_mm', 7.87)) * 1e3)
@@ -184,16 +183,18 @@ def _key_pulses(b) -> np.ndarray:
         return np.zeros(0)
 
 
-def _index_windows(kind, n, revs, max_rows):
-    """Key-pulse index windows ``[(first, last)]`` of display ``kind`` over ``n`` pulses (as
-    display_figures computes them) and whether the log's first/last chunks are needed.
+def _index_windows(kind, n, revs, max_rows, lo=0, hi=0):
+    """Key-pulse index windows ``[(first, last)]`` of display ``kind`` over ``n`` pulses, of
+    which the first ``lo`` and the last ``hi`` lie outside the waveform (the display drops
+    them), as display_figures computes them; and whether the log's first/last chunks are
+    needed (its span: where the display's own pulse filter cuts).
     """
     if kind in ('orbit', 'full-spectrum'):
         r = int(revs or (2 if kind == 'orbit' else 16))
-        return [(max(n - 1 - r - 2, 0), n - 1)], False, True
+        return [(max(n - hi - 1 - r - 2, 0), max(n - hi - 1, 0))], False, True
     r = int(revs or 8)
     step = max(r, int(math.ceil((n - 1) / max_rows)))
-    return [(i, i + r) for i in range(0, n - r, step)], True, True
+    return [(lo + i, lo + i + r) for i in range(0, n - lo - hi - r, step)], True, True
 
 
 def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, max_rows):
@@ -203,15 +204,42 @@ def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, ma
     first = dict(zip((c for c, _ in per_chunk),
                      np.cumsum([0] + [len(t) for _, t in per_chunk[:-1]]).tolist()))
     n = len(key_log)
+    ix, iy = DISPLACEMENT_STATIONS[station]
+    cols = ('t', 'angle', 'speed_rpm', DOF_NAMES[ix], DOF_NAMES[iy])
     wins, head, tail = _index_windows(kind, n, revs, max_rows)
+    for _attempt in range(2):
+        got = _read_windows(log, wave, key, key_log, first, cols, wins, head, tail)
+        if got is None:
+            return None
+        data, pulses = got
+        # pulses before the waveform's first sample or after its last: the display drops
+        # them, so its windows are those of the pulses that remain (read again if they move)
+        lo = int(np.sum(pulses < data[0, 0]))
+        hi = int(np.sum(pulses > data[-1, 0]))
+        moved, head, tail = _index_windows(kind, n, revs, max_rows, lo, hi)
+        if moved == wins:
+            break
+        wins = moved
+    data = data[_rows_near(data[:, 0], pulses, wins, head, tail)]
+    c = [np.ascontiguousarray(data[:, j]) for j in range(5)]
+    angles, clearance, sens = _settings(_params(log, chans), ns)
+    return ShaftRecord(t=c[0], stations={station: (c[3], c[4])}, keyphasor=pulses,
+                       angle=c[1], speed_rpm=c[2] if np.isfinite(c[2]).all() else None,
+                       clearance=clearance, probe_angles_deg=angles, sensitivity=sens,
+                       source=f'{log.path}{" " + ns if ns else ""}')
+
+
+def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail):
+    """(waveform rows (time-sorted, ``cols``), every pulse instant [s]) of the chunks of
+    the pulse windows ``wins`` (and of the log's ends), or None if they hold none.
+    """
+    n = len(key_log)
     ranges = [(key_log[max(a - 1, 0)] - MARGIN_NS, key_log[min(b + 1, n - 1)] + MARGIN_NS)
               for a, b in wins]
     if head:
         ranges.append((-math.inf, key_log[0] + MARGIN_NS))
     if tail:
         ranges.append((key_log[-1] - MARGIN_NS, math.inf))
-    ix, iy = DISPLACEMENT_STATIONS[station]
-    cols = ('t', 'angle', 'speed_rpm', DOF_NAMES[ix], DOF_NAMES[iy])
     parts, known, exact, cache = [], [], [], {}
     for b in log.blocks(lambda ch, _sc: ch.id in (wave.id, key.id), log_ranges=ranges):
         if b.channel.id == key.id:
@@ -229,24 +257,18 @@ def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, ma
     if not parts or not known:
         return None
     data = np.concatenate(parts)
+    if np.any(np.diff(data[:, 0]) <= 0):        # blocks out of order or duplicated
+        data = data[np.argsort(data[:, 0], kind='stable')]
+        data = data[np.concatenate(([True], np.diff(data[:, 0]) > 0))]
     known, exact = np.concatenate(known), np.concatenate(exact)
     # every pulse: exact where its message was read (the windows' ends), the others
     # interpolated between those by their number (beyond them: by their log time)
     pulses = np.interp(np.arange(n), known, exact)
     off = float(np.median(key_log[known] - exact * 1e9))
-    lo, hi = np.arange(n) < known[0], np.arange(n) > known[-1]
-    pulses[lo | hi] = (key_log[lo | hi] - off) / 1e9
+    out = (np.arange(n) < known[0]) | (np.arange(n) > known[-1])
+    pulses[out] = (key_log[out] - off) / 1e9
     pulses[known] = exact
-    if np.any(np.diff(data[:, 0]) <= 0):        # blocks out of order or duplicated
-        data = data[np.argsort(data[:, 0], kind='stable')]
-        data = data[np.concatenate(([True], np.diff(data[:, 0]) > 0))]
-    data = data[_rows_near(data[:, 0], pulses, wins, head, tail)]
-    c = [np.ascontiguousarray(data[:, j]) for j in range(5)]
-    mark, angles, clearance, sens = _settings(_params(log, chans), ns)
-    return ShaftRecord(t=c[0], stations={station: (c[3], c[4])}, keyphasor=pulses,
-                       angle=c[1], speed_rpm=c[2] if np.isfinite(c[2]).all() else None,
-                       clearance=clearance, probe_angles_deg=angles, sensitivity=sens,
-                       source=f'{log.path}{" " + ns if ns else ""}')
+    return data, pulses
 
 
 def _rows_near(t, pulses, wins, head, tail):
@@ -286,7 +308,7 @@ def _centerline_record(log, ns, station, probe, key, chans):
     # reads the signals once per revolution: 128,000 copies of the hour's time column)
     t, vx, vy, vc = (np.ascontiguousarray(a[:, j]) for j in range(4))
     del a
-    mark, angles, clearance, sens = _settings(_params(log, chans), ns)
+    angles, clearance, sens = _settings(_params(log, chans), ns)
     from ..analysis.displays import gap_to_position
     v0 = float(np.median(vc))
     x, y = gap_to_position(vx, vy, v0, sens, angles)
