@@ -300,8 +300,8 @@ class McapLog:
         self.metadata.update(metadata)
         return LogIndex(schemas, channels, stats, chunks, metas, start)
 
-    def blocks(self, wanted=None, partial: bool = True, *, log_ranges=None,
-               reverse: bool = False) -> Iterator[Block]:
+    def blocks(self, wanted=None, partial: bool = True, *,
+               log_ranges=None) -> Iterator[Block]:
         """:class:`Block` s of the channels where ``wanted(channel, schema)`` (all if None), in
         file order: per chunk, one block per wanted channel in it.
 
@@ -313,16 +313,15 @@ class McapLog:
         ``log_ranges``: ``[(lo, hi), ...]`` log times [ns]: through the index only the chunks
         whose time range meets one of them are read (a time window of an hour-long log costs
         its own chunks), each whole (:meth:`Block.within` trims a block); the walk hands out
-        only the messages inside them.  ``reverse``: chunks from the end of the file back
-        (through the index; the walk ignores it).
+        only the messages inside them.
         """
-        for group in self._chunk_blocks(wanted, partial, log_ranges, reverse):
+        for group in self._chunk_blocks(wanted, partial, log_ranges):
             yield from group
 
-    def chunk_groups(self, wanted=None, partial: bool = True, *, log_ranges=None,
-                     reverse: bool = False) -> Iterator[list[Block]]:
+    def chunk_groups(self, wanted=None, partial: bool = True, *,
+                     log_ranges=None) -> Iterator[list[Block]]:
         """The blocks of :meth:`blocks` grouped per chunk (one list per chunk)."""
-        return self._chunk_blocks(wanted, partial, log_ranges, reverse)
+        return self._chunk_blocks(wanted, partial, log_ranges)
 
     def indexed(self) -> bool:
         """True if the file is read through its index (finished, summary intact)."""
@@ -330,8 +329,8 @@ class McapLog:
         return not (idx is None or not idx.chunks
                     and (idx.statistics and idx.statistics.message_count))
 
-    def _chunk_blocks(self, wanted, partial: bool, log_ranges=None,
-                      reverse: bool = False) -> Iterator[list[Block]]:
+    def _chunk_blocks(self, wanted, partial: bool,
+                      log_ranges=None) -> Iterator[list[Block]]:
         """Lists of blocks, one list per chunk (see :meth:`blocks`)."""
         # float ns (+-inf for open ends): 0.3 us resolution at today's Unix times
         ranges = None if log_ranges is None else np.asarray(
@@ -358,8 +357,6 @@ class McapLog:
                 if ranges is None or _meets(ci.message_start_time, ci.message_end_time,
                                             ranges)]
         todo = [(ci, ids) for ci, ids in todo if ids]
-        if reverse:
-            todo.reverse()
         # pread, not a memory map: pages of a mapped file count in the process's resident
         # memory (and ru_maxrss) once touched, so a long log's would grow with its length
         with fh, ThreadPoolExecutor(max_workers=_READ_THREADS) as pool:
