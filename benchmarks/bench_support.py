@@ -5,8 +5,9 @@ Run: ``python -m benchmarks.bench_support [--quick]``.  Each round runs the rigi
 before each pedestal variant (pairs, so that load changes between pairs cancel); the ratio is
 the median over the rounds of (CPU time per step, pedestal)/(CPU time per step, rigid) with the
 quartiles beside it, for ``Simulation.advance`` (what a caller pays: the compiled loop and the
-probe view) and for the compiled loop alone (``_kernels.run_block``).  Settings: the shipped
-defaults (fast film, tangent, 120 steps/rev), wbar 1.18, kernels loaded first.
+block's arrays) and for the compiled loop alone (``_kernels.run_block`` /
+``run_block_ped``).  Settings: the shipped defaults (fast film, tangent, 120 steps/rev),
+wbar 1.18, kernels loaded first.
 """
 from __future__ import annotations
 
@@ -17,7 +18,6 @@ import numpy as np
 
 from rod_rotor_sim.params import load_config
 from rod_rotor_sim.rotor import Simulation
-from rod_rotor_sim.rotor import _kernels as K
 
 CFG = 'config/paper_rotor.yaml'
 #: the support variants benchmarked against rigid supports
@@ -45,12 +45,9 @@ def _advance_cost(sim, n):
 
 
 def _kernel_cost(sim, n):
-    t, ph, w = np.zeros(n), np.zeros(n), np.zeros(n)
-    qo = np.zeros((n, sim._qd.shape[1]))
+    sim._alloc(n)
     t0 = time.process_time()
-    K.run_block(n, sim._mid, sim._pack, sim._M, sim._minv, sim._G, sim._K, sim._W, sim._par,
-                sim._clock, sim._q, sim._v, sim._a, sim._ws, sim._piv, sim._jac, t, ph, w, qo,
-                sim._ev, sim._ev_kind, sim._ev_n, sim._cstate, sim._cpeak)
+    sim._run(n, 0, n)
     return (time.process_time() - t0) / n
 
 

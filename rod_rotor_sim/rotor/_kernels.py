@@ -199,7 +199,7 @@ def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
 # and each its own force, Jacobian and solve: pedestal code inlined into the rigid-support step,
 # even where it never runs, made that step ~15 % slower (larger function, other register and
 # unrolling choices), and called out of line it cost the pedestal step ~20 %.
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **HOT)
 def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """:func:`force` on rigid supports."""
     _force_rotor(q, v, wbar, wdot, phi, W, par, f)
@@ -211,7 +211,7 @@ def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     f[11] += fy
 
 
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **HOT)
 def _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """:func:`force` on pedestals."""
     _force_rotor(q, v, wbar, wdot, phi, W, par, f)
@@ -246,7 +246,7 @@ def _force_housed(q, v, wbar, mid, pk, par, f):
         f[h + 1] -= fy
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit(cache=True, **HOT)
 def _looseness(q, par, f):
     """Loose hold-down (docs/MODEL.md 14.2): beyond the free play ``g`` about its rest
     position the housing also meets the hold-down's contact stiffness k_c (a bilinear,
@@ -629,11 +629,11 @@ def _factor_housings(ws, jac, c1, tangent):
             j11 = jac[s, 1, 1] + c1 * jac[s, 1, 3]
         d00 = A0[h, h] - j00
         d11 = A0[h + 1, h + 1] - j11
-        det = d00 * d11 - j01 * j10
-        q00 = d11 / det
-        q01 = j01 / det
-        q10 = j10 / det
-        q11 = d00 / det
+        r = 1.0 / (d00 * d11 - j01 * j10)
+        q00 = d11 * r
+        q01 = j01 * r
+        q10 = j10 * r
+        q11 = d00 * r
         jq00 = j00 * q00 + j01 * q10
         jq01 = j00 * q01 + j01 * q11
         jq10 = j10 * q00 + j11 * q10
@@ -956,11 +956,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     State ``q, v = dq/dT, a = d2q/dT2`` and ``clock`` are updated in place; ``ws, piv, jac``
     (:func:`workspace`) hold the condensed step matrix between calls and the scratch.  Returns
     ``(steps_done, status)``; on ``ST_DIVERGED`` the state is left at the last good step and
-    the offending values are in ``a`` (not copied out).  ``q_out`` rows: q (12 or 16 DOFs);
-    on pedestals it may have 4 more columns, and then gets the probes' view: the journals
-    relative to their housings, the housings absolute, then the housings' velocities dq/dT.
-    Events: rows of ``ev`` are (T, station, eps, penetration, normal force); ``ev_kind`` 0 =
-    start, 1 = end.
+    the offending values are in ``a`` (not copied out).  Events: rows of ``ev`` are
+    (T, station, eps, penetration, normal force); ``ev_kind`` 0 = start, 1 = end.
 
     Step control: each output step ``dt`` is integrated in ``m`` equal sub-steps (m = 1, 2, 4,
     ... ``par[P_SUB_MAX]``).  A sub-step whose error estimate (:func:`_newmark_step`) exceeds
@@ -983,8 +980,6 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     qw = vec[6]
     vw = vec[7]
     aw = vec[8]
-    nd = q.shape[0]             # DOFs: 12, or 16 on pedestals
-    hv = q_out.shape[1] > nd    # pedestals: the housings' velocities follow q in q_out
     tol = par[P_SUB_TOL]
     base_tan = par[P_TANGENT] > 0.0
     # levels: explicit base: 0..n_exp-1 explicit with m = 2^level, then tangent m = 2^(l-n_exp)
@@ -1012,13 +1007,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                 w1, dphi, wdot = speed_profile(ww, clock[C_WT], clock[C_RATE], h)
                 phi1 = phw + dphi
                 q0, v0, a0 = (q, v, a) if _j == 0 else (qw, vw, aw)
-                if nd > N:
-                    e = _newmark_step_ped(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par,
-                                          clock, q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq,
-                                          jac, lin)
-                else:
-                    e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
-                                      q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
+                e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
+                                  q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
                 if not e <= emax:
                     emax = e
                 if not e <= tol and lev < top:
@@ -1030,7 +1020,110 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                         qw[r] = q1[r]
                         vw[r] = v1[r]
                         aw[r] = a1[r]
-                    for r in range(N, nd):     # housings (pedestals)
+                ww = w1
+                phw = phi1
+                wdw = wdot
+            if emax == math.inf and lev >= top:
+                for r in range(N):
+                    a[r] = q1[r]     # hand the offending state to the caller for the message
+                clock[C_SUB_M] = lev
+                return i, ST_DIVERGED
+            if emax <= tol or lev >= top:
+                break
+            lev += 1
+            clock[C_SUB_REJ] += 1.0
+        if not emax <= tol:
+            clock[C_SUB_MISS] += 1.0            # finest sub-step still above tolerance
+        if lev > 0:
+            clock[C_SUB_STEPS] += 1.0
+            if m > clock[C_SUB_PEAK]:
+                clock[C_SUB_PEAK] = m
+            if lin and not base_tan:
+                clock[C_SUB_TANGENT] += 1.0
+            if emax < 0.1 * tol:
+                clock[C_SUB_GOOD] += 1.0
+                if clock[C_SUB_GOOD] >= SUB_RELAX:
+                    lev -= 1
+                    clock[C_SUB_GOOD] = 0.0
+            else:
+                clock[C_SUB_GOOD] = 0.0
+        for r in range(N):
+            q[r] = q1[r]
+            v[r] = v1[r]
+            a[r] = a1[r]
+        clock[C_T] += dt
+        clock[C_PHI] = phw
+        clock[C_W] = ww
+        clock[C_WDOT] = wdw
+        t_out[i] = clock[C_T]
+        phi_out[i] = phw
+        w_out[i] = ww
+        for r in range(N):
+            q_out[i, r] = q1[r]
+        full = _track_contacts(q, clock[C_T], par, ev, ev_kind, ev_n, cstate, cpeak)
+        if full and i + 1 < n:
+            clock[C_SUB_M] = lev
+            return i + 1, ST_EVENTS_FULL
+    clock[C_SUB_M] = lev
+    return n, ST_OK
+
+
+@njit_cached(*_FILM_SOURCES, **HOT)
+def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
+                  t_out, phi_out, w_out, q_out, h_out, ev, ev_kind, ev_n, cstate, cpeak):
+    """:func:`run_block` on pedestals (16 DOFs, :func:`_newmark_step_ped`).  ``q_out`` (n, 12)
+    rows: the probes' view of the 12 rotor DOFs (journals relative to their housings);
+    ``h_out`` (n, 12): the housings' q (xHA, yHA, xHB, yHB), their dq/dT, and the journals'
+    absolute q (xA, yA, xB, yB).
+    """
+    vec = ws[WS_VEC]            # scratch vectors (this function allocates nothing)
+    f = vec[0]
+    pt = vec[1]
+    q1 = vec[2]
+    v1 = vec[3]
+    a1 = vec[4]
+    dq = vec[5]
+    qw = vec[6]
+    vw = vec[7]
+    aw = vec[8]
+    nd = N_PED                  # DOFs (a constant: the loops unroll)
+    tol = par[P_SUB_TOL]
+    base_tan = par[P_TANGENT] > 0.0
+    # levels: explicit base: 0..n_exp-1 explicit with m = 2^level, then tangent m = 2^(l-n_exp)
+    n_exp = 0 if base_tan else EXPLICIT_LEVELS
+    # P_SUB_MAX < 1: step control off (integration.step_control = fixed): level 0 only
+    top = n_exp + int(round(math.log2(par[P_SUB_MAX]))) if par[P_SUB_MAX] >= 1.0 else 0
+    if clock[C_DIRTY] > 0.0:
+        # parameters changed (or first call): the acceleration follows from the equation
+        force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
+        _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], par, a)
+    lev = min(max(0, int(clock[C_SUB_M])), top)
+    for i in range(n):
+        dt = step_size(clock[C_W], par)
+        while True:
+            lin = base_tan or lev >= n_exp
+            m = 2 ** (lev - n_exp) if lin else 2 ** lev
+            # sub-step 0 reads the state at t (kept until the step is accepted), later ones
+            # the intermediate state qw; each writes q1 (m = 1: no copies beyond the plain loop)
+            ww = clock[C_W]
+            phw = clock[C_PHI]
+            wdw = clock[C_WDOT]
+            h = dt / m
+            emax = 0.0
+            for _j in range(m):
+                w1, dphi, wdot = speed_profile(ww, clock[C_WT], clock[C_RATE], h)
+                phi1 = phw + dphi
+                q0, v0, a0 = (q, v, a) if _j == 0 else (qw, vw, aw)
+                e = _newmark_step_ped(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
+                                      q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
+                if not e <= emax:
+                    emax = e
+                if not e <= tol and lev < top:
+                    break                       # reject: retry the output step finer
+                if e == math.inf:
+                    break
+                if _j < m - 1:
+                    for r in range(nd):
                         qw[r] = q1[r]
                         vw[r] = v1[r]
                         aw[r] = a1[r]
@@ -1061,11 +1154,7 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                     clock[C_SUB_GOOD] = 0.0
             else:
                 clock[C_SUB_GOOD] = 0.0
-        for r in range(N):
-            q[r] = q1[r]
-            v[r] = v1[r]
-            a[r] = a1[r]
-        for r in range(N, nd):     # housings (pedestals)
+        for r in range(nd):
             q[r] = q1[r]
             v[r] = v1[r]
             a[r] = a1[r]
@@ -1078,14 +1167,15 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
         w_out[i] = ww
         for r in range(N):
             q_out[i, r] = q1[r]
-        for r in range(N, nd):     # housings (pedestals)
-            q_out[i, r] = q1[r]
-        if hv:      # pedestals: the probes' view (journals relative to their housings)
-            for s_ in range(2):
-                for k in range(2):
-                    q_out[i, 10 * s_ + k] -= q1[H0 + 2 * s_ + k]
-            for r in range(nd - N):
-                q_out[i, nd + r] = v1[N + r]
+        for s_ in range(2):     # the probes' view: journals relative to their housings
+            for k in range(2):
+                q_out[i, 10 * s_ + k] -= q1[H0 + 2 * s_ + k]
+        for r in range(nd - N):
+            h_out[i, r] = q1[N + r]
+            h_out[i, nd - N + r] = v1[N + r]
+        for s_ in range(2):     # the journals where they are (the validity check's chord)
+            h_out[i, 8 + 2 * s_] = q1[10 * s_]
+            h_out[i, 9 + 2 * s_] = q1[10 * s_ + 1]
         full = _track_contacts(q, clock[C_T], par, ev, ev_kind, ev_n, cstate, cpeak)
         if full and i + 1 < n:
             clock[C_SUB_M] = lev
@@ -1121,7 +1211,7 @@ def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
         f[o + 1] += fy
 
 
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **HOT)
 def _journal_forces_jac_ped(q, v, wbar, mid, pk, par, f, jac):
     """Pedestals: :func:`_journal_forces_jac` of each journal relative to its housing (the
     film and the wall are the housing's), the force's reaction added to the housing.

@@ -17,7 +17,7 @@ from ..params import SCHEMA, ConfigError, RotorParams, to_dimensionless
 from ..params.vocabulary import BEARING_LETTERS
 from . import _kernels as K
 from . import faults
-from .model import DOF_NAMES, HOUSING_DOF_NAMES, HOUSINGS, JOURNALS, N_DOF, build_linear, \
+from .model import DOF_NAMES, HOUSING_DOF_NAMES, JOURNALS, N_DOF, build_linear, \
     full_stiffness, housing_rest, loose_stiffness, n_dof, radius_over_clearance, si_scale
 
 #: dimensionless step size never grows beyond that of this speed (slow-roll / stand-still)
@@ -222,11 +222,12 @@ class Simulation:
         self._phi = np.zeros(n)
         self._w = np.zeros(n)
         self._rpm = np.zeros(n)
-        # pedestals: the kernel writes per row the probes' view of the 12 rotor DOFs (journals
-        # relative to their housings), the housings (4) and their dq/dT (4)
-        self._qd = np.zeros((n, self.n_dof + 4 if self.pedestal else N_DOF))
+        # pedestals: _qd gets the probes' view of the 12 rotor DOFs (journals relative to
+        # their housings), _hd the housings' q (4) and dq/dT (4) and the journals' absolute q
+        self._qd = np.zeros((n, N_DOF))
         self._qs = np.zeros((n, N_DOF))
         if self.pedestal:
+            self._hd = np.zeros((n, 12))
             self._hs = np.zeros((n, 4))
             self._hv = np.zeros((n, 4))
         self._contact = np.zeros(n, dtype=bool)
@@ -248,27 +249,33 @@ class Simulation:
         else:
             done = 0
             while done < n:
-                k, status = K.run_block(
-                    n - done, self._mid, self._pack, self._M, self._minv, self._G, self._K,
-                    self._W, self._par, self._clock, self._q, self._v, self._a, self._ws,
-                    self._piv, self._jac, self._T[done:n], self._phi[done:n], self._w[done:n],
-                    self._qd[done:n], self._ev, self._ev_kind, self._ev_n, self._cstate,
-                    self._cpeak)
+                k, status = self._run(n - done, done, n)
                 done += k
                 self._collect_events(events)
                 if status == K.ST_DIVERGED:
                     self._diverged(self._a.copy())
         return self._finish(n, events)
 
+    def _run(self, m: int, lo: int, hi: int):
+        """One compiled loop of ``m`` steps into the buffers' rows ``lo:hi``: (steps, status).
+        One loop per support model (the rigid one is the code before the pedestals).
+        """
+        args = (m, self._mid, self._pack, self._M, self._minv, self._G, self._K, self._W,
+                self._par, self._clock, self._q, self._v, self._a, self._ws, self._piv,
+                self._jac, self._T[lo:hi], self._phi[lo:hi], self._w[lo:hi], self._qd[lo:hi])
+        tail = (self._ev, self._ev_kind, self._ev_n, self._cstate, self._cpeak)
+        if self.pedestal:
+            return K.run_block_ped(*args, self._hd[lo:hi], *tail)
+        return K.run_block(*args, *tail)
+
     def _finish(self, n: int, events) -> Block:
         sc = self.scales
         np.multiply(self._T[:n], 1.0 / sc.omega_ref, out=self._t[:n])
         qv = self._qd[:n]                    # what the probes see (dimensionless)
         if self.pedestal:
-            qv = self._qd[:n, :N_DOF]
             c = self.scales.clearance
-            np.multiply(self._qd[:n, N_DOF:N_DOF + 4], c, out=self._hs[:n])
-            np.multiply(self._qd[:n, N_DOF + 4:], c * self.scales.omega_ref, out=self._hv[:n])
+            np.multiply(self._hd[:n, :4], c, out=self._hs[:n])
+            np.multiply(self._hd[:n, 4:8], c * self.scales.omega_ref, out=self._hv[:n])
         np.multiply(qv, self._scale, out=self._qs[:n])
         np.multiply(self._w[:n], sc.rpm_from_wbar(1.0), out=self._rpm[:n])
         rub = self._par[K.P_RUB_EPS]
@@ -300,8 +307,7 @@ class Simulation:
         defl = [0.0, 0.0]
         jxa, jya, jxb, jyb = qd[:, 0], qd[:, 1], qd[:, 10], qd[:, 11]
         if self.pedestal:        # the chord through the journals where they are (absolute)
-            jxa, jya, jxb, jyb = (qd[:, j] + qd[:, h] for (j, h) in
-                                  ((0, 12), (1, 13), (10, 14), (11, 15)))
+            jxa, jya, jxb, jyb = (self._hd[:n, k] for k in range(8, 12))
         for j, (xo, yo) in enumerate(((2, 3), (6, 7))):
             a = dm.disk_pos[j] / dm.span
             ux = qd[:, xo] - (1.0 - a) * jxa - a * jxb
@@ -394,12 +400,14 @@ class Simulation:
         if not ok:
             bad = sol.y[:nd, -1] if sol.y.size else self._q
             self._diverged(np.array(bad))
-        self._qd[:n, :nd] = sol.y[:nd].T
-        if self.pedestal:                     # as run_block writes it (see _alloc)
-            self._qd[:n, nd:] = sol.y[nd + N_DOF:].T
-            for (jx, jy), (hx, hy) in zip(JOURNALS, HOUSINGS):
-                self._qd[:n, jx] -= self._qd[:n, hx]
-                self._qd[:n, jy] -= self._qd[:n, hy]
+        self._qd[:n] = sol.y[:N_DOF].T
+        if self.pedestal:                     # as run_block_ped writes them (see _alloc)
+            self._hd[:n, :4] = sol.y[N_DOF:nd].T
+            self._hd[:n, 4:8] = sol.y[nd + N_DOF:].T
+            self._hd[:n, 8:] = sol.y[[0, 1, 10, 11]].T
+            for k, (jx, jy) in enumerate(JOURNALS):
+                self._qd[:n, jx] -= self._hd[:n, 2 * k]
+                self._qd[:n, jy] -= self._hd[:n, 2 * k + 1]
         self._q[:] = sol.y[:nd, -1]
         self._v[:] = sol.y[nd:, -1]
         clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
