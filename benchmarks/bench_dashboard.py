@@ -261,6 +261,11 @@ def main(argv=None) -> int:
             print(f'  sample-to-screen latency over {a.size} refreshes: p50 {p50:.0f} ms, '
                   f'p90 {p90:.0f} ms (target p50 <= 250 ms; page refresh '
                   f'every 200 ms)')
+            # a loaded machine draws fewer refreshes (flow control): the dashboard's CPU per
+            # drawn refresh is what compares across loads (the ROS side included)
+            print(f'  dashboard CPU per drawn refresh: '
+                  f'{1e3 * (c1["dashboard"] - c0["dashboard"]) / a.size:.1f} ms '
+                  f'({a.size / wall:.2f} refreshes/s; 5/s when the browser keeps up)')
         else:
             print('  no latency samples (the page did not refresh)')
     finally:

@@ -49,8 +49,11 @@ NODE_NAME = 'rotor_simulator'
 # wall period of the integration timer: rclpy's executor rebuilds its wait set every tick
 # (~1 ms of Python), so the tick, not the publishing, sets the CPU share at 1x (docs/NODES.md)
 TICK_S = 0.010
-MAX_TICK_COMPUTE_S = 0.02      # at most this much wall time (integration + publishing) per tick,
-#                                so that services and parameter changes stay live
+MAX_TICK_COMPUTE_S = 0.02      # at most this much computation (integration + publishing, CPU
+#                                time of the tick's thread) per tick, so that services and
+#                                parameter changes stay live; CPU, not wall, time: on a loaded
+#                                machine a wall bound shrank the blocks and so raised the
+#                                per-tick overhead per step
 MAX_TICK_REVS = 64             # and at most this many revolutions per tick (bounds the block)
 # how the node runs and publishes (benchmarks/bench_nodes.py switches them off for its same-run
 # baseline of the former behaviour)
@@ -119,7 +122,7 @@ class SimulatorNode(Node):
         # the tick (its own loop, run_until_shutdown) and the executor's callbacks (parameter
         # changes, reset, diagnostics) share the core: one of them at a time
         self._lock = threading.RLock()
-        self._step_cost = 2e-5                         # wall s per step, learnt as we go
+        self._step_cost = 2e-5                         # CPU s per step, learnt as we go
 
         now = time.monotonic()
         self.pacer = Pacer(self.values['real_time_factor'], now, 0.0)
@@ -183,7 +186,7 @@ class SimulatorNode(Node):
         target = self.pacer.target(now)
         n = max_steps if math.isinf(target) else min(max_steps, core.steps_until(target))
         if n > 0:
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             was_paused = bool(core.paused_reason)
             out = core.advance(n)
             if out is None:
@@ -197,7 +200,7 @@ class SimulatorNode(Node):
             else:
                 # cost per step incl. its share of the publishing (most of it at 1 kHz probes)
                 self._step_cost = (0.8 * self._step_cost
-                                   + 0.2 * (time.perf_counter() - t0) / n)
+                                   + 0.2 * (time.thread_time() - t0) / n)
         self.pace = self.pacer.update(time.monotonic(), core.sim_time)
 
     def run_until_shutdown(self) -> None:
