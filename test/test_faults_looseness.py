@@ -158,6 +158,24 @@ def test_condensed_step_with_housings_matches_a_dense_solve(tangent):
     assert worst < 1e-10, worst
 
 
+def test_pedestal_newmark_matches_dop853():
+    """The compiled step with the housings eliminated per step against SciPy's DOP853 on the
+    16-DOF right-hand side (another code path: ``rhs`` -> ``force``): the first 6 revolutions
+    from the static state, 8 instants per revolution, journals (relative), disk 1, housings.
+    """
+    p = _params(**{'unbalance.disk_2.phase_deg': 60.0})
+    out = {}
+    for integ, spr in (('improved-newmark', 512), ('rk', 64)):
+        sim = Simulation(p, integrator=integ, steps_per_rev=spr, initial_state='static',
+                         rtol=1e-9, atol=1e-11)
+        b = sim.advance(6 * spr)
+        out[integ] = (b.q_dimless[spr - 1::spr // 8].copy(), b.housing[spr - 1::spr // 8].copy())
+    (qn, hn), (qr, hr) = out['improved-newmark'], out['rk']
+    for a, r in ((qn[:, [0, 1]], qr[:, [0, 1]]), (qn[:, [2, 3]], qr[:, [2, 3]]),
+                 (qn[:, [10, 11]], qr[:, [10, 11]]), (hn, hr)):
+        assert np.abs(a - r).max() < 1e-3 * np.ptp(r, axis=0).max()
+
+
 # --- (b) stiff pedestals: the rigid-support limit ----------------------------------------------
 # explicit: at a step where the paper's explicit film is accurate (at 120 steps/rev its step
 # control refines a few steps, differently with another DOF count)
