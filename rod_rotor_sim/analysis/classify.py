@@ -128,7 +128,7 @@ _psum_nb = None
 
 
 def _psum_py(a, n):
-    """numpy's pairwise sum of ``a[0:n]``, n <= 128 (compiled by :func:`_k01_compiled`)."""
+    """The pairwise sum numpy does of ``a[0:n]``, n <= 128 (compiled by :func:`_k01_compiled`)."""
     if n < 8:
         res = 0.0
         for i in range(n):
