@@ -8,7 +8,7 @@ and the simulator, :class:`~rod_rotor_sim.scenario.live.Rig`) with ``NUMBA_CACHE
 fresh temporary folder, stops it at the first sample, then starts it again on the now filled
 folder (warm).  Printed per row: the wall time of each progress line the rig printed (its
 stages), the first sample, the CPU seconds each process had used by then (``/proc``; the
-warm-up process from its exit status) and the load average.  The ratio cold / warm is the
+finished warm-ups from their exit status) and the load average.  The ratio cold / warm is the
 number to read: with other work on the machine the absolute wall times move, and the CPU
 columns say what the start-up itself costs.  ``--kernels``: also the kernel compile alone
 (``rod-rotor-sim warmup`` into an empty cache, then loaded from it), per compile group.
@@ -59,9 +59,10 @@ def start_once(scenario, out: Path, cache: Path) -> dict:
         rig.start(log=log)
         first = time.monotonic() - t0
         cpu = {name: _proc_cpu(p.pid) for name, p in rig.procs.items()}
-        # the warm-up processes have exited (the rig waited for them): their CPU is in
-        # RUSAGE_CHILDREN
-        cpu['warmup'] = _children_cpu() - kids0
+        # the warm-ups: those still running from /proc, the finished ones (reaped by the rig)
+        # in RUSAGE_CHILDREN
+        cpu['warm-ups'] = (sum(_proc_cpu(p.pid) for p in rig.warm.values())
+                           + _children_cpu() - kids0)
         cpu['engine (this process)'] = time.process_time() - own0
     finally:
         rig.stop()

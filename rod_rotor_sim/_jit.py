@@ -9,10 +9,21 @@ edit of any of them makes the next process recompile (and cache) a fresh version
 No function cached here may take another compiled function (a dispatcher) as an argument: such
 signatures are what made numba 0.68 raise ``ReferenceError: underlying object has vanished``
 when a cache index written by another process was loaded (docs/ROTOR.md, "Hot path").
+
+Compiles shared between processes: a process that misses the cache of such a function while
+another process is compiling that same function (an ``flock`` held on ``<cache
+name>.compiling`` beside numba's index) waits for it and loads its result instead of compiling
+it a second time (:data:`WAIT_S` at most).  So the live rig's warm-up processes split the cold
+compile between the two cores, and the simulator started beside them loads what they compile
+(:func:`reserve`: a warm-up holds the markers of what it will compile from its start).
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
+import os
+import time
 from pathlib import Path
 
 from numba import njit
@@ -35,18 +46,93 @@ try:
         def __init__(self, py_func, deps: str):
             super().__init__(py_func)
             self._deps = deps
+            # held while this function is compiled (see the module docstring)
+            self._marker = os.path.join(self._cache_path,
+                                        f'{self._impl.filename_base}.compiling')
 
         def _index_key(self, sig, codegen):
             return super()._index_key(sig, codegen) + (self._deps,)
+
+        def load_overload(self, sig, target_context):
+            data = super().load_overload(sig, target_context)
+            if data is not None or self._marker in _HELD:
+                return data
+            end = time.monotonic() + WAIT_S
+            while not _hold(self._marker):
+                if time.monotonic() > end:
+                    return None             # waited long enough: compile it here too
+                time.sleep(0.05)            # another process compiles it: wait for its result
+            # ours now; the other process may have saved it meanwhile
+            data = super().load_overload(sig, target_context)
+            if data is not None:
+                _release(self._marker)
+            return data
+
+        def save_overload(self, sig, data):
+            try:
+                super().save_overload(sig, data)
+            finally:
+                _release(self._marker)
 except ImportError:                                 # pragma: no cover - other numba layout
     _DepsFunctionCache = None
+
+#: longest wait [s] for another process's compile of the same function before compiling it here
+WAIT_S = 240.0
+#: compile markers this process holds: path -> open file descriptor (its flock)
+_HELD: dict[str, int] = {}
+
+
+def _hold(marker: str) -> bool:
+    """Take the compile marker ``marker`` (exclusive flock, not waiting): True when this process
+    holds it now, also when it cannot be created (nothing to share then: compile here).
+    """
+    if marker in _HELD:
+        return True
+    try:
+        os.makedirs(os.path.dirname(marker), exist_ok=True)
+        fd = os.open(marker, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:                 # read-only cache folder: no sharing
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return False                # another process holds it
+    _HELD[marker] = fd
+    return True
+
+
+def _release(marker: str) -> None:
+    fd = _HELD.pop(marker, None)
+    if fd is not None:
+        os.close(fd)                # closing drops the flock; the (empty) file stays
+
+
+@contextlib.contextmanager
+def reserve(*dispatchers):
+    """Hold the compile markers of ``dispatchers`` (``njit_cached`` functions) for the block:
+    another process that misses their cache meanwhile waits until this one compiled (or
+    loaded) them.  A warm-up that will compile them takes them at its start, so a process
+    started beside it does not begin the same compile before the warm-up gets there.
+    """
+    held = []
+    for d in dispatchers:
+        cache = getattr(d, '_cache', None)
+        marker = getattr(cache, '_marker', None)
+        if marker is not None and marker not in _HELD and _hold(marker) and marker in _HELD:
+            held.append(marker)
+    try:
+        yield
+    finally:
+        for m in held:
+            _release(m)
 
 
 def njit_cached(*dep_files, **options):
     """``numba.njit(cache=True, **options)`` whose cache is also keyed on ``dep_files``."""
     def deco(py_func):
         disp = njit(cache=True, **options)(py_func)
-        if dep_files and _DepsFunctionCache is not None and hasattr(disp, '_cache'):
+        if _DepsFunctionCache is not None and hasattr(disp, '_cache'):
             disp._cache = _DepsFunctionCache(py_func, source_fingerprint(*dep_files))
         return disp
     return deco

@@ -105,3 +105,76 @@ def test_a_cached_function_is_loaded_from_disk_and_a_dependency_edit_recompiles(
     third = _probe(src, cache)
     assert third == {'value': 2.5, 'hits': 0, 'misses': 1}           # recompiled
     assert _probe(src, cache) == {'value': 2.5, 'hits': 1, 'misses': 0}
+
+
+# Process A reserves the function's compile marker (_jit.reserve: what a warm-up does at its
+# start), waits until process B has checked that the marker is held and is about to call the
+# function, then compiles it.  B must wait for A and load A's result instead of compiling it.
+HOLDER = '''
+import sys, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import kern
+from rod_rotor_sim import _jit
+ready = Path(sys.argv[2])
+with _jit.reserve(kern.twice):
+    print('held', flush=True)
+    end = time.monotonic() + 60.0
+    while not ready.exists() and time.monotonic() < end:
+        time.sleep(0.02)
+    time.sleep(1.0)             # B is inside its call by now, waiting or (if broken) compiling
+    kern.twice(1.25)
+print('compiled', kern.twice.stats.cache_misses[kern.twice.signatures[0]], flush=True)
+'''
+WAITER = '''
+import fcntl, json, os, sys
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import kern
+marker = kern.twice._cache._marker
+fd = os.open(marker, os.O_RDONLY)
+try:                            # held by the other process?
+    fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    held = False
+except OSError:
+    held = True
+os.close(fd)
+Path(sys.argv[2]).write_text('ready')
+value = kern.twice(1.25)
+sig = kern.twice.signatures[0]
+print(json.dumps({'held': held, 'value': value, 'hits': kern.twice.stats.cache_hits[sig],
+                  'misses': kern.twice.stats.cache_misses[sig]}))
+'''
+
+
+@pytest.mark.timeout(300)
+def test_a_process_waits_for_another_compiling_the_same_function_and_loads_it(tmp_path):
+    src = tmp_path / 'src'
+    src.mkdir()
+    (src / 'kern.py').write_text(textwrap.dedent(MODULE))
+    (src / 'dep.py').write_text('# dependency\n')
+    ready = tmp_path / 'ready'
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'cache'), PYTHONPATH=str(ROOT))
+    holder = subprocess.Popen([sys.executable, '-c', HOLDER, str(src), str(ready)], env=env,
+                              cwd=src, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == 'held'
+        res = subprocess.run([sys.executable, '-c', WAITER, str(src), str(ready)],
+                             capture_output=True, text=True, env=env, cwd=src, timeout=120)
+        assert res.returncode == 0, res.stderr
+        out = json.loads(res.stdout.strip().splitlines()[-1])
+        assert holder.stdout.readline().strip() == 'compiled 1'     # A compiled it, once
+    finally:
+        holder.kill()
+        holder.wait()
+    # B saw the marker held when it called, and loaded A's result (no compile of its own)
+    assert out == {'held': True, 'value': 2.5, 'hits': 1, 'misses': 0}
+
+
+def test_a_released_compile_marker_is_free_again(tmp_path):
+    marker = str(tmp_path / 'f.compiling')
+    assert _jit._hold(marker) and marker in _jit._HELD
+    _jit._release(marker)
+    assert marker not in _jit._HELD and os.path.exists(marker)   # the file stays, unlocked
+    assert _jit._hold(marker)                                    # free again
+    _jit._release(marker)

@@ -1,10 +1,13 @@
-"""``rod-rotor-sim warmup [--config FILE] [--bearing MODEL ...]``: compile the numba kernels
-of the rig's simulator into the on-disk cache, once after an install.
+"""``rod-rotor-sim warmup [--config FILE] [--bearing MODEL ...] [--group all|film]``: compile the
+numba kernels of the rig's simulator into the on-disk cache, once after an install.
 
-The first run after an install compiles the rotor and film kernels (about a minute on a small
-machine); every later process loads them from the cache in about a second.  ``make venv`` runs
-this once; the live rig runs it beside the recorder and analyzer start-up, so the simulator
-process itself only loads.  Prints one line per model with its time.
+The first run after an install compiles the rotor and film kernels (about 20 CPU seconds);
+every later process loads them from the cache in about a second.  ``make venv`` runs this once.
+The live rig runs two of them beside the recorder's and analyzer's start-up, one per core:
+``--group film`` (the film-force entry points and the step's leaf kernels) and the default
+``--group all`` (the simulator's step, which loads the film group's results when it gets to
+them: ``rod_rotor_sim._jit``); the simulator process itself only loads.  Prints one line per
+group and model with its time.
 """
 from __future__ import annotations
 
@@ -14,17 +17,25 @@ def add_arguments(parser):
                         help='rotor params file (default: the paper rotor)')
     parser.add_argument('--bearing', action='append', default=None,
                         help='bearing.model to compile (repeatable; default: the config\'s)')
+    parser.add_argument('--group', choices=('all', 'film'), default='all',
+                        help='all: everything the simulator runs (default); film: only the '
+                             'film-force and leaf kernels (a second process beside '
+                             'an "all" one)')
     parser.add_argument('--quiet', action='store_true', help='print nothing')
 
 
 def run(args) -> int:
     import time
 
-    from rod_rotor_sim.scenario.live import warm_up
+    from rod_rotor_sim.scenario.live import warm_up, warm_up_film
     models = args.bearing or [None]
     for model in models:
         t0 = time.monotonic()
-        name = warm_up(args.config, model)
+        if args.group == 'film':
+            name = warm_up_film(args.config, model)
+        else:
+            name = warm_up(args.config, model)
         if not args.quiet:
-            print(f'warmup: {name} kernels ready in {time.monotonic() - t0:.1f} s', flush=True)
+            what = 'film and leaf kernels' if args.group == 'film' else 'kernels'
+            print(f'warmup: {name} {what} ready in {time.monotonic() - t0:.1f} s', flush=True)
     return 0

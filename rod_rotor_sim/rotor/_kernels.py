@@ -411,7 +411,7 @@ def _ps_factor(i, sg):
     return sg if (i == 2 or i == 4) else 1.0
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def lu_factor(a, piv, n):
     """In-place LU with partial pivoting of the leading n x n block of ``a``."""
     for k in range(n):
@@ -436,7 +436,7 @@ def lu_factor(a, piv, n):
                     a[i, j] -= m * a[k, j]
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def lu_solve(a, piv, b, n):
     """Solve in place: ``b[:n]`` <- a^-1 b using the factors of :func:`lu_factor`."""
     for k in range(n):
@@ -457,7 +457,7 @@ def lu_solve(a, piv, b, n):
         b[i] = s / a[i, i]
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _residual_acc(q, v, wbar, f, minv, G, K, beta, par, out):
     """Acceleration out = M^-1 (f - (wbar G + beta K) v - K q) (M diagonal; beta K: damping);
     the housing DOFs of the pedestal model (if any): M^-1 (f - k_p q - c_p v).
@@ -471,7 +471,7 @@ def _residual_acc(q, v, wbar, f, minv, G, K, beta, par, out):
         out[i] = (f[i] - K[i, i] * q[i] - par[P_PED_C + i - N] * v[i]) * minv[i]
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def speed_profile(w0, wt, rate, dt):
     """Advance the speed over one step.  Returns (w1, dphi, wdot1): speed and its rate at the
     end of the step and the exact angle increment of the piecewise-linear speed.
@@ -485,7 +485,7 @@ def speed_profile(w0, wt, rate, dt):
     return wt, wt * dt, 0.0
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def step_size(wbar, par):
     return 2.0 * math.pi / (par[P_SPR] * max(wbar, par[P_W_DT_MIN]))
 
@@ -531,7 +531,7 @@ def workspace(n: int = N):
     return np.zeros((N_WS, n, n)), np.zeros(n, dtype=np.int64), np.zeros((2, 2, 4))
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _condense(c1, a0, w1, beta, M, G, K, par, ws, piv):
     """Eliminate the rotor DOFs from K0 = (1 + c1 beta) K + a0 M + c1 wbar G into ``ws``.
 
@@ -743,7 +743,7 @@ def _housing_back(b, C, x4):
         b[h + 1] = row[2] * bx + row[3] * by - (row[10] * xj + row[11] * yj)
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _residual_acc_d(q, v, f, minv, D, K, out):
     """Acceleration out = M^-1 (f - D v - K q) with D = wbar G + beta K (+ C_h) from
     :func:`_condense`.  The housings (if any) couple to nothing in D and K: diagonal there.
@@ -1306,7 +1306,7 @@ def _station_fd_jacobian(x0, y0, u0, w0, fx0, fy0, wbar, mid, pk, par, jac, s):
         jac[s, 1, j] = (fy - fy0) / h
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _track_contacts(q, T, par, ev, ev_kind, ev_n, cstate, cpeak):
     """Record wall-contact start/end events of both journals; True when the buffer is full.
     ``q`` has the 12 rotor DOFs, or more with the pedestals' housings (journal relative to

@@ -221,7 +221,7 @@ class Rig:
         self.startup_timeout = startup_timeout
         self.tag = tag
         self.procs: dict[str, subprocess.Popen] = {}
-        self.warm: subprocess.Popen | None = None      # the kernel warm-up beside the start
+        self.warm: dict[str, subprocess.Popen] = {}    # the kernel warm-ups beside the start
         self.session: Session | None = None
         self.lock = None
         self.domain = None
@@ -264,10 +264,12 @@ class Rig:
             if cmd is None:               # a node: the session fails if it exits
                 self.procs[name] = proc
             return proc
-        # the simulator's kernels are compiled (first run after an install, about a minute)
-        # or loaded from the disk cache beside the recorder's and analyzer's start-up, so
-        # the simulator process itself only loads them
-        self.warm = warm = launch('warmup', self.warmup_command())
+        # the simulator's kernels are compiled (first run after an install) or loaded from the
+        # disk cache beside the recorder's and analyzer's start-up, by two processes (the film
+        # group and the step, one per core: rod_rotor_sim._jit shares the compiles), so the
+        # simulator process itself only loads them
+        self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
+                     'warmup': launch('warmup', self.warmup_command())}
         stage('starting the recorder, the analyzer and the alarm monitor; compiling or loading '
               'the simulator kernels beside them')
         # recorder and analyzer together: the analyzer publishes nothing before the simulator
@@ -287,17 +289,20 @@ class Rig:
         s.wait(lambda: s.recording(analyzer_outputs() + ['/parameter_events']),
                self.startup_timeout, 'the recorder to record the analyzer outputs')
         stage('analyzer up and recorded')
-        if warm.poll() is None:
-            stage('waiting for the simulator kernels (the first run after an install '
-                  'compiles them: about a minute; later runs load them)')
-        s.wait(lambda: warm.poll() is not None, self.startup_timeout + 600.0,
-               'the simulator kernels to compile')
-        if warm.returncode != 0:
-            raise RuntimeError(f'compiling the simulator kernels failed (exit '
-                               f'{warm.returncode}; see {self.out}/logs/warmup.log)')
-        stage('simulator kernels ready; starting the simulator')
+        # the simulator starts now, beside the warm-ups if they still run: its own start-up
+        # (imports, node, discovery) overlaps their compile, and it waits for and loads what
+        # they compile (rod_rotor_sim._jit) instead of compiling it a second time
+        compiling = self._warm_news(stage)
+        stage('starting the simulator' + (
+            ' (it loads the kernels as the warm-ups finish them: the first run after an '
+            'install compiles them, about 20 CPU seconds; later runs load them)'
+            if compiling else ''))
         launch('simulator')
-        s.wait(lambda: s.client.services_are_ready(), self.startup_timeout,
+
+        def services():
+            self._warm_news(stage)          # a line as each warm-up finishes
+            return s.client.services_are_ready()
+        s.wait(services, self.startup_timeout + (600.0 if compiling else 0.0),
                'the simulator parameter services')
         # parameter changes of the session are recorded only once the recorder's reader of
         # /parameter_events is matched with the simulator's writer (CI, loaded: the first
@@ -305,8 +310,16 @@ class Rig:
         s.wait(lambda: s.node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
                and s.recording(simulator_topics() + ['/parameter_events', '/diagnostics']),
                self.startup_timeout, 'recorder and analyzer subscriptions')
-        stage('simulator up, every topic recorded; waiting for the first sample')
-        s.wait(lambda: s.sim_t is not None, self.startup_timeout, 'the first simulator output')
+        compiling = self._warm_news(stage)
+        stage('simulator up, every topic recorded; waiting for the first sample' + (
+            ' (its first step loads the step kernels once the warm-up has compiled them)'
+            if compiling else ''))
+
+        def sample():
+            self._warm_news(stage)
+            return s.sim_t is not None
+        s.wait(sample, self.startup_timeout + (600.0 if compiling else 0.0),
+               'the first simulator output')
         stage('first sample')
         return s
 
@@ -319,10 +332,28 @@ class Rig:
                 return float(value)
         return float(load_config(_config_path(self.config)).values['bearing.clearance'])
 
-    def warmup_command(self) -> list[str]:
+    def _warm_news(self, stage) -> bool:
+        """One progress line per warm-up that finished since the last call (its own last
+        line, or its failure: the simulator then compiles what it misses itself).  True while
+        one still runs.
+        """
+        for name, proc in list(self.warm.items()):
+            if proc.poll() is None:
+                continue
+            del self.warm[name]
+            log = self.out / 'logs' / f'{name}.log'
+            if proc.returncode == 0:
+                lines = log.read_text(errors='replace').splitlines() if log.exists() else []
+                stage(lines[-1] if lines else f'{name} done')
+            else:
+                stage(f'{name} failed (exit {proc.returncode}, see {log}); the simulator '
+                      'compiles what it misses itself')
+        return bool(self.warm)
+
+    def warmup_command(self, group: str = 'all') -> list[str]:
         exe = Path(sys.executable).parent / 'rod-rotor-sim'
         cmd = ([str(exe)] if exe.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli'])
-        cmd += ['warmup', '--config', str(_config_path(self.config))]
+        cmd += ['warmup', '--group', group, '--config', str(_config_path(self.config))]
         if self.bearing:
             cmd += ['--bearing', self.bearing]
         return cmd
@@ -361,10 +392,11 @@ class Rig:
 
     def stop(self) -> int:
         code = 0
-        warm, self.warm = self.warm, None
-        if warm is not None and warm.poll() is None:
-            warm.kill()
-            warm.wait()
+        warm, self.warm = self.warm, {}
+        for proc in warm.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
         for name in ('simulator', 'analyzer', 'monitor', 'recorder'):
             if name == 'analyzer' and 'simulator' in self.procs:
                 self._drain_analyzer()
@@ -400,11 +432,60 @@ def warm_up(config=None, bearing: str | None = None) -> str:
                    if k in specs})
     if bearing:
         values['bearing.model'] = specs['bearing.model'].validate(bearing)
-    core = SimulatorCore(values)
-    core.advance(2 * int(values['integration.steps_per_rev']))
+    from rod_rotor_sim import _jit
+    from rod_rotor_sim.rotor import _kernels as K
+    # the simulator's entry points are this process's to compile from now on: a simulator
+    # started beside it waits and loads them (_jit.reserve) instead of compiling them too
+    pedestal = values.get('support.model') == 'pedestal'
+    tops = [getattr(K, name, None) for name in
+            ('force', 'run_block_ped' if pedestal else 'run_block')]
+    with _jit.reserve(*[t for t in tops if t is not None]):
+        core = SimulatorCore(values)
+        core.advance(2 * int(values['integration.steps_per_rev']))
     from rod_rotor_sim.analysis import classify
     classify.warm_up()                  # the analyzer's compiled 0-1 test (issue 18)
     return str(values['bearing.model'])
+
+
+def warm_up_film(config=None, bearing: str | None = None) -> str:
+    """Compile (or load) the film-force entry points the simulator's step calls and the step's
+    leaf kernels: the part of :func:`warm_up` that a second process does beside it on the
+    second core (that one loads them from the cache when it gets to them,
+    ``rod_rotor_sim._jit``).  Returns the bearing model.
+    """
+    import numpy as np
+
+    from rod_rotor_sim.bearing import _dispatch as D
+    from rod_rotor_sim.bearing import make_packed
+    from rod_rotor_sim.params import load_config
+    model = bearing or load_config(_config_path(config)).values['bearing.model']
+    # one compiled film entry point serves every model (the model is a runtime id and every
+    # pack has the same types): the cheapest pack to build stands for all
+    mid, pack = make_packed('short', 1.0)
+    D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
+    D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack)
+    # then the rotor step's own leaves, called with the step's argument types, the ones the
+    # step reaches last first (whichever process gets to one first compiles it, the other
+    # waits: _jit; rotor internals: one whose signature changed is left to the step)
+    from rod_rotor_sim.rotor import _kernels as K
+    n = K.N
+    par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
+    try:
+        ws, piv, jac = K.workspace(n)
+    except TypeError:               # the workspace of a rigid-only kernel module
+        ws, piv, jac = K.workspace()
+    for call in (
+            lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
+            lambda: K._solve_step(vec, ws, piv),
+            lambda: K._factor_journals(ws, piv, jac, 1.0, True),
+            lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
+                                           jac, 0),
+            lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)):
+        try:
+            call()
+        except Exception:           # noqa: BLE001 compiled (or not callable so): either way
+            pass
+    return str(model)
 
 
 def _ros_value(value) -> str:
