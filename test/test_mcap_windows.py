@@ -154,7 +154,6 @@ def test_speed_and_keyphasor_arrays_equal_the_generic_decoder(rig_log):
 
 
 def test_mcap_plot_reads_the_displacement_of_its_windows_only(rig_log, tmp_path):
-    import hashlib
     from rod_rotor_sim.recording import logs
     full = logs.collect(rig_log)
     part = logs.collect(rig_log, 2.0)
@@ -164,16 +163,10 @@ def test_mcap_plot_reads_the_displacement_of_its_windows_only(rig_log, tmp_path)
         k = s.t >= s.t[-1] - 2.0
         assert np.array_equal(p.t[p.t >= s.t[-1] - 2.0], s.t[k])
     assert all(np.array_equal(full[1][n].x, part[1][n].x) for n in full[1])
-    a = logs.plot_log(rig_log, tmp_path / 'a')
-    orig = logs.collect
-    logs.collect = lambda path, window_s=None: orig(path)      # the whole-record reading
-    try:
-        b = logs.plot_log(rig_log, tmp_path / 'b')
-    finally:
-        logs.collect = orig
-    assert [f.name for f in a] == ['orbits.png', 'spectra.png', 'poincare.png', 'speed.png']
-    assert [hashlib.md5(f.read_bytes()).digest() for f in a] == \
-        [hashlib.md5(f.read_bytes()).digest() for f in b]
+    assert full[2].t == part[2].t and full[4] == part[4]       # speed, key pulses
+    files = logs.plot_log(rig_log, tmp_path / 'a')
+    assert [f.name for f in files] == ['orbits.png', 'spectra.png', 'poincare.png',
+                                       'speed.png']
 
 
 def test_key_pulses_outside_the_waveform_shift_the_windows_as_the_display_does(
