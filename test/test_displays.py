@@ -62,6 +62,30 @@ def test_revolution_vectors_recover_known_orders_and_lag():
     assert np.all(rv.direct_pp > 2 * a1)
 
 
+def test_uniform_spline_equals_scipys_not_a_knot_cubic_spline():
+    # the key-time interpolation of revolution_vectors: NumPy, checked against SciPy
+    from scipy.interpolate import CubicSpline
+    rng = np.random.default_rng(7)
+    for n in (4, 5, 6, 37, 2000):
+        x = np.arange(n, dtype=float)
+        y = np.column_stack([np.cumsum(0.028 + 1e-3 * rng.standard_normal(n)),
+                             np.sin(0.7 * x) + rng.standard_normal(n)])
+        xq = np.concatenate([np.linspace(-1.5, n + 0.5, 3001), x, rng.uniform(0, n - 1, 500)])
+        ref = CubicSpline(x, y)(xq)
+        got = D.uniform_spline(y, xq)
+        assert got.shape == ref.shape
+        assert np.max(np.abs(got - ref)) <= 1e-13 * np.max(np.abs(y)), n
+        np.testing.assert_allclose(D.uniform_spline(y[:, 1], xq), ref[:, 1], rtol=0,
+                                   atol=1e-13 * np.max(np.abs(y[:, 1])))
+    # n = 4 with not-a-knot at both ends is the one cubic through the four points
+    c = np.array([0.3, -1.0, 0.25, 0.125])
+    xq = np.linspace(-1, 4, 11)
+    np.testing.assert_allclose(D.uniform_spline(np.polyval(c, np.arange(4.0)), xq),
+                               np.polyval(c, xq), rtol=1e-13, atol=1e-13)
+    with pytest.raises(ValueError):
+        D.uniform_spline(np.arange(3.0), [0.5])
+
+
 def test_hann_tracking_filter_rejects_whip_and_stays_exact_on_orders():
     t = np.arange(0, 3.0, 1 / 20000)
     theta = 2 * math.pi * 30.0 * t

@@ -166,14 +166,9 @@ def revolution_vectors(t, s, keys, samples_per_rev: int = 64,
     # (a run-up or coast-down at constant acceleration is tracked; linear for < 4 pulses)
     rev = (np.arange(n)[:, None] + frac[None, :]).ravel()
     if len(k) >= 4:
-        from scipy.interpolate import CubicSpline
-        tgrid = CubicSpline(np.arange(len(k), dtype=float), k)(rev).reshape(n, N)
+        tgrid = uniform_spline(k, rev).reshape(n, N)
     else:
         tgrid = np.interp(rev, np.arange(len(k), dtype=float), k).reshape(n, N)
-    out = {name: np.full((n,) + s.shape[1:], np.nan,
-                         dtype=complex if name.startswith('x') else float)
-           for name in ('direct_pp', 'mean', 'x1', 'x2', 'x05')}
-    t1 = np.full(n, np.nan)
     if interp == 'cubic':
         def read(tq):
             return _cubic4(tq, t, s)
@@ -182,22 +177,109 @@ def revolution_vectors(t, s, keys, samples_per_rev: int = 64,
             return _linear(tq, t, s)
     else:
         raise ValueError(f"interp must be 'linear' or 'cubic', not {interp!r}")
-    for i in range(n - w + 1):
-        kk = k[i:i + w + 1]
-        v = read(tgrid[i:i + w].ravel())
-        out['x1'][i] = gain * (e1 @ v)
-        out['x2'][i] = gain * (e2 @ v)
-        if w % 2 == 0:
-            out['x05'][i] = gain * (e05 @ v)
-        out['mean'][i] = v.mean(axis=0)
-        ia, ib = np.searchsorted(t, (kk[0], kk[-1]))
-        ends = _linear(np.array([kk[0], kk[-1]]), t, s)
-        out['direct_pp'][i] = np.ptp(np.concatenate((ends[:1], s[ia:ib], ends[1:])), axis=0)
-        t1[i] = kk[-1]
     m = max(n - w + 1, 0)              # complete windows only
-    t0, t1 = k[:m], t1[:m]
-    return RevolutionVectors(t0, t1, 60.0 * w / (t1 - t0), out['direct_pp'][:m].real,
-                             out['mean'][:m].real, out['x1'][:m], out['x2'][:m], out['x05'][:m])
+    tail = s.shape[1:]
+    if m == 0:
+        e = np.zeros((0,) + tail)
+        return RevolutionVectors(k[:0], k[:0], k[:0], e, e, e + 0j, e + 0j, e + 0j)
+    # every revolution's samples read once (a window of w revolutions shares them with its
+    # neighbours: the reading was 4/5 of the time); the DFT bins and mean window by window
+    # as before (the same dot products, so the same rounding as the analyzer's stream)
+    v = read(tgrid.ravel())
+    x1, x2, x05 = (np.full((m,) + tail, np.nan + 0j) for _ in range(3))
+    mean = np.empty((m,) + tail)
+    for i in range(m):
+        vi = v[i * N:(i + w) * N]
+        x1[i] = gain * (e1 @ vi)
+        x2[i] = gain * (e2 @ vi)
+        if w % 2 == 0:
+            x05[i] = gain * (e05 @ vi)
+        mean[i] = vi.mean(axis=0)
+    # direct pk-pk: extremes of the raw samples between the window's first and last pulse
+    # and of the signal at the pulses themselves, revolution by revolution, then per window
+    ia = np.searchsorted(t, k[:n + 1])
+    ends = _linear(k[:n + 1], t, s)
+    hi = np.full((n,) + tail, -np.inf)
+    lo = np.full((n,) + tail, np.inf)
+    has = ia[1:] > ia[:-1]                          # revolutions with a raw sample
+    if has.any():
+        hi[has] = _seg_reduce(np.maximum, s, ia, has)
+        lo[has] = _seg_reduce(np.minimum, s, ia, has)
+    first, last = ends[:m], ends[w:w + m]
+    whi = functools.reduce(np.maximum, [hi[r:r + m] for r in range(w)] + [first, last])
+    wlo = functools.reduce(np.minimum, [lo[r:r + m] for r in range(w)] + [first, last])
+    direct = whi - wlo
+    t0, t1 = k[:m], k[w:w + m]
+    return RevolutionVectors(t0, t1, 60.0 * w / (t1 - t0), direct, mean, x1, x2, x05)
+
+
+def _seg_reduce(ufunc, s, ia, has) -> np.ndarray:
+    """``ufunc.reduce`` of ``s[ia[j]:ia[j + 1]]`` for the revolutions j where ``has`` (at
+    least one sample each), in one ``reduceat``.
+    """
+    starts = ia[:-1][has]
+    # reduceat reduces from each start to the next start; the segments of `has` revolutions
+    # end at ia[j + 1], so put each end in as a start too and keep every other result
+    idx = np.empty(2 * starts.size, dtype=np.intp)
+    idx[0::2] = starts
+    idx[1::2] = ia[1:][has]
+    if idx[-1] >= len(s):               # the final end is past the array: reduceat's limit
+        idx = idx[:-1]
+    return ufunc.reduceat(s, idx, axis=0)[0::2]
+
+
+def uniform_spline(y, xq) -> np.ndarray:
+    """The not-a-knot cubic spline through ``(i, y[i])``, i = 0 .. n-1 (unit-spaced nodes,
+    n >= 4), evaluated at ``xq`` (beyond the ends: the end pieces continued) -- what
+    ``scipy.interpolate.CubicSpline(np.arange(n), y)(xq)`` gives (to ~1e-15 relative, tested),
+    in NumPy: the displays' only use of SciPy was this, and importing its interpolate
+    package cost 0.5 CPU-s of a 2-s ``plot``.  ``y`` of shape (n,) or (n, m); the result has
+    shape ``xq.shape + y.shape[1:]``.
+
+    With unit spacing the second derivatives M obey ``M[i-1] + 4 M[i] + M[i+1] = 6 d[i]``
+    (``d`` the second differences of ``y``); not-a-knot (M linear over the first two and the
+    last two intervals) gives ``M[1] = d[1]``, ``M[n-2] = d[n-2]`` directly, and the interior
+    is a [1, 4, 1] Toeplitz system, diagonal in the sine basis (eigenvalues
+    4 + 2 cos(pi j/(m+1)) in (2, 6): well conditioned), solved with two FFT sine transforms.
+    """
+    y = np.asarray(y, dtype=float)
+    xq = np.asarray(xq, dtype=float)
+    n = len(y)
+    if n < 4:
+        raise ValueError('uniform_spline needs at least 4 nodes')
+    d = y[2:] - 2.0 * y[1:-1] + y[:-2]              # d[i - 1] = second difference at node i
+    M = np.empty_like(y)
+    M[1], M[-2] = d[0], d[-1]
+    m = n - 4                                       # unknown interior M[2] .. M[n-3]
+    if m > 0:
+        rhs = 6.0 * d[1:-1]
+        rhs[0] -= M[1]
+        rhs[-1] -= M[-2]
+        lam = 4.0 + 2.0 * np.cos(np.pi * np.arange(1, m + 1) / (m + 1))
+        lam = lam.reshape((m,) + (1,) * (y.ndim - 1))
+        M[2:-2] = (2.0 / (m + 1)) * _dst1(_dst1(rhs) / lam)
+    M[0] = 2.0 * M[1] - M[2]
+    M[-1] = 2.0 * M[-2] - M[-3]
+    # piece i in powers of t = x - i (Horner: half the time of the M-form at 1e5 points)
+    c1 = (y[1:] - y[:-1]) - (2.0 * M[:-1] + M[1:]) / 6.0
+    c2, c3 = 0.5 * M[:-1], (M[1:] - M[:-1]) / 6.0
+    i = xq.astype(np.intp)              # truncation = floor once clipped to the pieces
+    np.clip(i, 0, n - 2, out=i)
+    t = xq - i
+    if y.ndim > 1:
+        t = t[..., None]
+    return y[i] + t * (c1[i] + t * (c2[i] + t * c3[i]))
+
+
+def _dst1(x) -> np.ndarray:
+    """DST-I along axis 0, ``X[j] = sum_k x[k] sin(pi (j+1)(k+1)/(m+1))``, by one real FFT of
+    the odd extension (length 2 (m+1)).
+    """
+    m = len(x)
+    z = np.zeros((2 * (m + 1),) + x.shape[1:])
+    z[1:m + 1] = x
+    z[m + 2:] = -x[::-1]
+    return -0.5 * np.fft.rfft(z, axis=0)[1:m + 1].imag
 
 
 @functools.lru_cache(maxsize=16)
@@ -446,9 +528,8 @@ def _shaft_turns(t, keys) -> np.ndarray:
     n = np.arange(len(k), dtype=float)
     t = np.asarray(t, dtype=float)
     if len(k) >= 4:
-        from scipy.interpolate import CubicSpline
         ng = np.linspace(0.0, n[-1], 256 * (len(k) - 1) + 1)     # 256 nodes per revolution
-        out = np.interp(t, CubicSpline(n, k)(ng), ng)
+        out = np.interp(t, uniform_spline(k, ng), ng)
     else:
         out = np.interp(t, k, n)
     lo, hi = t < k[0], t > k[-1]

@@ -64,20 +64,18 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _preload(kind: str) -> None:
-    """Import the drawing (matplotlib) and, for the per-revolution displays, SciPy's spline
-    in a thread while the log is read: ~1 CPU-s of imports that would otherwise come after
-    the reading; pread, zstd and numpy's copies release the GIL, so on two cores the two
-    overlap (the main thread's own import of them waits for this one).
+    """Import the drawing (matplotlib's Figure and Agg canvas, not pyplot) in a thread while
+    the log is read: ~0.5 CPU-s of imports that would otherwise come after the reading;
+    pread, zstd and numpy's copies release the GIL, so on two cores the two overlap (the
+    main thread's own import of them waits for this one).  ``kind`` is unused since the
+    displays no longer import SciPy (displays.uniform_spline).
     """
     import threading
 
     def work():
         try:
-            import matplotlib
-            matplotlib.use('Agg')
-            import matplotlib.pyplot  # noqa: F401
-            if kind in ('trend', 'bode', 'polar', 'full-spectrum', 'centerline'):
-                import scipy.interpolate  # noqa: F401
+            import matplotlib.backends.backend_agg  # noqa: F401
+            import matplotlib.figure  # noqa: F401
         except Exception:           # the main thread's import reports it
             pass
     threading.Thread(target=work, name='plot-preload', daemon=True).start()
