@@ -46,8 +46,9 @@ from rod_rotor_sim.nodes.timing import Pacer
 from rod_rotor_sim.params import load_config
 
 NODE_NAME = 'rotor_simulator'
-# wall period of the integration timer: rclpy's executor rebuilds its wait set every tick
-# (~1 ms of Python), so the tick, not the publishing, sets the CPU share at 1x (docs/NODES.md)
+# wall period of the integration tick (run_until_shutdown's loop; a timer of whoever else spins
+# the node): every tick has a fixed cost (resampling, encoding, publishing), so the period sets
+# much of the CPU share at 1x, and the latency (docs/NODES.md)
 TICK_S = 0.010
 MAX_TICK_COMPUTE_S = 0.02      # at most this much computation (integration + publishing, CPU
 #                                time of the tick's thread) per tick, so that services and
