@@ -60,10 +60,31 @@ def _write_csv(path: Path, header: list[str], cols, comments: list[str]) -> Path
     return path
 
 
-def _fig(plt, title, rec, **kw):
-    fig = plt.figure(**kw)
+def _fig(title, rec, **kw):
+    """A Figure on an Agg canvas: matplotlib.figure, not pyplot (0.3 CPU-s less to import,
+    no global figure registry to close).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
     fig.suptitle(f'{title} — {Path(rec.source.split(" ")[0]).name}', fontsize=10)
     return fig
+
+
+#: fixed margins per display (fractions of the figure) instead of tight_layout, which
+#: measured every tick label's extent (0.33 CPU-s of the trend's 1 s of drawing); chosen
+#: for the labels these displays have (checked on the PNGs)
+MARGINS = {
+    'bode': dict(left=0.1, right=0.97, bottom=0.08, top=0.92, hspace=0.12),
+    'polar': dict(left=0.08, right=0.92, bottom=0.06, top=0.86),
+    'cascade': dict(left=0.1, right=0.97, bottom=0.09, top=0.9),
+    'waterfall': dict(left=0.1, right=0.97, bottom=0.09, top=0.9),
+    'full-spectrum': dict(left=0.1, right=0.97, bottom=0.12, top=0.86),
+    'centerline': dict(left=0.14, right=0.98, bottom=0.08, top=0.9),
+    'orbit': dict(left=0.07, right=0.98, bottom=0.1, top=0.9, wspace=0.25, hspace=0.2),
+    'trend': dict(left=0.09, right=0.98, bottom=0.07, top=0.94, hspace=0.12),
+}
 
 
 def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = False,
@@ -71,9 +92,6 @@ def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = Fal
     """Draw display ``kind`` of ``station`` into ``out_dir`` (PNG, plus CSV if ``csv``); return
     the files written.
     """
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     opt = opt or Options()
     if kind not in KINDS:
         raise DisplayError(f'unknown display {kind!r} (one of {", ".join(KINDS)})')
@@ -91,10 +109,9 @@ def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = Fal
     scale = D.UNIT_SCALE[opt.unit]
     written = []
     fn = globals()['_' + kind.replace('-', '_')]
-    fig, table = fn(plt, rec, station, opt, label, scale, ulab, akind)
-    fig.tight_layout()
+    fig, table = fn(rec, station, opt, label, scale, ulab, akind)
+    fig.subplots_adjust(**MARGINS[kind])
     fig.savefig(stem.with_suffix('.png'), dpi=110)
-    plt.close(fig)
     written.append(stem.with_suffix('.png'))
     if csv:
         header, cols, comments = table
@@ -125,9 +142,9 @@ def _bode_table(rec, station, opt, scale, ulab, akind):
     return data, (header, cols, comments)
 
 
-def _bode(plt, rec, station, opt, label, scale, ulab, akind):
+def _bode(rec, station, opt, label, scale, ulab, akind):
     data, table = _bode_table(rec, station, opt, scale, ulab, akind)
-    fig = _fig(plt, f'Bode plot, 1X, {station}', rec, figsize=(8, 6))
+    fig = _fig(f'Bode plot, 1X, {station}', rec, figsize=(8, 6))
     a1 = fig.add_subplot(2, 1, 1)
     a2 = fig.add_subplot(2, 1, 2, sharex=a1)
     for name, rpm, amp, lag, _ in data:
@@ -143,9 +160,9 @@ def _bode(plt, rec, station, opt, label, scale, ulab, akind):
     return fig, table
 
 
-def _polar(plt, rec, station, opt, label, scale, ulab, akind):
+def _polar(rec, station, opt, label, scale, ulab, akind):
     data, table = _bode_table(rec, station, opt, scale, ulab, akind)
-    fig = _fig(plt, f'Polar plot, 1X, {station}', rec, figsize=(6.5, 6.5))
+    fig = _fig(f'Polar plot, 1X, {station}', rec, figsize=(6.5, 6.5))
     ax = fig.add_subplot(1, 1, 1, projection='polar')
     ax.set_theta_zero_location('N')     # 0 deg at the probe
     ax.set_theta_direction(-1)          # lag grows against rotation
@@ -171,13 +188,13 @@ def _spectra(rec, station, opt):
     return D.spectrum_windows(rec.t, rec.keyphasor, sig, revs=revs, step_revs=step)
 
 
-def _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, by):
+def _cascade_like(rec, station, opt, label, scale, ulab, akind, by):
     wins = _spectra(rec, station, opt)
     if not wins:
         raise DisplayError(f'{rec.source}: shorter than one spectrum window '
                            f'({opt.revs or 8} revolutions)')
     probe = _probes(rec, station)[0][0]
-    fig = _fig(plt, f'{"Cascade" if by == "rpm" else "Waterfall"}, {station} {probe}', rec,
+    fig = _fig(f'{"Cascade" if by == "rpm" else "Waterfall"}, {station} {probe}', rec,
                figsize=(8, 6))
     ax = fig.add_subplot(1, 1, 1)
     fac = scale * D.AMP_FACTOR[opt.amp]
@@ -210,15 +227,15 @@ def _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, by):
     return fig, (header, cols, [f'half spectrum of the {probe} probe, one block per window'])
 
 
-def _cascade(plt, rec, station, opt, label, scale, ulab, akind):
-    return _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, 'rpm')
+def _cascade(rec, station, opt, label, scale, ulab, akind):
+    return _cascade_like(rec, station, opt, label, scale, ulab, akind, 'rpm')
 
 
-def _waterfall(plt, rec, station, opt, label, scale, ulab, akind):
-    return _cascade_like(plt, rec, station, opt, label, scale, ulab, akind, 't')
+def _waterfall(rec, station, opt, label, scale, ulab, akind):
+    return _cascade_like(rec, station, opt, label, scale, ulab, akind, 't')
 
 
-def _full_spectrum(plt, rec, station, opt, label, scale, ulab, akind):
+def _full_spectrum(rec, station, opt, label, scale, ulab, akind):
     revs = opt.revs or 16
     _probes(rec, station)             # checks the station
     x, y = rec.stations[station]
@@ -233,7 +250,7 @@ def _full_spectrum(plt, rec, station, opt, label, scale, ulab, akind):
     fac = scale * D.AMP_FACTOR[opt.amp]
     fwd, rev = D.forward_reverse(x, y, k, rec.t, revs=revs)
     sel = np.abs(sp.freq_hz) <= opt.max_order * hz
-    fig = _fig(plt, f'Full spectrum, {station}, last {revs} revolutions', rec, figsize=(8, 4.5))
+    fig = _fig(f'Full spectrum, {station}, last {revs} revolutions', rec, figsize=(8, 4.5))
     ax = fig.add_subplot(1, 1, 1)
     ax.vlines(sp.freq_hz[sel], 0, sp.amp[sel] * fac, lw=1.0)
     ax.axvline(0, color='0.5', lw=0.5)
@@ -247,7 +264,7 @@ def _full_spectrum(plt, rec, station, opt, label, scale, ulab, akind):
                   f'1X forward {fwd * fac:.6g} reverse {rev * fac:.6g} {ulab} {akind}'])
 
 
-def _centerline(plt, rec, station, opt, label, scale, ulab, akind):
+def _centerline(rec, station, opt, label, scale, ulab, akind):
     if station not in BEARING_STATIONS:
         raise DisplayError('centerline is for the journal bearings '
                            f'({", ".join(BEARING_STATIONS)}), '
@@ -260,7 +277,7 @@ def _centerline(plt, rec, station, opt, label, scale, ulab, akind):
     else:
         (x, y), t, how = rec.stations[station], rec.t, 'from the displacement (no probe topic)'
     cl = D.centerline(t, x, y, rec.keyphasor, c)
-    fig = _fig(plt, f'Shaft centerline, {station}', rec, figsize=(6.5, 6.5))
+    fig = _fig(f'Shaft centerline, {station}', rec, figsize=(6.5, 6.5))
     ax = fig.add_subplot(1, 1, 1)
     u = scale
     th = np.linspace(0, 2 * np.pi, 361)
@@ -278,13 +295,13 @@ def _centerline(plt, rec, station, opt, label, scale, ulab, akind):
                   f'{c:.6g} m; attitude from the load direction (+y) toward rotation'])
 
 
-def _orbit(plt, rec, station, opt, label, scale, ulab, akind):
+def _orbit(rec, station, opt, label, scale, ulab, akind):
     (nx, _), (ny, _) = _probes(rec, station)
     x, y = rec.stations[station]
     ow = D.orbit_window(rec.t, x, y, rec.keyphasor, revs=opt.revs or 2)
     ax_deg, ay_deg = rec.probe_angles_deg
     u = scale
-    fig = _fig(plt, f'Orbit and timebase, {station}', rec, figsize=(11, 5))
+    fig = _fig(f'Orbit and timebase, {station}', rec, figsize=(11, 5))
     a = fig.add_subplot(1, 2, 1)
     a.plot(ow.x * u, ow.y * u, lw=0.8, label='direct')
     a.plot(ow.x1 * u, ow.y1 * u, '--', lw=0.8, label='1X filtered')
@@ -370,11 +387,14 @@ def _join(rvs):
 _RV_FIELDS = ('t0', 't1', 'rpm', 'direct_pp', 'mean', 'x1', 'x2', 'x05')
 
 
-def _trend(plt, rec, station, opt, label, scale, ulab, akind):
+def _trend(rec, station, opt, label, scale, ulab, akind):
     fac = scale * D.AMP_FACTOR[opt.amp]
     vectors = trend_vectors(rec, station, opt.filter_revs)    # before the title: a streamed
-    fig = _fig(plt, f'Trends, {station}', rec, figsize=(9, 7))  # record learns its source
-    axes = [fig.add_subplot(4, 1, i + 1) for i in range(4)]
+    fig = _fig(f'Trends, {station}', rec, figsize=(9, 7))  # record learns its source
+    axes = [fig.add_subplot(4, 1, 1)]
+    axes += [fig.add_subplot(4, 1, i + 1, sharex=axes[0]) for i in range(1, 4)]
+    for a in axes[:3]:          # one time axis: its tick labels drawn once (text is the cost)
+        a.tick_params(labelbottom=False)
     header, cols = ['t_s', 'rpm'], None
     for name, rv in vectors:
         if cols is None:

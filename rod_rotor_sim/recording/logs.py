@@ -420,12 +420,14 @@ def plateaus(t, rpm, tol_rpm=2.0, min_len_s=0.5):
 
 
 def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
-    """Write orbits.png, poincare.png, spectra.png, speed.png (those with data); return paths."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    import numpy as np
+    """Write orbits.png, poincare.png, spectra.png, speed.png (those with data); return paths.
 
+    Drawn on matplotlib Figures with fixed margins (:func:`_figure`, :func:`_margins`): no
+    pyplot, no tight_layout (which measured every tick label of the 13 axes: 2/3 of the
+    drawing time); matplotlib is imported on a thread while the log is read.
+    """
+    import numpy as np
+    _preload_drawing()
     disp, poin, speed, speed_log, keys, changes = collect(path, window_s)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -442,9 +444,10 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
         t_end = max(s.t[-1] for s in disp.values())
         return [(t_end - window_s, t_end, 'end of log')]
 
+    from matplotlib.ticker import NullLocator
     if names:
         wins = windows()
-        fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 4), squeeze=False)
+        fig, axes = _figure(len(names), 4.0)
         for ax, name in zip(axes[0], names):
             s = disp[name]
             t, x, y = np.asarray(s.t), np.asarray(s.x) * 1e6, np.asarray(s.y) * 1e6
@@ -459,10 +462,9 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
             ax.invert_yaxis()
         axes[0][0].legend(fontsize=7)
         fig.suptitle(f'Orbits (last {window_s:g} s of each speed plateau) — {Path(path).name}')
-        fig.tight_layout()
         written.append(_save(fig, out / 'orbits.png'))
 
-        fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.5), squeeze=False)
+        fig, axes = _figure(len(names), 3.5)
         for ax, name in zip(axes[0], names):
             s = disp[name]
             t, x = np.asarray(s.t), np.asarray(s.x)
@@ -476,13 +478,15 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
                     np.hanning(len(seg)).sum()
                 f = np.fft.rfftfreq(len(seg), 1.0 / fs)
                 ax.semilogy(f, amp * 1e6 + 1e-9, lw=0.7, label=label)
+            # no minor ticks: the log axis spans ~10 decades (the 1e-9 floor), 8 minor ticks
+            # per decade were 320 tick artists, 2/3 of the figures' drawing time
+            ax.yaxis.set_minor_locator(NullLocator())
             ax.set_title(f'{name} x')
             ax.set_xlabel('frequency [Hz]')
             ax.set_ylabel('amplitude [µm]')
             ax.set_xlim(0, 200)
         axes[0][0].legend(fontsize=7)
         fig.suptitle('Amplitude spectra (Hann window, x direction)')
-        fig.tight_layout()
         written.append(_save(fig, out / 'spectra.png'))
 
     # Poincaré: the analyzer's points if logged, else displacement sampled at keyphasor times
@@ -496,7 +500,7 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
                                     list(np.interp(kk, t, s.y)))
     if poin:
         pnames = sorted(poin)
-        fig, axes = plt.subplots(1, len(pnames), figsize=(4 * len(pnames), 4), squeeze=False)
+        fig, axes = _figure(len(pnames), 4.0)
         for ax, name in zip(axes[0], pnames):
             s = poin[name]
             t, x, y = np.asarray(s.t), np.asarray(s.x) * 1e6, np.asarray(s.y) * 1e6
@@ -514,11 +518,11 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
         if plats:
             axes[0][0].legend(fontsize=7)
         fig.suptitle('Poincaré maps (once per revolution)')
-        fig.tight_layout()
         written.append(_save(fig, out / 'poincare.png'))
 
     if speed.t:
-        fig, ax = plt.subplots(figsize=(8, 3.5))
+        fig, axes = _figure(1, 3.5, width=8.0, suptitle=False)
+        ax = axes[0][0]
         ax.plot(speed.t, speed.x, lw=1.0)
         if speed_log:
             lg = np.array([p[0] for p in speed_log], dtype=float)
@@ -531,7 +535,6 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
         ax.set_xlabel('simulation time [s]')
         ax.set_ylabel('speed [rpm]')
         ax.set_title('Speed profile and parameter changes')
-        fig.tight_layout()
         written.append(_save(fig, out / 'speed.png'))
     if not written:
         print(f'{path}: no simulator topics to plot (displacement, speed, keyphasor, '
@@ -539,8 +542,47 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
     return written
 
 
+def _preload_drawing() -> None:
+    """Import matplotlib's Figure and Agg canvas on a thread (0.5 CPU-s) while the caller
+    reads the log (pread and zstd release the GIL; the main thread's own import waits for
+    this one's).
+    """
+    import threading
+
+    def work():
+        try:
+            import matplotlib.backends.backend_agg  # noqa: F401
+            import matplotlib.figure  # noqa: F401
+        except Exception:           # the main thread's import reports it
+            pass
+    threading.Thread(target=work, name='plot-preload', daemon=True).start()
+
+
+def _figure(n: int, height: float, width: float | None = None, suptitle: bool = True):
+    """(Figure on an Agg canvas, axes ``[[ax] * n]``): ``n`` panels side by side, each 4 in
+    wide (or the figure ``width`` [in]) and ``height`` [in] tall, with fixed margins in
+    inches (tick labels, axis labels, panel titles and the figure title fit).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    w = width or 4.0 * n
+    fig = Figure(figsize=(w, height))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, n, squeeze=False)
+    fig.subplots_adjust(**_margins(w, height, suptitle))
+    return fig, axes
+
+
+def _margins(w: float, h: float, suptitle: bool) -> dict:
+    """subplots_adjust fractions for a ``w`` x ``h`` [in] figure: 0.75 in left (tick and axis
+    labels), 0.2 in right, 0.55 in bottom, 0.75 in top with a figure title (0.4 without),
+    0.7 in between panels.
+    """
+    return dict(left=0.75 / w, right=1.0 - 0.2 / w, bottom=0.55 / h,
+                top=1.0 - (0.75 if suptitle else 0.4) / h, wspace=0.7 / 3.05)
+
+
 def _save(fig, path):
-    import matplotlib.pyplot as plt
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    # zlib level 3, not 6: 8 % larger PNGs, half the encoding time
+    fig.savefig(path, dpi=110, pil_kwargs={'compress_level': 3})
     return path
