@@ -61,8 +61,8 @@ def start_once(scenario, out: Path, cache: Path) -> dict:
         cpu = {name: _proc_cpu(p.pid) for name, p in rig.procs.items()}
         # the warm-ups: those still running from /proc, the finished ones (reaped by the rig)
         # in RUSAGE_CHILDREN
-        cpu['warm-ups'] = (sum(_proc_cpu(p.pid) for p in rig.warm.values())
-                           + _children_cpu() - kids0)
+        running = rig.warm.values() if isinstance(rig.warm, dict) else ()  # (older rig: one)
+        cpu['warm-ups'] = sum(_proc_cpu(p.pid) for p in running) + _children_cpu() - kids0
         cpu['engine (this process)'] = time.process_time() - own0
     finally:
         rig.stop()

@@ -108,18 +108,33 @@ def _release(marker: str) -> None:
         os.close(fd)                # closing drops the flock; the (empty) file stays
 
 
+def has_index(dispatcher) -> bool:
+    """True if the ``njit_cached`` function ``dispatcher`` has a cache index on disk with
+    entries for its current source (it was compiled here before: most likely a cache hit).
+    """
+    cache_file = getattr(getattr(dispatcher, '_cache', None), '_cache_file', None)
+    try:        # numba's index reader: {} if missing, or written for another source stamp
+        return bool(cache_file._load_index())
+    except Exception:               # noqa: BLE001 unreadable, or another numba layout
+        return False
+
+
 @contextlib.contextmanager
 def reserve(*dispatchers):
-    """Hold the compile markers of ``dispatchers`` (``njit_cached`` functions) for the block:
-    another process that misses their cache meanwhile waits until this one compiled (or
-    loaded) them.  A warm-up that will compile them takes them at its start, so a process
-    started beside it does not begin the same compile before the warm-up gets there.
+    """Hold the compile markers of those of ``dispatchers`` (``njit_cached`` functions) that
+    have no cache index yet (a fresh install), for the block: another process that misses
+    their cache meanwhile waits until this one compiled them.  A warm-up that will compile them
+    takes them at its start, so a process started beside it does not begin the same compile
+    before the warm-up gets there.  (With an index, most likely a hit, nothing is held: the
+    others load it themselves.)
     """
     held = []
     for d in dispatchers:
         cache = getattr(d, '_cache', None)
         marker = getattr(cache, '_marker', None)
-        if marker is not None and marker not in _HELD and _hold(marker) and marker in _HELD:
+        if marker is None or marker in _HELD or has_index(d):
+            continue
+        if _hold(marker) and marker in _HELD:
             held.append(marker)
     try:
         yield

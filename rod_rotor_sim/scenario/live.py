@@ -268,10 +268,13 @@ class Rig:
         # disk cache beside the recorder's and analyzer's start-up, by two processes (the film
         # group and the step, one per core: rod_rotor_sim._jit shares the compiles), so the
         # simulator process itself only loads them
-        self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
-                     'warmup': launch('warmup', self.warmup_command())}
-        stage('starting the recorder, the analyzer and the alarm monitor; compiling or loading '
-              'the simulator kernels beside them')
+        # (cached: no warm-up at all; one that only loads would take CPU from the nodes)
+        if not _kernels_cached():
+            self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
+                         'warmup': launch('warmup', self.warmup_command())}
+        stage('starting the recorder, the analyzer and the alarm monitor' + (
+            '; compiling the simulator kernels beside them on both cores (the first run after '
+            'an install)' if self.warm else ''))
         # recorder and analyzer together: the analyzer publishes nothing before the simulator
         # runs, and its parameter declarations are announced again to a /parameter_events
         # reader that matches later (nodes/common.DeclarationAnnouncer)
@@ -445,6 +448,15 @@ def warm_up(config=None, bearing: str | None = None) -> str:
     from rod_rotor_sim.analysis import classify
     classify.warm_up()                  # the analyzer's compiled 0-1 test (issue 18)
     return str(values['bearing.model'])
+
+
+def _kernels_cached() -> bool:
+    """True if the simulator's step has been compiled into this environment's cache before
+    (then the warm-up only loads: no second process is worth its start-up).
+    """
+    from rod_rotor_sim import _jit
+    from rod_rotor_sim.rotor import _kernels as K
+    return _jit.has_index(K.run_block)
 
 
 def warm_up_film(config=None, bearing: str | None = None) -> str:
