@@ -475,10 +475,10 @@ def warm_up_film(config=None, bearing: str | None = None) -> str:
     # pack has the same types): the cheapest pack to build stands for all
     mid, pack = make_packed('short', 1.0)
     D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
-    D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack)
-    # then the rotor step's own leaves, called with the step's argument types, the ones the
-    # step reaches last first (whichever process gets to one first compiles it, the other
-    # waits: _jit; rotor internals: one whose signature changed is left to the step)
+    # then parts of the rotor step, called with the step's argument types, in an order that
+    # keeps this process on what the step's own process gets to later (whichever process gets
+    # to one first compiles it, the other waits: _jit; rotor internals: one whose signature
+    # changed is left to the step)
     from rod_rotor_sim.rotor import _kernels as K
     n = K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
@@ -487,12 +487,16 @@ def warm_up_film(config=None, bearing: str | None = None) -> str:
     except TypeError:               # the workspace of a rigid-only kernel module
         ws, piv, jac = K.workspace()
     for call in (
-            lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
-            lambda: K._solve_step(vec, ws, piv),
-            lambda: K._factor_journals(ws, piv, jac, 1.0, True),
+            # the rigid supports' force: its sibling (the pedestals') is what the step's own
+            # process compiles meanwhile
+            lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par, vec.copy()),
+            lambda: D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack),
+            lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
             lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
                                            jac, 0),
-            lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)):
+            lambda: K._factor_journals(ws, piv, jac, 1.0, True),
+            lambda: K._solve_step(vec, ws, piv),
+            lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())):
         try:
             call()
         except Exception:           # noqa: BLE001 compiled (or not callable so): either way
