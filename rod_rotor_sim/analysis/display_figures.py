@@ -111,7 +111,8 @@ def render(rec: D.ShaftRecord, kind: str, station: str, out_dir, csv: bool = Fal
     fn = globals()['_' + kind.replace('-', '_')]
     fig, table = fn(rec, station, opt, label, scale, ulab, akind)
     fig.subplots_adjust(**MARGINS[kind])
-    fig.savefig(stem.with_suffix('.png'), dpi=110)
+    # zlib level 3, not 6: 8 % larger PNGs, half the encoding time
+    fig.savefig(stem.with_suffix('.png'), dpi=110, pil_kwargs={'compress_level': 3})
     written.append(stem.with_suffix('.png'))
     if csv:
         header, cols, comments = table
@@ -387,6 +388,35 @@ def _join(rvs):
 _RV_FIELDS = ('t0', 't1', 'rpm', 'direct_pp', 'mean', 'x1', 'x2', 'x05')
 
 
+#: a trend draws at most this many points per series (the figure is ~900 px wide)
+ENVELOPE_POINTS = 2000
+
+
+def _envelope(t, y, points: int = ENVELOPE_POINTS):
+    """``(t, y)`` to draw: as given up to ``points`` samples, else the minimum and the
+    maximum of each of ``points // 2`` consecutive groups, in time order (what the pixels
+    show of a 1-hour trend's 128,000 revolutions: every excursion kept, 1/60 of the
+    points).  NaN samples are skipped; groups of only NaN are left out.  The CSV table
+    keeps every revolution.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n = len(y)
+    if n <= points:
+        return t, y
+    k = -(-n // (points // 2))                      # samples per group
+    g = -(-n // k)
+    pad = g * k - n
+    yy = np.concatenate((y, np.full(pad, np.nan))).reshape(g, k)
+    nan = np.isnan(yy)
+    lo = np.where(nan, np.inf, yy).argmin(axis=1)
+    hi = np.where(nan, -np.inf, yy).argmax(axis=1)
+    ok = ~nan.all(axis=1)
+    base = np.arange(g) * k
+    i = np.sort(np.stack((base + lo, base + hi), axis=1)[ok], axis=1).ravel()
+    return t[i], y[i]
+
+
 def _trend(rec, station, opt, label, scale, ulab, akind):
     fac = scale * D.AMP_FACTOR[opt.amp]
     vectors = trend_vectors(rec, station, opt.filter_revs)    # before the title: a streamed
@@ -396,17 +426,19 @@ def _trend(rec, station, opt, label, scale, ulab, akind):
     for a in axes[:3]:          # one time axis: its tick labels drawn once (text is the cost)
         a.tick_params(labelbottom=False)
     header, cols = ['t_s', 'rpm'], None
-    for name, rv in vectors:
+    for j, (name, rv) in enumerate(vectors):
         if cols is None:
             cols = [rv.t_mid, rv.rpm]
         tag = name.split(' ')[0]
         direct = rv.direct_pp * scale * (1.0 if opt.amp == 'pp' else 0.5)
         a1, a05, a2 = (np.abs(v) * fac for v in (rv.x1, rv.x05, rv.x2))
-        axes[0].plot(rv.t_mid, direct, lw=0.8, label=f'{name} direct')
-        axes[1].plot(rv.t_mid, a1, lw=0.8, label=f'{name} 1X')
-        axes[1].plot(rv.t_mid, a05, lw=0.8, ls='--', label=f'{name} 0.5X')
-        axes[2].plot(rv.t_mid, D.lag_deg(rv.x1), '.', ms=2, label=f'{name} 1X lag')
-        axes[3].plot(rv.t_mid, rv.mean * scale, lw=0.8, label=f'{name} gap (DC position)')
+        c = f'C{j}'                         # one colour per probe on every panel
+        tm = rv.t_mid
+        axes[0].plot(*_envelope(tm, direct), lw=0.8, color=c, label=name)
+        axes[1].plot(*_envelope(tm, a1), lw=0.8, color=c, label=f'{name} 1X')
+        axes[1].plot(*_envelope(tm, a05), lw=0.8, ls='--', color=c, label=f'{name} 0.5X')
+        axes[2].plot(*_envelope(tm, D.lag_deg(rv.x1)), '.', ms=2, color=c)
+        axes[3].plot(*_envelope(tm, rv.mean * scale), lw=0.8, color=c)
         header += [f'{tag}_direct_{ulab}_{akind}', f'{tag}_1X_{ulab}_{akind}', f'{tag}_1X_lag_deg',
                    f'{tag}_0.5X_{ulab}_{akind}', f'{tag}_2X_{ulab}_{akind}', f'{tag}_dc_{ulab}']
         cols += [direct, a1, D.lag_deg(rv.x1), a05, a2, rv.mean * scale]
@@ -415,8 +447,9 @@ def _trend(rec, station, opt, label, scale, ulab, akind):
     axes[2].set_ylabel('1X lag [deg]')
     axes[3].set_ylabel(f'DC toward probe [{ulab}]')
     axes[3].set_xlabel('time [s]')
+    axes[0].legend(fontsize=6, loc='upper left')    # the probes' colours, same on every panel
+    axes[1].legend(fontsize=6, loc='upper left')    # (a legend costs a fifth of the drawing)
     for a in axes:
-        a.legend(fontsize=6, loc='upper left')
         a.grid(alpha=0.3)
     return fig, (header, cols, ['per revolution (0.5X: revolutions k, k+1); DC = average motion '
                                 'toward the probe (gap change)'])
