@@ -459,13 +459,13 @@ def test_plot_cli_mcap_and_bad_input(tmp_path):
 
 
 def test_trend_envelope_keeps_every_excursion_in_time_order():
-    from rod_rotor_sim.analysis.display_figures import _envelope
+    from rod_rotor_sim.analysis.display_figures import envelope
     rng = np.random.default_rng(2)
     t = np.arange(128_500) * 0.028                   # an hour's revolutions
     y = rng.standard_normal(t.size)
     y[5000:5500] = np.nan                            # whole groups of NaN: left out
     y[77_777], y[3] = 9.0, -9.0                      # single-revolution excursions
-    tt, yy = _envelope(t, y, points=2000)
+    tt, yy = envelope(t, y, points=2000)
     assert len(tt) <= 2000 and np.all(np.diff(tt) > 0)
     assert yy.max() == 9.0 and yy.min() == -9.0 and not np.isnan(yy).any()
     assert np.array_equal(yy, y[np.searchsorted(t, tt)])          # samples, not averages
@@ -475,5 +475,5 @@ def test_trend_envelope_keeps_every_excursion_in_time_order():
         seg = y[g * k:(g + 1) * k]
         inside = yy[(tt >= t[g * k]) & (tt <= t[min((g + 1) * k, t.size) - 1])]
         assert inside.max() == np.nanmax(seg) and inside.min() == np.nanmin(seg)
-    t9, y9 = _envelope(t[:10], y[:10])
+    t9, y9 = envelope(t[:10], y[:10])
     assert np.array_equal(t9, t[:10]) and np.array_equal(y9, y[:10])

@@ -392,7 +392,7 @@ _RV_FIELDS = ('t0', 't1', 'rpm', 'direct_pp', 'mean', 'x1', 'x2', 'x05')
 ENVELOPE_POINTS = 2000
 
 
-def _envelope(t, y, points: int = ENVELOPE_POINTS):
+def envelope(t, y, points: int = ENVELOPE_POINTS):
     """``(t, y)`` to draw: as given up to ``points`` samples, else the minimum and the
     maximum of each of ``points // 2`` consecutive groups, in time order (what the pixels
     show of a 1-hour trend's 128,000 revolutions: every excursion kept, 1/60 of the
@@ -434,11 +434,11 @@ def _trend(rec, station, opt, label, scale, ulab, akind):
         a1, a05, a2 = (np.abs(v) * fac for v in (rv.x1, rv.x05, rv.x2))
         c = f'C{j}'                         # one colour per probe on every panel
         tm = rv.t_mid
-        axes[0].plot(*_envelope(tm, direct), lw=0.8, color=c, label=name)
-        axes[1].plot(*_envelope(tm, a1), lw=0.8, color=c, label=f'{name} 1X')
-        axes[1].plot(*_envelope(tm, a05), lw=0.8, ls='--', color=c, label=f'{name} 0.5X')
-        axes[2].plot(*_envelope(tm, D.lag_deg(rv.x1)), '.', ms=2, color=c)
-        axes[3].plot(*_envelope(tm, rv.mean * scale), lw=0.8, color=c)
+        axes[0].plot(*envelope(tm, direct), lw=0.8, color=c, label=name)
+        axes[1].plot(*envelope(tm, a1), lw=0.8, color=c, label=f'{name} 1X')
+        axes[1].plot(*envelope(tm, a05), lw=0.8, ls='--', color=c, label=f'{name} 0.5X')
+        axes[2].plot(*envelope(tm, D.lag_deg(rv.x1)), '.', ms=2, color=c)
+        axes[3].plot(*envelope(tm, rv.mean * scale), lw=0.8, color=c)
         header += [f'{tag}_direct_{ulab}_{akind}', f'{tag}_1X_{ulab}_{akind}', f'{tag}_1X_lag_deg',
                    f'{tag}_0.5X_{ulab}_{akind}', f'{tag}_2X_{ulab}_{akind}', f'{tag}_dc_{ulab}']
         cols += [direct, a1, D.lag_deg(rv.x1), a05, a2, rv.mean * scale]

@@ -523,7 +523,8 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
     if speed.t:
         fig, axes = _figure(1, 3.5, width=8.0, suptitle=False)
         ax = axes[0][0]
-        ax.plot(speed.t, speed.x, lw=1.0)
+        from ..analysis.display_figures import envelope
+        ax.plot(*envelope(speed.t, speed.x), lw=1.0)  # an hour at 80 Hz: 2000 points drawn
         if speed_log:
             lg = np.array([p[0] for p in speed_log], dtype=float)
             st = np.array([p[1] for p in speed_log])
