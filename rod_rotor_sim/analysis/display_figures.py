@@ -41,13 +41,18 @@ class Options:
 
 def _probes(rec: D.ShaftRecord, station: str):
     """(label, signal) of the X and Y probes at ``station`` (virtual probes on the disks)."""
+    (nx, ny), (x, y) = _probe_labels(rec, station), rec.stations[station]
+    ax, ay = rec.probe_angles_deg
+    return [(nx, D.probe_signal(x, y, ax)), (ny, D.probe_signal(x, y, ay))]
+
+
+def _probe_labels(rec: D.ShaftRecord, station: str):
+    """The X and Y probes' labels at ``station`` (DisplayError if the record has none)."""
     if station not in rec.stations:
         raise DisplayError(f'no station {station!r} in {rec.source} '
                            f'(have {", ".join(rec.stations)})')
-    x, y = rec.stations[station]
     ax, ay = rec.probe_angles_deg
-    return [(f'X ({ax:+g}°)', D.probe_signal(x, y, ax)),
-            (f'Y ({ay:+g}°)', D.probe_signal(x, y, ay))]
+    return f'X ({ax:+g}°)', f'Y ({ay:+g}°)'
 
 
 def _write_csv(path: Path, header: list[str], cols, comments: list[str]) -> Path:
@@ -368,12 +373,17 @@ def _probe_vectors(rec, station, w):
     """``[(probe label, RevolutionVectors)]`` of both probes, in one pass over the
     revolutions (revolution_vectors of a 2-D signal: 0.6x the time of two passes).
     """
-    probes = _probes(rec, station)
-    rv = D.revolution_vectors(rec.t, np.column_stack([s for _, s in probes]), rec.keyphasor,
-                              window_revs=w)
+    probes = _probe_labels(rec, station)
+    x, y = rec.stations[station]
+    sig = np.empty((len(rec.t), 2))         # both probes written straight into one array
+    for j, ang in enumerate(rec.probe_angles_deg):      # (D.probe_signal's projection)
+        a = math.radians(ang)
+        np.multiply(x, math.sin(a), out=sig[:, j])
+        sig[:, j] -= np.multiply(y, math.cos(a))
+    rv = D.revolution_vectors(rec.t, sig, rec.keyphasor, window_revs=w)
     return [(name, D.RevolutionVectors(
         rv.t0, rv.t1, rv.rpm, *(getattr(rv, f)[:, i] for f in _RV_FIELDS[3:])))
-        for i, (name, _) in enumerate(probes)]
+        for i, name in enumerate(probes)]
 
 
 def _take(rv, k):
