@@ -20,6 +20,11 @@ are unreliable: compare the CPU column).  Printed: the long/demo ratios of the s
 Generating an hour takes 1-3 minutes and ~9 GB of disk (in ``--keep`` or a temporary
 folder, removed at the end unless kept).
 
+``--before DIR`` runs every row a second time with ``PYTHONPATH=DIR``, alternating with the
+current code: DIR holds an earlier version's ``rod_rotor_sim`` package (``git archive COMMIT
+rod_rotor_sim | tar -x -C DIR``), and the new/before CPU and wall ratios of the same minutes are
+printed (what a change bought, on a machine whose load moves the absolute figures by 2x).
+
 ``--compression FILE`` instead measures the recorder's chunk compression choices (zstd, lz4,
 none) on the messages of a real recording: size and writer CPU per hour (docs/RECORDING.md).
 """
@@ -177,10 +182,11 @@ DEFAULT_ROWS = ('demo trend,demo orbit,demo cascade,demo info,demo prepare,long 
                 'long prepare,long orbit,long cascade,long trend')
 
 
-def _run(label: str, args: list[str]) -> dict:
-    """Run a command; wall [s], peak RSS [MB], return code."""
+def _run(label: str, args: list[str], env: dict | None = None, cwd=None) -> dict:
+    """Run a command (in ``cwd``); wall [s], peak RSS [MB], return code."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=cwd)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -249,9 +255,21 @@ def main(argv=None) -> int:
     ap.add_argument('--keep', default=None, help='folder for the logs (kept); default temporary')
     ap.add_argument('--only', default=DEFAULT_ROWS, help='comma-separated rows to run (default '
                     f'{DEFAULT_ROWS}; all: {",".join(ROWS)})')
+    ap.add_argument('--before', default=None, metavar='DIR',
+                    help='also run every row with PYTHONPATH=DIR (an earlier rod_rotor_sim '
+                         'package), alternating, and print new/before ratios')
     a = ap.parse_args(argv)
-    exe = str(Path(sys.executable).parent / 'rod-rotor-sim')
-    folder = Path(a.keep) if a.keep else Path(tempfile.mkdtemp(prefix='bench_longlog_'))
+    # the package's CLI through the interpreter (not the console script), so that --before's
+    # PYTHONPATH decides which rod_rotor_sim runs, the same way for both
+    exe = [sys.executable, '-c', 'import sys; from rod_rotor_sim.cli import main; '
+           'sys.exit(main())']
+    before_env = None
+    if a.before:
+        if not (Path(a.before) / 'rod_rotor_sim' / '__init__.py').is_file():
+            ap.error(f'--before: no rod_rotor_sim package in {a.before}')
+        before_env = dict(os.environ, PYTHONPATH=str(Path(a.before).resolve()))
+    folder = Path(a.keep).resolve() if a.keep else Path(
+        tempfile.mkdtemp(prefix='bench_longlog_'))
     folder.mkdir(parents=True, exist_ok=True)
     if a.compression:
         try:
@@ -261,7 +279,7 @@ def main(argv=None) -> int:
                 shutil.rmtree(folder, ignore_errors=True)
         return 0
     try:
-        demo = Path(a.demo) if a.demo else folder / 'demo48.mcap'
+        demo = Path(a.demo).resolve() if a.demo else folder / 'demo48.mcap'
         if not demo.exists():
             t0 = time.perf_counter()
             write_log(demo, 48.0)
@@ -277,17 +295,29 @@ def main(argv=None) -> int:
         print(f'readers (each in its own process; demo {demo.stat().st_size / 1e6:.0f} MB, '
               f'long {long.stat().st_size / 1e9:.2f} GB; load average '
               f'{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):')
-        r = {}
+        r, rb = {}, {}
         for name in a.only.split(','):
             if name not in ROWS:
                 ap.error(f'--only: no row {name!r} (rows: {", ".join(ROWS)})')
             which, args = ROWS[name]
             path = str(demo if which == 'demo' else long)
             cmd = [sys.executable, '-c', args.replace('FILE', path)] if args.startswith(
-                'import') else [exe] + [path if x == 'FILE' else str(out) if x == 'OUT' else x
-                                        for x in args.split()]
-            r[name] = _run(name, cmd)
+                'import') else exe + [path if x == 'FILE' else str(out) if x == 'OUT' else x
+                                      for x in args.split()]
+            # run in the logs' folder: `python -c` puts the current folder first on sys.path,
+            # which from a checkout would shadow --before's package
+            if before_env is not None:
+                rb[name] = _run(name + ' (before)', cmd, before_env, cwd=folder)
+            r[name] = _run(name, cmd, cwd=folder)
         print(f'load average after: {os.getloadavg()[0]:.1f}')
+        if rb:
+            print(f'\nsame run, new / before ({a.before}):')
+            for name in rb:
+                n, b = r[name], rb[name]
+                print(f'  {name:18s}: CPU {n["cpu"]:5.2f} vs {b["cpu"]:5.2f} s = '
+                      f'{n["cpu"] / b["cpu"]:4.2f}x, wall {n["wall"]:5.2f} vs {b["wall"]:5.2f} s '
+                      f'= {n["wall"] / b["wall"]:4.2f}x, peak {n["rss_mb"]:4.0f} vs '
+                      f'{b["rss_mb"]:4.0f} MB')
         ratio = 60.0 * a.minutes / 48.0
         print(f'\nsame run, long ({a.minutes:g} min) / demo (48 s) = {ratio:.0f}x the data '
               '(wall; CPU = user + system of the process and its threads):')
