@@ -249,12 +249,15 @@ def test_offline_recording_reads_in_rosbags_and_every_project_reader(offline_run
     assert len(list((tmp_path / 'plots').glob('*.png'))) >= 2
 
 
-def test_an_interrupted_offline_run_finishes_its_file_and_leaves_no_child(tmp_path):
-    # Ctrl-C reaches the whole process group (the engine and its analyzer child): the engine
-    # finishes the recording, says so in one line, exits 130; the child does not outlive it
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_an_interrupted_offline_run_finishes_its_file_and_leaves_no_child(tmp_path, sig):
+    # Ctrl-C (or a SIGTERM, a service manager's stop) reaches the whole process group (the
+    # engine and its analyzer child): the engine finishes the recording, says so in one line,
+    # exits 128 + the signal; the child does not outlive it
     import os
     import signal
     import time
+    sig = getattr(signal, sig)
     out = tmp_path / 'out'
     proc = subprocess.Popen([console_script('rod-rotor-sim'), 'scenario', 'run', 'demo',
                              '--offline', '--no-plots', '--out', str(out)],
@@ -264,9 +267,9 @@ def test_an_interrupted_offline_run_finishes_its_file_and_leaves_no_child(tmp_pa
     t_end = time.monotonic() + 120
     while time.monotonic() < t_end and (not mcap.exists() or mcap.stat().st_size < 2e6):
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, sig)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + sig, err
     assert 'Traceback' not in err and 'interrupted' in err and err.count('\n') == 1, err
     from rod_rotor_sim.recording import McapLog
     log = McapLog(mcap)

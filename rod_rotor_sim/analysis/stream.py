@@ -1250,9 +1250,11 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=No
         # outright gives EOF on recv and a broken pipe on send instead of a child that waits
         # forever (on a full pipe it would be reading itself)
         parent_end.close()
-    # Ctrl-C reaches the whole process group: the parent decides (it finishes its file and
-    # closes this child); the child itself ignores it
+    # Ctrl-C (or a SIGTERM to the process group) reaches the whole group: the parent decides
+    # (it finishes its file and closes this child); the child itself ignores both, and ends
+    # when the parent closes it or goes away (below)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if parent_end is not None:
         # forked: what the parent left here (~140k objects) stays for the child's life; out
         # of the collector's generations, a full collection does not walk it (~0.1 CPU-s

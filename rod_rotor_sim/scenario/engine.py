@@ -160,7 +160,8 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
         print(f'scenario: interrupted; the recording {mcap_path} is finished up to where it '
               'stopped (no summary)' if mcap_path.exists() else
               'scenario: interrupted before the recording started', file=sys.stderr)
-        return 130
+        # 128 + the signal's number, as a shell reports it (SIGTERM: 143; Ctrl-C: 130)
+        return 128 + (getattr(rig, 'stopped_by', None) or 2)
     wall_play = time.monotonic() - wall0
     if not mcap_path.exists():
         print(f'scenario: no recording at {mcap_path}', file=sys.stderr)

@@ -71,6 +71,7 @@ class OfflineBackend:
         self._wave_batch: list = []
         self._interrupt = False                 # a deferred Ctrl-C (_defer_sigint)
         self._sigint_before = None
+        self.stopped_by: int | None = None      # the signal that ended the run, if one did
 
     # ------------------------------------------------------------------ set-up
     def _values(self):
@@ -152,12 +153,14 @@ class OfflineBackend:
         self._advance_to(0.0)
 
     def _defer_sigint(self) -> None:
-        """Ctrl-C from here on ends the run at the next chunk boundary (``_advance_to``), not
-        wherever it lands: a KeyboardInterrupt in the middle of a pipe message to the analyzer
-        child left the stream half-written and ``stop`` waiting for an answer that could never
-        come (a CI hang), and one inside a batch write would leave the writer inconsistent.
+        """Ctrl-C (SIGINT) and SIGTERM from here on end the run at the next chunk boundary
+        (``_advance_to``), not wherever they land: a KeyboardInterrupt in the middle of a pipe
+        message to the analyzer child left the stream half-written and ``stop`` waiting for an
+        answer that could never come (a CI hang), one inside a batch write would leave the
+        writer inconsistent, and SIGTERM's default action lost the file's summary section.
         A chunk is ~20 ms of wall time, so the run still stops at once.  Only in the main
-        thread (the only one signals reach; a Dask worker's thread keeps its default).
+        thread (the only one signals reach; a Dask worker's thread keeps its defaults).
+        ``stopped_by`` is then the signal's number (the engine exits 128 + it).
         """
         import signal
         import threading
@@ -168,12 +171,15 @@ class OfflineBackend:
 
         def request_stop(signum, frame):
             self._interrupt = True
-        self._sigint_before = signal.signal(signal.SIGINT, request_stop)
+            self.stopped_by = signum
+        self._sigint_before = {sig: signal.signal(sig, request_stop)
+                               for sig in (signal.SIGINT, signal.SIGTERM)}
 
     def _restore_sigint(self) -> None:
         import signal
         if self._sigint_before is not None:
-            signal.signal(signal.SIGINT, self._sigint_before)
+            for sig, handler in self._sigint_before.items():
+                signal.signal(sig, handler)
             self._sigint_before = None
 
     def _register_topics(self) -> None:
