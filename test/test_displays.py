@@ -477,3 +477,20 @@ def test_trend_envelope_keeps_every_excursion_in_time_order():
         assert inside.max() == np.nanmax(seg) and inside.min() == np.nanmin(seg)
     t9, y9 = envelope(t[:10], y[:10])
     assert np.array_equal(t9, t[:10]) and np.array_equal(y9, y[:10])
+
+
+def test_plot_imports_neither_scipy_nor_pyplot(tmp_path):
+    # 0.5 + 0.03 CPU-s of a 1.5-s target (issue 21): the displays' spline is NumPy's, the
+    # figures matplotlib.figure's; a module that brings either back fails here
+    _synthetic_run(tmp_path / 'run.npz')
+    code = ('import sys; from rod_rotor_sim.cli import plot\n'
+            f'for k in ("trend", "bode", "centerline", "orbit"):\n'
+            f'    assert plot.main([{str(tmp_path / "run.npz")!r}, "--kind", k, "--out", '
+            f'{str(tmp_path / "o")!r}]) == 0\n'
+            'bad = sorted(m for m in sys.modules if m.split(".")[0] == "scipy"\n'
+            '             or m == "matplotlib.pyplot")\n'
+            'assert not bad, bad\n')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / 'o' / 'trend_bearing_a.png').stat().st_size > 1000
