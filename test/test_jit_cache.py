@@ -178,3 +178,37 @@ def test_a_released_compile_marker_is_free_again(tmp_path):
     assert marker not in _jit._HELD and os.path.exists(marker)   # the file stays, unlocked
     assert _jit._hold(marker)                                    # free again
     _jit._release(marker)
+
+
+RIGID_START = """
+import json
+from rod_rotor_sim.params import load_config
+from rod_rotor_sim.rotor import Simulation
+from rod_rotor_sim.rotor import _kernels as K
+sim = Simulation(load_config('config/paper_rotor.yaml'), initial_state='static')
+sim.advance(4)
+print(json.dumps({name: len(getattr(K, name).signatures)
+                  for name in ('force', '_force_ped', '_force_rigid')}))
+"""
+
+
+def test_a_rigid_support_start_compiles_no_pedestal_force():
+    # the generic force (and with it the pedestals' _force_ped) is off the rigid start: the
+    # static equilibrium and the step call _force_rigid (a cold start's serial compile chain,
+    # docs/ROTOR.md "Cold start"); a fresh process sees what this start itself called or typed
+    res = subprocess.run([sys.executable, '-c', RIGID_START], capture_output=True, text=True,
+                         cwd=ROOT, timeout=600)
+    assert res.returncode == 0, res.stderr
+    n = json.loads(res.stdout.strip().splitlines()[-1])
+    assert n['force'] == 0 and n['_force_ped'] == 0
+    assert n['_force_rigid'] == 1         # the static equilibrium's call from Python
+
+
+def test_the_rigs_warm_ups_compile_for_the_scenarios_support_model(tmp_path):
+    from rod_rotor_sim.scenario.live import Rig
+    ped = Rig(tmp_path, tmp_path / 'x.mcap', sim_params=['support.model:=pedestal'])
+    rigid = Rig(tmp_path, tmp_path / 'x.mcap', sim_params=['bearing.clearance:=1e-4'])
+    for group in ('film', 'all'):
+        cmd = ped.warmup_command(group)
+        assert cmd[cmd.index('--support') + 1] == 'pedestal'
+        assert '--support' not in rigid.warmup_command(group)

@@ -17,6 +17,8 @@ def add_arguments(parser):
                         help='rotor params file (default: the paper rotor)')
     parser.add_argument('--bearing', action='append', default=None,
                         help='bearing.model to compile (repeatable; default: the config\'s)')
+    parser.add_argument('--support', choices=('rigid', 'pedestal'), default=None,
+                        help="support.model to compile the step for (default: the config's)")
     parser.add_argument('--group', choices=('all', 'film'), default='all',
                         help='all: everything the simulator runs (default); film: only the '
                              'film-force and leaf kernels (a second process beside '
@@ -32,9 +34,9 @@ def run(args) -> int:
     for model in models:
         t0 = time.monotonic()
         if args.group == 'film':
-            name = warm_up_film(args.config, model)
+            name = warm_up_film(args.config, model, args.support)
         else:
-            name = warm_up(args.config, model)
+            name = warm_up(args.config, model, args.support)
         if not args.quiet:
             what = 'film and leaf kernels' if args.group == 'film' else 'kernels'
             print(f'warmup: {name} {what} ready in {time.monotonic() - t0:.1f} s', flush=True)

@@ -786,6 +786,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         clock[C_DIRTY] = 0.0
     # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
     if tangent:
+        # inlined (called, the default treatment's step took ~2 % more instructions)
         _force_rotor(q, v, w1, wdot, phi1, W, par, f)
         _journal_forces_jac(q, v, w1, mid, pk, par, f, jac)
     else:
@@ -988,7 +989,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     top = n_exp + int(round(math.log2(par[P_SUB_MAX]))) if par[P_SUB_MAX] >= 1.0 else 0
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
-        force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
+        # (the rigid supports' force itself: the generic one would compile the pedestals' too)
+        _force_rigid(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
         _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], par, a)
     lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):
@@ -1095,7 +1097,8 @@ def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, ja
     top = n_exp + int(round(math.log2(par[P_SUB_MAX]))) if par[P_SUB_MAX] >= 1.0 else 0
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
-        force(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
+        # (the pedestals' force itself)
+        _force_ped(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
         _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], par, a)
     lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):

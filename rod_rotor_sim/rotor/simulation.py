@@ -603,9 +603,12 @@ class Simulation:
         nd = self.n_dof
         zero = np.zeros(nd)
         f = np.zeros(nd)
+        # the support model's own force (what K.force dispatches to): the generic one would also
+        # compile the other model's (a cold start's serial chain, docs/ROTOR.md "Cold start")
+        force = K._force_ped if self.pedestal else K._force_rigid
 
         def res(q):
-            K.force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f)
+            force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f)
             return f - self._K @ q
 
         # start: journals at eps = 0.3 below centre, disks sagging on the pinned shaft

@@ -269,7 +269,7 @@ class Rig:
         # group and the step, one per core: rod_rotor_sim._jit shares the compiles), so the
         # simulator process itself only loads them
         # (cached: no warm-up at all; one that only loads would take CPU from the nodes)
-        if not _kernels_cached():
+        if not _kernels_cached(self.support() == 'pedestal'):
             self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
                          'warmup': launch('warmup', self.warmup_command())}
         stage('starting the recorder, the analyzer and the alarm monitor' + (
@@ -326,6 +326,14 @@ class Rig:
         stage('first sample')
         return s
 
+    def support(self) -> str | None:
+        """The simulator's ``support.model`` override of the scenario, None if it has none."""
+        for item in self.sim_params:
+            name, _, value = item.partition(':=')
+            if name == 'support.model':
+                return value.strip().strip('"\'')
+        return None
+
     def clearance(self) -> float:
         """The rotor's radial bearing clearance [m] (config, then a simulator override)."""
         from rod_rotor_sim.params import load_config
@@ -359,6 +367,8 @@ class Rig:
         cmd += ['warmup', '--group', group, '--config', str(_config_path(self.config))]
         if self.bearing:
             cmd += ['--bearing', self.bearing]
+        if self.support():        # the scenario's support model: its own step kernels
+            cmd += ['--support', self.support()]
         return cmd
 
     def _drain_analyzer(self, quiet_s: float = 1.5, limit_s: float = 30.0) -> None:
@@ -422,9 +432,10 @@ class Rig:
 # --------------------------------------------------------------------------------------------
 # the engine's live back-end
 
-def warm_up(config=None, bearing: str | None = None) -> str:
+def warm_up(config=None, bearing: str | None = None, support: str | None = None) -> str:
     """Compile (or load) the kernels the simulator node will run: a :class:`SimulatorCore`
-    with the config's values (and ``bearing``), stepped once.  Returns the bearing model.
+    with the config's values (and ``bearing``, ``support`` = support.model), stepped once.
+    Returns the bearing model.
     """
     from rod_rotor_sim.nodes import ros_params as RP
     from rod_rotor_sim.nodes.sim_core import SimulatorCore
@@ -435,14 +446,21 @@ def warm_up(config=None, bearing: str | None = None) -> str:
                    if k in specs})
     if bearing:
         values['bearing.model'] = specs['bearing.model'].validate(bearing)
+    if support:
+        values['support.model'] = specs['support.model'].validate(support)
     from rod_rotor_sim import _jit
     from rod_rotor_sim.rotor import _kernels as K
     # the simulator's entry points are this process's to compile from now on: a simulator
     # started beside it waits and loads them (_jit.reserve) instead of compiling them too
     pedestal = values.get('support.model') == 'pedestal'
+    # (the support model's own force: the Python static equilibrium's first compile, and
+    # the step's first callee)
     tops = [getattr(K, name, None) for name in
-            ('force', 'run_block_ped' if pedestal else 'run_block')]
+            (('_force_ped', 'run_block_ped') if pedestal else ('_force_rigid', 'run_block'))]
     with _jit.reserve(*[t for t in tops if t is not None]):
+        # while the film warm-up compiles the film force and its Jacobians (what the support's
+        # force and the tangent predictor need): the step's other leaf kernels
+        _run_calls(_leaf_calls(pedestal)[1])
         core = SimulatorCore(values)
         core.advance(2 * int(values['integration.steps_per_rev']))
     from rod_rotor_sim.analysis import classify
@@ -450,58 +468,86 @@ def warm_up(config=None, bearing: str | None = None) -> str:
     return str(values['bearing.model'])
 
 
-def _kernels_cached() -> bool:
-    """True if the simulator's step has been compiled into this environment's cache before
-    (then the warm-up only loads: no second process is worth its start-up).
+def _kernels_cached(pedestal: bool = False) -> bool:
+    """True if the simulator's step (on ``pedestal`` supports, else rigid) has been compiled
+    into this environment's cache before (then the warm-up only loads: no second process is
+    worth its start-up).
     """
     from rod_rotor_sim import _jit
     from rod_rotor_sim.rotor import _kernels as K
-    return _jit.has_index(K.run_block)
+    return _jit.has_index(getattr(K, 'run_block_ped', K.run_block) if pedestal else K.run_block)
 
 
-def warm_up_film(config=None, bearing: str | None = None) -> str:
+def warm_up_film(config=None, bearing: str | None = None, support: str | None = None) -> str:
     """Compile (or load) the film-force entry points the simulator's step calls and the step's
-    leaf kernels: the part of :func:`warm_up` that a second process does beside it on the
-    second core (that one loads them from the cache when it gets to them,
-    ``rod_rotor_sim._jit``).  Returns the bearing model.
+    leaf kernels (on ``support`` = support.model, default the config's): the part of
+    :func:`warm_up` that a second process does beside it on the second core (that one loads
+    them from the cache when it gets to them, ``rod_rotor_sim._jit``), then the analyzer's
+    0-1 test.  Returns the bearing model.
+    """
+    from rod_rotor_sim.bearing import _dispatch as D
+    from rod_rotor_sim.bearing import make_packed
+    from rod_rotor_sim.params import load_config
+    values = load_config(_config_path(config)).values
+    model = bearing or values['bearing.model']
+    pedestal = (support or values.get('support.model')) == 'pedestal'
+    # one compiled film entry point serves every model (the model is a runtime id and every
+    # pack has the same types): the cheapest pack to build stands for all
+    mid, pack = make_packed('short', 1.0)
+    D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
+    # then the tangent predictor's chain (the head of _leaf_calls); the step's own process
+    # compiles the rest meanwhile
+    _run_calls(_leaf_calls(pedestal)[0])
+    from rod_rotor_sim.analysis import classify
+    classify.warm_up()      # the analyzer's: done here the step's process only loads it
+    return str(model)
+
+
+def _leaf_calls(pedestal: bool) -> tuple[list, list]:
+    """The step's compiled callees (rotor internals), each as a call with the step's argument
+    types, in two parts: ``(film, step)``.  ``film``: the film warm-up's, after the film force,
+    the tangent predictor's film Jacobian chain; ``step``: what the step's own process
+    compiles meanwhile, before its first call of the support's force (static equilibrium,
+    which waits for the film force) and the step.  Either process loads what the other
+    compiled first (``rod_rotor_sim._jit``).
     """
     import numpy as np
 
     from rod_rotor_sim.bearing import _dispatch as D
     from rod_rotor_sim.bearing import make_packed
-    from rod_rotor_sim.params import load_config
-    model = bearing or load_config(_config_path(config)).values['bearing.model']
-    # one compiled film entry point serves every model (the model is a runtime id and every
-    # pack has the same types): the cheapest pack to build stands for all
-    mid, pack = make_packed('short', 1.0)
-    D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
-    # then parts of the rotor step, called with the step's argument types, in an order that
-    # keeps this process on what the step's own process gets to later (whichever process gets
-    # to one first compiles it, the other waits: _jit; rotor internals: one whose signature
-    # changed is left to the step)
     from rod_rotor_sim.rotor import _kernels as K
-    n = K.N
+    mid, pack = make_packed('short', 1.0)
+    n = getattr(K, 'N_PED', K.N) if pedestal else K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
     try:
         ws, piv, jac = K.workspace(n)
     except TypeError:               # the workspace of a rigid-only kernel module
         ws, piv, jac = K.workspace()
-    for call in (
-            # the rigid supports' force: its sibling (the pedestals') is what the step's own
-            # process compiles meanwhile
-            lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par, vec.copy()),
-            lambda: D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack),
-            lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
-            lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
-                                           jac, 0),
-            lambda: K._factor_journals(ws, piv, jac, 1.0, True),
-            lambda: K._solve_step(vec, ws, piv),
-            lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())):
+    ped = '_ped' if pedestal else ''
+    film = [
+        lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
+                                       jac, 0),
+        lambda: D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack),
+        lambda: K._track_contacts(vec, 0.0, par, np.zeros((4, 5)), np.zeros(4, np.int64),
+                                  np.zeros(1, np.int64), np.zeros(2, np.int64),
+                                  np.zeros((2, 3)))]
+    if pedestal:                # the pedestals' predictor is a call of its own
+        film.insert(2, lambda: K._journal_forces_jac_ped(vec, vec, 1.0, mid, pack, par,
+                                                         vec.copy(), jac))
+    step = [
+        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
+        lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
+        lambda: getattr(K, '_solve_step' + ped)(vec, ws, piv),
+        lambda: getattr(K, '_factor_journals' + ped)(ws, piv, jac, 1.0, True)]
+    return film, step
+
+
+def _run_calls(calls) -> None:
+    for call in calls:
         try:
             call()
         except Exception:           # noqa: BLE001 compiled (or not callable so): either way
             pass
-    return str(model)
 
 
 def _ros_value(value) -> str:
