@@ -4,10 +4,11 @@ numba kernels of the rig's simulator into the on-disk cache, once after an insta
 The first run after an install compiles the rotor and film kernels (about 20 CPU seconds);
 every later process loads them from the cache in about a second.  ``make venv`` runs this once.
 The live rig runs two of them beside the recorder's and analyzer's start-up, one per core:
-``--group film`` (the film-force entry points and the step's leaf kernels) and the default
-``--group all`` (the simulator's step, which loads the film group's results when it gets to
-them: ``rod_rotor_sim._jit``); the simulator process itself only loads.  Prints one line per
-group and model with its time.
+``--group film`` (the film force, the film Jacobians and some of the step's leaf kernels,
+then the analyzer's 0-1 test) and the default ``--group all`` (the step's other leaf kernels
+and the simulator's step, which loads the film group's results when it gets to them:
+``rod_rotor_sim._jit``), both for the scenario's ``--support`` model; the simulator process
+itself only loads.  Prints one line per group and model with its time.
 """
 from __future__ import annotations
 
