@@ -25,3 +25,31 @@ def limit_native_threads(env=None, n: int = 1) -> None:
 # Importing this module applies the limit, so an entry point can write
 # ``import rod_rotor_sim._threads  # noqa: F401`` as its first import (before numpy's).
 limit_native_threads()
+
+
+class DrawingPreload:
+    """matplotlib's Figure and Agg canvas (not pyplot) imported on a thread while the caller
+    reads a log: ~0.5 CPU-s of imports that overlap the reading (pread, zstd and numpy's copies
+    release the GIL).  Call :meth:`wait` before the first matplotlib import of the caller's
+    own: two threads importing one package at once can meet in its import cycle
+    (``matplotlib.ticker`` <-> ``matplotlib.scale``), and Python's deadlock avoidance then hands
+    one of them a partially initialised module (an ImportError seen in CI).
+    """
+
+    def __init__(self):
+        import threading
+        self._thread = threading.Thread(target=self._work, name='plot-preload', daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _work() -> None:
+        try:
+            import matplotlib.backends.backend_agg  # noqa: F401
+            import matplotlib.figure  # noqa: F401
+            import matplotlib.ticker  # noqa: F401
+        except Exception:           # noqa: BLE001  the caller's own import reports it
+            pass
+
+    def wait(self) -> None:
+        """Block until the imports are done (at once if they are)."""
+        self._thread.join()

@@ -47,11 +47,13 @@ def run(args: argparse.Namespace) -> int:
         if value is not None and value < 1:
             print(f'rod-rotor-sim plot: error: {flag} must be >= 1', file=sys.stderr)
             return 2
-    _preload(args.kind)
+    from rod_rotor_sim._threads import DrawingPreload
+    preload = DrawingPreload()      # the drawing's imports overlap the reading
     try:
         rec = _record(args)
         if args.slow_roll is not None:
             rec = _slow_roll(rec, args.slow_roll, args.filter_revs)
+        preload.wait()              # before the drawing's own matplotlib imports
         files = render(rec, args.kind, args.station, args.out, csv=args.csv,
                        opt=Options(unit=args.units, amp=args.amplitude, revs=args.revs,
                                    rpm_bin=args.rpm_bin, filter_revs=args.filter_revs))
@@ -61,24 +63,6 @@ def run(args: argparse.Namespace) -> int:
     for f in files:
         print(f)
     return 0
-
-
-def _preload(kind: str) -> None:
-    """Import the drawing (matplotlib's Figure and Agg canvas, not pyplot) in a thread while
-    the log is read: ~0.5 CPU-s of imports that would otherwise come after the reading;
-    pread, zstd and numpy's copies release the GIL, so on two cores the two overlap (the
-    main thread's own import of them waits for this one).  ``kind`` is unused since the
-    displays no longer import SciPy (displays.uniform_spline).
-    """
-    import threading
-
-    def work():
-        try:
-            import matplotlib.backends.backend_agg  # noqa: F401
-            import matplotlib.figure  # noqa: F401
-        except Exception:           # the main thread's import reports it
-            pass
-    threading.Thread(target=work, name='plot-preload', daemon=True).start()
 
 
 #: an MCAP file larger than this gives the per-revolution displays (trend, Bode, polar)

@@ -427,8 +427,11 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
     drawing time); matplotlib is imported on a thread while the log is read.
     """
     import numpy as np
-    _preload_drawing()
+
+    from rod_rotor_sim._threads import DrawingPreload
+    preload = DrawingPreload()
     disp, poin, speed, speed_log, keys, changes = collect(path, window_s)
+    preload.wait()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -541,22 +544,6 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
         print(f'{path}: no simulator topics to plot (displacement, speed, keyphasor, '
               'analysis/poincare)', file=sys.stderr)
     return written
-
-
-def _preload_drawing() -> None:
-    """Import matplotlib's Figure and Agg canvas on a thread (0.5 CPU-s) while the caller
-    reads the log (pread and zstd release the GIL; the main thread's own import waits for
-    this one's).
-    """
-    import threading
-
-    def work():
-        try:
-            import matplotlib.backends.backend_agg  # noqa: F401
-            import matplotlib.figure  # noqa: F401
-        except Exception:           # the main thread's import reports it
-            pass
-    threading.Thread(target=work, name='plot-preload', daemon=True).start()
 
 
 def _figure(n: int, height: float, width: float | None = None, suptitle: bool = True):
