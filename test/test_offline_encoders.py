@@ -124,7 +124,7 @@ def test_joint_state_encoder_equals_joint_state(frame_id):
 # ------------------------------------------------------------------------- summary readers
 @pytest.mark.parametrize('statuses', CASES)
 def test_summary_reads_diagnostic_arrays(statuses):
-    from rod_rotor_sim.recording.summary import _diagnostic_array
+    from rod_rotor_sim.recording.arrays import diagnostic_array as _diagnostic_array
     raw = serialize_message(_diag(5, 6, statuses, 'f'))
     sec, nsec, got = _diagnostic_array(raw)
     assert (sec, nsec) == (5, 6)
@@ -134,7 +134,8 @@ def test_summary_reads_diagnostic_arrays(statuses):
 def test_summary_reads_joint_states_and_time_references():
     from sensor_msgs.msg import JointState, TimeReference
 
-    from rod_rotor_sim.recording.summary import _joint_state, _time_reference
+    from rod_rotor_sim.recording.arrays import joint_state as _joint_state
+    from rod_rotor_sim.recording.arrays import time_reference as _time_reference
     for names, pos, vel, eff in [([], [], [], []), (['shaft'], [1.5], [2.5], []),
                                  (NAMES[:3], [1.0, 2.0, 3.0], [math.inf, 0.0, -1.0], [7.0])]:
         m = JointState(name=names, position=pos, velocity=vel, effort=eff)

@@ -23,6 +23,7 @@ import numpy as np
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 FLOAT64 = 8                     # sensor_msgs/PointField datatype
 _U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
 
 
 class NotThisLayout(ValueError):
@@ -369,3 +370,111 @@ def generic_decoder(schema, encoding: str = 'cdr'):
     """A ``bytes -> message object`` function for any ros2msg schema (mcap_ros2)."""
     from mcap_ros2.decoder import DecoderFactory
     return DecoderFactory().decoder_for(encoding, schema)
+
+
+# ---------------------------------------------------------------- one message, no message object
+# The scenario summary's readers of the few message types it decodes by the thousand
+# (DiagnosticArray, JointState, TimeReference): plain tuples, ValueError on a message that does
+# not parse (the caller falls back to mcap_ros2's decoder).
+
+
+def _string(b: bytes, p: int) -> tuple[str, int]:
+    """A CDR string at ``p`` (4-aligned from the encapsulation's end): (text, next offset)."""
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    if n <= 1:                          # serializers differ: '' is length 0 or 1
+        return '', p + 4 + n
+    end = p + 4 + n
+    if end > len(b):
+        raise ValueError('string past the end')
+    return b[p + 4:end - 1].decode('utf-8'), end
+
+
+def _header(b: bytes) -> tuple[int, int, int]:
+    """(sec, nanosec, offset after the frame id) of a CDR LE message starting with a Header."""
+    if b[:2] != b'\x00\x01':
+        raise ValueError('not little-endian CDR')
+    sec, nsec = _STAMP.unpack_from(b, 4)
+    _frame, p = _string(b, 12)
+    return sec, nsec, p
+
+
+def diagnostic_array(b: bytes, keep=None):
+    """(sec, nanosec, [(name, message, [(key, value)])]) of a DiagnosticArray (CDR LE); with
+    ``keep(name)``, only those statuses (the others' values are stepped over, not decoded).
+    """
+    sec, nsec, p = _header(b)
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    p += 4
+    out = []
+    string = _string
+    u32 = _U32.unpack_from
+    size = len(b)
+    for _ in range(n):
+        p += 1                          # level (byte)
+        name, p = string(b, p)
+        message, p = string(b, p)
+        _hw, p = string(b, p)
+        p += -(p - 4) & 3
+        (nv,) = u32(b, p)
+        p += 4
+        if keep is not None and not keep(name):
+            for _ in range(2 * nv):
+                p += -(p - 4) & 3
+                p += 4 + u32(b, p)[0]
+            if p > size:
+                raise ValueError('string past the end')
+            continue
+        kvs = []
+        for _ in range(nv):             # _string inlined: most of a summary's strings
+            p += -(p - 4) & 3
+            (k,) = u32(b, p)
+            key = b[p + 4:p + 3 + k].decode('utf-8') if k > 1 else ''
+            p += 4 + k
+            p += -(p - 4) & 3
+            (k,) = u32(b, p)
+            value = b[p + 4:p + 3 + k].decode('utf-8') if k > 1 else ''
+            p += 4 + k
+            kvs.append((key, value))
+        if p > size:
+            raise ValueError('string past the end')
+        out.append((name, message, kvs))
+    return sec, nsec, out
+
+
+def _f64s(b: bytes, p: int) -> tuple[list, int]:
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    p += 4
+    if not n:
+        return [], p
+    p += -(p - 4) & 7                   # (aligned only when there is an element: mcap_ros2)
+    if p + 8 * n > len(b):
+        raise ValueError('sequence past the end')
+    return np.frombuffer(b, '<f8', n, p).tolist(), p + 8 * n
+
+
+def joint_state(b: bytes):
+    """(sec, nanosec, names, position, velocity) of a JointState (CDR LE)."""
+    sec, nsec, p = _header(b)
+    p += -(p - 4) & 3
+    (n,) = _U32.unpack_from(b, p)
+    p += 4
+    names = []
+    for _ in range(n):
+        s, p = _string(b, p)
+        names.append(s)
+    pos, p = _f64s(b, p)
+    vel, p = _f64s(b, p)
+    _f64s(b, p)                         # effort: checked, not kept
+    return sec, nsec, names, pos, vel
+
+
+def time_reference(b: bytes):
+    """(sec, nanosec, source) of a TimeReference (CDR LE)."""
+    sec, nsec, p = _header(b)
+    p += -(p - 4) & 3
+    p += 8                              # time_ref
+    source, _ = _string(b, p)
+    return sec, nsec, source

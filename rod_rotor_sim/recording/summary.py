@@ -14,7 +14,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import struct
 import sys
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from dataclasses import dataclass, field
 from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
                                              RIG_NAMESPACE as NAMESPACE, SESSION_STATUS,
                                              SIMULATOR_NODE as SIM_NODE)
+from rod_rotor_sim.recording import arrays
 from rod_rotor_sim.recording import logs as log_info
 from rod_rotor_sim.recording.reader import LogError
 
@@ -133,8 +133,6 @@ def _read_diagnostics(r: Recorded, items) -> None:
 # --------------------------------------------------------------------------------------------
 # one pass over the file for every summary (print_summary, print_ground_truth, detection)
 
-_U32 = struct.Struct('<I')
-_STAMP = struct.Struct('<iI')
 _DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
 _JOINT = 'sensor_msgs/msg/JointState'
 _TIMEREF = 'sensor_msgs/msg/TimeReference'
@@ -216,9 +214,9 @@ def _contents(key) -> Contents:
                     if len(t):
                         c.probes[station].append((t, x))
             else:
-                fast = {_DIAG: _diagnostic_array, _JOINT: _joint_state,
-                        _TIMEREF: _time_reference}.get(name)
-                if topic == '/diagnostics' and fast is _diagnostic_array:
+                fast = {_DIAG: arrays.diagnostic_array, _JOINT: arrays.joint_state,
+                        _TIMEREF: arrays.time_reference}.get(name)
+                if topic == '/diagnostics' and fast is arrays.diagnostic_array:
                     fast = _summary_diagnostics
                 out = c.messages[topic]
                 for log_ns, data in _merged_rows(blocks):
@@ -255,10 +253,10 @@ def _summary_status(name: str) -> bool:
 
 
 def _summary_diagnostics(b: bytes):
-    """:func:`_diagnostic_array` of the statuses a summary reads (the alarm monitor's mirror
-    on ``/diagnostics``, most of the topic, is stepped over).
+    """:func:`arrays.diagnostic_array` of the statuses a summary reads (the alarm monitor's
+    mirror on ``/diagnostics``, most of the topic, is stepped over).
     """
-    return _diagnostic_array(b, _summary_status)
+    return arrays.diagnostic_array(b, _summary_status)
 
 
 def _merged_rows(blocks):
@@ -278,7 +276,6 @@ def _generic(decoders, block, data, type_name):
     cid = block.channel.id
     dec = decoders.get(cid)
     if dec is None:
-        from rod_rotor_sim.recording import arrays
         dec = decoders[cid] = arrays.generic_decoder(block.schema,
                                                      block.channel.message_encoding)
     m = dec(data)
@@ -294,115 +291,9 @@ def _generic(decoders, block, data, type_name):
     return m
 
 
-def _string(b: bytes, p: int) -> tuple[str, int]:
-    """A CDR string at ``p`` (4-aligned from the encapsulation's end): (text, next offset)."""
-    p += -(p - 4) & 3
-    (n,) = _U32.unpack_from(b, p)
-    if n <= 1:                          # serializers differ: '' is length 0 or 1
-        return '', p + 4 + n
-    end = p + 4 + n
-    if end > len(b):
-        raise ValueError('string past the end')
-    return b[p + 4:end - 1].decode('utf-8'), end
-
-
-def _check_le(b: bytes) -> None:
-    if b[:2] != b'\x00\x01':
-        raise ValueError('not little-endian CDR')
-
-
-def _diagnostic_array(b: bytes, keep=None):
-    """(sec, nanosec, [(name, message, [(key, value)])]) of a DiagnosticArray (CDR LE); with
-    ``keep(name)``, only those statuses (the others' values are stepped over, not decoded).
-    """
-    _check_le(b)
-    sec, nsec = _STAMP.unpack_from(b, 4)
-    _frame, p = _string(b, 12)
-    p += -(p - 4) & 3
-    (n,) = _U32.unpack_from(b, p)
-    p += 4
-    out = []
-    string = _string
-    u32 = _U32.unpack_from
-    size = len(b)
-    for _ in range(n):
-        p += 1                          # level (byte)
-        name, p = string(b, p)
-        message, p = string(b, p)
-        _hw, p = string(b, p)
-        p += -(p - 4) & 3
-        (nv,) = u32(b, p)
-        p += 4
-        if keep is not None and not keep(name):
-            for _ in range(2 * nv):
-                p += -(p - 4) & 3
-                p += 4 + u32(b, p)[0]
-            if p > size:
-                raise ValueError('string past the end')
-            continue
-        kvs = []
-        for _ in range(nv):             # _string inlined: most of a summary's strings
-            p += -(p - 4) & 3
-            (k,) = u32(b, p)
-            key = b[p + 4:p + 3 + k].decode('utf-8') if k > 1 else ''
-            p += 4 + k
-            p += -(p - 4) & 3
-            (k,) = u32(b, p)
-            value = b[p + 4:p + 3 + k].decode('utf-8') if k > 1 else ''
-            p += 4 + k
-            kvs.append((key, value))
-        if p > size:
-            raise ValueError('string past the end')
-        out.append((name, message, kvs))
-    return sec, nsec, out
-
-
-def _f64s(b: bytes, p: int) -> tuple[list, int]:
-    import numpy as np
-    p += -(p - 4) & 3
-    (n,) = _U32.unpack_from(b, p)
-    p += 4
-    if not n:
-        return [], p
-    p += -(p - 4) & 7                   # (aligned only when there is an element: mcap_ros2)
-    if p + 8 * n > len(b):
-        raise ValueError('sequence past the end')
-    return np.frombuffer(b, '<f8', n, p).tolist(), p + 8 * n
-
-
-def _joint_state(b: bytes):
-    """(sec, nanosec, names, position, velocity) of a JointState (CDR LE)."""
-    _check_le(b)
-    sec, nsec = _STAMP.unpack_from(b, 4)
-    _frame, p = _string(b, 12)
-    p += -(p - 4) & 3
-    (n,) = _U32.unpack_from(b, p)
-    p += 4
-    names = []
-    for _ in range(n):
-        s, p = _string(b, p)
-        names.append(s)
-    pos, p = _f64s(b, p)
-    vel, p = _f64s(b, p)
-    _f64s(b, p)                         # effort: checked, not kept
-    return sec, nsec, names, pos, vel
-
-
-def _time_reference(b: bytes):
-    """(sec, nanosec, source) of a TimeReference (CDR LE)."""
-    _check_le(b)
-    sec, nsec = _STAMP.unpack_from(b, 4)
-    _frame, p = _string(b, 12)
-    p += -(p - 4) & 3
-    p += 8                              # time_ref
-    source, _ = _string(b, p)
-    return sec, nsec, source
-
-
 def _grid_stamps(block, decoders):
     """Header stamps [ns] (int64 array) of a chunk's displacement messages."""
     import numpy as np
-    from rod_rotor_sim.recording import arrays
     rows = block.payloads if isinstance(block.payloads, np.ndarray) else None
     if rows is not None and len(rows) and bytes(rows[0, :4]) == arrays.ENCAPSULATION_LE:
         return arrays.stamps_ns(rows)
