@@ -191,6 +191,38 @@ def _cpu_s(pid: int) -> float:
     return t.user + t.system
 
 
+def open_page(port: int, wait) -> tuple:
+    """Headless Chromium on the dashboard at ``port`` once it answers ``/ready`` (``wait(s)``
+    between tries: a sleep, or a ROS spin) and the orbit has data, the page's latency log
+    reset: ``(browser, cpu)``, ``cpu()`` the CPU seconds of Chromium's process tree so far.
+    """
+    import psutil
+    browser = Chromium()
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(f'http://127.0.0.1:{port}/ready', timeout=2).close()
+            break
+        except OSError:
+            wait(0.5)
+    browser.open(f'http://127.0.0.1:{port}/')
+    browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
+    browser.evaluate('window.rrs_latency_ms = []; 0')
+    tree = [psutil.Process(browser.proc.pid)]
+    tree += tree[0].children(recursive=True)
+
+    def cpu() -> float:
+        total = 0.0
+        for q in tree:
+            try:
+                t = q.cpu_times()
+                total += t.user + t.system
+            except psutil.Error:            # a renderer that ended
+                pass
+        return total
+    return browser, cpu
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     seconds = float(argv[0]) if argv else 20.0
@@ -213,30 +245,7 @@ def main(argv=None) -> int:
                             ('dashboard', ['--port', str(port)]), ('simulator', [])):
             procs[name] = subprocess.Popen([str(bindir / name)] + extra, env=env,
                                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        browser = Chromium()
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            try:
-                urllib.request.urlopen(f'http://127.0.0.1:{port}/ready', timeout=2).close()
-                break
-            except OSError:
-                time.sleep(0.5)
-        browser.open(f'http://127.0.0.1:{port}/')
-        browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
-        browser.evaluate('window.rrs_latency_ms = []; 0')
-        import psutil
-        tree = [psutil.Process(browser.proc.pid)]
-        tree += tree[0].children(recursive=True)
-
-        def browser_cpu():
-            total = 0.0
-            for p in tree:
-                try:
-                    t = p.cpu_times()
-                    total += t.user + t.system
-                except psutil.Error:
-                    pass
-            return total
+        browser, browser_cpu = open_page(port, time.sleep)
         b0 = browser_cpu()
         c0 = {n: _cpu_s(p.pid) for n, p in procs.items()}
         w0 = time.monotonic()

@@ -334,7 +334,7 @@ def _rig_at_1x(probe, env, seconds) -> dict:
     """The rig's processes at 1x (the page open in Chromium when installed): CPU share and
     CPU seconds per simulated second of each, their total, and the page's latency.
     """
-    from benchmarks.bench_dashboard import Chromium, chromium_path, free_port, js_model
+    from benchmarks.bench_dashboard import chromium_path, free_port, open_page
     port = free_port()
     tmp = tempfile.mkdtemp(prefix='bench_rig_')
     procs = {}
@@ -349,34 +349,11 @@ def _rig_at_1x(probe, env, seconds) -> dict:
         probe.spin_for(120.0, until=lambda: float(
             probe.diag.get(PACING, {}).get('sim_time_s', 0)) > 1.0)
         latency = 'no browser (chromium not installed): the dashboard serves no page'
-        tree = []
+        browser_cpu = None
         if chromium_path() is not None:
-            import urllib.request
-            browser = Chromium()
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline:
-                try:
-                    urllib.request.urlopen(f'http://127.0.0.1:{port}/ready', timeout=2).close()
-                    break
-                except OSError:
-                    probe.spin_for(0.5)
-            browser.open(f'http://127.0.0.1:{port}/')
-            browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
-            browser.evaluate('window.rrs_latency_ms = []; 0')
-            import psutil
-            tree = [psutil.Process(browser.proc.pid)]
-            tree += tree[0].children(recursive=True)
+            browser, browser_cpu = open_page(port, probe.spin_for)
         probe.spin_for(1.0)
-
-        def browser_cpu():
-            total = 0.0
-            for q in tree:
-                try:
-                    t = q.cpu_times()
-                    total += t.user + t.system
-                except Exception:           # a renderer that ended
-                    pass
-            return total
+        browser_cpu = browser_cpu or (lambda: 0.0)
         pids = {n: q.pid for n, q in procs.items()}
         b0 = browser_cpu()
         s0, w0, c0 = _pacing_mark(probe, pids)
@@ -397,7 +374,7 @@ def _rig_at_1x(probe, env, seconds) -> dict:
     share = {n: (c1[n] - c0[n]) / wall for n in procs}
     per_sim = {n: (c1[n] - c0[n]) / sim for n in procs}
     share['**rig total**'], per_sim['**rig total**'] = sum(share.values()), sum(per_sim.values())
-    if tree:
+    if browser is not None:
         share['(chromium, not the rig)'] = (b1 - b0) / wall
         per_sim['(chromium, not the rig)'] = (b1 - b0) / sim
     return {'wall': wall, 'sim': sim, 'share': share, 'per_sim': per_sim, 'rc': rc,
