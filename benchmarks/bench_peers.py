@@ -41,6 +41,7 @@ import numpy as np
 from rod_rotor_sim.params import load_config, to_dimensionless
 from rod_rotor_sim.rotor import Simulation
 from rod_rotor_sim.rotor import _kernels as RK
+from rod_rotor_sim.rotor import _kernels_ped as RKP
 
 CFG = 'config/paper_rotor.yaml'
 REVS = 30
@@ -169,7 +170,7 @@ def _linearised_bearings(p, bearing):
                 q = q0.copy()
                 v = np.zeros(12)
                 (q if j < 2 else v)[o + j % 2] += sgn * h
-                RK.force(q, v, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f0)
+                RKP.force(q, v, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f0)
                 fs.append(f0[o:o + 2].copy())
             J[:, j] = (fs[0] - fs[1]) / (2 * h)
         k = -J[:, :2] * sc.force / sc.clearance

@@ -5,9 +5,9 @@ Run: ``python -m benchmarks.bench_support [--quick]``.  Each round runs the rigi
 before each pedestal variant (pairs, so that load changes between pairs cancel); the ratio is
 the median over the rounds of (CPU time per step, pedestal)/(CPU time per step, rigid) with the
 quartiles beside it, for ``Simulation.advance`` (what a caller pays: the compiled loop and the
-block's arrays) and for the compiled loop alone (``_kernels.run_block`` /
-``run_block_ped``).  Settings: the shipped defaults (fast film, tangent, 120 steps/rev),
-wbar 1.18, kernels loaded first.
+block's arrays) and for the compiled loop alone (``_kernels.run_block`` and
+``_kernels_ped.run_block_ped``).  Settings: the shipped defaults (fast film, tangent, 120
+steps/rev), wbar 1.18, kernels loaded first.
 """
 from __future__ import annotations
 

@@ -22,6 +22,7 @@ import pytest
 
 from rod_rotor_sim.params.files import load_config
 from rod_rotor_sim.rotor import _kernels as K
+from rod_rotor_sim.rotor import _kernels_ped as KP
 from rod_rotor_sim.rotor.model import (HOUSINGS, JOURNALS, N_DOF, N_DOF_PEDESTAL,
                                        static_bearing_loads)
 from rod_rotor_sim.rotor.simulation import Simulation
@@ -142,10 +143,10 @@ def test_condensed_step_with_housings_matches_a_dense_solve(tangent):
         np.testing.assert_allclose(ws[K.WS_D], dmat, rtol=0, atol=1e-12)
         for _ in range(5):
             jac = rng.normal(size=(2, 2, 4)) * 10.0 ** rng.uniform(0, 4)
-            K._factor_journals_ped(ws, piv, jac, c1, tangent)
+            KP._factor_journals_ped(ws, piv, jac, c1, tangent)
             b = rng.normal(size=16)
             x = b.copy()
-            K._solve_step_ped(x, ws, piv)
+            KP._solve_step_ped(x, ws, piv)
             kt = sim._K + a0 * sim._M + c1 * dmat
             if tangent:
                 for s, ((jx, jy), (hx, hy)) in enumerate(zip(JOURNALS, HOUSINGS)):
@@ -277,7 +278,7 @@ def test_loose_hold_down_is_the_bilinear_dead_band_force():
             q[12:] = rest                        # every housing at rest, one moved by d
             q[hdof] = rest[i] + d
             q[[0, 1, 10, 11]] = q[12:]           # journals centred in their housings: no wall
-            K.force(q, np.zeros(16), 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
+            KP.force(q, np.zeros(16), 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
             loose = hdof >= 14
             want = -kc * (abs(d) - g) * math.copysign(1.0, d) if loose and abs(d) > g else 0.0
             assert f[hdof] == pytest.approx(want, rel=1e-12, abs=1e-15)

@@ -15,7 +15,7 @@ from scipy.optimize import root
 
 from rod_rotor_sim.bearing.models import film_force_si
 from rod_rotor_sim.params import ConfigError, RotorParams
-from rod_rotor_sim.rotor import _kernels as K
+from rod_rotor_sim.rotor import _kernels_ped as KP
 from rod_rotor_sim.rotor.simulation import Simulation
 
 C = 195e-6
@@ -36,8 +36,8 @@ def test_coupling_force_is_the_closed_form_static_plus_2x():
     fz = []
     for phi in phis:
         f1, f0 = np.zeros(12), np.zeros(12)
-        K.force(q, v, 1.0, 0.0, phi, on._mid, on._pack, on._W, on._par, f1)
-        K.force(q, v, 1.0, 0.0, phi, off._mid, off._pack, off._W, off._par, f0)
+        KP.force(q, v, 1.0, 0.0, phi, on._mid, on._pack, on._W, on._par, f1)
+        KP.force(q, v, 1.0, 0.0, phi, off._mid, off._pack, off._W, off._par, f0)
         df = (f1 - f0) * on.scales.force                 # N
         assert np.allclose(df[2:10], 0.0) and np.allclose(df[10:], 0.0)   # at journal A only
         fz.append(df[1] + 1j * df[0])                    # z = y + i x
@@ -66,8 +66,8 @@ def test_angular_coupling_is_a_couple_on_the_chord():
     v = np.zeros(12)
     for phi in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
         f1, f0 = np.zeros(12), np.zeros(12)
-        K.force(q, v, 1.0, 0.0, phi, on._mid, on._pack, on._W, on._par, f1)
-        K.force(q, v, 1.0, 0.0, phi, off._mid, off._pack, off._W, off._par, f0)
+        KP.force(q, v, 1.0, 0.0, phi, on._mid, on._pack, on._W, on._par, f1)
+        KP.force(q, v, 1.0, 0.0, phi, off._mid, off._pack, off._W, off._par, f0)
         df = (f1 - f0) * on.scales.force
         assert np.allclose(df[2:10], 0.0, atol=1e-9)
         # slope mismatch alpha = a - (w_B - w_A)/l (z = y + i x), moment M = kt (alpha +

@@ -184,10 +184,10 @@ RIGID_START = """
 import json
 from rod_rotor_sim.params import load_config
 from rod_rotor_sim.rotor import Simulation
-from rod_rotor_sim.rotor import _kernels as K
+from rod_rotor_sim.rotor import _kernels_ped as KP
 sim = Simulation(load_config('config/paper_rotor.yaml'), initial_state='static')
 sim.advance(4)
-print(json.dumps({name: len(getattr(K, name).signatures)
+print(json.dumps({name: len(getattr(KP, name).signatures)
                   for name in ('force', '_force_ped', '_force_rigid')}))
 """
 

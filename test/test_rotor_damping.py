@@ -12,6 +12,7 @@ from rod_rotor_sim.params import load_config, to_dimensionless
 from rod_rotor_sim.params.vocabulary import TX1, TY1, XO1, XO2
 from rod_rotor_sim.rotor import Simulation
 from rod_rotor_sim.rotor import _kernels as K
+from rod_rotor_sim.rotor import _kernels_ped as KP
 from rod_rotor_sim.rotor.model import build_linear
 
 BETA = 2e-4                       # s: a few % of critical damping, easy to measure
@@ -104,9 +105,9 @@ def test_speed_change_term_is_the_rate_of_the_disk_spin_momentum():
     f1 = np.zeros(12)
     par = sim._par.copy()
     par[K.P_GRAV] = 0.0
-    K.force(q, v, 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, par, f0)
+    KP.force(q, v, 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, par, f0)
     wdot = 0.02
-    K.force(q, v, 1.0, wdot, 0.0, sim._mid, sim._pack, sim._W, par, f1)
+    KP.force(q, v, 1.0, wdot, 0.0, sim._mid, sim._pack, sim._W, par, f1)
     jz = dm.j_polar[0]
     dG = -wdot * (build_linear(dm).G @ q)          # -(d/dT of wbar G) q on the right side
     assert f1 - f0 == pytest.approx(dG, abs=1e-15)

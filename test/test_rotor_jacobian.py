@@ -9,6 +9,7 @@ import pytest
 from rod_rotor_sim.params import load_config
 from rod_rotor_sim.rotor import Simulation
 from rod_rotor_sim.rotor import _kernels as K
+from rod_rotor_sim.rotor import _kernels_ped as KP
 
 
 def _journal_jacobian(sim, q, v, w, jac, f):
@@ -28,7 +29,7 @@ def _central(sim, q, v, w, o, h=1e-6):
         for sg in (1.0, -1.0):
             qq, vv = q.copy(), v.copy()
             (qq if j < 2 else vv)[o + j % 2] += sg * h
-            K.force(qq, vv, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
+            KP.force(qq, vv, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
             fs.append(f[o:o + 2].copy())
         J[:, j] = (fs[0] - fs[1]) / (2 * h)
     return J
@@ -49,7 +50,7 @@ def test_journal_jacobian_matches_central_differences(bearing):
             for o in (0, 10):
                 th = rng.uniform(-np.pi, np.pi)
                 q[o], q[o + 1] = eps * np.sin(th), eps * np.cos(th)
-            K.force(q, v, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
+            KP.force(q, v, w, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
             _journal_jacobian(sim, q, v, w, jac, f)
             for s, o in ((0, 0), (1, 10)):
                 ref = _central(sim, q, v, w, o)
@@ -67,7 +68,7 @@ def test_journal_jacobian_at_the_wall_includes_the_rub():
     v[0] = 0.05
     f = np.zeros(12)
     jac = np.zeros((2, 2, 4))
-    K.force(q, v, 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
+    KP.force(q, v, 1.0, 0.0, 0.0, sim._mid, sim._pack, sim._W, sim._par, f)
     _journal_jacobian(sim, q, v, 1.0, jac, f)
     ref = _central(sim, q, v, 1.0, 0, h=1e-8)
     # the radial wall stiffness dominates dFy/dY (~ -k_rub)

@@ -16,6 +16,7 @@ import numpy as np
 from ..params import SCHEMA, ConfigError, RotorParams, to_dimensionless
 from ..params.vocabulary import BEARING_LETTERS
 from . import _kernels as K
+from . import _kernels_ped as KP
 from . import faults
 from .model import DOF_NAMES, HOUSING_DOF_NAMES, JOURNALS, N_DOF, build_linear, \
     full_stiffness, housing_rest, loose_stiffness, n_dof, radius_over_clearance, si_scale
@@ -265,7 +266,7 @@ class Simulation:
                 self._jac, self._T[lo:hi], self._phi[lo:hi], self._w[lo:hi], self._qd[lo:hi])
         tail = (self._ev, self._ev_kind, self._ev_n, self._cstate, self._cpeak)
         if self.pedestal:
-            return K.run_block_ped(*args, self._hd[lo:hi], *tail)
+            return KP.run_block_ped(*args, self._hd[lo:hi], *tail)
         return K.run_block(*args, *tail)
 
     def _finish(self, n: int, events) -> Block:
@@ -385,7 +386,7 @@ class Simulation:
         def fun(Tq, y):
             wq, wd, ph = profile(Tq)
             out = np.empty(2 * nd)
-            K.rhs(y, wq, wd, ph, mid, pack, minv, G, Km, W, par, f, out)
+            KP.rhs(y, wq, wd, ph, mid, pack, minv, G, Km, W, par, f, out)
             return out
 
         if n == 0:
@@ -412,8 +413,8 @@ class Simulation:
         self._v[:] = sol.y[nd:, -1]
         clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
         clock[K.C_WDOT] = profile(Tg[-1])[1]
-        K.rhs(np.ascontiguousarray(sol.y[:, -1]), wg[-1], clock[K.C_WDOT], phig[-1], mid, pack,
-              minv, G, Km, W, par, f, dy)
+        KP.rhs(np.ascontiguousarray(sol.y[:, -1]), wg[-1], clock[K.C_WDOT], phig[-1], mid,
+               pack, minv, G, Km, W, par, f, dy)
         self._a[:] = dy[nd:]
         # contact events from the samples (the adaptive steps in between are not inspected)
         for i in range(n):
@@ -603,9 +604,9 @@ class Simulation:
         nd = self.n_dof
         zero = np.zeros(nd)
         f = np.zeros(nd)
-        # the support model's own force (what K.force dispatches to): the generic one would also
+        # the support model's own force (what KP.force dispatches to): the generic one would also
         # compile the other model's (a cold start's serial chain, docs/ROTOR.md "Cold start")
-        force = K._force_ped if self.pedestal else K._force_rigid
+        force = KP._force_ped if self.pedestal else K._force_rigid
 
         def res(q):
             force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f)

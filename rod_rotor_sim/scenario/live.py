@@ -450,12 +450,13 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None)
         values['support.model'] = specs['support.model'].validate(support)
     from rod_rotor_sim import _jit
     from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import _kernels_ped as KP
     # the simulator's entry points are this process's to compile from now on: a simulator
     # started beside it waits and loads them (_jit.reserve) instead of compiling them too
     pedestal = values.get('support.model') == 'pedestal'
     # (the support model's own force: the Python static equilibrium's first compile, and
     # the step's first callee)
-    tops = [getattr(K, name, None) for name in
+    tops = [getattr(KP if pedestal else K, name, None) for name in
             (('_force_ped', 'run_block_ped') if pedestal else ('_force_rigid', 'run_block'))]
     with _jit.reserve(*[t for t in tops if t is not None]):
         # while the film warm-up compiles the film force and its Jacobians (what the support's
@@ -475,7 +476,8 @@ def _kernels_cached(pedestal: bool = False) -> bool:
     """
     from rod_rotor_sim import _jit
     from rod_rotor_sim.rotor import _kernels as K
-    return _jit.has_index(getattr(K, 'run_block_ped', K.run_block) if pedestal else K.run_block)
+    from rod_rotor_sim.rotor import _kernels_ped as KP
+    return _jit.has_index(KP.run_block_ped if pedestal else K.run_block)
 
 
 def warm_up_film(config=None, bearing: str | None = None, support: str | None = None) -> str:
@@ -516,6 +518,7 @@ def _leaf_calls(pedestal: bool) -> tuple[list, list]:
     from rod_rotor_sim.bearing import _dispatch as D
     from rod_rotor_sim.bearing import make_packed
     from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import _kernels_ped as KP
     mid, pack = make_packed('short', 1.0)
     n = getattr(K, 'N_PED', K.N) if pedestal else K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
@@ -524,6 +527,7 @@ def _leaf_calls(pedestal: bool) -> tuple[list, list]:
     except TypeError:               # the workspace of a rigid-only kernel module
         ws, piv, jac = K.workspace()
     ped = '_ped' if pedestal else ''
+    kern = KP if pedestal else K    # the support model's kernel module
     film = [
         lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
                                        jac, 0),
@@ -532,13 +536,13 @@ def _leaf_calls(pedestal: bool) -> tuple[list, list]:
                                   np.zeros(1, np.int64), np.zeros(2, np.int64),
                                   np.zeros((2, 3)))]
     if pedestal:                # the pedestals' predictor is a call of its own
-        film.insert(2, lambda: K._journal_forces_jac_ped(vec, vec, 1.0, mid, pack, par,
-                                                         vec.copy(), jac))
+        film.insert(2, lambda: KP._journal_forces_jac_ped(vec, vec, 1.0, mid, pack, par,
+                                                          vec.copy(), jac))
     step = [
         lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
         lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
-        lambda: getattr(K, '_solve_step' + ped)(vec, ws, piv),
-        lambda: getattr(K, '_factor_journals' + ped)(ws, piv, jac, 1.0, True)]
+        lambda: getattr(kern, '_solve_step' + ped)(vec, ws, piv),
+        lambda: getattr(kern, '_factor_journals' + ped)(ws, piv, jac, 1.0, True)]
     return film, step
 
 
