@@ -181,3 +181,36 @@ def test_derived_topics_go_out_as_the_bytes_of_the_typed_messages(rclpy_context,
                     a == b or a == 0 for a, b in zip(raw, ref)), topic
     finally:
         sim.destroy_node()
+
+
+def test_a_long_advance_splits_its_waveform_rows_into_whole_blocks_in_order():
+    """One advance of many revolutions (a tick at real_time_factor 0) hands out every waveform
+    row the resampler produced, in order, as blocks of ``block_samples`` rows, and carries the
+    rest into the next advance (the blocks are cut from one concatenation per advance).
+    """
+    from rod_rotor_sim.nodes import ros_params as RP
+    from rod_rotor_sim.nodes.sim_core import SimulatorCore
+    values = {k: s.default for k, s in RP.simulator_specs().items()}
+    core = SimulatorCore({**values, 'bearing.model': 'short'})
+    rows = []
+    push = core.wave.push
+
+    def recording_push(t, y):
+        tw, yw = push(t, y)
+        rows.append(np.column_stack((tw, yw)))
+        return tw, yw
+    core.wave.push = recording_push
+    spr, m = core.sim.steps_per_rev, core.block_samples
+    blocks = []
+    for revs in (0.3, 9.7, 0.4, 12.0):
+        out = core.advance(int(revs * spr))
+        blocks += out.waveform
+    assert len(blocks) >= 20
+    assert all(b.shape == (m, 16) and b.flags.c_contiguous for b in blocks)
+    produced = np.vstack(rows)
+    got = np.vstack(blocks)
+    # every row produced so far is in a block or in the carried rest, in order, unchanged
+    n = len(got)
+    assert len(produced) - n == core._wave_n < m
+    assert np.array_equal(got[:, :-1], produced[:n])
+    assert np.all(np.diff(got[:, 0]) > 0)

@@ -81,16 +81,21 @@ class SimulatorCore:
     ``'error'``).
     """
 
-    def __init__(self, values: dict, log: Callable[[str, str], None] | None = None):
+    def __init__(self, values: dict, log: Callable[[str, str], None] | None = None, *,
+                 static_q=False):
         from rod_rotor_sim.rotor import Simulation, SimulationDiverged
         self._Simulation, self._Diverged = Simulation, SimulationDiverged
         self.values = dict(values)
         self.log = log or (lambda level, text: None)
         self.params = RotorParams.from_mapping({k: self.values[k] for k in SCHEMA})
-        try:                       # start at the gravity equilibrium: no drop transient
-            self.sim = self._make_sim('static')
-        except RuntimeError:
-            self.sim = self._make_sim(None)
+        if static_q is not False:  # computed elsewhere (static_equilibrium): the same start
+            self.sim = self._make_sim(None if static_q is None
+                                      else (static_q, np.zeros(len(static_q))))
+        else:
+            try:                   # start at the gravity equilibrium: no drop transient
+                self.sim = self._make_sim('static')
+            except RuntimeError:
+                self.sim = self._make_sim(None)
         self._t_offset = 0.0          # simulation time of the core's t = 0 (moves on reset)
         self._a_offset = 0.0          # shaft angle of the core's angle = 0
         self._last_good = (self.sim.state_T[:2], 0.0, 0.0)
@@ -115,6 +120,35 @@ class SimulatorCore:
         self.contact_events = 0
         self.last_contact: dict | None = None
         self.published = 0             # publish-grid samples produced
+
+    @staticmethod
+    def static_equilibrium(values: dict):
+        """The dimensionless gravity equilibrium q (n_dof,) a core with these ``values`` starts
+        from, or None where there is none (the core then starts centred): what
+        ``SimulatorCore(values)`` computes itself, for ``SimulatorCore(values, static_q=q)``
+        elsewhere (the offline engine has its analyzer child compute it while it loads the
+        step's kernels: SciPy's optimize and the force's kernel are that child's imports).
+        """
+        from rod_rotor_sim.rotor import Simulation
+        params = RotorParams.from_mapping({k: values[k] for k in SCHEMA})
+        sim = Simulation(params, steps_per_rev=values['integration.steps_per_rev'])
+        try:
+            return sim.static_equilibrium()
+        except RuntimeError:
+            return None
+
+    @staticmethod
+    def warm_step(values: dict) -> None:
+        """Load (or compile) the step's kernels with one step of a throwaway rotor with these
+        ``values`` (journals centred), so that a core's first :meth:`advance` does not wait
+        for them (the offline engine does it while its child computes the equilibrium).
+        """
+        from rod_rotor_sim.rotor import Simulation, SimulationDiverged
+        params = RotorParams.from_mapping({k: values[k] for k in SCHEMA})
+        try:
+            Simulation(params, steps_per_rev=values['integration.steps_per_rev']).advance(1)
+        except (SimulationDiverged, ValueError):
+            pass
 
     # ------------------------------------------------------------------ core
     def _make_sim(self, initial_state, spr_factor: int = 1):
@@ -281,12 +315,17 @@ class SimulatorCore:
                      | (np.hypot(yw[:, 12], yw[:, 13]) > rub * c)).astype(float)
             self._wave_rows.append(np.column_stack((tw, yw, flags)))
             self._wave_n += len(tw)
-        while self._wave_n >= self.block_samples:
+        if self._wave_n >= self.block_samples:
+            # one concatenation per call, then the blocks as row slices (a vstack per block
+            # copied the rest again each time: quadratic in the blocks of a long tick)
             data = np.vstack(self._wave_rows)
-            out, rest = data[:self.block_samples], data[self.block_samples:]
+            m = self.block_samples
+            nb = self._wave_n // m
+            blocks = [np.ascontiguousarray(data[i * m:(i + 1) * m], dtype=np.float64)
+                      for i in range(nb)]
+            rest = data[nb * m:]
             self._wave_rows = [rest] if len(rest) else []
             self._wave_n = len(rest)
-            blocks.append(np.ascontiguousarray(out, dtype=np.float64))
         return Output(tg, yg, volts, speed_rows, keys, blocks, float(t[-1]), new_events)
 
     def _note_contact(self, events) -> bool:
