@@ -621,6 +621,62 @@ def test_clash_message_waits_for_the_other_nodes_name():
     assert not any('UNKNOWN' in n for n in named)
 
 
+class _GuardedNode:
+    """What :func:`guard_clock_source` uses of a node, with a graph the test sets."""
+
+    def __init__(self):
+        from types import SimpleNamespace
+        self.graph = []             # other publishers of /dup/speed: (namespace, name)
+        self.publishers = []
+        self.errors = []
+        self.check = None
+        self._ns = SimpleNamespace
+
+    def get_parameter(self, name):
+        return self._ns(value=False)
+
+    def add_on_set_parameters_callback(self, cb):
+        pass
+
+    def resolve_topic_name(self, topic):
+        return f'/dup/{topic}'
+
+    def get_namespace(self):
+        return '/dup'
+
+    def get_fully_qualified_name(self):
+        return '/dup/rotor_simulator'
+
+    def get_publishers_info_by_topic(self, topic):
+        return [self._ns(node_namespace=ns, node_name=n) for ns, n in self.graph]
+
+    def get_logger(self):
+        return self._ns(error=self.errors.append)
+
+    def create_timer(self, period, callback, clock=None):
+        self.check = callback
+
+
+def test_an_older_simulator_keeps_running_when_a_newcomer_shows_up_late(monkeypatch):
+    """The young-node refusal is the newcomer's alone: a node that has had a check free of
+    the other keeps running when the other appears (or its endpoint lingers) within its first
+    seconds, and only logs the clash; a node that saw the other from its first check refuses.
+    """
+    from rod_rotor_sim.nodes import common
+    monkeypatch.setattr(common, 'CLASH_WAIT_S', 0.0)
+    older = _GuardedNode()
+    common.guard_clock_source(older)
+    older.check()                                   # alone: no other publisher yet
+    older.graph = [('/dup', 'rotor_simulator')]     # a newcomer (or its lingering endpoint)
+    older.check()                                   # no StartupError: the older one stays
+    assert older.errors and 'CLASH' in older.errors[0]
+    newcomer = _GuardedNode()
+    common.guard_clock_source(newcomer)             # discovery slower than CLASH_WAIT_S
+    newcomer.graph = [('/dup', 'rotor_simulator')]
+    with pytest.raises(common.StartupError, match='another simulator already runs'):
+        newcomer.check()
+
+
 def test_bench_peers_resolves_a_relative_ross_python_before_changing_folder(tmp_path):
     from benchmarks import bench_peers
     link = tmp_path / 'venv' / 'bin'

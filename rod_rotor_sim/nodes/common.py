@@ -356,10 +356,12 @@ def guard_clock_source(node, probe_topic: str = 'speed') -> None:
       it publishes (a silent stall): refused at start (:class:`StartupError`, exit 2) and at
       run time (the parameter change is rejected with the reason).
     * Another publisher of ``<namespace>/<probe_topic>`` (a simulator already running in this
-      namespace): refused at start, after up to :data:`CLASH_WAIT_S` of discovery, or at the
-      first later check if that comes within :data:`CLASH_YOUNG_S` of the start (discovery
-      is slower on a loaded machine: the newcomer refuses, exit 2); a clash seen later than
-      that (two simulators started at once) is logged as an ERROR every
+      namespace): refused at start, after up to :data:`CLASH_WAIT_S` of discovery, or at a
+      later check within :data:`CLASH_YOUNG_S` of the start if no check of this node has yet
+      been free of the other (discovery is slower on a loaded machine: the newcomer refuses,
+      exit 2).  Call it before the node creates its own publishers, so that a newcomer that
+      refuses is never seen by the older node.  A clash seen otherwise (two simulators
+      started at once) is logged as an ERROR every
       :data:`CLASH_CHECK_PERIOD_S` naming the other node.
     """
     from rcl_interfaces.msg import SetParametersResult
@@ -394,12 +396,17 @@ def guard_clock_source(node, probe_topic: str = 'speed') -> None:
 
     reported = set()
     born = time.monotonic()
+    alone = [False]         # a later check has seen no other publisher since this node's start
 
     def check():
         others = set(_clash(node, topic))
-        if others and time.monotonic() - born < CLASH_YOUNG_S:
-            # discovery was slower than CLASH_WAIT_S (a loaded machine): this node is the
-            # newcomer, so it is the one that refuses, still before its first minute of data
+        if not others:
+            alone[0] = True
+        elif not alone[0] and time.monotonic() - born < CLASH_YOUNG_S:
+            # discovery was slower than CLASH_WAIT_S (a loaded machine): this node saw the
+            # other one from its first check on, so it is the newcomer and the one that
+            # refuses.  The older node had a check without it and keeps running (a
+            # newcomer's endpoint can linger in its graph for seconds after that left).
             raise StartupError(
                 f'another simulator already runs in namespace {node.get_namespace()} '
                 f'({", ".join(_named_clash(node, topic, sorted(others)))} publishes {topic}); '

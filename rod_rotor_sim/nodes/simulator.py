@@ -87,6 +87,8 @@ class SimulatorNode(Node):
                                           RP.descriptor(cfg_spec)).value
         config = load_config(cfg_name)                 # ConfigError -> main() exits with 2
         values = RP.declare_all(self, self.specs, defaults=config.values)
+        # before any publisher: a second simulator that refuses is never seen by the first
+        guard_clock_source(self)      # use_sim_time refused, one simulator per namespace
         self.core = SimulatorCore(values, log=self._log)
         self._last_event_diag = 0.0
 
@@ -135,7 +137,6 @@ class SimulatorNode(Node):
         self._matched_since: float | None = None
         self._slips_reported = 0
 
-        guard_clock_source(self)      # use_sim_time refused, one simulator per namespace
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_service(Trigger, '~/reset', self._on_reset)
