@@ -119,6 +119,18 @@ class NodeProcess:
             raise AssertionError(f'{self.args[0]} did not stop on {sig!r}:\n{out}')
         return self.proc.returncode, out
 
+    def exit_status(self, timeout=60.0):
+        """Wait for the process to end by itself (reading its output meanwhile: a process
+        writing into a full, unread pipe never exits); return (returncode, output).
+        """
+        try:
+            out, _ = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+            raise AssertionError(f'{self.args[0]} did not exit within {timeout} s:\n{out}')
+        return self.proc.returncode, out
+
 
 @pytest.fixture
 def spawn(ros_env):

@@ -316,15 +316,10 @@ def test_two_simulators_in_different_namespaces_do_not_interfere(spawn, rclpy_co
 
 def test_a_bad_start_parameter_exits_with_a_reason(spawn, ros_env):
     p = simulator(spawn, 'speed_rpm:=-5.0')
-    try:
-        p.proc.wait(timeout=60)
-    except Exception:
-        pass
-    rc, out = p.stop(signal.SIGINT)
+    rc, out = p.exit_status(timeout=60)
     assert rc == 2 and 'out of range' in out, out
     q = spawn(console_script('simulator'), '--ros-args', '-p', 'config_file:=no_such.yaml')
-    q.proc.wait(timeout=60)
-    rc, out = q.stop(signal.SIGINT)
+    rc, out = q.exit_status(timeout=60)
     assert rc == 2 and 'not found' in out, out
 
 
@@ -332,6 +327,5 @@ def test_the_front_end_runs_the_same_node(spawn, ros_env):
     """`rod-rotor-sim simulator ...` hands its argv to the node's main (argv list)."""
     p = spawn(console_script('rod-rotor-sim'), 'simulator', '--ros-args', '-p',
               'integration.steps_per_rev:=3')
-    p.proc.wait(timeout=60)
-    rc, out = p.stop(signal.SIGINT)
+    rc, out = p.exit_status(timeout=60)
     assert rc == 2 and 'steps_per_rev' in out and 'out of range' in out, out
