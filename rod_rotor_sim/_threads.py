@@ -29,27 +29,55 @@ limit_native_threads()
 
 class DrawingPreload:
     """matplotlib's Figure and Agg canvas (not pyplot) imported on a thread while the caller
-    reads a log: ~0.5 CPU-s of imports that overlap the reading (pread, zstd and numpy's copies
-    release the GIL).  Call :meth:`wait` before the first matplotlib import of the caller's
-    own: two threads importing one package at once can meet in its import cycle
-    (``matplotlib.ticker`` <-> ``matplotlib.scale``), and Python's deadlock avoidance then hands
-    one of them a partially initialised module (an ImportError seen in CI).
+    reads a log: ~0.4 CPU-s of imports that overlap the reading (pread, zstd, CRC and numpy's
+    copies release the GIL).  The preload must be joined before the first matplotlib import
+    of the caller's own: two threads importing one package at once can meet in its import
+    cycle (``matplotlib.ticker`` <-> ``matplotlib.scale``), and Python's deadlock avoidance
+    then hands one of them a partially initialised module (an ImportError seen in CI).
+    :meth:`wait` joins this one; :func:`drawing_ready` joins every preload started, and the
+    figure code calls it just before its own imports (so a reader that only computes when
+    the figure asks for its data -- a streamed record -- still overlaps the imports).
     """
+
+    _running: list = []             # started and not yet joined (any thread may join)
 
     def __init__(self):
         import threading
         self._thread = threading.Thread(target=self._work, name='plot-preload', daemon=True)
+        DrawingPreload._running.append(self)
         self._thread.start()
 
     @staticmethod
     def _work() -> None:
+        import gc
+        # no cyclic collection during the imports: ~110 collections walking matplotlib's
+        # new objects were 0.1 of their 0.45 s (measured); then the modules' objects are
+        # frozen out of later collections (refcounting still frees what is dropped)
+        was = gc.isenabled()
+        gc.disable()
         try:
             import matplotlib.backends.backend_agg  # noqa: F401
             import matplotlib.figure  # noqa: F401
             import matplotlib.ticker  # noqa: F401
         except Exception:           # noqa: BLE001  the caller's own import reports it
             pass
+        finally:
+            gc.freeze()
+            if was:
+                gc.enable()
 
     def wait(self) -> None:
         """Block until the imports are done (at once if they are)."""
         self._thread.join()
+        try:
+            DrawingPreload._running.remove(self)
+        except ValueError:          # joined already
+            pass
+
+
+def drawing_ready() -> None:
+    """Join every :class:`DrawingPreload` still running: call before importing matplotlib
+    (at once when none was started or all are done).
+    """
+    for p in list(DrawingPreload._running):
+        p.wait()

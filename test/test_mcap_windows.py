@@ -198,3 +198,39 @@ def test_key_pulses_outside_the_waveform_shift_the_windows_as_the_display_does(
         ref, got = _table(whole, kind, tmp_path / 'w'), _table(rec, kind, tmp_path / 'r')
         for col in ref:
             assert np.allclose(ref[col], got[col], rtol=1e-12, equal_nan=True), (kind, col)
+
+
+def test_a_streamed_record_is_read_while_the_drawing_imports_load(
+        rig_log, tmp_path, monkeypatch):
+    """The trend's record is read inside render (a streamed record, read when the display
+    asks for its numbers): the drawing's imports (DrawingPreload) still run beside that
+    reading, and are joined before the figure's own imports; the collector is on again.
+    """
+    import gc
+    import threading
+
+    from rod_rotor_sim import _threads
+    from rod_rotor_sim.analysis import display_figures
+    from rod_rotor_sim.cli import plot
+    from rod_rotor_sim.recording.series import StreamedRecord
+    events, reading = [], threading.Event()
+
+    def imports():          # the preload "imports" until the log is being read
+        events.append('imports done' if reading.wait(10) else 'imports timed out')
+    monkeypatch.setattr(_threads.DrawingPreload, '_work', staticmethod(imports))
+    real_segments, real_fig = StreamedRecord.segments, display_figures._fig
+
+    def segments(self, *a, **k):
+        events.append('read')
+        reading.set()
+        yield from real_segments(self, *a, **k)
+
+    def fig(*a, **k):
+        f = real_fig(*a, **k)
+        events.append(f'figure, {len(_threads.DrawingPreload._running)} preload running')
+        return f
+    monkeypatch.setattr(StreamedRecord, 'segments', segments)
+    monkeypatch.setattr(display_figures, '_fig', fig)
+    assert plot.main([str(rig_log), '--kind', 'trend', '--out', str(tmp_path)]) == 0
+    assert events == ['read', 'imports done', 'figure, 0 preload running'], events
+    assert gc.isenabled()

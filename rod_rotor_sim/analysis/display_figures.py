@@ -67,8 +67,12 @@ def _write_csv(path: Path, header: list[str], cols, comments: list[str]) -> Path
 
 def _fig(title, rec, **kw):
     """A Figure on an Agg canvas: matplotlib.figure, not pyplot (0.3 CPU-s less to import,
-    no global figure registry to close).
+    no global figure registry to close).  A caller's preload of these imports is joined
+    first (:func:`rod_rotor_sim._threads.drawing_ready`): the display's data are computed
+    before its figure, so the reading overlaps the imports.
     """
+    from .._threads import drawing_ready
+    drawing_ready()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(**kw)

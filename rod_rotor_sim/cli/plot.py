@@ -48,18 +48,22 @@ def run(args: argparse.Namespace) -> int:
             print(f'rod-rotor-sim plot: error: {flag} must be >= 1', file=sys.stderr)
             return 2
     from rod_rotor_sim._threads import DrawingPreload
-    preload = DrawingPreload()      # the drawing's imports overlap the reading
+    # the drawing's imports on a thread, overlapping the reading and the display's numbers
+    # (a streamed record is read inside render, before its figure): render's figure code
+    # joins the preload before its own matplotlib imports (_threads.drawing_ready)
+    preload = DrawingPreload()
     try:
         rec = _record(args)
         if args.slow_roll is not None:
             rec = _slow_roll(rec, args.slow_roll, args.filter_revs)
-        preload.wait()              # before the drawing's own matplotlib imports
         files = render(rec, args.kind, args.station, args.out, csv=args.csv,
                        opt=Options(unit=args.units, amp=args.amplitude, revs=args.revs,
                                    rpm_bin=args.rpm_bin, filter_revs=args.filter_revs))
     except (SeriesError, DisplayError) as exc:
         print(f'rod-rotor-sim plot: error: {exc}', file=sys.stderr)
         return 2
+    finally:
+        preload.wait()              # no import left running at the interpreter's exit
     for f in files:
         print(f)
     return 0
