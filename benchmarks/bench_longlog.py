@@ -20,6 +20,11 @@ are unreliable: compare the CPU column).  Printed: the long/demo ratios of the s
 Generating an hour takes 1-3 minutes and ~9 GB of disk (in ``--keep`` or a temporary
 folder, removed at the end unless kept).
 
+``--only demo-plots`` runs the floor row (the interpreter, the command's and matplotlib's
+imports, one empty figure saved) and every ``plot --kind`` of the demo, and prints each against
+the floor measured in the same run (wall and CPU ratios, CPU above the floor); the hour is
+written only when a ``long`` row is asked for.
+
 ``--before DIR`` runs every row a second time with ``PYTHONPATH=DIR``, alternating with the
 current code: DIR holds an earlier version's ``rod_rotor_sim`` package (``git archive COMMIT
 rod_rotor_sim | tar -x -C DIR``), and the new/before CPU and wall ratios of the same minutes are
@@ -159,12 +164,22 @@ def _declarations(w, log_ns: int) -> None:
     w.write('/parameter_events', serialize_message(ev), log_ns)
 
 
+#: what every ``plot`` costs whatever it shows: the interpreter, the command's imports and
+#: matplotlib's (Figure, Agg), one empty axes saved as a PNG as ``plot`` saves it (the demo
+#: plots are printed as ratios against it, same run)
+FLOOR = ('import rod_rotor_sim._threads, rod_rotor_sim.cli.plot; '
+         'from matplotlib.figure import Figure; '
+         'from matplotlib.backends.backend_agg import FigureCanvasAgg; '
+         'f = Figure(figsize=(8, 6)); FigureCanvasAgg(f); f.add_subplot(1, 1, 1); '
+         'f.savefig("OUT/floor.png", dpi=110, pil_kwargs={"compress_level": 3})')
+#: the display kinds of ``plot`` (analysis.display_figures.KINDS)
+PLOT_KINDS = ('trend', 'bode', 'polar', 'orbit', 'full-spectrum', 'cascade', 'waterfall',
+              'centerline')
+
 #: the rows: which log, then the command (FILE, OUT replaced) or a Python snippet
 ROWS = {
-    'demo trend': ('demo', 'plot FILE --kind trend --out OUT'),
-    'demo orbit': ('demo', 'plot FILE --kind orbit --out OUT'),
-    'demo cascade': ('demo', 'plot FILE --kind cascade --out OUT'),
-    'demo centerline': ('demo', 'plot FILE --kind centerline --out OUT'),
+    'demo floor': ('demo', FLOOR),
+    **{f'demo {k}': ('demo', f'plot FILE --kind {k} --out OUT') for k in PLOT_KINDS},
     'demo mcap-plot': ('demo', 'mcap plot FILE --out OUT'),
     'demo info': ('demo', 'mcap info FILE'),
     'demo prepare': ('demo', 'import rod_rotor_sim.recording as r; '
@@ -178,8 +193,10 @@ ROWS = {
     'long centerline': ('long', 'plot FILE --kind centerline --out OUT'),
     'long mcap-plot': ('long', 'mcap plot FILE --out OUT'),
 }
-DEFAULT_ROWS = ('demo trend,demo orbit,demo cascade,demo info,demo prepare,long info,'
-                'long prepare,long orbit,long cascade,long trend')
+DEFAULT_ROWS = ('demo floor,demo trend,demo orbit,demo cascade,demo info,demo prepare,'
+                'long info,long prepare,long orbit,long cascade,long trend')
+#: ``--only demo-plots``: the floor and every kind of ``plot`` on the demo (no hour written)
+DEMO_PLOTS = ','.join(['demo floor'] + [f'demo {k}' for k in PLOT_KINDS])
 
 
 def _run(label: str, args: list[str], env: dict | None = None, cwd=None) -> dict:
@@ -200,6 +217,26 @@ def _run(label: str, args: list[str], env: dict | None = None, cwd=None) -> dict
     if proc.returncode not in (0,):
         print('    ' + (err or out).strip().replace('\n', '\n    ')[-800:])
     return res
+
+
+def _print_demo_plots(r: dict) -> None:
+    """Each ``plot`` of the demo against the floor row of the same run (wall and CPU ratios,
+    and what the display costs above the floor), if both were run.
+    """
+    base = r.get('demo floor')
+    kinds = [k for k in PLOT_KINDS if f'demo {k}' in r]
+    if base is None or not kinds:
+        return
+    print(f'\nsame run, each demo plot / the floor ({base["wall"]:.2f} s wall, '
+          f'{base["cpu"]:.2f} s CPU: interpreter, imports, one empty figure saved):')
+    for k in kinds:
+        x = r[f'demo {k}']
+        print(f'  {k:14s}: {x["wall"]:5.2f} s wall = {x["wall"] / base["wall"]:4.2f}x, '
+              f'CPU {x["cpu"]:5.2f} s = {x["cpu"] / base["cpu"]:4.2f}x '
+              f'(+{x["cpu"] - base["cpu"]:4.2f} s above the floor), peak {x["rss_mb"]:4.0f} MB')
+    worst = max(kinds, key=lambda k: r[f'demo {k}']['wall'])
+    print(f'  slowest: {worst}, {r[f"demo {worst}"]["wall"]:.2f} s wall (target <= 1.5 s on '
+          'an idle machine; wall times grow with the load, the CPU ratios much less)')
 
 
 def bench_compression(src: Path, folder: Path) -> None:
@@ -254,7 +291,8 @@ def main(argv=None) -> int:
                     'a synthetic 48 s one)')
     ap.add_argument('--keep', default=None, help='folder for the logs (kept); default temporary')
     ap.add_argument('--only', default=DEFAULT_ROWS, help='comma-separated rows to run (default '
-                    f'{DEFAULT_ROWS}; all: {",".join(ROWS)})')
+                    f'{DEFAULT_ROWS}; all: {",".join(ROWS)}; demo-plots: the floor and '
+                    'every plot kind of the demo)')
     ap.add_argument('--before', default=None, metavar='DIR',
                     help='also run every row with PYTHONPATH=DIR (an earlier rod_rotor_sim '
                          'package), alternating, and print new/before ratios')
@@ -285,25 +323,29 @@ def main(argv=None) -> int:
             write_log(demo, 48.0)
             print(f'wrote {demo} (48 s): {demo.stat().st_size / 1e6:.0f} MB in '
                   f'{time.perf_counter() - t0:.1f} s')
+        rows = a.only.replace('demo-plots', DEMO_PLOTS).split(',')
+        for name in rows:
+            if name not in ROWS:
+                ap.error(f'--only: no row {name!r} (rows: {", ".join(ROWS)}, demo-plots)')
         long = folder / f'long{a.minutes:g}min.mcap'
-        if not long.exists():
+        if any(ROWS[name][0] == 'long' for name in rows) and not long.exists():
             t0 = time.perf_counter()
             n = write_log(long, 60.0 * a.minutes)['messages']
             print(f'wrote {long} ({a.minutes:g} min): {n} messages, '
                   f'{long.stat().st_size / 1e9:.2f} GB in {time.perf_counter() - t0:.1f} s')
         out = folder / 'plots'
-        print(f'readers (each in its own process; demo {demo.stat().st_size / 1e6:.0f} MB, '
-              f'long {long.stat().st_size / 1e9:.2f} GB; load average '
-              f'{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):')
+        size = (f', long {long.stat().st_size / 1e9:.2f} GB' if long.exists() else '')
+        print(f'readers (each in its own process; demo {demo.stat().st_size / 1e6:.0f} MB'
+              f'{size}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):')
         r, rb = {}, {}
-        for name in a.only.split(','):
-            if name not in ROWS:
-                ap.error(f'--only: no row {name!r} (rows: {", ".join(ROWS)})')
+        for name in rows:
             which, args = ROWS[name]
             path = str(demo if which == 'demo' else long)
-            cmd = [sys.executable, '-c', args.replace('FILE', path)] if args.startswith(
-                'import') else exe + [path if x == 'FILE' else str(out) if x == 'OUT' else x
-                                      for x in args.split()]
+            out.mkdir(parents=True, exist_ok=True)
+            cmd = [sys.executable, '-c', args.replace('FILE', path).replace('OUT', str(out))] \
+                if args.startswith('import') else \
+                exe + [path if x == 'FILE' else str(out) if x == 'OUT' else x
+                       for x in args.split()]
             # run in the logs' folder: `python -c` puts the current folder first on sys.path,
             # which from a checkout would shadow --before's package
             if before_env is not None:
@@ -318,6 +360,9 @@ def main(argv=None) -> int:
                       f'{n["cpu"] / b["cpu"]:4.2f}x, wall {n["wall"]:5.2f} vs {b["wall"]:5.2f} s '
                       f'= {n["wall"] / b["wall"]:4.2f}x, peak {n["rss_mb"]:4.0f} vs '
                       f'{b["rss_mb"]:4.0f} MB')
+        _print_demo_plots(r)
+        if not any(name.startswith('long ') for name in r):
+            return 0
         ratio = 60.0 * a.minutes / 48.0
         print(f'\nsame run, long ({a.minutes:g} min) / demo (48 s) = {ratio:.0f}x the data '
               '(wall; CPU = user + system of the process and its threads):')
