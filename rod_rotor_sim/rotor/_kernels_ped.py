@@ -24,7 +24,7 @@ from ..params.vocabulary import MODEL_FAST
 from . import _kernels as _K
 from ._kernels import (
     _condense, _FILM_SOURCES, _film_jacobian, _force_rigid, _force_rotor, _jdof, _residual_acc,
-    _residual_acc_d, _station, _station_fd_jacobian, _track_contacts, C_DIRTY, C_DT_LAST,
+    _station, _station_fd_jacobian, _track_contacts, C_DIRTY, C_DT_LAST,
     C_PHI, C_RATE, C_SUB_GOOD, C_SUB_M, C_SUB_MISS, C_SUB_PEAK, C_SUB_REJ, C_SUB_STEPS,
     C_SUB_TANGENT, C_T, C_W, C_W_LAST, C_WDOT, C_WT, EXPLICIT_LEVELS, H0, IS_LENGTH, lu_factor,
     lu_solve, N, N_JOURNAL, N_PED, N_ROTOR, P_ALPHA, P_BETA, P_DIVERGE, P_FILM_ON, P_GAMMA,
@@ -85,15 +85,19 @@ def _force_housed(q, v, wbar, mid, pk, par, f):
     relative to its housing (the bore moves with the housing), and equal and opposite on the
     housing.
     """
-    for s in range(2):
-        o = 10 * s
-        h = H0 + 2 * s
-        fx, fy = _station(q[o] - q[h], q[o + 1] - q[h + 1], v[o] - v[h], v[o + 1] - v[h + 1],
-                          wbar, mid, pk, par)
-        f[o] += fx
-        f[o + 1] += fy
-        f[h] -= fx
-        f[h + 1] -= fy
+    # unrolled by hand (as in _force_rigid): constant indices
+    fx, fy = _station(q[0] - q[H0], q[1] - q[H0 + 1], v[0] - v[H0], v[1] - v[H0 + 1],
+                      wbar, mid, pk, par)
+    f[0] += fx
+    f[1] += fy
+    f[H0] -= fx
+    f[H0 + 1] -= fy
+    fx, fy = _station(q[10] - q[H0 + 2], q[11] - q[H0 + 3], v[10] - v[H0 + 2],
+                      v[11] - v[H0 + 3], wbar, mid, pk, par)
+    f[10] += fx
+    f[11] += fy
+    f[H0 + 2] -= fx
+    f[H0 + 3] -= fy
 
 
 @njit_cached(*_SOURCES, **HOT)
@@ -116,7 +120,7 @@ def _looseness(q, par, f):
                 f[i] -= kc * (d + g)
 
 
-@njit_cached(*_SOURCES, **HOT)
+@njit_cached(*_SOURCES, inline='always', **HOT)
 def _journal_forces_jac_ped(q, v, wbar, mid, pk, par, f, jac):
     """Pedestals: :func:`_journal_forces_jac` of each journal relative to its housing (the
     film and the wall are the housing's), the force's reaction added to the housing.
@@ -158,7 +162,7 @@ def _factor_journals_ped(ws, piv, jac, c1, tangent):
 @njit_cached(*_SOURCES, inline='always', **HOT)
 def _factor_housings(ws, jac, c1, tangent):
     """Pedestals: per bearing Q = (D_h - J)^-1, J Q, Q J into ws[WS_STEP] rows ROW_Q + s, and
-    the journal block (ws[WS_STEP][:4, :4]) reduced by J + J Q J.
+    the journal block (ws[WS_STEP][:4, :4]) reduced by J + J Q J (= J Q D_h).
     """
     A0 = ws[WS_K0]
     C = ws[WS_STEP]
@@ -170,8 +174,10 @@ def _factor_housings(ws, jac, c1, tangent):
             j01 = jac[s, 0, 1] + c1 * jac[s, 0, 3]
             j10 = jac[s, 1, 0] + c1 * jac[s, 1, 2]
             j11 = jac[s, 1, 1] + c1 * jac[s, 1, 3]
-        d00 = A0[h, h] - j00
-        d11 = A0[h + 1, h + 1] - j11
+        a00 = A0[h, h]
+        a11 = A0[h + 1, h + 1]
+        d00 = a00 - j00
+        d11 = a11 - j11
         r = 1.0 / (d00 * d11 - j01 * j10)
         q00 = d11 * r
         q01 = j01 * r
@@ -194,11 +200,13 @@ def _factor_housings(ws, jac, c1, tangent):
         row[9] = q00 * j01 + q01 * j11
         row[10] = q10 * j00 + q11 * j10
         row[11] = q10 * j01 + q11 * j11
+        # J + J Q J = J (I + Q J) = J Q D with D = diag(A0[h, h], A0[h+1, h+1]), since
+        # Q (D - J) = I: four products instead of twelve (no difference taken: no cancellation)
         o = 2 * s
-        C[o, o] -= j00 + jq00 * j00 + jq01 * j10
-        C[o, o + 1] -= j01 + jq00 * j01 + jq01 * j11
-        C[o + 1, o] -= j10 + jq10 * j00 + jq11 * j10
-        C[o + 1, o + 1] -= j11 + jq10 * j01 + jq11 * j11
+        C[o, o] -= jq00 * a00
+        C[o, o + 1] -= jq01 * a11
+        C[o + 1, o] -= jq10 * a00
+        C[o + 1, o + 1] -= jq11 * a11
 
 
 @njit_cached(*_SOURCES, inline='always', **HOT)
@@ -254,6 +262,20 @@ def _housing_back(b, C, x4):
         yj = x4[2 * s_ + 1]
         b[h] = row[0] * bx + row[1] * by - (row[8] * xj + row[9] * yj)
         b[h + 1] = row[2] * bx + row[3] * by - (row[10] * xj + row[11] * yj)
+
+
+@njit_cached(*_SOURCES, **HOT)
+def _residual_acc_ped(q, v, f, minv, D, K, out):
+    """:func:`_kernels._residual_acc_d` on the 16 DOFs of the pedestal model: the housings'
+    rows of D and K are diagonal (the same arithmetic; constant bounds, so both loops unroll).
+    """
+    for i in range(N):
+        s = f[i]
+        for j in range(N):
+            s -= D[i, j] * v[j] + K[i, j] * q[j]
+        out[i] = s * minv[i]
+    for i in range(N, N_PED):
+        out[i] = (f[i] - D[i, i] * v[i] - K[i, i] * q[i]) * minv[i]
 
 
 @njit_cached(*_SOURCES, **HOT)
@@ -328,7 +350,7 @@ def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
     nc = max(ncorr, 1)
     for k in range(nc):
         _force_ped(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
-        _residual_acc_d(q1, v1, f, minv, D, K, dq)
+        _residual_acc_ped(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
         for r in range(N, n):     # housings (pedestals)
@@ -364,11 +386,13 @@ def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
 
 @njit_cached(*_SOURCES, **HOT)
 def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
-                  t_out, phi_out, w_out, q_out, h_out, ev, ev_kind, ev_n, cstate, cpeak):
+                  t_out, phi_out, w_out, q_out, h_out, h_scale, hv_scale, ev, ev_kind, ev_n,
+                  cstate, cpeak):
     """:func:`run_block` on pedestals (16 DOFs, :func:`_newmark_step_ped`).  ``q_out`` (n, 12)
     rows: the probes' view of the 12 rotor DOFs (journals relative to their housings);
-    ``h_out`` (n, 12): the housings' q (xHA, yHA, xHB, yHB), their dq/dT, and the journals'
-    absolute q (xA, yA, xB, yB).
+    ``h_out`` (n, 12): the housings' q times ``h_scale`` (the clearance: [m]; xHA, yHA, xHB,
+    yHB), their dq/dT times ``hv_scale`` (c omega_ref: [m/s]), and the journals' absolute q
+    (xA, yA, xB, yB; dimensionless).  Scaled here, the caller copies nothing per sample.
     """
     vec = ws[WS_VEC]            # scratch vectors (this function allocates nothing)
     f = vec[0]
@@ -466,8 +490,8 @@ def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, ja
             for k in range(2):
                 q_out[i, 10 * s_ + k] -= q1[H0 + 2 * s_ + k]
         for r in range(nd - N):
-            h_out[i, r] = q1[N + r]
-            h_out[i, nd - N + r] = v1[N + r]
+            h_out[i, r] = q1[N + r] * h_scale
+            h_out[i, nd - N + r] = v1[N + r] * hv_scale
         for s_ in range(2):     # the journals where they are (the validity check's chord)
             h_out[i, 8 + 2 * s_] = q1[10 * s_]
             h_out[i, 9 + 2 * s_] = q1[10 * s_ + 1]

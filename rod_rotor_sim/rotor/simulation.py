@@ -224,13 +224,12 @@ class Simulation:
         self._w = np.zeros(n)
         self._rpm = np.zeros(n)
         # pedestals: _qd gets the probes' view of the 12 rotor DOFs (journals relative to
-        # their housings), _hd the housings' q (4) and dq/dT (4) and the journals' absolute q
+        # their housings), _hd the housings' q [m] (4) and velocity [m/s] (4), written so by
+        # the kernel (Block.housing*: views), and the journals' absolute q (dimensionless)
         self._qd = np.zeros((n, N_DOF))
         self._qs = np.zeros((n, N_DOF))
         if self.pedestal:
             self._hd = np.zeros((n, 12))
-            self._hs = np.zeros((n, 4))
-            self._hv = np.zeros((n, 4))
         self._contact = np.zeros(n, dtype=bool)
         self._eps_work = np.zeros(n)
 
@@ -266,17 +265,15 @@ class Simulation:
                 self._jac, self._T[lo:hi], self._phi[lo:hi], self._w[lo:hi], self._qd[lo:hi])
         tail = (self._ev, self._ev_kind, self._ev_n, self._cstate, self._cpeak)
         if self.pedestal:
-            return KP.run_block_ped(*args, self._hd[lo:hi], *tail)
+            c = self.scales.clearance
+            return KP.run_block_ped(*args, self._hd[lo:hi], c, c * self.scales.omega_ref,
+                                    *tail)
         return K.run_block(*args, *tail)
 
     def _finish(self, n: int, events) -> Block:
         sc = self.scales
         np.multiply(self._T[:n], 1.0 / sc.omega_ref, out=self._t[:n])
         qv = self._qd[:n]                    # what the probes see (dimensionless)
-        if self.pedestal:
-            c = self.scales.clearance
-            np.multiply(self._hd[:n, :4], c, out=self._hs[:n])
-            np.multiply(self._hd[:n, 4:8], c * self.scales.omega_ref, out=self._hv[:n])
         np.multiply(qv, self._scale, out=self._qs[:n])
         np.multiply(self._w[:n], sc.rpm_from_wbar(1.0), out=self._rpm[:n])
         rub = self._par[K.P_RUB_EPS]
@@ -292,7 +289,7 @@ class Simulation:
         block = Block(self._t[:n], self._phi[:n], self._qs[:n], qv, self._rpm[:n],
                       c, events, self._check_validity(n, eps_max))
         if self.pedestal:
-            block.housing, block.housing_velocity = self._hs[:n], self._hv[:n]
+            block.housing, block.housing_velocity = self._hd[:n, :4], self._hd[:n, 4:8]
         return block
 
     def _check_validity(self, n: int, eps_max) -> list:
@@ -409,6 +406,9 @@ class Simulation:
             for k, (jx, jy) in enumerate(JOURNALS):
                 self._qd[:n, jx] -= self._hd[:n, 2 * k]
                 self._qd[:n, jy] -= self._hd[:n, 2 * k + 1]
+            c = self.scales.clearance              # in SI, as the kernel writes them
+            self._hd[:n, :4] *= c
+            self._hd[:n, 4:8] *= c * self.scales.omega_ref
         self._q[:] = sol.y[:nd, -1]
         self._v[:] = sol.y[nd:, -1]
         clock[K.C_T], clock[K.C_PHI], clock[K.C_W] = Tg[-1], phig[-1], wg[-1]
