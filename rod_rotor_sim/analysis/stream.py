@@ -1242,8 +1242,11 @@ def _from_shared(buf: np.ndarray, layout) -> tuple[dict, list]:
             [tuple(get(m) for m in blk) for blk in blocks])
 
 
-def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=None) -> None:
-    """The child of :class:`AnalyzerProcess`: a StreamAnalyzer answering requests."""
+def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=None,
+            first=None) -> None:
+    """The child of :class:`AnalyzerProcess`: ``first()``'s answer if there is one, then a
+    StreamAnalyzer answering requests.
+    """
     import signal
     if parent_end is not None:
         # a forked child inherits the parent's end of the pipe: closed here, a parent killed
@@ -1261,6 +1264,15 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=No
         # each) nor copy its pages
         import gc
         gc.freeze()
+    if first is not None:
+        try:
+            answer = ('ok', first())
+        except Exception as exc:            # noqa: BLE001  reported to the parent, raised there
+            answer = ('error', f'{type(exc).__name__}: {exc}')
+        try:
+            conn.send(answer)
+        except OSError:                     # the parent went away
+            return
     sa = StreamAnalyzer(values, timing=timing)
     parent = os.getppid()
     while True:
@@ -1313,11 +1325,13 @@ class AnalyzerProcess:
     context).  ``encode``: a function applied to every result in the child, whose return
     values :meth:`results` gives instead (e.g. to CDR bytes: the results' own pickling cost
     the caller about half of what the analysis saved it, measured).  An error in the child
-    raises RuntimeError at :meth:`results`.
+    raises RuntimeError at :meth:`results`.  ``first``: a function (no arguments) the child
+    calls before anything else, whose return value :meth:`first_result` gives: a piece of the
+    caller's own start-up done on the second core (the offline engine's static equilibrium).
     """
 
     def __init__(self, values: dict, *, timing: bool = False, start: str | None = None,
-                 encode=None):
+                 encode=None, first=None):
         import multiprocessing as mp
         missing = [k for k in _REQUIRED if k not in values]
         if missing:                         # fail here, not in the child
@@ -1336,10 +1350,11 @@ class AnalyzerProcess:
         self._proc = ctx.Process(target=_worker,
                                  args=(child, dict(values), timing, encode,
                                        self._conn if start == 'fork' else None,
-                                       self._shared),
+                                       self._shared, first),
                                  daemon=True, name='stream-analyzer')
         self._proc.start()
         child.close()
+        self._first = first is not None     # first()'s answer not read yet
         self.outstanding = 0
         self.stats: dict | None = None      # the child's statistics, after close()
         self.compute_s: float | None = None
@@ -1364,8 +1379,28 @@ class AnalyzerProcess:
             raise ValueError(f'not changeable while running: {", ".join(bad)}')
         self._conn.send(('set', dict(changes)))
 
+    def first_result(self):
+        """What ``first()`` returned in the child (waits for it; once).  RuntimeError if it
+        raised or the child ended.
+        """
+        if not self._first:
+            raise RuntimeError('first_result: no first() answer outstanding')
+        try:
+            kind, payload = self._conn.recv()
+        except EOFError:
+            raise RuntimeError('the analyzer process ended unexpectedly') from None
+        self._first = False
+        if kind == 'error':
+            raise RuntimeError(f'analyzer process: {payload}')
+        return payload
+
     def results(self) -> list:
         """The results of the oldest outstanding push (waits for the child)."""
+        if self._first:                     # (first()'s answer comes before any result)
+            try:
+                self.first_result()
+            except RuntimeError:
+                pass
         if not self.outstanding:
             return []
         try:
@@ -1383,7 +1418,7 @@ class AnalyzerProcess:
         """
         out = []
         if self._proc.is_alive():
-            while self.outstanding:
+            while self.outstanding or self._first:
                 out += self.results()
             self._conn.send(('close',))
             kind, payload = self._conn.recv()

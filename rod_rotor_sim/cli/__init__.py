@@ -53,6 +53,7 @@ def _import(module: str):
 
 
 def main(argv: list[str] | None = None) -> int:
+    own_process = argv is None          # the console script / python -m: the process is ours
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in NODES:
         # Nodes parse their own ROS arguments; hand them everything after the name.
@@ -77,7 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     args = tool_parser.parse_args(argv[1:])
     from rod_rotor_sim.params import ConfigError
     try:
-        return int(module.run(args) or 0)
+        code = int(module.run(args) or 0)
+        if own_process and getattr(module, 'exit_at_once', lambda a: False)(args):
+            _exit_at_once(code)
+        return code
     except ConfigError as exc:
         print(f'rod-rotor-sim {name}: error: {exc}', file=sys.stderr)
         return 2
@@ -92,6 +96,29 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f'rod-rotor-sim {name}: interrupted', file=sys.stderr)
         return 130
+
+
+def _exit_at_once(code: int) -> None:
+    """End the process now with ``code``, without the interpreter's teardown: after an offline
+    scenario (numba, SciPy, ~1300 modules and the summary's data loaded) freeing it all took
+    0.3-0.7 s of the command's wall time, with nothing left to do.  Only when nothing else
+    could still need the exit: no other thread alive, no child process; logging and the
+    standard streams are flushed first.  Else it returns and the process exits as usual.
+    """
+    import logging
+    import multiprocessing
+    import os
+    import threading
+    if (multiprocessing.active_children()
+            or any(t is not threading.main_thread() for t in threading.enumerate())):
+        return
+    logging.shutdown()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):       # a closed or broken stream: exit as usual
+        return
+    os._exit(code)
 
 
 def check_output(path, force: bool = False, flag: str = '--out', folder: bool = False):

@@ -24,6 +24,14 @@ def add_arguments(parser):
     sub.add_parser('list', help='the shipped scenarios')
 
 
+def exit_at_once(args) -> bool:
+    """True when the process may end without the interpreter's teardown after :func:`run`
+    (``cli._exit_at_once``): an offline run, whose file and summary are done by then (a
+    live run's ROS context is left to shut down as usual).
+    """
+    return args.scenario_command == 'run' and bool(args.offline)
+
+
 def run(args) -> int:
     from rod_rotor_sim.scenario import engine, timeline
     from rod_rotor_sim.scenario.timeline import printable

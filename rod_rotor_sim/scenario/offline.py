@@ -104,7 +104,6 @@ class OfflineBackend:
             self.specs, values = self._values()
         except ConfigError as exc:
             raise RuntimeError(f'the simulator would not start: {exc}') from exc
-        self.core = SimulatorCore(values, log=self._core_log)
         self.analyzer_values = {name: spec.default for name, spec in RP.ANALYZER_SCHEMA.items()}
         # the probe model's settings the analyzer reads (the rig starts both from one config)
         for k in ('keyphasor.mark_deg', 'probes.sensitivity_v_per_mm', 'probes.x_angle_deg',
@@ -123,16 +122,23 @@ class OfflineBackend:
             # (not inside a daemonic worker, which may not have children: Dask's, a pool's)
             self.parallel = ((os.cpu_count() or 1) > 1 and 'fork' in mp.get_all_start_methods()
                              and not mp.current_process().daemon)
+        static_q = False                # SimulatorCore computes the equilibrium itself
         if self.parallel:
+            from rod_rotor_sim import rotor     # noqa: F401  numba: inherited by the child
             from rod_rotor_sim.analysis.stream import AnalyzerProcess
-            self.analyzer = AnalyzerProcess(self.analyzer_values, timing=False, start='fork',
-                                            encode=encoder)
+            # the child first computes the core's static equilibrium (SciPy's optimize and the
+            # force's kernel: ~0.7 s of start-up) while this process loads the step's kernels,
+            # opens the file and declares the parameters; the same q as computed here
+            self.analyzer = AnalyzerProcess(
+                self.analyzer_values, timing=False, start='fork', encode=encoder,
+                first=functools.partial(SimulatorCore.static_equilibrium, values))
+            SimulatorCore.warm_step(values)
         else:
             self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
             self.encoder = encoder
         self.writer = Rosbag2McapWriter(self.mcap_path, overwrite=False,
                                         compression=self.compression, chunk_interval=math.inf)
-        self._register_topics()
+        self._register_topics(values.get('support.model') == 'pedestal')
         self._encoders: dict = {}
         from rod_rotor_sim.nodes.cdr import JointStateEncoder, WaveformEncoder
         from rod_rotor_sim.nodes.sim_core import WAVEFORM_FIELDS
@@ -144,10 +150,15 @@ class OfflineBackend:
         self._next_analysis = ANALYZER_BATCH_S
         self._probe_batch: dict = {}
         self._wave_batch: list = []
-        self._declare(SIMULATOR_NODE, self.specs, {'config_file': self.config_file,
-                                                   **self.core.values})
+        self._declare(SIMULATOR_NODE, self.specs, {'config_file': self.config_file, **values})
         self._declare(ANALYZER_NODE, RP.ANALYZER_SCHEMA, self.analyzer_values)
         self._declare(MONITOR_NODE, RP.MONITOR_SCHEMA, self.monitor_values)
+        if self.parallel:
+            try:
+                static_q = self.analyzer.first_result()
+            except RuntimeError:        # then here, where its error says what is wrong
+                static_q = False
+        self.core = SimulatorCore(values, log=self._core_log, static_q=static_q)
         self._session_status('session started')
         self._defer_sigint()
         self._advance_to(0.0)
@@ -182,7 +193,7 @@ class OfflineBackend:
                 signal.signal(sig, handler)
             self._sigint_before = None
 
-    def _register_topics(self) -> None:
+    def _register_topics(self, pedestal: bool) -> None:
         from rod_rotor_sim.nodes import analyzer_messages as AM
         from rod_rotor_sim.params.vocabulary import SIMULATOR_DATA_TOPICS
         types = {'displacement': 'geometry_msgs/msg/Vector3Stamped',
@@ -199,7 +210,7 @@ class OfflineBackend:
             w.add_topic(f'{RIG_NAMESPACE}/{rel}', types[rel.rsplit('/', 1)[-1]],
                         _qos(_DATA_DEPTH))
         from rod_rotor_sim.params.vocabulary import HOUSING_TOPICS
-        for rel in HOUSING_TOPICS if self.core.sim.pedestal else ():   # support.model pedestal
+        for rel in HOUSING_TOPICS if pedestal else ():      # support.model = pedestal
             w.add_topic(f'{RIG_NAMESPACE}/{rel}', types['probes'], _qos(_DATA_DEPTH))
         for rel, cls in AM.output_topics():
             if not rel.startswith('/'):
@@ -445,6 +456,9 @@ class OfflineBackend:
 
     def stop(self) -> int:
         """Finish the recording (the engine's summary reads it back)."""
+        if self.core is None and self.parallel and self.analyzer is not None:
+            self.analyzer.__exit__(RuntimeError, None, None)    # start failed: end the child
+            self.analyzer = None
         if self.writer is None:
             self._restore_sigint()
             return 0

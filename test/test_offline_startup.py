@@ -1,0 +1,115 @@
+"""The offline engine's start-up split over two cores and its fast exit (issue 18): the static
+equilibrium computed in the analyzer child gives the core the very state it computes itself;
+the child's ``first()`` answer comes before its results and an error in it is the caller's
+RuntimeError; ``rod-rotor-sim scenario run --offline`` skips the interpreter's teardown only
+when nothing else could need it.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from rod_rotor_sim.analysis import stream as S
+
+from test_analysis_stream import rotor_blocks, values  # noqa: F401  (the module's fixture)
+
+fork_only = pytest.mark.skipif('fork' not in mp.get_all_start_methods(),
+                               reason='the offline engine forks its analyzer child')
+
+
+def _demo_values(**over):
+    from rod_rotor_sim.scenario.offline import OfflineBackend
+    from rod_rotor_sim.scenario.timeline import load_scenario
+    _specs, vals = OfflineBackend(load_scenario('demo'), 'unused.mcap')._values()
+    vals.update(over)
+    return vals
+
+
+def test_a_core_given_the_static_equilibrium_runs_exactly_as_one_that_computes_it():
+    from rod_rotor_sim.nodes.sim_core import SimulatorCore
+    vals = _demo_values()
+    own = SimulatorCore(vals)
+    q = SimulatorCore.static_equilibrium(vals)
+    given = SimulatorCore(vals, static_q=q)
+    # at rest at the equilibrium (a journal below its centre: y > 0 is down), not centred
+    assert np.abs(q).max() > 0.05 and np.all(given.sim.state[1] == 0.0)
+    for a, b in zip(own.sim.state_T, given.sim.state_T):
+        np.testing.assert_array_equal(a, b)
+    n = 2 * int(vals['integration.steps_per_rev'])
+    oa, ob = own.advance(n), given.advance(n)
+    np.testing.assert_array_equal(oa.grid, ob.grid)
+    for s in oa.volts:
+        np.testing.assert_array_equal(oa.volts[s], ob.volts[s])
+    # None (no equilibrium found elsewhere): the core's own fallback, the centred journals
+    centred = SimulatorCore(vals, static_q=None)
+    assert not np.any(centred.sim.state_T[0])
+
+
+@fork_only
+def test_the_childs_first_answer_comes_first_and_its_results_are_unchanged(
+        rotor_blocks):                                          # noqa: F811
+    probes, blocks = rotor_blocks[1], rotor_blocks[0][:12]
+    ref = S.StreamAnalyzer(values(), timing=False)
+    want = [r for b, (t, v) in probes.items() for r in ref.push_probes(b, t, v)]
+    want += ref.push_waveforms(blocks)
+    with S.AnalyzerProcess(values(), start='fork', first=lambda: np.arange(3.0)) as ap:
+        ap.push(probes, blocks)         # sent before the first answer is read
+        np.testing.assert_array_equal(ap.first_result(), [0.0, 1.0, 2.0])
+        with pytest.raises(RuntimeError, match='no first'):
+            ap.first_result()
+        got = ap.results()
+    assert [type(r) for r in got] == [type(r) for r in want] and len(want) > 10
+    assert repr(got) == repr(want)
+
+
+@fork_only
+def test_an_error_in_the_childs_first_is_raised_and_the_child_still_analyses(
+        rotor_blocks):                                          # noqa: F811
+    probes, blocks = rotor_blocks[1], rotor_blocks[0][:12]
+
+    def fails():
+        raise ValueError('no equilibrium here')
+    with S.AnalyzerProcess(values(), start='fork', first=fails) as ap:
+        with pytest.raises(RuntimeError, match='ValueError: no equilibrium here'):
+            ap.first_result()
+        ap.push(probes, blocks)
+        assert ap.results()
+    # an answer never read is skipped by results() and close()
+    ap = S.AnalyzerProcess(values(), start='fork', first=lambda: 'unread')
+    ap.push(probes, blocks)
+    assert ap.results() and ap.close() == []
+
+
+def test_only_an_offline_scenario_run_exits_without_the_teardown():
+    from rod_rotor_sim.cli import scenario
+    ns = argparse.Namespace
+    assert scenario.exit_at_once(ns(scenario_command='run', offline=True))
+    assert not scenario.exit_at_once(ns(scenario_command='run', offline=False))
+    assert not scenario.exit_at_once(ns(scenario_command='list'))
+
+
+@pytest.mark.parametrize('thread, code', [(False, 3), (True, 0)])
+def test_the_fast_exit_flushes_and_waits_for_nothing_else(thread, code):
+    # a thread still alive (here a non-daemon one that ends soon): the usual exit, which
+    # joins it -- its line is printed; else os._exit(3) with the buffered output flushed
+    script = textwrap.dedent(f"""
+        import sys, threading, time
+        from rod_rotor_sim.cli import _exit_at_once
+        if {thread}:
+            threading.Thread(target=lambda: (time.sleep(0.3), print('thread done'))).start()
+        print('buffered', end='')
+        sys.stderr.write('err')
+        _exit_at_once(3)
+        print(' returned')
+    """)
+    res = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == code, res.stderr
+    assert res.stderr == 'err'
+    assert res.stdout == ('buffered returned\nthread done\n' if thread else 'buffered')
