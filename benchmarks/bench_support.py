@@ -1,17 +1,26 @@
 """Cost per step of the bearing pedestals (``support.model: pedestal``, docs/MODEL.md 14)
 against the rigid supports, measured in the same run.
 
-Run: ``python -m benchmarks.bench_support [--quick]``.  Each round runs the rigid rotor right
-before each pedestal variant (pairs, so that load changes between pairs cancel); the ratio is
-the median over the rounds of (CPU time per step, pedestal)/(CPU time per step, rigid) with the
-quartiles beside it, for ``Simulation.advance`` (what a caller pays: the compiled loop and the
-block's arrays) and for the compiled loop alone (``_kernels.run_block`` and
-``_kernels_ped.run_block_ped``).  Settings: the shipped defaults (fast film, tangent, 120
-steps/rev), wbar 1.18, kernels loaded first.
+Run: ``python -m benchmarks.bench_support [--quick]``.  Each round runs the rigid rotor and each
+pedestal variant in pairs (the order alternating from round to round, so that load changes and
+cache warmth between the two cancel); the ratio is the median over the rounds of (CPU time per
+step, pedestal)/(CPU time per step, rigid) with the quartiles beside it, for
+``Simulation.advance`` (what a caller pays: the compiled loop and the block's arrays) and for
+the compiled loop alone (``_kernels.run_block`` and ``_kernels_ped.run_block_ped``).  Beside
+them the ratio of the compiled loop's user-space instructions per step (Linux perf counter of
+this thread, ``perf_event_open``; "n/a" where the kernel refuses it): on a machine shared with
+other jobs the CPU-time ratios move by several per cent with the load, the instruction count
+does not.  Settings: the shipped defaults (fast film, tangent, 120 steps/rev), wbar 1.18,
+kernels loaded first.
 """
 from __future__ import annotations
 
 import argparse
+import ctypes
+import fcntl
+import os
+import platform
+import struct
 import time
 
 import numpy as np
@@ -44,16 +53,60 @@ def _advance_cost(sim, n):
     return (time.process_time() - t0) / n
 
 
-def _kernel_cost(sim, n):
+class InstructionCounter:
+    """User-space instructions retired by this thread (``perf_event_open``, x86-64/aarch64
+    Linux); :attr:`ok` False where the counter cannot be opened (then :meth:`count` gives
+    None).
+    """
+
+    _SYSCALL = {'x86_64': 298, 'aarch64': 241}
+    _ENABLE, _DISABLE, _RESET = 0x2400, 0x2401, 0x2403
+
+    def __init__(self):
+        self.fd = -1
+        nr = self._SYSCALL.get(platform.machine())
+        if nr is None:
+            return
+        attr = bytearray(128)       # struct perf_event_attr (size 128, PERF_ATTR_SIZE_VER7)
+        struct.pack_into('IIQ', attr, 0, 0, 128, 1)     # HARDWARE, size, INSTRUCTIONS
+        # flags: disabled (bit 0), exclude_kernel (bit 5), exclude_hv (bit 6)
+        struct.pack_into('Q', attr, 40, (1 << 0) | (1 << 5) | (1 << 6))
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            self.fd = libc.syscall(nr, ctypes.create_string_buffer(bytes(attr)), 0, -1, -1, 0)
+        except (OSError, AttributeError):
+            self.fd = -1
+
+    @property
+    def ok(self) -> bool:
+        return self.fd >= 0
+
+    def count(self, fn):
+        """Instructions ``fn()`` took (None without a counter)."""
+        if not self.ok:
+            fn()
+            return None
+        fcntl.ioctl(self.fd, self._RESET, 0)
+        fcntl.ioctl(self.fd, self._ENABLE, 0)
+        fn()
+        fcntl.ioctl(self.fd, self._DISABLE, 0)
+        return struct.unpack('Q', os.read(self.fd, 8))[0]
+
+
+def _kernel_cost(sim, n, counter):
+    """(CPU s per step, instructions per step or None) of the compiled loop alone."""
     sim._alloc(n)
     t0 = time.process_time()
-    sim._run(n, 0, n)
-    return (time.process_time() - t0) / n
+    ins = counter.count(lambda: sim._run(n, 0, n))
+    return (time.process_time() - t0) / n, (None if ins is None else ins / n)
 
 
 def support(quick=False, rounds=9):
-    """Print and return {variant: (advance ratio, kernel ratio)} (medians over the rounds)."""
+    """Print and return {variant: (advance ratio, kernel ratio, instruction ratio or None)}
+    (medians over the rounds).
+    """
     revs = 100 if quick else 300
+    counter = InstructionCounter()
     base = load_config(CFG)
     rpm = Simulation(base).scales.rpm_from_wbar(1.18)
     rows = []
@@ -62,30 +115,46 @@ def support(quick=False, rounds=9):
         rigid = _sim(p.with_updates({'support.model': 'rigid'}))
         rows.append((name, rigid, _sim(p)))
     n = revs * rows[0][1].steps_per_rev
-    res = {name: ([], [], []) for name, _, _ in rows}
-    for _ in range(rounds):
+    res = {name: ([], [], [], [], []) for name, _, _ in rows}
+    load0 = os.getloadavg()[0]
+    for k in range(rounds):
         for name, rigid, ped in rows:
-            adv, ker, us = res[name]
-            a_r, a_p = _advance_cost(rigid, n), _advance_cost(ped, n)
-            k_r, k_p = _kernel_cost(rigid, n), _kernel_cost(ped, n)
+            adv, ker, us, ins, ipr = res[name]
+            pair = (rigid, ped) if k % 2 == 0 else (ped, rigid)
+            a = {id(s): _advance_cost(s, n) for s in pair}
+            c = {id(s): _kernel_cost(s, n, counter) for s in pair}
+            a_r, a_p = a[id(rigid)], a[id(ped)]
+            (k_r, i_r), (k_p, i_p) = c[id(rigid)], c[id(ped)]
             adv.append(a_p / a_r)
             ker.append(k_p / k_r)
             us.append((a_r * 1e6, a_p * 1e6))
+            if i_r is not None:
+                ins.append(i_p / i_r)
+                ipr.append((i_r, i_p))
+    load1 = os.getloadavg()[0]
     print(f'\n== bearing supports: cost per step vs rigid supports, {n} steps per run, '
-          f'{rounds} rounds of (rigid, pedestal) pairs, CPU time (process_time)')
+          f'{rounds} rounds of (rigid, pedestal) pairs (order alternating), CPU time '
+          f'(process_time); load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} CPUs')
     print('| variant | us/step rigid, pedestal (median) | advance: ratio (quartiles) | '
-          'compiled loop: ratio (quartiles) | step control |')
-    print('|---|---|---|---|---|')
+          'compiled loop: ratio (quartiles) | instructions/step rigid, pedestal: ratio | '
+          'step control |')
+    print('|---|---|---|---|---|---|')
     out = {}
     for name, rigid, ped in rows:
-        adv, ker, us = (np.array(x) for x in res[name])
+        adv, ker, us, ins, ipr = (np.array(x) for x in res[name])
         qa = np.percentile(adv, [25, 50, 75])
         qk = np.percentile(ker, [25, 50, 75])
         sc = ped.step_control
-        out[name] = (qa[1], qk[1])
+        if len(ins):
+            ri = float(np.median(ins))
+            ic = (f'{np.median(ipr[:, 0]):.0f}, {np.median(ipr[:, 1]):.0f}: {ri:.3f}')
+        else:
+            ri, ic = None, 'n/a'
+        out[name] = (qa[1], qk[1], ri)
         print(f'| {name} | {np.median(us[:, 0]):.2f}, {np.median(us[:, 1]):.2f} | '
               f'{qa[1]:.3f} ({qa[0]:.3f}-{qa[2]:.3f}) | {qk[1]:.3f} ({qk[0]:.3f}-{qk[2]:.3f}) '
-              f'| {sc["refined_steps"]} refined, peak {sc["peak_substeps"]} |', flush=True)
+              f'| {ic} | {sc["refined_steps"]} refined, peak {sc["peak_substeps"]} |',
+              flush=True)
     return out
 
 
