@@ -234,3 +234,75 @@ def test_a_streamed_record_is_read_while_the_drawing_imports_load(
     assert plot.main([str(rig_log), '--kind', 'trend', '--out', str(tmp_path)]) == 0
     assert events == ['read', 'imports done', 'figure, 0 preload running'], events
     assert gc.isenabled()
+
+
+def test_key_sampler_equals_sampling_the_whole_displacement():
+    """The Poincaré maps of a log without the analyzer's topic (mcap plot): the displacement at
+    the key pulses, from the few samples the sampler keeps of each block as it is read --
+    equal to numpy.interp on the whole series (duplicated instants, a pulse on a sample,
+    pulses outside the span, pulse blocks arriving before or after their samples).
+    """
+    from rod_rotor_sim.recording.logs import _KeySampler
+    rng = np.random.default_rng(5)
+    t = np.sort(rng.uniform(0.0, 10.0, 4000))
+    t[101] = t[100]                                 # one instant twice, other values
+    x, y = rng.standard_normal((2, t.size))
+    keys = np.sort(np.append(rng.uniform(-0.5, 10.5, 299), t[2000]))  # one on a sample
+    s = _KeySampler()
+    cuts = np.sort(rng.choice(np.arange(1, t.size), 40, replace=False))
+    kcuts = np.searchsorted(keys, t[cuts] - 0.05)   # pulses logged a little late
+    for tb, xb, yb, kb in zip(np.split(t, cuts), np.split(x, cuts), np.split(y, cuts),
+                              np.split(keys, kcuts)):
+        if rng.random() < 0.5:
+            s.add_keys(kb)
+            s.add('a', tb, xb, yb)
+        else:
+            s.add('a', tb, xb, yb)
+            s.add_keys(kb)
+    kept = sum(len(p[1]) for p in s.kept['a'] + s.pending['a'])
+    got = s.poincare(keys.tolist())['a']
+    kk = [k for k in keys if t[0] <= k <= t[-1]]
+    assert got.t == kk and len(kk) < len(keys)
+    assert np.array_equal(got.x, np.interp(kk, t, x)) and np.array_equal(got.y,
+                                                                         np.interp(kk, t, y))
+    assert kept <= 2 * len(keys) + 2 * 41 + 2 < len(t) / 5     # what np.interp needs
+    # pulses that come after data already reduced (out of order): no answer, read whole
+    s = _KeySampler()
+    s.add_keys(np.array([5.0]))
+    s.add('a', t[:50], x[:50], y[:50])
+    s.add_keys(np.array([6.0, t[10]]))
+    assert s.poincare([5.0, 6.0, t[10]]) is None
+
+
+def test_mcap_plot_without_a_poincare_topic_reads_the_displacement_it_draws(
+        tmp_path, unpacked):
+    """No analyzer Poincaré topic: the maps are sampled from the displacement in the first
+    pass (which every chunk needs anyway: each holds speed and key pulses), the orbits' and
+    spectra's windows read in the second; nothing else of the displacement is held, and
+    the figures' data equal the whole read's.
+    """
+    from benchmarks.bench_longlog import write_log
+    from rod_rotor_sim.recording import logs
+    path = tmp_path / 'plain.mcap'
+    write_log(path, 6.0, chunk_size=1 << 19)         # no poincare topic
+    whole = logs.collect(path)                       # everything, one pass
+    n_chunks = len(unpacked)                         # those holding the plot's topics
+    assert 5 < n_chunks < len(McapLog(path).index().chunks) and not whole[1]
+    unpacked.clear()
+    disp, poin, speed, _, keys, _ = logs.collect(path, 2.0)
+    # those chunks once, then the windows' (the last 2 s of the 6-s plateau + margins)
+    assert n_chunks < len(unpacked) <= n_chunks * 1.7, (len(unpacked), n_chunks)
+    assert keys == whole[4] and speed.t == whole[2].t          # read once, not twice
+    assert sorted(poin) == sorted(whole[0])
+    for name, s in whole[0].items():
+        t = np.asarray(s.t)
+        kk = [k for k in keys if t[0] <= k <= t[-1]]    # plot_log's sampling of the whole
+        assert poin[name].t == kk and len(kk) > 150
+        assert np.array_equal(poin[name].x, np.interp(kk, t, s.x))
+        assert np.array_equal(poin[name].y, np.interp(kk, t, s.y))
+        p = disp[name]
+        assert 0 < len(p.t) < 0.6 * len(t)
+        assert np.array_equal(p.t[p.t >= t[-1] - 2.0], t[t >= t[-1] - 2.0])
+    files = logs.plot_log(path, tmp_path / 'png')
+    assert [f.name for f in files] == ['orbits.png', 'spectra.png', 'poincare.png',
+                                       'speed.png']

@@ -235,17 +235,29 @@ def collect(path, window_s: float | None = None):
     and Poincaré topics hold numpy arrays).  With ``window_s`` (what :func:`plot_log` draws
     from the displacement: the last ``window_s`` of each speed plateau) a finished file is
     read in two passes: everything but the displacement, then the displacement of those
-    windows only (their chunks), so memory does not grow with the log's length.
+    windows only (their chunks), so memory does not grow with the log's length.  A log
+    with a keyphasor but no analyzer Poincaré topic has its maps sampled from the
+    displacement (:func:`plot_log`): then the first pass also reads the displacement, kept
+    only where the sampling at the key pulses needs it (:class:`_KeySampler`), and the
+    Poincaré series returned are those samples (equal to sampling the whole displacement).
     """
     import numpy as np
     log = McapLog(path)
     got = _Collected()
     two_pass = window_s is not None and log.indexed()
-    log_ranges = None
+    log_ranges, sampled = None, {}
     if two_pass:
-        got.read(log, path, lambda topic, ty: not _is_disp(topic, ty))
-        log_ranges = _plateau_ranges(got, window_s)
-        two_pass = log_ranges is not None
+        got.sampler = _KeySampler() if _samples_poincare(log) else None
+        got.read(log, path,
+                 lambda topic, ty: not _is_disp(topic, ty) or got.sampler is not None)
+        if got.sampler is not None:
+            sampled = got.sampler.poincare(got.keys)
+            got.sampler = None
+        if sampled is not None:     # (None: key pulses out of order: the displacement whole)
+            log_ranges = _plateau_ranges(got, window_s, sampled=bool(sampled))
+        sampled = sampled or {}
+    # after a first pass only the displacement is left to read (of the windows, or whole:
+    # the rest read again doubled the key pulses and the speed profile)
     got.read(log, path, (lambda topic, ty: _is_disp(topic, ty)) if two_pass else None,
              log_ranges)
 
@@ -258,7 +270,127 @@ def collect(path, window_s: float | None = None):
         return out
     disp = defaultdict(Series, joined(got.disp))
     poincare = defaultdict(Series, joined(got.poin))
+    poincare.update(sampled)
     return disp, poincare, got.speed, got.speed_log, got.keys, got.changes
+
+
+def _samples_poincare(log) -> bool:
+    """True if :func:`plot_log` samples the Poincaré maps from the displacement: a finished
+    log with a keyphasor topic and no analyzer Poincaré topic (from its summary section).
+    """
+    types = {cid: (log.schemas[ch.schema_id].name if ch.schema_id in log.schemas else '')
+             for cid, ch in log.channels.items()}
+    tops = [(ch.topic, types[cid]) for cid, ch in log.channels.items()]
+    return any(ty == 'sensor_msgs/msg/TimeReference' and t.endswith('/keyphasor')
+               for t, ty in tops) and not any(
+        ty == 'geometry_msgs/msg/PointStamped' and t.endswith('/analysis/poincare')
+        for t, ty in tops)
+
+
+class _KeySampler:
+    """The displacement reduced, block by block as it is read, to the samples that
+    ``numpy.interp`` at the key pulses needs: for every pulse, the last sample at or before
+    it and the first after it (all samples at those instants), plus each block's first and
+    last instants (a pulse's neighbours may lie in other blocks).  Sampling these equals
+    sampling the whole displacement, which is never held (an hour of four 160-Hz stations:
+    ~0.5 GB before).
+
+    A block is reduced once a pulse later than its last sample has arrived: the pulses come
+    in time order in the file (the keyphasor topic is one publisher's), so every pulse inside
+    the block is known by then; the rest at the end.  A pulse that arrives inside data already
+    reduced (out of order) makes :meth:`poincare` return None (the caller reads whole).
+    """
+
+    def __init__(self):
+        self.pending = defaultdict(list)    # name -> [(seq, t, x, y)] not reduced yet
+        self.kept = defaultdict(list)       # name -> [(seq, t, x, y)] reduced
+        self.span = {}                      # name -> [first, last] instant [s]
+        self.keys = []                      # pulse instants [s], arrays in file order
+        self.latest = -math.inf             # latest pulse so far [s]
+        self.reduced_to = -math.inf         # latest instant of a reduced block [s]
+        self.in_order = True
+        self._seq = 0
+
+    def add_keys(self, k) -> None:
+        """Key pulse instants [s] of one block, in file order."""
+        import numpy as np
+        if not len(k):
+            return
+        if k[0] < self.latest or np.any(np.diff(k) < 0) or k.min() <= self.reduced_to:
+            self.in_order = False
+        self.keys.append(np.asarray(k, float))
+        self.latest = max(self.latest, float(k.max()))
+        self._flush(final=False)
+
+    def add(self, name: str, t, x, y) -> None:
+        """One block of a station's displacement (stamps [s], x, y [m])."""
+        if not len(t):
+            return
+        self.pending[name].append((self._seq, t, x, y))
+        self._seq += 1
+        lo, hi = float(t.min()), float(t.max())
+        sp = self.span.setdefault(name, [lo, hi])
+        sp[0], sp[1] = min(sp[0], lo), max(sp[1], hi)
+        self._flush(final=False)
+
+    def _flush(self, final: bool) -> None:
+        for name, blocks in self.pending.items():
+            if not blocks:
+                continue
+            ready = [final or float(b[1].max()) < self.latest for b in blocks]
+            if not any(ready):
+                continue
+            for b in (b for b, r in zip(blocks, ready) if r):
+                self.kept[name].append(self._reduce(b))
+                self.reduced_to = max(self.reduced_to, float(b[1].max()))
+            self.pending[name] = [b for b, r in zip(blocks, ready) if not r]
+
+    def _keys_in(self, lo: float, hi: float):
+        """The pulses in ``[lo, hi]`` (sorted, as they came in order): from the latest
+        arrays back to the first one that ends before ``lo``.
+        """
+        import numpy as np
+        parts = []
+        for piece in reversed(self.keys):
+            if piece[-1] < lo:
+                break
+            parts.append(piece)
+        k = np.concatenate(parts[::-1]) if parts else np.zeros(0)
+        return np.sort(k[(k >= lo) & (k <= hi)])
+
+    def _reduce(self, block):
+        import numpy as np
+        seq, t, x, y = block
+        o = np.argsort(t, kind='stable')
+        ts = t[o]
+        k = self._keys_in(float(ts[0]), float(ts[-1]))
+        i = np.searchsorted(ts, k, 'right')             # ts[i - 1] <= k < ts[i]
+        want = np.concatenate((ts[[0, -1]], ts[i - 1], ts[np.minimum(i, len(ts) - 1)]))
+        m = np.isin(ts, want)
+        keep = np.sort(o[m])                            # file order, as read
+        return seq, t[keep], x[keep], y[keep]
+
+    def poincare(self, keys) -> dict | None:
+        """``{station: Series}`` of the displacement at the pulses ``keys`` (in the order
+        given) inside each station's span, as :func:`plot_log` samples the whole series;
+        None if the pulses were out of order.
+        """
+        import numpy as np
+        self._flush(final=True)
+        if not self.in_order:
+            return None
+        out = {}
+        for name, parts in self.kept.items():
+            parts.sort(key=lambda p: p[0])              # file order (blocks reduce late)
+            t, x, y = (np.concatenate([p[j] for p in parts]) for j in (1, 2, 3))
+            o = np.argsort(t, kind='stable')
+            t, x, y = t[o], x[o], y[o]
+            lo, hi = self.span[name]
+            kk = [k for k in keys if lo <= k <= hi]
+            if kk:
+                out[name] = Series(list(kk), list(np.interp(kk, t, x)),
+                                   list(np.interp(kk, t, y)))
+        return out
 
 
 _VEC = {'geometry_msgs/msg/Vector3Stamped': '/displacement',
@@ -276,13 +408,13 @@ def _plot_topic(topic, ty) -> bool:
         or ty == 'rcl_interfaces/msg/ParameterEvent'
 
 
-def _plateau_ranges(got, window_s):
+def _plateau_ranges(got, window_s, sampled: bool = False):
     """Log-time ranges [ns] of the displacement :func:`plot_log` draws (the last ``window_s``
     of each plateau), or None if they cannot be told before reading it (no speed topic) or
-    it is needed whole (no analyzer Poincaré topic: the maps are sampled from it).
+    it is needed whole (no analyzer Poincaré topic and the maps not ``sampled`` already).
     """
     import numpy as np
-    if not got.speed.t or (not got.poin and got.keys):
+    if not got.speed.t or (not got.poin and not sampled and got.keys):
         return None
     plats = plateaus(got.speed.t, got.speed.x) or [
         (got.speed.t[0], got.speed.t[-1], float(np.mean(got.speed.x)))]
@@ -305,6 +437,7 @@ class _Collected:
         self.changes = []
         self._decoders = {}
         self._said = set()
+        self.sampler = None         # a _KeySampler: the displacement goes there instead
 
     def read(self, log, path, only=None, log_ranges=None):
         """One pass over the plot's channels (those where ``only(topic, type)`` if given)."""
@@ -333,8 +466,11 @@ class _Collected:
                 return
             t, xyz, frames = got
             if ty == 'geometry_msgs/msg/Vector3Stamped':
-                self.disp[topic.rsplit('/displacement', 1)[0].lstrip('/')].append(
-                    (t, xyz[:, 0], xyz[:, 1]))
+                name = topic.rsplit('/displacement', 1)[0].lstrip('/')
+                if self.sampler is not None:
+                    self.sampler.add(name, t, xyz[:, 0], xyz[:, 1])
+                else:
+                    self.disp[name].append((t, xyz[:, 0], xyz[:, 1]))
                 return
             ns = topic.rsplit('/analysis/poincare', 1)[0].lstrip('/')
             for f in sorted(set(frames.tolist())):
@@ -350,7 +486,10 @@ class _Collected:
                 self.speed_log += list(zip(b.log_times[k].tolist(), t[k].tolist()))
                 return
             if ty == 'sensor_msgs/msg/TimeReference':
-                self.keys += arrays.time_references(b.payloads)[1].tolist()
+                ref = arrays.time_references(b.payloads)[1]
+                self.keys += ref.tolist()
+                if self.sampler is not None:
+                    self.sampler.add_keys(ref)
                 return
         except arrays.NotThisLayout:
             return
