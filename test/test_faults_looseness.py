@@ -403,3 +403,28 @@ def test_simulator_core_publishes_the_housing_velocity_topics():
         vy = np.array([m.vector.y for m in msgs])
         np.testing.assert_array_equal(vy, out.grid[:, GRID_HOUSING + 3])
         assert 1e-5 < np.abs(vy).max() < 1.0          # m/s: tens of um at 36 rev/s
+
+
+def test_static_equilibrium_with_a_housing_pushed_into_its_hold_down():
+    """The coupling lifts journal A, so housing A rests off the centre of its free play and
+    meets the hold-down (the dead band's kink stalled the solver before: "static equilibrium
+    not found"): the state returned balances the compiled force against K q (evaluated here),
+    housing A is past the free play, and a free play -> 0 gives the tight hold-down's state.
+    """
+    upd = {'support.stiffness_x': 5e6, 'support.stiffness_y': 5e6,
+           'support.looseness_stiffness': 2e8, 'support.looseness_bearing': 'both',
+           'misalignment.coupling_stiffness': 2e7, 'speed_rpm': 1400.0}
+    sim = Simulation(_params(**upd))
+    tight = sim.static_equilibrium()
+    sim.set_looseness(gap_m=3e-5)
+    q = sim.static_equilibrium()
+    f = np.zeros(16)
+    from rod_rotor_sim.rotor import faults
+    par = faults.static_off(sim._par)           # without the time-varying terms (the
+    par[K.P_ECC1] = par[K.P_ECC2] = 0.0          # coupling's anisotropy) and the unbalance
+    KP.force(q, np.zeros(16), sim.wbar, 0.0, 0.0, sim._mid, sim._pack, sim._W, par, f)
+    assert np.max(np.abs(f - sim._K @ q)) < 1e-8
+    rest = par[K.P_PED_REST:K.P_PED_REST + 4]
+    assert abs(q[13] - rest[1]) > 3e-5 / C        # housing A (y) beyond its free play
+    sim.set_looseness(gap_m=1e-9)
+    np.testing.assert_allclose(sim.static_equilibrium(), tight, atol=1e-4)

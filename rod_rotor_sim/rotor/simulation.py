@@ -624,16 +624,36 @@ class Simulation:
         dr = [i for i in range(nd) if i not in jr]
         kdd = self._K[np.ix_(dr, dr)]
         q0[dr] = np.linalg.solve(kdd, self._W[dr] - self._K[np.ix_(dr, jr)] @ q0[jr])
-        sol = root(res, q0, method='hybr', tol=1e-13)
-        if (not sol.success or np.max(np.abs(res(sol.x))) > 1e-8) and par[K.P_MIS_ON]:
-            # a large coupling preload: continuation from the aligned rotor, offsets in steps
-            mis = par[K.P_MIS_DX:K.P_MIS_AY + 1].copy()
+
+        def bad(sol):
+            return not sol.success or np.max(np.abs(res(sol.x))) > 1e-8
+
+        def solve(q0):
+            sol = root(res, q0, method='hybr', tol=1e-13)
+            if bad(sol) and par[K.P_MIS_ON]:
+                # a large coupling preload: continuation from the aligned rotor, offsets in
+                # steps
+                mis = par[K.P_MIS_DX:K.P_MIS_AY + 1].copy()
+                q = q0
+                for lam in (0.0, 0.25, 0.5, 0.75, 1.0):
+                    par[K.P_MIS_DX:K.P_MIS_AY + 1] = lam * mis
+                    sol = root(res, q, method='hybr', tol=1e-13)
+                    q = sol.x
+            return sol
+
+        sol = solve(q0)
+        if bad(sol) and par[K.P_LOOSE_ON] and par[K.P_LOOSE_GAP] > 0.0:
+            # the loose hold-down's dead band has kinks at +-gap that can stall the solver:
+            # from the tight hold-down's equilibrium (gap 0: a linear spring), the free play
+            # opened in steps (a housing the coupling or the load pushes off its rest meets
+            # the hold-down, MODEL.md 14.2)
+            gap = par[K.P_LOOSE_GAP]
             q = q0
             for lam in (0.0, 0.25, 0.5, 0.75, 1.0):
-                par[K.P_MIS_DX:K.P_MIS_AY + 1] = lam * mis
-                sol = root(res, q, method='hybr', tol=1e-13)
+                par[K.P_LOOSE_GAP] = lam * gap
+                sol = solve(q)
                 q = sol.x
-        if not sol.success or np.max(np.abs(res(sol.x))) > 1e-8:
+        if bad(sol):
             raise RuntimeError(f'static equilibrium not found: {sol.message}')
         return sol.x
 
