@@ -78,18 +78,22 @@ def diagnostic_array(t: float, statuses, node_fqn: str) -> DiagnosticArray:
     return arr
 
 
-def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=None):
+def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=None,
+                 arrays: bool = False):
     """The 1 kHz topics of one core output as (relative topic, encoded CDR) pairs in publish
     order: displacements, swings, probes (and, with pedestals, the housings' velocities [m/s]).
     ``encoders`` caches one encoder per frame id;
-    ``wanted(topic)`` skips topics nobody listens to; ``zero_voltage`` per bearing [V].
+    ``wanted(topic)`` skips topics nobody listens to; ``zero_voltage`` per bearing [V];
+    ``arrays``: each topic's messages as one (n, size) uint8 array (``encode_array``, the
+    offline writer's ``write_interleaved``) instead of a list of bytes.
     """
     from rod_rotor_sim.nodes.fast_publish import Vector3StampedEncoder, split_stamps
 
     def enc(frame_id):
         if frame_id not in encoders:
             encoders[frame_id] = Vector3StampedEncoder(frame_id)
-        return encoders[frame_id]
+        e = encoders[frame_id]
+        return _ArrayEncode(e) if arrays else e
     sec, nsec = split_stamps(out.t_grid)
     yg = out.grid
     streams = []
@@ -111,6 +115,13 @@ def grid_streams(out, encoders: dict, wanted=lambda topic: True, zero_voltage=No
             data = enc(f'{s}_housing').encode(sec, nsec, yg[:, c], yg[:, c + 1])
             streams.append((topic, data))
     return streams
+
+
+class _ArrayEncode:
+    """An encoder whose ``encode`` is its ``encode_array`` (grid_streams' ``arrays``)."""
+
+    def __init__(self, encoder):
+        self.encode = encoder.encode_array
 
 
 def speed_samples(out) -> list[tuple[int, JointState]]:

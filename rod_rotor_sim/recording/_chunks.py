@@ -62,6 +62,30 @@ _QUEUE_CHUNKS = 4                           # closed chunks waiting for the work
 _IDLE_POLL_S = 0.25                         # worker: how often an idle queue checks for exit
 
 
+@functools.lru_cache(maxsize=16)
+def _interleaved_dtype(sizes: tuple) -> np.dtype:
+    """Packed dtype of k Message records side by side (payload sizes ``sizes``): fields
+    ``o<i>`` opcode, ``n<i>`` length, ``c<i>`` channel, ``s<i>`` sequence, ``l<i>``/``p<i>``
+    log/publish time, ``d<i>`` payload, for i = 0 .. k-1.
+    """
+    names, formats, offsets, off = [], [], [], 0
+    for i, z in enumerate(sizes):
+        for (f, fmt), w in zip(HEAD_FIELDS, (1, 8, 2, 4, 8, 8)):
+            names.append(f'{_SHORT[f]}{i}')
+            formats.append(fmt)
+            offsets.append(off)
+            off += w
+        names.append(f'd{i}')
+        formats.append(('u1', (z,)))
+        offsets.append(off)
+        off += z
+    return np.dtype({'names': names, 'formats': formats, 'offsets': offsets, 'itemsize': off})
+
+
+_SHORT = {'opcode': 'o', 'length': 'n', 'channel': 'c', 'sequence': 's', 'log_time': 'l',
+          'publish_time': 'p'}
+
+
 @functools.lru_cache(maxsize=64)
 def record_dtype(payload_size: int) -> np.dtype:
     """Packed numpy dtype of one Message record whose payload is ``payload_size`` bytes."""
@@ -203,6 +227,86 @@ class McapChunkWriter:
                 return self.add_messages(channels, log_times, publish_times, sequences,
                                          payloads)
             del parts
+        return self._append_records(channels, log_times, flat, ends, n)
+
+    def add_interleaved(self, channels, log_times: np.ndarray, rows, others=()) -> int:
+        """Append k streams of fixed-size messages that share the n log times ``log_times``
+        (uint64 [ns], ascending), and then ``others``, in exactly the record order (and chunk
+        closes) :meth:`add_messages` gives their concatenation -- stream 1's n messages, ...,
+        stream k's, then ``others`` -- stably sorted by log time: at each time the k streams'
+        records in stream order, an other message after the streams' records of its time.
+
+        ``channels``: k channel ids; ``rows``: k (n, size_i) uint8 arrays (the payloads);
+        ``others``: (channel id, log time, payload bytes) triples (few: a chunk's speed
+        samples and derived messages).  Publish time = log time, sequence 0.  Why: the k
+        streams' records are built as one numpy row per time (k records side by side), so no
+        per-message ``bytes`` object is made, joined or sorted (the offline engine's 8 sample
+        topics: ~2,000 messages per 0.25 s chunk).  Returns the payload bytes added.
+        """
+        k, n = len(channels), len(log_times)
+        sizes = tuple(int(r.shape[1]) for r in rows)
+        dt = _interleaved_dtype(sizes)
+        arr = np.empty(n, dt)
+        lt = np.asarray(log_times, np.uint64)
+        for i, (cid, r) in enumerate(zip(channels, rows)):
+            arr[f'o{i}'] = 5
+            arr[f'n{i}'] = _MESSAGE_FIXED + sizes[i]
+            arr[f'c{i}'] = cid
+            arr[f's{i}'] = 0
+            arr[f'l{i}'] = lt
+            arr[f'p{i}'] = lt
+            arr[f'd{i}'] = r
+        item = dt.itemsize
+        flat_rows = arr.view(np.uint8)
+        # the others' records, stably by log time, each before the first row after its time
+        oth = sorted(((int(t), j, cid, data) for j, (cid, t, data) in enumerate(others)),
+                     key=lambda o: o[0])
+        recs = [MESSAGE_HEAD.pack(5, _MESSAGE_FIXED + len(d), cid, 0, t, t) + d
+                for t, _j, cid, d in oth]
+        at = np.searchsorted(lt, np.array([o[0] for o in oth], np.uint64), side='right') \
+            if oth else np.zeros(0, np.int64)
+        # offsets: rows shift by the bytes of the others inserted before them
+        olen = np.array([len(r) for r in recs], np.int64)
+        shift = np.zeros(n, np.int64)
+        if len(recs):
+            before = np.cumsum(olen)
+            # others at index <= r precede row r
+            cnt = np.searchsorted(at, np.arange(n), side='right')
+            nz = cnt > 0
+            shift[nz] = before[cnt[nz] - 1]
+        lead = np.cumsum((0,) + tuple(HEAD_SIZE + z for z in sizes[:-1]))
+        r_start = (np.arange(n, dtype=np.int64) * item + shift)[:, None] + lead[None, :]
+        r_len = np.array([HEAD_SIZE + z for z in sizes], np.int64)
+        o_start = at.astype(np.int64) * item + np.concatenate(([0], np.cumsum(olen)[:-1])) \
+            if len(recs) else np.zeros(0, np.int64)
+        starts = np.concatenate((r_start.ravel(), o_start))
+        lens = np.concatenate((np.broadcast_to(r_len, (n, k)).ravel(), olen))
+        chans = np.concatenate((np.broadcast_to(np.asarray(channels, np.uint16), (n, k)).ravel(),
+                                np.array([o[2] for o in oth], np.uint16)))
+        times = np.concatenate((np.repeat(lt, k), np.array([o[0] for o in oth], np.uint64)))
+        order = np.argsort(starts, kind='stable')
+        if len(recs):
+            pieces, prev = [], 0
+            for a, rec in zip(at.tolist(), recs):
+                if a > prev:
+                    pieces.append(flat_rows[prev * item:a * item])
+                    prev = a
+                pieces.append(rec)
+            pieces.append(flat_rows[prev * item:])
+            flat = np.frombuffer(b''.join(pieces), np.uint8)
+        else:
+            flat = flat_rows
+        ends = (starts + lens)[order]
+        total = k * n + len(recs)
+        if total == 0:
+            return 0
+        return self._append_records(chans[order], times[order], flat, ends, total)
+
+    def _append_records(self, channels, log_times, flat, ends, n: int) -> int:
+        """Add n complete Message records (``flat``, record i ending at ``ends[i]``) to the
+        open chunk, closing chunks by size as :meth:`add_message` would after each record;
+        the payload bytes added.
+        """
         starts = np.concatenate(([0], ends[:-1]))      # of each record, from the block start
         s = 0
         while s < n:

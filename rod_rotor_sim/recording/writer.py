@@ -177,6 +177,51 @@ class Rosbag2McapWriter:
                 self._by_channel[cid].count += int(counts[cid])
         self._account(n, nbytes, int(lt[0]), int(lt[-1]))
 
+    def write_interleaved(self, topics: Sequence[str], log_times, rows, others=()) -> None:
+        """Append k topics' fixed-size messages at the same log times, then ``others``: the
+        same records, in the same order, as :meth:`write_batch` of their concatenation
+        (topic 1's n messages, ..., topic k's, then the others) -- built as one numpy row
+        per time (``McapChunkWriter.add_interleaved``), ~3x cheaper for the offline engine's
+        sample topics.
+
+        ``topics``: k registered topics; ``log_times``: n strictly ascending integer ns;
+        ``rows``: k (n, size_i) ``uint8`` arrays (serialized messages, row j at time j);
+        ``others``: (topic, log ns, bytes) triples.  Publish times are the log times,
+        sequences 0.  Checked before anything is written, as :meth:`write_batch`.
+        """
+        lt = _times(log_times, 'log_times')
+        n = len(lt)
+        entries = [self._entry(t) for t in topics]
+        if len(rows) != len(entries):
+            raise ValueError(f'write_interleaved: {len(rows)} row arrays for {len(entries)} '
+                             'topics')
+        for r in rows:
+            _check_rows(r, n)
+        others = [(self._entry(t), int(ns), as_bytes(d) if type(d) is not bytes else d)
+                  for t, ns, d in others]
+        if any(not 0 <= ns < 1 << 64 for _e, ns, _d in others):
+            raise ValueError('write_interleaved: log times must be in 0 .. 2**64-1 ns')
+        if n > 1 and not (lt[1:] > lt[:-1]).all():
+            # equal times: write_batch's order is topic by topic there
+            topics_all = [e.topic for e in entries for _ in range(n)] + \
+                [e.topic for e, _ns, _d in others]
+            times = np.concatenate([lt] * len(entries) + [np.array(
+                [ns for _e, ns, _d in others], np.uint64)])
+            payloads = [bytes(row) for r in rows for row in r] + [d for _e, _ns, d in others]
+            self.write_batch(topics_all, times, payloads)
+            return
+        nbytes = self._mcap.add_interleaved([e.channel_id for e in entries], lt, rows,
+                                            [(e.channel_id, ns, d) for e, ns, d in others])
+        total = len(entries) * n + len(others)
+        if total == 0:
+            return
+        for e in entries:
+            e.count += n
+        for e, _ns, _d in others:
+            e.count += 1
+        times = ([int(lt[0]), int(lt[-1])] if n else []) + [ns for _e, ns, _d in others]
+        self._account(total, nbytes, min(times), max(times))
+
     def _write_small(self, topics, log_times, payloads, publish_times, sequences) -> None:
         """:meth:`write_batch` for a few messages: the same checks on Python lists, then the
         one-by-one path (numpy's cost per call is more than the messages' here).

@@ -329,22 +329,22 @@ class OfflineBackend:
         ns = RIG_NAMESPACE
         core = self.core
         end_ns = time_ns(out.t_end)
-        topics, times, data = [], [], []
+        # the sample topics (fixed-size rows at the grid's times), then the speed samples and
+        # what is derived from the chunk: one write_interleaved, the records in the order
+        # write_batch gives their concatenation (by log time; a tie in this order)
+        streams, others = [], []
         if len(out.t_grid):
             grid_ns = np.rint(out.t_grid * 1e9).astype(np.int64)
             zero = {s: p.zero_voltage for s, p in core.probes.items()}
-            for rel, msgs in SM.grid_streams(out, self._encoders, zero_voltage=zero):
-                topics += [f'{ns}/{rel}'] * len(msgs)
-                times.append(grid_ns)
-                data += msgs
+            streams = [(f'{ns}/{rel}', rows) for rel, rows in
+                       SM.grid_streams(out, self._encoders, zero_voltage=zero, arrays=True)]
             js = self._joint_states.encode          # (cdr.joint_state's bytes, templated)
-            rows = list(out.speed_rows)
-            topics += [f'{ns}/speed'] * len(rows)
-            times.append(grid_ns[rows] if rows else grid_ns[:0])
-            for k in rows:
-                sec, nsec = divmod(int(grid_ns[k]), 1_000_000_000)
-                data.append(js(sec, nsec, 'shaft', ('shaft',), (float(out.grid[k, GRID_ANGLE]),),
-                               (float(out.grid[k, GRID_RPM] * math.pi / 30.0),), ()))
+            for k in out.speed_rows.tolist():
+                t_k = int(grid_ns[k])
+                sec, nsec = divmod(t_k, 1_000_000_000)
+                others.append((f'{ns}/speed', t_k, js(
+                    sec, nsec, 'shaft', ('shaft',), (float(out.grid[k, GRID_ANGLE]),),
+                    (float(out.grid[k, GRID_RPM] * math.pi / 30.0),), ())))
         derived = []
         for t_key, rev in out.keyphasors:
             sec, nsec = stamp_parts(t_key)
@@ -366,12 +366,13 @@ class OfflineBackend:
         if out.t_end + 1e-12 >= self._next_analysis:
             self._next_analysis = out.t_end + ANALYZER_BATCH_S
             derived += self._analyse()
-        if derived:
-            topics += [topic for topic, _ in derived]
-            times.append(np.full(len(derived), end_ns, np.int64))
-            data += [raw for _, raw in derived]
-        if topics:
-            self.writer.write_batch(topics, np.concatenate(times), data)
+        others += [(topic, end_ns, raw) for topic, raw in derived]
+        if streams:
+            self.writer.write_interleaved([t for t, _ in streams], grid_ns,
+                                          [rows for _, rows in streams], others)
+        elif others:
+            self.writer.write_batch([t for t, _, _ in others], [t for _, t, _ in others],
+                                    [raw for _, _, raw in others])
         if out.new_events:
             self._simulator_diagnostics(only_contact=True)
         if out.t_end + 1e-12 >= self._next_diag:
