@@ -207,7 +207,7 @@ def open_page(port: int, wait) -> tuple:
             wait(0.5)
     browser.open(f'http://127.0.0.1:{port}/')
     browser.wait_for(js_model('orbit_src', 'data.x.length'), 180, 'orbit data')
-    browser.evaluate('window.rrs_latency_ms = []; 0')
+    browser.evaluate('window.rrs_latency_ms = []; window.rrs_latency_parts = []; 0')
     tree = [psutil.Process(browser.proc.pid)]
     tree += tree[0].children(recursive=True)
 
@@ -221,6 +221,19 @@ def open_page(port: int, wait) -> tuple:
                 pass
         return total
     return browser, cpu
+
+
+def latency_parts(browser) -> str:
+    """The latency's parts (``window.rrs_latency_parts``), p50 / p90 of each, as one line."""
+    import numpy as np
+    parts = np.array(browser.evaluate('window.rrs_latency_parts || []') or [], dtype=float)
+    if parts.ndim != 2 or not len(parts):
+        return 'latency parts: none recorded'
+    names = ('reception -> sent (refresh wait + compute)', 'sent -> applied in the browser',
+             'applied -> next frame')
+    return 'latency parts, p50 / p90 ms: ' + '; '.join(
+        f'{n} {np.percentile(parts[:, i], 50):.0f} / {np.percentile(parts[:, i], 90):.0f}'
+        for i, n in enumerate(names))
 
 
 def main(argv=None) -> int:
@@ -265,11 +278,14 @@ def main(argv=None) -> int:
               f'  (target: dashboard <= 25 % of a core)')
         if lat:
             import numpy as np
+
+            from rod_rotor_sim.nodes.dashboard import UPDATE_MS
             a = np.array(lat, dtype=float)
             p50, p90 = np.percentile(a, 50), np.percentile(a, 90)
             print(f'  sample-to-screen latency over {a.size} refreshes: p50 {p50:.0f} ms, '
                   f'p90 {p90:.0f} ms (target p50 <= 250 ms; page refresh '
-                  f'every 200 ms)')
+                  f'every {UPDATE_MS} ms)')
+            print('  ' + latency_parts(browser))
             # a loaded machine draws fewer refreshes (flow control): the dashboard's CPU per
             # drawn refresh is what compares across loads (the ROS side included)
             print(f'  dashboard CPU per drawn refresh: '

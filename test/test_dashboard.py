@@ -58,8 +58,12 @@ def test_page_computes_orbit_spectrum_and_bode_of_a_known_orbit():
         t = (k + np.arange(256) / 256.0) / f
         store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
     page = Page(Document(), store)
+    page.update()               # the browser has not drawn the page yet: nothing is sent
+    assert page.s_orbit.data['x'] == [] and page.sent == 0
+    page._on_ack('0')           # its document_ready
     page.update()
     assert 'display error' not in page.d_status.text
+    assert page.sent == 1 and len(page.s_meta.data['seq']) == 1
     ox, oy = np.asarray(page.s_orbit.data['x']), np.asarray(page.s_orbit.data['y'])
     assert np.hypot(ox, oy) == pytest.approx(np.full(ox.size, 50.0), rel=1e-6)     # um
     assert len(page.s_key.data['x']) == 3                                            # 2 rev
@@ -281,3 +285,85 @@ def test_the_foxglove_layout_names_recorded_topics_and_trend_fields():
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])
     assert set(leaves(doc['layout'])) == set(doc['configById'])
+
+
+def test_the_page_sends_one_refresh_at_a_time_and_only_once_drawn():
+    """Flow control: no refresh before the browser drew the page (document_ready, seq 0), then
+    a new one only after the last one's acknowledgement (or ACK_WAIT_S without one).
+    """
+    from bokeh.document import Document
+
+    from rod_rotor_sim.nodes import dashboard as D
+    rpm, r = 1805.0, 50e-6
+    store = D.Store()
+    f = rpm / 60.0
+    k = [0]
+
+    def block():
+        t = (k[0] + np.arange(256) / 256.0) / f
+        k[0] += 1
+        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
+    for _ in range(4):
+        block()
+    page = D.Page(Document(), store)
+    for _ in range(3):
+        page.update()
+        block()
+    assert page.sent == 0 and page.skipped == 3
+    page._on_ack('0')
+    page.update()
+    assert page.sent == 1
+    block()
+    page.update()                       # refresh 1 not acknowledged: held back
+    assert page.sent == 1
+    page._on_ack('7')                   # an acknowledgement beyond what was sent counts as 1
+    assert page.acked == 1
+    page.update()
+    assert page.sent == 2
+    block()
+    page.sent_at -= D.ACK_WAIT_S        # no acknowledgement for ACK_WAIT_S: sent anyway
+    page.update()
+    assert page.sent == 3
+
+
+def test_the_slower_displays_go_out_once_a_second_one_group_per_refresh():
+    """Orbit and timebase at every refresh; spectra, Bode/polar, trends and Poincare points
+    all at the first refresh, then each at most once per SLOW_S, one group per refresh.
+    """
+    from bokeh.document import Document
+
+    from rod_rotor_sim.nodes import dashboard as D
+    rpm, r = 1805.0, 50e-6
+    store = D.Store()
+    f = rpm / 60.0
+    k = [0]
+
+    def block():
+        t = (k[0] + np.arange(256) / 256.0) / f
+        k[0] += 1
+        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
+    for _ in range(12):
+        block()
+    page = D.Page(Document(), store)
+    page._on_ack('0')
+
+    def refresh():
+        for _ in range(9):                  # > SPECTRUM_REVS: a new spectrum window is due
+            block()
+        before = {g: page.slow_at[g] for g in D.SLOW_GROUPS}
+        orbit = page.s_orbit.data['x']
+        page.update()
+        page._on_ack(str(page.sent))
+        assert page.s_orbit.data['x'] is not orbit          # the orbit at every refresh
+        return {g for g in D.SLOW_GROUPS if page.slow_at[g] != before[g]}
+    assert refresh() == set(D.SLOW_GROUPS)
+    assert len(page.s_bode.data['rpm']) == 1 and len(page.s_poinc.data['x']) > 0
+    assert refresh() == set()
+    bode = page.s_bode.data
+    sent = []
+    for g in D.SLOW_GROUPS:                 # all due again: the most overdue first, one each
+        page.slow_at[g] -= D.SLOW_S + D.SLOW_GROUPS.index(g)
+    for _ in D.SLOW_GROUPS:
+        sent += sorted(refresh())
+    assert sent == list(reversed(D.SLOW_GROUPS))
+    assert page.s_bode.data is not bode

@@ -54,7 +54,10 @@ SIMULATOR = 'rotor_simulator'
 DEFAULT_PORT = 5006
 DRAW_EVERY = 2                  # orbit and timebase: every 2nd waveform sample drawn
 ACK_WAIT_S = 2.0                # longest wait for the browser's acknowledgement of a refresh
-UPDATE_MS = 200                 # page refresh period (sample-to-screen latency ~ half of it)
+READY_WAIT_S = 30.0             # longest wait for the page's first drawing (document_ready)
+UPDATE_MS = 200                 # page refresh period: orbit and timebase at every refresh
+SLOW_S = 1.0                    # the slower displays' period [s wall], one group per refresh
+SLOW_GROUPS = ('spectra', 'bode', 'trend', 'poincare')
 WAVE_REVS = 24                  # revolutions of waveform kept (spectrum: 8, orbit: 2)
 SPECTRUM_REVS = 8
 WATERFALL_LINES = 24
@@ -308,7 +311,7 @@ class Page:
         self.s_center = src('centerline_src', x=0, y=0, t=0)
         self.s_center_circle = src('centerline_circle_src', x=0, y=0)
         self.s_poinc = src('poincare_src', x=0, y=0)
-        self.s_meta = src('meta_src', recv=0, t=0, seq=0)
+        self.s_meta = src('meta_src', recv=0, sent=0, t=0, seq=0)
 
         # orbit: model coordinates, y down (as `plot`), clearance circle, keyphasor dot
         f_orbit = _fig('orbit (last 2 rev), um; keyphasor: dot', match_aspect=True)
@@ -400,12 +403,22 @@ class Page:
         doc.add_root(column(row(self.d_label), row(self.d_status), *grid, name='dashboard'))
         doc.title = 'rod_rotor_sim dashboard'
         doc.add_root(self.s_meta)           # no glyph draws it: a root of its own
-        # flow control: the browser acknowledges every drawn refresh; the server sends a new
-        # one only while at most one is unacknowledged, so a slow browser or a loaded machine
-        # sees fewer refreshes, never a growing backlog of old ones
+        # flow control: the browser acknowledges every drawn refresh (seq 0: the document
+        # itself drawn, document_ready); the server sends nothing before that, and a new
+        # refresh only once the last one is acknowledged, so a slow browser or a loaded machine
+        # sees fewer refreshes, never a backlog of old ones (measured: refreshes sent while
+        # Chromium was still drawing the new page queued up and arrived 8-40 s old)
         self.sent = 0
         self.sent_at = 0.0
-        self.acked = 0
+        self.acked = -1
+        self.created = time.monotonic()
+        self._meta = None               # (newest reception, its simulation time) to announce
+        # the slower displays (spectra and waterfall, Bode and polar, trends and centerline,
+        # Poincare points) are sent once a second each, one group per refresh at most: a
+        # refresh that redrew all twelve figures took the browser 2-4x as long as the orbit's
+        # and timebase's, and its latency is the orbit's
+        self.slow_at = {g: -math.inf for g in SLOW_GROUPS}
+        self._slow: set = set(SLOW_GROUPS)
         # the acknowledgement is a plain GET /ack (AckHandler), not a model change: a change
         # made in the browser comes back as a document patch that Bokeh validates, applies and
         # dispatches (~1/3 of the server's work per refresh)
@@ -422,24 +435,32 @@ class Page:
 
     def _latency_js(self, doc) -> None:
         """Browser side: at every orbit refresh, the time from the newest sample's reception to
-        the next animation frame is appended to ``window.rrs_latency_ms`` (the benchmark reads
-        it through the DevTools protocol).
+        the next animation frame is appended to ``window.rrs_latency_ms`` [ms] (the benchmark
+        reads it through the DevTools protocol), and its parts to ``window.rrs_latency_parts``:
+        [reception to the server's send (waiting for the refresh, computing it), send to the
+        change applied in the browser (transfer, parsing), applied to the next frame].
         """
         from bokeh.models import CustomJS
         args = {'src': self.s_meta, 'page': self.page_id}
+        doc.js_on_event('document_ready', CustomJS(args={'page': self.page_id}, code="""
+            fetch(`ack?page=${page}&seq=0`, {cache: 'no-store'}).catch(() => {});"""))
         self.s_meta.js_on_change('streaming', CustomJS(args=args, code="""
             const n = src.data.recv.length - 1;
-            const recv = src.data.recv[n], seq = src.data.seq[n];
+            const recv = src.data.recv[n], sent = src.data.sent[n], seq = src.data.seq[n];
+            const applied = Date.now();
             requestAnimationFrame(() => {
+                const drawn = Date.now();
                 window.rrs_latency_ms = window.rrs_latency_ms || [];
-                window.rrs_latency_ms.push(Date.now() - recv);
+                window.rrs_latency_ms.push(drawn - recv);
+                window.rrs_latency_parts = window.rrs_latency_parts || [];
+                window.rrs_latency_parts.push([sent - recv, applied - sent, drawn - applied]);
                 window.rrs_frames = (window.rrs_frames || 0) + 1;
                 fetch(`ack?page=${page}&seq=${seq}`, {cache: 'no-store'}).catch(() => {});
             });"""))
 
     def _on_ack(self, text) -> None:
         try:
-            self.acked = max(self.acked, int(text))
+            self.acked = max(self.acked, min(int(text), self.sent))
         except (TypeError, ValueError):
             pass
 
@@ -471,6 +492,7 @@ class Page:
         self.bode_rows = []
         self.bode_last = -math.inf
         self.last_point = None
+        self.slow_at = {g: -math.inf for g in SLOW_GROUPS}     # the next refresh: all of them
         for s in (self.s_trend, self.s_center, self.s_fall, self.s_bode, self.s_polar,
                   self.s_polar_now, self.s_poinc):
             s.data = {k: [] for k in s.data}
@@ -485,13 +507,21 @@ class Page:
 
     # ------------------------------------------------------------------ update
     def update(self) -> None:
-        # the browser has not drawn the last two refreshes yet (once it acknowledges at all:
-        # refreshes made before it connected are never acknowledged; and never for more than
-        # 2 s, so a lost acknowledgement cannot freeze the page)
-        if self.acked and self.sent - self.acked > 1 and \
-                time.monotonic() - self.sent_at < ACK_WAIT_S:
+        """The periodic refresh: nothing until the browser has drawn the page, then one
+        refresh at a time (see the flow control in ``__init__``); an acknowledgement is waited
+        for ``ACK_WAIT_S`` at most, the page's first drawing ``READY_WAIT_S``, so that a lost
+        one cannot freeze the page.
+        """
+        now = time.monotonic()
+        if (self.acked < 0 and now - self.created < READY_WAIT_S) or (
+                0 <= self.acked < self.sent and now - self.sent_at < ACK_WAIT_S):
             self.skipped += 1
             return
+        due = [g for g in SLOW_GROUPS if now - self.slow_at[g] >= SLOW_S]
+        if all(math.isinf(v) for v in self.slow_at.values()):
+            self._slow = set(SLOW_GROUPS)           # the first refresh: everything
+        else:
+            self._slow = {min(due, key=self.slow_at.get)} if due else set()
         errors = []
         for part in (self._update_text, self._update_wave, self._update_trend):
             try:
@@ -500,6 +530,21 @@ class Page:
                 errors.append(f'{part.__name__}: {exc!r}')
         if errors:
             self.d_status.text = '<b>display error:</b> ' + html.escape('; '.join(errors))
+        if self._meta is not None:
+            # last: the browser's latency and acknowledgement hook fires once every other
+            # change of this refresh is applied
+            (recv, t_last), self._meta = self._meta, None
+            self.sent += 1
+            self.sent_at = time.monotonic()
+            self.s_meta.stream({'recv': [recv * 1e3], 'sent': [time.time() * 1e3],
+                                't': [t_last], 'seq': [self.sent]}, rollover=1)
+
+    def _sending(self, group: str) -> bool:
+        """True if this refresh sends the slow display ``group`` (and notes it as sent)."""
+        if group not in self._slow:
+            return False
+        self.slow_at[group] = time.monotonic()
+        return True
 
     def _update_wave(self) -> None:
         w = self.store.wave()
@@ -523,14 +568,11 @@ class Page:
         self.s_tb.data = {'t': (ow.t - ow.t[-1])[dec], 'x': px[dec], 'y': py[dec]}
         kv = np.interp(ow.keys, ow.t, px)
         self.s_tbk.data = {'t': ow.keys - ow.t[-1], 'v': kv}
-        self.sent += 1
-        self.sent_at = time.monotonic()
-        self.s_meta.stream({'recv': [recv * 1e3], 't': [float(t[-1])], 'seq': [self.sent]},
-                           rollover=1)
+        self._meta = (recv, float(t[-1]))
         # spectra every SPECTRUM_REVS revolutions of simulation time (a new window)
         period = 60.0 / max(float(rpm[-1]), 1e-6)
         if t[-1] - self.last_spectrum_t >= SPECTRUM_REVS * period and \
-                len(keys) > SPECTRUM_REVS:
+                len(keys) > SPECTRUM_REVS and self._sending('spectra'):
             self.last_spectrum_t = float(t[-1])
             k = keys[-(SPECTRUM_REVS + 1):]
             sx = displays.probe_signal(x, y, self.angles[0])
@@ -552,7 +594,7 @@ class Page:
         self._update_bode(t, x, y, keys)
         with self.store.lock:
             pts = list(self.store.poincare[self.station])
-        if pts and pts[-1] != self.last_point:
+        if pts and pts[-1] != self.last_point and self._sending('poincare'):
             # stream only the points after the last one shown (all of them the first time)
             new = pts
             if self.last_point is not None and self.last_point in pts:
@@ -579,6 +621,10 @@ class Page:
                 self.bode_rows.append((rv.rpm[j], rv.x1[j]))
         self.bode_last = float(keys[-1])
         self.bode_rows = self.bode_rows[-TREND_POINTS:]
+        # the vectors of every revolution are kept above (the waveform store holds only
+        # WAVE_REVS); the bins go to the page at the slow displays' pace
+        if not self._sending('bode'):
+            return
         b = np.array(self.bode_rows)
         rpm, vec = b[:, 0].real, b[:, 1]
         nan = np.full(len(b), np.nan)
@@ -595,6 +641,8 @@ class Page:
                                      'y': [amp[-1] * np.cos(r[-1])]}
 
     def _update_trend(self) -> None:
+        if not self._sending('trend'):
+            return
         count, rows, index = self.store.trend_since(self.station, self.trend_count)
         if count < self.trend_count:                # the store restarted
             self._select(self.station)
