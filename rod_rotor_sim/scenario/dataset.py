@@ -110,6 +110,11 @@ FAULTS = {f.name: f for f in (
     FaultClass('breathing_joint', 'stiffness lost when the joint is fully open '
                '(breathing.model cosine, breathing.stiffness_loss), its angle uniform',
                '1', (0.05, 0.2)),
+    # last: a class's index in FAULTS seeds its split, so the classes before keep theirs
+    FaultClass('looseness', 'free play of the loose pedestal hold-down(s) about the rest '
+               'position (support.looseness_gap; which pedestal: support.looseness_bearing); '
+               'needs support.model pedestal and support.looseness_stiffness > 0 in '
+               'simulator: (the tight hold-down of the healthy rig)', 'um', (30.0, 100.0)),
 )}
 OIL_WHIP_THRESHOLD_RPM = 3235.0     # the paper rotor's linear threshold (wbar 1.51, fast film)
 
@@ -121,7 +126,8 @@ def _schema_of(fault: str) -> tuple[str, ...]:
     return {'shaft_bow': ('bow.disk_1.magnitude',),
             'misalignment': ('misalignment.offset_x',),
             'breathing_joint': ('breathing.stiffness_loss',),
-            'rub': ('rub.seal_clearance',)}.get(fault, ())
+            'rub': ('rub.seal_clearance',),
+            'looseness': ('support.looseness_gap',)}.get(fault, ())
 
 
 # ---------------------------------------------------------------------------- the spec
@@ -342,6 +348,12 @@ def spec_from_doc(doc, path) -> DatasetSpec:
     if 'misalignment' in classes and not values.get('misalignment.coupling_stiffness', 0.0) > 0:
         raise ScenarioError(f'{path}: classes: misalignment needs a coupling: set '
                             'misalignment.coupling_stiffness > 0 under simulator:')
+    if 'looseness' in classes and not (values.get('support.model') == 'pedestal' and
+                                       values.get('support.looseness_stiffness', 0.0) > 0):
+        # every class runs on the same rig: the healthy one has the hold-down, tight
+        raise ScenarioError(f'{path}: classes: looseness needs bearing pedestals with a '
+                            'hold-down: set support.model: pedestal and '
+                            'support.looseness_stiffness > 0 under simulator:')
     validated = {'name': name, 'description': str(body.get('description') or '').strip(),
                  'seed': seed, 'config': base.config or 'paper_rotor.yaml',
                  'bearing': base.bearing, 'simulator': dict(base.simulator),
@@ -532,11 +544,17 @@ def _fault_changes(case: dict, values: dict) -> dict:
                 'bow.disk_1.angle_deg': case['angle_deg'],
                 'bow.disk_2.angle_deg': case['angle_deg']}
     if cname == 'misalignment':
-        return {'misalignment.offset_x': s * 1e-6 * math.cos(a),
-                'misalignment.offset_y': s * 1e-6 * math.sin(a)}
+        # from the base's driver position (0 on rigid supports; on pedestals a spec aligns it
+        # with the sagged housing)
+        return {'misalignment.offset_x': values['misalignment.offset_x']
+                + s * 1e-6 * math.cos(a),
+                'misalignment.offset_y': values['misalignment.offset_y']
+                + s * 1e-6 * math.sin(a)}
     if cname == 'breathing_joint':
         return {'breathing.model': 'cosine', 'breathing.stiffness_loss': s,
                 'breathing.angle_deg': case['angle_deg']}
+    if cname == 'looseness':
+        return {'support.looseness_gap': s * 1e-6}
     return {}     # none; rub (start-only, set by the worker's pre-run); oil_whip (speed)
 
 
