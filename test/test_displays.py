@@ -62,6 +62,27 @@ def test_revolution_vectors_recover_known_orders_and_lag():
     assert np.all(rv.direct_pp > 2 * a1)
 
 
+def test_revolution_means_and_window_means_equal_the_window_by_window_means():
+    # the centerline's DC per revolution without the order vectors, and every window's mean
+    # in one reduction: the same sums as numpy's mean of each window, bit for bit
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.5, 1.5, 100000)) * 2e-5         # uneven sampling
+    theta = 2 * math.pi * (25.0 * t + 4.0 * t ** 2)             # a run-up
+    x = 2e-5 * np.cos(theta) + 3e-6 + 1e-7 * rng.standard_normal(t.size)
+    y = 2e-5 * np.sin(theta) - 1e-6
+    keys = D.keyphasor_from_angle(t, theta)
+    for w in (1, 2, 8):
+        rx, ry = (D.revolution_vectors(t, s, keys, window_revs=w) for s in (x, y))
+        t0, t1, rpm, (mx, my) = D.revolution_means(t, (x, y), keys, window_revs=w)
+        assert len(mx) == len(rx) > 20
+        for a, b in ((t0, rx.t0), (t1, rx.t1), (rpm, rx.rpm), (mx, rx.mean), (my, ry.mean)):
+            assert np.array_equal(a, b)
+        v = np.column_stack((x, y))[:len(x) // 64 * 64]
+        ref = np.array([v[i * 64:(i + w) * 64].mean(axis=0) for i in range(len(v) // 64 - w + 1)])
+        assert np.array_equal(D._window_means(v, 64, w), ref)
+    assert np.allclose(D.revolution_means(t, (x,), keys)[3][0], 3e-6, atol=3e-7)
+
+
 def test_uniform_spline_equals_scipys_not_a_knot_cubic_spline():
     # the key-time interpolation of revolution_vectors: NumPy, checked against SciPy
     from scipy.interpolate import CubicSpline

@@ -153,22 +153,12 @@ def revolution_vectors(t, s, keys, samples_per_rev: int = 64,
     """
     t = np.asarray(t, dtype=float)
     s = np.asarray(s, dtype=float)
-    k = np.asarray(keys, dtype=float)
-    k = k[(k >= t[0]) & (k <= t[-1])]
     w = int(window_revs)
     if w < 1:
         raise ValueError('window_revs must be >= 1')
-    n = max(len(k) - 1, 0)
     N = int(samples_per_rev)
+    k, n, tgrid = _angle_grid(t, keys, N)
     gain, e1, e2, e05 = _order_kernels(N, w)
-    frac = np.arange(N) / N
-    # sample instants at uniform shaft angle: t(revolution count) through the key pulses, cubic
-    # (a run-up or coast-down at constant acceleration is tracked; linear for < 4 pulses)
-    rev = (np.arange(n)[:, None] + frac[None, :]).ravel()
-    if len(k) >= 4:
-        tgrid = uniform_spline(k, rev).reshape(n, N)
-    else:
-        tgrid = np.interp(rev, np.arange(len(k), dtype=float), k).reshape(n, N)
     if interp == 'cubic':
         def read(tq):
             return _cubic4(tq, t, s)
@@ -187,14 +177,13 @@ def revolution_vectors(t, s, keys, samples_per_rev: int = 64,
     # as before (the same dot products, so the same rounding as the analyzer's stream)
     v = read(tgrid.ravel())
     x1, x2, x05 = (np.full((m,) + tail, np.nan + 0j) for _ in range(3))
-    mean = np.empty((m,) + tail)
     for i in range(m):
         vi = v[i * N:(i + w) * N]
         x1[i] = gain * (e1 @ vi)
         x2[i] = gain * (e2 @ vi)
         if w % 2 == 0:
             x05[i] = gain * (e05 @ vi)
-        mean[i] = vi.mean(axis=0)
+    mean = _window_means(v, N, w)
     # direct pk-pk: extremes of the raw samples between the window's first and last pulse
     # and of the signal at the pulses themselves, revolution by revolution, then per window
     ia = np.searchsorted(t, k[:n + 1])
@@ -211,6 +200,53 @@ def revolution_vectors(t, s, keys, samples_per_rev: int = 64,
     direct = whi - wlo
     t0, t1 = k[:m], k[w:w + m]
     return RevolutionVectors(t0, t1, 60.0 * w / (t1 - t0), direct, mean, x1, x2, x05)
+
+
+def _angle_grid(t, keys, N: int):
+    """``(pulses inside [t[0], t[-1]], revolutions n, instants (n, N))``: ``N`` instants per
+    revolution at uniform shaft angle, t(revolution count) through the key pulses, cubic (a
+    run-up or coast-down at constant acceleration is tracked; linear for < 4 pulses).
+    """
+    k = np.asarray(keys, dtype=float)
+    k = k[(k >= t[0]) & (k <= t[-1])]
+    n = max(len(k) - 1, 0)
+    rev = (np.arange(n)[:, None] + (np.arange(N) / N)[None, :]).ravel()
+    if len(k) >= 4:
+        tgrid = uniform_spline(k, rev).reshape(n, N)
+    else:
+        tgrid = np.interp(rev, np.arange(len(k), dtype=float), k).reshape(n, N)
+    return k, n, tgrid
+
+
+def _window_means(v, N: int, w: int) -> np.ndarray:
+    """Mean of every window of ``w`` revolutions of ``N`` samples of ``v`` (axis 0), one
+    window per revolution -- one reduction over a sliding view, the same sums as the
+    window-by-window ``mean`` it replaces (bit for bit, tested).
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+    m = max(len(v) // N - w + 1, 0)
+    if m == 0:
+        return np.empty((0,) + v.shape[1:])
+    return sliding_window_view(v, w * N, axis=0)[::N][:m].mean(axis=-1)
+
+
+def revolution_means(t, signals, keys, samples_per_rev: int = 64, window_revs: int = 2):
+    """``(t0, t1, rpm, [mean of each signal])`` per revolution: the ``t0``, ``t1``, ``rpm``
+    and ``mean`` of :func:`revolution_vectors` (linear reading), equal to them bit for bit,
+    without the order vectors and pk-pk (the centerline's only need: a tenth of the time).
+    """
+    t = np.asarray(t, dtype=float)
+    w = int(window_revs)
+    if w < 1:
+        raise ValueError('window_revs must be >= 1')
+    N = int(samples_per_rev)
+    k, n, tgrid = _angle_grid(t, keys, N)
+    m = max(n - w + 1, 0)
+    tq = tgrid.ravel()
+    means = [_window_means(np.interp(tq, t, np.asarray(s, dtype=float)), N, w)[:m]
+             for s in signals]
+    t0, t1 = k[:m], k[w:w + m]
+    return t0, t1, 60.0 * w / (t1 - t0), means
 
 
 def _seg_reduce(ufunc, s, ia, has) -> np.ndarray:
@@ -473,12 +509,11 @@ class Centerline:
 
 def centerline(t, x, y, keys, clearance: float | None = None) -> Centerline:
     """Shaft centerline: the DC (revolution-average) position of the journal, per revolution."""
-    rx = revolution_vectors(t, x, keys)
-    ry = revolution_vectors(t, y, keys)
-    e = np.hypot(rx.mean, ry.mean) / clearance if clearance else np.full(len(rx), np.nan)
+    t0, t1, rpm, (mx, my) = revolution_means(t, (x, y), keys)
+    e = np.hypot(mx, my) / clearance if clearance else np.full(len(mx), np.nan)
     # rotation goes from +y toward +x: attitude measured from +y (load) toward +x
-    att = np.degrees(np.arctan2(rx.mean, ry.mean))
-    return Centerline(rx.t_mid, rx.rpm, rx.mean, ry.mean, e, att)
+    att = np.degrees(np.arctan2(mx, my))
+    return Centerline(0.5 * (t0 + t1), rpm, mx, my, e, att)
 
 
 @dataclass
