@@ -82,6 +82,20 @@ def _interleaved_dtype(sizes: tuple) -> np.dtype:
     return np.dtype({'names': names, 'formats': formats, 'offsets': offsets, 'itemsize': off})
 
 
+@functools.lru_cache(maxsize=16)
+def _interleaved_template(sizes: tuple, channels: tuple) -> np.ndarray:
+    """One row of :func:`_interleaved_dtype` with the constant header fields set (opcode 5,
+    length, channel id, sequence 0), times and payloads zero.
+    """
+    row = np.zeros(1, _interleaved_dtype(sizes))
+    for i, (z, cid) in enumerate(zip(sizes, channels)):
+        row[f'o{i}'] = 5
+        row[f'n{i}'] = _MESSAGE_FIXED + z
+        row[f'c{i}'] = cid
+    row.flags.writeable = False
+    return row
+
+
 _SHORT = {'opcode': 'o', 'length': 'n', 'channel': 'c', 'sequence': 's', 'log_time': 'l',
           'publish_time': 'p'}
 
@@ -246,13 +260,10 @@ class McapChunkWriter:
         k, n = len(channels), len(log_times)
         sizes = tuple(int(r.shape[1]) for r in rows)
         dt = _interleaved_dtype(sizes)
-        arr = np.empty(n, dt)
         lt = np.asarray(log_times, np.uint64)
-        for i, (cid, r) in enumerate(zip(channels, rows)):
-            arr[f'o{i}'] = 5
-            arr[f'n{i}'] = _MESSAGE_FIXED + sizes[i]
-            arr[f'c{i}'] = cid
-            arr[f's{i}'] = 0
+        # the constant header fields (opcode, length, channel, sequence) from a template row
+        arr = np.repeat(_interleaved_template(sizes, tuple(int(c) for c in channels)), n)
+        for i, r in enumerate(rows):
             arr[f'l{i}'] = lt
             arr[f'p{i}'] = lt
             arr[f'd{i}'] = r

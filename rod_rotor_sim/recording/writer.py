@@ -30,6 +30,9 @@ from .schemas import (BAG_VERSION, LIBRARY, ROS_DISTRO, SchemaNotFound, full_typ
 # --------------------------------------------------------------------------------------------
 # Writer
 
+_QOS_TEXT: dict[str, str] = {}          # repr(QoS list) -> its offered_qos_profiles YAML
+
+
 @dataclass
 class TopicEntry:
     topic: str
@@ -98,7 +101,11 @@ class Rosbag2McapWriter:
             self._schemas[type_name] = schema_id
         digest = type_hash(type_name) if hash_string is None else hash_string
         qos = list(qos or [])
-        meta = {'offered_qos_profiles': qos_yaml(qos), 'topic_type_hash': digest}
+        key = repr(qos)                 # (yaml's dump: ~1.5 ms a topic, the same few QoS)
+        text = _QOS_TEXT.get(key)
+        if text is None:
+            text = _QOS_TEXT[key] = qos_yaml(qos)
+        meta = {'offered_qos_profiles': text, 'topic_type_hash': digest}
         cid = self._mcap.register_channel(topic=topic, message_encoding='cdr',
                                           schema_id=schema_id, metadata=meta)
         entry = TopicEntry(topic, type_name, cid, qos, digest)
