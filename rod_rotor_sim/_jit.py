@@ -119,6 +119,24 @@ def has_index(dispatcher) -> bool:
         return False
 
 
+def wait_compiled(dispatcher, timeout_s: float = WAIT_S) -> bool:
+    """Wait while another process holds the compile marker of the ``njit_cached`` function
+    ``dispatcher`` (it is compiling it, or holds it from a warm-up's start: :func:`reserve`),
+    at most ``timeout_s`` [s].  True once the marker is free (or this process holds it, or the
+    function has none), False on the timeout.
+    """
+    marker = getattr(getattr(dispatcher, '_cache', None), '_marker', None)
+    if marker is None or marker in _HELD:
+        return True
+    end = time.monotonic() + timeout_s
+    while not _hold(marker):
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.05)
+    _release(marker)
+    return True
+
+
 @contextlib.contextmanager
 def reserve(*dispatchers):
     """Hold the compile markers of those of ``dispatchers`` (``njit_cached`` functions) that
@@ -160,3 +178,11 @@ def njit_cached(*dep_files, **options):
 #: compile one that does.  ``_nrt`` is numba's own target option (pinned numba, see
 #: docs/ROTOR.md "Hot path").
 HOT = {'_nrt': False}
+
+#: Options of a small per-step helper that its callers get inlined: compiled once as a function
+#: of its own and marked ``alwaysinline`` for LLVM (numba's ``forceinline``), which inlines it
+#: into every caller when the callers' modules are linked.  numba's own ``inline='always'``
+#: instead deep-copies the helper's IR into each call site and types and lowers it there again:
+#: for the Newmark step (a dozen such sites, some nested) that was 60 % of its compile, and
+#: the helper could not be compiled beforehand by another process (docs/ROTOR.md "Cold start").
+INLINE = {'forceinline': True}

@@ -4,13 +4,18 @@ numba kernels of the rig's simulator into the on-disk cache, once after an insta
 The first run after an install compiles the rotor and film kernels (about 20 CPU seconds);
 every later process loads them from the cache in about a second.  ``make venv`` runs this once.
 The live rig runs two of them beside the recorder's and analyzer's start-up, one per core:
-``--group film`` (the film force, the film Jacobians and some of the step's leaf kernels,
-then the analyzer's 0-1 test) and the default ``--group all`` (the step's other leaf kernels
-and the simulator's step, which loads the film group's results when it gets to them:
-``rod_rotor_sim._jit``), both for the scenario's ``--support`` model; the simulator process
-itself only loads.  Prints one line per group and model with its time.
+``--group film`` (the film force, the journal force and its Jacobian, half of the step's leaf
+kernels, then, once the step is compiled, the analyzer's 0-1 test at a low priority) and the
+default ``--group all`` (the step's other leaf kernels and the simulator's step, which loads
+the film group's results when it gets to them: ``rod_rotor_sim._jit``), both for the
+scenario's ``--support`` model; the simulator process itself only loads.  Prints one line per
+group and model with its time.
 """
 from __future__ import annotations
+
+#: nice increment of a warm-up for its last part, the analyzer's 0-1 test (the live rig's
+#: simulator starts meanwhile and needs the CPU more)
+NICE_TAIL = 10
 
 
 def add_arguments(parser):
@@ -35,9 +40,9 @@ def run(args) -> int:
     for model in models:
         t0 = time.monotonic()
         if args.group == 'film':
-            name = warm_up_film(args.config, model, args.support)
+            name = warm_up_film(args.config, model, args.support, nice_tail=NICE_TAIL)
         else:
-            name = warm_up(args.config, model, args.support)
+            name = warm_up(args.config, model, args.support, nice_tail=NICE_TAIL)
         if not args.quiet:
             what = 'film and leaf kernels' if args.group == 'film' else 'kernels'
             print(f'warmup: {name} {what} ready in {time.monotonic() - t0:.1f} s', flush=True)

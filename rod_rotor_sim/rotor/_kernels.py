@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import HOT, njit_cached
+from .._jit import HOT, INLINE, njit_cached
 from ..bearing import _dispatch as BD
 from ..bearing._dispatch import packed_force, packed_force_jac
 from ..params.vocabulary import IS_TRANSLATION, MODEL_FAST
@@ -128,7 +128,7 @@ H0 = 12            # first housing DOF
 _FILM_SOURCES = BD.SOURCES
 
 
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **INLINE, **HOT)
 def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     """Force on one journal [m g] in +x/+y: film (frozen beyond eps_film_max) + wall rub."""
     eps = math.sqrt(X * X + Y * Y)
@@ -156,7 +156,7 @@ def _station(X, Y, Xd, Yd, wbar, mid, pk, par):
     return fx, fy
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _wall(X, Y, Xd, Yd, r, pen, damping, wbar, par):
     """Contact force [m g] of a rigid circular wall on a point at (X, Y), r = |(X, Y)|, pressed
     ``pen`` > 0 clearances into it: penalty ``par[P_KRUB]`` + ``damping`` on the penetration
@@ -175,7 +175,7 @@ def _wall(X, Y, Xd, Yd, r, pen, damping, wbar, par):
     return -fn * nx + ft * tx, -fn * ny + ft * ty
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _seal(X, Y, Xd, Yd, wbar, par):
     """Seal/casing rub at a disk [m g]: the bearing-wall model (:func:`_wall`) on a circle of
     radius ``par[P_SEAL_EPS]`` clearances about the bearing centre line.
@@ -206,7 +206,7 @@ def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     f[11] += fy
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit_cached(**INLINE, **HOT)
 def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
     """Every term of :func:`force` but the journals' film and wall forces, written into ``f``:
     gravity, unbalance, the spin-up term, the cubic joint stiffness, the seal rub and the rotor
@@ -257,7 +257,7 @@ def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
         _breathing(q, phi, par, f)
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _bow(phi, par, f):
     """Shaft bow (docs/MODEL.md 13.1): the shaft's elastic force acts on the deflection from
     its bowed, stress-free shape q_b(phi), which turns with the shaft, so -K (q - q_b) adds
@@ -269,7 +269,7 @@ def _bow(phi, par, f):
         f[i] += par[P_BOW_S + i] * s + par[P_BOW_C + i] * c
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _coupling(q, phi, par, f):
     """Flexible coupling at journal A to a misaligned driver (docs/MODEL.md 13.2).
 
@@ -299,7 +299,7 @@ def _coupling(q, phi, par, f):
         f[11] += my
 
 
-@njit(cache=True, **HOT)
+@njit_cached(**HOT)
 def _breathing(q, phi, par, f):
     """Breathing joint / crack (docs/MODEL.md 13.3): the shaft loses the fraction
     ``loss * g`` of its stiffness in the rotor-fixed weak direction n = (sin psi, cos psi),
@@ -516,7 +516,7 @@ def _condense(c1, a0, w1, beta, M, G, K, par, ws, piv):
             CD[N_ROTOR + i, N_ROTOR + k] = s
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit_cached(**INLINE, **HOT)
 def _factor_journals(ws, piv, jac, c1, tangent):
     """LU of S - J, the journal block of K~ after elimination (J = 0: explicit), into
     ws[WS_STEP][:4, :4] with pivots ``piv[:4]``.
@@ -534,7 +534,7 @@ def _factor_journals(ws, piv, jac, c1, tangent):
     lu_factor(C, piv, N_JOURNAL)
 
 
-@njit(cache=True, inline='always', **HOT)
+@njit_cached(**INLINE, **HOT)
 def _solve_step(b, ws, piv):
     """Solve K~ x = b in place (``b`` <- x) with the factors of :func:`_condense` and
     :func:`_factor_journals`: w = RR^-1 b_rotor, x_journal = (S - J)^-1 (b_journal - K0_JR w),
@@ -607,7 +607,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
         clock[C_DIRTY] = 0.0
     # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
     if tangent:
-        # inlined (called, the default treatment's step took ~2 % more instructions)
+        # inlined by LLVM (_jit.INLINE; a plain call made the default step ~2 % dearer)
         _force_rotor(q, v, w1, wdot, phi1, W, par, f)
         _journal_forces_jac(q, v, w1, mid, pk, par, f, jac)
     else:
@@ -785,7 +785,7 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     return n, ST_OK
 
 
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **INLINE, **HOT)
 def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
     """Add both journals' film + wall forces (:func:`_station`) to ``f`` and write their
     Jacobian d(fx, fy)/d(X, Y, X., Y.) into jac[s, i, j] (the tangent treatment's predictor).
@@ -812,7 +812,7 @@ def _journal_forces_jac(q, v, wbar, mid, pk, par, f, jac):
         f[o + 1] += fy
 
 
-@njit_cached(*_FILM_SOURCES, inline='always', **HOT)
+@njit_cached(*_FILM_SOURCES, **INLINE, **HOT)
 def _film_jacobian(X, Y, Xd, Yd, wbar, mid, pk, par, jac, s):
     """Analytic jac[s] of the film force of :func:`_station` (no rub): f = -sigma F(xf, yf,
     X./wf, Y./wf), (xf, yf) = (X, Y) frozen onto the circle eps_film_max beyond it, whose

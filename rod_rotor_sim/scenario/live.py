@@ -7,6 +7,7 @@ parameters through the simulator's parameter services and counts holds in *simul
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -432,10 +433,13 @@ class Rig:
 # --------------------------------------------------------------------------------------------
 # the engine's live back-end
 
-def warm_up(config=None, bearing: str | None = None, support: str | None = None) -> str:
+def warm_up(config=None, bearing: str | None = None, support: str | None = None, *,
+            nice_tail: int = 0) -> str:
     """Compile (or load) the kernels the simulator node will run: a :class:`SimulatorCore`
-    with the config's values (and ``bearing``, ``support`` = support.model), stepped once.
-    Returns the bearing model.
+    with the config's values (and ``bearing``, ``support`` = support.model), stepped once,
+    then the analyzer's 0-1 test with this process's nice value raised by ``nice_tail`` (the
+    warm-up processes of the rig: it is not needed for the first sample).  Returns the
+    bearing model.
     """
     from rod_rotor_sim.nodes import ros_params as RP
     from rod_rotor_sim.nodes.sim_core import SimulatorCore
@@ -464,8 +468,10 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None)
         _run_calls(_leaf_calls(pedestal)[1])
         core = SimulatorCore(values)
         core.advance(2 * int(values['integration.steps_per_rev']))
+    # the analyzer's compiled 0-1 test (issue 18; in the rig the film warm-up compiles it)
+    _nice(nice_tail)
     from rod_rotor_sim.analysis import classify
-    classify.warm_up()                  # the analyzer's compiled 0-1 test (issue 18)
+    classify.warm_up()
     return str(values['bearing.model'])
 
 
@@ -480,16 +486,21 @@ def _kernels_cached(pedestal: bool = False) -> bool:
     return _jit.has_index(KP.run_block_ped if pedestal else K.run_block)
 
 
-def warm_up_film(config=None, bearing: str | None = None, support: str | None = None) -> str:
+def warm_up_film(config=None, bearing: str | None = None, support: str | None = None, *,
+                 nice_tail: int = 0) -> str:
     """Compile (or load) the film-force entry points the simulator's step calls and the step's
     leaf kernels (on ``support`` = support.model, default the config's): the part of
     :func:`warm_up` that a second process does beside it on the second core (that one loads
-    them from the cache when it gets to them, ``rod_rotor_sim._jit``), then the analyzer's
-    0-1 test.  Returns the bearing model.
+    them from the cache when it gets to them, ``rod_rotor_sim._jit``), then, once the step is
+    compiled, the analyzer's 0-1 test (``nice_tail``: as :func:`warm_up`).  Returns the
+    bearing model.
     """
+    from rod_rotor_sim import _jit
     from rod_rotor_sim.bearing import _dispatch as D
     from rod_rotor_sim.bearing import make_packed
     from rod_rotor_sim.params import load_config
+    from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import _kernels_ped as KP
     values = load_config(_config_path(config)).values
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
@@ -497,21 +508,35 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     # pack has the same types): the cheapest pack to build stands for all
     mid, pack = make_packed('short', 1.0)
     D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
-    # then the tangent predictor's chain (the head of _leaf_calls); the step's own process
-    # compiles the rest meanwhile
+    # then the journal force's chain and run_block's own leaves (the head of _leaf_calls);
+    # the step's own process compiles the rest meanwhile
     _run_calls(_leaf_calls(pedestal)[0])
+    # the analyzer's 0-1 test is not needed for the first sample: only once the step is
+    # compiled (its marker released), and at a low priority beside the simulator's start
+    _jit.wait_compiled(KP.run_block_ped if pedestal else K.run_block)
+    _nice(nice_tail)
     from rod_rotor_sim.analysis import classify
     classify.warm_up()      # the analyzer's: done here the step's process only loads it
     return str(model)
 
 
+def _nice(inc: int) -> None:
+    if inc:
+        with contextlib.suppress(OSError):
+            os.nice(inc)
+
+
 def _leaf_calls(pedestal: bool) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
-    types, in two parts: ``(film, step)``.  ``film``: the film warm-up's, after the film force,
-    the tangent predictor's film Jacobian chain; ``step``: what the step's own process
-    compiles meanwhile, before its first call of the support's force (static equilibrium,
-    which waits for the film force) and the step.  Either process loads what the other
-    compiled first (``rod_rotor_sim._jit``).
+    types, in two parts: ``(film, step)``.  ``film``: the film warm-up's, after the film force:
+    the journal force (film + wall) and the tangent predictor's chain that needs it, the
+    solve and the residual of the corrections and run_block's own leaves; ``step``: what the
+    step's own process compiles meanwhile, before its first call of the support's force
+    (static equilibrium, which waits for the journal force) and the step: the film Jacobian,
+    the rotor's force terms, the step matrix.  About equal halves of the compile in front of
+    the step (docs/ROTOR.md "Cold start").  Either process loads what the other compiled
+    first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM (``_jit.INLINE``) are
+    compiled here like the rest; numba ``inline='always'`` ones are not (no use standalone).
     """
     import numpy as np
 
@@ -520,29 +545,33 @@ def _leaf_calls(pedestal: bool) -> tuple[list, list]:
     from rod_rotor_sim.rotor import _kernels as K
     from rod_rotor_sim.rotor import _kernels_ped as KP
     mid, pack = make_packed('short', 1.0)
-    n = getattr(K, 'N_PED', K.N) if pedestal else K.N
+    n = K.N_PED if pedestal else K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
-    try:
-        ws, piv, jac = K.workspace(n)
-    except TypeError:               # the workspace of a rigid-only kernel module
-        ws, piv, jac = K.workspace()
-    ped = '_ped' if pedestal else ''
-    kern = KP if pedestal else K    # the support model's kernel module
-    film = [
+    ws, piv, jac = K.workspace(n)
+    film = [   # the journal force, then what needs it (a call each)
+        lambda: K._station(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par),
         lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
-                                       jac, 0),
-        lambda: D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack),
+                                       jac, 0)]
+    if pedestal:        # the pedestals' predictor and solve are numba-inlined into their step
+        film.append(lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()))
+    else:
+        film += [lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(), jac),
+                 lambda: K._solve_step(vec, ws, piv),
+                 lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
+    film += [   # run_block's own
         lambda: K._track_contacts(vec, 0.0, par, np.zeros((4, 5)), np.zeros(4, np.int64),
                                   np.zeros(1, np.int64), np.zeros(2, np.int64),
-                                  np.zeros((2, 3)))]
-    if pedestal:                # the pedestals' predictor is a call of its own
-        film.insert(2, lambda: KP._journal_forces_jac_ped(vec, vec, 1.0, mid, pack, par,
-                                                          vec.copy(), jac))
+                                  np.zeros((2, 3))),
+        lambda: K._residual_acc(vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy()),
+        lambda: K.step_size(1.0, par),
+        lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
     step = [
-        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
-        lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
-        lambda: getattr(kern, '_solve_step' + ped)(vec, ws, piv),
-        lambda: getattr(kern, '_factor_journals' + ped)(ws, piv, jac, 1.0, True)]
+        lambda: D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack),
+        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
+        lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy()),
+        (lambda: KP._looseness(vec, par, vec.copy())) if pedestal
+        else (lambda: K._factor_journals(ws, piv, jac, 1.0, True)),
+        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
     return film, step
 
 
