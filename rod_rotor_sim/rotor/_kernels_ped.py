@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import HOT, njit_cached
+from .._jit import HOT, INLINE, njit_cached
 from ..params.vocabulary import MODEL_FAST
 from . import _kernels as _K
 from ._kernels import (
@@ -69,7 +69,7 @@ def _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     _force_housed(q, v, wbar, mid, pk, par, f)
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _force_ped_rest(q, W, par, f):
     """Pedestals: the housings' weight and the loose hold-down (the film: _force_housed)."""
     g = par[P_GRAV]
@@ -79,7 +79,7 @@ def _force_ped_rest(q, W, par, f):
         _looseness(q, par, f)
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _force_housed(q, v, wbar, mid, pk, par, f):
     """Pedestal model (docs/MODEL.md 14.1): the film and the bearing wall act on the journal
     relative to its housing (the bore moves with the housing), and equal and opposite on the
@@ -120,7 +120,7 @@ def _looseness(q, par, f):
                 f[i] -= kc * (d + g)
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _journal_forces_jac_ped(q, v, wbar, mid, pk, par, f, jac):
     """Pedestals: :func:`_journal_forces_jac` of each journal relative to its housing (the
     film and the wall are the housing's), the force's reaction added to the housing.
@@ -145,7 +145,7 @@ def _journal_forces_jac_ped(q, v, wbar, mid, pk, par, f, jac):
         f[h + 1] -= fy
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _factor_journals_ped(ws, piv, jac, c1, tangent):
     """Pedestals: LU of S - J - J Q J, with Q, J Q and Q J kept for :func:`_solve_step_ped`
     (see above).
@@ -159,7 +159,7 @@ def _factor_journals_ped(ws, piv, jac, c1, tangent):
     lu_factor(C, piv, N_JOURNAL)
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _factor_housings(ws, jac, c1, tangent):
     """Pedestals: per bearing Q = (D_h - J)^-1, J Q, Q J into ws[WS_STEP] rows ROW_Q + s, and
     the journal block (ws[WS_STEP][:4, :4]) reduced by J + J Q J (= J Q D_h).
@@ -209,7 +209,7 @@ def _factor_housings(ws, jac, c1, tangent):
         C[o + 1, o + 1] -= jq11 * a11
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _solve_step_ped(b, ws, piv):
     """Pedestals: :func:`_solve_step` with x_journal from b_journal - K0_JR w - J Q b_h, then
     x_h = Q b_h - Q J x_journal (the factors of :func:`_factor_journals_ped`).
@@ -240,7 +240,7 @@ def _solve_step_ped(b, ws, piv):
     _housing_back(b, C, x4)
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _housing_rhs(b, C, x4):
     """Pedestals: the journal right-hand side ``x4`` less J Q b_h (see _solve_step)."""
     for s_ in range(2):
@@ -250,7 +250,7 @@ def _housing_rhs(b, C, x4):
         x4[2 * s_ + 1] -= row[6] * b[h] + row[7] * b[h + 1]
 
 
-@njit_cached(*_SOURCES, inline='always', **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _housing_back(b, C, x4):
     """Pedestals: the housings x_h = Q b_h - Q J x_journal into ``b`` (see _solve_step)."""
     for s_ in range(2):
