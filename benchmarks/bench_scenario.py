@@ -15,7 +15,12 @@ Rows (wall and CPU seconds; "x real time" = simulated seconds per wall second):
 * ``live command``: the same scenario on the live rig (three node processes over DDS),
   including its start-up; its time to the first sample is read from the rig's progress lines;
 * ``--cold``: the kernels compiled into an empty numba cache (``rod-rotor-sim warmup`` with a
-  fresh NUMBA_CACHE_DIR): what the first run after an install costs before the first sample.
+  fresh NUMBA_CACHE_DIR): what the first run after an install costs before the first sample;
+* ``--before DIR``: the offline rows also run with an earlier ``rod_rotor_sim`` package
+  (``git archive COMMIT rod_rotor_sim | tar -x -C DIR``; ``PYTHONPATH=DIR``, its kernels warmed
+  up first), alternating with the current code, and the new/before ratios of the same minutes
+  are printed.  The command rows also show the command's own split (start to "rig up", the
+  play, the summary after it, and the exit after the summary's last line).
 
 The ratios (offline vs live, in the same run) are what the numbers are for: the machine's load
 moves absolute times (the CPU columns move less).
@@ -38,15 +43,42 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _command(args, env=None) -> tuple[float, float, str]:
-    exe = Path(sys.executable).parent / 'rod-rotor-sim'
+# the package's CLI through the interpreter (not the console script), so that --before's
+# PYTHONPATH decides which rod_rotor_sim runs, the same way for both (run outside the checkout:
+# `python -c` puts the current folder first on sys.path)
+_CLI = [sys.executable, '-c', 'import sys; from rod_rotor_sim.cli import main; sys.exit(main())']
+
+
+def _command(args, env=None, cwd=None) -> tuple[float, float, str]:
     cpu0, t0 = _children_cpu(), time.monotonic()
-    res = subprocess.run([str(exe)] + args, capture_output=True, text=True, env=env)
+    res = subprocess.run(_CLI + args, capture_output=True, text=True, env=env, cwd=cwd)
     wall, cpu = time.monotonic() - t0, _children_cpu() - cpu0
     if res.returncode != 0:
         print(res.stdout[-2000:], res.stderr[-2000:], file=sys.stderr)
         raise SystemExit(f'{" ".join(args)}: exit {res.returncode}')
     return wall, cpu, res.stdout
+
+
+def _split(text: str, wall: float) -> str:
+    """The command's own split from its lines: rig up, play, summary, exit [s wall]."""
+    up = re.search(r'rig up after ([\d.]+) s', text)
+    played = re.search(r'played [\d.]+ s of simulation in ([\d.]+) s wall', text)
+    total = re.search(r'total wall time ([\d.]+) s', text)
+    if not (up and played and total):
+        return ''
+    up, played, total = (float(m.group(1)) for m in (up, played, total))
+    return (f'rig up {up:.2f}, play {played - up:.2f}, summary {total - played:.2f}, '
+            f'start + exit {wall - total:.2f} s')
+
+
+def _play(name: str, out: Path, env=None) -> tuple[float, float, float, float]:
+    """:func:`offline_play` in a process of its own (with ``env``: --before's package)."""
+    res = subprocess.run([sys.executable, str(Path(__file__).resolve()), '--play-once', name,
+                          str(out)], capture_output=True, text=True, env=env, cwd=out.parent)
+    if res.returncode != 0:
+        print(res.stdout[-2000:], res.stderr[-2000:], file=sys.stderr)
+        raise SystemExit(f'offline play: exit {res.returncode}')
+    return tuple(float(x) for x in res.stdout.split()[-4:])
 
 
 def offline_play(name: str, out: Path) -> tuple[float, float, float, float]:
@@ -75,10 +107,22 @@ def main(argv=None) -> None:
     ap.add_argument('--no-live', action='store_true', help='skip the live rig (~2 minutes)')
     ap.add_argument('--cold', action='store_true', help='also compile into an empty cache')
     ap.add_argument('--repeat', type=int, default=3, help='offline runs (best is kept)')
+    ap.add_argument('--before', default=None, metavar='DIR',
+                    help='also run the offline rows with PYTHONPATH=DIR (an earlier '
+                         'rod_rotor_sim package), alternating, and print new/before ratios')
+    ap.add_argument('--play-once', nargs=2, metavar=('SCENARIO', 'OUT'), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.play_once:                  # (the child process of _play)
+        out = Path(args.play_once[1])
+        out.mkdir(parents=True, exist_ok=True)
+        print(*(f'{x:.4f}' for x in offline_play(args.play_once[0], out)))
+        return
     print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}')
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        if args.before:
+            before_rows(args, tmp)
+            return
         runs = [offline_play(args.scenario, tmp / f'play{k}') for k in range(args.repeat)]
         wall, cpu, child, sim = min(runs)
         # the CPU columns: each one's least over the runs (the load moves them less)
@@ -92,10 +136,11 @@ def main(argv=None) -> None:
               f'process {cpu_min:.2f}, analyzer child {child_min:.2f}); {sim / crit:.1f}x real '
               f'time if each had a core to itself; load now {os.getloadavg()[0]:.1f}')
         cmd = ['scenario', 'run', args.scenario, '--no-plots', '--offline']
-        best = min(_command(cmd + ['--out', str(tmp / f'cmd{k}')])[:2]
+        best = min(_command(cmd + ['--out', str(tmp / f'cmd{k}')], cwd=tmp)
                    for k in range(args.repeat))
         print(f'{"offline command":18s} {best[0]:8.2f} {best[1]:8.2f} {"":>12s} {sim:7.1f} '
               f'{sim / best[0]:12.1f}')
+        print(f'offline command split (best run): {_split(best[2], best[0])}')
         if not args.no_live:
             lwall, lcpu, text = _command(['scenario', 'run', args.scenario, '--no-plots',
                                           '--out', str(tmp / 'live')])
@@ -115,6 +160,46 @@ def main(argv=None) -> None:
             wwall, wcpu, _ = _command(['warmup'], env=env)
             print(f'kernels, empty cache: {cwall:.1f} s wall, {ccpu:.1f} CPU s; then loaded '
                   f'in {wwall:.1f} s ({cwall / wwall:.0f}x)')
+
+
+def before_rows(args, tmp: Path) -> None:
+    """The offline rows, each run with the current package and with --before's, alternating;
+    the least of ``--repeat`` runs of each, and new/before ratios.
+    """
+    root = Path(args.before).resolve()
+    if not (root / 'rod_rotor_sim' / '__init__.py').is_file():
+        raise SystemExit(f'--before: no rod_rotor_sim package in {root}')
+    here = str(Path(__file__).resolve().parents[1])
+    envs = {'new': dict(os.environ, PYTHONPATH=here),
+            'before': dict(os.environ, PYTHONPATH=str(root))}
+    for name, env in envs.items():                  # the kernels: loaded, not measured
+        w, _, _ = _command(['warmup'], env=env, cwd=tmp)
+        print(f'{name}: kernels ready in {w:.1f} s')
+    plays: dict = {k: [] for k in envs}
+    cmds: dict = {k: [] for k in envs}
+    cmd = ['scenario', 'run', args.scenario, '--no-plots', '--offline']
+    for k in range(args.repeat):
+        for name, env in envs.items():
+            plays[name].append(_play(args.scenario, tmp / f'{name}-play{k}', env))
+            cmds[name].append(_command(cmd + ['--out', str(tmp / f'{name}-cmd{k}')], env=env,
+                                       cwd=tmp))
+    print(f'load now {os.getloadavg()[0]:.1f}; least of {args.repeat} runs each:')
+    print(f'{"row":24s} {"wall s":>8s} {"CPU s":>8s} {"child CPU s":>12s} {"x real time":>12s}')
+    best = {}
+    for name in envs:
+        p = plays[name]
+        wall, cpu, child, sim = min(r[0] for r in p), min(r[1] for r in p), \
+            min(r[2] for r in p), p[0][3]
+        c = min(cmds[name])
+        best[name] = (wall, cpu, child, c[0], c[1])
+        print(f'{"offline play, " + name:24s} {wall:8.2f} {cpu:8.2f} {child:12.2f} '
+              f'{sim / wall:12.1f}')
+        print(f'{"offline command, " + name:24s} {c[0]:8.2f} {c[1]:8.2f} {"":>12s} '
+              f'{sim / c[0]:12.1f}   {_split(c[2], c[0])}')
+    n, b = best['new'], best['before']
+    print(f'new / before: play wall {n[0] / b[0]:.2f}x, play process CPU {n[1] / b[1]:.2f}x, '
+          f'child CPU {n[2] / b[2]:.2f}x; command wall {n[3] / b[3]:.2f}x, command CPU '
+          f'{n[4] / b[4]:.2f}x')
 
 
 if __name__ == '__main__':

@@ -141,7 +141,8 @@ class SimulatorCore:
     def warm_step(values: dict) -> None:
         """Load (or compile) the step's kernels with one step of a throwaway rotor with these
         ``values`` (journals centred), so that a core's first :meth:`advance` does not wait
-        for them (the offline engine does it while its child computes the equilibrium).
+        for them (the offline engine, before its child is forked: numba's first load in a
+        process, ~0.35 s of setting up its registries, is then the child's too).
         """
         from rod_rotor_sim.rotor import Simulation, SimulationDiverged
         params = RotorParams.from_mapping({k: values[k] for k in SCHEMA})

@@ -124,15 +124,15 @@ class OfflineBackend:
                              and not mp.current_process().daemon)
         static_q = False                # SimulatorCore computes the equilibrium itself
         if self.parallel:
-            from rod_rotor_sim import rotor     # noqa: F401  numba: inherited by the child
             from rod_rotor_sim.analysis.stream import AnalyzerProcess
-            # the child first computes the core's static equilibrium (SciPy's optimize and the
-            # force's kernel: ~0.7 s of start-up) while this process loads the step's kernels,
-            # opens the file and declares the parameters; the same q as computed here
+            # the step's kernels first (numba's first load sets up its registries: ~0.35 s,
+            # inherited by the child), then the child computes the core's static equilibrium
+            # (SciPy's optimize and the force's kernel, ~0.15 s) while this process opens the
+            # file and declares the parameters; the same q as computed here
+            SimulatorCore.warm_step(values)
             self.analyzer = AnalyzerProcess(
                 self.analyzer_values, timing=False, start='fork', encode=encoder,
                 first=functools.partial(SimulatorCore.static_equilibrium, values))
-            SimulatorCore.warm_step(values)
         else:
             self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
             self.encoder = encoder
