@@ -38,6 +38,10 @@ VARIANTS = {
         'support.model': 'pedestal', 'support.stiffness_x': 5e6, 'support.stiffness_y': 5e6,
         'support.damping_x': 1e3, 'support.damping_y': 1e3, 'support.looseness_stiffness': 2e8,
         'support.looseness_gap': 6e-5, 'speed_rpm': 1800.0},
+    # the paper's explicit film against rigid supports' explicit film: the film on the light
+    # housing is stiff for it, the step control refines most steps (MODEL.md 14.1)
+    'pedestal, explicit force treatment (both)': {
+        'support.model': 'pedestal', 'integration.force_treatment': 'explicit'},
 }
 
 
