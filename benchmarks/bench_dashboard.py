@@ -1,4 +1,5 @@
-"""Dashboard cost and latency in a real browser: ``python -m benchmarks.bench_dashboard [S]``.
+"""Dashboard cost and latency in a real browser: ``python -m benchmarks.bench_dashboard [S]
+[--before TREE]``.
 
 Starts simulator + analyzer + monitor + dashboard in a private ROS domain, opens the page in
 headless Chromium (Debian package ``chromium``) and measures over ``S`` seconds (default 20):
@@ -236,19 +237,11 @@ def latency_parts(browser) -> str:
         for i, n in enumerate(names))
 
 
-def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    seconds = float(argv[0]) if argv else 20.0
-    if chromium_path() is None:
-        print('bench_dashboard: chromium is not installed (apt-get install chromium)')
-        return 2
-    from rod_rotor_sim.nodes.isolation import claim_domain_id
-    domain, lock = claim_domain_id(1, 100)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
-    home = tempfile.mkdtemp(prefix='rrs-bench-dash-')
-    env['ROS_HOME'] = home
-    env['ROS_LOG_DIR'] = os.path.join(home, 'log')
+def _run(env: dict, seconds: float, dashboard_env: dict | None = None) -> dict:
+    """One measurement: the rig (the dashboard with ``dashboard_env`` if given), the page open,
+    CPU shares [% of a core] and the page's latencies [ms] over ``seconds``.
+    """
+    import numpy as np
     bindir = Path(sys.executable).parent
     port = free_port()
     procs = {}
@@ -256,8 +249,10 @@ def main(argv=None) -> int:
     try:
         for name, extra in (('analyzer', []), ('monitor', []),
                             ('dashboard', ['--port', str(port)]), ('simulator', [])):
-            procs[name] = subprocess.Popen([str(bindir / name)] + extra, env=env,
-                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            procs[name] = subprocess.Popen(
+                [str(bindir / name)] + extra,
+                env=dashboard_env if name == 'dashboard' and dashboard_env else env,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         browser, browser_cpu = open_page(port, time.sleep)
         b0 = browser_cpu()
         c0 = {n: _cpu_s(p.pid) for n, p in procs.items()}
@@ -266,33 +261,8 @@ def main(argv=None) -> int:
         wall = time.monotonic() - w0
         c1 = {n: _cpu_s(p.pid) for n, p in procs.items()}
         b1 = browser_cpu()
-        lat = browser.evaluate('window.rrs_latency_ms || []') or []
-        share = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
-        print(f'bench_dashboard: {wall:.1f} s at 1x real time, page open in headless Chromium')
-        for n in ('simulator', 'analyzer', 'monitor', 'dashboard'):
-            print(f'  {n:10s} CPU {share[n]:6.1f} % of a core')
-        print(f'  {"chromium":10s} CPU {100.0 * (b1 - b0) / wall:6.1f} % of a core (the page '
-              'drawing; not the dashboard)')
-        ratio = share['dashboard'] / max(share['simulator'], 1e-9)
-        print(f'  dashboard / simulator CPU ratio: {ratio:.2f}'
-              f'  (target: dashboard <= 25 % of a core)')
-        if lat:
-            import numpy as np
-
-            from rod_rotor_sim.nodes.dashboard import UPDATE_MS
-            a = np.array(lat, dtype=float)
-            p50, p90 = np.percentile(a, 50), np.percentile(a, 90)
-            print(f'  sample-to-screen latency over {a.size} refreshes: p50 {p50:.0f} ms, '
-                  f'p90 {p90:.0f} ms (target p50 <= 250 ms; page refresh '
-                  f'every {UPDATE_MS} ms)')
-            print('  ' + latency_parts(browser))
-            # a loaded machine draws fewer refreshes (flow control): the dashboard's CPU per
-            # drawn refresh is what compares across loads (the ROS side included)
-            print(f'  dashboard CPU per drawn refresh: '
-                  f'{1e3 * (c1["dashboard"] - c0["dashboard"]) / a.size:.1f} ms '
-                  f'({a.size / wall:.2f} refreshes/s; 5/s when the browser keeps up)')
-        else:
-            print('  no latency samples (the page did not refresh)')
+        lat = np.array(browser.evaluate('window.rrs_latency_ms || []') or [], dtype=float)
+        parts = latency_parts(browser)
     finally:
         if browser is not None:
             browser.close()
@@ -304,6 +274,94 @@ def main(argv=None) -> int:
                 p.wait(15)
             except subprocess.TimeoutExpired:
                 p.kill()
+    share = {n: 100.0 * (c1[n] - c0[n]) / wall for n in procs}
+    share['chromium'] = 100.0 * (b1 - b0) / wall
+    return {'wall': wall, 'share': share, 'lat': lat, 'parts': parts,
+            'per_refresh': 1e3 * (c1['dashboard'] - c0['dashboard']) / max(lat.size, 1),
+            'load': os.getloadavg()[0]}
+
+
+def _report(label: str, r: dict) -> None:
+    import numpy as np
+
+    from rod_rotor_sim.nodes.dashboard import UPDATE_MS
+    share, lat = r['share'], r['lat']
+    print(f"bench_dashboard, {label}: {r['wall']:.1f} s at 1x real time, page open in headless "
+          f"Chromium, load {r['load']:.2f}")
+    for n in ('simulator', 'analyzer', 'monitor', 'dashboard'):
+        print(f'  {n:10s} CPU {share[n]:6.1f} % of a core')
+    print(f'  {"chromium":10s} CPU {share["chromium"]:6.1f} % of a core (the page drawing; '
+          'not the dashboard)')
+    print(f"  dashboard / simulator CPU ratio: "
+          f"{share['dashboard'] / max(share['simulator'], 1e-9):.2f}")
+    if lat.size:
+        print(f'  sample-to-screen latency over {lat.size} refreshes: p50 '
+              f'{np.percentile(lat, 50):.0f} ms, p90 {np.percentile(lat, 90):.0f} ms (page '
+              f'refresh every {UPDATE_MS} ms, one in flight)')
+        print('  ' + r['parts'])
+        # a loaded machine draws fewer refreshes (flow control): the dashboard's CPU per
+        # drawn refresh is what compares across loads (the ROS side included)
+        print(f"  dashboard CPU per drawn refresh: {r['per_refresh']:.1f} ms "
+              f"({lat.size / r['wall']:.2f} refreshes/s; {1e3 / UPDATE_MS:g}/s when the "
+              'browser keeps up)')
+    else:
+        print('  no latency samples (the page did not refresh)')
+    p50 = f'{np.percentile(lat, 50):.0f} ms' if lat.size else 'n/a'
+    print(f"issue 22 figures ({label}): dashboard CPU at 1x {share['dashboard']:.1f} % of a "
+          f"core (target <= 25 %); update latency sample -> screen p50 {p50} (target <= "
+          f"250 ms); load {r['load']:.2f}", flush=True)
+
+
+def main(argv=None) -> int:
+    """``python -m benchmarks.bench_dashboard [S] [--before TREE]``: with ``--before``, the
+    same measurement first with the dashboard of the source tree TREE (``git archive COMMIT
+    rod_rotor_sim config | tar -x -C TREE``; the other nodes are today's), then today's, and
+    their ratios.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    before = None
+    if '--before' in argv:
+        i = argv.index('--before')
+        if i + 1 >= len(argv) or not Path(argv[i + 1], 'rod_rotor_sim').is_dir():
+            print('bench_dashboard: --before needs a source tree with rod_rotor_sim/ in it',
+                  file=sys.stderr)
+            return 2
+        before = str(Path(argv[i + 1]).resolve())
+        del argv[i:i + 2]
+    try:
+        seconds = float(argv[0]) if argv else 20.0
+    except ValueError:
+        print(f'bench_dashboard: {argv[0]!r}: not a number of seconds', file=sys.stderr)
+        return 2
+    if chromium_path() is None:
+        print('bench_dashboard: chromium is not installed (apt-get install chromium)')
+        return 2
+    from rod_rotor_sim.nodes.isolation import claim_domain_id
+    domain, lock = claim_domain_id(1, 100)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    home = tempfile.mkdtemp(prefix='rrs-bench-dash-')
+    env['ROS_HOME'] = home
+    env['ROS_LOG_DIR'] = os.path.join(home, 'log')
+    try:
+        runs = []
+        if before:
+            old = dict(env, PYTHONPATH=os.pathsep.join(
+                [before] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]))
+            runs.append((f'dashboard before ({before})', _run(env, seconds, old)))
+            _report(*runs[-1])
+        runs.append(('now', _run(env, seconds)))
+        _report(*runs[-1])
+        if len(runs) == 2:
+            import numpy as np
+            (_, a), (_, b) = runs
+            med = [np.percentile(x['lat'], 50) if x['lat'].size else np.nan for x in (a, b)]
+            print(f"now / before, same run: dashboard CPU share "
+                  f"{b['share']['dashboard'] / a['share']['dashboard']:.2f}, CPU per drawn "
+                  f"refresh {b['per_refresh'] / a['per_refresh']:.2f}, latency p50 "
+                  f"{med[1] / med[0]:.2f}, chromium CPU "
+                  f"{b['share']['chromium'] / a['share']['chromium']:.2f}")
+    finally:
         lock.close()
         shutil.rmtree(home, ignore_errors=True)
     return 0

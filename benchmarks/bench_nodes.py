@@ -3,7 +3,7 @@
 ``python -m benchmarks.bench_nodes [seconds] [--publishing] [--tick] [--rig] [--before TREE]``
 (default 10 s per measurement; ``--publishing``: only section 4; ``--tick``: only section 5 and
 then section 6; ``--rig``: only section 6; ``--before TREE``: section 6 against the code in
-TREE, e.g. ``mkdir /tmp/old && git archive COMMIT rod_rotor_sim | tar -x -C /tmp/old``).
+TREE, e.g. ``mkdir /tmp/old && git archive COMMIT rod_rotor_sim config | tar -x -C /tmp/old``).
 
 1. Baseline: a bare rclpy process publishing ``Vector3Stamped`` from a 1 kHz timer (the best a
    Python node can do here).
@@ -303,6 +303,23 @@ def rig_cost(probe, env, seconds, before: str | None = None) -> None:
     rigs = [(label, _rig_at_1x(probe, e, seconds)) for label, e, _ in
             (variants if before else variants[1:])]
     _print_rigs(rigs, base)
+    _print_issue_figures(r, rigs[-1][1])
+
+
+def _print_issue_figures(sim: dict, rig: dict) -> None:
+    """The figures issue 22 names, of today's code: the simulator alone (defaults, the probe
+    its one subscriber) and the rig at 1x.
+    """
+    p50 = rig.get('lat_p50')
+    print(f"\nissue 22 figures (load {os.getloadavg()[0]:.2f}; CPU shares are CPU seconds per "
+          f"wall second of each process): simulator alone at 1x {sim['cpu']:.0%} of a core "
+          f"(target <= 25 %); achievable real-time factor with one subscriber "
+          f"{sim['rtf0']:.1f} achieved, {sim['rtf0_per_cpu']:.1f} simulated s per CPU s of the "
+          f"simulator (target >= 30); the rig at 1x (simulator + analyzer + monitor + "
+          f"recorder + dashboard) {rig['share']['**rig total**']:.0%} of a core; dashboard "
+          f"{rig['share']['dashboard']:.0%} of a core (target <= 25 %); dashboard latency "
+          f"sample -> screen p50 {'n/a' if p50 is None else f'{p50:.0f} ms'} (target <= "
+          f"250 ms)", flush=True)
 
 
 RIG = ('simulator', 'analyzer', 'monitor', 'recorder', 'dashboard')
@@ -349,6 +366,7 @@ def _rig_at_1x(probe, env, seconds) -> dict:
         probe.spin_for(120.0, until=lambda: float(
             probe.diag.get(PACING, {}).get('sim_time_s', 0)) > 1.0)
         latency = 'no browser (chromium not installed): the dashboard serves no page'
+        lat_p50 = None
         browser_cpu = None
         if chromium_path() is not None:
             browser, browser_cpu = open_page(port, probe.spin_for)
@@ -361,10 +379,12 @@ def _rig_at_1x(probe, env, seconds) -> dict:
         s1, w1, c1 = _pacing_mark(probe, pids)
         b1 = browser_cpu()
         if browser is not None:
+            from benchmarks.bench_dashboard import latency_parts
             lat = np.array(browser.evaluate('window.rrs_latency_ms || []') or [], dtype=float)
-            latency = (f'dashboard sample-to-screen latency p50 {np.percentile(lat, 50):.0f} '
-                       f'ms, p90 {np.percentile(lat, 90):.0f} ms over {lat.size} refreshes'
-                       if lat.size else 'no dashboard refresh drawn')
+            lat_p50 = float(np.percentile(lat, 50)) if lat.size else None
+            latency = (f'dashboard sample-to-screen latency p50 {lat_p50:.0f} '
+                       f'ms, p90 {np.percentile(lat, 90):.0f} ms over {lat.size} refreshes; '
+                       + latency_parts(browser) if lat.size else 'no dashboard refresh drawn')
         rc = {n: q.poll() for n, q in procs.items()}
     finally:
         if browser is not None:
@@ -378,7 +398,7 @@ def _rig_at_1x(probe, env, seconds) -> dict:
         share['(chromium, not the rig)'] = (b1 - b0) / wall
         per_sim['(chromium, not the rig)'] = (b1 - b0) / sim
     return {'wall': wall, 'sim': sim, 'share': share, 'per_sim': per_sim, 'rc': rc,
-            'latency': latency, 'load': os.getloadavg()[0]}
+            'latency': latency, 'lat_p50': lat_p50, 'load': os.getloadavg()[0]}
 
 
 def _env() -> dict:

@@ -107,6 +107,7 @@ class Store:
         self.label: dict = {}
         self.params = {'bearing.clearance': 1.95e-4}
         self.control: collections.deque = collections.deque(maxlen=8)
+        self.pull = None                # the feed's: take what has arrived (a page's refresh)
 
     # ------------------------------------------------------------------ input
     def on_waveform(self, msg, recv: float | None = None) -> None:
@@ -517,6 +518,8 @@ class Page:
                 0 <= self.acked < self.sent and now - self.sent_at < ACK_WAIT_S):
             self.skipped += 1
             return
+        if self.store.pull is not None:
+            self.store.pull()           # the newest waveform blocks, not the last poll's
         due = [g for g in SLOW_GROUPS if now - self.slow_at[g] >= SLOW_S]
         if all(math.isinf(v) for v in self.slow_at.values()):
             self._slow = set(SLOW_GROUPS)           # the first refresh: everything
@@ -752,19 +755,27 @@ class RosFeed:
             # rebuilds in Python at every wake-up (~50 a second here)
             return node.create_subscription(*args, **kw, event_callbacks=(
                 SubscriptionEventCallbacks(use_default_callbacks=False)))
-        subscribe(PointCloud2, 'waveform', store.on_waveform, qos)
-        # the trends (4 x 36 messages/s at 2142 rpm) are taken in batches by a 10 Hz timer as
-        # serialised bytes: an executor callback per message cost more than the page itself
+        # the waveform (36 blocks/s at 2142 rpm), the trends (4 x 36 messages/s), /diagnostics
+        # and the alarms are taken in batches (:meth:`pull`) by a 10 Hz timer and by every
+        # page refresh just before it draws, not by an executor callback per message: each
+        # wake-up of rclpy's executor rebuilds its wait set in Python, and those wake-ups were
+        # half of the dashboard's CPU; a block's reception time is the middleware's
         from rod_rotor_sim.nodes.common import PolledGroup
         group = PolledGroup()
+        self._pull_lock = threading.Lock()
+        self.wave_sub = subscribe(PointCloud2, 'waveform', store.on_waveform, qos,
+                                  callback_group=group)
         self.trend_subs = {s: subscribe(
             JointState, f'analysis/{s}/trend', lambda m, s=s: store.on_trend(s, m), qos,
             raw=True, callback_group=group) for s in STATIONS}
-        from rclpy.clock import Clock, ClockType
-        node.create_timer(0.1, self._poll_trends, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # (the Poincare points are the waveform's positions at the key pulses: no subscription)
-        subscribe(DiagnosticArray, '/diagnostics', store.on_diagnostics, 50, raw=True)
-        subscribe(DiagnosticArray, 'analysis/alarms', store.on_alarms, 50, raw=True)
+        self.raw_subs = [(subscribe(DiagnosticArray, topic, on, 50, raw=True,
+                                    callback_group=group), on)
+                         for topic, on in (('/diagnostics', store.on_diagnostics),
+                                           ('analysis/alarms', store.on_alarms))]
+        from rclpy.clock import Clock, ClockType
+        node.create_timer(0.1, self.pull, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        store.pull = self.pull
         subscribe(DiagnosticArray, LABEL_TOPIC, store.on_label, 10)
         subscribe(ParameterEvent, '/parameter_events', store.on_parameter_event,
                   qos_profile_parameter_events)
@@ -780,13 +791,30 @@ class RosFeed:
         self.thread.start()
         self._initial()
 
-    def _poll_trends(self) -> None:
-        from sensor_msgs.msg import JointState
+    def pull(self) -> None:
+        """Hand everything that arrived to the store (the 10 Hz timer's thread or a page's):
+        waveform blocks with their reception times, trends and statuses as serialised bytes.
+        """
+        from rclpy.exceptions import InvalidHandle
+        from sensor_msgs.msg import JointState, PointCloud2
 
         from rod_rotor_sim.nodes.common import take_all
-        for s, sub in self.trend_subs.items():
-            for raw in take_all(sub, JointState, raw=True):
-                self.store.on_trend(s, raw)
+        store = self.store
+        with self._pull_lock:
+            try:
+                with self.wave_sub.handle:
+                    while (got := self.wave_sub.handle.take_message(PointCloud2, False)):
+                        msg, info = got
+                        ns = info.get('received_timestamp') if isinstance(info, dict) else None
+                        store.on_waveform(msg, recv=ns * 1e-9 if ns else None)
+            except InvalidHandle:           # shutting down
+                return
+            for s, sub in self.trend_subs.items():
+                for raw in take_all(sub, JointState, raw=True):
+                    store.on_trend(s, raw)
+            for sub, on in self.raw_subs:
+                for raw in take_all(sub, sub.msg_type, raw=True):
+                    on(raw)
 
     def _spin(self) -> None:
         try:
