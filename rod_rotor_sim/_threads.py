@@ -52,7 +52,9 @@ class DrawingPreload:
         import gc
         # no cyclic collection during the imports: ~110 collections walking matplotlib's
         # new objects were 0.1 of their 0.45 s (measured); then the modules' objects are
-        # frozen out of later collections (refcounting still frees what is dropped)
+        # frozen out of later collections (refcounting still frees what is dropped): left
+        # in the young generation, the read's and the drawing's collections walked them all
+        # again (0.2-0.4 s measured); close() hands them back
         was = gc.isenabled()
         gc.disable()
         try:
@@ -73,6 +75,15 @@ class DrawingPreload:
             DrawingPreload._running.remove(self)
         except ValueError:          # joined already
             pass
+
+    def close(self) -> None:
+        """:meth:`wait`, then give the objects frozen after the imports back to the cyclic
+        collector (a caller in a longer process -- tests, the scenario runner -- keeps
+        collecting what was alive then).  Call when the drawing is done.
+        """
+        import gc
+        self.wait()
+        gc.unfreeze()
 
 
 def drawing_ready() -> None:

@@ -236,6 +236,22 @@ def test_a_streamed_record_is_read_while_the_drawing_imports_load(
     assert gc.isenabled()
 
 
+def test_the_drawing_preload_gives_the_collector_back():
+    """The preload imports with the cyclic collector off and freezes what is alive then
+    (the drawing's collections would walk matplotlib's objects again and again); close()
+    unfreezes them, so a longer process (these tests, the scenario runner) collects as before.
+    """
+    import gc
+
+    from rod_rotor_sim._threads import DrawingPreload, drawing_ready
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    p = DrawingPreload()
+    drawing_ready()                 # joins it
+    assert not DrawingPreload._running and gc.isenabled() and gc.get_freeze_count() > 1000
+    p.close()
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+
+
 def test_key_sampler_equals_sampling_the_whole_displacement():
     """The Poincaré maps of a log without the analyzer's topic (mcap plot): the displacement at
     the key pulses, from the few samples the sampler keeps of each block as it is read --

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'rod-rotor-sim plot: error: {exc}', file=sys.stderr)
         return 2
     finally:
-        preload.wait()              # no import left running at the interpreter's exit
+        preload.close()             # no import left running, the collector as it was
     for f in files:
         print(f)
     return 0

@@ -565,10 +565,16 @@ def plot_log(path, out_dir, window_s=2.0) -> list[Path]:
     pyplot, no tight_layout (which measured every tick label of the 13 axes: 2/3 of the
     drawing time); matplotlib is imported on a thread while the log is read.
     """
-    import numpy as np
-
     from rod_rotor_sim._threads import DrawingPreload
     preload = DrawingPreload()
+    try:
+        return _plot_log(path, out_dir, window_s, preload)
+    finally:
+        preload.close()
+
+
+def _plot_log(path, out_dir, window_s, preload) -> list[Path]:
+    import numpy as np
     disp, poin, speed, speed_log, keys, changes = collect(path, window_s)
     preload.wait()
     out = Path(out_dir)
