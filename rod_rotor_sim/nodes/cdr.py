@@ -150,7 +150,8 @@ class WaveformEncoder:
             raise ValueError(f'waveform rows have {rows.shape[1]} fields, want {step // 8}')
         head = bytearray(prefix)
         _STAMP.pack_into(head, 4, sec, nanosec)
-        return bytes(head) + rows.tobytes() + b'\x01'       # is_dense
+        # one copy of the 32 KB of rows (tobytes and two concatenations made three)
+        return b''.join((head, memoryview(rows).cast('B'), b'\x01'))       # is_dense
 
 
 _POINT_PREFIX: dict[str, bytes] = {}
