@@ -77,6 +77,13 @@
       looseness_stiffness: 0.0   # 0 = no hold-down contact (no looseness)
       looseness_gap: 0.0
       looseness_bearing: b
+      bearing_b:                 # pedestal B: same = the values above, own = these
+        pedestal: same
+        mass: 100.0
+        stiffness_x: 100000000.0
+        stiffness_y: 100000000.0
+        damping_x: 20000.0
+        damping_y: 20000.0
     bearing:
       radius: 0.075
       length: 0.15

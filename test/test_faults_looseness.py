@@ -428,3 +428,46 @@ def test_static_equilibrium_with_a_housing_pushed_into_its_hold_down():
     assert abs(q[13] - rest[1]) > 3e-5 / C        # housing A (y) beyond its free play
     sim.set_looseness(gap_m=1e-9)
     np.testing.assert_allclose(sim.static_equilibrium(), tight, atol=1e-4)
+
+
+OWN_B = {'support.bearing_b.pedestal': 'own', 'support.bearing_b.mass': 40.0,
+         'support.bearing_b.stiffness_x': 2.0e7, 'support.bearing_b.stiffness_y': 9.0e7,
+         'support.bearing_b.damping_x': 1.5e3, 'support.bearing_b.damping_y': 6.0e3}
+
+
+def test_pedestal_b_with_its_own_values_is_its_own_oscillator_and_sags_on_its_own_spring():
+    """support.bearing_b.pedestal = own: pedestal B is k_B on m_B (closed form sqrt(k/m) per
+    direction, and its damping in the kernel's slots), pedestal A keeps support.*; the static
+    sag of B is (journal B's load + m_B g)/k_By.  With 'same' (the default) B's own values are
+    ignored: the model is the one of support.* alone, bit for bit.
+    """
+    p = _params(**OWN_B)
+    sim = Simulation(p, bearing='none')
+    w_ref = math.sqrt(9.81 / C)
+    lin = sim.linear
+    for (hx, hy), pre in zip(HOUSINGS, ('support.', 'support.bearing_b.')):
+        for h, d in ((hx, 'x'), (hy, 'y')):
+            w = math.sqrt(lin.K[h, h] / lin.M[h, h])
+            assert w == pytest.approx(math.sqrt(p[f'{pre}stiffness_{d}'] / p[f'{pre}mass'])
+                                      / w_ref, rel=1e-12)
+    sc = sim.dm.scales
+    want_c = [p[f'{pre}damping_{d}'] * C * sc.omega_ref / sc.force
+              for pre in ('support.', 'support.bearing_b.') for d in 'xy']
+    np.testing.assert_allclose(sim._par[K.P_PED_C:K.P_PED_C + 4], want_c, rtol=1e-12)
+    # the sag through the film, B on its own spring: the lever rule to 1e-3 here (the
+    # housings sag unequally, so the rotor tilts, and the 12-DOF shaft stiffness resists a
+    # rigid tilt slightly -- eigenvalue 5.7e-3 against 2.4e7 -- which moves 0.04 % of the
+    # load; with equal sags the rule holds to 1e-8, test_static_housing_sag_...)
+    st = Simulation(p, initial_state='static')
+    q, _ = st.state
+    loads = static_bearing_loads(st.dm)
+    mg_b = p['support.bearing_b.mass'] * 9.81
+    assert q[HOUSINGS[1][1]] * C == pytest.approx(
+        (loads[1] * sc.force + mg_b) / p['support.bearing_b.stiffness_y'], rel=1e-3)
+    assert q[HOUSINGS[0][1]] * C == pytest.approx(
+        (loads[0] * sc.force + p['support.mass'] * 9.81) / p['support.stiffness_y'], rel=1e-3)
+    # 'same': B's own values change nothing
+    same = Simulation(_params(**{**OWN_B, 'support.bearing_b.pedestal': 'same'}), bearing='none')
+    plain = Simulation(_params(), bearing='none')
+    for a, b in ((same._M, plain._M), (same._K, plain._K), (same._par, plain._par)):
+        assert np.array_equal(a, b)

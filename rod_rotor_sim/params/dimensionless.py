@@ -94,9 +94,12 @@ class DimensionlessModel:
     crack_angle: float = 0.0            # rad
     # bearing supports (docs/MODEL.md section 14); 'rigid' = the paper
     support_model: str = 'rigid'
-    ped_mass: float = 0.0               # housing mass / m
+    ped_mass: float = 0.0               # housing mass / m (pedestal A; B's: ped_mass_b)
     ped_k: tuple[float, float] = (0.0, 0.0)         # pedestal stiffness (x, y) k c/(m g)
     ped_c: tuple[float, float] = (0.0, 0.0)         # pedestal damping (x, y) c_p c omega_ref/(m g)
+    ped_mass_b: float = 0.0             # pedestal B's (= A's unless support.bearing_b.pedestal
+    ped_k_b: tuple[float, float] = (0.0, 0.0)       # is 'own')
+    ped_c_b: tuple[float, float] = (0.0, 0.0)
     loose_k: float = 0.0                # hold-down contact stiffness k_c c/(m g)
     loose_gap: float = 0.0              # hold-down free play / c
     loose_bearing: str = 'b'            # 'a', 'b' or 'both'
@@ -196,12 +199,18 @@ def support_fields(v, c: float, mg: float, omega_ref: float) -> dict:
     (a force per velocity in clearances per T = omega_ref t), gap / c.
     """
     m = mg / v['gravity']
+
+    def pedestal(pre):
+        return dict(mass=v[pre + 'mass'] / m,
+                    k=(v[pre + 'stiffness_x'] * c / mg, v[pre + 'stiffness_y'] * c / mg),
+                    c=(v[pre + 'damping_x'] * c * omega_ref / mg,
+                       v[pre + 'damping_y'] * c * omega_ref / mg))
+    a = pedestal('support.')
+    b = pedestal('support.bearing_b.') if v['support.bearing_b.pedestal'] == 'own' else a
     return dict(
         support_model=v['support.model'],
-        ped_mass=v['support.mass'] / m,
-        ped_k=(v['support.stiffness_x'] * c / mg, v['support.stiffness_y'] * c / mg),
-        ped_c=(v['support.damping_x'] * c * omega_ref / mg,
-               v['support.damping_y'] * c * omega_ref / mg),
+        ped_mass=a['mass'], ped_k=a['k'], ped_c=a['c'],
+        ped_mass_b=b['mass'], ped_k_b=b['k'], ped_c_b=b['c'],
         loose_k=v['support.looseness_stiffness'] * c / mg,
         loose_gap=v['support.looseness_gap'] / c,
         loose_bearing=v['support.looseness_bearing'],

@@ -192,6 +192,19 @@ SCHEMA: dict[str, ParamSpec] = {s.name: s for s in [
        '(support.model = pedestal)', 0.0, 1e8),
     _p('support.damping_y', 2.0e4, 'N s/m', 'vertical viscous damping of each pedestal '
        '(support.model = pedestal)', 0.0, 1e8),
+    _p('support.bearing_b.pedestal', 'same', '', "pedestal B's values: same = those of "
+       'support.mass/stiffness_*/damping_* (both pedestals alike), own = '
+       'support.bearing_b.* (support.* are then pedestal A\'s)', choices=('same', 'own')),
+    _p('support.bearing_b.mass', 100.0, 'kg', 'moving mass of bearing housing B and its '
+       'pedestal (support.bearing_b.pedestal = own)', 0.1, 1e5),
+    _p('support.bearing_b.stiffness_x', 1.0e8, 'N/m', 'horizontal stiffness of pedestal B '
+       '(support.bearing_b.pedestal = own)', 1e4, 1e13),
+    _p('support.bearing_b.stiffness_y', 1.0e8, 'N/m', 'vertical stiffness of pedestal B '
+       '(support.bearing_b.pedestal = own)', 1e4, 1e13),
+    _p('support.bearing_b.damping_x', 2.0e4, 'N s/m', 'horizontal viscous damping of pedestal '
+       'B (support.bearing_b.pedestal = own)', 0.0, 1e8),
+    _p('support.bearing_b.damping_y', 2.0e4, 'N s/m', 'vertical viscous damping of pedestal B '
+       '(support.bearing_b.pedestal = own)', 0.0, 1e8),
     _p('support.looseness_stiffness', 0.0, 'N/m', "loose hold-down (fault 'looseness'): "
        'stiffness k_c of the hold-down contact that adds to the pedestal stiffness beyond '
        'the gap (a bilinear support: k within +-gap of the rest position, k + k_c beyond; '

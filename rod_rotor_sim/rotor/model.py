@@ -192,8 +192,8 @@ def housing_rest(dm: DimensionlessModel) -> np.ndarray:
     the same loose or tight (docs/MODEL.md 14.2).
     """
     loads = static_bearing_loads(dm)
-    return np.array([0.0, (loads[0] + dm.ped_mass) / dm.ped_k[1],
-                     0.0, (loads[1] + dm.ped_mass) / dm.ped_k[1]])
+    (ma, ka, _), (mb, kb, _) = pedestals(dm)
+    return np.array([0.0, (loads[0] + ma) / ka[1], 0.0, (loads[1] + mb) / kb[1]])
 
 
 def pad_pedestal(dm: DimensionlessModel, M, G, K, W):
@@ -204,11 +204,18 @@ def pad_pedestal(dm: DimensionlessModel, M, G, K, W):
     n = N_DOF_PEDESTAL
     m2, g2, k2, w2 = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
     m2[:N_DOF, :N_DOF], g2[:N_DOF, :N_DOF], k2[:N_DOF, :N_DOF], w2[:N_DOF] = M, G, K, W
-    for hx, hy in HOUSINGS:
-        m2[hx, hx] = m2[hy, hy] = dm.ped_mass
-        k2[hx, hx], k2[hy, hy] = dm.ped_k
-        w2[hy] = dm.ped_mass
+    for (hx, hy), (mp, kp, _) in zip(HOUSINGS, pedestals(dm)):
+        m2[hx, hx] = m2[hy, hy] = mp
+        k2[hx, hx], k2[hy, hy] = kp
+        w2[hy] = mp
     return m2, g2, k2, w2
+
+
+def pedestals(dm: DimensionlessModel) -> tuple:
+    """Per housing (A, B): (mass, (k_x, k_y), (c_x, c_y)), dimensionless (docs/MODEL.md
+    14.1; B's own with ``support.bearing_b.pedestal = own``, else A's).
+    """
+    return ((dm.ped_mass, dm.ped_k, dm.ped_c), (dm.ped_mass_b, dm.ped_k_b, dm.ped_c_b))
 
 
 def full_stiffness(dm: DimensionlessModel, kb: float | None = None) -> np.ndarray:
@@ -220,8 +227,8 @@ def full_stiffness(dm: DimensionlessModel, kb: float | None = None) -> np.ndarra
         return k
     out = np.zeros((N_DOF_PEDESTAL, N_DOF_PEDESTAL))
     out[:N_DOF, :N_DOF] = k
-    for hx, hy in HOUSINGS:
-        out[hx, hx], out[hy, hy] = dm.ped_k
+    for (hx, hy), (_, kp, _) in zip(HOUSINGS, pedestals(dm)):
+        out[hx, hx], out[hy, hy] = kp
     return out
 
 

@@ -19,7 +19,8 @@ from . import _kernels as K
 from . import _kernels_ped as KP
 from . import faults
 from .model import DOF_NAMES, HOUSING_DOF_NAMES, JOURNALS, N_DOF, build_linear, \
-    full_stiffness, housing_rest, loose_stiffness, n_dof, radius_over_clearance, si_scale
+    full_stiffness, housing_rest, loose_stiffness, n_dof, pedestals, radius_over_clearance, \
+    si_scale
 
 #: dimensionless step size never grows beyond that of this speed (slow-roll / stand-still)
 WBAR_DT_MIN = 0.5
@@ -537,8 +538,8 @@ class Simulation:
     def _fill_support(self, dm) -> None:
         """The pedestal slots of the compiled parameter vector (docs/MODEL.md 14)."""
         par = self._par
-        cx, cy = dm.ped_c
-        par[K.P_PED_C:K.P_PED_C + 4] = (cx, cy, cx, cy)
+        (_, _, ca), (_, _, cb) = pedestals(dm)
+        par[K.P_PED_C:K.P_PED_C + 4] = (*ca, *cb)
         kc = loose_stiffness(dm)
         par[K.P_LOOSE_ON] = 1.0 if max(kc) > 0.0 else 0.0
         par[K.P_LOOSE_GAP] = dm.loose_gap
