@@ -367,3 +367,24 @@ def test_the_slower_displays_go_out_once_a_second_one_group_per_refresh():
         sent += sorted(refresh())
     assert sent == list(reversed(D.SLOW_GROUPS))
     assert page.s_bode.data is not bode
+
+
+@pytest.mark.parametrize('batch', [1, 5, 16])
+def test_poincare_points_are_the_positions_at_the_key_pulses_whatever_the_batch(
+        batch, monkeypatch):
+    """The store computes the Poincare points of several waveform blocks at once; they are the
+    orbit's positions at the key pulses (mark 0: x = r sin 0, y = r cos 0), one per revolution,
+    the same for any batch.
+    """
+    from rod_rotor_sim.nodes import dashboard as D
+    monkeypatch.setattr(D, 'POINCARE_BATCH', batch)
+    rpm, r = 1805.0, 50e-6
+    f = rpm / 60.0
+    store = D.Store()
+    for k in range(21):
+        t = (k + np.arange(256) / 256.0) / f
+        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r))
+    pts = np.array(store.poincare_points('disk_1'))
+    assert len(pts) == 21                   # the mark at revolutions 0..20
+    assert np.allclose(pts[:, 0], 0.0, atol=1e-9 * r) and np.allclose(pts[:, 1], r, rtol=1e-9)
+    assert len(store.poincare_points('bearing_a')) == 21

@@ -63,6 +63,7 @@ SPECTRUM_REVS = 8
 WATERFALL_LINES = 24
 TREND_POINTS = 6000
 POINCARE_POINTS = 400
+POINCARE_BATCH = 16             # waveform blocks whose Poincare points are computed together
 UM = 1e6
 LOOPBACK = ('127.0.0.1', 'localhost', '::1')
 LEVEL_COLOUR = {'ok': '#2e7d32', 'alert': '#f9a825', 'danger': '#c62828', 'not_ok': '#757575'}
@@ -101,6 +102,7 @@ class Store:
         self.trend_count = {s: 0 for s in STATIONS}
         self.poincare = {s: collections.deque(maxlen=POINCARE_POINTS) for s in STATIONS}
         self.tail = None                # the previous waveform block's end (key crossings)
+        self._poinc_pending: list = []  # blocks whose Poincare points are not computed yet
         self.motion: dict[str, str] = {}
         self.alarms: dict[tuple[str, str], tuple[str, str]] = {}
         self.alarms_raw: dict[str, bytes] = {}
@@ -129,10 +131,15 @@ class Store:
                 if block[0][0] < self.blocks[0][0][0]:
                     self.blocks.clear()             # time went back: a new session
                     self.tail = None
+                    self._poinc_pending = []
                 else:
                     return                          # late or duplicated
             self.blocks.append(block)
-            self._poincare_points(block[0], block[1], block[3])
+            # the Poincare points of several blocks at once (one key-time spline per batch:
+            # per block it was a quarter of the dashboard's CPU)
+            self._poinc_pending.append(block)
+            if len(self._poinc_pending) >= POINCARE_BATCH:
+                self._flush_poincare()
             while len(self.blocks) > WAVE_REVS + 1:
                 self.blocks.popleft()
             self.wave_version += 1
@@ -144,6 +151,20 @@ class Store:
         with self.lock:
             self.trend[station].append(msg)
             self.trend_count[station] += 1
+
+    def poincare_points(self, station: str) -> list:
+        """The Poincare points kept of ``station`` ((x, y) [m], oldest first)."""
+        with self.lock:
+            self._flush_poincare()
+            return list(self.poincare[station])
+
+    def _flush_poincare(self) -> None:
+        """The points of the blocks received since the last call (the store's lock held)."""
+        if self._poinc_pending:
+            pending, self._poinc_pending = self._poinc_pending, []
+            self._poincare_points(np.concatenate([b[0] for b in pending]),
+                                  np.concatenate([b[1] for b in pending]),
+                                  np.vstack([b[3] for b in pending]))
 
     def _poincare_points(self, t, angle, q) -> None:
         """Positions of every station at the block's key pulses (the crossing from the previous
@@ -595,8 +616,7 @@ class Page:
                 keep = (np.abs(fw.freq_hz) <= lim) & (fw.amp * UM >= 0.01)
                 self.s_full.data = {'f': fw.freq_hz[keep], 'a': fw.amp[keep] * UM}
         self._update_bode(t, x, y, keys)
-        with self.store.lock:
-            pts = list(self.store.poincare[self.station])
+        pts = self.store.poincare_points(self.station) if 'poincare' in self._slow else []
         if pts and pts[-1] != self.last_point and self._sending('poincare'):
             # stream only the points after the last one shown (all of them the first time)
             new = pts
