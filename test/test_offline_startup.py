@@ -113,3 +113,38 @@ def test_the_fast_exit_flushes_and_waits_for_nothing_else(thread, code):
     assert res.returncode == code, res.stderr
     assert res.stderr == 'err'
     assert res.stdout == ('buffered returned\nthread done\n' if thread else 'buffered')
+
+
+@fork_only
+def test_analyzer_child_and_one_process_write_the_same_recording(tmp_path):
+    # the child analyses and encodes, this process runs the alarm monitor on the trend
+    # points it hands back: every topic has the one-process run's messages (decoded: rclpy's
+    # serializer leaves CDR padding unset) in the same order, alarms included (their log
+    # times differ by design: the child's results are collected one batch later)
+    from rod_rotor_sim.scenario import engine
+    from rod_rotor_sim.scenario.offline import OfflineBackend
+    from rod_rotor_sim.scenario.timeline import load_scenario
+
+    from test_scenario_engine import SCENARIO, _messages, _rclpy_repr
+    path = tmp_path / 'equiv.yaml'
+    path.write_text(textwrap.dedent(SCENARIO).replace('hold_s: 5', 'hold_s: 2'))
+    sc = load_scenario(path)
+    got = {}
+    for parallel in (True, False):
+        mcap = tmp_path / f'{parallel}.mcap'
+        b = OfflineBackend(sc, mcap, log=lambda m: None, parallel=parallel)
+        b.start()
+        engine.play(b, sc, log=lambda m: None)
+        b.stop()
+        per_topic: dict = {}
+        for t, _lt, m, raw, ty in _messages(mcap):
+            # (/diagnostics: the simulator's, the analyzer's and the monitor's, each in order)
+            key = (t, m.status[0].name.split(':')[0]) if t == '/diagnostics' else t
+            per_topic.setdefault(key, []).append(_rclpy_repr(ty, raw))
+        got[parallel] = per_topic
+    a, b = got[True], got[False]
+    assert len(a['/rotor/analysis/alarms']) > 10 and len(a['/rotor/analysis/bearing_a/trend'])
+    assert sum(map(len, a.values())) > 2000
+    assert a.keys() == b.keys()
+    for topic in a:
+        assert a[topic] == b[topic], topic

@@ -113,10 +113,11 @@ class OfflineBackend:
         self.monitor_values = {name: spec.default for name, spec in RP.MONITOR_SCHEMA.items()}
         # the alarm setpoints are fractions of the bearing clearance: the rotor's own
         self.monitor_values['bearing.clearance'] = float(values['bearing.clearance'])
-        encoder = ResultEncoder(self.monitor_values)
-        # the analyzer and the alarm monitor on the second core when there is one: a forked
-        # child (before the writer's compression thread exists) gets each batch while this
-        # process simulates the next; same results, in the same order (analysis/stream.py)
+        # the analyzer on the second core when there is one: a forked child (before the
+        # writer's compression thread exists) gets each batch while this process simulates the
+        # next, and encodes the results; same results, in the same order (analysis/stream.py).
+        # The alarm monitor runs here on the trend points the child hands back (the child,
+        # with the compression thread beside it, was the play's critical path)
         if self.parallel is None:
             import multiprocessing as mp
             # (not inside a daemonic worker, which may not have children: Dask's, a pool's)
@@ -130,12 +131,14 @@ class OfflineBackend:
             # (SciPy's optimize and the force's kernel, ~0.15 s) while this process opens the
             # file and declares the parameters; the same q as computed here
             SimulatorCore.warm_step(values)
+            self.encoder = ResultEncoder(self.monitor_values)     # its monitor runs here
             self.analyzer = AnalyzerProcess(
-                self.analyzer_values, timing=False, start='fork', encode=encoder,
+                self.analyzer_values, timing=False, start='fork',
+                encode=ResultEncoder(self.monitor_values, monitor=False),
                 first=functools.partial(SimulatorCore.static_equilibrium, values))
         else:
             self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
-            self.encoder = encoder
+            self.encoder = ResultEncoder(self.monitor_values)
         self.writer = Rosbag2McapWriter(self.mcap_path, overwrite=False,
                                         compression=self.compression, chunk_interval=math.inf)
         self._register_topics(values.get('support.model') == 'pedestal')
@@ -404,11 +407,25 @@ class OfflineBackend:
         # meanwhile would wait for it forever
         out = []
         while self.analyzer.outstanding:
-            out += [item for items in self.analyzer.results() for item in items]
+            out += self._monitored(self.analyzer.results())
         if probes or blocks:
             self.analyzer.push(probes, blocks)
         while final and self.analyzer.outstanding:
-            out += [item for items in self.analyzer.results() for item in items]
+            out += self._monitored(self.analyzer.results())
+        return out
+
+    def _monitored(self, results) -> list:
+        """The child's encoded results, each trend point replaced by the alarm monitor's
+        messages after it (in order: as one process running both would give them).
+        """
+        out = []
+        point = self.encoder.monitor_point
+        for items in results:
+            for item in items:
+                if item[0] == TREND_POINT:
+                    out += point(item)
+                else:
+                    out.append(item)
         return out
 
     # ------------------------------------------------------------------ engine.Backend
@@ -486,19 +503,27 @@ class OfflineBackend:
         return 0
 
 
+#: the first element of a trend point handed over to the alarm monitor (ResultEncoder with
+#: ``monitor=False``): ``(TREND_POINT, station, t, names, position, velocity)``
+TREND_POINT = 'trend point'
+
+
 class ResultEncoder:
     """Analyzer results -> [(absolute topic, CDR bytes)]: the result itself
     (:func:`encode_result`) and, for a trend, the alarm monitor's states as the monitor node
     publishes them (at every change, else a heartbeat; ``nodes/monitor.py``).  Holds the
-    monitor's state, so it runs where the analyzer runs (this process or its child).  Every
-    message is written by the direct CDR encoders (``nodes/cdr.py``; test_cdr and
-    test_offline_encoders check them byte for byte against rclpy's serializer).
+    monitor's state.  With ``monitor=False`` (the analyzer child's: the monitor runs in the
+    parent, whose core has the time for it, :meth:`monitor_point`) a trend's monitor input
+    follows its bytes as a ``TREND_POINT`` tuple instead.  Every message is written by the
+    direct CDR encoders (``nodes/cdr.py``; test_cdr and test_offline_encoders check them byte
+    for byte against rclpy's serializer).
     """
 
-    def __init__(self, monitor_values: dict):
+    def __init__(self, monitor_values: dict, monitor: bool = True):
         from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
         from rod_rotor_sim.nodes.cdr import JointStateEncoder
         from rod_rotor_sim.nodes.monitor_messages import ChangeGate
+        self.with_monitor = monitor
         self.monitor = AlarmMonitor({k: v for k, v in monitor_values.items()
                                      if k in ALARM_SCHEMA})
         self.gate = ChangeGate(monitor_values['heartbeat_s'])
@@ -510,11 +535,25 @@ class ResultEncoder:
     def __call__(self, result) -> list:
         out = [encode_result(result, self.joint_states)]
         if isinstance(result, self._trend):
-            records = self.monitor.push_trend(result.station, result.t, result.names,
-                                              result.position, result.velocity)
-            if self.gate(records):
-                for t, raw in self._to_cdr(records, MONITOR_NODE):
-                    out.append((t if t.startswith('/') else f'{RIG_NAMESPACE}/{t}', raw))
+            point = (TREND_POINT, result.station, result.t, result.names, result.position,
+                     result.velocity)
+            if not self.with_monitor:
+                out.append(point)
+            else:
+                out += self.monitor_point(point)
+        return out
+
+    def monitor_point(self, point) -> list:
+        """The alarm monitor's messages [(absolute topic, CDR bytes)] after one trend point
+        (a ``TREND_POINT`` tuple): none, or its states when they changed or are due.
+        """
+        _, station, t, names, position, velocity = point
+        records = self.monitor.push_trend(station, t, names, position, velocity)
+        out = []
+        if self.gate(records):
+            for topic, raw in self._to_cdr(records, MONITOR_NODE):
+                out.append((topic if topic.startswith('/') else f'{RIG_NAMESPACE}/{topic}',
+                            raw))
         return out
 
 
