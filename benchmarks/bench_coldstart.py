@@ -2,6 +2,7 @@
 the same start-up with the kernels cached (the baseline), measured in one run.
 
     python -m benchmarks.bench_coldstart [--scenario demo] [--warm-only] [--kernels]
+                                         [--before DIR] [--repeat N]
 
 Each row starts the live rig of the scenario (recorder, analyzer, monitor, the kernel warm-up
 and the simulator, :class:`~rod_rotor_sim.scenario.live.Rig`) with ``NUMBA_CACHE_DIR`` set to a
@@ -12,10 +13,15 @@ finished warm-ups from their exit status) and the load average.  The ratio cold 
 number to read: with other work on the machine the absolute wall times move, and the CPU
 columns say what the start-up itself costs.  ``--kernels``: also the kernel compile alone
 (``rod-rotor-sim warmup`` into an empty cache, then loaded from it), per compile group.
+``--before DIR``: every row also with an earlier checkout's package (``DIR``: a folder holding
+``rod_rotor_sim/``, first on ``PYTHONPATH`` of the rig's processes), the two alternating
+(``--repeat`` pairs), each row in a child process of its own, and the new / before ratios of
+the first sample's wall time and of the CPU by then: the load moves both, the ratio less.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import resource
@@ -92,6 +98,51 @@ def _print_row(name: str, r: dict, base: dict | None) -> None:
           + f'; total {total:.1f}')
 
 
+def _row_in_child(scenario: str, cache: Path, out: Path, package: Path | None) -> dict:
+    """:func:`start_once` in a child process whose ``rod_rotor_sim`` is ``package``'s (None:
+    this checkout's); the rig's processes inherit its ``PYTHONPATH``.
+    """
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        str(p) for p in ([package] if package else []) + [root]))
+    res = subprocess.run([sys.executable, str(Path(__file__).resolve()), '--row', str(out),
+                          '--cache', str(cache), '--scenario', scenario],
+                         capture_output=True, text=True, env=env, cwd=out.parent)
+    if res.returncode != 0:
+        raise SystemExit(f'row {out.name}: exit {res.returncode}\n{res.stdout}{res.stderr}')
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _compare(args) -> None:
+    """``--before``: new and before rows alternating, each cold then warm on its own cache."""
+    before = Path(args.before).resolve()
+    if not (before / 'rod_rotor_sim' / '__init__.py').is_file():
+        raise SystemExit(f'--before {before}: no rod_rotor_sim package there')
+    ratios = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for rep in range(args.repeat):
+            order = [('new', None), ('before', before)]
+            if rep % 2:
+                order.reverse()
+            got = {}
+            for name, pkg in order:
+                cache = tmp / f'cache_{name}_{rep}'
+                cold = _row_in_child(args.scenario, cache, tmp / f'{name}_{rep}_cold', pkg)
+                warm = _row_in_child(args.scenario, cache, tmp / f'{name}_{rep}_warm', pkg)
+                _print_row(f'{name} #{rep + 1} warm', warm, None)
+                _print_row(f'{name} #{rep + 1} cold (empty numba cache)', cold, warm)
+                got[name] = cold
+            cpu = {k: sum(v for v in r['cpu'].values() if v == v) for k, r in got.items()}
+            ratios.append((got['new']['first'] / got['before']['first'],
+                           cpu['new'] / cpu['before']))
+            print(f'\npair {rep + 1}: cold first sample new {got["new"]["first"]:.1f} s, '
+                  f'before {got["before"]["first"]:.1f} s: {ratios[-1][0]:.2f}; CPU by then '
+                  f'{cpu["new"]:.1f} vs {cpu["before"]:.1f} s: {ratios[-1][1]:.2f}')
+    print('\nnew / before, cold first sample (wall, CPU): '
+          + ', '.join(f'{w:.2f} {c:.2f}' for w, c in ratios))
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--scenario', default='demo')
@@ -99,11 +150,23 @@ def main(argv=None) -> None:
                     help='only the warm start (the cache filled first, not measured)')
     ap.add_argument('--kernels', action='store_true',
                     help='also the kernel compile alone (rod-rotor-sim warmup), cold and warm')
+    ap.add_argument('--before', default=None, metavar='DIR',
+                    help="also an earlier checkout's package (DIR/rod_rotor_sim), alternating")
+    ap.add_argument('--repeat', type=int, default=1, help='--before: pairs (default 1)')
+    ap.add_argument('--row', default=None, help=argparse.SUPPRESS)     # a child's one row
+    ap.add_argument('--cache', default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     from rod_rotor_sim.scenario.timeline import load_scenario
     sc = load_scenario(args.scenario)
+    if args.row:
+        out = Path(args.row)
+        print(json.dumps(start_once(sc, out, Path(args.cache))))
+        return
     print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; scenario '
           f'{sc.name}, bearing {sc.bearing or "(config)"}')
+    if args.before:
+        _compare(args)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cache = tmp / 'numba_cache'

@@ -435,9 +435,9 @@ class Rig:
 
 def warm_up(config=None, bearing: str | None = None, support: str | None = None, *,
             nice_tail: int = 0) -> str:
-    """Compile (or load) the kernels the simulator node will run: a :class:`SimulatorCore`
-    with the config's values (and ``bearing``, ``support`` = support.model), stepped once,
-    then the analyzer's 0-1 test with this process's nice value raised by ``nice_tail`` (the
+    """Compile (or load) the kernels the simulator node will run: one step of a rotor with
+    the config's values (and ``bearing``, ``support`` = support.model;
+    :meth:`SimulatorCore.warm_step`), then the analyzer's 0-1 test with this process's nice value raised by ``nice_tail`` (the
     warm-up processes of the rig: it is not needed for the first sample).  Returns the
     bearing model.
     """
@@ -466,8 +466,9 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
         # while the film warm-up compiles the film force and its Jacobians (what the support's
         # force and the tangent predictor need): the step's other leaf kernels
         _run_calls(_leaf_calls(pedestal)[1])
-        core = SimulatorCore(values)
-        core.advance(2 * int(values['integration.steps_per_rev']))
+        # then the step (the support's force first, in its type inference), from centred
+        # journals: the static equilibrium (SciPy) is the simulator's own start-up
+        SimulatorCore.warm_step(values)
     # the analyzer's compiled 0-1 test (issue 18; in the rig the film warm-up compiles it)
     _nice(nice_tail)
     from rod_rotor_sim.analysis import classify
