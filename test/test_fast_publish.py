@@ -214,3 +214,46 @@ def test_a_long_advance_splits_its_waveform_rows_into_whole_blocks_in_order():
     assert len(produced) - n == core._wave_n < m
     assert np.array_equal(got[:, :-1], produced[:n])
     assert np.all(np.diff(got[:, 0]) > 0)
+
+
+def _cubic_interp_gathered(x, y, xq):
+    """The former cubic_interp (stencils gathered into (m, p, p - 1) arrays): the reference."""
+    y = np.asarray(y, dtype=float).reshape(len(x), -1)
+    n = len(x)
+    p = min(4, n)
+    if p == 1:
+        return np.repeat(y[:1], len(xq), axis=0)
+    i = np.clip(np.searchsorted(x, xq, side='right') - 1, 0, n - 2)
+    lo = np.clip(i - 1, 0, n - p)
+    idx = lo[:, None] + np.arange(p)
+    xs = x[idx]
+    d = xq[:, None] - xs
+    others = np.array([[m for m in range(p) if m != j] for j in range(p)], dtype=np.intp)
+    q = d[:, others] / (xs[:, :, None] - xs[:, others])
+    w = q[:, :, 0]
+    for k in range(1, p - 1):
+        w = w * q[:, :, k]
+    return np.einsum('mp,mpk->mk', w, y[idx])
+
+
+def test_cubic_interp_gives_the_bits_of_the_former_gathered_stencils():
+    """cubic_interp (the waveform's and the publish grid's resampling) computes its weights
+    column by column: the published values stay bit for bit those of the former code, for
+    every stencil size (1 to 4 samples), query placement and column count.
+    """
+    from rod_rotor_sim.nodes.timing import cubic_interp
+    rng = np.random.default_rng(22)
+    for _ in range(400):
+        n = int(rng.integers(1, 40))
+        x = np.cumsum(rng.uniform(1e-3, 2.0, n))
+        y = rng.normal(size=(n, int(rng.integers(1, 17))))
+        xq = np.sort(rng.uniform(x[0], x[-1], int(rng.integers(0, 300))))
+        xq[:min(2, len(xq))] = x[0]                 # queries on the nodes and the ends
+        got, ref = cubic_interp(x, y, xq), _cubic_interp_gathered(x, y, xq)
+        assert got.shape == ref.shape == (len(xq), y.shape[1])
+        assert np.array_equal(got, ref)
+    # and a cubic is reproduced (the interpolation itself, not only its bits)
+    x = np.cumsum(rng.uniform(0.1, 1.0, 30))
+    xq = np.linspace(x[0], x[-1], 97)
+    assert np.allclose(cubic_interp(x, x ** 3 - 2 * x, xq)[:, 0], xq ** 3 - 2 * xq,
+                       rtol=1e-12, atol=1e-9)

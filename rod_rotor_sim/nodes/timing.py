@@ -34,23 +34,22 @@ def cubic_interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
         return np.repeat(y[:1], len(xq), axis=0)
     i = np.clip(np.searchsorted(x, xq, side='right') - 1, 0, n - 2)
     lo = np.clip(i - 1, 0, n - p)
-    idx = lo[:, None] + np.arange(p)                      # (m, p) stencil indices
-    xs = x[idx]
-    d = xq[:, None] - xs                                  # (m, p)
+    xs = [x[lo + j] for j in range(p)]                    # p x (m,): the stencils' nodes
+    d = [xq - xj for xj in xs]
     # Lagrange weights w_j = prod_{m != j} d_m / (x_j - x_m), the factors in ascending m: the
     # same floating-point operations, in the same order, as a loop over j and m (so the same
-    # bits), as a few whole-array operations instead of p (p - 1) small ones
-    others = _OTHERS[p]                                   # (p, p - 1): m != j, ascending
-    q = d[:, others] / (xs[:, :, None] - xs[:, others])   # (m, p, p - 1)
-    w = q[:, :, 0]
-    for k in range(1, p - 1):
-        w = w * q[:, :, k]
-    return np.einsum('mp,mpk->mk', w, y[idx])
-
-
-# per stencil size p: for each node j the other nodes m != j in ascending order
-_OTHERS = {p: np.array([[m for m in range(p) if m != j] for j in range(p)], dtype=np.intp)
-           for p in (2, 3, 4)}
+    # bits), as p (p - 1) operations on whole columns (gathering (m, p, p - 1) arrays of them
+    # by fancy indexing took half of the time)
+    w = []
+    for j in range(p):
+        wj = None
+        for m in range(p):
+            if m != j:
+                qm = d[m] / (xs[j] - xs[m])
+                wj = qm if wj is None else wj * qm
+        w.append(wj)
+    idx = lo[:, None] + np.arange(p)                      # (m, p) stencil indices
+    return np.einsum('mp,mpk->mk', np.stack(w, axis=1), np.take(y, idx, axis=0))
 
 
 class _Carry:
