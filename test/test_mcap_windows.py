@@ -108,13 +108,28 @@ def test_a_wrong_namespace_is_one_line_before_any_chunk_is_read(rig_log, unpacke
     assert rc == 2 and not unpacked
 
 
-def test_an_unfinished_file_is_read_whole(rig_log, tmp_path):
+def test_an_unfinished_file_is_walked_twice_and_holds_the_windows_only(
+        rig_log, tmp_path, unpacked, monkeypatch):
+    from rod_rotor_sim.analysis import display_figures
     from rod_rotor_sim.recording.windows import display_record
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(rig_log.read_bytes()[: rig_log.stat().st_size * 3 // 5])
-    assert display_record(cut, 'orbit', 'bearing_a') is None         # no index: the caller
-    rec = load_record(cut)                                           # reads it whole
-    assert 0.5 * 6.0 < rec.t[-1] - rec.t[0] < 0.7 * 6.0
+    assert not McapLog(cut).indexed()
+    whole = load_record(cut)                                     # the tolerant walk, all
+    n_walk = len(unpacked)
+    assert 0.5 * 6.0 < whole.t[-1] - whole.t[0] < 0.7 * 6.0 and n_walk > 10
+    monkeypatch.setattr(display_figures, 'MAX_ROWS', 2)
+    for kind in ('orbit', 'full-spectrum', 'cascade', 'waterfall', 'centerline'):
+        unpacked.clear()
+        rec = display_record(cut, kind, 'bearing_a', max_rows=2)
+        # a walk for the pulses and declarations, one for the windows (or the probes)
+        assert rec is not None and len(unpacked) <= 2 * n_walk + 2, (kind, len(unpacked))
+        if kind != 'centerline':
+            assert len(rec.t) < len(whole.t) / 2
+        ref, got = _table(whole, kind, tmp_path / 'w'), _table(rec, kind, tmp_path / 'r')
+        for col in ref:
+            assert np.allclose(ref[col], got[col], rtol=1e-12, atol=0, equal_nan=True), \
+                (kind, col)
     # the walk hands out only the messages of the ranges asked for
     t0 = McapLog(rig_log).index().chunks[0].message_start_time
     got = [b for b in McapLog(cut).blocks(lambda ch, _sc: ch.topic.endswith('/speed'),

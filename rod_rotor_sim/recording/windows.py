@@ -19,8 +19,10 @@ the whole record:
 * ``centerline``: every revolution's average gap -- the station's ``probes`` topic and the key
   pulses only (no waveform block is decoded).
 
-A file without the index (unfinished, damaged summary), without a keyphasor or waveform topic,
-gives None: the caller reads the whole record (:func:`.series.load_record`).
+A file without the index (unfinished, damaged summary) is walked instead, twice: the key
+pulses and declarations, then the windows' rows (:func:`_walked_record`).  A file without a
+keyphasor or waveform topic gives None: the caller reads the whole record
+(:func:`.series.load_record`).
 """
 from __future__ import annotations
 
@@ -58,9 +60,8 @@ def display_record(path, kind: str, station: str, namespace: str | None = None,
         kind = 'orbit'          # the display refuses the station: a small record will do
     try:
         log = McapLog(path)
-        if not log.indexed():
-            return None
-        rec = _record(log, kind, station, namespace, revs, max_rows)
+        rec = _record(log, kind, station, namespace, revs, max_rows) if log.indexed() else \
+            _walked_record(log, kind, station, namespace, revs, max_rows)
     except LogError as exc:
         raise SeriesError(str(exc)) from exc
     for problem in log.scan.problems:
@@ -90,6 +91,45 @@ def _record(log, kind, station, namespace, revs, max_rows):
         return None
     return _window_record(log, kind, ns, station, wave, key, key_log, chans, revs,
                           max_rows)
+
+
+def _walked_record(log, kind, station, namespace, revs, max_rows):
+    """display_record's work on a file without an index (unfinished, damaged summary), by
+    the tolerant walk: a first pass for the key pulses and the parameter declarations (it
+    also meets every channel), then one for the windows' waveform rows (the centerline: the
+    probes) -- every chunk decompressed twice, but only the windows held, as on a finished
+    file.  None where the indexed reading would give None too.
+    """
+    keys, params, decoders = {}, {}, {}
+    for b in log.blocks(lambda ch, sc: bool(sc) and (
+            sc.name == _KEY and ch.topic.endswith('/keyphasor') or sc.name == _PARAMS)):
+        if b.schema.name == _PARAMS:
+            _declarations(b, params, decoders)
+            continue
+        ref = _key_pulses(b)
+        if len(ref) != len(b):
+            return None                 # a layout the array reader does not know
+        keys.setdefault(b.channel.id, []).append((b.log_times, ref))
+    chans = _channels(log)
+    ns = _namespace(log, chans, namespace)
+    if ns is None:
+        return None
+    wave, key = chans['waveform'].get(ns), chans['keyphasor'].get(ns)
+    if key is None or key.id not in keys:
+        return None
+    key_log = np.concatenate([t for t, _ in keys[key.id]])
+    if len(key_log) < 3:
+        return None
+    if kind == 'centerline':
+        probe = chans['probes'].get((ns, station))
+        if probe is None:
+            return None
+        return _centerline_record(log, ns, station, probe, key, chans, params)
+    if wave is None:
+        return None
+    return _window_record(log, kind, ns, station, wave, key, [(-1, key_log)], chans, revs,
+                          max_rows, exact=np.concatenate([r for _, r in keys[key.id]]),
+                          params=params)
 
 
 def check_namespace(path, namespace: str | None) -> None:
@@ -197,9 +237,11 @@ def _index_windows(kind, n, revs, max_rows, lo=0, hi=0):
     return [(lo + i, lo + i + r) for i in range(0, n - lo - hi - r, step)], True, True
 
 
-def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, max_rows):
+def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, max_rows,
+                   exact=None, params=None):
     # the n-th key pulse is the n-th keyphasor message (chunks in file order, log-time order
-    # within a chunk); its log time says which chunks hold its revolution
+    # within a chunk); its log time says which chunks hold its revolution.  ``exact``: every
+    # pulse's instant, known already (a walked file); ``params``: the declarations, if read
     key_log = np.concatenate([t for _, t in per_chunk]).astype(np.float64)
     first = dict(zip((c for c, _ in per_chunk),
                      np.cumsum([0] + [len(t) for _, t in per_chunk[:-1]]).tolist()))
@@ -208,7 +250,8 @@ def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, ma
     cols = ('t', 'angle', 'speed_rpm', DOF_NAMES[ix], DOF_NAMES[iy])
     wins, head, tail = _index_windows(kind, n, revs, max_rows)
     for _attempt in range(2):
-        got = _read_windows(log, wave, key, key_log, first, cols, wins, head, tail)
+        got = _read_windows(log, wave, key, key_log, first, cols, wins, head, tail,
+                            given=exact)
         if got is None:
             return None
         data, pulses = got
@@ -222,16 +265,17 @@ def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, ma
         wins = moved
     data = data[_rows_near(data[:, 0], pulses, wins, head, tail)]
     c = [np.ascontiguousarray(data[:, j]) for j in range(5)]
-    angles, clearance, sens = _settings(_params(log, chans), ns)
+    angles, clearance, sens = _settings(_params(log, chans) if params is None else params, ns)
     return ShaftRecord(t=c[0], stations={station: (c[3], c[4])}, keyphasor=pulses,
                        angle=c[1], speed_rpm=c[2] if np.isfinite(c[2]).all() else None,
                        clearance=clearance, probe_angles_deg=angles, sensitivity=sens,
                        source=f'{log.path}{" " + ns if ns else ""}')
 
 
-def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail):
+def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail, given=None):
     """(waveform rows (time-sorted, ``cols``), every pulse instant [s]) of the chunks of
-    the pulse windows ``wins`` (and of the log's ends), or None if they hold none.
+    the pulse windows ``wins`` (and of the log's ends), or None if they hold none; with
+    ``given`` (every pulse instant) the key pulses are not read again.
     """
     n = len(key_log)
     ranges = [(key_log[max(a - 1, 0)] - MARGIN_NS, key_log[min(b + 1, n - 1)] + MARGIN_NS)
@@ -241,7 +285,8 @@ def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail):
     if tail:
         ranges.append((key_log[-1] - MARGIN_NS, math.inf))
     parts, known, exact, cache = [], [], [], {}
-    for b in log.blocks(lambda ch, _sc: ch.id in (wave.id, key.id), log_ranges=ranges):
+    ids = (wave.id,) if given is not None else (wave.id, key.id)
+    for b in log.blocks(lambda ch, _sc: ch.id in ids, log_ranges=ranges):
         if b.channel.id == key.id:
             ref = _key_pulses(b)
             if len(ref) == len(b) and b.chunk_offset in first:
@@ -254,12 +299,14 @@ def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail):
         names, sel, _ = arrays.waveform_columns(b.payloads, cols, cache)
         if len(sel) and all(c in names for c in (cols[1], cols[3], cols[4])):
             parts.append(sel)
-    if not parts or not known:
+    if not parts or not known and given is None:
         return None
     data = np.concatenate(parts)
     if np.any(np.diff(data[:, 0]) <= 0):        # blocks out of order or duplicated
         data = data[np.argsort(data[:, 0], kind='stable')]
         data = data[np.concatenate(([True], np.diff(data[:, 0]) > 0))]
+    if given is not None:
+        return data, given
     known, exact = np.concatenate(known), np.concatenate(exact)
     # every pulse: exact where its message was read (the windows' ends), the others
     # interpolated between those by their number (beyond them: by their log time)
@@ -290,8 +337,10 @@ def _rows_near(t, pulses, wins, head, tail):
     return keep
 
 
-def _centerline_record(log, ns, station, probe, key, chans):
-    """The centerline's record: the station's gap voltages and the key pulses, whole log."""
+def _centerline_record(log, ns, station, probe, key, chans, params=None):
+    """The centerline's record: the station's gap voltages and the key pulses, whole log
+    (``params``: the declarations, if read already).
+    """
     parts, keys = [], []
     for b in log.blocks(lambda ch, _sc: ch.id in (probe.id, key.id)):
         if b.channel.id == key.id:
@@ -310,7 +359,7 @@ def _centerline_record(log, ns, station, probe, key, chans):
     # reads the signals once per revolution: 128,000 copies of the hour's time column)
     t, vx, vy, vc = (np.ascontiguousarray(a[:, j]) for j in range(4))
     del a
-    angles, clearance, sens = _settings(_params(log, chans), ns)
+    angles, clearance, sens = _settings(_params(log, chans) if params is None else params, ns)
     from ..analysis.displays import gap_to_position
     v0 = float(np.median(vc))
     x, y = gap_to_position(vx, vy, v0, sens, angles)
