@@ -9,7 +9,7 @@ kernels, then, once the step is compiled, the analyzer's 0-1 test at a low prior
 default ``--group all`` (the step's other leaf kernels and the simulator's step, which loads
 the film group's results when it gets to them: ``rod_rotor_sim._jit``), both for the
 scenario's ``--support`` model; the simulator process itself only loads.  Prints one line per
-group and model with its time.
+stage, group and model with its time.
 """
 from __future__ import annotations
 
@@ -37,12 +37,20 @@ def run(args) -> int:
 
     from rod_rotor_sim.scenario.live import warm_up, warm_up_film
     models = args.bearing or [None]
+    tag = 'warmup-film' if args.group == 'film' else 'warmup'
     for model in models:
         t0 = time.monotonic()
+
+        def progress(text):     # one line per stage (the live rig shows them as they come)
+            if not args.quiet:
+                print(f'{tag}: {text} compiled or loaded ({time.monotonic() - t0:.1f} s)',
+                      flush=True)
         if args.group == 'film':
-            name = warm_up_film(args.config, model, args.support, nice_tail=NICE_TAIL)
+            name = warm_up_film(args.config, model, args.support, nice_tail=NICE_TAIL,
+                                progress=progress)
         else:
-            name = warm_up(args.config, model, args.support, nice_tail=NICE_TAIL)
+            name = warm_up(args.config, model, args.support, nice_tail=NICE_TAIL,
+                           progress=progress)
         if not args.quiet:
             what = 'film and leaf kernels' if args.group == 'film' else 'kernels'
             print(f'warmup: {name} {what} ready in {time.monotonic() - t0:.1f} s', flush=True)

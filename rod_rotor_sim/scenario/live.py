@@ -223,6 +223,7 @@ class Rig:
         self.tag = tag
         self.procs: dict[str, subprocess.Popen] = {}
         self.warm: dict[str, subprocess.Popen] = {}    # the kernel warm-ups beside the start
+        self._warm_read: dict[str, int] = {}           # bytes of each one's log reported
         self.session: Session | None = None
         self.lock = None
         self.domain = None
@@ -284,13 +285,19 @@ class Rig:
         launch('monitor')
         s = self.session = Session(env)
         s.procs = self.procs
-        s.wait(lambda: s.recording(['/parameter_events', '/diagnostics']), self.startup_timeout,
-               'the recorder to record /parameter_events')
+
+        def with_news(predicate):       # a wait's test, and the warm-ups' lines meanwhile
+            def check():
+                self._warm_news(stage)
+                return predicate()
+            return check
+        s.wait(with_news(lambda: s.recording(['/parameter_events', '/diagnostics'])),
+               self.startup_timeout, 'the recorder to record /parameter_events')
         stage('recorder listening')
         # the simulator only once the recorder records every analyzer output: a result the
         # analyzer published before the recorder found its topic (it polls the graph) would be
         # missing from the file (CI: the first ~200 revolutions' Poincare points, loaded)
-        s.wait(lambda: s.recording(analyzer_outputs() + ['/parameter_events']),
+        s.wait(with_news(lambda: s.recording(analyzer_outputs() + ['/parameter_events'])),
                self.startup_timeout, 'the recorder to record the analyzer outputs')
         stage('analyzer up and recorded')
         # the simulator starts now, beside the warm-ups if they still run: its own start-up
@@ -303,27 +310,23 @@ class Rig:
             if compiling else ''))
         launch('simulator')
 
-        def services():
-            self._warm_news(stage)          # a line as each warm-up finishes
-            return s.client.services_are_ready()
-        s.wait(services, self.startup_timeout + (600.0 if compiling else 0.0),
+        s.wait(with_news(lambda: s.client.services_are_ready()),
+               self.startup_timeout + (600.0 if compiling else 0.0),
                'the simulator parameter services')
         # parameter changes of the session are recorded only once the recorder's reader of
         # /parameter_events is matched with the simulator's writer (CI, loaded: the first
         # speed_ramp_rpm_per_s change was missing from the file)
-        s.wait(lambda: s.node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
-               and s.recording(simulator_topics() + ['/parameter_events', '/diagnostics']),
+        s.wait(with_news(lambda: s.node.count_subscribers(f'{NAMESPACE}/waveform') >= 2
+                         and s.recording(simulator_topics() + ['/parameter_events',
+                                                               '/diagnostics'])),
                self.startup_timeout, 'recorder and analyzer subscriptions')
         compiling = self._warm_news(stage)
         stage('simulator up, every topic recorded; waiting for the first sample' + (
             ' (its first step loads the step kernels once the warm-up has compiled them)'
             if compiling else ''))
 
-        def sample():
-            self._warm_news(stage)
-            return s.sim_t is not None
-        s.wait(sample, self.startup_timeout + (600.0 if compiling else 0.0),
-               'the first simulator output')
+        s.wait(with_news(lambda: s.sim_t is not None),
+               self.startup_timeout + (600.0 if compiling else 0.0), 'the first simulator output')
         stage('first sample')
         return s
 
@@ -345,19 +348,32 @@ class Rig:
         return float(load_config(_config_path(self.config)).values['bearing.clearance'])
 
     def _warm_news(self, stage) -> bool:
-        """One progress line per warm-up that finished since the last call (its own last
-        line, or its failure: the simulator then compiles what it misses itself).  True while
+        """A progress line for each line a warm-up wrote to its log since the last call (one
+        per compile stage: ``rod-rotor-sim warmup`` prints them as it goes), and one for a
+        warm-up that failed (the simulator then compiles what it misses itself).  True while
         one still runs.
         """
         for name, proc in list(self.warm.items()):
-            if proc.poll() is None:
+            done = proc.poll() is not None      # before reading: no line written after it
+            log = self.out / 'logs' / f'{name}.log'
+            seen = self._warm_read.get(name, 0)
+            try:
+                with open(log, 'rb') as fh:
+                    fh.seek(seen)
+                    text = fh.read()
+            except OSError:
+                text = b''
+            # whole lines only while it runs (the rest is still being written)
+            end = len(text) if done else text.rfind(b'\n') + 1
+            self._warm_read[name] = seen + end
+            if proc.returncode in (None, 0):
+                for line in text[:end].decode(errors='replace').splitlines():
+                    if line.strip():
+                        stage(line.strip())
+            if not done:
                 continue
             del self.warm[name]
-            log = self.out / 'logs' / f'{name}.log'
-            if proc.returncode == 0:
-                lines = log.read_text(errors='replace').splitlines() if log.exists() else []
-                stage(lines[-1] if lines else f'{name} done')
-            else:
+            if proc.returncode != 0:
                 stage(f'{name} failed (exit {proc.returncode}, see {log}); the simulator '
                       'compiles what it misses itself')
         return bool(self.warm)
@@ -434,13 +450,14 @@ class Rig:
 # the engine's live back-end
 
 def warm_up(config=None, bearing: str | None = None, support: str | None = None, *,
-            nice_tail: int = 0) -> str:
+            nice_tail: int = 0, progress=None) -> str:
     """Compile (or load) the kernels the simulator node will run: one step of a rotor with
     the config's values (and ``bearing``, ``support`` = support.model;
-    :meth:`SimulatorCore.warm_step`), then the analyzer's 0-1 test with this process's nice value raised by ``nice_tail`` (the
-    warm-up processes of the rig: it is not needed for the first sample).  Returns the
-    bearing model.
+    :meth:`SimulatorCore.warm_step`), then the analyzer's 0-1 test with this process's nice
+    value raised by ``nice_tail`` (the rig's warm-ups: it is not needed for the first
+    sample).  ``progress(text)`` is called as each stage is done.  Returns the bearing model.
     """
+    progress = progress or (lambda text: None)
     from rod_rotor_sim.nodes import ros_params as RP
     from rod_rotor_sim.nodes.sim_core import SimulatorCore
     from rod_rotor_sim.params import load_config
@@ -468,11 +485,14 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
         _run_calls(_leaf_calls(pedestal)[1])
         # then the step (the support's force first, in its type inference), from centred
         # journals: the static equilibrium (SciPy) is the simulator's own start-up
+        progress("the step's leaf kernels")
         SimulatorCore.warm_step(values)
+    progress('the step')
     # the analyzer's compiled 0-1 test (issue 18; in the rig the film warm-up compiles it)
     _nice(nice_tail)
     from rod_rotor_sim.analysis import classify
     classify.warm_up()
+    progress("the analyzer's 0-1 test")
     return str(values['bearing.model'])
 
 
@@ -488,14 +508,15 @@ def _kernels_cached(pedestal: bool = False) -> bool:
 
 
 def warm_up_film(config=None, bearing: str | None = None, support: str | None = None, *,
-                 nice_tail: int = 0) -> str:
+                 nice_tail: int = 0, progress=None) -> str:
     """Compile (or load) the film-force entry points the simulator's step calls and the step's
     leaf kernels (on ``support`` = support.model, default the config's): the part of
     :func:`warm_up` that a second process does beside it on the second core (that one loads
     them from the cache when it gets to them, ``rod_rotor_sim._jit``), then, once the step is
-    compiled, the analyzer's 0-1 test (``nice_tail``: as :func:`warm_up`).  Returns the
-    bearing model.
+    compiled, the analyzer's 0-1 test (``nice_tail``, ``progress``: as :func:`warm_up`).
+    Returns the bearing model.
     """
+    progress = progress or (lambda text: None)
     from rod_rotor_sim import _jit
     from rod_rotor_sim.bearing import _dispatch as D
     from rod_rotor_sim.bearing import make_packed
@@ -509,15 +530,18 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     # pack has the same types): the cheapest pack to build stands for all
     mid, pack = make_packed('short', 1.0)
     D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
+    progress('the film force')
     # then the journal force's chain and run_block's own leaves (the head of _leaf_calls);
     # the step's own process compiles the rest meanwhile
     _run_calls(_leaf_calls(pedestal)[0])
+    progress("the journal force, its Jacobian and the step's other leaf kernels")
     # the analyzer's 0-1 test is not needed for the first sample: only once the step is
     # compiled (its marker released), and at a low priority beside the simulator's start
     _jit.wait_compiled(KP.run_block_ped if pedestal else K.run_block)
     _nice(nice_tail)
     from rod_rotor_sim.analysis import classify
     classify.warm_up()      # the analyzer's: done here the step's process only loads it
+    progress("the analyzer's 0-1 test")
     return str(model)
 
 

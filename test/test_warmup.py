@@ -1,0 +1,134 @@
+"""The kernel warm-ups of the live rig's cold start (docs/ROTOR.md "Cold start"): what each of
+the two processes compiles, their progress lines, and how the rig shows them while it waits.
+No compile here (the split is checked with recording stand-ins; a cold compile is ~20 CPU-s).
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import types
+
+from rod_rotor_sim.scenario import live
+
+
+class _Recorder:
+    """Stands for a compiled function: records that (and by which list) it was called."""
+
+    def __init__(self, name, calls):
+        self.name, self.calls = name, calls
+
+    def __call__(self, *args):
+        self.calls.append(self.name)
+        return 0.0, 0.0
+
+
+def _called(monkeypatch, pedestal):
+    from rod_rotor_sim.bearing import _dispatch as D
+    from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import _kernels_ped as KP
+    calls = []
+    for mod in (K, KP, D):
+        for name in dir(mod):
+            if hasattr(getattr(mod, name), 'py_func'):        # a numba dispatcher
+                monkeypatch.setattr(mod, name, _Recorder(f'{mod.__name__}.{name}', calls))
+    film, step = live._leaf_calls(pedestal)
+    got = []
+    for part in (film, step):
+        calls.clear()
+        live._run_calls(part)
+        got.append(list(calls))
+    return got
+
+
+def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
+    from rod_rotor_sim.rotor import _kernels as K
+    k = 'rod_rotor_sim.rotor._kernels.'
+    # every helper LLVM inlines into the rigid step is compiled beforehand by one of them
+    # (numba would otherwise compile it inside the step's own, serial, compile)
+    inline = {k + name for name in dir(K)
+              if getattr(getattr(K, name), 'targetoptions', {}).get('forceinline')}
+    inline.discard(k + '_newmark_step')     # the step itself: the step's process, last
+    assert inline, 'no forceinline helpers found'
+    film, step = _called(monkeypatch, pedestal=False)
+    assert not set(film) & set(step)
+    assert inline <= set(film) | set(step), inline - set(film) - set(step)
+    # the journal force's chain follows the film force in the film process; the film
+    # Jacobian and the step matrix in the step's
+    assert {k + '_station', k + '_station_fd_jacobian', k + '_journal_forces_jac'} <= set(film)
+    assert {'rod_rotor_sim.bearing._dispatch.packed_force_jac', k + '_film_jacobian',
+            k + '_condense', k + '_force_rotor'} <= set(step)
+    # run_block's own leaves too, so that its compile only loads them
+    assert {k + '_track_contacts', k + '_residual_acc', k + 'step_size',
+            k + 'speed_profile'} <= set(film)
+
+
+def test_the_pedestal_warm_ups_call_no_numba_inlined_helper(monkeypatch):
+    # inline='always' helpers are inlined into their callers' IR: a standalone compile of
+    # one is work for nothing
+    from rod_rotor_sim.rotor import _kernels_ped as KP
+    numba_inlined = {f'rod_rotor_sim.rotor._kernels_ped.{name}' for name in dir(KP)
+                     if getattr(getattr(KP, name), 'targetoptions', {}).get('inline')
+                     == 'always'}
+    assert numba_inlined
+    film, step = _called(monkeypatch, pedestal=True)
+    assert film and step and not set(film) & set(step)
+    assert not numba_inlined & set(film + step)
+
+
+def _warmup_proc(tmp_path, name, script):
+    (tmp_path / 'logs').mkdir(exist_ok=True)
+    out = open(tmp_path / 'logs' / f'{name}.log', 'w')
+    return subprocess.Popen([sys.executable, '-c', script], stdout=out,
+                            stderr=subprocess.STDOUT)
+
+
+def test_the_rig_shows_each_warm_up_line_once_and_only_whole_lines(tmp_path):
+    rig = live.Rig(tmp_path, tmp_path / 'x.mcap')
+    script = ("import sys, time\n"
+              "print('warmup: stage one', flush=True); time.sleep(0.3)\n"
+              "sys.stdout.write('warmup: stage'); sys.stdout.flush(); time.sleep(0.3)\n"
+              "print(' two', flush=True); time.sleep(0.2)\n"
+              "print('warmup: done')\n")
+    rig.warm = {'warmup': _warmup_proc(tmp_path, 'warmup', script),
+                'warmup-film': _warmup_proc(tmp_path, 'warmup-film',
+                                            'import sys; sys.exit(3)')}
+    shown = []
+    polls = 0
+    while rig._warm_news(shown.append):
+        polls += 1
+    assert polls > 0
+    assert [s for s in shown if s.startswith('warmup:')] == [
+        'warmup: stage one', 'warmup: stage two', 'warmup: done']
+    failed = [s for s in shown if s.startswith('warmup-film failed')]
+    assert len(failed) == 1 and 'exit 3' in failed[0]
+    assert not rig._warm_news(shown.append) and len(shown) == 4     # nothing again
+
+
+def test_warmup_prints_a_line_per_stage(monkeypatch, capsys):
+    from rod_rotor_sim.cli import warmup
+
+    def fake(config, model, support, *, nice_tail, progress):
+        assert nice_tail == warmup.NICE_TAIL
+        progress('the film force')
+        progress('the step')
+        return 'fast'
+    monkeypatch.setattr(live, 'warm_up', fake)
+    monkeypatch.setattr(live, 'warm_up_film', fake)
+    for group, tag in (('film', 'warmup-film'), ('all', 'warmup')):
+        args = types.SimpleNamespace(bearing=None, config=None, support=None, group=group,
+                                     quiet=False)
+        assert warmup.run(args) == 0
+        lines = capsys.readouterr().out.splitlines()
+        assert len(lines) == 3
+        assert lines[0].startswith(f'{tag}: the film force compiled or loaded (')
+        assert lines[1].startswith(f'{tag}: the step compiled or loaded (')
+        assert lines[2].startswith('warmup: fast ')
+    args.quiet = True
+    assert warmup.run(args) == 0 and capsys.readouterr().out == ''
+
+
+def test_nice_tail_is_off_by_default():
+    # an in-process caller (bench_scenario) must not lower its own priority
+    import inspect
+    for fn in (live.warm_up, live.warm_up_film):
+        assert inspect.signature(fn).parameters['nice_tail'].default == 0
