@@ -41,7 +41,6 @@ The rig's figures are printed as ratios against the baseline of the same run.
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -401,9 +400,18 @@ def _rig_at_1x(probe, env, seconds) -> dict:
             'latency': latency, 'lat_p50': lat_p50, 'load': os.getloadavg()[0]}
 
 
+_DOMAIN_LOCK = []     # the claimed ROS_DOMAIN_ID's lock file, held while this process runs
+
+
 def _env() -> dict:
     env = dict(os.environ)
-    env.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(150, 200)))
+    if 'ROS_DOMAIN_ID' not in env:
+        # claimed like the live rig's (101..200: never the tests' 1..100), so that no other run
+        # on this machine publishes a pacing status into this benchmark's domain
+        from rod_rotor_sim.nodes.isolation import claim_domain_id
+        domain, lock = claim_domain_id(101, 200)
+        _DOMAIN_LOCK.append(lock)
+        env['ROS_DOMAIN_ID'] = str(domain)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='bench_nodes_log_'))
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
