@@ -337,3 +337,47 @@ def test_mcap_plot_without_a_poincare_topic_reads_the_displacement_it_draws(
     files = logs.plot_log(path, tmp_path / 'png')
     assert [f.name for f in files] == ['orbits.png', 'spectra.png', 'poincare.png',
                                        'speed.png']
+
+
+def test_the_trend_of_an_unfinished_file_streams_and_reads_whole_without_a_waveform(
+        rig_log, tmp_path, monkeypatch):
+    """trend/Bode/polar of a file without an index: streamed by the walk, as a finished
+    file with a waveform is (not the whole record: 5x the CPU on an unfinished demo), the
+    whole record's table on the revolutions both have (key pulses from the angle, the topic's
+    rounded to the nanosecond: to 1e-6 as on a finished file; the cut left the waveform's
+    last second without its keyphasor messages, which the angle still gives); a file whose
+    walk meets no waveform topic is then read whole (its displacement topics), as before.
+    """
+    from rod_rotor_sim import recording
+    from rod_rotor_sim.cli import plot
+    wholes = []
+
+    def whole(*a, **k):
+        wholes.append(a[0])
+        return load_record(*a, **k)
+    monkeypatch.setattr(plot, 'load_record', whole)
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(rig_log.read_bytes()[: rig_log.stat().st_size * 3 // 5])
+    assert plot.main([str(cut), '--kind', 'trend', '--out', str(tmp_path / 's'), '--csv']) == 0
+    assert not wholes
+    got = read_csv_table(tmp_path / 's' / 'trend_bearing_a.csv')
+    ref = _table(load_record(cut), 'trend', tmp_path / 'w')
+    n = len(ref['t_s'])
+    assert n > 100 and len(got['t_s']) >= n
+    big = np.abs(ref['X_direct_um_pp']).max()           # the motion's scale [um]
+    for col in ref:                                     # (2X, 0.5X: noise-sized here)
+        atol = 1e-6 * (360.0 if col.endswith('deg') else big)
+        assert np.allclose(ref[col], got[col][:n], rtol=1e-6, atol=atol), col
+    # the same log without its waveform topic, unfinished: read whole after the walk
+    src, path = McapLog(rig_log), tmp_path / 'nowave.mcap'
+    w = recording.Rosbag2McapWriter(path, chunk_size=1 << 16)
+    for ch, sc, m in src.messages():
+        if not ch.topic.endswith('/waveform'):
+            if ch.topic not in w.topics:
+                w.add_topic(ch.topic, sc.name)
+            w.write(ch.topic, m.data, m.log_time)
+    w.finish()
+    cut = tmp_path / 'nowave_cut.mcap'
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size * 3 // 5])
+    assert plot.main([str(cut), '--kind', 'bode', '--out', str(tmp_path / 'n')]) == 0
+    assert wholes == [str(cut)] and (tmp_path / 'n' / 'bode_bearing_a.png').stat().st_size > 1000

@@ -52,13 +52,21 @@ def run(args: argparse.Namespace) -> int:
     # (a streamed record is read inside render, before its figure): render's figure code
     # joins the preload before its own matplotlib imports (_threads.drawing_ready)
     preload = DrawingPreload()
+    opt = Options(unit=args.units, amp=args.amplitude, revs=args.revs, rpm_bin=args.rpm_bin,
+                  filter_revs=args.filter_revs)
     try:
         rec = _record(args)
         if args.slow_roll is not None:
             rec = _slow_roll(rec, args.slow_roll, args.filter_revs)
-        files = render(rec, args.kind, args.station, args.out, csv=args.csv,
-                       opt=Options(unit=args.units, amp=args.amplitude, revs=args.revs,
-                                   rpm_bin=args.rpm_bin, filter_revs=args.filter_revs))
+        try:
+            files = render(rec, args.kind, args.station, args.out, csv=args.csv, opt=opt)
+        except SeriesError:
+            # a file without an index streamed on the chance it has a waveform topic, and it
+            # has none: the whole record (displacement topics) as before
+            if not (hasattr(rec, 'segments') and rec.walked and not rec.waveform_found):
+                raise
+            rec = load_record(args.file, args.namespace)
+            files = render(rec, args.kind, args.station, args.out, csv=args.csv, opt=opt)
     except (SeriesError, DisplayError) as exc:
         print(f'rod-rotor-sim plot: error: {exc}', file=sys.stderr)
         return 2
@@ -70,9 +78,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 #: an MCAP file larger than this gives the per-revolution displays (trend, Bode, polar)
-#: segment by segment (memory: one segment) even without an index; a finished file with a
-#: waveform topic always does (5 of its 16 fields read: 2x faster on the 48-s demo, the
-#: tables equal to 2e-6 relative -- key pulses from the angle instead of the keyphasor topic)
+#: segment by segment (memory: one segment) whatever it holds; so does a finished file with a
+#: waveform topic (5 of its 16 fields read: 2x faster on the 48-s demo, the tables equal to
+#: 2e-6 relative -- key pulses from the angle instead of the keyphasor topic) and a file
+#: without an index (the tolerant walk: 5x less CPU than the whole record on an unfinished
+#: demo; read whole after all if it has no waveform topic)
 STREAM_BYTES = 200 << 20
 
 
@@ -87,7 +97,7 @@ def _record(args):
     p = Path(args.file)
     if args.slow_roll is None and p.suffix == '.mcap' and p.is_file():
         if args.kind in STREAMED_KINDS and (p.stat().st_size > STREAM_BYTES
-                                            or _has_waveform(p)):
+                                            or _streams(p)):
             from ..recording.series import StreamedRecord
             from ..recording.windows import check_namespace
             check_namespace(p, args.namespace)      # before a pass over the whole log
@@ -100,12 +110,14 @@ def _record(args):
     return load_record(args.file, args.namespace)
 
 
-def _has_waveform(p) -> bool:
-    """True if ``p`` is a finished MCAP file (index intact) with a ``waveform`` topic."""
+def _streams(p) -> bool:
+    """True if ``p`` is a finished MCAP file (index intact) with a ``waveform`` topic, or
+    an MCAP file without a usable index (whose topics only a walk would tell).
+    """
     from ..recording import LogError, McapLog
     try:
         log = McapLog(p)
-        return log.indexed() and any(
+        return not log.indexed() or any(
             ch.topic.endswith('/waveform') for ch in log.channels.values())
     except LogError:
         return False

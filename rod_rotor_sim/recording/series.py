@@ -383,6 +383,8 @@ class StreamedRecord:
         self.clearance = SCHEMA['bearing.clearance'].default
         self.sensitivity = 7.87e3
         self.samples = 0                    # rows read by the last pass of segments()
+        self.walked = False                 # the last pass was a walk (no usable index)
+        self.waveform_found = False         # it met a waveform topic (any namespace)
 
     def segments(self, overlap_keys: int = 24):
         """Yield ``(ShaftRecord, last)`` segment by segment (see the class)."""
@@ -397,6 +399,7 @@ class StreamedRecord:
         found = set()
         self.samples = 0
         log = McapLog(self.path)
+        self.walked, self.waveform_found = not log.indexed(), False
 
         def wanted(ch, sc):
             return bool(sc) and (
@@ -411,6 +414,7 @@ class StreamedRecord:
                     continue
                 ns = _split(b.channel.topic, 'waveform')
                 found.add(ns)
+                self.waveform_found = True
                 if want_ns is None:
                     want_ns = ns
                 if ns != want_ns:
