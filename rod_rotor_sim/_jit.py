@@ -119,24 +119,6 @@ def has_index(dispatcher) -> bool:
         return False
 
 
-def wait_compiled(dispatcher, timeout_s: float = WAIT_S) -> bool:
-    """Wait while another process holds the compile marker of the ``njit_cached`` function
-    ``dispatcher`` (it is compiling it, or holds it from a warm-up's start: :func:`reserve`),
-    at most ``timeout_s`` [s].  True once the marker is free (or this process holds it, or the
-    function has none), False on the timeout.
-    """
-    marker = getattr(getattr(dispatcher, '_cache', None), '_marker', None)
-    if marker is None or marker in _HELD:
-        return True
-    end = time.monotonic() + timeout_s
-    while not _hold(marker):
-        if time.monotonic() > end:
-            return False
-        time.sleep(0.05)
-    _release(marker)
-    return True
-
-
 @contextlib.contextmanager
 def reserve(*dispatchers):
     """Hold the compile markers of those of ``dispatchers`` (``njit_cached`` functions) that

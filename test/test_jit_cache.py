@@ -9,7 +9,6 @@ a process would keep running stale callee code after a dependency file was edite
 """
 from __future__ import annotations
 
-import contextlib
 import inspect
 import json
 import os
@@ -179,40 +178,6 @@ def test_a_released_compile_marker_is_free_again(tmp_path):
     assert marker not in _jit._HELD and os.path.exists(marker)   # the file stays, unlocked
     assert _jit._hold(marker)                                    # free again
     _jit._release(marker)
-
-
-class _Fake:
-    """Stands for an njit_cached dispatcher: only its compile marker's path."""
-
-    def __init__(self, marker):
-        self._cache = type('C', (), {'_marker': marker})()
-
-
-def test_wait_compiled_waits_while_another_holder_has_the_marker(tmp_path):
-    import fcntl
-    import threading
-    marker = str(tmp_path / 'g.compiling')
-    # another holder: an flock on its own open file (what another process's _hold takes)
-    fd = os.open(marker, os.O_RDWR | os.O_CREAT, 0o666)
-    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    try:
-        assert _jit.wait_compiled(_Fake(marker), timeout_s=0.2) is False     # still held
-        threading.Timer(0.3, os.close, (fd,)).start()       # the holder finishes its compile
-        assert _jit.wait_compiled(_Fake(marker), timeout_s=60.0) is True
-    finally:
-        with contextlib.suppress(OSError):
-            os.close(fd)
-    assert marker not in _jit._HELD                 # only looked: not kept
-    assert _jit._hold(marker)                       # and free for anyone
-    _jit._release(marker)
-    # nothing to wait for: no marker (not an njit_cached function), or this process's own
-    assert _jit.wait_compiled(object(), timeout_s=0.0) is True
-    assert _jit._hold(marker)
-    try:
-        assert _jit.wait_compiled(_Fake(marker), timeout_s=0.0) is True
-        assert marker in _jit._HELD
-    finally:
-        _jit._release(marker)
 
 
 def test_the_steps_helpers_are_inlined_by_llvm_not_by_numba():

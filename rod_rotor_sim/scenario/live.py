@@ -512,17 +512,13 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     """Compile (or load) the film-force entry points the simulator's step calls and the step's
     leaf kernels (on ``support`` = support.model, default the config's): the part of
     :func:`warm_up` that a second process does beside it on the second core (that one loads
-    them from the cache when it gets to them, ``rod_rotor_sim._jit``), then, once the step is
-    compiled, the analyzer's 0-1 test (``nice_tail``, ``progress``: as :func:`warm_up`).
-    Returns the bearing model.
+    them from the cache when it gets to them, ``rod_rotor_sim._jit``), then the analyzer's 0-1
+    test (``nice_tail``, ``progress``: as :func:`warm_up`).  Returns the bearing model.
     """
     progress = progress or (lambda text: None)
-    from rod_rotor_sim import _jit
     from rod_rotor_sim.bearing import _dispatch as D
     from rod_rotor_sim.bearing import make_packed
     from rod_rotor_sim.params import load_config
-    from rod_rotor_sim.rotor import _kernels as K
-    from rod_rotor_sim.rotor import _kernels_ped as KP
     values = load_config(_config_path(config)).values
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
@@ -535,9 +531,8 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     # the step's own process compiles the rest meanwhile
     _run_calls(_leaf_calls(pedestal)[0])
     progress("the journal force, its Jacobian and the step's other leaf kernels")
-    # the analyzer's 0-1 test is not needed for the first sample: only once the step is
-    # compiled (its marker released), and at a low priority beside the simulator's start
-    _jit.wait_compiled(KP.run_block_ped if pedestal else K.run_block)
+    # the analyzer's 0-1 test is not needed for the first sample: at a low priority, on the
+    # core the step's compile does not use (ready about when the analyzer first needs it)
     _nice(nice_tail)
     from rod_rotor_sim.analysis import classify
     classify.warm_up()      # the analyzer's: done here the step's process only loads it
