@@ -116,8 +116,8 @@ class OfflineBackend:
         # the analyzer on the second core when there is one: a forked child (before the
         # writer's compression thread exists) gets each batch while this process simulates the
         # next, and encodes the results; same results, in the same order (analysis/stream.py).
-        # The alarm monitor runs here on the trend points the child hands back (the child,
-        # with the compression thread beside it, was the play's critical path)
+        # The alarm monitor of some stations runs here on the trend points the child hands
+        # back (CHILD_ALARM_STATIONS: the split that balanced the two processes)
         if self.parallel is None:
             import multiprocessing as mp
             # (not inside a daemonic worker, which may not have children: Dask's, a pool's)
@@ -134,7 +134,7 @@ class OfflineBackend:
             self.encoder = ResultEncoder(self.monitor_values)     # its monitor runs here
             self.analyzer = AnalyzerProcess(
                 self.analyzer_values, timing=False, start='fork',
-                encode=ResultEncoder(self.monitor_values, monitor=False),
+                encode=ResultEncoder(self.monitor_values, monitor=CHILD_ALARM_STATIONS),
                 first=functools.partial(SimulatorCore.static_equilibrium, values))
         else:
             self.analyzer = StreamAnalyzer(self.analyzer_values, timing=False)
@@ -504,26 +504,33 @@ class OfflineBackend:
 
 
 #: the first element of a trend point handed over to the alarm monitor (ResultEncoder with
-#: ``monitor=False``): ``(TREND_POINT, station, t, names, position, velocity)``
+#: ``monitor`` not covering its station): ``(TREND_POINT, station, t, names, position,
+#: velocity)``
 TREND_POINT = 'trend point'
+#: the stations whose alarm monitoring stays in the analyzer child; the others' trend points
+#: are monitored in the engine (a station's alarm states depend on its own points alone): the
+#: split that balanced the demo's two processes (measured: the child with all four, the
+#: compression thread beside it, was the critical path; with none, the engine was)
+CHILD_ALARM_STATIONS = ('bearing_a', 'bearing_b')
 
 
 class ResultEncoder:
     """Analyzer results -> [(absolute topic, CDR bytes)]: the result itself
     (:func:`encode_result`) and, for a trend, the alarm monitor's states as the monitor node
     publishes them (at every change, else a heartbeat; ``nodes/monitor.py``).  Holds the
-    monitor's state.  With ``monitor=False`` (the analyzer child's: the monitor runs in the
-    parent, whose core has the time for it, :meth:`monitor_point`) a trend's monitor input
-    follows its bytes as a ``TREND_POINT`` tuple instead.  Every message is written by the
-    direct CDR encoders (``nodes/cdr.py``; test_cdr and test_offline_encoders check them byte
-    for byte against rclpy's serializer).
+    monitor's state.  ``monitor``: True (every station's trend points monitored here), False
+    or the stations monitored here (the analyzer child's: the others are monitored in the
+    parent, :meth:`monitor_point`): a trend point not monitored here follows its bytes as a
+    ``TREND_POINT`` tuple instead.  Every message is written by the direct CDR encoders
+    (``nodes/cdr.py``; test_cdr and test_offline_encoders check them byte for byte against
+    rclpy's serializer).
     """
 
-    def __init__(self, monitor_values: dict, monitor: bool = True):
+    def __init__(self, monitor_values: dict, monitor=True):
         from rod_rotor_sim.analysis.alarms import ALARM_SCHEMA, AlarmMonitor
         from rod_rotor_sim.nodes.cdr import JointStateEncoder
         from rod_rotor_sim.nodes.monitor_messages import ChangeGate
-        self.with_monitor = monitor
+        self.monitored = None if monitor is True else frozenset(monitor or ())
         self.monitor = AlarmMonitor({k: v for k, v in monitor_values.items()
                                      if k in ALARM_SCHEMA})
         self.gate = ChangeGate(monitor_values['heartbeat_s'])
@@ -537,7 +544,7 @@ class ResultEncoder:
         if isinstance(result, self._trend):
             point = (TREND_POINT, result.station, result.t, result.names, result.position,
                      result.velocity)
-            if not self.with_monitor:
+            if self.monitored is not None and result.station not in self.monitored:
                 out.append(point)
             else:
                 out += self.monitor_point(point)
