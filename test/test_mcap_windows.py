@@ -381,3 +381,27 @@ def test_the_trend_of_an_unfinished_file_streams_and_reads_whole_without_a_wavef
     cut.write_bytes(path.read_bytes()[: path.stat().st_size * 3 // 5])
     assert plot.main([str(cut), '--kind', 'bode', '--out', str(tmp_path / 'n')]) == 0
     assert wholes == [str(cut)] and (tmp_path / 'n' / 'bode_bearing_a.png').stat().st_size > 1000
+
+
+def test_the_walk_groups_blocks_per_chunk_as_the_index_does(rig_log, tmp_path):
+    """An unfinished file's walk hands out, per chunk, one block per wanted channel -- the
+    index's grouping -- not a block wherever the channel changes (one message each where
+    topics interleave, and a reader's per-block work per message)."""
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(rig_log.read_bytes()[: rig_log.stat().st_size // 2])
+    wanted = (lambda ch, _sc: not ch.topic.endswith('/clock'))
+    walked = list(McapLog(cut).chunk_groups(wanted))
+    indexed = list(McapLog(rig_log).chunk_groups(wanted))
+    assert not McapLog(cut).indexed() and McapLog(rig_log).indexed()
+    # every chunk wholly inside the cut (the last one walked may be a partial chunk)
+    assert len(walked) > 5
+    widest = 0
+    for got, ref in zip(walked[:-1], indexed):
+        got = {b.channel.topic: b for b in got}
+        ref = {b.channel.topic: b for b in ref}
+        assert sorted(got) == sorted(ref)
+        widest = max(widest, len(got))
+        for topic, r in ref.items():
+            assert np.array_equal(got[topic].log_times, r.log_times)
+            assert [bytes(p) for p in got[topic].rows()] == [bytes(p) for p in r.rows()]
+    assert widest > 3             # chunks where several topics interleave

@@ -336,11 +336,12 @@ class McapLog:
         ranges = None if log_ranges is None else np.asarray(
             [(float(a), float(b)) for a, b in log_ranges], np.float64).reshape(-1, 2)
         if not self.indexed():
-            for b in self._walk_blocks(wanted, partial):
+            for group in self._walk_blocks(wanted, partial):
                 if ranges is not None:
-                    b = _in_ranges(b, ranges)
-                if len(b):
-                    yield [b]
+                    group = [_in_ranges(b, ranges) for b in group]
+                group = [b for b in group if len(b)]
+                if group:
+                    yield group
             return
         idx = self.index()
         self.scan = LogScan(complete=True, intact_until=self.size)
@@ -514,23 +515,34 @@ class McapLog:
         return Block(ch, idx.schemas.get(ch.schema_id), times, payloads, ci.chunk_start_offset)
 
     def _walk_blocks(self, wanted, partial):
-        """Blocks from the tolerant walk (a file without a usable index)."""
+        """Lists of blocks from the tolerant walk (a file without a usable index), grouped
+        as the index groups them: per chunk, one block per wanted channel in it (messages
+        outside chunks: groups of up to 1024).  Before, a block ended wherever the channel
+        changed: in the rig's chunks, where topics interleave, blocks of one message, and a
+        reader's per-block work per message (an unfinished demo's `mcap plot`: 8.7 CPU-s).
+        """
         cache = {}
-        cur, times, datas = None, [], []
+        bufs = {}                   # channel id -> (channel, schema, log times, payloads)
+        chunk, n = None, 0
         for ch, schema, msg in self.messages(partial=partial):
+            here = self._walk_chunk
+            if bufs and (here != chunk or here is None and n >= 1024):
+                yield [_block(*buf) for buf in bufs.values()]
+                bufs, n = {}, 0
+            chunk = here
             ok = cache.get(ch.id)
             if ok is None:
                 ok = cache[ch.id] = wanted is None or bool(wanted(ch, schema))
             if not ok:
                 continue
-            if cur is not None and (cur[0].id != ch.id or len(times) >= 1024):
-                yield _block(cur[0], cur[1], times, datas)
-                times, datas = [], []
-            cur = (ch, schema)
-            times.append(msg.log_time)
-            datas.append(msg.data)
-        if times:
-            yield _block(cur[0], cur[1], times, datas)
+            buf = bufs.get(ch.id)
+            if buf is None:
+                buf = bufs[ch.id] = (ch, schema, [], [])
+            buf[2].append(msg.log_time)
+            buf[3].append(msg.data)
+            n += 1
+        if bufs:
+            yield [_block(*buf) for buf in bufs.values()]
 
     # ---------------------------------------------------------------------------- iteration
     def messages(self, partial: bool = False, wanted=None
@@ -548,6 +560,7 @@ class McapLog:
 
     def _messages(self, partial: bool) -> Iterator[tuple[Channel, Schema | None, Message]]:
         self.scan = LogScan()
+        self._walk_chunk = None     # offset of the chunk whose messages are handed out
         try:
             fh = open(self.path, 'rb')
         except OSError as exc:
@@ -613,6 +626,7 @@ class McapLog:
                     msgs = self._chunk(content, pos)
                     scan.chunks_ok += 1
                     scan.intact_until = end
+                    self._walk_chunk = pos
                     for msg in msgs:
                         out = self._resolve(msg, pos, partial)
                         if out is not None:
@@ -620,6 +634,7 @@ class McapLog:
                     pos = end
                     continue
                 if name == 'Message':
+                    self._walk_chunk = None
                     out = self._resolve(_parse(Message, content, length), pos, partial)
                     if out is not None:
                         yield out
@@ -704,6 +719,7 @@ class McapLog:
         except _Bad:
             return
         kept = 0
+        self._walk_chunk = pos
         for msg in self._chunk_messages(raw, complete=False, span=(start, stop)):
             out = self._resolve(msg, pos, True)
             if out is not None:
