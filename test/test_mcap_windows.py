@@ -386,7 +386,8 @@ def test_the_trend_of_an_unfinished_file_streams_and_reads_whole_without_a_wavef
 def test_the_walk_groups_blocks_per_chunk_as_the_index_does(rig_log, tmp_path):
     """An unfinished file's walk hands out, per chunk, one block per wanted channel -- the
     index's grouping -- not a block wherever the channel changes (one message each where
-    topics interleave, and a reader's per-block work per message)."""
+    topics interleave, and a reader's per-block work per message).
+    """
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(rig_log.read_bytes()[: rig_log.stat().st_size // 2])
     wanted = (lambda ch, _sc: not ch.topic.endswith('/clock'))
