@@ -306,6 +306,11 @@ def main(argv=None) -> int:
         if not (Path(a.before) / 'rod_rotor_sim' / '__init__.py').is_file():
             ap.error(f'--before: no rod_rotor_sim package in {a.before}')
         before_env = dict(os.environ, PYTHONPATH=str(Path(a.before).resolve()))
+    # the rows checked before anything is written
+    rows = a.only.replace('demo-plots', DEMO_PLOTS).split(',')
+    for name in rows:
+        if name not in ROWS:
+            ap.error(f'--only: no row {name!r} (rows: {", ".join(ROWS)}, demo-plots)')
     folder = Path(a.keep).resolve() if a.keep else Path(
         tempfile.mkdtemp(prefix='bench_longlog_'))
     folder.mkdir(parents=True, exist_ok=True)
@@ -323,10 +328,6 @@ def main(argv=None) -> int:
             write_log(demo, 48.0)
             print(f'wrote {demo} (48 s): {demo.stat().st_size / 1e6:.0f} MB in '
                   f'{time.perf_counter() - t0:.1f} s')
-        rows = a.only.replace('demo-plots', DEMO_PLOTS).split(',')
-        for name in rows:
-            if name not in ROWS:
-                ap.error(f'--only: no row {name!r} (rows: {", ".join(ROWS)}, demo-plots)')
         long = folder / f'long{a.minutes:g}min.mcap'
         if any(ROWS[name][0] == 'long' for name in rows) and not long.exists():
             t0 = time.perf_counter()
