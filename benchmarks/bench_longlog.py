@@ -165,9 +165,11 @@ def _declarations(w, log_ns: int) -> None:
 
 
 #: what every ``plot`` costs whatever it shows: the interpreter, the command's imports and
-#: matplotlib's (Figure, Agg), one empty axes saved as a PNG as ``plot`` saves it (the demo
-#: plots are printed as ratios against it, same run)
-FLOOR = ('import rod_rotor_sim._threads, rod_rotor_sim.cli.plot; '
+#: matplotlib's (Figure, Agg: as ``plot`` imports them, through the drawing preload), one
+#: empty axes saved as a PNG as ``plot`` saves it (the demo plots are printed as ratios
+#: against it, same run)
+FLOOR = ('import rod_rotor_sim._threads as t, rod_rotor_sim.cli.plot; '
+         't.DrawingPreload().close(); '
          'from matplotlib.figure import Figure; '
          'from matplotlib.backends.backend_agg import FigureCanvasAgg; '
          'f = Figure(figsize=(8, 6)); FigureCanvasAgg(f); f.add_subplot(1, 1, 1); '

@@ -267,6 +267,33 @@ def test_the_drawing_preload_gives_the_collector_back():
     assert gc.isenabled() and gc.get_freeze_count() == 0
 
 
+def test_the_drawing_imports_build_no_set_help_text_and_change_nothing_else():
+    """The preload's imports (``_threads.import_drawing``, in a fresh interpreter) give the
+    Artist classes they create a plain ``set()`` (no signature or docstring listing every
+    property: 0.83 G of their 2.43 G instructions); it sets properties as before, and
+    matplotlib's own method is back afterwards: a class made later gets its generated one.
+    """
+    import subprocess
+    import sys
+    code = (
+        'import inspect\n'
+        'from rod_rotor_sim._threads import import_drawing\n'
+        'import_drawing()\n'
+        'from matplotlib.lines import Line2D\n'
+        'assert "Supported properties" not in (Line2D.set.__doc__ or ""), Line2D.set.__doc__\n'
+        'line = Line2D([0, 1], [0, 1])\n'
+        'line.set(color="red", linewidth=3)\n'
+        'assert line.get_color() == "red" and line.get_linewidth() == 3\n'
+        'class Later(Line2D):\n'
+        '    pass\n'
+        'assert "linewidth" in inspect.signature(Later.set).parameters\n'
+        'assert Later.set.__doc__.startswith("Set multiple properties")\n'
+        'print("ok")\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr[-2000:]
+
+
 def test_key_sampler_equals_sampling_the_whole_displacement():
     """The Poincaré maps of a log without the analyzer's topic (mcap plot): the displacement at
     the key pulses, from the few samples the sampler keeps of each block as it is read --
