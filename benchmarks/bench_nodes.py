@@ -28,10 +28,14 @@ TREE, e.g. ``mkdir /tmp/old && git archive COMMIT rod_rotor_sim config | tar -x 
    subscriber) with its former run and publish paths patched back in (an executor timer for
    the tick, typed speed/keyphasor/waveform//clock messages) against today's, same run; every
    CPU figure also as a ratio to a bare rclpy process publishing Vector3Stamped at 1 kHz (the
-   least a Python publisher pays here), measured in the same run.
+   least a Python publisher pays here), measured in the same run.  The simulator-alone
+   variants run ``SIM_PASSES`` times, alternating, and (with ``perf``) print the simulator's
+   instructions per simulated second beside its CPU seconds: on this shared machine a pass's
+   CPU and wall figures move with the others' load by a factor of 2 and more.
 
 Metrics: delivered rate [msg/s wall]; loss (missing stamps on the 1 ms grid / missing sequence
-numbers); latency = receive wall time minus the sample's due time, the due time being the
+numbers); latency = receive wall time (for ``bearing_a/displacement`` the middleware's reception
+time: the probe takes that topic in batches) minus the sample's due time, the due time being the
 smallest receive-minus-stamp offset within each second (so latency includes the batching of the
 2 ms pacing tick and scheduling stalls, while a pacing slip shows in the real-time factor),
 p50/p99; achieved real-time factor = simulation seconds per wall second at the subscriber;
@@ -40,8 +44,12 @@ The rig's figures are printed as ratios against the baseline of the same run.
 """
 from __future__ import annotations
 
+import math
 import os
+import select
+import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -226,43 +234,139 @@ def _baseline_cpu(probe, env, seconds) -> float:
 
 
 PACING = '/rotor/rotor_simulator: pacing'
+SIM_PASSES = 2          # section 6: the simulator-alone variants measured this often, alternating
 
 
 def _pacing_mark(probe, pids) -> tuple[float, float, dict]:
     """(simulation time [s], wall time, CPU seconds per pid) at the arrival of the next
     pacing status of the simulator (1 Hz): simulation-time progress and CPU over the same span.
+    The simulation time is NaN if no new status came within 5 s (a stale one would pair an old
+    simulation time with today's CPU and wall time).
     """
     n = probe.diag_seen.get(PACING, 0)
     probe.spin_for(5.0, until=lambda: probe.diag_seen.get(PACING, 0) > n)
     wall = time.monotonic()
     cpu = {k: _cpu_seconds(pid) for k, pid in pids.items()}
-    return float(probe.diag.get(PACING, {}).get('sim_time_s', 'nan')), wall, cpu
+    fresh = probe.diag_seen.get(PACING, 0) > n
+    sim = float(probe.diag.get(PACING, {}).get('sim_time_s', 'nan')) if fresh else math.nan
+    return sim, wall, cpu
+
+
+class InstructionCounter:
+    """Instructions retired by one child process (all its threads) over chosen spans:
+    ``perf stat`` runs it with counting off and switches counting on and off through its
+    control FIFO (CPU seconds on this shared 2-core machine vary with the others' load, the
+    instruction count much less).  ``available`` is False without ``perf``.
+    """
+
+    def __init__(self):
+        self.available = shutil.which('perf') is not None
+        self._dir = tempfile.mkdtemp(prefix='bench_perf_')
+        self._ctl = self._ack = None
+        self.count = 0
+
+    def command(self, cmd) -> list:
+        if not self.available:
+            return list(cmd)
+        ctl, ack = (os.path.join(self._dir, n) for n in ('ctl', 'ack'))
+        for f in (ctl, ack):
+            if os.path.exists(f):
+                os.unlink(f)
+            os.mkfifo(f)
+        self.out = os.path.join(self._dir, 'stat.csv')
+        return ['perf', 'stat', '-e', 'instructions', '-x,', '-D', '-1', '--control',
+                f'fifo:{ctl},{ack}', '-o', self.out, '--'] + list(cmd)
+
+    def _send(self, word: str) -> None:
+        if self._ctl is None:
+            deadline = time.monotonic() + 10.0
+            while self._ctl is None:        # perf opens the FIFO's read end at its start
+                try:
+                    self._ctl = os.open(os.path.join(self._dir, 'ctl'),
+                                        os.O_WRONLY | os.O_NONBLOCK)
+                except OSError:
+                    if time.monotonic() > deadline:
+                        raise RuntimeError('perf stat did not open its control FIFO')
+                    time.sleep(0.05)
+            self._ack = os.open(os.path.join(self._dir, 'ack'), os.O_RDONLY | os.O_NONBLOCK)
+        os.write(self._ctl, word.encode() + b'\n')
+        select.select([self._ack], [], [], 2.0)
+        os.read(self._ack, 64)
+
+    def enable(self) -> None:
+        if self.available:
+            self._send('enable')
+
+    def disable(self) -> None:
+        if self.available:
+            self._send('disable')
+
+    def finish(self) -> float:
+        """Instructions counted (the process has ended); NaN without perf or a count."""
+        for fd in (self._ctl, self._ack):
+            if fd is not None:
+                os.close(fd)
+        self._ctl = self._ack = None
+        if not self.available:
+            return math.nan
+        for line in Path(self.out).read_text().splitlines():
+            cells = line.split(',')
+            if len(cells) > 2 and cells[2].startswith('instructions'):
+                return float(cells[0]) if cells[0].isdigit() else math.nan
+        return math.nan
+
+
+def _workload_pid(perf_pid: int) -> int:
+    """The pid of the command ``perf stat`` runs (its one child)."""
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        kids = Path(f'/proc/{perf_pid}/task/{perf_pid}/children').read_text().split()
+        if kids:
+            return int(kids[0])
+        time.sleep(0.02)
+    raise RuntimeError('perf stat started no command')
 
 
 def _measure_sim_per_sim_s(probe, env, cmd, seconds) -> dict:
     """The simulator alone: at real_time_factor 1 its CPU share and CPU seconds per simulated
-    second, the latency of bearing_a/displacement; at 0 the achieved factor and the simulated
-    seconds per CPU second (what it would reach on a core of its own: robust to the load).
+    second, the latency of bearing_a/displacement; at 0 the achieved factor, the simulated
+    seconds per CPU second (what it would reach on a core of its own) and the messages the
+    probe, its one subscriber, got.  With ``perf``, the simulator's instructions (every
+    thread) per simulated second over the same spans too.
     """
     res = {}
     for rtf in ('1.0', '0.0'):
-        p = _start(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}'], env)
+        counter = InstructionCounter()
+        p = _start(counter.command(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}']),
+                   env)
+        sim_pid = _workload_pid(p.pid) if counter.available else p.pid
         try:
             probe.diag.clear()
             probe.spin_for(120.0, until=lambda: float(
                 probe.diag.get(PACING, {}).get('sim_time_s', 0)) > 1.0)
-            s0, w0, c0 = _pacing_mark(probe, {'sim': p.pid})
+            s0, w0, c0 = _pacing_mark(probe, {'sim': sim_pid})
+            counter.enable()
             probe.record(seconds)
-            s1, w1, c1 = _pacing_mark(probe, {'sim': p.pid})
+            s1, w1, c1 = _pacing_mark(probe, {'sim': sim_pid})
+            counter.disable()
         finally:
+            if counter.available and p.poll() is None:
+                os.kill(sim_pid, signal.SIGINT)     # perf stat ends with its command
+                try:
+                    p.wait(timeout=15)
+                except subprocess.TimeoutExpired:
+                    pass
             _stop(p)
         cpu, sim, wall = c1['sim'] - c0['sim'], s1 - s0, w1 - w0
+        instructions = counter.finish()
+        st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
         if rtf == '1.0':
-            st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
             res.update(cpu=cpu / wall, cpu_per_sim=cpu / sim, rtf1=sim / wall,
-                       p50=st['p50_ms'], p99=st['p99_ms'], rate=st['rate'])
+                       p50=st['p50_ms'], p99=st['p99_ms'], rate=st['rate'],
+                       ginstr1=instructions * 1e-9 / sim)
         else:
-            res.update(rtf0=sim / wall, rtf0_per_cpu=sim / cpu)
+            res.update(rtf0=sim / wall, rtf0_per_cpu=sim / cpu, rate0=st['rate'],
+                       loss0=st['loss'], ginstr0=instructions * 1e-9 / sim)
     return res
 
 
@@ -275,9 +379,10 @@ def rig_cost(probe, env, seconds, before: str | None = None) -> None:
     print(f'\nbaseline: bare rclpy 1 kHz Vector3Stamped publisher {base:.1%} of a core '
           f'(load {os.getloadavg()[0]:.2f})')
     print('\n| simulator alone, defaults | CPU at 1x, % of a core | CPU s per simulated s '
-          '| / baseline | latency p50 / p99, ms | real-time factor at RTF 0: achieved / '
-          'per CPU s (own core) |')
-    print('|---|---|---|---|---|---|')
+          '| / baseline | G instructions per simulated s at 1x | latency p50 / p99, ms | '
+          'real-time factor at RTF 0: achieved / per CPU s (own core) | RTF 0: G instructions '
+          'per simulated s | RTF 0: the probe got, msg/s (loss) |')
+    print('|---|---|---|---|---|---|---|---|---|')
     rig_sim = [sys.executable, '-c', RIG_SIM]
     if before:
         old_env = dict(env, PYTHONPATH=os.pathsep.join(
@@ -288,17 +393,23 @@ def rig_cost(probe, env, seconds, before: str | None = None) -> None:
         variants = (('former: executor timer, typed derived topics',
                      dict(env, BENCH_TICK_THREAD='0', BENCH_RAW_DERIVED='0'), rig_sim),
                     ('now: own tick loop, CDR derived topics', env, rig_sim))
-    former = None
-    for label, e, cmd in variants:
-        r = _measure_sim_per_sim_s(probe, e, cmd, seconds)
-        ratio = '' if former is None else (
-            f" ({r['cpu_per_sim'] / former['cpu_per_sim']:.2f} / "
-            f"{r['rtf0_per_cpu'] / former['rtf0_per_cpu']:.2f} of the former)")
-        former = former or r
-        print(f"| {label}{ratio} | {r['cpu']:.0%} (achieved {r['rtf1']:.2f}x) | "
-              f"{r['cpu_per_sim']:.3f} | {r['cpu_per_sim'] / base:.2f} | "
-              f"{r['p50']:.1f} / {r['p99']:.1f} | {r['rtf0']:.1f} / {r['rtf0_per_cpu']:.1f} |",
-              flush=True)
+    # alternating passes: on this shared machine one pass's wall and CPU figures move with the
+    # others' load by a factor of 2 and more; the instruction counts much less
+    for rep in range(SIM_PASSES):
+        former = None
+        for label, e, cmd in variants:
+            r = _measure_sim_per_sim_s(probe, e, cmd, seconds)
+            ratio = '' if former is None else (
+                f" (CPU s {r['cpu_per_sim'] / former['cpu_per_sim']:.2f} / instructions "
+                f"{r['ginstr1'] / former['ginstr1']:.2f} per simulated s at 1x, "
+                f"{r['ginstr0'] / former['ginstr0']:.2f} at RTF 0, of the former)")
+            former = former or r
+            print(f"| {label}, pass {rep + 1}{ratio} | {r['cpu']:.0%} (achieved "
+                  f"{r['rtf1']:.2f}x) | {r['cpu_per_sim']:.3f} | {r['cpu_per_sim'] / base:.2f} "
+                  f"| {r['ginstr1']:.3f} | {r['p50']:.1f} / {r['p99']:.1f} | {r['rtf0']:.1f} / "
+                  f"{r['rtf0_per_cpu']:.1f} | {r['ginstr0']:.3f} | {r['rate0']:.0f} "
+                  f"({r['loss0']:.2%}) |", flush=True)
+    print(f'(load {os.getloadavg()[0]:.2f})')
     rigs = [(label, _rig_at_1x(probe, e, seconds)) for label, e, _ in
             (variants if before else variants[1:])]
     _print_rigs(rigs, base)
@@ -422,6 +533,9 @@ def _stamp(s) -> float:
     return s.sec + 1e-9 * s.nanosec
 
 
+CDR_STAMP = struct.Struct('<iI')    # header.stamp after the 4-byte CDR encapsulation
+
+
 class Probe:
     """The monitoring side: one node in this process, arrival times per topic."""
 
@@ -444,8 +558,14 @@ class Probe:
             return cb
         self.node.create_subscription(Vector3Stamped, '/bench/baseline', rec(
             'baseline', lambda m: (_stamp(m.header.stamp), m.vector.x)), 2000)
-        self.node.create_subscription(Vector3Stamped, '/rotor/bearing_a/displacement', rec(
-            'disp', lambda m: (_stamp(m.header.stamp), 0.0)), 2000)
+        # bearing_a/displacement taken in batches as serialised bytes (its stamp read from the
+        # CDR, its arrival the middleware's reception time): with one executor callback per
+        # message the probe fell behind at real_time_factor 0 (~300 of ~8000 msg/s under load)
+        # and its own scheduling delay was counted as the simulator's latency
+        from rod_rotor_sim.nodes.common import PolledGroup
+        self._disp = self.node.create_subscription(
+            Vector3Stamped, '/rotor/bearing_a/displacement', lambda raw: None, 2000, raw=True,
+            callback_group=PolledGroup())
         self.node.create_subscription(TimeReference, '/rotor/keyphasor', rec(
             'key', lambda m: (_stamp(m.time_ref), float(m.source))), 200)
         self.node.create_subscription(PointStamped, '/rotor/analysis/poincare', rec(
@@ -464,8 +584,22 @@ class Probe:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.rclpy.spin_once(self.node, timeout_sec=0.01)
+            self._take_displacements()
             if until is not None and until():
                 return
+
+    def _take_displacements(self) -> None:
+        """Every waiting bearing_a/displacement message as (reception wall time, stamp, 0)."""
+        from geometry_msgs.msg import Vector3Stamped
+        rows = self.rx['disp']
+        with self._disp.handle:
+            take = self._disp.handle.take_message
+            while (got := take(Vector3Stamped, True)) is not None:
+                if self.recording:
+                    raw, info = got
+                    sec, nsec = CDR_STAMP.unpack_from(raw, 4)
+                    ns = info.get('received_timestamp') if isinstance(info, dict) else 0
+                    rows.append((ns * 1e-9 if ns else time.time(), sec + 1e-9 * nsec, 0.0))
 
     def record(self, seconds: float) -> None:
         for v in self.rx.values():
