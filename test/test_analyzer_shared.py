@@ -58,11 +58,40 @@ def test_pushes_through_shared_memory_or_pipe_give_the_in_process_results(
             got.append(ap.results())
     assert used == [via_shared] * len(pieces)
     assert [repr(g) for g in got] == [repr(r) for r in ref] and sum(map(len, ref)) > 100
-    # pushes while the child is busy go through the pipe (the memory may still be read)
+    # pushes before the last ones' results: each through a memory no unanswered push uses,
+    # then (none free) through the pipe, after reading every answer due (the child may be
+    # blocked sending them); results in push order, as in one process
     used.clear()
     with S.AnalyzerProcess(values()) as ap:
         for probes, blocks in pieces:
             ap.push(probes, blocks)
         rest = ap.close()
-    assert used == [via_shared]             # only the first push, to an idle child
+    k = S.SHARED_PUSH_BUFFERS
+    assert len(pieces) > k
+    # (with every memory in use, the push goes to the pipe without trying one)
+    assert used == ([True] * k if via_shared else [False] * len(pieces))
     assert repr(rest) == repr([r for group in ref for r in group])
+
+
+def test_a_memory_is_reused_once_its_push_is_answered(rotor_blocks, monkeypatch):  # noqa: F811
+    pieces = _pieces(*rotor_blocks)
+    ref = _reference(pieces)
+    monkeypatch.setattr(S, 'SHARED_PUSH_BUFFERS', 2)
+    memories = []
+    with S.AnalyzerProcess(values()) as ap:
+        send = ap._conn.send
+
+        def spy(msg):
+            if msg[0].startswith('push'):
+                memories.append(msg[1] if msg[0] == 'push_shared' else None)
+            send(msg)
+        monkeypatch.setattr(ap._conn, 'send', spy, raising=False)
+        got = []
+        for probes, blocks in pieces:           # two outstanding at a time, alternating
+            ap.push(probes, blocks)
+            if ap.outstanding == 2:
+                got.append(ap.results())
+        got += [ap.results() for _ in range(ap.outstanding)]
+        assert ap.ready() and ap.results() == []
+    assert memories == [0, 1, 0, 1, 0]
+    assert [repr(g) for g in got] == [repr(r) for r in ref]

@@ -1205,9 +1205,12 @@ def _motion_status(station: str, c: classify.Classification, running_hz: float,
 
 
 # ---------------------------------------------------------------------------- second core
-#: bytes of the memory a forked :class:`AnalyzerProcess` shares with its child for the pushed
-#: arrays (the demo's 1 s batches are ~2 MB); a larger push goes through the pipe
+#: bytes of each of the memories a forked :class:`AnalyzerProcess` shares with its child for
+#: the pushed arrays (the demo's 1 s batches are ~2 MB); a larger push goes through the pipe
 SHARED_PUSH_BYTES = 8 << 20
+#: how many such memories: so many pushes may be outstanding and still go through shared memory
+#: (a caller may then run that many pushes ahead of the results it has read)
+SHARED_PUSH_BUFFERS = 4
 
 
 def _to_shared(buf: np.ndarray, probes: dict, blocks) -> tuple | None:
@@ -1292,7 +1295,7 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=No
         try:
             if msg[0] in ('push', 'push_shared'):
                 probes, blocks = (msg[1], msg[2]) if msg[0] == 'push' else \
-                    _from_shared(shared, msg[1])
+                    _from_shared(shared[msg[1]], msg[2])
                 out = []
                 for bearing, (t, v) in probes.items():
                     out += sa.push_probes(bearing, t, v)
@@ -1328,6 +1331,14 @@ class AnalyzerProcess:
     raises RuntimeError at :meth:`results`.  ``first``: a function (no arguments) the child
     calls before anything else, whose return value :meth:`first_result` gives: a piece of the
     caller's own start-up done on the second core (the offline engine's static equilibrium).
+
+    A push never waits for the child: up to :data:`SHARED_PUSH_BUFFERS` outstanding pushes go
+    through shared memory (a few hundred bytes of layout in the pipe), so a caller may push
+    the next batch before it reads the last one's results and the child never idles between
+    them; a push through the pipe (too large, or no memory free) first reads every outstanding
+    push's results, kept for :meth:`results` (the child may be blocked sending them: a large
+    push into its full pipe meanwhile would wait forever).  :meth:`ready` says whether
+    :meth:`results` would return without waiting for the child to compute.
     """
 
     def __init__(self, values: dict, *, timing: bool = False, start: str | None = None,
@@ -1342,11 +1353,14 @@ class AnalyzerProcess:
         self._conn, child = ctx.Pipe()
         # forked: the pushed arrays through memory both processes map (a copy in, a copy
         # out) instead of pickled through the pipe (the demo's 66 MB of waveform cost the
-        # parent ~0.2 CPU-s pickling and writing, the child as much reading)
+        # parent ~0.2 CPU-s pickling and writing, the child as much reading); one memory per
+        # outstanding push (the child copies a push out when it takes it up, and is done with
+        # its memory when its results are read; pages are only mapped when first written)
         self._shared = None
         if start == 'fork':
             import mmap
-            self._shared = np.frombuffer(mmap.mmap(-1, SHARED_PUSH_BYTES), dtype=np.float64)
+            self._shared = [np.frombuffer(mmap.mmap(-1, SHARED_PUSH_BYTES), dtype=np.float64)
+                            for _ in range(SHARED_PUSH_BUFFERS)]
         self._proc = ctx.Process(target=_worker,
                                  args=(child, dict(values), timing, encode,
                                        self._conn if start == 'fork' else None,
@@ -1356,21 +1370,37 @@ class AnalyzerProcess:
         child.close()
         self._first = first is not None     # first()'s answer not read yet
         self.outstanding = 0
+        # per outstanding push, oldest first: the shared memory it uses (None: the pipe)
+        self._memory_of: collections.deque = collections.deque()
+        self._read: collections.deque = collections.deque()     # answers read ahead, in order
         self.stats: dict | None = None      # the child's statistics, after close()
         self.compute_s: float | None = None
 
     def push(self, probes: dict | None = None, blocks=()) -> None:
         """Queue probe samples ``{bearing: (t, v)}`` and then waveform blocks."""
         probes, blocks = dict(probes or {}), list(blocks)
-        # the shared memory only when the child has answered every push: it is idle, done
-        # with the memory (it copies a push out before working on it)
-        layout = _to_shared(self._shared, probes, blocks) \
-            if self._shared is not None and not self.outstanding else None
+        # a memory no unanswered push uses (the child is done with those of answered ones)
+        busy = {m for m in self._memory_of if m is not None}
+        free = [m for m in range(len(self._shared or ())) if m not in busy]
+        layout = _to_shared(self._shared[free[0]], probes, blocks) if free else None
         if layout is not None:
-            self._conn.send(('push_shared', layout))
+            self._conn.send(('push_shared', free[0], layout))
+            self._memory_of.append(free[0])
         else:
+            while len(self._read) < len(self._memory_of):      # (see the class docstring)
+                self._read.append(self._answer())
             self._conn.send(('push', probes, blocks))
+            self._memory_of.append(None)
         self.outstanding += 1
+
+    def ready(self) -> bool:
+        """True when :meth:`results` would not wait for the child's computation: the oldest
+        outstanding push has been answered (or there is none).
+        """
+        if self._first and self._conn.poll(0):
+            self._skip_first()              # (it comes first: not an answer to a push)
+        return (not self.outstanding or bool(self._read)
+                or (not self._first and self._conn.poll(0)))
 
     def set_values(self, changes: dict) -> None:
         """:meth:`StreamAnalyzer.set_values`, applied after the pushes sent before it."""
@@ -1396,21 +1426,31 @@ class AnalyzerProcess:
 
     def results(self) -> list:
         """The results of the oldest outstanding push (waits for the child)."""
-        if self._first:                     # (first()'s answer comes before any result)
+        if not self.outstanding:
+            self._skip_first()
+            return []
+        kind, payload = self._read.popleft() if self._read else self._answer()
+        self.outstanding -= 1
+        self._memory_of.popleft()
+        if kind == 'error':
+            raise RuntimeError(f'analyzer process: {payload}')
+        return payload or []
+
+    def _answer(self) -> tuple:
+        """The child's next answer to a push: ('ok', results) or ('error', text)."""
+        self._skip_first()
+        try:
+            return self._conn.recv()
+        except EOFError:
+            raise RuntimeError('the analyzer process ended unexpectedly') from None
+
+    def _skip_first(self) -> None:
+        """Read first()'s answer if it is still due (it comes before any result)."""
+        if self._first:
             try:
                 self.first_result()
             except RuntimeError:
                 pass
-        if not self.outstanding:
-            return []
-        try:
-            kind, payload = self._conn.recv()
-        except EOFError:
-            raise RuntimeError('the analyzer process ended unexpectedly') from None
-        self.outstanding -= 1
-        if kind == 'error':
-            raise RuntimeError(f'analyzer process: {payload}')
-        return payload or []
 
     def close(self) -> list:
         """Collect the outstanding results (returned, in push order), stop the child, keep

@@ -23,6 +23,7 @@ work on it unchanged.  What differs, by design (docs/SCENARIOS.md, "Offline"):
 """
 from __future__ import annotations
 
+import collections
 import functools
 import math
 import os
@@ -39,6 +40,9 @@ CHUNK_S = 0.25                # simulation seconds per core advance
 CLOCK_PERIOD_S = 0.01          # /clock period [s simulation time]
 LABEL_PERIOD_S = 1.0           # the label is repeated this often [s simulation time]
 ANALYZER_BATCH_S = 1.0         # the analyzer is fed this much simulation time at once
+#: batches the simulation may run ahead of the analyzer child's results (each outstanding
+#: batch holds one of the child's shared memories: at most analysis.stream.SHARED_PUSH_BUFFERS)
+AHEAD_BATCHES = 3
 # QoS the live publishers offer (docs/NODES.md "QoS"), recorded per channel as rosbag2 does
 _DATA_DEPTH, _OUTPUT_DEPTH = 2000, 8000
 
@@ -69,6 +73,10 @@ class OfflineBackend:
         self._label: dict | None = None
         self._probe_batch: dict = {}           # what the analyzer gets at the next batch
         self._wave_batch: list = []
+        # writes to the file waiting, in order, for the analyzer child's results (_emit)
+        self._held: collections.deque = collections.deque()
+        self._unclaimed = 0                     # pushes whose results no held write awaits
+        self._analyzer_failed = False
         self._interrupt = False                 # a deferred Ctrl-C (_defer_sigint)
         self._sigint_before = None
         self.stopped_by: int | None = None      # the signal that ended the run, if one did
@@ -239,7 +247,47 @@ class OfflineBackend:
             topics.append(topic)
             times.append(item[2] if len(item) > 2 else log_ns)
             data.append(serialize_message(msg))
-        self.writer.write_batch(topics, np.asarray(times, dtype=np.int64), data)
+        times = np.asarray(times, dtype=np.int64)
+        self._emit(lambda _results: self.writer.write_batch(topics, times, data))
+
+    def _emit(self, write, results: int = 0) -> None:
+        """Hand one write to the file, in the order of the calls: ``write(items)`` now, or
+        once the writes held before it are done and, with ``results``, once the analyzer
+        child has answered that many more pushes (``items``: their (topic, CDR bytes), the
+        alarm monitor's messages in place).  Why: the results of a batch are written at the
+        end of the next one (their log time, the file's record order), and the simulation
+        goes on meanwhile instead of waiting for the child -- up to AHEAD_BATCHES batches
+        ahead, so the phases where the analysis is the slower side average out with those
+        where the simulation is.  What is written, and in what order, does not change.
+        """
+        if not self._held and not results:
+            write([])
+            return
+        self._held.append((results, write))
+        self._release()
+
+    def _release(self, wait: bool = False, one: bool = False) -> None:
+        """Do the held writes whose results have come (all of them with ``wait``; with
+        ``one``, up to the first that took results).  A failed child raises RuntimeError
+        once; its writes are then done without results.
+        """
+        while self._held:
+            n, write = self._held[0]
+            if n and not self._analyzer_failed:
+                if not wait and not self.analyzer.ready():
+                    return
+                try:
+                    items = [item for _ in range(n)
+                             for item in self._monitored(self.analyzer.results())]
+                except RuntimeError:
+                    self._analyzer_failed = True
+                    raise
+            else:
+                items = []
+            self._held.popleft()
+            write(items)
+            if one and n:
+                return
 
     def _declare(self, node: str, specs, values: dict) -> None:
         """The 'new' parameter events a starting node publishes (one per declaration)."""
@@ -366,16 +414,22 @@ class OfflineBackend:
                 v = np.column_stack((vx, vy, np.full(len(vx), core.probes[s].zero_voltage)))
                 self._probe_batch.setdefault(s, []).append((out.t_grid, v))
         self._wave_batch += out.waveform
+        claim = 0                       # the analyzer child's answers written with this chunk
         if out.t_end + 1e-12 >= self._next_analysis:
             self._next_analysis = out.t_end + ANALYZER_BATCH_S
-            derived += self._analyse()
+            ready, claim = self._analyse()
+            derived += ready
         others += [(topic, end_ns, raw) for topic, raw in derived]
-        if streams:
-            self.writer.write_interleaved([t for t, _ in streams], grid_ns,
-                                          [rows for _, rows in streams], others)
-        elif others:
-            self.writer.write_batch([t for t, _, _ in others], [t for _, t, _ in others],
-                                    [raw for _, _, raw in others])
+
+        def write(results):
+            rest = others + [(topic, end_ns, raw) for topic, raw in results]
+            if streams:
+                self.writer.write_interleaved([t for t, _ in streams], grid_ns,
+                                              [rows for _, rows in streams], rest)
+            elif rest:
+                self.writer.write_batch([t for t, _, _ in rest], [t for _, t, _ in rest],
+                                        [raw for _, _, raw in rest])
+        self._emit(write, claim)
         if out.new_events:
             self._simulator_diagnostics(only_contact=True)
         if out.t_end + 1e-12 >= self._next_diag:
@@ -385,11 +439,13 @@ class OfflineBackend:
             self._write([(LABEL_TOPIC, self._label_msg())], end_ns)
             self._next_label += LABEL_PERIOD_S
 
-    def _analyse(self, final: bool = False) -> list:
-        """Feed the batched probe samples and waveform blocks to the analyzer; the results
-        ready now as (absolute topic, CDR bytes): in this process those of this batch, from
-        the analyzer process those of the batch before (this one is computed while the caller
-        simulates the next), all that are left when ``final``.
+    def _analyse(self, final: bool = False) -> tuple[list, int]:
+        """Feed the batched probe samples and waveform blocks to the analyzer.  Returns the
+        results ready now as (absolute topic, CDR bytes) -- in this process those of this
+        batch; from the analyzer child, when ``final``, all that are left (the held writes
+        done first: :meth:`stop`) -- and how many of the child's answers are this batch's to
+        write (:meth:`_emit`): that of the batch before, computed while this one was
+        simulated, whose results the file has at this batch's end.
         """
         probes = {s: (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
                   for s, parts in self._probe_batch.items() if parts}
@@ -401,18 +457,24 @@ class OfflineBackend:
                 results += self.analyzer.push_probes(s, t, v)
             if blocks:
                 results += self.analyzer.push_waveforms(blocks)
-            return [item for r in results for item in self.encoder(r)]
-        # the previous batch's results first, then this batch: the child may be blocked
-        # sending results (a full pipe) until they are read, and a push into its full pipe
-        # meanwhile would wait for it forever
-        out = []
-        while self.analyzer.outstanding:
-            out += self._monitored(self.analyzer.results())
+            return [item for r in results for item in self.encoder(r)], 0
+        if final:
+            out = []
+            while self.analyzer.outstanding:
+                out += self._monitored(self.analyzer.results())
+            if probes or blocks:
+                self.analyzer.push(probes, blocks)
+            while self.analyzer.outstanding:
+                out += self._monitored(self.analyzer.results())
+            return out, 0
+        while self.analyzer.outstanding >= AHEAD_BATCHES and not self._analyzer_failed:
+            self._release(wait=True, one=True)
+        # pushed before the previous batch's answer is read: the child goes on at once
+        claim, self._unclaimed = self._unclaimed, 0
         if probes or blocks:
             self.analyzer.push(probes, blocks)
-        while final and self.analyzer.outstanding:
-            out += self._monitored(self.analyzer.results())
-        return out
+            self._unclaimed = 1
+        return [], claim
 
     def _monitored(self, results) -> list:
         """The child's encoded results, each trend point replaced by the alarm monitor's
@@ -483,11 +545,14 @@ class OfflineBackend:
         try:
             if self.core is not None and self.analyzer is not None:
                 try:
-                    rest = self._analyse(final=True)
+                    self._release(wait=True)
+                    rest, _ = self._analyse(final=True)
                     if self.parallel:
                         self.analyzer.close()
                 except RuntimeError as exc:         # the analyzer child failed: say so,
                     self.log(f'scenario: {exc}; its last results are not in the file')
+                    self._analyzer_failed = True
+                    self._release(wait=True)        # what waited for them, without them
                     rest = []                       # and finish the file all the same
                 if rest:
                     self.writer.write_batch([t for t, _ in rest],
