@@ -289,7 +289,9 @@ def test_the_foxglove_layout_names_recorded_topics_and_trend_fields():
 
 def test_the_page_sends_one_refresh_at_a_time_and_only_once_drawn():
     """Flow control: no refresh before the browser drew the page (document_ready, seq 0), then
-    a new one only after the last one's acknowledgement (or ACK_WAIT_S without one).
+    a new one only after the last one's acknowledgement (or ACK_WAIT_S without one, twice that
+    with two unacknowledged, ...: a starved browser does not fall behind by a refresh every
+    ACK_WAIT_S).
     """
     from bokeh.document import Document
 
@@ -324,6 +326,17 @@ def test_the_page_sends_one_refresh_at_a_time_and_only_once_drawn():
     page.sent_at -= D.ACK_WAIT_S        # no acknowledgement for ACK_WAIT_S: sent anyway
     page.update()
     assert page.sent == 3
+    block()
+    page.sent_at -= D.ACK_WAIT_S        # two unacknowledged: twice as long
+    page.update()
+    assert page.sent == 3
+    page.sent_at -= D.ACK_WAIT_S
+    page.update()
+    assert page.sent == 4
+    page._on_ack('4')                   # all drawn: the next refresh at once
+    block()
+    page.update()
+    assert page.sent == 5
 
 
 def test_the_slower_displays_go_out_once_a_second_one_group_per_refresh():

@@ -53,7 +53,8 @@ NAMESPACE = '/rotor'
 SIMULATOR = 'rotor_simulator'
 DEFAULT_PORT = 5006
 DRAW_EVERY = 2                  # orbit and timebase: every 2nd waveform sample drawn
-ACK_WAIT_S = 2.0                # longest wait for the browser's acknowledgement of a refresh
+ACK_WAIT_S = 2.0                # wait for the browser's acknowledgement of a refresh, doubled
+ACK_WAIT_MAX_S = 32.0           # for each one still unacknowledged, up to this
 READY_WAIT_S = 30.0             # longest wait for the page's first drawing (document_ready)
 UPDATE_MS = 200                 # page refresh period: orbit and timebase at every refresh
 SLOW_S = 1.0                    # the slower displays' period [s wall], one group per refresh
@@ -530,13 +531,18 @@ class Page:
     # ------------------------------------------------------------------ update
     def update(self) -> None:
         """The periodic refresh: nothing until the browser has drawn the page, then one
-        refresh at a time (see the flow control in ``__init__``); an acknowledgement is waited
-        for ``ACK_WAIT_S`` at most, the page's first drawing ``READY_WAIT_S``, so that a lost
-        one cannot freeze the page.
+        refresh at a time (see the flow control in ``__init__``).  The page's first drawing is
+        waited for ``READY_WAIT_S`` at most and an acknowledgement ``ACK_WAIT_S``, so that a
+        lost one cannot freeze the page; that wait doubles for every refresh still
+        unacknowledged (up to ``ACK_WAIT_MAX_S``): a browser slower than ``ACK_WAIT_S`` per
+        refresh -- Chromium starved on a loaded machine -- got one more every 2 s and fell
+        behind by tens of seconds (measured: refreshes applied 43 s after they were sent).
         """
         now = time.monotonic()
+        unacked = self.sent - self.acked
         if (self.acked < 0 and now - self.created < READY_WAIT_S) or (
-                0 <= self.acked < self.sent and now - self.sent_at < ACK_WAIT_S):
+                self.acked >= 0 and unacked > 0 and now - self.sent_at
+                < min(ACK_WAIT_S * 2.0 ** (unacked - 1), ACK_WAIT_MAX_S)):
             self.skipped += 1
             return
         if self.store.pull is not None:
