@@ -270,8 +270,9 @@ def test_the_drawing_preload_gives_the_collector_back():
 def test_the_drawing_imports_build_no_set_help_text_and_change_nothing_else():
     """The preload's imports (``_threads.import_drawing``, in a fresh interpreter) give the
     Artist classes they create a plain ``set()`` (no signature or docstring listing every
-    property: 0.83 G of their 2.43 G instructions); it sets properties as before, and
-    matplotlib's own method is back afterwards: a class made later gets its generated one.
+    property: 0.83 G of their 2.43 G instructions) and no property lists in docstrings; it
+    sets properties as before, and matplotlib's own functions are back afterwards: a class
+    made later gets its generated ``set()``, a docstring made later its property list.
     """
     import subprocess
     import sys
@@ -288,6 +289,10 @@ def test_the_drawing_imports_build_no_set_help_text_and_change_nothing_else():
         '    pass\n'
         'assert "linewidth" in inspect.signature(Later.set).parameters\n'
         'assert Later.set.__doc__.startswith("Set multiple properties")\n'
+        'from matplotlib import _docstring\n'
+        'from matplotlib.artist import kwdoc\n'
+        'assert "linewidth" in kwdoc(Line2D)\n'
+        'assert "Line2D:kwdoc" not in _docstring.interpd.params\n'
         'print("ok")\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=60)
