@@ -53,8 +53,11 @@ _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 COMPRESSIONS = ('', 'zstd', 'lz4')
 #: zstd level: on the rig's probe records level 1 was 1.6-2.5x faster than level 3 (the
-#: zstandard/mcap default) and compressed as well (2.97 vs 2.86 on a 4 MiB chunk, 2026-12-21)
-ZSTD_LEVEL = 1
+#: zstandard/mcap default) and compressed as well (2.97 vs 2.86 on a 4 MiB chunk); the fast
+#: level -1 (standard zstd frames: every reader decodes them) takes 0.70x level 1's CPU to
+#: compress the demo's 110.6 MB of records and 0.66x to decompress them, for a file 4 % larger
+#: (63.7 vs 61.4 MB of chunks; -2: 0.60x / 0.69x, +6 %; lz4: 0.47x / 0.57x, +23 %), 2026-12-21
+ZSTD_LEVEL = -1
 #: Rosbag2McapWriter.write_batch sends blocks up to this many messages through add_message:
 #: numpy's fixed cost per block (~40 us) is more than a short Python loop (~1.5 us a message)
 SMALL_BLOCK = 24
