@@ -108,13 +108,16 @@ def _release(marker: str) -> None:
         os.close(fd)                # closing drops the flock; the (empty) file stays
 
 
-def has_index(dispatcher) -> bool:
+def has_index(dispatcher, matching=None) -> bool:
     """True if the ``njit_cached`` function ``dispatcher`` has a cache index on disk with
-    entries for its current source (it was compiled here before: most likely a cache hit).
+    entries for its current source (it was compiled here before: most likely a cache hit);
+    ``matching(argument_types) -> bool``: only entries whose signature it accepts count.
     """
     cache_file = getattr(getattr(dispatcher, '_cache', None), '_cache_file', None)
     try:        # numba's index reader: {} if missing, or written for another source stamp
-        return bool(cache_file._load_index())
+        keys = cache_file._load_index()
+        # a key is (argument types, target, ...): _DepsFunctionCache._index_key
+        return any(matching is None or matching(key[0]) for key in keys)
     except Exception:               # noqa: BLE001 unreadable, or another numba layout
         return False
 

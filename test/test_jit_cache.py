@@ -224,3 +224,29 @@ def test_the_rigs_warm_ups_compile_for_the_scenarios_support_model(tmp_path):
         cmd = ped.warmup_command(group)
         assert cmd[cmd.index('--support') + 1] == 'pedestal'
         assert '--support' not in rigid.warmup_command(group)
+
+
+TABLE_FAMILY = """
+import json
+from rod_rotor_sim.bearing import _dispatch as D
+from rod_rotor_sim.bearing import _kernels as BK
+from rod_rotor_sim.bearing import fast, make_packed
+mid, pack = make_packed('none', 1.0)        # the table family's pack (fast's types)
+D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
+D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack)
+print(json.dumps({f.__name__: len(f.signatures) for f in (
+    BK.short_rt, BK.long_rt, BK.paper_rt, fast.fast_rt, fast.fast_xy_jac)}))
+"""
+
+
+@pytest.mark.timeout(300)
+def test_the_table_familys_film_entry_points_compile_no_analytic_film(tmp_path):
+    # the default film's compile leaves the analytic films out (the other branch is pruned
+    # before typing: a third of a cold start's compile, docs/ROTOR.md "Cold start"); an empty
+    # cache, so that this process compiles (a loaded caller types no callee)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'cache'), PYTHONPATH=str(ROOT))
+    res = subprocess.run([sys.executable, '-c', TABLE_FAMILY], capture_output=True, text=True,
+                         env=env, cwd=ROOT, timeout=280)
+    assert res.returncode == 0, res.stderr
+    n = json.loads(res.stdout.strip().splitlines()[-1])
+    assert n == {'short_rt': 0, 'long_rt': 0, 'paper_rt': 0, 'fast_rt': 1, 'fast_xy_jac': 1}

@@ -260,15 +260,21 @@ def test_streaming_blocks_continue_and_are_views():
     np.testing.assert_allclose(b2.q[:, :4], b2.q_dimless[:, :4] * sim.scales.clearance)
 
 
-def test_one_compiled_loop_signature_for_every_bearing_model():
-    # the loop is cacheable on disk because its argument types do not depend on the model
+def test_one_compiled_loop_signature_per_bearing_pack_family():
+    # the loop is cacheable on disk because its argument types do not depend on the model,
+    # only on its pack's family (bearing._dispatch: the table, the analytic films)
+    import numba
+
     from rod_rotor_sim.rotor import _kernels as RK
-    sigs = set()
+    sigs, family = set(), {}
     for bearing in ('short', 'long', 'paper', 'fast', 'none'):
         sim = Simulation(_params(), bearing=bearing, steps_per_rev=64)
         sim.advance(2)
-        sigs |= {s for s in RK.run_block.signatures}
-    assert len(sigs) == 1
+        sigs |= set(RK.run_block.signatures)
+        family[bearing] = numba.typeof(sim._pack)
+    assert len(sigs) == 2
+    assert family['fast'] == family['none'] != family['short']
+    assert family['short'] == family['long'] == family['paper']
     assert RK.run_block._cache.__class__.__name__ == '_DepsFunctionCache'
 
 

@@ -31,7 +31,7 @@ def _called(monkeypatch, pedestal):
         for name in dir(mod):
             if hasattr(getattr(mod, name), 'py_func'):        # a numba dispatcher
                 monkeypatch.setattr(mod, name, _Recorder(f'{mod.__name__}.{name}', calls))
-    film, step = live._leaf_calls(pedestal)
+    film, step = live._leaf_calls(pedestal, 'fast')
     got = []
     for part in (film, step):
         calls.clear()

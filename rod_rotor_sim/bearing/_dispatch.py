@@ -1,19 +1,24 @@
-"""One compiled entry point for every kernel model, selected by an integer id.
+"""The compiled entry points of every kernel model, the model selected by an integer id.
 
 ``packed_force(model_id, X, Y, Xd, Yd, pack) -> (Fx, Fy)`` computes exactly what the model's
 own kernel (:func:`.models.make_kernel`) computes, with the same operations in the same order
-(bit-identical).  Its argument types are the same for every model, so compiled callers (the
-rotor's Newmark loop) are compiled once for all models and cached on disk, which is impossible
-when the kernel itself is passed as a first-class function argument (see ``rod_rotor_sim._jit``).
+(bit-identical).  Its argument types depend only on the pack's family, not on the model, so
+compiled callers (the rotor's Newmark loop) are compiled once per family and cached on disk,
+which is impossible when the kernel itself is passed as a first-class function argument (see
+``rod_rotor_sim._jit``).  Two families (:func:`.models.make_packed` builds the packs, all
+C-contiguous writable float64 arrays; unused entries are small dummies):
 
-``pack`` = ``(fp, xi, w, ST, ipi, work, coef)``, all C-contiguous writable float64 arrays
-(:func:`.models.make_packed` builds it; unused entries are small dummies):
+* the analytic films, ``short``, ``long``, ``paper``, ``(fp, xi, w, ST, ipi, work)``: the paper
+  model's Gauss nodes/weights, transposed sine table, i pi, scratch;
+* the table, ``fast`` (and ``none``: no film), the same with ``coef`` (n_u - 1, n_phi0, 2, 4, 4)
+  the bicubic patches last (seven: its dummies kept, a step compiled for a pack of two
+  arrays took 4 % more instructions);
 
-* ``fp`` (8,): ``[ld, zone_mode, du, dphi, eps_max, 0, 0, 0]`` (short: ld; long: zone_mode;
-  paper: ld, zone_mode; fast: du, dphi, eps_max of its table),
-* ``xi, w, ST, ipi, work``: the paper model's Gauss nodes/weights, transposed sine table,
-  i pi, scratch,
-* ``coef`` (n_u - 1, n_phi0, 2, 4, 4): the fast model's bicubic patches.
+``fp`` (8,): ``[ld, zone_mode, du, dphi, eps_max, 0, 0, 0]`` (short: ld; long: zone_mode;
+paper: ld, zone_mode; fast: du, dphi, eps_max of its table).  The family is known when a caller
+is compiled (the pack's length: numba folds ``len`` of a tuple argument and prunes the other
+branch before typing), so the default ``fast`` step does not compile the analytic films (a
+third of a cold start's compile, docs/ROTOR.md "Cold start") and they do not compile the table.
 
 ``packed_force_jac(model_id, X, Y, Xd, Yd, pack) -> (Fx, Fy, dFx/dX, dFx/dY, dFx/dX', dFx/dY',
 dFy/dX, ..., dFy/dY')``: the force and its Jacobian in one call; analytic for ``fast``
@@ -29,6 +34,8 @@ from ..params.vocabulary import MODEL_FAST, MODEL_LONG, MODEL_PAPER, MODEL_SHORT
 from . import _kernels as K
 from .fast import fast_rt, fast_xy_jac
 N_FP = 8
+#: length of a table-family pack (an analytic one has no ``coef``)
+TABLE_PACK = 7
 
 _HERE = Path(__file__).parent
 #: source files whose compiled code ``packed_force`` (and its compiled callers) contain
@@ -38,12 +45,16 @@ SOURCES = (str(_HERE / '_dispatch.py'), str(_HERE / '_kernels.py'), str(_HERE / 
 
 @njit_cached(*SOURCES[1:], **HOT)
 def packed_force(mid, X, Y, Xd, Yd, pack):
-    """Film force of model ``mid`` (``MODEL_*``); ``(0, 0)`` for ``MODEL_NONE``/unknown ids."""
+    """Film force of model ``mid`` (``MODEL_*``); ``(0, 0)`` for ``MODEL_NONE``/unknown ids or
+    a model of the other family.
+    """
     fp = pack[0]
-    if mid == MODEL_FAST:
-        eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
-        Fr, Ft = fast_rt(eps, vr, vt, pack[6], fp[2], fp[3], fp[4])
-        return K.to_xy(Fr, Ft, sn, cs)
+    if len(pack) == TABLE_PACK:     # a constant when compiled: one family's code only
+        if mid == MODEL_FAST:
+            eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
+            Fr, Ft = fast_rt(eps, vr, vt, pack[6], fp[2], fp[3], fp[4])
+            return K.to_xy(Fr, Ft, sn, cs)
+        return 0.0, 0.0
     if mid == MODEL_SHORT:
         eps, sn, cs, vr, vt = K.polar_state(X, Y, Xd, Yd)
         Fr, Ft = K.short_rt(eps, vr, vt, fp[0])
@@ -63,9 +74,10 @@ def packed_force(mid, X, Y, Xd, Yd, pack):
 @njit_cached(*SOURCES[1:], **HOT)
 def packed_force_jac(mid, X, Y, Xd, Yd, pack):
     """(Fx, Fy, J) of model ``mid`` as 10 floats (see the module docstring)."""
-    if mid == MODEL_FAST and X * X + Y * Y > 1e-24:
-        fp = pack[0]
-        return fast_xy_jac(X, Y, Xd, Yd, pack[6], fp[2], fp[3], fp[4])
+    if len(pack) == TABLE_PACK:     # (as in packed_force)
+        if mid == MODEL_FAST and X * X + Y * Y > 1e-24:
+            fp = pack[0]
+            return fast_xy_jac(X, Y, Xd, Yd, pack[6], fp[2], fp[3], fp[4])
     Fx, Fy = packed_force(mid, X, Y, Xd, Yd, pack)
     # central differences (every other model; fast at the polar origin, where its polar frame
     # is undefined), one state variable k at a time (no arrays: compiled without NRT)

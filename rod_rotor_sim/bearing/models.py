@@ -106,20 +106,25 @@ def _f64c(a):
 
 
 def make_packed(model, ld, **options):
-    """Return ``(model_id, pack)`` for :func:`._dispatch.packed_force`, the one compiled entry
-    point for all kernel models (``'none'`` too: no film).  Same options and errors as
+    """Return ``(model_id, pack)`` for :func:`._dispatch.packed_force`, the compiled entry
+    point of every kernel model (``'none'`` too: no film).  Same options and errors as
     :func:`make_kernel`; ``packed_force(model_id, X, Y, Xd, Yd, pack)`` is bit-identical to
-    ``func(X, Y, Xd, Yd, args)``.  Argument types are the same for every model, so compiled
-    callers are compiled once for all models and can be cached on disk.
+    ``func(X, Y, Xd, Yd, args)``.  The pack's types are those of its family (the table:
+    ``fast`` and ``none``; the analytic films: ``short``, ``long``, ``paper``;
+    ``_dispatch``), so compiled callers are compiled once per family and can be cached on disk.
     """
     from . import _dispatch as D
     fp = np.zeros(D.N_FP)
     one = np.zeros(1)
     xi = w = ipi = one
     S = work = np.zeros((1, 1))
-    coef = np.zeros((1, 1, 2, 4, 4))
-    if model == 'none':
-        return BEARING_MODEL_IDS['none'], (fp, xi, w, S, ipi, work, coef)
+    if model in ('none', 'fast'):
+        coef = np.zeros((1, 1, 2, 4, 4))
+        if model == 'fast':
+            args = make_kernel(model, ld, **options)[1]
+            coef = _f64c(args[0])
+            fp[2], fp[3], fp[4] = args[1], args[2], args[3]
+        return BEARING_MODEL_IDS[model], (fp, xi, w, S, ipi, work, coef)
     func, args = make_kernel(model, ld, **options)
     if model == 'short':
         fp[0] = args[0]
@@ -128,10 +133,14 @@ def make_packed(model, ld, **options):
     elif model == 'paper':
         fp[0], fp[1] = args[0], args[1]
         xi, w, S, ipi, work = (_f64c(a) for a in args[2:7])
-    elif model == 'fast':
-        coef = _f64c(args[0])
-        fp[2], fp[3], fp[4] = args[1], args[2], args[3]
-    return REGISTRY[model].model_id, (fp, xi, w, S, ipi, work, coef)
+    return REGISTRY[model].model_id, (fp, xi, w, S, ipi, work)
+
+
+def pack_family_example(model):
+    """A pack of ``model``'s family (its types, not its values; cheap to build): what a
+    warm-up compiles with for that model.
+    """
+    return make_packed('none' if model in ('none', 'fast') else 'short', 1.0)
 
 
 def _check_state(X, Y, Xd, Yd):

@@ -4,9 +4,10 @@ supports, and the leaf kernels shared with the pedestal model.  All quantities d
 
 The film force is ``bearing._dispatch.packed_force(mid, X, Y, X', Y', pack) -> (Fx, Fy)``
 (paper sign, ``' = d/dtau``): the bearing model is an integer id ``mid`` and its data a tuple of
-arrays whose types are the same for every model (``bearing.make_packed``).  So every function
-here has one signature for all bearing models, is compiled once and cached on disk
-(``cache=True``); a fresh process loads it instead of compiling.
+arrays whose types are the same for every model of its family (the table, ``fast``; the
+analytic films; ``bearing._dispatch``).  So every function here has one signature per family,
+is compiled once and cached on disk (``cache=True``); a fresh process loads it instead of
+compiling.
 
 The pedestal twins (``support.model = pedestal``) and the generic ``force`` and ``rhs`` over
 both support models are in :mod:`._kernels_ped`, which imports from here (never the reverse).

@@ -271,7 +271,7 @@ class Rig:
         # group and the step, one per core: rod_rotor_sim._jit shares the compiles), so the
         # simulator process itself only loads them
         # (cached: no warm-up at all; one that only loads would take CPU from the nodes)
-        if not _kernels_cached(self.support() == 'pedestal'):
+        if not _kernels_cached(self.support() == 'pedestal', self.bearing_model()):
             self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
                          'warmup': launch('warmup', self.warmup_command())}
         stage('starting the recorder, the analyzer and the alarm monitor' + (
@@ -338,6 +338,17 @@ class Rig:
                 return value.strip().strip('"\'')
         return None
 
+    def bearing_model(self) -> str:
+        """The simulator's ``bearing.model``: the rig's, a simulator override, the config's."""
+        for item in self.sim_params:
+            name, _, value = item.partition(':=')
+            if name == 'bearing.model':
+                return value.strip().strip('"\'')
+        if self.bearing:
+            return self.bearing
+        from rod_rotor_sim.params import load_config
+        return str(load_config(_config_path(self.config)).values['bearing.model'])
+
     def clearance(self) -> float:
         """The rotor's radial bearing clearance [m] (config, then a simulator override)."""
         from rod_rotor_sim.params import load_config
@@ -382,8 +393,7 @@ class Rig:
         exe = Path(sys.executable).parent / 'rod-rotor-sim'
         cmd = ([str(exe)] if exe.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli'])
         cmd += ['warmup', '--group', group, '--config', str(_config_path(self.config))]
-        if self.bearing:
-            cmd += ['--bearing', self.bearing]
+        cmd += ['--bearing', self.bearing_model()]    # its pack family's kernels
         if self.support():        # the scenario's support model: its own step kernels
             cmd += ['--support', self.support()]
         return cmd
@@ -482,7 +492,7 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     with _jit.reserve(*[t for t in tops if t is not None]):
         # while the film warm-up compiles the film force and its Jacobians (what the support's
         # force and the tangent predictor need): the step's other leaf kernels
-        _run_calls(_leaf_calls(pedestal)[1])
+        _run_calls(_leaf_calls(pedestal, values['bearing.model'])[1])
         # then the step (the support's force first, in its type inference), from centred
         # journals: the static equilibrium (SciPy) is the simulator's own start-up
         progress("the step's leaf kernels")
@@ -496,15 +506,21 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     return str(values['bearing.model'])
 
 
-def _kernels_cached(pedestal: bool = False) -> bool:
-    """True if the simulator's step (on ``pedestal`` supports, else rigid) has been compiled
-    into this environment's cache before (then the warm-up only loads: no second process is
-    worth its start-up).
+def _kernels_cached(pedestal: bool = False, model: str = 'fast') -> bool:
+    """True if the simulator's step (on ``pedestal`` supports, else rigid) for bearing
+    ``model``'s pack family has been compiled into this environment's cache before (then the
+    warm-up only loads: no second process is worth its start-up).
     """
+    import numba
+
     from rod_rotor_sim import _jit
+    from rod_rotor_sim.bearing.models import pack_family_example
     from rod_rotor_sim.rotor import _kernels as K
     from rod_rotor_sim.rotor import _kernels_ped as KP
-    return _jit.has_index(KP.run_block_ped if pedestal else K.run_block)
+    pack = numba.typeof(pack_family_example(model)[1])
+    # the pack is argument 2 of either step: run_block(n, mid, pk, ...)
+    return _jit.has_index(KP.run_block_ped if pedestal else K.run_block,
+                          lambda types: len(types) > 2 and types[2] == pack)
 
 
 def warm_up_film(config=None, bearing: str | None = None, support: str | None = None, *,
@@ -517,19 +533,19 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     """
     progress = progress or (lambda text: None)
     from rod_rotor_sim.bearing import _dispatch as D
-    from rod_rotor_sim.bearing import make_packed
+    from rod_rotor_sim.bearing.models import pack_family_example
     from rod_rotor_sim.params import load_config
     values = load_config(_config_path(config)).values
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
-    # one compiled film entry point serves every model (the model is a runtime id and every
-    # pack has the same types): the cheapest pack to build stands for all
-    mid, pack = make_packed('short', 1.0)
+    # one compiled film entry point serves every model of the model's pack family (the model
+    # is a runtime id): the family's cheapest pack stands for all of them
+    mid, pack = pack_family_example(model)
     D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
     progress('the film force')
     # then the journal force's chain and run_block's own leaves (the head of _leaf_calls);
     # the step's own process compiles the rest meanwhile
-    _run_calls(_leaf_calls(pedestal)[0])
+    _run_calls(_leaf_calls(pedestal, model)[0])
     progress("the journal force, its Jacobian and the step's other leaf kernels")
     # the analyzer's 0-1 test is not needed for the first sample: at a low priority, on the
     # core the step's compile does not use (ready about when the analyzer first needs it)
@@ -546,11 +562,12 @@ def _nice(inc: int) -> None:
             os.nice(inc)
 
 
-def _leaf_calls(pedestal: bool) -> tuple[list, list]:
+def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
-    types, in two parts: ``(film, step)``.  ``film``: the film warm-up's, after the film force:
-    the journal force (film + wall) and the tangent predictor's chain that needs it, the
-    solve and the residual of the corrections and run_block's own leaves; ``step``: what the
+    types for bearing ``model`` (its pack family's), in two parts: ``(film, step)``.
+    ``film``: the film warm-up's, after the film force: the journal force (film + wall) and
+    the tangent predictor's chain that needs it, the solve and the residual of the
+    corrections and run_block's own leaves; ``step``: what the
     step's own process compiles meanwhile, before its first call of the support's force
     (static equilibrium, which waits for the journal force) and the step: the film Jacobian,
     the rotor's force terms, the step matrix.  About equal halves of the compile in front of
@@ -561,10 +578,10 @@ def _leaf_calls(pedestal: bool) -> tuple[list, list]:
     import numpy as np
 
     from rod_rotor_sim.bearing import _dispatch as D
-    from rod_rotor_sim.bearing import make_packed
+    from rod_rotor_sim.bearing.models import pack_family_example
     from rod_rotor_sim.rotor import _kernels as K
     from rod_rotor_sim.rotor import _kernels_ped as KP
-    mid, pack = make_packed('short', 1.0)
+    mid, pack = pack_family_example(model)
     n = K.N_PED if pedestal else K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
     ws, piv, jac = K.workspace(n)
