@@ -5,12 +5,32 @@
 * :mod:`.files` -- ROS 2 params files: :func:`load_config`, :func:`find_config`;
 * :mod:`.dimensionless` -- :func:`to_dimensionless`, the one SI -> dimensionless conversion.
 """
-from .dimensionless import (DimensionlessModel, Scales, contact_to_dimensionless,
-                            to_dimensionless)
-from .files import (DEFAULT_CONFIG, NODE_KEY, PACKAGE, find_config, load_config,
-                    load_params_file, parse_set_options)
-from .schema import SCHEMA, ConfigError, ParamSpec, RotorParams
-from .vocabulary import BEARING_FILMS, BEARING_MODELS, INTEGRATORS, PAPER_ZONES
+import importlib as _importlib
+
+#: where each name of the package comes from: imported on first use (PEP 562), so that
+#: ``params.vocabulary`` or ``params.schema`` alone does not import the config files' YAML
+#: and the conversion
+_WHERE = {
+    **dict.fromkeys(['DimensionlessModel', 'Scales', 'contact_to_dimensionless',
+                     'to_dimensionless'], '.dimensionless'),
+    **dict.fromkeys(['DEFAULT_CONFIG', 'NODE_KEY', 'PACKAGE', 'find_config', 'load_config',
+                     'load_params_file', 'parse_set_options'], '.files'),
+    **dict.fromkeys(['SCHEMA', 'ConfigError', 'ParamSpec', 'RotorParams'], '.schema'),
+    **dict.fromkeys(['BEARING_FILMS', 'BEARING_MODELS', 'INTEGRATORS', 'PAPER_ZONES'],
+                    '.vocabulary'),
+}
+
+
+def __getattr__(name):
+    """The name from its module, imported now and kept as the package's."""
+    try:
+        module = _WHERE[name]
+    except KeyError:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}') from None
+    value = getattr(_importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = ['BEARING_FILMS', 'BEARING_MODELS', 'DEFAULT_CONFIG', 'INTEGRATORS', 'NODE_KEY',
            'PACKAGE', 'PAPER_ZONES', 'SCHEMA', 'ConfigError', 'DimensionlessModel', 'ParamSpec',

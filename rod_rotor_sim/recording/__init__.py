@@ -7,11 +7,30 @@ inspection of the rig's logs.  Layer above ``analysis``, below ``nodes`` (docs/A
 * :mod:`.recover` -- :func:`recover`;
 * :mod:`.logs` -- what is in a log: statistics, parameter changes, series and plots.
 """
-from .reader import LogError, LogScan, McapLog, Problem, explain
-from .recover import RecoverResult, recover
-from .schemas import (INFINITE_NS, SchemaNotFound, full_type, parse_qos_yaml, qos_dict, qos_yaml,
-                      ros2msg_schema, share_dirs, split_type, type_hash)
-from .writer import Rosbag2McapWriter, TopicEntry, bag_metadata_yaml
+import importlib as _importlib
+
+#: where each name of the package comes from: imported on first use (PEP 562), so that
+#: a reader (``plot``) does not compile and run the writer, recover and their imports
+_WHERE = {
+    **dict.fromkeys(['LogError', 'LogScan', 'McapLog', 'Problem', 'explain'], '.reader'),
+    **dict.fromkeys(['RecoverResult', 'recover'], '.recover'),
+    **dict.fromkeys(['INFINITE_NS', 'SchemaNotFound', 'full_type', 'parse_qos_yaml', 'qos_dict',
+                     'qos_yaml', 'ros2msg_schema', 'share_dirs', 'split_type', 'type_hash'],
+                    '.schemas'),
+    **dict.fromkeys(['Rosbag2McapWriter', 'TopicEntry', 'bag_metadata_yaml'], '.writer'),
+}
+
+
+def __getattr__(name):
+    """The name from its module, imported now and kept as the package's."""
+    try:
+        module = _WHERE[name]
+    except KeyError:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}') from None
+    value = getattr(_importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = ['INFINITE_NS', 'LogError', 'LogScan', 'McapLog', 'Problem', 'RecoverResult',
            'Rosbag2McapWriter', 'SchemaNotFound', 'TopicEntry', 'bag_metadata_yaml', 'explain',

@@ -366,6 +366,19 @@ def _layout(msg, cache):
     return lay, count, step
 
 
+def parameter_value(pv):
+    """Plain Python value of an rcl_interfaces/ParameterValue (decoded object).
+
+    Here rather than in :mod:`.logs` (which gives it too), so that the displays' readers of
+    the parameter declarations do not import that module.
+    """
+    t = pv.type
+    return {1: pv.bool_value, 2: pv.integer_value, 3: pv.double_value, 4: pv.string_value,
+            5: bytes(pv.byte_array_value), 6: list(pv.bool_array_value),
+            7: list(pv.integer_array_value), 8: list(pv.double_array_value),
+            9: list(pv.string_array_value)}.get(t)
+
+
 def generic_decoder(schema, encoding: str = 'cdr'):
     """A ``bytes -> message object`` function for any ros2msg schema (mcap_ros2)."""
     from mcap_ros2.decoder import DecoderFactory

@@ -10,6 +10,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .arrays import parameter_value
 from .reader import Block, McapLog, merged_messages
 
 
@@ -117,15 +118,6 @@ class ParamChange:
     name: str
     value: object
     kind: str              # 'new', 'changed', 'deleted'
-
-
-def parameter_value(pv):
-    """Plain Python value of an rcl_interfaces/ParameterValue (decoded object)."""
-    t = pv.type
-    return {1: pv.bool_value, 2: pv.integer_value, 3: pv.double_value, 4: pv.string_value,
-            5: bytes(pv.byte_array_value), 6: list(pv.bool_array_value),
-            7: list(pv.integer_array_value), 8: list(pv.double_array_value),
-            9: list(pv.string_array_value)}.get(t)
 
 
 def decoded_messages(path, wanted, report_damage: bool = True, blocks=None):

@@ -35,7 +35,6 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
-import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.records import (Channel, ChunkIndex, DataEnd, Footer, Header, Message, Metadata,
                           MetadataIndex, Schema, Statistics)
@@ -791,6 +790,7 @@ class McapLog:
         text = self.metadata.get('rosbag2', {}).get('serialized_metadata')
         if not text:
             return None
+        import yaml                 # here: a reader that does not ask needs no YAML
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError:

@@ -20,7 +20,6 @@ from ..analysis.displays import DEFAULT_PROBE_ANGLES_DEG, ShaftRecord, keyphasor
 from ..params import SCHEMA
 from ..params.vocabulary import DISPLACEMENT_STATIONS, DOF_NAMES
 from . import arrays
-from .logs import parameter_value
 from .reader import LogError, McapLog
 
 
@@ -235,7 +234,8 @@ class _McapPass:
             else:
                 for group in (m.new_parameters, m.changed_parameters):
                     for pv in group:
-                        self.params.setdefault((m.node, pv.name), parameter_value(pv.value))
+                        self.params.setdefault((m.node, pv.name),
+                                               arrays.parameter_value(pv.value))
 
     def _vectors(self, b):
         if isinstance(b.payloads, np.ndarray):
@@ -501,4 +501,4 @@ def _declarations(block, params: dict, decoders: dict) -> None:
             continue
         for group in (m.new_parameters, m.changed_parameters):
             for pv in group:
-                params.setdefault((m.node, pv.name), parameter_value(pv.value))
+                params.setdefault((m.node, pv.name), arrays.parameter_value(pv.value))
