@@ -95,6 +95,36 @@ def test_centerline_decodes_no_waveform(rig_log, tmp_path, monkeypatch):
         assert np.allclose(ref[col], got[col], rtol=1e-12, equal_nan=True), col
 
 
+def test_cascade_and_centerline_read_the_declarations_in_their_own_pass(rig_log, monkeypatch):
+    """The cascade's windows and the centerline's probes are read from chunks that hold
+    every parameter event: the declarations come from that same pass (no chunk is
+    decompressed twice; the first one was, for them), with the settings a pass of their
+    own gives; an orbit's last revolutions do not hold them: read apart, the same settings.
+    """
+    from rod_rotor_sim.recording import windows
+    log = McapLog(rig_log)
+    assert log.indexed()                # fills the channels
+    chans = windows._channels(log)
+    ns = windows._namespace(log, chans, None)
+    want = windows._settings(windows._params(log, chans), ns)
+    read, passes, declared = [], [], []
+    real_data, real_params, real_declarations = \
+        McapLog._chunk_data, windows._params, windows._declarations
+    monkeypatch.setattr(McapLog, '_chunk_data', lambda self, mm, ci: read.append(
+        ci.chunk_start_offset) or real_data(self, mm, ci))
+    monkeypatch.setattr(windows, '_params', lambda *a: passes.append(1) or real_params(*a))
+    monkeypatch.setattr(windows, '_declarations',
+                        lambda *a: declared.append(1) or real_declarations(*a))
+    for kind in ('cascade', 'centerline', 'orbit'):
+        read.clear(), passes.clear(), declared.clear()
+        rec = windows.display_record(rig_log, kind, 'bearing_a', max_rows=60)
+        assert (tuple(rec.probe_angles_deg), rec.clearance, rec.sensitivity) == \
+            (tuple(want[0]), want[1], want[2]), kind
+        assert declared and len(passes) == (kind == 'orbit'), (kind, passes)
+        if kind != 'orbit':
+            assert len(read) == len(set(read)) > 3, (kind, len(read), len(set(read)))
+
+
 def test_a_wrong_namespace_is_one_line_before_any_chunk_is_read(rig_log, unpacked):
     from rod_rotor_sim.recording.series import SeriesError
     from rod_rotor_sim.recording.windows import display_record

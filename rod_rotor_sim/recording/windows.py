@@ -249,12 +249,15 @@ def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, ma
     ix, iy = DISPLACEMENT_STATIONS[station]
     cols = ('t', 'angle', 'speed_rpm', DOF_NAMES[ix], DOF_NAMES[iy])
     wins, head, tail = _index_windows(kind, n, revs, max_rows)
+    # the declarations from the windows' own chunks when those hold every chunk with a
+    # parameter event (the cascade's do: 3 chunks not decompressed again)
+    pids = set() if params is not None else {c.id for c in chans['params']}
     for _attempt in range(2):
         got = _read_windows(log, wave, key, key_log, first, cols, wins, head, tail,
-                            given=exact)
+                            given=exact, params_ids=pids)
         if got is None:
             return None
-        data, pulses = got
+        data, pulses, declared = got
         # pulses before the waveform's first sample or after its last: the display drops
         # them, so its windows are those of the pulses that remain (read again if they move)
         lo = int(np.sum(pulses < data[0, 0]))
@@ -265,17 +268,23 @@ def _window_record(log, kind, ns, station, wave, key, per_chunk, chans, revs, ma
         wins = moved
     data = data[_rows_near(data[:, 0], pulses, wins, head, tail)]
     c = [np.ascontiguousarray(data[:, j]) for j in range(5)]
-    angles, clearance, sens = _settings(_params(log, chans) if params is None else params, ns)
+    if params is None:
+        params = _params(log, chans) if declared is None else declared
+    angles, clearance, sens = _settings(params, ns)
     return ShaftRecord(t=c[0], stations={station: (c[3], c[4])}, keyphasor=pulses,
                        angle=c[1], speed_rpm=c[2] if np.isfinite(c[2]).all() else None,
                        clearance=clearance, probe_angles_deg=angles, sensitivity=sens,
                        source=f'{log.path}{" " + ns if ns else ""}')
 
 
-def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail, given=None):
-    """(waveform rows (time-sorted, ``cols``), every pulse instant [s]) of the chunks of
-    the pulse windows ``wins`` (and of the log's ends), or None if they hold none; with
-    ``given`` (every pulse instant) the key pulses are not read again.
+def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail, given=None,
+                  params_ids=frozenset()):
+    """(waveform rows (time-sorted, ``cols``), every pulse instant [s], declarations) of
+    the chunks of the pulse windows ``wins`` (and of the log's ends), or None if they hold
+    none; with ``given`` (every pulse instant) the key pulses are not read again.  The
+    declarations are those of the channels ``params_ids`` (an indexed log's) as
+    :func:`_params` gives them, if every chunk holding them was among those read; else
+    None.
     """
     n = len(key_log)
     ranges = [(key_log[max(a - 1, 0)] - MARGIN_NS, key_log[min(b + 1, n - 1)] + MARGIN_NS)
@@ -285,8 +294,13 @@ def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail, given=
     if tail:
         ranges.append((key_log[-1] - MARGIN_NS, math.inf))
     parts, known, exact, cache = [], [], [], {}
-    ids = (wave.id,) if given is not None else (wave.id, key.id)
+    declared, decoders, declared_in = {}, {}, set()
+    ids = {wave.id, *params_ids} if given is not None else {wave.id, key.id, *params_ids}
     for b in log.blocks(lambda ch, _sc: ch.id in ids, log_ranges=ranges):
+        if b.channel.id in params_ids:      # whole blocks: the index reads chunks whole
+            _declarations(b, declared, decoders)
+            declared_in.add(b.chunk_offset)
+            continue
         if b.channel.id == key.id:
             ref = _key_pulses(b)
             if len(ref) == len(b) and b.chunk_offset in first:
@@ -301,12 +315,14 @@ def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail, given=
             parts.append(sel)
     if not parts or not known and given is None:
         return None
+    if not params_ids or not _chunks_with(log, params_ids) <= declared_in:
+        declared = None
     data = np.concatenate(parts)
     if np.any(np.diff(data[:, 0]) <= 0):        # blocks out of order or duplicated
         data = data[np.argsort(data[:, 0], kind='stable')]
         data = data[np.concatenate(([True], np.diff(data[:, 0]) > 0))]
     if given is not None:
-        return data, given
+        return data, given, declared
     known, exact = np.concatenate(known), np.concatenate(exact)
     # every pulse: exact where its message was read (the windows' ends), the others
     # interpolated between those by their number (beyond them: by their log time)
@@ -315,7 +331,13 @@ def _read_windows(log, wave, key, key_log, first, cols, wins, head, tail, given=
     out = (np.arange(n) < known[0]) | (np.arange(n) > known[-1])
     pulses[out] = (key_log[out] - off) / 1e9
     pulses[known] = exact
-    return data, pulses
+    return data, pulses, declared
+
+
+def _chunks_with(log, channel_ids) -> set:
+    """Offsets of an indexed log's chunks that hold a message of ``channel_ids``."""
+    return {ci.chunk_start_offset for ci in log.index().chunks
+            if not channel_ids.isdisjoint(ci.message_index_offsets)}
 
 
 def _rows_near(t, pulses, wins, head, tail):
@@ -342,7 +364,13 @@ def _centerline_record(log, ns, station, probe, key, chans, params=None):
     (``params``: the declarations, if read already).
     """
     parts, keys = [], []
-    for b in log.blocks(lambda ch, _sc: ch.id in (probe.id, key.id)):
+    # the declarations in the same pass (the chunks holding them are read as by _params)
+    pids = {c.id for c in chans['params']} if params is None else set()
+    declared, decoders = {}, {}
+    for b in log.blocks(lambda ch, _sc: ch.id in (probe.id, key.id) or ch.id in pids):
+        if b.channel.id in pids:
+            _declarations(b, declared, decoders)
+            continue
         if b.channel.id == key.id:
             keys.append(_key_pulses(b))
             continue
@@ -359,7 +387,7 @@ def _centerline_record(log, ns, station, probe, key, chans, params=None):
     # reads the signals once per revolution: 128,000 copies of the hour's time column)
     t, vx, vy, vc = (np.ascontiguousarray(a[:, j]) for j in range(4))
     del a
-    angles, clearance, sens = _settings(_params(log, chans) if params is None else params, ns)
+    angles, clearance, sens = _settings(declared if params is None else params, ns)
     from ..analysis.displays import gap_to_position
     v0 = float(np.median(vc))
     x, y = gap_to_position(vx, vy, v0, sens, angles)
