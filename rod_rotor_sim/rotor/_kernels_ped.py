@@ -61,7 +61,7 @@ def rhs(y, wbar, wdot, phi, mid, pk, minv, G, K, W, par, f, dy):
     _residual_acc(q, v, wbar, f, minv, G, K, par[P_BETA], par, dy[n:])
 
 
-@njit_cached(*_SOURCES, **HOT)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """:func:`force` on pedestals."""
     _force_rotor(q, v, wbar, wdot, phi, W, par, f)
@@ -278,7 +278,9 @@ def _residual_acc_ped(q, v, f, minv, D, K, out):
         out[i] = (f[i] - D[i, i] * v[i] - K[i, i] * q[i]) * minv[i]
 
 
-@njit_cached(*_SOURCES, **HOT)
+# inlined into run_block_ped by LLVM, as the rigid _newmark_step into run_block (its call
+# passed ~150 scalars each step)
+@njit_cached(*_SOURCES, **INLINE, **HOT)
 def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws,
                       piv, q1, v1, a1, f, pt, dq, jac, tangent):
     """:func:`_newmark_step` on pedestals (16 DOFs: the housings' x, y follow the rotor's 12):
