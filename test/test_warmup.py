@@ -55,8 +55,10 @@ def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
     # the journal force's chain follows the film force in the film process; the film
     # Jacobian and the step matrix in the step's
     assert {k + '_station', k + '_station_fd_jacobian', k + '_journal_forces_jac'} <= set(film)
-    assert {'rod_rotor_sim.bearing._dispatch.packed_force_jac', k + '_film_jacobian',
-            k + '_condense', k + '_force_rotor'} <= set(step)
+    assert {k + '_film_jacobian', k + '_condense', k + '_force_rotor'} <= set(step)
+    # no film entry point from Python: compiled so before its callers, it made the step that
+    # inlines them 7-9 % dearer per step (docs/ROTOR.md "Cold start")
+    assert not {n for n in film + step if n.startswith('rod_rotor_sim.bearing.')}
     # run_block's own leaves too, so that its compile only loads them
     assert {k + '_track_contacts', k + '_residual_acc', k + 'step_size',
             k + 'speed_profile'} <= set(film)

@@ -532,20 +532,17 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     test (``nice_tail``, ``progress``: as :func:`warm_up`).  Returns the bearing model.
     """
     progress = progress or (lambda text: None)
-    from rod_rotor_sim.bearing import _dispatch as D
-    from rod_rotor_sim.bearing.models import pack_family_example
     from rod_rotor_sim.params import load_config
     values = load_config(_config_path(config)).values
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
-    # one compiled film entry point serves every model of the model's pack family (the model
-    # is a runtime id): the family's cheapest pack stands for all of them
-    mid, pack = pack_family_example(model)
-    D.packed_force(mid, 0.1, 0.2, 0.01, 0.02, pack)
+    film = _leaf_calls(pedestal, model)[0]
+    # the journal force first: it compiles the film force as its callee
+    _run_calls(film[:1])
     progress('the film force')
-    # then the journal force's chain and run_block's own leaves (the head of _leaf_calls);
-    # the step's own process compiles the rest meanwhile
-    _run_calls(_leaf_calls(pedestal, model)[0])
+    # then the journal force's chain and run_block's own leaves; the step's own process
+    # compiles the rest meanwhile
+    _run_calls(film[1:])
     progress("the journal force, its Jacobian and the step's other leaf kernels")
     # the analyzer's 0-1 test is not needed for the first sample: at a low priority, on the
     # core the step's compile does not use (ready about when the analyzer first needs it)
@@ -565,8 +562,8 @@ def _nice(inc: int) -> None:
 def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
     types for bearing ``model`` (its pack family's), in two parts: ``(film, step)``.
-    ``film``: the film warm-up's, after the film force: the journal force (film + wall) and
-    the tangent predictor's chain that needs it, the solve and the residual of the
+    ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force)
+    and the tangent predictor's chain that needs it, the solve and the residual of the
     corrections and run_block's own leaves; ``step``: what the
     step's own process compiles meanwhile, before its first call of the support's force
     (static equilibrium, which waits for the journal force) and the step: the film Jacobian,
@@ -577,7 +574,6 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     """
     import numpy as np
 
-    from rod_rotor_sim.bearing import _dispatch as D
     from rod_rotor_sim.bearing.models import pack_family_example
     from rod_rotor_sim.rotor import _kernels as K
     from rod_rotor_sim.rotor import _kernels_ped as KP
@@ -585,6 +581,9 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     n = K.N_PED if pedestal else K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
     ws, piv, jac = K.workspace(n)
+    # no film entry point (bearing._dispatch) is called from Python here: compiled so, before
+    # its compiled callers, it made the step they are inlined into 7-9 % dearer per step
+    # (docs/ROTOR.md "Cold start"); compiled as their callee it does not
     film = [   # the journal force, then what needs it (a call each)
         lambda: K._station(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par),
         lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
@@ -603,7 +602,6 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
         lambda: K.step_size(1.0, par),
         lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
     step = [
-        lambda: D.packed_force_jac(mid, 0.1, 0.2, 0.01, 0.02, pack),
         lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
         lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy()),
         (lambda: KP._looseness(vec, par, vec.copy())) if pedestal
