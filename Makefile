@@ -16,6 +16,10 @@ $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -r requirements-test.txt
 	$(BIN)/python -m pip install -q --no-deps -e .
+	# the package's bytecode written once: the editable install compiles nothing, and where
+	# PYTHONDONTWRITEBYTECODE is set (CI images, this workplace) every command would compile
+	# its modules again (~0.2 s per plot); a source edited later is simply compiled in memory
+	$(BIN)/python -m compileall -q rod_rotor_sim
 	# compile the simulator kernels into the disk cache once (about a minute), so that the
 	# first `make run` reaches its first sample in seconds
 	$(ROSENV) $(BIN)/rod-rotor-sim warmup
