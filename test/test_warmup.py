@@ -52,10 +52,12 @@ def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
     film, step = _called(monkeypatch, pedestal=False)
     assert not set(film) & set(step)
     assert inline <= set(film) | set(step), inline - set(film) - set(step)
-    # the journal force's chain follows the film force in the film process; the film
-    # Jacobian and the step matrix in the step's
-    assert {k + '_station', k + '_station_fd_jacobian', k + '_journal_forces_jac'} <= set(film)
-    assert {k + '_film_jacobian', k + '_condense', k + '_force_rotor'} <= set(step)
+    # the journal force's chain and the rotor's force terms in the film process; the film
+    # Jacobian (first: the film's journal force Jacobian waits for it) and the step matrix in
+    # the step's
+    assert {k + '_station', k + '_force_rotor', k + '_station_fd_jacobian',
+            k + '_journal_forces_jac'} <= set(film)
+    assert step[0] == k + '_film_jacobian' and k + '_condense' in step
     # no film entry point from Python: compiled so before its callers, it made the step that
     # inlines them 7-9 % dearer per step (docs/ROTOR.md "Cold start")
     assert not {n for n in film + step if n.startswith('rod_rotor_sim.bearing.')}

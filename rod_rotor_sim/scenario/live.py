@@ -562,13 +562,14 @@ def _nice(inc: int) -> None:
 def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
     types for bearing ``model`` (its pack family's), in two parts: ``(film, step)``.
-    ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force)
-    and the tangent predictor's chain that needs it, the solve and the residual of the
-    corrections and run_block's own leaves; ``step``: what the
-    step's own process compiles meanwhile, before its first call of the support's force
-    (static equilibrium, which waits for the journal force) and the step: the film Jacobian,
-    the rotor's force terms, the step matrix.  About equal halves of the compile in front of
-    the step (docs/ROTOR.md "Cold start").  Either process loads what the other compiled
+    ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force),
+    the rotor's force terms, the tangent predictor's chain that needs the journal force, the
+    solve and the residual of the corrections and run_block's own leaves; ``step``: what the
+    step's own process compiles meanwhile, before its first call of the support's force and
+    the step: the film Jacobian (first: the film's chain waits for it), the step matrix.  The
+    film part is the larger (23.6 vs 17.4 G instructions): the step's process goes on with
+    the step, about as long, while the film's compiles the analyzer's 0-1 test
+    (docs/ROTOR.md "Cold start").  Either process loads what the other compiled
     first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM (``_jit.INLINE``) are
     compiled here like the rest; numba ``inline='always'`` ones are not (no use standalone).
     """
@@ -584,8 +585,9 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     # no film entry point (bearing._dispatch) is called from Python here: compiled so, before
     # its compiled callers, it made the step they are inlined into 7-9 % dearer per step
     # (docs/ROTOR.md "Cold start"); compiled as their callee it does not
-    film = [   # the journal force, then what needs it (a call each)
+    film = [   # the journal force, the rotor's force terms, then what needs the journal force
         lambda: K._station(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par),
+        lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy()),
         lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
                                        jac, 0)]
     if pedestal:        # the pedestals' predictor and solve are numba-inlined into their step
@@ -603,7 +605,6 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
         lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
     step = [
         lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
-        lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy()),
         (lambda: KP._looseness(vec, par, vec.copy())) if pedestal
         else (lambda: K._factor_journals(ws, piv, jac, 1.0, True)),
         lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
