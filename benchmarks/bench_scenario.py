@@ -9,7 +9,10 @@ Rows (wall and CPU seconds; "x real time" = simulated seconds per wall second):
   loaded beforehand), the timeline played and the file finished, in this process -- the
   engine's own cost; the MCAP compression thread's CPU is in the process CPU column, the
   forked analyzer child's (analysis, alarms, encoding) in the ``child CPU s`` column: the
-  play's wall time is at least the larger of the two (its critical path on 2 cores);
+  play's wall time is at least the larger of the two (its critical path on 2 cores); and how
+  well the two overlap, whatever the load: the wall time the engine waited for the child's
+  results and the child for the engine's next batch (``AnalyzerProcess.waited_s``,
+  ``child_idle_s``; NaN for a ``--before`` package without them);
 * ``offline command``: the whole ``rod-rotor-sim scenario run demo --offline`` process (import,
   kernel load, play, the summary read back from the file, no plots), warm cache;
 * ``live command``: the same scenario on the live rig (three node processes over DDS),
@@ -71,19 +74,19 @@ def _split(text: str, wall: float) -> str:
             f'start + exit {wall - total:.2f} s')
 
 
-def _play(name: str, out: Path, env=None) -> tuple[float, float, float, float]:
+def _play(name: str, out: Path, env=None) -> tuple[float, ...]:
     """:func:`offline_play` in a process of its own (with ``env``: --before's package)."""
     res = subprocess.run([sys.executable, str(Path(__file__).resolve()), '--play-once', name,
                           str(out)], capture_output=True, text=True, env=env, cwd=out.parent)
     if res.returncode != 0:
         print(res.stdout[-2000:], res.stderr[-2000:], file=sys.stderr)
         raise SystemExit(f'offline play: exit {res.returncode}')
-    return tuple(float(x) for x in res.stdout.split()[-4:])
+    return tuple(float(x) for x in res.stdout.split()[-6:])
 
 
-def offline_play(name: str, out: Path) -> tuple[float, float, float, float]:
-    """(wall s, process CPU s, analyzer child CPU s, simulated s) of the offline back-end
-    alone.
+def offline_play(name: str, out: Path) -> tuple[float, ...]:
+    """(wall s, process CPU s, analyzer child CPU s, simulated s, engine's waits for the
+    child s, child's waits for the engine s) of the offline back-end alone.
     """
     from rod_rotor_sim.scenario import engine
     from rod_rotor_sim.scenario.live import warm_up
@@ -97,8 +100,18 @@ def offline_play(name: str, out: Path) -> tuple[float, float, float, float]:
     backend.start()
     engine.play(backend, sc, log=lambda m: None)
     backend.stop()                  # (the child has ended: its CPU is in RUSAGE_CHILDREN)
+    nan = float('nan')
+    waited = getattr(backend.analyzer, 'waited_s', nan)
+    idle = getattr(backend.analyzer, 'child_idle_s', nan)
     return (time.monotonic() - t0, time.process_time() - cpu0, _children_cpu() - child0,
-            backend.sim_t)
+            backend.sim_t, waited, nan if idle is None else idle)
+
+
+def _overlap(runs) -> str:
+    """The plays' pipeline waits (least of the runs; a load slows both processes alike)."""
+    waited, idle = min(r[4] for r in runs), min(r[5] for r in runs)
+    return (f'pipeline: the engine waited {waited:.2f} s for the child\'s results, the child '
+            f'{idle:.2f} s for the next batch')
 
 
 def main(argv=None) -> None:
@@ -124,7 +137,7 @@ def main(argv=None) -> None:
             before_rows(args, tmp)
             return
         runs = [offline_play(args.scenario, tmp / f'play{k}') for k in range(args.repeat)]
-        wall, cpu, child, sim = min(runs)
+        wall, cpu, child, sim = min(runs)[:4]
         # the CPU columns: each one's least over the runs (the load moves them less)
         cpu_min, child_min = min(r[1] for r in runs), min(r[2] for r in runs)
         print(f'{"row":18s} {"wall s":>8s} {"CPU s":>8s} {"child CPU s":>12s} {"sim s":>7s} '
@@ -135,6 +148,7 @@ def main(argv=None) -> None:
         print(f'offline play critical path: {crit:.2f} CPU s (least of {args.repeat} runs: '
               f'process {cpu_min:.2f}, analyzer child {child_min:.2f}); {sim / crit:.1f}x real '
               f'time if each had a core to itself; load now {os.getloadavg()[0]:.1f}')
+        print(_overlap(runs))
         cmd = ['scenario', 'run', args.scenario, '--no-plots', '--offline']
         best = min(_command(cmd + ['--out', str(tmp / f'cmd{k}')], cwd=tmp)
                    for k in range(args.repeat))
@@ -193,7 +207,7 @@ def before_rows(args, tmp: Path) -> None:
         c = min(cmds[name])
         best[name] = (wall, cpu, child, c[0], c[1])
         print(f'{"offline play, " + name:24s} {wall:8.2f} {cpu:8.2f} {child:12.2f} '
-              f'{sim / wall:12.1f}')
+              f'{sim / wall:12.1f}   {_overlap(p)}')
         print(f'{"offline command, " + name:24s} {c[0]:8.2f} {c[1]:8.2f} {"":>12s} '
               f'{sim / c[0]:12.1f}   {_split(c[2], c[0])}')
     n, b = best['new'], best['before']

@@ -95,3 +95,18 @@ def test_a_memory_is_reused_once_its_push_is_answered(rotor_blocks, monkeypatch)
         assert ap.ready() and ap.results() == []
     assert memories == [0, 1, 0, 1, 0]
     assert [repr(g) for g in got] == [repr(r) for r in ref]
+
+
+def test_the_overlap_figures_count_the_waits_of_each_side(rotor_blocks):  # noqa: F811
+    import time
+    pieces = _pieces(*rotor_blocks)
+    with S.AnalyzerProcess(values()) as ap:
+        for probes, blocks in pieces[:3]:
+            ap.push(probes, blocks)
+            ap.results()                    # at once: the caller waits for the analysis
+            time.sleep(0.2)                 # the child waits for the next push
+        ap.close()
+    assert ap.waited_s > 0.0
+    # idle from the first push on: the two pauses before the 2nd and 3rd pushes and the one
+    # before close(), not the wait for the first push
+    assert 3 * 0.2 <= ap.child_idle_s < 3 * 0.2 + 0.5

@@ -1278,7 +1278,9 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=No
             return
     sa = StreamAnalyzer(values, timing=timing)
     parent = os.getppid()
+    idle_s, pushed = 0.0, False         # waiting for the next request, after the first push
     while True:
+        waiting_since = time.monotonic()
         try:
             # a forked child holds the parent's end of the pipe too, so a parent killed
             # outright gives no EOF here: it is noticed by the child's new parent process id
@@ -1289,9 +1291,12 @@ def _worker(conn, values: dict, timing: bool, encode, parent_end=None, shared=No
             msg = conn.recv()
         except (EOFError, OSError):         # the parent went away
             return
+        if pushed:
+            idle_s += time.monotonic() - waiting_since
         if msg[0] == 'close':
-            conn.send(('ok', (dict(sa.stats), sa.compute_s)))
+            conn.send(('ok', (dict(sa.stats), sa.compute_s, idle_s)))
             return
+        pushed = pushed or msg[0] in ('push', 'push_shared')
         try:
             if msg[0] in ('push', 'push_shared'):
                 probes, blocks = (msg[1], msg[2]) if msg[0] == 'push' else \
@@ -1375,6 +1380,10 @@ class AnalyzerProcess:
         self._read: collections.deque = collections.deque()     # answers read ahead, in order
         self.stats: dict | None = None      # the child's statistics, after close()
         self.compute_s: float | None = None
+        # how well the two processes overlap [s wall]: the caller's waits for answers not yet
+        # there, and (after close()) the child's time waiting for requests after the first push
+        self.waited_s = 0.0
+        self.child_idle_s: float | None = None
 
     def push(self, probes: dict | None = None, blocks=()) -> None:
         """Queue probe samples ``{bearing: (t, v)}`` and then waveform blocks."""
@@ -1440,6 +1449,10 @@ class AnalyzerProcess:
         """The child's next answer to a push: ('ok', results) or ('error', text)."""
         self._skip_first()
         try:
+            if not self._conn.poll(0):
+                waiting_since = time.monotonic()
+                self._conn.poll(None)
+                self.waited_s += time.monotonic() - waiting_since
             return self._conn.recv()
         except EOFError:
             raise RuntimeError('the analyzer process ended unexpectedly') from None
@@ -1462,7 +1475,7 @@ class AnalyzerProcess:
                 out += self.results()
             self._conn.send(('close',))
             kind, payload = self._conn.recv()
-            self.stats, self.compute_s = payload
+            self.stats, self.compute_s, self.child_idle_s = payload
         self._proc.join(timeout=10)
         self._conn.close()
         return out

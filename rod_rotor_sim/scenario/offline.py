@@ -41,7 +41,9 @@ CLOCK_PERIOD_S = 0.01          # /clock period [s simulation time]
 LABEL_PERIOD_S = 1.0           # the label is repeated this often [s simulation time]
 ANALYZER_BATCH_S = 1.0         # the analyzer is fed this much simulation time at once
 #: batches the simulation may run ahead of the analyzer child's results (each outstanding
-#: batch holds one of the child's shared memories: at most analysis.stream.SHARED_PUSH_BUFFERS)
+#: batch holds one of the child's shared memories: at most analysis.stream.SHARED_PUSH_BUFFERS;
+#: 2 at least, in effect: the previous batch's results go with the write that ends this
+#: batch, so the push of the next one cannot wait for them)
 AHEAD_BATCHES = 3
 # QoS the live publishers offer (docs/NODES.md "QoS"), recorded per channel as rosbag2 does
 _DATA_DEPTH, _OUTPUT_DEPTH = 2000, 8000
@@ -467,7 +469,9 @@ class OfflineBackend:
             while self.analyzer.outstanding:
                 out += self._monitored(self.analyzer.results())
             return out, 0
-        while self.analyzer.outstanding >= AHEAD_BATCHES and not self._analyzer_failed:
+        # (only while a held write awaits an answer: the newest push's is claimed below)
+        while (self.analyzer.outstanding >= AHEAD_BATCHES and not self._analyzer_failed
+               and any(n for n, _write in self._held)):
             self._release(wait=True, one=True)
         # pushed before the previous batch's answer is read: the child goes on at once
         claim, self._unclaimed = self._unclaimed, 0
