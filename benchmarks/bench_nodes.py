@@ -427,7 +427,8 @@ def _print_issue_figures(sim: dict, rig: dict) -> None:
           f"real-time factor with one subscriber {sim['rtf0']:.1f} achieved, "
           f"{sim['rtf0_per_cpu']:.1f} simulated s per CPU s of the simulator, "
           f"{sim['ginstr0']:.3f} G instructions per simulated s (target >= 30); the rig at 1x "
-          f"(simulator + analyzer + monitor + recorder + dashboard) {rig['share']['**rig total**']:.0%} of a core; dashboard "
+          f"(simulator + analyzer + monitor + recorder + dashboard) "
+          f"{rig['share']['**rig total**']:.0%} of a core; dashboard "
           f"{rig['share']['dashboard']:.0%} of a core (target <= 25 %); dashboard latency "
           f"sample -> screen p50 {'n/a' if p50 is None else f'{p50:.0f} ms'} (target <= "
           f"250 ms)", flush=True)
