@@ -4,12 +4,12 @@ numba kernels of the rig's simulator into the on-disk cache, once after an insta
 The first run after an install compiles the rotor and film kernels (about 20 CPU seconds);
 every later process loads them from the cache in about a second.  ``make venv`` runs this once.
 The live rig runs two of them beside the recorder's and analyzer's start-up, one per core:
-``--group film`` (the film force, the journal force and its Jacobian, half of the step's leaf
-kernels, then the analyzer's 0-1 test at a low priority) and the
-default ``--group all`` (the step's other leaf kernels and the simulator's step, which loads
-the film group's results when it gets to them: ``rod_rotor_sim._jit``), both for the
-scenario's ``--support`` model; the simulator process itself only loads.  Prints one line per
-stage, group and model with its time.
+``--group film`` (the film force, the journal force and its Jacobian, the rotor's force terms,
+more than half of the step's leaf kernels, then the analyzer's 0-1 test at a low priority) and
+the default ``--group all`` (the step's other leaf kernels and the simulator's step, which
+loads the film group's results when it gets to them: ``rod_rotor_sim._jit``), both for the
+scenario's ``--support`` model and ``--bearing`` (its pack family's kernels); the simulator
+process itself only loads.  Prints one line per stage, group and model with its time.
 """
 from __future__ import annotations
 
