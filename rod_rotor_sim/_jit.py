@@ -123,19 +123,20 @@ def has_index(dispatcher, matching=None) -> bool:
 
 
 @contextlib.contextmanager
-def reserve(*dispatchers):
+def reserve(*dispatchers, matching=None):
     """Hold the compile markers of those of ``dispatchers`` (``njit_cached`` functions) that
-    have no cache index yet (a fresh install), for the block: another process that misses
-    their cache meanwhile waits until this one compiled them.  A warm-up that will compile them
-    takes them at its start, so a process started beside it does not begin the same compile
-    before the warm-up gets there.  (With an index, most likely a hit, nothing is held: the
-    others load it themselves.)
+    have no cache index yet (a fresh install; ``matching``: no entry it accepts, as
+    :func:`has_index`), for the block: another process that misses their cache meanwhile waits
+    until this one compiled them.  A warm-up that will compile them takes them at its start,
+    so a process started beside it does not begin the same compile before the warm-up gets
+    there.  (With an index, most likely a hit, nothing is held: the others load it
+    themselves.)
     """
     held = []
     for d in dispatchers:
         cache = getattr(d, '_cache', None)
         marker = getattr(cache, '_marker', None)
-        if marker is None or marker in _HELD or has_index(d):
+        if marker is None or marker in _HELD or has_index(d, matching):
             continue
         if _hold(marker) and marker in _HELD:
             held.append(marker)

@@ -58,6 +58,22 @@ def test_njit_cached_installs_the_keyed_cache_and_the_key_ends_with_the_fingerpr
     assert key[:-1] == base
 
 
+def test_has_index_counts_only_the_signatures_matching_accepts(tmp_path):
+    # the rig's cache check and reserve per bearing pack family (scenario.live)
+    import numba
+    dep = tmp_path / 'dep.py'
+    dep.write_text('X = 1\n')
+
+    def plus_one(x):
+        return x + 1
+
+    disp = _jit.njit_cached(dep, **_jit.HOT)(plus_one)
+    assert disp(1.5) == 2.5
+    assert _jit.has_index(disp)
+    assert _jit.has_index(disp, lambda types: numba.float64 in types)
+    assert not _jit.has_index(disp, lambda types: numba.int64 in types)
+
+
 # A module with a cached function whose dependency is another file; each run is a new process
 # (numba's in-memory state gone) printing the dispatcher's cache hits and misses.
 MODULE = '''

@@ -489,7 +489,8 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     # the step's first callee)
     tops = [getattr(KP if pedestal else K, name, None) for name in
             (('_force_ped', 'run_block_ped') if pedestal else ('_force_rigid', 'run_block'))]
-    with _jit.reserve(*[t for t in tops if t is not None]):
+    with _jit.reserve(*[t for t in tops if t is not None],
+                      matching=_family_signatures(values['bearing.model'])):
         # while the film warm-up compiles the film force and its Jacobians (what the support's
         # force and the tangent predictor need): the step's other leaf kernels
         _run_calls(_leaf_calls(pedestal, values['bearing.model'])[1])
@@ -506,21 +507,27 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     return str(values['bearing.model'])
 
 
+def _family_signatures(model: str):
+    """``_jit.has_index``'s ``matching`` for bearing ``model``: the signatures that take a pack
+    of its family (the compiled code for it).
+    """
+    import numba
+
+    from rod_rotor_sim.bearing.models import pack_family_example
+    pack = numba.typeof(pack_family_example(model)[1])
+    return lambda types: pack in types
+
+
 def _kernels_cached(pedestal: bool = False, model: str = 'fast') -> bool:
     """True if the simulator's step (on ``pedestal`` supports, else rigid) for bearing
     ``model``'s pack family has been compiled into this environment's cache before (then the
     warm-up only loads: no second process is worth its start-up).
     """
-    import numba
-
     from rod_rotor_sim import _jit
-    from rod_rotor_sim.bearing.models import pack_family_example
     from rod_rotor_sim.rotor import _kernels as K
     from rod_rotor_sim.rotor import _kernels_ped as KP
-    pack = numba.typeof(pack_family_example(model)[1])
-    # the pack is argument 2 of either step: run_block(n, mid, pk, ...)
     return _jit.has_index(KP.run_block_ped if pedestal else K.run_block,
-                          lambda types: len(types) > 2 and types[2] == pack)
+                          _family_signatures(model))
 
 
 def warm_up_film(config=None, bearing: str | None = None, support: str | None = None, *,
