@@ -110,3 +110,14 @@ def test_the_overlap_figures_count_the_waits_of_each_side(rotor_blocks):  # noqa
     # idle from the first push on: the two pauses before the 2nd and 3rd pushes and the one
     # before close(), not the wait for the first push
     assert 3 * 0.2 <= ap.child_idle_s < 3 * 0.2 + 0.5
+
+
+def test_a_push_to_a_child_that_ended_raises_runtime_error(rotor_blocks):  # noqa: F811
+    probes, blocks = _pieces(*rotor_blocks)[0]
+    ap = S.AnalyzerProcess(values())
+    ap._proc.kill()
+    ap._proc.join(timeout=10)
+    with pytest.raises(RuntimeError, match='ended unexpectedly'):
+        ap.push(probes, blocks)
+        ap.results()                        # (the push may still fit in the pipe's buffer)
+    ap.__exit__(RuntimeError, None, None)

@@ -1392,14 +1392,17 @@ class AnalyzerProcess:
         busy = {m for m in self._memory_of if m is not None}
         free = [m for m in range(len(self._shared or ())) if m not in busy]
         layout = _to_shared(self._shared[free[0]], probes, blocks) if free else None
-        if layout is not None:
-            self._conn.send(('push_shared', free[0], layout))
-            self._memory_of.append(free[0])
-        else:
-            while len(self._read) < len(self._memory_of):      # (see the class docstring)
-                self._read.append(self._answer())
-            self._conn.send(('push', probes, blocks))
-            self._memory_of.append(None)
+        try:
+            if layout is not None:
+                self._conn.send(('push_shared', free[0], layout))
+                self._memory_of.append(free[0])
+            else:
+                while len(self._read) < len(self._memory_of):      # (see the class docstring)
+                    self._read.append(self._answer())
+                self._conn.send(('push', probes, blocks))
+                self._memory_of.append(None)
+        except OSError:                     # (a broken pipe: as results() says it)
+            raise RuntimeError('the analyzer process ended unexpectedly') from None
         self.outstanding += 1
 
     def ready(self) -> bool:

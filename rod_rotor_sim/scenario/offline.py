@@ -445,7 +445,7 @@ class OfflineBackend:
         """Feed the batched probe samples and waveform blocks to the analyzer.  Returns the
         results ready now as (absolute topic, CDR bytes) -- in this process those of this
         batch; from the analyzer child, when ``final``, all that are left (the held writes
-        done first: :meth:`stop`) -- and how many of the child's answers are this batch's to
+        done before) -- and how many of the child's answers are this batch's to
         write (:meth:`_emit`): that of the batch before, computed while this one was
         simulated, whose results the file has at this batch's end.
         """
@@ -461,11 +461,12 @@ class OfflineBackend:
                 results += self.analyzer.push_waveforms(blocks)
             return [item for r in results for item in self.encoder(r)], 0
         if final:
-            out = []
-            while self.analyzer.outstanding:
-                out += self._monitored(self.analyzer.results())
+            # the last batch pushed first, so that the child goes on to it at once, then the
+            # held writes with their answers, then the rest in order
             if probes or blocks:
                 self.analyzer.push(probes, blocks)
+            self._release(wait=True)
+            out = []
             while self.analyzer.outstanding:
                 out += self._monitored(self.analyzer.results())
             return out, 0
@@ -549,7 +550,6 @@ class OfflineBackend:
         try:
             if self.core is not None and self.analyzer is not None:
                 try:
-                    self._release(wait=True)
                     rest, _ = self._analyse(final=True)
                     if self.parallel:
                         self.analyzer.close()
