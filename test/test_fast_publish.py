@@ -237,9 +237,11 @@ def _cubic_interp_gathered(x, y, xq):
 
 
 def test_cubic_interp_gives_the_bits_of_the_former_gathered_stencils():
-    """cubic_interp (the waveform's and the publish grid's resampling) computes its weights
-    column by column: the published values stay bit for bit those of the former code, for
-    every stencil size (1 to 4 samples), query placement and column count.
+    """cubic_interp (the waveform's and the publish grid's resampling; a compiled kernel
+    since 2026-12-21) gives the bits of the former NumPy code for every stencil size (1 to 4
+    samples), query placement and two or more columns (the published topics: the resampler's
+    states, the waveform's channels); a single column, which np.einsum sums in another order,
+    to the last bit.
     """
     from rod_rotor_sim.nodes.timing import cubic_interp
     rng = np.random.default_rng(22)
@@ -251,7 +253,11 @@ def test_cubic_interp_gives_the_bits_of_the_former_gathered_stencils():
         xq[:min(2, len(xq))] = x[0]                 # queries on the nodes and the ends
         got, ref = cubic_interp(x, y, xq), _cubic_interp_gathered(x, y, xq)
         assert got.shape == ref.shape == (len(xq), y.shape[1])
-        assert np.array_equal(got, ref)
+        if y.shape[1] > 1:
+            assert np.array_equal(got, ref)
+        else:
+            # the four products summed in another order: rounding of the samples' size
+            assert np.allclose(got, ref, rtol=0, atol=1e-14 * np.abs(y).max())
     # and a cubic is reproduced (the interpolation itself, not only its bits)
     x = np.cumsum(rng.uniform(0.1, 1.0, 30))
     xq = np.linspace(x[0], x[-1], 97)

@@ -25,31 +25,17 @@ def cubic_interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
     1X sine is reproduced to ~4e-6 of its amplitude (linear: 1.2e-3).  With fewer than 4
     samples the order drops to what they allow; linear data are reproduced exactly.
     """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float).reshape(len(x), -1)
-    xq = np.asarray(xq, dtype=float)
-    n = len(x)
-    p = min(4, n)
-    if p == 1:
+    x = np.ascontiguousarray(x, dtype=float)
+    y = np.ascontiguousarray(np.asarray(y, dtype=float).reshape(len(x), -1))
+    xq = np.ascontiguousarray(xq, dtype=float)
+    if len(x) == 1:
         return np.repeat(y[:1], len(xq), axis=0)
-    i = np.clip(np.searchsorted(x, xq, side='right') - 1, 0, n - 2)
-    lo = np.clip(i - 1, 0, n - p)
-    xs = [x[lo + j] for j in range(p)]                    # p x (m,): the stencils' nodes
-    d = [xq - xj for xj in xs]
-    # Lagrange weights w_j = prod_{m != j} d_m / (x_j - x_m), the factors in ascending m: the
-    # same floating-point operations, in the same order, as a loop over j and m (so the same
-    # bits), as p (p - 1) operations on whole columns (gathering (m, p, p - 1) arrays of them
-    # by fancy indexing took half of the time)
-    w = []
-    for j in range(p):
-        wj = None
-        for m in range(p):
-            if m != j:
-                qm = d[m] / (xs[j] - xs[m])
-                wj = qm if wj is None else wj * qm
-        w.append(wj)
-    idx = lo[:, None] + np.arange(p)                      # (m, p) stencil indices
-    return np.einsum('mp,mpk->mk', np.stack(w, axis=1), np.take(y, idx, axis=0))
+    # compiled (nodes/_resample_kernel.py): the NumPy formulation's operations in its order,
+    # without its ~30 array calls per call (most of a live tick's resampling)
+    from ._resample_kernel import cubic_interp_kernel
+    out = np.empty((len(xq), y.shape[1]))
+    cubic_interp_kernel(x, y, xq, out)
+    return out
 
 
 class _Carry:

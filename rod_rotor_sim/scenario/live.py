@@ -551,6 +551,10 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     # compiles the rest meanwhile
     _run_calls(film[1:])
     progress("the journal force, its Jacobian and the step's other leaf kernels")
+    # the simulator's resampling onto the publish grid and the waveform (its first tick)
+    from rod_rotor_sim.nodes import _resample_kernel
+    _resample_kernel.warm_up()
+    progress("the resampler")
     # the analyzer's 0-1 test is not needed for the first sample: at a low priority, on the
     # core the step's compile does not use (ready about when the analyzer first needs it)
     _nice(nice_tail)
