@@ -574,13 +574,13 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
     types for bearing ``model`` (its pack family's), in two parts: ``(film, step)``.
     ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force),
-    the rotor's force terms, the tangent predictor's chain that needs the journal force, the
-    solve and the residual of the corrections and run_block's own leaves; ``step``: what the
-    step's own process compiles meanwhile, before its first call of the support's force and
-    the step: the film Jacobian (first: the film's chain waits for it), the step matrix.  The
-    film part is the larger (23.6 vs 17.4 G instructions): the step's process goes on with
-    the step, about as long, while the film's compiles the analyzer's 0-1 test
-    (docs/ROTOR.md "Cold start").  Either process loads what the other compiled
+    the rotor's force terms, the tangent predictor's chain that needs the journal force and
+    run_block's own leaves; ``step``: what the step's own process compiles meanwhile, before
+    its first call of the support's force and the step: the film Jacobian (first: the film's
+    chain waits for it), the step matrix, the solve and the residual of the corrections.
+    About equal halves (20.4 and 20.6 G instructions; in the rig, beside the nodes' start-up,
+    the film part was the slower with more of the solve: docs/ROTOR.md "Cold start").  Either
+    process loads what the other compiled
     first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM (``_jit.INLINE``) are
     compiled here like the rest; numba ``inline='always'`` ones are not (no use standalone).
     """
@@ -604,9 +604,8 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     if pedestal:        # the pedestals' predictor and solve are numba-inlined into their step
         film.append(lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()))
     else:
-        film += [lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(), jac),
-                 lambda: K._solve_step(vec, ws, piv),
-                 lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
+        film.append(lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(),
+                                                  jac))
     film += [   # run_block's own
         lambda: K._track_contacts(vec, 0.0, par, np.zeros((4, 5)), np.zeros(4, np.int64),
                                   np.zeros(1, np.int64), np.zeros(2, np.int64),
@@ -619,6 +618,9 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
         (lambda: KP._looseness(vec, par, vec.copy())) if pedestal
         else (lambda: K._factor_journals(ws, piv, jac, 1.0, True)),
         lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
+    if not pedestal:
+        step += [lambda: K._solve_step(vec, ws, piv),
+                 lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
     return film, step
 
 
