@@ -14,7 +14,9 @@ number to read: with other work on the machine the absolute wall times move, and
 columns say what the start-up itself costs.  ``--kernels``: also the kernel compile alone
 (``rod-rotor-sim warmup`` into an empty cache, then loaded from it), per compile group.
 ``--before DIR``: every row also with an earlier checkout's package (``DIR``: a folder holding
-``rod_rotor_sim/``, first on ``PYTHONPATH`` of the rig's processes), the two alternating
+``rod_rotor_sim/``, first on ``PYTHONPATH`` of the rig's processes, and ``config/`` and
+``scenarios/``, e.g. links to this checkout's: the package finds them beside itself; ``git
+archive`` of the package alone has neither), the two alternating
 (``--repeat`` pairs), each row in a child process of its own, and the new / before ratios of
 the first sample's wall time and of the CPU by then: the load moves both, the ratio less.
 """
@@ -118,6 +120,9 @@ def _compare(args) -> None:
     before = Path(args.before).resolve()
     if not (before / 'rod_rotor_sim' / '__init__.py').is_file():
         raise SystemExit(f'--before {before}: no rod_rotor_sim package there')
+    for need in ('config', 'scenarios'):      # what its rows look the scenario and rotor up in
+        if not (before / need).is_dir():
+            raise SystemExit(f'--before {before}: no {need}/ there (link this checkout\'s)')
     ratios = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
