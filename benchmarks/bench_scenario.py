@@ -65,11 +65,15 @@ def _command(args, env=None, cwd=None) -> tuple[float, float, str]:
 def _split(text: str, wall: float) -> str:
     """The command's own split from its lines: rig up, play, summary, exit [s wall]."""
     up = re.search(r'rig up after ([\d.]+) s', text)
-    played = re.search(r'played [\d.]+ s of simulation in ([\d.]+) s wall', text)
+    # 'in X s wall after the rig was up (...; Y s since the start)' (an older package:
+    # 'in Y s wall (...)', Y since the start)
+    played = re.search(r'played [\d.]+ s of simulation in ([\d.]+) s wall(?: after the rig was '
+                       r'up \([\d.]+x real time; ([\d.]+) s since the start\))?', text)
     total = re.search(r'total wall time ([\d.]+) s', text)
     if not (up and played and total):
         return ''
-    up, played, total = (float(m.group(1)) for m in (up, played, total))
+    up, total = float(up.group(1)), float(total.group(1))
+    played = float(played.group(2) or played.group(1))
     return (f'rig up {up:.2f}, play {played - up:.2f}, summary {total - played:.2f}, '
             f'start + exit {wall - total:.2f} s')
 

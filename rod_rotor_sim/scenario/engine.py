@@ -145,9 +145,11 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
                        log=log)
     code, records = 0, []
     interrupted = False
+    wall_up = wall0
     try:
         rig.start()
-        log(f'scenario: rig up after {time.monotonic() - wall0:.1f} s')
+        wall_up = time.monotonic()
+        log(f'scenario: rig up after {wall_up - wall0:.1f} s')
         records = play(rig, scenario, log=log)
     except (RuntimeError, OSError) as exc:
         print(f'scenario: error: {exc}', file=sys.stderr)
@@ -171,9 +173,11 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
         {'scenario': scenario.name, 'backend': backend, 'file': mcap_path.name,
          'exit_code_of_the_run': code, 'wall_s': round(wall_play, 3), 'sim_s': sim_s,
          'phases': records}, indent=1))
-    log(f'scenario: played {sim_s:.1f} s of simulation in {wall_play:.1f} s wall '
-        f'({sim_s / wall_play if wall_play > 0 else math.inf:.1f}x real time); '
-        f'recording {mcap_path}')
+    # the play's own rate (the rig's start-up, compiles included, is reported above)
+    wall_run = wall_play - (wall_up - wall0)
+    log(f'scenario: played {sim_s:.1f} s of simulation in {wall_run:.1f} s wall after the rig '
+        f'was up ({sim_s / wall_run if wall_run > 0 else math.inf:.1f}x real time; '
+        f'{wall_play:.1f} s since the start); recording {mcap_path}')
     from rod_rotor_sim.recording import summary
     cuts = [(p.sim_s, f'[{p.values.get("phase")}] {p.values.get("label")}')
             for p in summary.phase_changes(summary.read_labels(mcap_path))
