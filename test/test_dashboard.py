@@ -287,6 +287,21 @@ def test_the_foxglove_layout_names_recorded_topics_and_trend_fields():
     assert set(leaves(doc['layout'])) == set(doc['configById'])
 
 
+def _store_fed_by_blocks(D, rpm=1805.0, r=50e-6):
+    """A dashboard Store and a function that hands it the next 256-sample waveform block of a
+    circular orbit of radius r [m] at rpm (one revolution per block).
+    """
+    store = D.Store()
+    f = rpm / 60.0
+    k = [0]
+
+    def block():
+        t = (k[0] + np.arange(256) / 256.0) / f
+        k[0] += 1
+        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
+    return store, block
+
+
 def test_the_page_sends_one_refresh_at_a_time_and_only_once_drawn():
     """Flow control: no refresh before the browser drew the page (document_ready, seq 0), then
     a new one only after the last one's acknowledgement (or ACK_WAIT_S without one, twice that
@@ -296,15 +311,7 @@ def test_the_page_sends_one_refresh_at_a_time_and_only_once_drawn():
     from bokeh.document import Document
 
     from rod_rotor_sim.nodes import dashboard as D
-    rpm, r = 1805.0, 50e-6
-    store = D.Store()
-    f = rpm / 60.0
-    k = [0]
-
-    def block():
-        t = (k[0] + np.arange(256) / 256.0) / f
-        k[0] += 1
-        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
+    store, block = _store_fed_by_blocks(D)
     for _ in range(4):
         block()
     page = D.Page(Document(), store)
@@ -346,15 +353,7 @@ def test_the_slower_displays_go_out_once_a_second_one_group_per_refresh():
     from bokeh.document import Document
 
     from rod_rotor_sim.nodes import dashboard as D
-    rpm, r = 1805.0, 50e-6
-    store = D.Store()
-    f = rpm / 60.0
-    k = [0]
-
-    def block():
-        t = (k[0] + np.arange(256) / 256.0) / f
-        k[0] += 1
-        store.on_waveform(_waveform(t, 2 * np.pi * f * t + 1e-9, rpm, r, r), recv=time.time())
+    store, block = _store_fed_by_blocks(D)
     for _ in range(12):
         block()
     page = D.Page(Document(), store)

@@ -5,7 +5,7 @@
 * :mod:`.files` -- ROS 2 params files: :func:`load_config`, :func:`find_config`;
 * :mod:`.dimensionless` -- :func:`to_dimensionless`, the one SI -> dimensionless conversion.
 """
-import importlib as _importlib
+from rod_rotor_sim._lazy import lazy_getattr as _lazy_getattr
 
 #: where each name of the package comes from: imported on first use (PEP 562), so that
 #: ``params.vocabulary`` or ``params.schema`` alone does not import the config files' YAML
@@ -21,19 +21,6 @@ _WHERE = {
 }
 
 
-def __getattr__(name):
-    """The name from its module, imported now and kept as the package's."""
-    try:
-        module = _WHERE[name]
-    except KeyError:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}') from None
-    value = getattr(_importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = _lazy_getattr(__name__, _WHERE, globals())
 
-
-__all__ = ['BEARING_FILMS', 'BEARING_MODELS', 'DEFAULT_CONFIG', 'INTEGRATORS', 'NODE_KEY',
-           'PACKAGE', 'PAPER_ZONES', 'SCHEMA', 'ConfigError', 'DimensionlessModel', 'ParamSpec',
-           'RotorParams',
-           'Scales', 'contact_to_dimensionless', 'find_config', 'load_config', 'load_params_file',
-           'parse_set_options', 'to_dimensionless']
+__all__ = sorted(_WHERE)

@@ -7,7 +7,7 @@ inspection of the rig's logs.  Layer above ``analysis``, below ``nodes`` (docs/A
 * :mod:`.recover` -- :func:`recover`;
 * :mod:`.logs` -- what is in a log: statistics, parameter changes, series and plots.
 """
-import importlib as _importlib
+from rod_rotor_sim._lazy import lazy_getattr as _lazy_getattr
 
 #: where each name of the package comes from: imported on first use (PEP 562), so that
 #: a reader (``plot``) does not compile and run the writer, recover and their imports
@@ -21,18 +21,6 @@ _WHERE = {
 }
 
 
-def __getattr__(name):
-    """The name from its module, imported now and kept as the package's."""
-    try:
-        module = _WHERE[name]
-    except KeyError:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}') from None
-    value = getattr(_importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = _lazy_getattr(__name__, _WHERE, globals())
 
-
-__all__ = ['INFINITE_NS', 'LogError', 'LogScan', 'McapLog', 'Problem', 'RecoverResult',
-           'Rosbag2McapWriter', 'SchemaNotFound', 'TopicEntry', 'bag_metadata_yaml', 'explain',
-           'full_type', 'parse_qos_yaml', 'qos_dict', 'qos_yaml', 'recover', 'ros2msg_schema',
-           'share_dirs', 'split_type', 'type_hash']
+__all__ = sorted(_WHERE)
