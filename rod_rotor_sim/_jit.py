@@ -172,3 +172,12 @@ HOT = {'_nrt': False}
 #: for the Newmark step (a dozen such sites, some nested) that was 60 % of its compile, and
 #: the helper could not be compiled beforehand by another process (docs/ROTOR.md "Cold start").
 INLINE = {'forceinline': True}
+
+#: Options of a function with exactly one compiled caller that is never run on its own (the
+#: Newmark step, called only by its block loop): numba inlines its IR into that caller, so it
+#: is typed as part of the caller and optimised and emitted once, in the caller's module.
+#: Compiled as an :data:`INLINE` function of its own, LLVM optimised and emitted it first by
+#: itself and then again inside the loop (a cold start's serial chain 25.1 -> 21.5 G
+#: instructions, docs/ROTOR.md "Cold start").  Only for one call site: numba copies the IR
+#: into every caller.
+IN_CALLER = {'inline': 'always'}

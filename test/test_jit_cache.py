@@ -208,6 +208,23 @@ def test_the_steps_helpers_are_inlined_by_llvm_not_by_numba():
         assert isinstance(getattr(K, name)._cache, _jit._DepsFunctionCache), name
 
 
+def test_the_newmark_steps_are_compiled_only_as_part_of_their_loop():
+    # numba inlines a step's IR into its block loop (_jit.IN_CALLER): not compiled, optimised
+    # and emitted as a function of its own first (docs/ROTOR.md "Cold start"); numba copies
+    # the IR into every caller, so each has exactly one call site
+    import inspect
+
+    from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import _kernels_ped as KP
+    for mod, step, loop in ((K, '_newmark_step', 'run_block'),
+                            (KP, '_newmark_step_ped', 'run_block_ped')):
+        opts = getattr(mod, step).targetoptions
+        assert opts.get('inline') == 'always' and not opts.get('forceinline'), step
+        source = inspect.getsource(mod)
+        assert source.count(f'{step}(') == 2, step         # its definition and one call
+        assert f'{step}(' in inspect.getsource(getattr(mod, loop).py_func), step
+
+
 RIGID_START = """
 import json
 from rod_rotor_sim.params import load_config

@@ -47,7 +47,6 @@ def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
     # (numba would otherwise compile it inside the step's own, serial, compile)
     inline = {k + name for name in dir(K)
               if getattr(getattr(K, name), 'targetoptions', {}).get('forceinline')}
-    inline.discard(k + '_newmark_step')     # the step itself: the step's process, last
     assert inline, 'no forceinline helpers found'
     film, step = _called(monkeypatch, pedestal=False)
     assert not set(film) & set(step)

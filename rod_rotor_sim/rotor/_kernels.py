@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import HOT, INLINE, njit_cached
+from .._jit import HOT, IN_CALLER, INLINE, njit_cached
 from ..bearing import _dispatch as BD
 from ..bearing._dispatch import packed_force, packed_force_jac
 from ..params.vocabulary import IS_TRANSLATION, MODEL_FAST
@@ -579,9 +579,9 @@ def _residual_acc_d(q, v, f, minv, D, K, out):
         out[i] = (f[i] - D[i, i] * v[i] - K[i, i] * q[i]) * minv[i]
 
 
-# inlined into run_block by LLVM: its call passed ~150 scalars (every array argument is 7)
-# each step; inlined, a tangent step takes 7 % fewer instructions (its compile +2 %)
-@njit_cached(*_FILM_SOURCES, **INLINE, **HOT)
+# part of run_block (its one caller; _jit.IN_CALLER): a call passed ~150 scalars (every
+# array argument is 7) each step; inlined, a tangent step takes 7 % fewer instructions
+@njit_cached(*_FILM_SOURCES, **IN_CALLER, **HOT)
 def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv,
                   q1, v1, a1, f, pt, dq, jac, tangent):
     """One (improved) Newmark step of length ``dt`` from (q, v, a) into (q1, v1, a1).

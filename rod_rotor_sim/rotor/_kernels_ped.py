@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import HOT, INLINE, njit_cached
+from .._jit import HOT, IN_CALLER, INLINE, njit_cached
 from ..params.vocabulary import MODEL_FAST
 from . import _kernels as _K
 from ._kernels import (
@@ -278,9 +278,9 @@ def _residual_acc_ped(q, v, f, minv, D, K, out):
         out[i] = (f[i] - D[i, i] * v[i] - K[i, i] * q[i]) * minv[i]
 
 
-# inlined into run_block_ped by LLVM, as the rigid _newmark_step into run_block (its call
+# part of run_block_ped (its one caller), as the rigid _newmark_step of run_block (its call
 # passed ~150 scalars each step)
-@njit_cached(*_SOURCES, **INLINE, **HOT)
+@njit_cached(*_SOURCES, **IN_CALLER, **HOT)
 def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws,
                       piv, q1, v1, a1, f, pt, dq, jac, tangent):
     """:func:`_newmark_step` on pedestals (16 DOFs: the housings' x, y follow the rotor's 12):
