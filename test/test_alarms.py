@@ -216,6 +216,35 @@ def test_nan_values_compare_as_unknown_not_as_alarms():
     assert [x.level for x in r] == ['ok', 'ok', 'ok']
 
 
+def test_quiet_points_skip_the_timer_loop_with_the_same_records(monkeypatch):
+    """A channel at rest (no delay running, nothing latched) that exceeds no setpoint skips the
+    per-timer loop: the records are the same as the full loop's, through alerts, a latch, a
+    not-OK spell, a reset, quiet points again, and a short message (missing values NaN).
+    """
+    quiet, high, danger = {}, {'direct': 100.0}, {'x1': 60.0, 'lag1': 150.0}
+    seq = ([quiet] * 30 + [high] * 15 + [quiet] * 10 + [{'gap': -1.0}] * 5 + [quiet] * 30
+           + [danger] * 15 + [quiet] * 30)
+    pts = [(round(0.1 * k, 1), x, quiet if k % 3 else x) for k, x in enumerate(seq)]
+
+    def records(mon):
+        out = []
+        for k, (t, x, y) in enumerate(pts):
+            names, pos, vel = trend(x=x, y=y)
+            if k == 50:
+                pos = pos[:4]                   # a message shorter than its names
+            out.append([repr(r) for r in mon.push_trend('bearing_a', t, names, pos, vel)])
+            if k == 120:
+                mon.reset()
+        return out
+    for settings in ({}, {'latching': False, 'voting': '2oo2'}):
+        fast = records(monitor(**settings))
+        assert any('alert' in r for recs in fast for r in recs)      # it did trip
+        monkeypatch.setattr(alarms, 'QUIET_PATH', False)
+        full = records(monitor(**settings))
+        monkeypatch.undo()
+        assert fast == full
+
+
 def test_settings_validated_alone_and_together():
     with pytest.raises(ConfigError, match='direct.alert_fraction .* above'):
         monitor(**{'direct.alert_fraction': 0.9})

@@ -46,6 +46,10 @@ from typing import Any, Iterable, Mapping
 
 from rod_rotor_sim.params import ConfigError, ParamSpec
 
+#: a point that exceeds no setpoint while every timer of its channel is at rest skips the
+#: per-timer loop (same records: test_alarms compares with this off)
+QUIET_PATH = True
+
 LEVELS = ('ok', 'alert', 'danger', 'not_ok')
 MEASUREMENTS = ('direct', 'x05', 'x1', 'x2', 'vector')
 PROBES = ('X', 'Y')
@@ -253,6 +257,9 @@ class _Channel:
         self.baselines = _Baselines()
         self.not_ok_until = -math.inf
         self.not_ok_reason = ''
+        # every timer at rest (no delay running, nothing on or latched): a point that exceeds
+        # no setpoint leaves them so, and the per-timer loop can be skipped (most points)
+        self.at_rest = True
 
 
 class AlarmMonitor:
@@ -287,6 +294,7 @@ class AlarmMonitor:
                 n += timer.latched
                 timer.latched = False
                 timer.on = timer.on and timer.since is not None
+            ch.at_rest = _at_rest(ch.timer_list)
             if rebaseline:
                 ch.baselines = _Baselines()
         return n
@@ -319,20 +327,23 @@ class AlarmMonitor:
         idx = self._index.get(names)
         if idx is None:
             idx = self._index[names] = _layout(names)
-        pos = list(position)
-        vel = list(velocity) if velocity is not None and len(velocity) else [math.nan] * len(pos)
+        pos = _values(position, len(names))
+        vel = _values(velocity if velocity is not None else (), len(names))
         t = float(t)
         if t < self.last_t.get(station, -math.inf):
             for p in PROBES:
                 self.channels.pop((station, p), None)
         self.last_t[station] = t
-        rpm = _read(pos, idx['speed'])
+        rpm = pos[idx['speed']]
         # the setpoints change only with the settings (configure() replaces self.cfg)
         probed = idx['probed']
         cached = self._setpoints.get(probed)
         if cached is None or cached[0] is not self.cfg:
-            cached = self._setpoints[probed] = (self.cfg, self.setpoints(probed=probed),
-                                                _Settings(self.cfg))
+            sp = self.setpoints(probed=probed)
+            settings = _Settings(self.cfg)
+            # a value above neither setpoint of its measurement trips nothing
+            settings.lowest_setpoints = tuple(min(sp[m]) for m in MEASUREMENTS)
+            cached = self._setpoints[probed] = (self.cfg, sp, settings)
         sp, settings = cached[1], cached[2]
         records = [self._channel(station, p, t, rpm, pos, vel, idx[p], sp, settings)
                    for p in PROBES]
@@ -348,11 +359,12 @@ class AlarmMonitor:
         ch = self.channels.get((station, p))
         if ch is None:
             ch = self.channels[(station, p)] = _Channel()
-        direct, x05, x1, x2 = (_read(pos, i) for i in at[0])
+        i0, i1, i2, i3 = at[0]
+        direct, x05, x1, x2 = pos[i0], pos[i1], pos[i2], pos[i3]
         values = {'direct': direct, 'x05': x05, 'x1': x1, 'x2': x2}
         # the 1X vector change against the baseline at this speed
         isfinite = math.isfinite
-        lag1 = _read(vel, at[2])
+        lag1 = vel[at[2]]
         vec = x1 * cmath.exp(-1j * math.radians(lag1)) if isfinite(x1) and \
             isfinite(lag1) else complex(math.nan, math.nan)
         base = ch.baselines.find(rpm, cfg.speed_tolerance) if isfinite(rpm) else None
@@ -360,7 +372,7 @@ class AlarmMonitor:
             else math.nan
         # not OK: gap voltage outside the linear range, or spikes (direct >> filtered)
         reason = ''
-        gap = _read(pos, at[1])
+        gap = pos[at[1]]
         if isfinite(gap) and not (cfg.gap_min <= gap <= cfg.gap_max):
             reason = (f"gap {gap:.2f} V outside {cfg.gap_min:g} .. "
                       f"{cfg.gap_max:g} V")
@@ -381,6 +393,11 @@ class AlarmMonitor:
                 ch.baselines.learn(t, rpm, vec, self.cfg)
         asserted = {}
         timers = ch.timer_list
+        if QUIET_PATH and not not_ok and ch.at_rest and not any(
+                isfinite(v) and v > low for v, low in zip((direct, x05, x1, x2, vector),
+                                                          cfg.lowest_setpoints)):
+            # nothing exceeded and every timer at rest: the loop below would change nothing
+            return AlarmRecord(t, station, p, 'ok', rpm, asserted, values, sp, '', False)
         if not_ok:
             for k, m in enumerate(MEASUREMENTS):
                 for j, lvl in ((0, 'alert'), (1, 'danger')):
@@ -409,6 +426,7 @@ class AlarmMonitor:
                     if timer.on:
                         asserted[m] = lvl
         latched = any(tm.latched for tm in timers)
+        ch.at_rest = _at_rest(timers)
         if not_ok:
             level = 'not_ok'
         else:
@@ -433,16 +451,23 @@ class AlarmMonitor:
         return ratio
 
     def _vote(self, station, t, rpm, records, sp) -> AlarmRecord:
+        if all(r.level == 'ok' and not r.asserted for r in records):
+            # (a latched alarm is asserted: nothing asserted, nothing latched)
+            return AlarmRecord(t, station, VOTED, 'ok', rpm, {}, {}, sp, '', False)
         need = 1 if self.cfg['voting'] == '1oo2' else 2
         asserted = {}
         rank = _RANK
+        if len(records) < need:
+            need = 0                    # (no vote can pass: nothing asserted)
         for m in MEASUREMENTS:
             # a not-OK channel votes only with what it had latched before (its record
             # asserts nothing else): a failing probe neither trips nor clears a latch
-            ranks = [rank[r.asserted.get(m, 'ok')] for r in records]
-            if sum(1 for x in ranks if x >= 2) >= need:
+            ranks = sorted((rank[r.asserted.get(m, 'ok')] for r in records), reverse=True)
+            # need channels at a level or above <=> the need-th highest rank is at least it
+            top = ranks[need - 1] if need else 0
+            if top >= 2:
                 asserted[m] = 'danger'
-            elif sum(1 for x in ranks if x >= 1) >= need:
+            elif top >= 1:
                 asserted[m] = 'alert'
         bad = [r for r in records if r.level == 'not_ok']
         level = _worst(asserted.values())
@@ -464,25 +489,37 @@ class _Settings:
         self.hold_s = cfg['not_ok.hold_s']
         self.latching = cfg['latching']
         self.delays = (cfg['alert_delay_s'], cfg['danger_delay_s'])
+        self.lowest_setpoints: tuple = ()          # per measurement, set by push_trend
 
 
 def _layout(names: tuple) -> dict:
     """Where a trend message's values are: per probe ((direct, 0.5X, 1X, 2X), gap, 1X lag)
-    indexes into position / velocity (None: not in the message), the speed's, and whether
-    the station is probe-read (has a gap voltage).
+    indexes into position / velocity (-1, the NaN :func:`_values` appends, where the message
+    has no such value), the speed's, and whether the station is probe-read (has a gap voltage).
     """
     at = {n: i for i, n in enumerate(names)}
-    out = {'speed': at.get('speed_rpm'), 'probed': 'X_gap_v' in at}
+    out = {'speed': at.get('speed_rpm', -1), 'probed': 'X_gap_v' in at}
     for p in PROBES:
-        out[p] = (tuple(at.get(name) for _m, name in _PROBE_NAMES[p]), at.get(f'{p}_gap_v'),
-                  at.get(f'{p}_1X'))
+        out[p] = (tuple(at.get(name, -1) for _m, name in _PROBE_NAMES[p]),
+                  at.get(f'{p}_gap_v', -1), at.get(f'{p}_1X', -1))
     return out
 
 
-def _read(arr, i) -> float:
-    """``arr[i]`` as a float, NaN where the message has no such value."""
-    v = arr[i] if i is not None and i < len(arr) else math.nan
-    return float(v) if v is not None else math.nan
+def _values(arr, n: int) -> list:
+    """``arr`` as floats (None -> NaN), NaN-padded to ``n`` (a message with fewer values than
+    names), and one NaN more at the end: what a missing name's index -1 reads (_layout).
+    """
+    nan = math.nan
+    out = [nan if v is None else float(v) for v in arr]
+    if len(out) < n:
+        out += [nan] * (n - len(out))
+    out.append(nan)
+    return out
+
+
+def _at_rest(timers) -> bool:
+    """No delay running, nothing on or latched (``_Channel.at_rest``)."""
+    return not any(tm.since is not None or tm.on or tm.latched for tm in timers)
 
 
 _RANK = {'ok': 0, 'alert': 1, 'danger': 2}
