@@ -4,6 +4,7 @@ No compile here (the split is checked with recording stand-ins; a cold compile i
 """
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 import types
@@ -61,8 +62,39 @@ def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
     # inlines them 7-9 % dearer per step (docs/ROTOR.md "Cold start")
     assert not {n for n in film + step if n.startswith('rod_rotor_sim.bearing.')}
     # run_block's own leaves too, so that its compile only loads them
-    assert {k + '_track_contacts', k + '_residual_acc', k + 'step_size',
-            k + 'speed_profile'} <= set(film)
+    assert {k + '_track_contacts', k + '_residual_acc'} <= set(film)
+    assert {k + 'step_size', k + 'speed_profile'} <= set(step)
+    # the support's force, the step's first callee, last in the film part (its callees are
+    # before it): the step's process loads it instead of compiling it at the head of its chain
+    assert film[-1] == k + '_force_rigid'
+
+
+def test_the_support_force_is_the_film_warm_ups_the_step_the_steps(monkeypatch):
+    # each warm-up holds the compile marker of the entry point it compiles from its start (a
+    # simulator started beside them waits for it): film the support's force, step run_block
+    held = []
+    real = live._reserve_entry
+
+    def reserve(pedestal, model, name):
+        held.append((reserve.group, pedestal, name))
+        return contextlib.nullcontext()
+    monkeypatch.setattr(live, '_reserve_entry', reserve)
+    monkeypatch.setattr(live, '_run_calls', lambda calls: None)
+    monkeypatch.setattr(live, '_nice', lambda inc: None)
+    import rod_rotor_sim.analysis.classify as classify
+    import rod_rotor_sim.nodes._resample_kernel as resample
+    from rod_rotor_sim.nodes.sim_core import SimulatorCore
+    monkeypatch.setattr(classify, 'warm_up', lambda: None)
+    monkeypatch.setattr(resample, 'warm_up', lambda: None)
+    monkeypatch.setattr(SimulatorCore, 'warm_step', staticmethod(lambda values: None))
+    for group, fn in (('film', live.warm_up_film), ('step', live.warm_up)):
+        reserve.group = group
+        fn(None, 'fast', 'pedestal')
+    assert held == [('film', True, 'force'), ('step', True, 'run_block')]
+    for pedestal in (False, True):      # each names a compiled entry point of that support
+        for name in ('force', 'run_block'):
+            with real(pedestal, 'fast', name):
+                pass
 
 
 def test_the_pedestal_warm_ups_call_no_numba_inlined_helper(monkeypatch):

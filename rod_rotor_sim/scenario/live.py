@@ -479,22 +479,15 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
         values['bearing.model'] = specs['bearing.model'].validate(bearing)
     if support:
         values['support.model'] = specs['support.model'].validate(support)
-    from rod_rotor_sim import _jit
-    from rod_rotor_sim.rotor import _kernels as K
-    from rod_rotor_sim.rotor import _kernels_ped as KP
-    # the simulator's entry points are this process's to compile from now on: a simulator
-    # started beside it waits and loads them (_jit.reserve) instead of compiling them too
+    # the simulator's step is this process's to compile from now on: a simulator started
+    # beside it waits and loads it (_jit.reserve) instead of compiling it too (the support's
+    # force, its first callee: the film warm-up's)
     pedestal = values.get('support.model') == 'pedestal'
-    # (the support model's own force: the Python static equilibrium's first compile, and
-    # the step's first callee)
-    tops = [getattr(KP if pedestal else K, name, None) for name in
-            (('_force_ped', 'run_block_ped') if pedestal else ('_force_rigid', 'run_block'))]
-    with _jit.reserve(*[t for t in tops if t is not None],
-                      matching=_family_signatures(values['bearing.model'])):
+    with _reserve_entry(pedestal, values['bearing.model'], 'run_block'):
         # while the film warm-up compiles the film force and its Jacobians (what the support's
         # force and the tangent predictor need): the step's other leaf kernels
         _run_calls(_leaf_calls(pedestal, values['bearing.model'])[1])
-        # then the step (the support's force first, in its type inference), from centred
+        # then the step (it loads the support's force, in its type inference), from centred
         # journals: the static equilibrium (SciPy) is the simulator's own start-up
         progress("the step's leaf kernels")
         SimulatorCore.warm_step(values)
@@ -505,6 +498,21 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     classify.warm_up()
     progress("the analyzer's 0-1 test")
     return str(values['bearing.model'])
+
+
+def _reserve_entry(pedestal: bool, model: str, name: str):
+    """:func:`_jit.reserve` of the simulator's entry point ``name`` (``'run_block'``, the
+    step, or ``'force'``, the support's force: the static equilibrium's first compile from
+    Python and the step's first callee) on ``pedestal`` (else rigid) supports for bearing
+    ``model``'s pack family.
+    """
+    from rod_rotor_sim import _jit
+    from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import _kernels_ped as KP
+    names = {('run_block', False): 'run_block', ('run_block', True): 'run_block_ped',
+             ('force', False): '_force_rigid', ('force', True): '_force_ped'}
+    entry = getattr(KP if pedestal else K, names[name, pedestal])
+    return _jit.reserve(entry, matching=_family_signatures(model))
 
 
 def _family_signatures(model: str):
@@ -544,13 +552,17 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
     film = _leaf_calls(pedestal, model)[0]
-    # the journal force first: it compiles the film force as its callee
-    _run_calls(film[:1])
-    progress('the film force')
-    # then the journal force's chain and run_block's own leaves; the step's own process
-    # compiles the rest meanwhile
-    _run_calls(film[1:])
-    progress("the journal force, its Jacobian and the step's other leaf kernels")
+    # the support's force is this process's (its last call): the step's process and a
+    # simulator started beside it wait for it and load it
+    with _reserve_entry(pedestal, model, 'force'):
+        # the journal force first: it compiles the film force as its callee
+        _run_calls(film[:1])
+        progress('the film force')
+        # then the journal force's chain, run_block's own leaves and the support's force;
+        # the step's own process compiles the rest meanwhile
+        _run_calls(film[1:])
+    progress("the journal force, its Jacobian, the support's force and the step's other "
+             "leaf kernels")
     # the simulator's resampling onto the publish grid and the waveform (its first tick)
     from rod_rotor_sim.nodes import _resample_kernel
     _resample_kernel.warm_up()
@@ -574,13 +586,12 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
     types for bearing ``model`` (its pack family's), in two parts: ``(film, step)``.
     ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force),
-    the rotor's force terms, the tangent predictor's chain that needs the journal force and
-    run_block's own leaves; ``step``: what the step's own process compiles meanwhile, before
-    its first call of the support's force and the step: the film Jacobian (first: the film's
-    chain waits for it), the step matrix, the solve and the residual of the corrections.
-    About equal halves (20.4 and 20.6 G instructions; in the rig, beside the nodes' start-up,
-    the film part was the slower with more of the solve: docs/ROTOR.md "Cold start").  Either
-    process loads what the other compiled
+    the rotor's force terms, the tangent predictor's chain that needs the journal force,
+    run_block's own leaves and, last, the support's force (the step's first callee);
+    ``step``: what the step's own process compiles meanwhile, before the step: the film
+    Jacobian (first: the film's chain waits for it), the step matrix, the solve and the
+    residual of the corrections, run_block's step size and speed (docs/ROTOR.md "Cold
+    start": how the halves were balanced).  Either process loads what the other compiled
     first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM (``_jit.INLINE``) are
     compiled here like the rest; numba ``inline='always'`` ones are not (no use standalone).
     """
@@ -611,8 +622,11 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
                                   np.zeros(1, np.int64), np.zeros(2, np.int64),
                                   np.zeros((2, 3))),
         lambda: K._residual_acc(vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy()),
-        lambda: K.step_size(1.0, par),
-        lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
+        # last, the support's force (its callees are above): the step's first callee, which
+        # its process then loads instead of compiling it at the head of its serial chain
+        (lambda: KP._force_ped(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par, vec.copy()))
+        if pedestal else
+        (lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par, vec.copy()))]
     step = [
         lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
         (lambda: KP._looseness(vec, par, vec.copy())) if pedestal
@@ -621,6 +635,9 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     if not pedestal:
         step += [lambda: K._solve_step(vec, ws, piv),
                  lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
+    step += [   # run_block's step size and speed (the film part has the support's force)
+        lambda: K.step_size(1.0, par),
+        lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
     return film, step
 
 
