@@ -258,8 +258,43 @@ def test_cubic_interp_gives_the_bits_of_the_former_gathered_stencils():
         else:
             # the four products summed in another order: rounding of the samples' size
             assert np.allclose(got, ref, rtol=0, atol=1e-14 * np.abs(y).max())
+    # queries in any order (the kernel walks on from the last query while they increase)
+    for _ in range(100):
+        n = int(rng.integers(2, 40))
+        x = np.cumsum(rng.uniform(1e-3, 2.0, n))
+        y = rng.normal(size=(n, 3))
+        xq = rng.permutation(np.concatenate((x, rng.uniform(x[0], x[-1], 20))))
+        assert np.array_equal(cubic_interp(x, y, xq), _cubic_interp_gathered(x, y, xq))
     # and a cubic is reproduced (the interpolation itself, not only its bits)
     x = np.cumsum(rng.uniform(0.1, 1.0, 30))
     xq = np.linspace(x[0], x[-1], 97)
     assert np.allclose(cubic_interp(x, x ** 3 - 2 * x, xq)[:, 0], xq ** 3 - 2 * xq,
                        rtol=1e-12, atol=1e-9)
+
+
+def test_the_probe_pair_computes_both_probes_as_each_alone():
+    """ProbePair.voltages (both probes in one array operation) gives, to the bit, each
+    probe's own arithmetic: gap - (x ux + y uy), the runout at the body angle under it,
+    -sensitivity x gap; noise and glitches from their streams in (sample, probe) order.
+    """
+    from rod_rotor_sim.nodes.probes import ProbePair, runout_pattern
+    rng = np.random.default_rng(5)
+    x, y = rng.normal(0, 1e-5, 37), rng.normal(0, 1e-5, 37)
+    phi = np.cumsum(rng.uniform(0, 0.3, 37))
+    pair = ProbePair(runout_pp=4e-6, seed=3)
+    got = pair.voltages(x, y, phi)
+    for v, a in zip(got, (pair.x_angle, pair.y_angle)):
+        ux, uy = ProbePair.direction(a)
+        gap = pair.gap - (x * ux + y * uy) + pair.runout_pp * runout_pattern(phi - a)
+        assert np.array_equal(v, -pair.sensitivity * gap)
+    noisy = ProbePair(noise_v=0.02, glitch_rate=200.0, seed=3)
+    vx, vy = noisy.voltages(x, y, phi, dt=1e-3)
+    quiet = ProbePair(seed=3).voltages(x, y, phi)
+    noise = np.random.default_rng([3, 0]).normal(0.0, 0.02, (37, 2))
+    u = np.random.default_rng([3, 1]).random((37, 2, 2))
+    spikes = np.where(u[..., 0] < 0.2, np.where(u[..., 1] < 0.5, -2.0, 2.0), 0.0)
+    assert np.count_nonzero(spikes) > 5
+    assert np.array_equal(vx, quiet[0] + noise[:, 0] + spikes[:, 0])
+    assert np.array_equal(vy, quiet[1] + noise[:, 1] + spikes[:, 1])
+    one = ProbePair(noise_v=0.02, seed=3).voltages(1e-5, -2e-5, 0.1)
+    assert np.ndim(one[0]) == 0 and one[0] != one[1]

@@ -111,6 +111,23 @@ def test_keyphasor_crossings_are_interpolated_and_numbered():
     assert revs == list(range(len(times))) and len(times) == 19
 
 
+def test_keyphasor_gives_the_same_crossings_however_the_samples_are_split():
+    """The crossings (times to the bit, numbers) of one push of every sample are those of the
+    same samples pushed in pieces of any size (one sample, a crossing at a seam) and with
+    steps longer than a revolution (several crossings per step).
+    """
+    t = np.linspace(0.0, 1.0, 2001)
+    for angle in (2 * math.pi * 37.3 * t ** 1.1 + 0.3,         # ~20 samples per revolution
+                  2 * math.pi * 2300.0 * t):                   # > 1 revolution per sample
+        whole = KeyphasorDetector(0.5).push(t, angle)
+        kp, parts = KeyphasorDetector(0.5), []
+        for piece in np.split(np.arange(len(t)), [1, 2, 3, 50, 51, 900, 1500]):
+            parts += kp.push(t[piece], angle[piece])
+        revs = [n for _, n in whole]
+        assert parts == whole and revs == list(range(revs[0], revs[0] + len(revs)))
+        assert len(whole) > 30
+
+
 def test_keyphasor_through_a_speed_step_keeps_angle_continuity():
     kp = KeyphasorDetector()
     t1 = np.linspace(0, 1, 1001)

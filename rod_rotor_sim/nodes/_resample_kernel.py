@@ -20,20 +20,45 @@ def cubic_interp_kernel(x, y, xq, out):
     n = x.shape[0]
     k = y.shape[1]
     p = min(4, n)
+    a = 0
     for r in range(xq.shape[0]):
         xr = xq[r]
-        # searchsorted(x, xr, side='right') - 1, clipped to an interval [0, n - 2]
-        a = 0
-        b = n
-        while a < b:
-            h = (a + b) >> 1
-            if x[h] <= xr:
-                a = h + 1
-            else:
-                b = h
+        # a = searchsorted(x, xr, side='right'): where the queries increase (every caller's)
+        # it walks on from the last query's, else (and for a NaN) a binary search
+        if r > 0 and xr >= xq[r - 1]:
+            while a < n and x[a] <= xr:
+                a += 1
+        else:
+            a = 0
+            b = n
+            while a < b:
+                h = (a + b) >> 1
+                if x[h] <= xr:
+                    a = h + 1
+                else:
+                    b = h
+        # the interval [0, n - 2] and its stencil's first node
         i = min(max(a - 1, 0), n - 2)
         lo = min(max(i - 1, 0), n - p)
-        w0 = w1 = w2 = w3 = 0.0
+        if p == 4:
+            # the Lagrange factors of node j in ascending m != j, multiplied left to right:
+            # the loop below written out (the same operations in the same order)
+            x0 = x[lo]
+            x1 = x[lo + 1]
+            x2 = x[lo + 2]
+            x3 = x[lo + 3]
+            w0 = (xr - x1) / (x0 - x1) * ((xr - x2) / (x0 - x2)) * ((xr - x3) / (x0 - x3))
+            w1 = (xr - x0) / (x1 - x0) * ((xr - x2) / (x1 - x2)) * ((xr - x3) / (x1 - x3))
+            w2 = (xr - x0) / (x2 - x0) * ((xr - x1) / (x2 - x1)) * ((xr - x3) / (x2 - x3))
+            w3 = (xr - x0) / (x3 - x0) * ((xr - x1) / (x3 - x1)) * ((xr - x2) / (x3 - x2))
+            for c in range(k):
+                s = 0.0 + w0 * y[lo, c]
+                s += w1 * y[lo + 1, c]
+                s += w2 * y[lo + 2, c]
+                s += w3 * y[lo + 3, c]
+                out[r, c] = s
+            continue
+        w0 = w1 = w2 = 0.0
         for j in range(p):
             wj = 1.0
             first = True
@@ -49,17 +74,13 @@ def cubic_interp_kernel(x, y, xq, out):
                 w0 = wj
             elif j == 1:
                 w1 = wj
-            elif j == 2:
-                w2 = wj
             else:
-                w3 = wj
+                w2 = wj
         for c in range(k):
             s = 0.0 + w0 * y[lo, c]
             s += w1 * y[lo + 1, c]
             if p > 2:
                 s += w2 * y[lo + 2, c]
-            if p > 3:
-                s += w3 * y[lo + 3, c]
             out[r, c] = s
 
 

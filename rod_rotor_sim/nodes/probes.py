@@ -90,40 +90,43 @@ class ProbePair:
 
     def gaps(self, x, y, shaft_angle) -> tuple[np.ndarray, np.ndarray]:
         """Gaps [m] of the X and Y probe for centre displacement x, y [m] at shaft angle [rad]."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        out = []
-        for a in (self.x_angle, self.y_angle):
-            ux, uy = self.direction(a)
-            g = self.gap - (x * ux + y * uy)
-            if self.runout_pp > 0.0:
-                # body angle under a probe fixed at a, for a shaft turning with the angle
-                g = g + self.runout_pp * runout_pattern(np.asarray(shaft_angle) - a)
-            out.append(g)
-        return out[0], out[1]
+        g = self._gaps(x, y, shaft_angle)
+        return g[..., 0], g[..., 1]
+
+    def _gaps(self, x, y, shaft_angle) -> np.ndarray:
+        """:meth:`gaps` of both probes in one array (..., 2): X, Y (each probe's arithmetic as
+        for one, in one array operation for the two: a live tick's arrays are ~10 samples, so
+        the number of numpy calls, not the samples, makes the cost).
+        """
+        x = np.asarray(x, dtype=float)[..., None]
+        y = np.asarray(y, dtype=float)[..., None]
+        (xx, xy), (yx, yy) = self.direction(self.x_angle), self.direction(self.y_angle)
+        g = self.gap - (x * np.array((xx, yx)) + y * np.array((xy, yy)))
+        if self.runout_pp > 0.0:
+            # body angle under a probe fixed at a, for a shaft turning with the angle
+            phi = np.asarray(shaft_angle)[..., None] - np.array((self.x_angle, self.y_angle))
+            g = g + self.runout_pp * runout_pattern(phi)
+        return g
 
     def voltages(self, x, y, shaft_angle, dt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """X and Y probe output [V] (negative, API 670 sign) including runout and noise, and
         glitches when the sample spacing ``dt`` [s] is given.
         """
-        gx, gy = self.gaps(x, y, shaft_angle)
-        vx = -self.sensitivity * gx
-        vy = -self.sensitivity * gy
-        if self.noise_v > 0.0 and np.ndim(vx):
-            noise = self._rng.normal(0.0, self.noise_v, (np.size(vx), 2))
-            vx = vx + noise[:, 0].reshape(np.shape(vx))
-            vy = vy + noise[:, 1].reshape(np.shape(vy))
-        elif self.noise_v > 0.0:
-            noise = self._rng.normal(0.0, self.noise_v, 2)
-            vx, vy = vx + noise[0], vy + noise[1]
-        if self.glitch_rate > 0.0 and dt > 0.0 and np.ndim(vx):
+        v = -self.sensitivity * self._gaps(x, y, shaft_angle)       # (..., 2): X, Y
+        if v.ndim == 1:                                              # one sample
+            if self.noise_v > 0.0:
+                v = v + self._rng.normal(0.0, self.noise_v, 2)
+            return v[0], v[1]
+        n = v.size // 2
+        if self.noise_v > 0.0:
+            v = v + self._rng.normal(0.0, self.noise_v, (n, 2)).reshape(v.shape)
+        if self.glitch_rate > 0.0 and dt > 0.0:
             p = min(1.0, self.glitch_rate * dt)          # per-sample spike probability
-            u = self._glitch_rng.random((np.size(vx), 2, 2))     # (sample, probe, hit/sign)
+            u = self._glitch_rng.random((n, 2, 2))        # (sample, probe, hit/sign)
             spikes = np.where(u[..., 0] < p, np.where(u[..., 1] < 0.5, -self.glitch_v,
                                                       self.glitch_v), 0.0)
-            vx = vx + spikes[:, 0].reshape(np.shape(vx))
-            vy = vy + spikes[:, 1].reshape(np.shape(vy))
-        return vx, vy
+            v = v + spikes.reshape(v.shape)
+        return v[..., 0], v[..., 1]
 
     def displacement(self, vx, vy) -> tuple[np.ndarray, np.ndarray]:
         """Centre position (x, y) [m] from noise- and runout-free probe voltages (the inverse)."""

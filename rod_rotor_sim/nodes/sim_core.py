@@ -37,6 +37,8 @@ OK, WARN, ERROR, STALE = 0, 1, 2, 3
 # columns of the publish-grid array ``Output.grid``: the 12 DOFs, the shaft angle, the speed;
 # support.model = pedestal: then the housings' velocities (xHA, yHA, xHB, yHB) [m/s]
 GRID_ANGLE, GRID_RPM, GRID_HOUSING = 12, 13, 14
+# the waveform resampler's columns (angle, speed, the 12 DOFs) in the grid samples' layout
+_WAVE_FROM_GRID = np.array([GRID_ANGLE, GRID_RPM, *range(GRID_ANGLE)])
 
 
 @dataclass
@@ -292,15 +294,20 @@ class SimulatorCore:
 
         # per-sample topics on the publish grid
         hv = getattr(block, 'housing_velocity', None)     # pedestals only
-        cols = (q, angle, rpm) if hv is None else (q, angle, rpm, hv)
-        tg, yg = self.resampler.push(t, np.column_stack(cols))
+        samples = np.empty((len(t), GRID_HOUSING + (0 if hv is None else hv.shape[1])))
+        samples[:, :GRID_ANGLE] = q
+        samples[:, GRID_ANGLE] = angle
+        samples[:, GRID_RPM] = rpm
+        if hv is not None:
+            samples[:, GRID_HOUSING:] = hv
+        tg, yg = self.resampler.push(t, samples)
         dt = 1.0 / self.values['publish_rate_hz']
         # the voltages are computed whoever listens: the probes' noise and glitch sequence
         # does not depend on subscribers
         volts = {s: self.probes[s].voltages(yg[:, ix], yg[:, iy], yg[:, GRID_ANGLE], dt)
                  for s, ix, iy in BEARINGS} if len(tg) else {}
-        k = np.arange(self._grid_count, self._grid_count + len(tg))
-        speed_rows = np.flatnonzero(k % self._speed_every == 0)
+        # the grid rows whose running index is a multiple of _speed_every
+        speed_rows = np.arange(-self._grid_count % self._speed_every, len(tg), self._speed_every)
         self._grid_count += len(tg)
         self.published += len(tg)
 
@@ -309,12 +316,15 @@ class SimulatorCore:
         # waveform: WAVEFORM_SAMPLES_PER_REV samples per revolution (cubic from the steps);
         # contact from the interpolated journals, as the core flags its own samples
         blocks = []
-        tw, yw = self.wave.push(t, np.column_stack((angle, rpm, q)))
+        tw, yw = self.wave.push(t, samples.take(_WAVE_FROM_GRID, axis=1))
         if len(tw):
             c, rub = self.sim.scales.clearance, self.sim.dm.rub_eps
-            flags = ((np.hypot(yw[:, 2], yw[:, 3]) > rub * c)
-                     | (np.hypot(yw[:, 12], yw[:, 13]) > rub * c)).astype(float)
-            self._wave_rows.append(np.column_stack((tw, yw, flags)))
+            rows = np.empty((len(tw), len(WAVEFORM_FIELDS)))
+            rows[:, 0] = tw
+            rows[:, 1:-1] = yw
+            rows[:, -1] = ((np.hypot(yw[:, 2], yw[:, 3]) > rub * c)
+                           | (np.hypot(yw[:, 12], yw[:, 13]) > rub * c))
+            self._wave_rows.append(rows)
             self._wave_n += len(tw)
         if self._wave_n >= self.block_samples:
             # one concatenation per call, then the blocks as row slices (a vstack per block

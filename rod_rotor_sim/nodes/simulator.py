@@ -47,9 +47,11 @@ from rod_rotor_sim.params import load_config
 
 NODE_NAME = 'rotor_simulator'
 # wall period of the integration tick (run_until_shutdown's loop; a timer of whoever else spins
-# the node): every tick has a fixed cost (resampling, encoding, publishing), so the period sets
-# much of the CPU share at 1x, and the latency (docs/NODES.md)
-TICK_S = 0.010
+# the node): every tick has a fixed cost (~1.3 M instructions: the advance's and the
+# resamplers' Python and numpy calls, the encoding), so the period sets much of the CPU share
+# at 1x, and the latency: 20 ms took 0.74x the instructions per simulated second of 10 ms for
+# a sample ~6 ms later on arrival (p50 12.5 vs 6.2 ms; docs/NODES.md)
+TICK_S = 0.020
 MAX_TICK_COMPUTE_S = 0.02      # at most this much computation (integration + publishing, CPU
 #                                time of the tick's thread) per tick, so that services and
 #                                parameter changes stay live; CPU, not wall, time: on a loaded

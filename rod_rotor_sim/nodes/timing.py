@@ -30,12 +30,33 @@ def cubic_interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
     xq = np.ascontiguousarray(xq, dtype=float)
     if len(x) == 1:
         return np.repeat(y[:1], len(xq), axis=0)
-    # compiled (nodes/_resample_kernel.py): the NumPy formulation's operations in its order,
-    # without its ~30 array calls per call (most of a live tick's resampling)
-    from ._resample_kernel import cubic_interp_kernel
+    return _interp(x, y, xq)
+
+
+def _interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """:func:`cubic_interp` of C-contiguous float64 ``x`` (n >= 2,), ``y`` (n, k), ``xq``
+    (m,): the compiled kernel (nodes/_resample_kernel.py: the NumPy formulation's operations in
+    its order, without its ~30 array calls per call) without the argument conversions.
+    """
+    global _KERNEL
+    if _KERNEL is None:
+        from ._resample_kernel import cubic_interp_kernel
+        _KERNEL = cubic_interp_kernel
     out = np.empty((len(xq), y.shape[1]))
-    cubic_interp_kernel(x, y, xq, out)
+    _KERNEL(x, y, xq, out)
     return out
+
+
+_KERNEL = None     # the kernel, imported at the first call (numba loads only when used)
+
+
+def _interp_clipped(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """:func:`_interp` at ``xq`` clipped to [x[0], x[-1]] (``np.clip``'s values, without its
+    Python-level wrappers: ~4 array calls' worth of instructions at a live tick's sizes).
+    """
+    xc = np.maximum(xq, x[0])
+    np.minimum(xc, x[-1], out=xc)
+    return _interp(x, np.ascontiguousarray(y, dtype=float), xc)
 
 
 class _Carry:
@@ -43,18 +64,25 @@ class _Carry:
 
     def __init__(self):
         self._x: np.ndarray | None = None
-        self._y: np.ndarray | None = None
+        self._ys: tuple = ()
 
-    def join(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def join(self, x: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``x`` and each of ``ys`` (rows per sample) with the carried samples prepended: the
+        new samples after the carried abscissa only (a strictly increasing abscissa).
+        """
         if self._x is not None:
-            keep = x > self._x[-1]           # a strictly increasing abscissa
-            x = np.concatenate((self._x, x[keep]))
-            y = np.vstack((self._y, y[keep]))
-        self._x, self._y = x[-CARRY:].copy(), y[-CARRY:].copy()
-        return x, y
+            if not x[0] > self._x[-1]:        # a seam repeating samples: keep the later ones
+                keep = x > self._x[-1]
+                x = x[keep]
+                ys = tuple(y[keep] for y in ys)
+            x = np.concatenate((self._x, x))
+            ys = tuple(np.concatenate((c, y)) for c, y in zip(self._ys, ys))
+        self._x = x[-CARRY:].copy()
+        self._ys = tuple(y[-CARRY:].copy() for y in ys)
+        return (x, *ys)
 
     def clear(self) -> None:
-        self._x = self._y = None
+        self._x, self._ys = None, ()
 
 
 class Resampler:
@@ -105,7 +133,7 @@ class Resampler:
             self._j = max(self._j, j_first)
             return np.empty(0), np.empty((0, y.shape[1]))
         tg = self._t0 + np.arange(j_first, j_last + 1) / self.rate
-        out = cubic_interp(ts, ys, np.clip(tg, ts[0], ts[-1]))
+        out = _interp_clipped(ts, ys, tg)
         self._j = j_last + 1
         return tg, out
 
@@ -151,17 +179,17 @@ class WaveformResampler:
         else:
             u = self._u + self._du * np.arange(1, len(t) + 1)
         self._u = float(u[-1])
-        # u and t are carried together: join (t, u) so the seam keeps the step positions
-        ts, yu = self._carry.join(t, np.column_stack((u, y)))
-        us = yu[:, 0]
+        # u is carried with t and y, so the seam keeps the step positions
+        ts, ys, us = self._carry.join(t, y, u)
         j_first = max(self._j, math.ceil(us[0] - 1e-9))
         j_last = math.floor(us[-1] + 1e-9)
         if j_last < j_first:
             return np.empty(0), np.empty((0, y.shape[1]))
-        uj = np.clip(np.arange(j_first, j_last + 1, dtype=float), us[0], us[-1])
+        uj = np.arange(j_first, j_last + 1, dtype=float)
+        np.minimum(np.maximum(uj, us[0], out=uj), us[-1], out=uj)      # np.clip's result
         tj = np.interp(uj, us, ts)
         self._j = j_last + 1
-        return tj, cubic_interp(ts, yu[:, 1:], tj)
+        return tj, _interp(ts, np.ascontiguousarray(ys, dtype=float), tj)
 
 
 class KeyphasorDetector:
@@ -180,20 +208,27 @@ class KeyphasorDetector:
         a = np.asarray(angle, dtype=float)
         if len(t) == 0:
             return []
-        if self._prev is not None:
-            t = np.concatenate(([self._prev[0]], t))
-            a = np.concatenate(([self._prev[1]], a))
-        self._prev = (float(t[-1]), float(a[-1]))
-        if len(t) < 2:
-            return []
         rev = np.floor((a - self.mark) / TWO_PI)
+        # crossings between consecutive samples: the last one of the previous call, then these
+        # (the previous sample's revolution by the same arithmetic, without joining arrays)
+        pairs = (np.nonzero(rev[1:] > rev[:-1])[0] + 1).tolist()
+        prev = self._prev
+        self._prev = (float(t[-1]), float(a[-1]))
+        if prev is not None:
+            if np.floor((prev[1] - self.mark) / TWO_PI) < rev[0]:
+                pairs.insert(0, 0)
         out = []
-        for k in np.nonzero(rev[1:] > rev[:-1])[0]:
+        for k in pairs:
             # a forward crossing; several per step only if a step exceeds a revolution
-            for n in range(int(rev[k]) + 1, int(rev[k + 1]) + 1):
+            if k == 0:
+                t0, a0 = prev
+            else:
+                t0, a0 = float(t[k - 1]), float(a[k - 1])
+            t1, a1 = float(t[k]), float(a[k])
+            for n in range(math.floor((a0 - self.mark) / TWO_PI) + 1, int(rev[k]) + 1):
                 target = self.mark + TWO_PI * n
-                frac = (target - a[k]) / (a[k + 1] - a[k])
-                out.append((float(t[k] + frac * (t[k + 1] - t[k])), n))
+                frac = (target - a0) / (a1 - a0)
+                out.append((t0 + frac * (t1 - t0), n))
         return out
 
     def restart(self) -> None:
