@@ -52,31 +52,37 @@ def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
     film, step = _called(monkeypatch, pedestal=False)
     assert not set(film) & set(step)
     assert inline <= set(film) | set(step), inline - set(film) - set(step)
-    # the journal force's chain and the rotor's force terms in the film process; the film
-    # Jacobian (first: the film's journal force Jacobian waits for it) and the step matrix in
-    # the step's
+    # the journal force's chain and the rotor's force terms in the film process, the step
+    # matrix and the film Jacobian in the step's
     assert {k + '_station', k + '_force_rotor', k + '_station_fd_jacobian',
             k + '_journal_forces_jac'} <= set(film)
-    assert step[0] == k + '_film_jacobian' and k + '_condense' in step
+    assert {k + '_condense', k + '_film_jacobian'} <= set(step)
     # no film entry point from Python: compiled so before its callers, it made the step that
     # inlines them 7-9 % dearer per step (docs/ROTOR.md "Cold start")
     assert not {n for n in film + step if n.startswith('rod_rotor_sim.bearing.')}
     # run_block's own leaves too, so that its compile only loads them
     assert {k + '_track_contacts', k + '_residual_acc'} <= set(film)
     assert {k + 'step_size', k + 'speed_profile'} <= set(step)
-    # the support's force, the step's first callee, last in the film part (its callees are
-    # before it): the step's process loads it instead of compiling it at the head of its chain
-    assert film[-1] == k + '_force_rigid'
+    # neither waits for the other early on: the step part starts with the step matrix (it
+    # calls nothing of the film part's), the film part does everything before what needs the
+    # step part's film Jacobian (the tangent predictor's journal forces); among it the
+    # support's force (the step's first callee, after its callees): the step's process loads
+    # it instead of compiling it at the head of its serial chain
+    assert step[0] == k + '_condense'
+    at = film.index(k + '_journal_forces_jac')
+    assert {k + '_force_rigid', k + '_track_contacts', k + '_residual_acc'} <= set(film[:at])
+    assert film.index(k + '_force_rigid') > film.index(k + '_force_rotor')
 
 
 def test_the_support_force_is_the_film_warm_ups_the_step_the_steps(monkeypatch):
     # each warm-up holds the compile marker of the entry point it compiles from its start (a
-    # simulator started beside them waits for it): film the support's force, step run_block
-    held = []
+    # simulator started beside them waits for it): film the support's force, step run_block,
+    # each in the variant the rotor's faults plan needs first
+    held, steps = [], []
     real = live._reserve_entry
 
-    def reserve(pedestal, model, name):
-        held.append((reserve.group, pedestal, name))
+    def reserve(pedestal, model, name, faulted=False):
+        held.append((reserve.group, pedestal, name, faulted))
         return contextlib.nullcontext()
     monkeypatch.setattr(live, '_reserve_entry', reserve)
     monkeypatch.setattr(live, '_run_calls', lambda calls: None)
@@ -86,15 +92,35 @@ def test_the_support_force_is_the_film_warm_ups_the_step_the_steps(monkeypatch):
     from rod_rotor_sim.nodes.sim_core import SimulatorCore
     monkeypatch.setattr(classify, 'warm_up', lambda: None)
     monkeypatch.setattr(resample, 'warm_up', lambda: None)
-    monkeypatch.setattr(SimulatorCore, 'warm_step', staticmethod(lambda values: None))
-    for group, fn in (('film', live.warm_up_film), ('step', live.warm_up)):
-        reserve.group = group
-        fn(None, 'fast', 'pedestal')
-    assert held == [('film', True, 'force'), ('step', True, 'run_block')]
+    monkeypatch.setattr(SimulatorCore, 'warm_step',
+                        staticmethod(lambda values: steps.append(values)))
+    for plan, faulted in (('off', False), ('start', True), ('later', False)):
+        held.clear()
+        steps.clear()
+        for group, fn in (('film', live.warm_up_film), ('step', live.warm_up)):
+            reserve.group = group
+            fn(None, 'fast', 'pedestal', faults=plan)
+        assert held == [('film', True, 'force', faulted), ('step', True, 'run_block', faulted)]
+        # a step with a fault on: from the start, or after the first (in the background)
+        bowed = [v.get('bow.disk_1.magnitude', 0.0) > 0.0 for v in steps]
+        assert bowed == {'off': [False], 'start': [True], 'later': [False, True]}[plan]
     for pedestal in (False, True):      # each names a compiled entry point of that support
         for name in ('force', 'run_block'):
             with real(pedestal, 'fast', name):
                 pass
+
+
+def test_the_fault_plan_of_the_shipped_scenarios():
+    # the rig's warm-ups compile the step with the fault terms only for a rotor that needs it
+    from rod_rotor_sim.scenario.timeline import load_scenario
+    plans = {name: live.fault_plan(load_scenario(name)) for name in
+             ('demo', 'misalignment', 'shaft_bow', 'breathing_joint', 'joint_loosening')}
+    assert plans == {'demo': 'off', 'misalignment': 'start', 'shaft_bow': 'later',
+                     'breathing_joint': 'later', 'joint_loosening': 'off'}
+    rig = live.Rig('.', 'x.mcap', faults='later')
+    cmd = rig.warmup_command()
+    assert cmd[cmd.index('--faults') + 1] == 'later'
+    assert '--faults' not in live.Rig('.', 'x.mcap').warmup_command()
 
 
 def test_the_pedestal_warm_ups_call_no_numba_inlined_helper(monkeypatch):
@@ -107,6 +133,8 @@ def test_the_pedestal_warm_ups_call_no_numba_inlined_helper(monkeypatch):
     assert numba_inlined
     film, step = _called(monkeypatch, pedestal=True)
     assert film and step and not set(film) & set(step)
+    kp = 'rod_rotor_sim.rotor._kernels_ped.'
+    assert film.index(kp + '_force_ped') > film.index(kp + '_looseness')     # its callee
     assert not numba_inlined & set(film + step)
 
 
@@ -142,8 +170,8 @@ def test_the_rig_shows_each_warm_up_line_once_and_only_whole_lines(tmp_path):
 def test_warmup_prints_a_line_per_stage(monkeypatch, capsys):
     from rod_rotor_sim.cli import warmup
 
-    def fake(config, model, support, *, nice_tail, progress):
-        assert nice_tail == warmup.NICE_TAIL
+    def fake(config, model, support, *, faults, nice_tail, progress):
+        assert nice_tail == warmup.NICE_TAIL and faults == 'off'
         progress('the film force')
         progress('the step')
         return 'fast'
@@ -151,7 +179,7 @@ def test_warmup_prints_a_line_per_stage(monkeypatch, capsys):
     monkeypatch.setattr(live, 'warm_up_film', fake)
     for group, tag in (('film', 'warmup-film'), ('all', 'warmup')):
         args = types.SimpleNamespace(bearing=None, config=None, support=None, group=group,
-                                     quiet=False)
+                                     faults='off', quiet=False)
         assert warmup.run(args) == 0
         lines = capsys.readouterr().out.splitlines()
         assert len(lines) == 3

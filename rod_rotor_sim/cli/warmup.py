@@ -25,6 +25,10 @@ def add_arguments(parser):
                         help='bearing.model to compile (repeatable; default: the config\'s)')
     parser.add_argument('--support', choices=('rigid', 'pedestal'), default=None,
                         help="support.model to compile the step for (default: the config's)")
+    parser.add_argument('--faults', choices=('off', 'start', 'later'), default='off',
+                        help="the rotor faults' terms: off (none on, the default), start (one "
+                             'is on from the start), later (a later phase turns one on: '
+                             'compiled after the step, at a low priority)')
     parser.add_argument('--group', choices=('all', 'film'), default='all',
                         help='all: everything the simulator runs (default); film: only the '
                              'film-force and leaf kernels (a second process beside '
@@ -46,11 +50,11 @@ def run(args) -> int:
                 print(f'{tag}: {text} compiled or loaded ({time.monotonic() - t0:.1f} s)',
                       flush=True)
         if args.group == 'film':
-            name = warm_up_film(args.config, model, args.support, nice_tail=NICE_TAIL,
-                                progress=progress)
+            name = warm_up_film(args.config, model, args.support, faults=args.faults,
+                                nice_tail=NICE_TAIL, progress=progress)
         else:
-            name = warm_up(args.config, model, args.support, nice_tail=NICE_TAIL,
-                           progress=progress)
+            name = warm_up(args.config, model, args.support, faults=args.faults,
+                           nice_tail=NICE_TAIL, progress=progress)
         if not args.quiet:
             what = 'film and leaf kernels' if args.group == 'film' else 'kernels'
             print(f'warmup: {name} {what} ready in {time.monotonic() - t0:.1f} s', flush=True)

@@ -194,11 +194,11 @@ def _seal(X, Y, Xd, Yd, wbar, par):
 # slower (larger function, other register and unrolling choices), and called out of line it
 # cost the pedestal step ~20 %.
 @njit_cached(*_FILM_SOURCES, **HOT)
-def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f):
+def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f, faults):
     """The force P(q, q., T) on rigid supports (12 DOFs; the generic one, over both support
-    models: ``_kernels_ped.force``).
+    models: ``_kernels_ped.force``); ``faults``: as :func:`_force_rotor`.
     """
-    _force_rotor(q, v, wbar, wdot, phi, W, par, f)
+    _force_rotor(q, v, wbar, wdot, phi, W, par, f, faults)
     fx, fy = _station(q[0], q[1], v[0], v[1], wbar, mid, pk, par)
     f[0] += fx
     f[1] += fy
@@ -208,10 +208,12 @@ def _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f):
 
 
 @njit_cached(**INLINE, **HOT)
-def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
+def _force_rotor(q, v, wbar, wdot, phi, W, par, f, faults):
     """Every term of :func:`force` but the journals' film and wall forces, written into ``f``:
     gravity, unbalance, the spin-up term, the cubic joint stiffness, the seal rub and the rotor
-    faults (the 12 rotor DOFs; the housings': _force_ped_rest).
+    faults (the 12 rotor DOFs; the housings': _force_ped_rest).  ``faults``: ``par`` when a
+    rotor fault is on (its slots are read from it), or None: a rotor without faults, whose
+    compile leaves their terms out (``rotor.faults.active``).
     """
     g = par[P_GRAV]
     for i in range(N):
@@ -250,12 +252,15 @@ def _force_rotor(q, v, wbar, wdot, phi, W, par, f):
             fx, fy = _seal(q[ix], q[ix + 1], v[ix], v[ix + 1], wbar, par)
             f[ix] += fx
             f[ix + 1] += fy
-    if par[P_BOW_ON] != 0.0:
-        _bow(phi, par, f)
-    if par[P_MIS_ON] != 0.0:
-        _coupling(q, phi, par, f)
-    if par[P_CR_MODEL] != 0.0:
-        _breathing(q, phi, par, f)
+    # None: numba prunes this branch before typing (the step of a rotor without faults
+    # compiles none of it: 3.6 G instructions of a cold start, docs/ROTOR.md "Cold start")
+    if faults is not None:
+        if faults[P_BOW_ON] != 0.0:
+            _bow(phi, faults, f)
+        if faults[P_MIS_ON] != 0.0:
+            _coupling(q, phi, faults, f)
+        if faults[P_CR_MODEL] != 0.0:
+            _breathing(q, phi, faults, f)
 
 
 @njit_cached(**HOT)
@@ -583,7 +588,7 @@ def _residual_acc_d(q, v, f, minv, D, K, out):
 # array argument is 7) each step; inlined, a tangent step takes 7 % fewer instructions
 @njit_cached(*_FILM_SOURCES, **IN_CALLER, **HOT)
 def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv,
-                  q1, v1, a1, f, pt, dq, jac, tangent):
+                  q1, v1, a1, f, pt, dq, jac, tangent, faults):
     """One (improved) Newmark step of length ``dt`` from (q, v, a) into (q1, v1, a1).
 
     Returns the error estimate: the largest translation of the Newton correction that would
@@ -611,10 +616,10 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
     if tangent:
         # inlined by LLVM (_jit.INLINE; a plain call made the default step ~2 % dearer)
-        _force_rotor(q, v, w1, wdot, phi1, W, par, f)
+        _force_rotor(q, v, w1, wdot, phi1, W, par, f, faults)
         _journal_forces_jac(q, v, w1, mid, pk, par, f, jac)
     else:
-        _force_rigid(q, v, w1, wdot, phi1, mid, pk, W, par, f)
+        _force_rigid(q, v, w1, wdot, phi1, mid, pk, W, par, f, faults)
     _factor_journals(ws, piv, jac, c1, tangent)
     for r in range(N):
         pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
@@ -645,7 +650,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
     # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
     nc = max(ncorr, 1)
     for k in range(nc):
-        _force_rigid(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
+        _force_rigid(q1, v1, w1, wdot, phi1, mid, pk, W, par, f, faults)
         _residual_acc_d(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
@@ -669,7 +674,7 @@ def _newmark_step(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, 
 
 @njit_cached(*_FILM_SOURCES, **HOT)
 def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
-              t_out, phi_out, w_out, q_out, ev, ev_kind, ev_n, cstate, cpeak):
+              t_out, phi_out, w_out, q_out, ev, ev_kind, ev_n, cstate, cpeak, faults):
     """Integrate ``n`` output steps of (improved) Newmark; writes outputs row by row.
 
     State ``q, v = dq/dT, a = d2q/dT2`` and ``clock`` are updated in place; ``ws, piv, jac``
@@ -687,7 +692,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     this step, m = 1 ... ``P_SUB_MAX``.  The level drops again after ``SUB_RELAX`` output steps
     well inside the tolerance.  Where a model is smooth and the step adequate (the normal
     case) the level stays 0 and the result is bit-identical to the plain loop.  Counters in
-    ``clock`` (C_SUB_*) say what it did.
+    ``clock`` (C_SUB_*) say what it did.  ``faults``: ``par`` or None (:func:`_force_rotor`;
+    each is a signature of its own).
     """
     vec = ws[WS_VEC]            # scratch vectors (this function allocates nothing)
     f = vec[0]
@@ -708,7 +714,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         # (the rigid supports' force itself: the generic one would compile the pedestals' too)
-        _force_rigid(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
+        _force_rigid(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f,
+                     faults)
         _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], par, a)
     lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):
@@ -728,7 +735,8 @@ def run_block(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                 phi1 = phw + dphi
                 q0, v0, a0 = (q, v, a) if _j == 0 else (qw, vw, aw)
                 e = _newmark_step(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
-                                  q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
+                                  q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin,
+                                  faults)
                 if not e <= emax:
                     emax = e
                 if not e <= tol and lev < top:

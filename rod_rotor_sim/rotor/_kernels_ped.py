@@ -41,12 +41,13 @@ _SOURCES = _FILM_SOURCES + (_K.__file__,)
 @njit_cached(*_SOURCES, **HOT)
 def force(q, v, wbar, wdot, phi, mid, pk, W, par, f):
     """Right-hand side P(q, q., T) without the linear M, G, K terms, written into ``f``
-    (12 DOFs: rigid supports; 16: pedestals).
+    (12 DOFs: rigid supports; 16: pedestals), the rotor faults' terms compiled in (their
+    flags in ``par`` say which act).
     """
     if q.shape[0] > N:
-        _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f)
+        _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f, par)
     else:
-        _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f)
+        _force_rigid(q, v, wbar, wdot, phi, mid, pk, W, par, f, par)
 
 
 @njit_cached(*_SOURCES, **HOT)
@@ -62,9 +63,9 @@ def rhs(y, wbar, wdot, phi, mid, pk, minv, G, K, W, par, f, dy):
 
 
 @njit_cached(*_SOURCES, **INLINE, **HOT)
-def _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f):
-    """:func:`force` on pedestals."""
-    _force_rotor(q, v, wbar, wdot, phi, W, par, f)
+def _force_ped(q, v, wbar, wdot, phi, mid, pk, W, par, f, faults):
+    """:func:`force` on pedestals (``faults``: as ``_kernels._force_rotor``)."""
+    _force_rotor(q, v, wbar, wdot, phi, W, par, f, faults)
     _force_ped_rest(q, W, par, f)
     _force_housed(q, v, wbar, mid, pk, par, f)
 
@@ -282,7 +283,7 @@ def _residual_acc_ped(q, v, f, minv, D, K, out):
 # passed ~150 scalars each step)
 @njit_cached(*_SOURCES, **IN_CALLER, **HOT)
 def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws,
-                      piv, q1, v1, a1, f, pt, dq, jac, tangent):
+                      piv, q1, v1, a1, f, pt, dq, jac, tangent, faults):
     """:func:`_newmark_step` on pedestals (16 DOFs: the housings' x, y follow the rotor's 12):
     the film on the journals relative to their housings, the housings eliminated per step.
     """
@@ -304,11 +305,11 @@ def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
         clock[C_DIRTY] = 0.0
     # predictor: nonlinear forces explicit at the state at t, time-dependent terms at t+dt
     if tangent:
-        _force_rotor(q, v, w1, wdot, phi1, W, par, f)
+        _force_rotor(q, v, w1, wdot, phi1, W, par, f, faults)
         _force_ped_rest(q, W, par, f)
         _journal_forces_jac_ped(q, v, w1, mid, pk, par, f, jac)
     else:
-        _force_ped(q, v, w1, wdot, phi1, mid, pk, W, par, f)
+        _force_ped(q, v, w1, wdot, phi1, mid, pk, W, par, f, faults)
     _factor_journals_ped(ws, piv, jac, c1, tangent)
     for r in range(N):
         pt[r] = (a0 * q[r] + c2 * v[r] + c3 * a[r]) * M[r, r]
@@ -351,7 +352,7 @@ def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
     # corrections: remove the unbalanced acceleration with the constant K~ (eqs. 50-59)
     nc = max(ncorr, 1)
     for k in range(nc):
-        _force_ped(q1, v1, w1, wdot, phi1, mid, pk, W, par, f)
+        _force_ped(q1, v1, w1, wdot, phi1, mid, pk, W, par, f, faults)
         _residual_acc_ped(q1, v1, f, minv, D, K, dq)
         for r in range(N):
             dq[r] = (dq[r] - a1[r]) * M[r, r]
@@ -389,12 +390,13 @@ def _newmark_step_ped(dt, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
 @njit_cached(*_SOURCES, **HOT)
 def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, jac,
                   t_out, phi_out, w_out, q_out, h_out, h_scale, hv_scale, ev, ev_kind, ev_n,
-                  cstate, cpeak):
+                  cstate, cpeak, faults):
     """:func:`run_block` on pedestals (16 DOFs, :func:`_newmark_step_ped`).  ``q_out`` (n, 12)
     rows: the probes' view of the 12 rotor DOFs (journals relative to their housings);
     ``h_out`` (n, 12): the housings' q times ``h_scale`` (the clearance: [m]; xHA, yHA, xHB,
     yHB), their dq/dT times ``hv_scale`` (c omega_ref: [m/s]), and the journals' absolute q
     (xA, yA, xB, yB; dimensionless).  Scaled here, the caller copies nothing per sample.
+    ``faults``: as :func:`run_block`.
     """
     vec = ws[WS_VEC]            # scratch vectors (this function allocates nothing)
     f = vec[0]
@@ -416,7 +418,8 @@ def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, ja
     if clock[C_DIRTY] > 0.0:
         # parameters changed (or first call): the acceleration follows from the equation
         # (the pedestals' force itself)
-        _force_ped(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f)
+        _force_ped(q, v, clock[C_W], clock[C_WDOT], clock[C_PHI], mid, pk, W, par, f,
+                   faults)
         _residual_acc(q, v, clock[C_W], f, minv, G, K, par[P_BETA], par, a)
     lev = min(max(0, int(clock[C_SUB_M])), top)
     for i in range(n):
@@ -436,7 +439,8 @@ def run_block_ped(n, mid, pk, M, minv, G, K, W, par, clock, q, v, a, ws, piv, ja
                 phi1 = phw + dphi
                 q0, v0, a0 = (q, v, a) if _j == 0 else (qw, vw, aw)
                 e = _newmark_step_ped(h, w1, wdot, phi1, mid, pk, M, minv, G, K, W, par, clock,
-                                      q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin)
+                                      q0, v0, a0, ws, piv, q1, v1, a1, f, pt, dq, jac, lin,
+                                      faults)
                 if not e <= emax:
                     emax = e
                 if not e <= tol and lev < top:

@@ -48,8 +48,25 @@ def fill(par: np.ndarray, dm, Kbar: np.ndarray) -> None:
     fill_breathing(par, dm, Kbar)
 
 
+def any_on(dm) -> bool:
+    """True if ``dm`` has a rotor fault on (its compiled force needs the fault terms)."""
+    return _bow_on(dm) or _misalignment_on(dm) or _breathing_on(dm)
+
+
+def _bow_on(dm) -> bool:
+    return any(r != 0.0 for r in dm.bow)
+
+
+def _misalignment_on(dm) -> bool:
+    return dm.mis_k > 0.0 or dm.mis_kt > 0.0
+
+
+def _breathing_on(dm) -> bool:
+    return dm.crack_model != 'none' and dm.crack_loss > 0.0
+
+
 def fill_bow(par: np.ndarray, dm, Kbar: np.ndarray) -> None:
-    on = any(r != 0.0 for r in dm.bow)
+    on = _bow_on(dm)
     par[K.P_BOW_ON] = 1.0 if on else 0.0
     bs, bc = bow_vectors(dm, Kbar) if on else (np.zeros(K.N), np.zeros(K.N))
     par[K.P_BOW_S:K.P_BOW_S + K.N] = bs
@@ -57,7 +74,7 @@ def fill_bow(par: np.ndarray, dm, Kbar: np.ndarray) -> None:
 
 
 def fill_misalignment(par: np.ndarray, dm) -> None:
-    on = dm.mis_k > 0.0 or dm.mis_kt > 0.0
+    on = _misalignment_on(dm)
     par[K.P_MIS_ON] = 1.0 if on else 0.0
     par[K.P_MIS_K] = dm.mis_k
     par[K.P_MIS_KT] = dm.mis_kt
@@ -68,7 +85,7 @@ def fill_misalignment(par: np.ndarray, dm) -> None:
 
 
 def fill_breathing(par: np.ndarray, dm, Kbar: np.ndarray) -> None:
-    on = dm.crack_model != 'none' and dm.crack_loss > 0.0
+    on = _breathing_on(dm)
     par[K.P_CR_MODEL] = CRACK_MODELS[dm.crack_model] if on else 0.0
     par[K.P_CR_LOSS] = dm.crack_loss
     par[K.P_CR_ANG] = dm.crack_angle
@@ -77,6 +94,15 @@ def fill_breathing(par: np.ndarray, dm, Kbar: np.ndarray) -> None:
     par[K.P_CR_A + 1] = dm.disk_pos[1] / dm.span
     kp = Kbar[np.ix_(PLANE_X, PLANE_X)]
     par[K.P_CR_KP:K.P_CR_KP + 36] = kp.ravel()
+
+
+def active(par: np.ndarray) -> np.ndarray | None:
+    """The compiled force's ``faults`` argument for ``par``: ``par`` itself when a rotor fault
+    is on (the force reads its slots), else None (the code compiled without the fault
+    terms: a rotor without faults, the default, compiles and runs none of them).
+    """
+    on = par[K.P_BOW_ON] != 0.0 or par[K.P_MIS_ON] != 0.0 or par[K.P_CR_MODEL] != 0.0
+    return par if on else None
 
 
 def static_off(par: np.ndarray) -> np.ndarray:

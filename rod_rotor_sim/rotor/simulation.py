@@ -264,7 +264,8 @@ class Simulation:
         args = (m, self._mid, self._pack, self._M, self._minv, self._G, self._K, self._W,
                 self._par, self._clock, self._q, self._v, self._a, self._ws, self._piv,
                 self._jac, self._T[lo:hi], self._phi[lo:hi], self._w[lo:hi], self._qd[lo:hi])
-        tail = (self._ev, self._ev_kind, self._ev_n, self._cstate, self._cpeak)
+        tail = (self._ev, self._ev_kind, self._ev_n, self._cstate, self._cpeak,
+                faults.active(self._par))
         if self.pedestal:
             c = self.scales.clearance
             return KP.run_block_ped(*args, self._hd[lo:hi], c, c * self.scales.omega_ref,
@@ -610,7 +611,8 @@ class Simulation:
         force = KP._force_ped if self.pedestal else K._force_rigid
 
         def res(q):
-            force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f)
+            force(q, zero, w, 0.0, 0.0, self._mid, self._pack, self._W, par, f,
+                  faults.active(par))
             return f - self._K @ q
 
         # start: journals at eps = 0.3 below centre, disks sagging on the pinned shaft

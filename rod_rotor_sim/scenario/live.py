@@ -213,8 +213,10 @@ class Rig:
     """
 
     def __init__(self, out: Path, mcap_path: Path, *, config=None, bearing: str | None = None,
-                 sim_params=(), startup_timeout: float = 240.0, tag: str = 'scenario'):
+                 sim_params=(), faults: str = 'off', startup_timeout: float = 240.0,
+                 tag: str = 'scenario'):
         self.out = Path(out)
+        self.faults = faults            # the rotor faults' plan (FAULT_PLANS, fault_plan)
         self.mcap_path = Path(mcap_path)
         self.config = config
         self.bearing = bearing
@@ -271,7 +273,8 @@ class Rig:
         # group and the step, one per core: rod_rotor_sim._jit shares the compiles), so the
         # simulator process itself only loads them
         # (cached: no warm-up at all; one that only loads would take CPU from the nodes)
-        if not _kernels_cached(self.support() == 'pedestal', self.bearing_model()):
+        if not _kernels_cached(self.support() == 'pedestal', self.bearing_model(),
+                               self.faults):
             self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
                          'warmup': launch('warmup', self.warmup_command())}
         stage('starting the recorder, the analyzer and the alarm monitor' + (
@@ -396,6 +399,8 @@ class Rig:
         cmd += ['--bearing', self.bearing_model()]    # its pack family's kernels
         if self.support():        # the scenario's support model: its own step kernels
             cmd += ['--support', self.support()]
+        if self.faults != 'off':  # the step with the rotor faults' terms: now or later
+            cmd += ['--faults', self.faults]
         return cmd
 
     def _drain_analyzer(self, quiet_s: float = 1.5, limit_s: float = 30.0) -> None:
@@ -459,13 +464,22 @@ class Rig:
 # --------------------------------------------------------------------------------------------
 # the engine's live back-end
 
+#: ``faults`` of the warm-ups: the rotor has no fault on ('off'), one on from the start
+#: ('start': compile the step with the fault terms), or a later phase turns one on ('later':
+#: the step without them first, then, in the background, the one with them)
+FAULT_PLANS = ('off', 'start', 'later')
+#: a rotor fault for a warm-up's throwaway step with the fault terms (any one compiles all)
+_WARM_FAULT = {'bow.disk_1.magnitude': 1e-7}
+
+
 def warm_up(config=None, bearing: str | None = None, support: str | None = None, *,
-            nice_tail: int = 0, progress=None) -> str:
+            faults: str = 'off', nice_tail: int = 0, progress=None) -> str:
     """Compile (or load) the kernels the simulator node will run: one step of a rotor with
-    the config's values (and ``bearing``, ``support`` = support.model;
-    :meth:`SimulatorCore.warm_step`), then the analyzer's 0-1 test with this process's nice
-    value raised by ``nice_tail`` (the rig's warm-ups: it is not needed for the first
-    sample).  ``progress(text)`` is called as each stage is done.  Returns the bearing model.
+    the config's values (and ``bearing``, ``support`` = support.model, ``faults``: one of
+    :data:`FAULT_PLANS`; :meth:`SimulatorCore.warm_step`), then with this process's nice value
+    raised by ``nice_tail`` (the rig's warm-ups: not needed for the first sample) the step
+    with the fault terms if a later phase needs it, and the analyzer's 0-1 test.
+    ``progress(text)`` is called as each stage is done.  Returns the bearing model.
     """
     progress = progress or (lambda text: None)
     from rod_rotor_sim.nodes import ros_params as RP
@@ -483,28 +497,58 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     # beside it waits and loads it (_jit.reserve) instead of compiling it too (the support's
     # force, its first callee: the film warm-up's)
     pedestal = values.get('support.model') == 'pedestal'
-    with _reserve_entry(pedestal, values['bearing.model'], 'run_block'):
+    model = values['bearing.model']
+    faulted = faults == 'start'
+    with _reserve_entry(pedestal, model, 'run_block', faulted):
         # while the film warm-up compiles the film force and its Jacobians (what the support's
         # force and the tangent predictor need): the step's other leaf kernels
-        _run_calls(_leaf_calls(pedestal, values['bearing.model'])[1])
+        _run_calls(_leaf_calls(pedestal, model, faulted)[1])
         # then the step (it loads the support's force, in its type inference), from centred
         # journals: the static equilibrium (SciPy) is the simulator's own start-up
         progress("the step's leaf kernels")
-        SimulatorCore.warm_step(values)
+        SimulatorCore.warm_step(dict(values, **_WARM_FAULT) if faulted else values)
     progress('the step')
-    # the analyzer's compiled 0-1 test (issue 18; in the rig the film warm-up compiles it)
     _nice(nice_tail)
+    if faults == 'later':
+        # ahead of the phase that turns a fault on (the simulator waits for and loads it if
+        # it gets there first): the few kernels with a ``faults`` argument, then the step
+        for part in _leaf_calls(pedestal, model, faulted=True):
+            _run_calls(part)
+        SimulatorCore.warm_step(dict(values, **_WARM_FAULT))
+        progress("the step with the rotor faults' terms")
+    # the analyzer's compiled 0-1 test (issue 18; in the rig the film warm-up compiles it)
     from rod_rotor_sim.analysis import classify
     classify.warm_up()
     progress("the analyzer's 0-1 test")
-    return str(values['bearing.model'])
+    return str(model)
 
 
-def _reserve_entry(pedestal: bool, model: str, name: str):
+def fault_plan(scenario) -> str:
+    """One of :data:`FAULT_PLANS` for ``scenario``: a rotor fault (bow, misalignment,
+    breathing joint) on from the start (the config with the scenario's simulator settings),
+    turned on by a later phase's ``set``/``scale``, or never.
+    """
+    from rod_rotor_sim.params import SCHEMA, load_config, to_dimensionless
+    from rod_rotor_sim.rotor import faults
+
+    def updated(params, updates):       # (the rotor's parameters; the nodes' own are not)
+        return params.with_updates({k: v for k, v in updates.items() if k in SCHEMA})
+    params = updated(load_config(_config_path(scenario.config)), scenario.simulator)
+    if faults.any_on(to_dimensionless(params)):
+        return 'start'
+    for ph in scenario.phases:
+        scaled = {k: params.values[k] * f for k, f in ph.scale.items() if k in SCHEMA}
+        params = updated(params, {**ph.set, **scaled})
+        if faults.any_on(to_dimensionless(params)):
+            return 'later'
+    return 'off'
+
+
+def _reserve_entry(pedestal: bool, model: str, name: str, faulted: bool = False):
     """:func:`_jit.reserve` of the simulator's entry point ``name`` (``'run_block'``, the
     step, or ``'force'``, the support's force: the static equilibrium's first compile from
     Python and the step's first callee) on ``pedestal`` (else rigid) supports for bearing
-    ``model``'s pack family.
+    ``model``'s pack family, with (``faulted``) or without the rotor faults' terms.
     """
     from rod_rotor_sim import _jit
     from rod_rotor_sim.rotor import _kernels as K
@@ -512,49 +556,54 @@ def _reserve_entry(pedestal: bool, model: str, name: str):
     names = {('run_block', False): 'run_block', ('run_block', True): 'run_block_ped',
              ('force', False): '_force_rigid', ('force', True): '_force_ped'}
     entry = getattr(KP if pedestal else K, names[name, pedestal])
-    return _jit.reserve(entry, matching=_family_signatures(model))
+    return _jit.reserve(entry, matching=_family_signatures(model, faulted))
 
 
-def _family_signatures(model: str):
+def _family_signatures(model: str, faulted: bool = False):
     """``_jit.has_index``'s ``matching`` for bearing ``model``: the signatures that take a pack
-    of its family (the compiled code for it).
+    of its family (the compiled code for it), with (``faulted``: an array) or without (None,
+    the only argument of that type) the rotor faults' terms.
     """
     import numba
 
     from rod_rotor_sim.bearing.models import pack_family_example
     pack = numba.typeof(pack_family_example(model)[1])
-    return lambda types: pack in types
+    return lambda types: pack in types and (numba.types.none not in types) == faulted
 
 
-def _kernels_cached(pedestal: bool = False, model: str = 'fast') -> bool:
+def _kernels_cached(pedestal: bool = False, model: str = 'fast', faults: str = 'off') -> bool:
     """True if the simulator's step (on ``pedestal`` supports, else rigid) for bearing
-    ``model``'s pack family has been compiled into this environment's cache before (then the
-    warm-up only loads: no second process is worth its start-up).
+    ``model``'s pack family, with or without the fault terms as ``faults`` (one of
+    :data:`FAULT_PLANS`) needs, has been compiled into this environment's cache before (then
+    the warm-up only loads: no second process is worth its start-up).
     """
     from rod_rotor_sim import _jit
     from rod_rotor_sim.rotor import _kernels as K
     from rod_rotor_sim.rotor import _kernels_ped as KP
-    return _jit.has_index(KP.run_block_ped if pedestal else K.run_block,
-                          _family_signatures(model))
+    step = KP.run_block_ped if pedestal else K.run_block
+    variants = {'off': (False,), 'start': (True,), 'later': (False, True)}[faults]
+    return all(_jit.has_index(step, _family_signatures(model, v)) for v in variants)
 
 
 def warm_up_film(config=None, bearing: str | None = None, support: str | None = None, *,
-                 nice_tail: int = 0, progress=None) -> str:
+                 faults: str = 'off', nice_tail: int = 0, progress=None) -> str:
     """Compile (or load) the film-force entry points the simulator's step calls and the step's
     leaf kernels (on ``support`` = support.model, default the config's): the part of
     :func:`warm_up` that a second process does beside it on the second core (that one loads
     them from the cache when it gets to them, ``rod_rotor_sim._jit``), then the analyzer's 0-1
-    test (``nice_tail``, ``progress``: as :func:`warm_up`).  Returns the bearing model.
+    test (``faults``, ``nice_tail``, ``progress``: as :func:`warm_up`).  Returns the bearing
+    model.
     """
     progress = progress or (lambda text: None)
     from rod_rotor_sim.params import load_config
     values = load_config(_config_path(config)).values
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
-    film = _leaf_calls(pedestal, model)[0]
-    # the support's force is this process's (its last call): the step's process and a
-    # simulator started beside it wait for it and load it
-    with _reserve_entry(pedestal, model, 'force'):
+    faulted = faults == 'start'
+    film = _leaf_calls(pedestal, model, faulted)[0]
+    # the support's force is this process's: the step's process and a simulator started
+    # beside it wait for it and load it
+    with _reserve_entry(pedestal, model, 'force', faulted):
         # the journal force first: it compiles the film force as its callee
         _run_calls(film[:1])
         progress('the film force')
@@ -582,18 +631,21 @@ def _nice(inc: int) -> None:
             os.nice(inc)
 
 
-def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
+def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list, list]:
     """The step's compiled callees (rotor internals), each as a call with the step's argument
-    types for bearing ``model`` (its pack family's), in two parts: ``(film, step)``.
+    types for bearing ``model`` (its pack family's) and a rotor with (``faulted``) or without
+    rotor faults (``rotor.faults.active``), in two parts: ``(film, step)``.
     ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force),
-    the rotor's force terms, the tangent predictor's chain that needs the journal force,
-    run_block's own leaves and, last, the support's force (the step's first callee);
-    ``step``: what the step's own process compiles meanwhile, before the step: the film
-    Jacobian (first: the film's chain waits for it), the step matrix, the solve and the
-    residual of the corrections, run_block's step size and speed (docs/ROTOR.md "Cold
-    start": how the halves were balanced).  Either process loads what the other compiled
-    first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM (``_jit.INLINE``) are
-    compiled here like the rest; numba ``inline='always'`` ones are not (no use standalone).
+    the rotor's force terms, the journal force's FD Jacobian, run_block's own leaves, the
+    support's force (the step's first callee) and, last, what needs the step part's film
+    Jacobian (the tangent predictor's chain); ``step``: what the step's own process compiles
+    meanwhile, before the step: the step matrix (first: it needs nothing of the film part's,
+    which meanwhile compiles the film force that the film Jacobian calls), the film Jacobian,
+    the solve, the residual of the corrections, run_block's step size and speed
+    (docs/ROTOR.md "Cold start": how the halves were balanced).  Either process loads what
+    the other compiled first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM
+    (``_jit.INLINE``) are compiled here like the rest; numba ``inline='always'`` ones are not
+    (no use standalone).
     """
     import numpy as np
 
@@ -603,39 +655,42 @@ def _leaf_calls(pedestal: bool, model: str) -> tuple[list, list]:
     mid, pack = pack_family_example(model)
     n = K.N_PED if pedestal else K.N
     par, vec, eye = np.zeros(K.N_PAR), np.zeros(n), np.eye(n)
+    faults = par if faulted else None
     ws, piv, jac = K.workspace(n)
     # no film entry point (bearing._dispatch) is called from Python here: compiled so, before
     # its compiled callers, it made the step they are inlined into 7-9 % dearer per step
     # (docs/ROTOR.md "Cold start"); compiled as their callee it does not
-    film = [   # the journal force, the rotor's force terms, then what needs the journal force
+    film = [   # the journal force, the rotor's force terms, the journal force's FD Jacobian
         lambda: K._station(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par),
-        lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy()),
+        lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy(), faults),
         lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
-                                       jac, 0)]
-    if pedestal:        # the pedestals' predictor and solve are numba-inlined into their step
-        film.append(lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()))
-    else:
-        film.append(lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(),
-                                                  jac))
-    film += [   # run_block's own
+                                       jac, 0),
+        # run_block's own
         lambda: K._track_contacts(vec, 0.0, par, np.zeros((4, 5)), np.zeros(4, np.int64),
                                   np.zeros(1, np.int64), np.zeros(2, np.int64),
                                   np.zeros((2, 3))),
-        lambda: K._residual_acc(vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy()),
-        # last, the support's force (its callees are above): the step's first callee, which
-        # its process then loads instead of compiling it at the head of its serial chain
-        (lambda: KP._force_ped(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par, vec.copy()))
-        if pedestal else
-        (lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par, vec.copy()))]
+        lambda: K._residual_acc(vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy())]
+    # the support's force (its callees are above): the step's first callee, which its process
+    # then loads instead of compiling it at the head of its serial chain
+    if pedestal:        # (the pedestals' predictor and solve are numba-inlined into their step)
+        film += [lambda: KP._looseness(vec, par, vec.copy()),
+                 lambda: KP._force_ped(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
+                                       vec.copy(), faults),
+                 lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy())]
+    else:   # then the tangent predictor's journal forces (they need the step part's film
+        # Jacobian, compiled meanwhile) and the solve
+        film += [lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
+                                        vec.copy(), faults),
+                 lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(),
+                                               jac),
+                 lambda: K._solve_step(vec, ws, piv)]
     step = [
-        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
-        (lambda: KP._looseness(vec, par, vec.copy())) if pedestal
-        else (lambda: K._factor_journals(ws, piv, jac, 1.0, True)),
-        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
+        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
+        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0)]
     if not pedestal:
-        step += [lambda: K._solve_step(vec, ws, piv),
+        step += [lambda: K._factor_journals(ws, piv, jac, 1.0, True),
                  lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
-    step += [   # run_block's step size and speed (the film part has the support's force)
+    step += [   # run_block's step size and speed
         lambda: K.step_size(1.0, par),
         lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
     return film, step
@@ -689,7 +744,8 @@ class LiveBackend:
                  log=print):
         sim_params = [f'{k}:={_ros_value(v)}' for k, v in scenario.simulator.items()]
         self.rig = Rig(out, mcap_path, config=scenario.config, bearing=scenario.bearing,
-                       sim_params=sim_params, startup_timeout=startup_timeout, tag='scenario')
+                       sim_params=sim_params, faults=fault_plan(scenario),
+                       startup_timeout=startup_timeout, tag='scenario')
         self.log = log
         self.session: Session | None = None
         self.labels: LabelPublisher | None = None
