@@ -91,12 +91,24 @@ def return_distances(pts: np.ndarray, max_period: int) -> np.ndarray:
         return d
     # every period at once: the pairs (j, j + n) of all n in one gather, the largest
     # distance per period by reduceat (the same elementwise arithmetic as one period alone)
-    lens = m - np.arange(1, top + 1)
-    j = np.arange(lens.sum()) - np.repeat(np.cumsum(lens) - lens, lens)
-    n = np.repeat(np.arange(1, top + 1), lens)
-    dist = np.sqrt(((pts[j + n] - pts[j]) ** 2).sum(axis=1))
-    d[:top] = np.maximum.reduceat(dist, np.cumsum(lens) - lens)
+    j, jn, starts = _return_pairs(m, top)
+    dist = np.sqrt(((pts[jn] - pts[j]) ** 2).sum(axis=1))
+    d[:top] = np.maximum.reduceat(dist, starts)
     return d
+
+
+@lru_cache(maxsize=64)
+def _return_pairs(m: int, top: int) -> tuple:
+    """(j, j + n, where each n's pairs start) of :func:`return_distances`, n = 1..top, for m
+    points (read-only; cached: the analyzer's records have a few lengths).
+    """
+    lens = m - np.arange(1, top + 1)
+    starts = np.cumsum(lens) - lens
+    j = np.arange(lens.sum()) - np.repeat(starts, lens)
+    jn = j + np.repeat(np.arange(1, top + 1), lens)
+    for a in (j, jn, starts):
+        a.setflags(write=False)
+    return j, jn, starts
 
 
 def _return_distance(pts: np.ndarray, n: int) -> float:
@@ -248,12 +260,38 @@ def zero_one_k(phi) -> float:
         return 0.0
     _c, cos_arg, sin_arg, osc_num, osc_den = chaos._tables(
         n, 100, chaos.DEFAULT_SEED, (np.pi / 5, 4 * np.pi / 5))
-    n_cut = max(n // 10, 3)
-    lags = np.arange(1, n_cut + 1)
-    lc = lags - lags.mean()
+    n_cut, lc = _k01_lags(n)
     k = _k01_compiled()(phi, cos_arg, sin_arg, osc_num, osc_den, lc, n_cut,
                         np.empty(4 * n + cos_arg.shape[0] + n_cut))
     return chaos.zero_one_test(phi) if math.isnan(k) else float(k)
+
+
+def _clip01(v: float) -> float:
+    """``float(np.clip(v, 0, 1))`` of a float (NaN stays NaN), without numpy's per-call cost."""
+    v = float(v)
+    return v if math.isnan(v) else (0.0 if v < 0.0 else (1.0 if v > 1.0 else v))
+
+
+def _median_small(vals: list) -> float:
+    """``float(np.median(vals))`` of one or two floats (the 0-1 test's K per coordinate), else
+    np.median itself.
+    """
+    if len(vals) == 1:
+        return float(vals[0])
+    if len(vals) == 2:
+        a, b = float(vals[0]), float(vals[1])
+        return math.nan if math.isnan(a) or math.isnan(b) else (a + b) / 2.0
+    return float(np.median(vals))
+
+
+@lru_cache(maxsize=16)
+def _k01_lags(n: int) -> tuple:
+    """(n_cut, the lags 1..n_cut less their mean) of :func:`zero_one_k` for n points; not to
+    be written to (left writeable: the compiled kernel's signature has a writeable array).
+    """
+    n_cut = max(n // 10, 3)
+    lags = np.arange(1, n_cut + 1)
+    return n_cut, lags - lags.mean()
 
 
 def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
@@ -280,6 +318,21 @@ def _rationals(max_period: int, top: float) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=64)
+def _order_axis(n: int, fs: float, running_hz: float) -> tuple:
+    """(orders of the rfft bins of n samples at ``fs`` [Hz], running speed ``running_hz``
+    [Hz]; the synchronous band, +-2 bins around every integer order, as an array and as a
+    tuple of bools) of :func:`spectral_evidence`, read-only (cached: a steady speed classifies
+    one record length again and again).
+    """
+    orders = np.fft.rfftfreq(n, 1.0 / fs) / running_hz
+    res = orders[1] if n > 1 else 1.0
+    sync = np.abs(orders - np.round(orders)) <= 2.5 * res
+    for a in (orders, sync):
+        a.setflags(write=False)
+    return orders, sync, tuple(sync.tolist())
+
+
 def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
                       n_lines: int = 12) -> dict:
     """Line structure of the spectrum of ``x`` (any unit).
@@ -296,7 +349,7 @@ def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
     n = x.size
     w = _hann(n)
     power = np.abs(np.fft.rfft(x * w)) ** 2
-    orders = np.fft.rfftfreq(n, 1.0 / fs) / running_hz
+    orders, sync, sync_bins = _order_axis(n, fs, running_hz)
     res = orders[1] if n > 1 else 1.0                # order resolution of the record
     power[:3] = 0.0                                 # DC and its window leakage
     total = power.sum()
@@ -310,25 +363,31 @@ def spectral_evidence(x, fs: float, running_hz: float, max_period: int = 8,
     if peaks.size == 0:
         return empty
 
+    # (the loop on Python numbers: numpy scalars cost ~1 us per element read)
+    peak_bins, peak_power = peaks.tolist(), power[peaks].tolist()
+    weakest = float(1e-8 * power[peaks[0]])
+    size = power.size
+
     def pick(mask_out):
-        taken = np.zeros(power.size, dtype=bool)
+        taken = np.zeros(size, dtype=bool)
+        taken_bins = bytearray(size)
         chosen = []
-        for k in peaks:
-            if len(chosen) >= n_lines or power[k] < 1e-8 * power[peaks[0]]:
+        for k, pk in zip(peak_bins, peak_power):
+            if len(chosen) >= n_lines or pk < weakest:
                 break
-            if taken[k] or mask_out[k]:
+            if taken_bins[k] or (mask_out is not None and mask_out[k]):
                 continue
-            taken[max(k - 2, 0):min(k + 3, power.size)] = True
-            chosen.append(int(k))
+            lo, hi = max(k - 2, 0), min(k + 3, size)
+            taken[lo:hi] = True
+            taken_bins[lo:hi] = b'\x01' * (hi - lo)
+            chosen.append(k)
         return chosen, taken
 
-    lines, taken = pick(np.zeros(power.size, dtype=bool))
+    lines, taken = pick(None)
     line_fraction = float(power[taken].sum() / total)
-    # synchronous band: +-2 bins around every integer order
-    sync = np.abs(orders - np.round(orders)) <= 2.5 * res
     rest = power[~sync].sum()
     if rest > 1e-6 * total:
-        _, taken_a = pick(sync)
+        _, taken_a = pick(sync_bins)
         async_fraction = float(power[taken_a & ~sync].sum() / rest)
     else:
         async_fraction = 1.0
@@ -419,15 +478,15 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
     else:
         k_vals = [zero_one_k(pts[:, j]) for j in range(pts.shape[1])
                   if m >= 20 and np.ptp(pts[:, j]) > 0]
-        k01 = float(np.median(k_vals)) if k_vals else None
+        k01 = _median_small(k_vals) if k_vals else None
         details['zero_one_K'] = k01
         votes = []                                    # each in [0, 1]: 1 = chaotic
         if k01 is not None:
-            votes.append(float(np.clip(k01, 0.0, 1.0)))
+            votes.append(_clip01(k01))
         if spec is not None:
             # discrete asynchronous spectrum -> 0, continuous -> 1
             lf = spec['async_line_fraction']
-            votes.append(float(np.clip((0.9 - lf) / 0.4, 0.0, 1.0)))
+            votes.append(_clip01((0.9 - lf) / 0.4))
         score = float(np.mean(votes)) if votes else 0.5
         # The 0-1 test decides on its own when it is decisive on enough points: the
         # asynchronous line fraction depends on the record length (a 100-revolution record of
@@ -436,7 +495,7 @@ def classify_motion(poincare_xy, x=None, fs: float | None = None,
         # with K = 0.95.  Quasi-periodic sequences give K < 0.2 from 100 points on (K is
         # unreliable below that, so short records keep the average).
         if k01 is not None and m >= ZERO_ONE_DECISIVE_POINTS and (k01 >= 0.8 or k01 <= 0.2):
-            score = float(np.clip(k01, 0.0, 1.0))
+            score = _clip01(k01)
             details['zero_one_decisive'] = True
         details['chaos_score'] = score
         motion = 'chaotic' if score > 0.5 else 'quasi-periodic'
