@@ -32,6 +32,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import chaos
 
 MOTIONS_NONPERIODIC = ('quasi-periodic', 'chaotic', 'rub')
 ZERO_ONE_DECISIVE_POINTS = 100   # Poincaré points from which a decisive K (<= 0.2, >= 0.8) decides
@@ -251,7 +252,6 @@ def zero_one_k(phi) -> float:
     """:func:`.chaos.zero_one_test` ``(phi)`` with the default frequencies, equal bit for bit
     (see the section comment); dimensionless K.
     """
-    from . import chaos
     phi = np.ascontiguousarray(phi, dtype=float).ravel()
     n = phi.size
     if n < 20 or n > _PAIRWISE_BLOCK:
@@ -302,7 +302,8 @@ def _refined_order(power: np.ndarray, k: int, orders: np.ndarray) -> float:
         a, b, c = np.log(power[k - 1]), np.log(power[k]), np.log(power[k + 1])
         den = a - 2 * b + c
         delta = 0.5 * (a - c) / den if den < 0 else 0.0
-        return float(orders[k] + np.clip(delta, -0.5, 0.5) * (orders[1] - orders[0]))
+        delta = min(max(delta, -0.5), 0.5)          # (np.clip's result, a tenth of its cost)
+        return float(orders[k] + delta * (orders[1] - orders[0]))
     return float(orders[k])
 
 
