@@ -63,12 +63,11 @@ def test_the_two_warm_ups_split_the_steps_helpers_without_overlap(monkeypatch):
     # run_block's own leaves too, so that its compile only loads them
     assert {k + '_track_contacts', k + '_residual_acc'} <= set(film)
     assert {k + 'step_size', k + 'speed_profile'} <= set(step)
-    # neither waits for the other early on: the step part starts with the step matrix (it
-    # calls nothing of the film part's), the film part does everything before what needs the
-    # step part's film Jacobian (the tangent predictor's journal forces); among it the
-    # support's force (the step's first callee, after its callees): the step's process loads
-    # it instead of compiling it at the head of its serial chain
-    assert step[0] == k + '_condense'
+    # neither waits for the other: the step part starts with the film Jacobian, the film
+    # part does everything else before what needs it (the tangent predictor's journal
+    # forces); among it the support's force (the step's first callee, after its callees):
+    # the step's process loads it instead of compiling it at the head of its serial chain
+    assert step[0] == k + '_film_jacobian'
     at = film.index(k + '_journal_forces_jac')
     assert {k + '_force_rigid', k + '_track_contacts', k + '_residual_acc'} <= set(film[:at])
     assert film.index(k + '_force_rigid') > film.index(k + '_force_rotor')

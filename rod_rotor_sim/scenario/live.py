@@ -638,11 +638,11 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
     ``film``: the film warm-up's: the journal force (film + wall; it compiles the film force),
     the rotor's force terms, the journal force's FD Jacobian, run_block's own leaves, the
     support's force (the step's first callee) and, last, what needs the step part's film
-    Jacobian (the tangent predictor's chain); ``step``: what the step's own process compiles
-    meanwhile, before the step: the step matrix (first: it needs nothing of the film part's,
-    which meanwhile compiles the film force that the film Jacobian calls), the film Jacobian,
-    the solve, the residual of the corrections, run_block's step size and speed
-    (docs/ROTOR.md "Cold start": how the halves were balanced).  Either process loads what
+    Jacobian (the tangent predictor's chain) and the solve; ``step``: what the step's own
+    process compiles meanwhile, before the step: the film Jacobian (first: the film part's
+    chain needs it; the film force it calls is the film part's first), the step matrix, the
+    residual of the corrections, run_block's step size and speed (docs/ROTOR.md "Cold
+    start": how the halves were balanced).  Either process loads what
     the other compiled first (``rod_rotor_sim._jit``).  The helpers inlined by LLVM
     (``_jit.INLINE``) are compiled here like the rest; numba ``inline='always'`` ones are not
     (no use standalone).
@@ -685,8 +685,8 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
                                                jac),
                  lambda: K._solve_step(vec, ws, piv)]
     step = [
-        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv),
-        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0)]
+        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
+        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
     if not pedestal:
         step += [lambda: K._factor_journals(ws, piv, jac, 1.0, True),
                  lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
