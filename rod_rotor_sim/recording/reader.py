@@ -443,10 +443,15 @@ class McapLog:
                     del raw
                 else:
                     size = np.diff(np.append(off, ci.uncompressed_size)) - HEAD_SIZE
-                for cid in np.unique(ch).tolist():
-                    m = ch == cid
-                    n, lo, hi, nb = len(t[m]), int(t[m].min()), int(t[m].max()), \
-                        int(size[m].sum())
+                # per channel of the chunk at once: grouped by a stable sort on the id
+                cids, counts = np.unique(ch, return_counts=True)
+                by = np.argsort(ch, kind='stable')
+                starts = np.cumsum(counts) - counts
+                t, size = t[by], size[by].astype(np.int64)
+                for cid, n, lo, hi, nb in zip(
+                        cids.tolist(), counts.tolist(), np.minimum.reduceat(t, starts).tolist(),
+                        np.maximum.reduceat(t, starts).tolist(),
+                        np.add.reduceat(size, starts).tolist()):
                     a = acc.get(cid)
                     acc[cid] = [n, lo, hi, nb] if a is None else \
                         [a[0] + n, min(a[1], lo), max(a[2], hi), a[3] + nb]
