@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 
 import numpy as np
 import pytest
@@ -119,7 +120,8 @@ def test_only_subscribed_sample_topics_are_encoded_and_published(rclpy_context):
     ex.add_node(listener)
     try:
         for _ in range(20):                       # nobody listens: nothing is encoded
-            sim._tick()
+            time.sleep(0.002)                     # (a tick without subscribers is ~free:
+            sim._tick()                           # at 1x the grid needs wall time to pass)
         assert sim.published > 0 and not sim._encoders
         got = []
         listener.create_subscription(Vector3Stamped, '/rotor/bearing_b/probes',
@@ -144,7 +146,8 @@ def test_only_subscribed_sample_topics_are_encoded_and_published(rclpy_context):
 def test_derived_topics_go_out_as_the_bytes_of_the_typed_messages(rclpy_context, monkeypatch):
     """speed, keyphasor, waveform and /clock leave the node as pre-serialised CDR
     (RAW_DERIVED) that decodes to exactly the typed messages built from the same core output,
-    byte for byte what rclpy serialises (alignment bytes aside).
+    byte for byte what rclpy serialises (alignment bytes aside); speed, keyphasor and waveform
+    only while subscribed, /clock always.
     """
     from rclpy.parameter import Parameter
     from rclpy.publisher import Publisher
@@ -160,6 +163,12 @@ def test_derived_topics_go_out_as_the_bytes_of_the_typed_messages(rclpy_context,
         # the class's publish (the node's own path: nothing replaced on the instances)
         monkeypatch.setattr(Publisher, 'publish',
                             lambda self, m: sent.setdefault(self.topic_name, []).append(m))
+        for _ in range(40):                       # nobody subscribes: only /clock goes out
+            sim._tick()
+        assert set(sent) == {'/clock'} and sim.core.keyphasor._prev is not None
+        sent.clear()
+        monkeypatch.setattr(Publisher, 'get_subscription_count', lambda self: 1)
+        sim._matched_at = -math.inf               # the counts read again at the next tick
         outs = []
         advance = sim.core.advance
         sim.core.advance = lambda n: outs.append(advance(n)) or outs[-1]

@@ -62,7 +62,14 @@ MAX_TICK_REVS = 64             # and at most this many revolutions per tick (bou
 # baseline of the former behaviour)
 TICK_THREAD = True             # run_node: the tick in its own loop, the executor in a thread
 RAW_DERIVED = True             # speed, keyphasor, waveform, /clock as pre-serialised CDR
-MATCH_CHECK_S = 0.05           # the sample topics' subscriber counts are read this often (wall)
+MATCH_CHECK_S = 0.05           # the data topics' subscriber counts are read this often (wall)
+# Fast DDS: period of a reliable data writer's heartbeat (its default is 3 s).  A reader
+# acknowledges what a heartbeat announces, and only then does a volatile writer drop the
+# acknowledged samples: with 3 s the writer's history stayed full at KEEP_LAST 2000, and
+# removing each acknowledged sample searched it (27 k instructions per 1 kHz message and reader
+# in Fast DDS's receive thread; 3 k with 20 ms).  The history, depth and reliability are the
+# same: a stalled reader is repaired from up to 2000 unacknowledged samples as before.
+WRITER_HEARTBEAT_S = 0.020
 __all__ = ['BEARINGS', 'DISPLACEMENT', 'SWING', 'WAVEFORM_FIELDS', 'SimulatorNode', 'main']
 
 
@@ -120,9 +127,13 @@ class SimulatorNode(Node):
         if self.core.sim.pedestal:     # support.model = pedestal: the housings' velocities
             self._sample_pubs.update({f'{s}/housing_velocity': pub(
                 Vector3Stamped, f'{s}/housing_velocity', qos) for s, _, _ in BEARINGS})
+        # speed, keyphasor and waveform are, like the sample topics, only built and published
+        # while somebody subscribes (/clock and /diagnostics always)
+        self._derived_pubs = {'speed': self.pub_speed, 'keyphasor': self.pub_key,
+                              'waveform': self.pub_wave}
         self._encoders: dict = {}                      # by frame_id, built on first use
         self._wave_cdr = M.WaveformCdr()
-        self._matched: dict = {}                       # sample topic -> subscribers (cached)
+        self._matched: dict = {}                       # data topic -> subscribers (cached)
         self._matched_at = -math.inf
         # the tick (its own loop, run_until_shutdown) and the executor's callbacks (parameter
         # changes, reset, diagnostics) share the core: one of them at a time
@@ -303,16 +314,24 @@ class SimulatorNode(Node):
         test/test_cdr.py); a publish replaced on the instance (tests, tools) gets the typed
         messages of :mod:`~rod_rotor_sim.nodes.simulator_messages` as before.
         """
+        now = time.monotonic()
+        if now - self._matched_at >= MATCH_CHECK_S:
+            self._matched_at = now
+            self._matched = {t: p.get_subscription_count() for t, p in (
+                *self._sample_pubs.items(), *self._derived_pubs.items())}
         if len(out.t_grid):
             self._publish_samples(out)
         raw = RAW_DERIVED
         pub = self.pub_key
-        for t_key, rev in out.keyphasors:
-            pub.publish(M.keyphasor_cdr(t_key, rev) if raw and _native(pub)
-                        else M.keyphasor_msg(t_key, rev))
+        if out.keyphasors and self._wanted_derived('keyphasor'):
+            for t_key, rev in out.keyphasors:
+                pub.publish(M.keyphasor_cdr(t_key, rev) if raw and _native(pub)
+                            else M.keyphasor_msg(t_key, rev))
         pub = self.pub_wave
-        for rows in out.waveform:
-            pub.publish(self._wave_cdr(rows) if raw and _native(pub) else M.waveform_msg(rows))
+        if out.waveform and self._wanted_derived('waveform'):
+            for rows in out.waveform:
+                pub.publish(self._wave_cdr(rows) if raw and _native(pub)
+                            else M.waveform_msg(rows))
         pub = self.pub_clock
         if pub is not None:
             pub.publish(M.clock_cdr(out.t_end) if raw and _native(pub)
@@ -323,15 +342,17 @@ class SimulatorNode(Node):
                 self._last_event_diag = now
                 self._publish_diagnostics(only_contact=True)
 
+    def _wanted_derived(self, topic: str) -> bool:
+        """``speed``, ``keyphasor``, ``waveform``: published while subscribed (a publish
+        replaced on the instance, tests and tools, always).
+        """
+        return bool(self._matched.get(topic)) or not _native(self._derived_pubs[topic])
+
     def _publish_samples(self, out) -> None:
         """The 1 kHz sample topics (one ``Vector3Stamped`` per sample and topic, topic after
         topic) and the ``speed`` samples of one core output.
         """
         calls = {}
-        now = time.monotonic()
-        if now - self._matched_at >= MATCH_CHECK_S:
-            self._matched_at = now
-            self._matched = {t: p.get_subscription_count() for t, p in self._sample_pubs.items()}
 
         def wanted(topic):
             """A topic nobody subscribes to is neither encoded nor published (the usual ROS
@@ -363,7 +384,7 @@ class SimulatorNode(Node):
                     for m in msgs:
                         publish(m)
         pub = self.pub_speed
-        if len(out.speed_rows):
+        if len(out.speed_rows) and self._wanted_derived('speed'):
             if RAW_DERIVED and _native(pub):
                 for _, m in M.speed_samples_cdr(out):
                     pub.publish(m)
@@ -422,8 +443,39 @@ def _native(publisher) -> bool:
     return 'publish' not in vars(publisher)
 
 
+def use_writer_profile() -> str | None:
+    """Have Fast DDS give this process's data writers the :data:`WRITER_HEARTBEAT_S`
+    heartbeat (a default writer profile, ``FASTRTPS_DEFAULT_PROFILES_FILE``, written to a
+    directory of this user's): before the process's first participant, so from ``main``.  A
+    profiles file the user names is left alone.  Returns the file used (None: the user's).
+    """
+    import os
+    import tempfile
+    from pathlib import Path
+    if os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') or os.environ.get(
+            'FASTDDS_DEFAULT_PROFILES_FILE'):
+        return None
+    ns = round(WRITER_HEARTBEAT_S * 1e9)
+    xml = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
+           '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+           '  <data_writer profile_name="rod_rotor_sim_writer" is_default_profile="true">\n'
+           f'    <times><heartbeatPeriod><sec>{ns // 10**9}</sec>'
+           f'<nanosec>{ns % 10**9}</nanosec></heartbeatPeriod></times>\n'
+           '  </data_writer>\n</profiles>\n')
+    folder = Path(tempfile.gettempdir()) / f'rod_rotor_sim-{os.getuid()}'
+    folder.mkdir(mode=0o700, exist_ok=True)
+    path = folder / 'fastdds_simulator_writers.xml'
+    if not path.is_file() or path.read_text() != xml:
+        part = path.with_name(f'{path.name}.{os.getpid()}')
+        part.write_text(xml)
+        os.replace(part, path)                      # whole, whoever else starts now
+    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
+    return str(path)
+
+
 def main(args=None) -> int:
     """Entry point of ``simulator`` / ``ros2 run rod_rotor_sim simulator`` (argv incl. name)."""
+    use_writer_profile()
     return run_node(SimulatorNode, args)
 
 
