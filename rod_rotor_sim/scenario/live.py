@@ -675,8 +675,7 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
     if pedestal:        # (the pedestals' predictor and solve are numba-inlined into their step)
         film += [lambda: KP._looseness(vec, par, vec.copy()),
                  lambda: KP._force_ped(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
-                                       vec.copy(), faults),
-                 lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy())]
+                                       vec.copy(), faults)]
     else:   # then the tangent predictor's journal forces (they need the step part's film
         # Jacobian, compiled meanwhile) and the solve
         film += [lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
@@ -687,7 +686,9 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
     step = [
         lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
         lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
-    if not pedestal:
+    if pedestal:
+        step.append(lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()))
+    else:
         step += [lambda: K._factor_journals(ws, piv, jac, 1.0, True),
                  lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
     step += [   # run_block's step size and speed
