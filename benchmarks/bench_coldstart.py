@@ -2,7 +2,7 @@
 the same start-up with the kernels cached (the baseline), measured in one run.
 
     python -m benchmarks.bench_coldstart [--scenario demo] [--warm-only] [--kernels]
-                                         [--before DIR] [--repeat N]
+                                         [--before DIR] [--repeat N] [--warmups]
 
 Each row starts the live rig of the scenario (recorder, analyzer, monitor, the kernel warm-up
 and the simulator, :class:`~rod_rotor_sim.scenario.live.Rig`) with ``NUMBA_CACHE_DIR`` set to a
@@ -19,6 +19,10 @@ columns say what the start-up itself costs.  ``--kernels``: also the kernel comp
 archive`` of the package alone has neither), the two alternating
 (``--repeat`` pairs), each row in a child process of its own, and the new / before ratios of
 the first sample's wall time and of the CPU by then: the load moves both, the ratio less.
+``--warmups``: instead of the rig, only its two kernel warm-ups, started together into an
+empty cache as the rig starts them, each printing at every stage the user-space instructions
+of its compiling thread (a perf counter; the critical path is the step's process until the
+step is compiled), its CPU and wall seconds; with ``--before DIR`` also DIR's, alternating.
 """
 from __future__ import annotations
 
@@ -90,6 +94,54 @@ def kernels_once(cache: Path) -> tuple[float, float, str]:
     return time.monotonic() - t0, _children_cpu() - cpu0, res.stdout
 
 
+#: a child of --warmups: one warm-up (argv[1]: film or all) with a line per stage
+_WARMUP_STAGES = '''
+import fcntl, os, struct, sys, time
+from benchmarks.bench_support import InstructionCounter
+from rod_rotor_sim.scenario import live
+counter = InstructionCounter()          # opened disabled: reset and enable it (perf ioctls)
+if counter.ok:
+    fcntl.ioctl(counter.fd, 0x2403, 0)
+    fcntl.ioctl(counter.fd, 0x2400, 0)
+t0 = time.monotonic()
+def progress(text):
+    n = struct.unpack('Q', os.read(counter.fd, 8))[0] / 1e9 if counter.ok else float('nan')
+    print(f'{sys.argv[1]:4s} {n:6.2f} G  CPU {time.process_time():5.1f} s  '
+          f'wall {time.monotonic() - t0:5.1f} s  {text}', flush=True)
+(live.warm_up_film if sys.argv[1] == 'film' else live.warm_up)(progress=progress)
+'''
+
+
+def warmups_once(package: Path | None, cache: Path) -> list[str]:
+    """Both warm-ups of the rig (film and all) started together with ``NUMBA_CACHE_DIR=cache``
+    and ``package`` (None: this checkout's) first on the path: their stage lines in the order
+    they came.
+    """
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=os.pathsep.join(
+        str(p) for p in ([package] if package else []) + [root]))
+    procs = [subprocess.Popen([sys.executable, '-c', _WARMUP_STAGES, group], env=env,
+                              stdout=subprocess.PIPE, text=True) for group in ('film', 'all')]
+    lines = []
+    for p in procs:
+        out, _ = p.communicate()
+        if p.returncode != 0:
+            raise SystemExit(f'warm-up: exit {p.returncode}')
+        lines += out.splitlines()
+    return sorted(lines, key=lambda line: float(line.split('wall')[1].split()[0]))
+
+
+def _warmups(args) -> None:
+    rows = [('new', None)] + ([('before', Path(args.before).resolve())] if args.before else [])
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.repeat):
+            for name, pkg in (rows if rep % 2 == 0 else rows[::-1]):
+                print(f'\n{name} #{rep + 1}: both warm-ups into an empty cache, load '
+                      f'{os.getloadavg()[0]:.1f}')
+                for line in warmups_once(pkg, Path(tmp) / f'cache_{name}_{rep}'):
+                    print(f'  {line}')
+
+
 def _print_row(name: str, r: dict, base: dict | None) -> None:
     ratio = f' ({r["first"] / base["first"]:.2f}x warm)' if base else ''
     print(f'\n{name}: first sample {r["first"]:.1f} s{ratio}, load {r["load"]:.1f}')
@@ -158,6 +210,8 @@ def main(argv=None) -> None:
     ap.add_argument('--before', default=None, metavar='DIR',
                     help="also an earlier checkout's package (DIR/rod_rotor_sim), alternating")
     ap.add_argument('--repeat', type=int, default=1, help='--before: pairs (default 1)')
+    ap.add_argument('--warmups', action='store_true',
+                    help="only the rig's two warm-ups: instructions at each stage")
     ap.add_argument('--row', default=None, help=argparse.SUPPRESS)     # a child's one row
     ap.add_argument('--cache', default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -169,6 +223,9 @@ def main(argv=None) -> None:
         return
     print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; scenario '
           f'{sc.name}, bearing {sc.bearing or "(config)"}')
+    if args.warmups:
+        _warmups(args)
+        return
     if args.before:
         _compare(args)
         return
