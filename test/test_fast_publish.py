@@ -171,7 +171,7 @@ def test_derived_topics_go_out_as_the_bytes_of_the_typed_messages(rclpy_context,
         sim._matched_at = -math.inf               # the counts read again at the next tick
         outs = []
         advance = sim.core.advance
-        sim.core.advance = lambda n: outs.append(advance(n)) or outs[-1]
+        sim.core.advance = lambda n, **kw: outs.append(advance(n, **kw)) or outs[-1]
         while len(sent.get('/rotor/waveform', [])) < 3:
             sim._tick()
         expected = {'/rotor/speed': [m for o in outs for _, m in M.speed_samples(o)],
@@ -223,6 +223,40 @@ def test_a_long_advance_splits_its_waveform_rows_into_whole_blocks_in_order():
     assert len(produced) - n == core._wave_n < m
     assert np.array_equal(got[:, :-1], produced[:n])
     assert np.all(np.diff(got[:, 0]) > 0)
+
+
+def test_waveform_counted_only_while_unwanted_resumes_with_the_same_blocks():
+    """advance(waveform=False) (the live node while nobody subscribes to the waveform) counts
+    the waveform samples without computing them: afterwards the blocks are those of a core that
+    computed them throughout (same rows, boundaries and stamps), the one in progress while
+    unwanted is not handed out, and nothing else of the output changes.
+    """
+    from rod_rotor_sim.nodes import ros_params as RP
+    from rod_rotor_sim.nodes.sim_core import SimulatorCore
+    values = {k: s.default for k, s in RP.simulator_specs().items()}
+    values['bearing.model'] = 'short'
+    always, sometimes = SimulatorCore(values), SimulatorCore(values)
+    spr = always.sim.steps_per_rev
+    plan = [(0.6, True), (1.3, False), (0.2, False), (3.1, False), (0.45, True), (2.7, True),
+            (0.3, False), (0.9, True), (4.0, True)]
+    ref, got, unwanted = {}, {}, []
+    for revs, wanted in plan:
+        t_before = sometimes.sim_time
+        a = always.advance(int(revs * spr))
+        b = sometimes.advance(int(revs * spr), waveform=wanted)
+        if not wanted:
+            unwanted.append((t_before, b.t_end))
+        assert np.array_equal(a.grid, b.grid) and a.keyphasors == b.keyphasors
+        ref.update({blk[0, 0]: blk for blk in a.waveform})
+        if not wanted:
+            assert b.waveform == []
+        got.update({blk[0, 0]: blk for blk in b.waveform})
+    assert len(got) >= 5 and set(got) < set(ref)
+    assert all(np.array_equal(blk, ref[t0]) for t0, blk in got.items())
+    # missing: exactly the blocks with a sample in an advance that did not want them
+    for t0, blk in ref.items():
+        hit = any(blk[0, 0] <= te and blk[-1, 0] > ts for ts, te in unwanted)
+        assert (t0 not in got) == hit, t0
 
 
 def _cubic_interp_gathered(x, y, xq):

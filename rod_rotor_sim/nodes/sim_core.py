@@ -117,7 +117,8 @@ class SimulatorCore:
         self.block_samples = self.values['waveform.block_samples'] or WAVEFORM_SAMPLES_PER_REV
         self.wave = WaveformResampler(WAVEFORM_SAMPLES_PER_REV, self.sim.steps_per_rev)
         self._wave_rows: list[np.ndarray] = []
-        self._wave_n = 0
+        self._wave_n = 0               # rows of the block in progress (held or missing)
+        self._wave_missing = 0         # of them, the first ones not computed (advance)
         self.in_contact = False
         self.contact_events = 0
         self.last_contact: dict | None = None
@@ -192,9 +193,12 @@ class SimulatorCore:
             return 0
         return max(0, math.ceil((t_target - self.sim_time) / dt - 1e-9))
 
-    def advance(self, n: int) -> Output | None:
+    def advance(self, n: int, waveform: bool = True) -> Output | None:
         """Integrate ``n`` steps and derive every published quantity; None while paused after
-        a divergence that the retries could not heal (see :meth:`reset`).
+        a divergence that the retries could not heal (see :meth:`reset`).  ``waveform``
+        False (the live node while nobody subscribes to it): the waveform samples are only
+        counted, not computed; the block in progress then is not handed out, the next ones
+        are, with the rows and boundaries they have when computed throughout.
         """
         if self.paused_reason or n <= 0:
             return None
@@ -208,7 +212,7 @@ class SimulatorCore:
             if block is None:
                 return None
         self._last_good = good
-        return self._derive(block)
+        return self._derive(block, waveform)
 
     def _retry(self, good, n: int, message: str):
         """Self-healing: integrate the failed span again from the last good state with finer
@@ -283,7 +287,7 @@ class SimulatorCore:
         return True, 'restarted ' + how + (f' (was: {was})' if was else '')
 
     # ------------------------------------------------------------------ derived quantities
-    def _derive(self, block) -> Output:
+    def _derive(self, block, waveform: bool = True) -> Output:
         t = np.asarray(block.t, dtype=float) + self._t_offset
         angle = np.asarray(block.angle, dtype=float) + self._a_offset
         q = np.asarray(block.q, dtype=float)
@@ -316,7 +320,15 @@ class SimulatorCore:
         # waveform: WAVEFORM_SAMPLES_PER_REV samples per revolution (cubic from the steps);
         # contact from the interpolated journals, as the core flags its own samples
         blocks = []
-        tw, yw = self.wave.push(t, samples.take(_WAVE_FROM_GRID, axis=1))
+        m = self.block_samples
+        if not waveform:
+            # counted only: rows of the block in progress are missing, whole blocks vanish
+            skipped = self.wave.skip(t, samples[:, _WAVE_FROM_GRID])
+            self._wave_n = (self._wave_n + skipped) % m
+            self._wave_missing = self._wave_n
+            self._wave_rows = []
+            return Output(tg, yg, volts, speed_rows, keys, blocks, float(t[-1]), new_events)
+        tw, yw = self.wave.push(t, samples[:, _WAVE_FROM_GRID])
         if len(tw):
             c, rub = self.sim.scales.clearance, self.sim.dm.rub_eps
             rows = np.empty((len(tw), len(WAVEFORM_FIELDS)))
@@ -326,11 +338,14 @@ class SimulatorCore:
                            | (np.hypot(yw[:, 12], yw[:, 13]) > rub * c))
             self._wave_rows.append(rows)
             self._wave_n += len(tw)
-        if self._wave_n >= self.block_samples:
+        if self._wave_n >= m:
             # one concatenation per call, then the blocks as row slices (a vstack per block
             # copied the rest again each time: quadratic in the blocks of a long tick)
             data = np.vstack(self._wave_rows)
-            m = self.block_samples
+            if self._wave_missing:       # the first block lacks its head: not handed out
+                data = data[m - self._wave_missing:]
+                self._wave_n -= m
+                self._wave_missing = 0
             nb = self._wave_n // m
             blocks = [np.ascontiguousarray(data[i * m:(i + 1) * m], dtype=np.float64)
                       for i in range(nb)]

@@ -128,7 +128,8 @@ class SimulatorNode(Node):
             self._sample_pubs.update({f'{s}/housing_velocity': pub(
                 Vector3Stamped, f'{s}/housing_velocity', qos) for s, _, _ in BEARINGS})
         # speed, keyphasor and waveform are, like the sample topics, only built and published
-        # while somebody subscribes (/clock and /diagnostics always)
+        # while somebody subscribes (/clock and /diagnostics always); the waveform's samples
+        # are then not even computed (SimulatorCore.advance(waveform=False))
         self._derived_pubs = {'speed': self.pub_speed, 'keyphasor': self.pub_key,
                               'waveform': self.pub_wave}
         self._encoders: dict = {}                      # by frame_id, built on first use
@@ -203,7 +204,8 @@ class SimulatorNode(Node):
         if n > 0:
             t0 = time.thread_time()
             was_paused = bool(core.paused_reason)
-            out = core.advance(n)
+            self._read_matched(now)
+            out = core.advance(n, waveform=self._wanted_derived('waveform'))
             if out is None:
                 if core.paused_reason and not was_paused:
                     self._publish_diagnostics()
@@ -314,11 +316,6 @@ class SimulatorNode(Node):
         test/test_cdr.py); a publish replaced on the instance (tests, tools) gets the typed
         messages of :mod:`~rod_rotor_sim.nodes.simulator_messages` as before.
         """
-        now = time.monotonic()
-        if now - self._matched_at >= MATCH_CHECK_S:
-            self._matched_at = now
-            self._matched = {t: p.get_subscription_count() for t, p in (
-                *self._sample_pubs.items(), *self._derived_pubs.items())}
         if len(out.t_grid):
             self._publish_samples(out)
         raw = RAW_DERIVED
@@ -341,6 +338,13 @@ class SimulatorNode(Node):
             if now - self._last_event_diag > 0.1:      # rate-limit event bursts to 10 Hz
                 self._last_event_diag = now
                 self._publish_diagnostics(only_contact=True)
+
+    def _read_matched(self, now: float) -> None:
+        """The data topics' subscriber counts, read again when ``MATCH_CHECK_S`` old."""
+        if now - self._matched_at >= MATCH_CHECK_S:
+            self._matched_at = now
+            self._matched = {t: p.get_subscription_count() for t, p in (
+                *self._sample_pubs.items(), *self._derived_pubs.items())}
 
     def _wanted_derived(self, topic: str) -> bool:
         """``speed``, ``keyphasor``, ``waveform``: published while subscribed (a publish

@@ -170,10 +170,30 @@ class WaveformResampler:
         """Add integration samples ``t`` (n,), ``y`` (n, k) (one per step); return the
         waveform sample times (m,) and values (m, k) up to ``t[-1]``.
         """
-        t = np.asarray(t, dtype=float)
         y = np.asarray(y, dtype=float).reshape(len(t), -1)
-        if len(t) == 0:
+        span = self._take(t, y)
+        if span is None:
             return np.empty(0), np.empty((0, y.shape[1]))
+        ts, ys, us, j_first, j_last = span
+        uj = np.arange(j_first, j_last + 1, dtype=float)
+        np.minimum(np.maximum(uj, us[0], out=uj), us[-1], out=uj)      # np.clip's result
+        tj = np.interp(uj, us, ts)
+        return tj, _interp(ts, np.ascontiguousarray(ys, dtype=float), tj)
+
+    def skip(self, t: np.ndarray, y: np.ndarray) -> int:
+        """:meth:`push` without computing the samples: the same state afterwards (the next
+        push gives what it would have given), returns how many samples were passed over.
+        """
+        span = self._take(t, np.asarray(y, dtype=float).reshape(len(t), -1))
+        return 0 if span is None else span[4] - span[3] + 1
+
+    def _take(self, t, y):
+        """Join new samples to the carried ones: (t, y, u, first, last sample index due), or
+        None when none is due.
+        """
+        t = np.asarray(t, dtype=float)
+        if len(t) == 0:
+            return None
         if self._u is None:            # the first sample ever is waveform sample 0
             u = self._du * np.arange(len(t))
         else:
@@ -184,12 +204,9 @@ class WaveformResampler:
         j_first = max(self._j, math.ceil(us[0] - 1e-9))
         j_last = math.floor(us[-1] + 1e-9)
         if j_last < j_first:
-            return np.empty(0), np.empty((0, y.shape[1]))
-        uj = np.arange(j_first, j_last + 1, dtype=float)
-        np.minimum(np.maximum(uj, us[0], out=uj), us[-1], out=uj)      # np.clip's result
-        tj = np.interp(uj, us, ts)
+            return None
         self._j = j_last + 1
-        return tj, _interp(ts, np.ascontiguousarray(ys, dtype=float), tj)
+        return ts, ys, us, j_first, j_last
 
 
 class KeyphasorDetector:
