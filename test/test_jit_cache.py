@@ -283,3 +283,43 @@ def test_the_table_familys_film_entry_points_compile_no_analytic_film(tmp_path):
     assert res.returncode == 0, res.stderr
     n = json.loads(res.stdout.strip().splitlines()[-1])
     assert n == {'short_rt': 0, 'long_rt': 0, 'paper_rt': 0, 'fast_rt': 1, 'fast_xy_jac': 1}
+
+
+FAULT_FREE = """
+import json
+import numpy as np
+from rod_rotor_sim.rotor import _kernels as K
+par, q = np.zeros(K.N_PAR), np.zeros(K.N)
+K._force_rotor(q, q, 1.0, 0.0, 0.0, q, par, q.copy(), None)       # a rotor without faults
+terms = (K._bow, K._coupling, K._breathing)
+n = [[len(f.signatures) for f in terms]]
+K._force_rotor(q, q, 1.0, 0.0, 0.0, q, par, q.copy(), par)        # one with a fault on
+n.append([len(f.signatures) for f in terms])
+print(json.dumps(n))
+"""
+
+
+@pytest.mark.timeout(300)
+def test_a_rotor_without_faults_compiles_no_fault_terms(tmp_path):
+    # faults=None: the branch is pruned before typing (docs/ROTOR.md "Cold start", third
+    # pass); an empty cache, so that this process compiles (a loaded caller types no callee)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'cache'), PYTHONPATH=str(ROOT))
+    res = subprocess.run([sys.executable, '-c', FAULT_FREE], capture_output=True, text=True,
+                         env=env, cwd=ROOT, timeout=280)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout.strip().splitlines()[-1]) == [[0, 0, 0], [1, 1, 1]]
+
+
+def test_the_compiled_forces_faults_argument():
+    # par when a rotor fault is on (the force reads its slots there), else None
+    import numpy as np
+
+    from rod_rotor_sim.rotor import _kernels as K
+    from rod_rotor_sim.rotor import faults
+    par = np.zeros(K.N_PAR)
+    assert faults.active(par) is None
+    for flag in (K.P_BOW_ON, K.P_MIS_ON, K.P_CR_MODEL):
+        on = par.copy()
+        on[flag] = 1.0
+        assert faults.active(on) is on
+
