@@ -322,4 +322,3 @@ def test_the_compiled_forces_faults_argument():
         on = par.copy()
         on[flag] = 1.0
         assert faults.active(on) is on
-
