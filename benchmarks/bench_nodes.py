@@ -336,6 +336,9 @@ def _measure_sim_per_sim_s(probe, env, cmd, seconds) -> dict:
     """
     res = {}
     for rtf in ('1.0', '0.0'):
+        # the previous simulator gone first: under load one still shutting down published its
+        # pacing status beside this one's (a negative simulated span in a pass)
+        probe.spin_for(30.0, until=lambda: probe.node.count_publishers('/rotor/keyphasor') == 0)
         counter = InstructionCounter()
         p = _start(counter.command(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}']),
                    env)
@@ -358,6 +361,8 @@ def _measure_sim_per_sim_s(probe, env, cmd, seconds) -> dict:
                     pass
             _stop(p)
         cpu, sim, wall = c1['sim'] - c0['sim'], s1 - s0, w1 - w0
+        if not sim > 0.0:              # marks of two processes: no figure rather than a wrong one
+            sim = math.nan
         instructions = counter.finish()
         st = stream_stats(probe.rx['disp'], seconds, grid=1e-3)
         if rtf == '1.0':
