@@ -134,6 +134,10 @@ def test_the_pedestal_warm_ups_call_no_numba_inlined_helper(monkeypatch):
     assert film and step and not set(film) & set(step)
     kp = 'rod_rotor_sim.rotor._kernels_ped.'
     assert film.index(kp + '_force_ped') > film.index(kp + '_looseness')     # its callee
+    # the pedestal step's own helpers (LLVM-inlined), beforehand: not in its serial compile
+    assert {kp + name for name in ('_journal_forces_jac_ped', '_factor_journals_ped',
+                                   '_solve_step_ped')} <= set(film + step)
+    assert film[-1] == kp + '_journal_forces_jac_ped'       # it needs the film Jacobian
     assert not numba_inlined & set(film + step)
 
 

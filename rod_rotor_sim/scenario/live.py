@@ -672,10 +672,22 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
         lambda: K._residual_acc(vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy())]
     # the support's force (its callees are above): the step's first callee, which its process
     # then loads instead of compiling it at the head of its serial chain
-    if pedestal:        # (the pedestals' predictor and solve are numba-inlined into their step)
+    step = [
+        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
+        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
+    # run_block's step size and speed
+    speed = [lambda: K.step_size(1.0, par), lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
+    if pedestal:    # the pedestal step's own helpers too (their chain compiled them itself)
         film += [lambda: KP._looseness(vec, par, vec.copy()),
                  lambda: KP._force_ped(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
-                                       vec.copy(), faults)]
+                                       vec.copy(), faults),
+                 lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()),
+                 *speed,
+                 # last: it needs the step part's film Jacobian
+                 lambda: KP._journal_forces_jac_ped(vec, vec, 1.0, mid, pack, par,
+                                                    vec.copy(), jac)]
+        step += [lambda: KP._factor_journals_ped(ws, piv, jac, 1.0, True),
+                 lambda: KP._solve_step_ped(vec, ws, piv)]
     else:   # then the tangent predictor's journal forces (they need the step part's film
         # Jacobian, compiled meanwhile) and the solve
         film += [lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
@@ -683,17 +695,9 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
                  lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(),
                                                jac),
                  lambda: K._solve_step(vec, ws, piv)]
-    step = [
-        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
-        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
-    if pedestal:
-        step.append(lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()))
-    else:
         step += [lambda: K._factor_journals(ws, piv, jac, 1.0, True),
-                 lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy())]
-    step += [   # run_block's step size and speed
-        lambda: K.step_size(1.0, par),
-        lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
+                 lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
+                 *speed]
     return film, step
 
 
