@@ -336,9 +336,11 @@ def _measure_sim_per_sim_s(probe, env, cmd, seconds) -> dict:
     """
     res = {}
     for rtf in ('1.0', '0.0'):
-        # the previous simulator gone first: under load one still shutting down published its
-        # pacing status beside this one's (a negative simulated span in a pass)
+        # the previous simulator gone and its last statuses taken first: they arrived while
+        # this process waited for it to end, and the first pacing mark of the next pass paired
+        # one of them with the new simulator's (a negative simulated span, twice under load)
         probe.spin_for(30.0, until=lambda: probe.node.count_publishers('/rotor/keyphasor') == 0)
+        probe.spin_for(0.5)
         counter = InstructionCounter()
         p = _start(counter.command(cmd + ['--ros-args', '-p', f'real_time_factor:={rtf}']),
                    env)
