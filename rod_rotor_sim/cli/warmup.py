@@ -1,5 +1,6 @@
-"""``rod-rotor-sim warmup [--config FILE] [--bearing MODEL ...] [--group all|film]``: compile the
-numba kernels of the rig's simulator into the on-disk cache, once after an install.
+"""``rod-rotor-sim warmup [--config FILE] [--bearing MODEL ...] [--group all|film]
+[--faults off|start|later]``: compile the numba kernels of the rig's simulator into the on-disk
+cache, once after an install.
 
 The first run after an install compiles the rotor and film kernels (about 20 CPU seconds);
 every later process loads them from the cache in about a second.  ``make venv`` runs this once.
@@ -8,7 +9,9 @@ The live rig runs two of them beside the recorder's and analyzer's start-up, one
 more than half of the step's leaf kernels, then the analyzer's 0-1 test at a low priority) and
 the default ``--group all`` (the step's other leaf kernels and the simulator's step, which
 loads the film group's results when it gets to them: ``rod_rotor_sim._jit``), both for the
-scenario's ``--support`` model and ``--bearing`` (its pack family's kernels); the simulator
+scenario's ``--support`` model and ``--bearing`` (its pack family's kernels) and with or
+without the rotor faults' terms (``--faults``: a rotor without faults compiles none of them;
+``later``: those too, after the step, for a phase that turns a fault on); the simulator
 process itself only loads.  Prints one line per stage, group and model with its time.
 """
 from __future__ import annotations
