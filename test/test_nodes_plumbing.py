@@ -200,3 +200,29 @@ def test_waveform_resampler_keeps_256_samples_per_revolution_at_any_step():
     t2 = t1[-1] + np.arange(1, 241) / (240 * f)
     b, _ = wr.push(t2, t2[:, None])
     np.testing.assert_allclose(np.diff(np.concatenate((a, b))), 1 / (256 * f), rtol=1e-9)
+
+
+def test_the_simulator_names_its_writer_profile_unless_the_user_names_one(monkeypatch, tmp_path):
+    """The simulator's main gives Fast DDS a default writer profile with the 20 ms heartbeat
+    (written once, whole) unless a profiles file is named already; none where nothing is
+    writable.
+    """
+    import os
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    from rod_rotor_sim.nodes import simulator as S
+    for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE'):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    path = S.use_writer_profile()
+    assert path and os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == path
+    period = ET.parse(path).getroot().find('.//{*}heartbeatPeriod')
+    sec, nsec = (int(period.find(f'{{*}}{k}').text) for k in ('sec', 'nanosec'))
+    assert sec + 1e-9 * nsec == S.WRITER_HEARTBEAT_S == 0.02
+    assert S.use_writer_profile() is None                     # now named: left alone
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE')
+    assert S.use_writer_profile() == path and len(list(tmp_path.rglob('*'))) == 2
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE')
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path / 'missing' / 'deeper'))
+    assert S.use_writer_profile() is None and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ

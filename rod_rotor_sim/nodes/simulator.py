@@ -451,7 +451,8 @@ def use_writer_profile() -> str | None:
     """Have Fast DDS give this process's data writers the :data:`WRITER_HEARTBEAT_S`
     heartbeat (a default writer profile, ``FASTRTPS_DEFAULT_PROFILES_FILE``, written to a
     directory of this user's): before the process's first participant, so from ``main``.  A
-    profiles file the user names is left alone.  Returns the file used (None: the user's).
+    profiles file the user names is left alone.  Returns the file used (None: the user's,
+    or no writable directory).
     """
     import os
     import tempfile
@@ -466,13 +467,16 @@ def use_writer_profile() -> str | None:
            f'    <times><heartbeatPeriod><sec>{ns // 10**9}</sec>'
            f'<nanosec>{ns % 10**9}</nanosec></heartbeatPeriod></times>\n'
            '  </data_writer>\n</profiles>\n')
-    folder = Path(tempfile.gettempdir()) / f'rod_rotor_sim-{os.getuid()}'
-    folder.mkdir(mode=0o700, exist_ok=True)
-    path = folder / 'fastdds_simulator_writers.xml'
-    if not path.is_file() or path.read_text() != xml:
-        part = path.with_name(f'{path.name}.{os.getpid()}')
-        part.write_text(xml)
-        os.replace(part, path)                      # whole, whoever else starts now
+    path = Path(tempfile.gettempdir()) / f'rod_rotor_sim-{os.getuid()}' / (
+        'fastdds_simulator_writers.xml')
+    try:
+        path.parent.mkdir(mode=0o700, exist_ok=True)
+        if not path.is_file() or path.read_text() != xml:
+            part = path.with_name(f'{path.name}.{os.getpid()}')
+            part.write_text(xml)
+            os.replace(part, path)                  # whole, whoever else starts now
+    except OSError:                   # no writable temporary directory: Fast DDS's defaults
+        return None
     os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
     return str(path)
 
