@@ -147,6 +147,23 @@ def reserve(*dispatchers, matching=None):
             _release(m)
 
 
+@contextlib.contextmanager
+def claim(dispatcher):
+    """Hold the compile marker of ``dispatcher`` (an ``njit_cached`` function) for the block if
+    it has no cache index and no process holds the marker: yields True then (this process is
+    to compile it now; another that misses it meanwhile waits and loads it), else False
+    (compiled before, being compiled by another process, or not such a function).
+    """
+    marker = getattr(getattr(dispatcher, '_cache', None), '_marker', None)
+    mine = (marker is not None and marker not in _HELD and not has_index(dispatcher)
+            and _hold(marker) and marker in _HELD)
+    try:
+        yield mine
+    finally:
+        if mine:
+            _release(marker)
+
+
 def njit_cached(*dep_files, **options):
     """``numba.njit(cache=True, **options)`` whose cache is also keyed on ``dep_files``."""
     def deco(py_func):

@@ -187,6 +187,40 @@ def test_a_process_waits_for_another_compiling_the_same_function_and_loads_it(tm
     assert out == {'held': True, 'value': 2.5, 'hits': 1, 'misses': 0}
 
 
+CLAIM = '''
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import kern
+from rod_rotor_sim import _jit
+out = []
+with _jit.claim(kern.twice) as mine:
+    out.append(mine)                # no cache index, the marker free: this process's now
+    with _jit.claim(kern.twice) as again:
+        out.append(again)           # held (here): not claimed twice
+    kern.twice(1.25)
+out.append(_jit._HELD == {})        # released after the block
+with _jit.claim(kern.twice) as after:
+    out.append(after)               # compiled: nothing to claim
+with _jit.claim(len) as other:
+    out.append(other)               # not an njit_cached function
+print(json.dumps(out))
+'''
+
+
+@pytest.mark.timeout(300)
+def test_a_warm_up_claims_only_what_is_not_compiled_nor_held(tmp_path):
+    # _jit.claim: how one warm-up takes the not yet started end of the other's list
+    src = tmp_path / 'src'
+    src.mkdir()
+    (src / 'kern.py').write_text(textwrap.dedent(MODULE))
+    (src / 'dep.py').write_text('# dependency\n')
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'cache'), PYTHONPATH=str(ROOT))
+    res = subprocess.run([sys.executable, '-c', CLAIM, str(src)], capture_output=True,
+                         text=True, env=env, cwd=src, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout.strip().splitlines()[-1]) == [True, False, True, False, False]
+
+
 def test_a_released_compile_marker_is_free_again(tmp_path):
     marker = str(tmp_path / 'f.compiling')
     assert _jit._hold(marker) and marker in _jit._HELD

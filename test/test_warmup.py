@@ -109,6 +109,27 @@ def test_the_support_force_is_the_film_warm_ups_the_step_the_steps(monkeypatch):
                 pass
 
 
+def test_a_warm_up_takes_the_other_lists_end_until_it_meets_work_done_or_under_way(
+        monkeypatch):
+    # the two lists end about together whichever process runs faster (_jit.claim: each
+    # function compiled once)
+    from functools import partial
+
+    from rod_rotor_sim import _jit
+    got = []
+
+    class Kernel:
+        def __init__(self, name):
+            self.name = name
+
+        def __call__(self):
+            got.append(self.name)
+    free = {'d', 'e'}           # not started by the list's own process
+    monkeypatch.setattr(_jit, 'claim', lambda f: contextlib.nullcontext(f.name in free))
+    live._take_from_the_end([partial(Kernel(name)) for name in 'abcde'])
+    assert got == ['e', 'd']
+
+
 def test_the_fault_plan_of_the_shipped_scenarios():
     # the rig's warm-ups compile the step with the fault terms only for a rotor that needs it
     from rod_rotor_sim.scenario.timeline import load_scenario

@@ -502,7 +502,9 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     with _reserve_entry(pedestal, model, 'run_block', faulted):
         # while the film warm-up compiles the film force and its Jacobians (what the support's
         # force and the tangent predictor need): the step's other leaf kernels
-        _run_calls(_leaf_calls(pedestal, model, faulted)[1])
+        film, step = _leaf_calls(pedestal, model, faulted)
+        _run_calls(step)
+        _take_from_the_end(film)
         # then the step (it loads the support's force, in its type inference), from centred
         # journals: the static equilibrium (SciPy) is the simulator's own start-up
         progress("the step's leaf kernels")
@@ -600,7 +602,7 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
     model = bearing or values['bearing.model']
     pedestal = (support or values.get('support.model')) == 'pedestal'
     faulted = faults == 'start'
-    film = _leaf_calls(pedestal, model, faulted)[0]
+    film, step = _leaf_calls(pedestal, model, faulted)
     # the support's force is this process's: the step's process and a simulator started
     # beside it wait for it and load it
     with _reserve_entry(pedestal, model, 'force', faulted):
@@ -610,6 +612,7 @@ def warm_up_film(config=None, bearing: str | None = None, support: str | None = 
         # then the journal force's chain, run_block's own leaves and the support's force;
         # the step's own process compiles the rest meanwhile
         _run_calls(film[1:])
+        _take_from_the_end(step)
     progress("the journal force, its Jacobian, the support's force and the step's other "
              "leaf kernels")
     # the simulator's resampling onto the publish grid and the waveform (its first tick)
@@ -647,6 +650,8 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
     (``_jit.INLINE``) are compiled here like the rest; numba ``inline='always'`` ones are not
     (no use standalone).
     """
+    from functools import partial
+
     import numpy as np
 
     from rod_rotor_sim.bearing.models import pack_family_example
@@ -659,46 +664,60 @@ def _leaf_calls(pedestal: bool, model: str, faulted: bool = False) -> tuple[list
     ws, piv, jac = K.workspace(n)
     # no film entry point (bearing._dispatch) is called from Python here: compiled so, before
     # its compiled callers, it made the step they are inlined into 7-9 % dearer per step
-    # (docs/ROTOR.md "Cold start"); compiled as their callee it does not
+    # (docs/ROTOR.md "Cold start"); compiled as their callee it does not.  Each call a
+    # partial of its compiled function (``.func``: _take_from_the_end claims it)
     film = [   # the journal force, the rotor's force terms, the journal force's FD Jacobian
-        lambda: K._station(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par),
-        lambda: K._force_rotor(vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy(), faults),
-        lambda: K._station_fd_jacobian(0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
-                                       jac, 0),
+        partial(K._station, 0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par),
+        partial(K._force_rotor, vec, vec, 1.0, 0.0, 0.0, vec, par, vec.copy(), faults),
+        partial(K._station_fd_jacobian, 0.1, 0.2, 0.01, 0.02, 0.0, 0.0, 1.0, mid, pack, par,
+                jac, 0),
         # run_block's own
-        lambda: K._track_contacts(vec, 0.0, par, np.zeros((4, 5)), np.zeros(4, np.int64),
-                                  np.zeros(1, np.int64), np.zeros(2, np.int64),
-                                  np.zeros((2, 3))),
-        lambda: K._residual_acc(vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy())]
-    # the support's force (its callees are above): the step's first callee, which its process
-    # then loads instead of compiling it at the head of its serial chain
+        partial(K._track_contacts, vec, 0.0, par, np.zeros((4, 5)), np.zeros(4, np.int64),
+                np.zeros(1, np.int64), np.zeros(2, np.int64), np.zeros((2, 3))),
+        partial(K._residual_acc, vec, vec, 1.0, vec, vec, eye, eye, 0.0, par, vec.copy())]
     step = [
-        lambda: K._film_jacobian(0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
-        lambda: K._condense(1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
+        partial(K._film_jacobian, 0.1, 0.2, 0.01, 0.02, 1.0, mid, pack, par, jac, 0),
+        partial(K._condense, 1.0, 1.0, 1.0, 0.0, eye, eye * 0.0, eye, par, ws, piv)]
     # run_block's step size and speed
-    speed = [lambda: K.step_size(1.0, par), lambda: K.speed_profile(1.0, 1.0, 0.0, 0.01)]
+    speed = [partial(K.step_size, 1.0, par), partial(K.speed_profile, 1.0, 1.0, 0.0, 0.01)]
+    # then the support's force (its callees are above): the step's first callee, which its
+    # process then loads instead of compiling it at the head of its serial chain
     if pedestal:    # the pedestal step's own helpers too (their chain compiled them itself)
-        film += [lambda: KP._looseness(vec, par, vec.copy()),
-                 lambda: KP._force_ped(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
-                                       vec.copy(), faults),
-                 lambda: KP._residual_acc_ped(vec, vec, vec, vec, eye, eye, vec.copy()),
+        film += [partial(KP._looseness, vec, par, vec.copy()),
+                 partial(KP._force_ped, vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
+                         vec.copy(), faults),
+                 partial(KP._residual_acc_ped, vec, vec, vec, vec, eye, eye, vec.copy()),
                  *speed,
                  # last: it needs the step part's film Jacobian
-                 lambda: KP._journal_forces_jac_ped(vec, vec, 1.0, mid, pack, par,
-                                                    vec.copy(), jac)]
-        step += [lambda: KP._factor_journals_ped(ws, piv, jac, 1.0, True),
-                 lambda: KP._solve_step_ped(vec, ws, piv)]
+                 partial(KP._journal_forces_jac_ped, vec, vec, 1.0, mid, pack, par,
+                         vec.copy(), jac)]
+        step += [partial(KP._factor_journals_ped, ws, piv, jac, 1.0, True),
+                 partial(KP._solve_step_ped, vec, ws, piv)]
     else:   # then the tangent predictor's journal forces (they need the step part's film
         # Jacobian, compiled meanwhile) and the solve
-        film += [lambda: K._force_rigid(vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
-                                        vec.copy(), faults),
-                 lambda: K._journal_forces_jac(vec, vec, 1.0, mid, pack, par, vec.copy(),
-                                               jac),
-                 lambda: K._solve_step(vec, ws, piv)]
-        step += [lambda: K._factor_journals(ws, piv, jac, 1.0, True),
-                 lambda: K._residual_acc_d(vec, vec, vec, vec, eye, eye, vec.copy()),
+        film += [partial(K._force_rigid, vec, vec, 1.0, 0.0, 0.0, mid, pack, vec, par,
+                         vec.copy(), faults),
+                 partial(K._journal_forces_jac, vec, vec, 1.0, mid, pack, par, vec.copy(),
+                         jac),
+                 partial(K._solve_step, vec, ws, piv)]
+        step += [partial(K._factor_journals, ws, piv, jac, 1.0, True),
+                 partial(K._residual_acc_d, vec, vec, vec, vec, eye, eye, vec.copy()),
                  *speed]
     return film, step
+
+
+def _take_from_the_end(calls) -> None:
+    """Compile what the other warm-up has not started of its list ``calls`` (from
+    :func:`_leaf_calls`), from its end while that one works from its start: both lists then end
+    about together whichever process the machine runs faster.  Each function is compiled once
+    (its compile marker, ``_jit.claim``); stops at the first one compiled or being compiled.
+    """
+    from rod_rotor_sim import _jit
+    for call in reversed(calls):
+        with _jit.claim(getattr(call, 'func', None)) as mine:
+            if not mine:
+                return
+            _run_calls([call])
 
 
 def _run_calls(calls) -> None:
