@@ -226,3 +226,13 @@ def test_the_simulator_names_its_writer_profile_unless_the_user_names_one(monkey
     monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE')
     monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path / 'missing' / 'deeper'))
     assert S.use_writer_profile() is None and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ
+
+
+def test_resamplers_take_a_first_block_of_one_sample():
+    """The node's first tick integrates one step: a block of one sample gives that sample on
+    a grid point (the compiled stencil needs two: the one-sample case is its own).
+    """
+    tj, yw = WaveformResampler(256, 120).push(np.array([0.0]), np.array([[1.0, 2.0, 3.0]]))
+    assert tj.tolist() == [0.0] and yw.tolist() == [[1.0, 2.0, 3.0]]
+    tg, yg = Resampler(1000.0).push(np.array([0.0]), np.array([[5.0, -6.0]]))
+    assert tg.tolist() == [0.0] and yg.tolist() == [[5.0, -6.0]]

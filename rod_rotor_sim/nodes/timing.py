@@ -28,16 +28,16 @@ def cubic_interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
     x = np.ascontiguousarray(x, dtype=float)
     y = np.ascontiguousarray(np.asarray(y, dtype=float).reshape(len(x), -1))
     xq = np.ascontiguousarray(xq, dtype=float)
-    if len(x) == 1:
-        return np.repeat(y[:1], len(xq), axis=0)
     return _interp(x, y, xq)
 
 
 def _interp(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
-    """:func:`cubic_interp` of C-contiguous float64 ``x`` (n >= 2,), ``y`` (n, k), ``xq``
-    (m,): the compiled kernel (nodes/_resample_kernel.py: the NumPy formulation's operations in
-    its order, without its ~30 array calls per call) without the argument conversions.
+    """:func:`cubic_interp` of C-contiguous float64 ``x`` (n,), ``y`` (n, k), ``xq`` (m,):
+    the compiled kernel (nodes/_resample_kernel.py: the NumPy formulation's operations in its
+    order, without its ~30 array calls per call) without the argument conversions.
     """
+    if len(x) == 1:                   # (the kernel needs two samples)
+        return np.repeat(y[:1], len(xq), axis=0)
     global _KERNEL
     if _KERNEL is None:
         from ._resample_kernel import cubic_interp_kernel
