@@ -272,7 +272,10 @@ def test_one_compiled_loop_signature_per_bearing_pack_family():
         sim.advance(2)
         sigs |= set(RK.run_block.signatures)
         family[bearing] = numba.typeof(sim._pack)
-    assert len(sigs) == 2
+    # the fault terms' argument (the last) is None for a rotor without faults or the parameters
+    # (rotor.faults.active): which variant this worker's other tests compiled first varies
+    assert len({sig[:-1] for sig in sigs}) == 2
+    assert len({sig[-1] for sig in sigs}) <= 2
     assert family['fast'] == family['none'] != family['short']
     assert family['short'] == family['long'] == family['paper']
     assert RK.run_block._cache.__class__.__name__ == '_DepsFunctionCache'
