@@ -140,7 +140,8 @@ def test_the_fault_plan_of_the_shipped_scenarios():
     rig = live.Rig('.', 'x.mcap', faults='later')
     cmd = rig.warmup_command()
     assert cmd[cmd.index('--faults') + 1] == 'later'
-    assert '--faults' not in live.Rig('.', 'x.mcap').warmup_command()
+    cmd = live.Rig('.', 'x.mcap').warmup_command()
+    assert cmd[cmd.index('--faults') + 1] == 'off'
 
 
 def test_the_pedestal_warm_ups_call_no_numba_inlined_helper(monkeypatch):

@@ -11,7 +11,8 @@ the default ``--group all`` (the step's other leaf kernels and the simulator's s
 loads the film group's results when it gets to them: ``rod_rotor_sim._jit``), both for the
 scenario's ``--support`` model and ``--bearing`` (its pack family's kernels) and with or
 without the rotor faults' terms (``--faults``: a rotor without faults compiles none of them;
-``later``: those too, after the step, for a phase that turns a fault on); the simulator
+``later``, the default, e.g. ``make venv``'s: those too, after the step, for a phase that turns
+a fault on); the simulator
 process itself only loads.  Prints one line per stage, group and model with its time.
 """
 from __future__ import annotations
@@ -28,10 +29,11 @@ def add_arguments(parser):
                         help='bearing.model to compile (repeatable; default: the config\'s)')
     parser.add_argument('--support', choices=('rigid', 'pedestal'), default=None,
                         help="support.model to compile the step for (default: the config's)")
-    parser.add_argument('--faults', choices=('off', 'start', 'later'), default='off',
-                        help="the rotor faults' terms: off (none on, the default), start (one "
-                             'is on from the start), later (a later phase turns one on: '
-                             'compiled after the step, at a low priority)')
+    parser.add_argument('--faults', choices=('off', 'start', 'later'), default='later',
+                        help="the rotor faults' terms: off (a rotor without faults: none), "
+                             'start (one is on from the start: with them), later (the default: '
+                             'without them, then with them after the step at a low priority, '
+                             'for a phase that turns one on)')
     parser.add_argument('--group', choices=('all', 'film'), default='all',
                         help='all: everything the simulator runs (default); film: only the '
                              'film-force and leaf kernels (a second process beside '

@@ -399,8 +399,7 @@ class Rig:
         cmd += ['--bearing', self.bearing_model()]    # its pack family's kernels
         if self.support():        # the scenario's support model: its own step kernels
             cmd += ['--support', self.support()]
-        if self.faults != 'off':  # the step with the rotor faults' terms: now or later
-            cmd += ['--faults', self.faults]
+        cmd += ['--faults', self.faults]    # the step with the fault terms: now, later, never
         return cmd
 
     def _drain_analyzer(self, quiet_s: float = 1.5, limit_s: float = 30.0) -> None:
