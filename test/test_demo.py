@@ -18,9 +18,12 @@ pytestmark = pytest.mark.ros
 def demo_run(ros_env, tmp_path_factory):
     out = tmp_path_factory.mktemp('demo') / 'demo'
     # the default schedule in simulation time (holds are measured on the speed topic's stamps),
-    # run 3x faster than real time with a 100 Hz sample grid so the recorder stays light
+    # run 2x faster than real time with a 100 Hz sample grid so the recorder stays light (at 3x
+    # the analyzer needed ~100 % of a core: in a CI run on the VM's slow minutes, beside the
+    # other xdist worker, it missed 973 of 2572 blocks and the first plateau had no settled
+    # report, 2026-12-21)
     res = subprocess.run([console_script('rod-rotor-sim'), 'demo', '--out', str(out),
-                          '--sim-arg', 'real_time_factor:=3', '--sim-arg', 'publish_rate_hz:=100'],
+                          '--sim-arg', 'real_time_factor:=2', '--sim-arg', 'publish_rate_hz:=100'],
                          capture_output=True, text=True, timeout=600)
     return out, res
 
@@ -55,7 +58,7 @@ def test_demo_finishes_and_the_printed_counts_are_the_files(demo_run):
     for topic in expected[7:15]:
         assert r[topic] / r['/rotor/speed'] == pytest.approx(2.0, rel=0.1), topic
     assert r['/rotor/keyphasor'] == pytest.approx(r['/rotor/waveform'], rel=0.05)
-    # 4 Poincare points per revolution the analyzer processed (at 3x real time on a shared
+    # 4 Poincare points per revolution the analyzer processed (at 2x real time on a shared
     # 2-core machine it may miss blocks; it counts them as gaps and the summary prints them)
     m = re.search(r'analyzer input: (\d+) waveform blocks analysed \((\d+) recorded, the file '
                   r'from revolution (\d+) on\), (\d+) gaps', text)
