@@ -40,14 +40,19 @@ def test_the_numba_internals_njit_cached_relies_on_exist():
         assert hasattr(caching.FunctionCache, name), name
 
 
-def test_njit_cached_installs_the_keyed_cache_and_the_key_ends_with_the_fingerprint(tmp_path):
+def _plus_one_keyed_on(tmp_path):
+    """(a dependency file, ``x + 1`` compiled with the cache keyed on it)."""
     dep = tmp_path / 'dep.py'
     dep.write_text('X = 1\n')
 
-    def f(x):
+    def plus_one(x):
         return x + 1
 
-    disp = _jit.njit_cached(dep, **_jit.HOT)(f)
+    return dep, _jit.njit_cached(dep, **_jit.HOT)(plus_one)
+
+
+def test_njit_cached_installs_the_keyed_cache_and_the_key_ends_with_the_fingerprint(tmp_path):
+    dep, disp = _plus_one_keyed_on(tmp_path)
     assert isinstance(disp._cache, _jit._DepsFunctionCache)
     assert disp(1.5) == 2.5
     sig = disp.signatures[0]
@@ -61,13 +66,7 @@ def test_njit_cached_installs_the_keyed_cache_and_the_key_ends_with_the_fingerpr
 def test_has_index_counts_only_the_signatures_matching_accepts(tmp_path):
     # the rig's cache check and reserve per bearing pack family (scenario.live)
     import numba
-    dep = tmp_path / 'dep.py'
-    dep.write_text('X = 1\n')
-
-    def plus_one(x):
-        return x + 1
-
-    disp = _jit.njit_cached(dep, **_jit.HOT)(plus_one)
+    _dep, disp = _plus_one_keyed_on(tmp_path)
     assert disp(1.5) == 2.5
     assert _jit.has_index(disp)
     assert _jit.has_index(disp, lambda types: numba.float64 in types)
