@@ -36,24 +36,73 @@ def simulator(spawn, *params, ns='rotor'):
 
 
 class Collector:
-    """Subscriptions in the test process; records (stamp, message) per topic."""
+    """Subscriptions in the test process; records (stamp, message) per topic.
+
+    The subscriptions belong to a node of their own that no executor spins: a thread takes
+    their messages from the middleware every few milliseconds, whatever the test's own thread
+    does meanwhile (waiting for a service, a parameter client's discovery, the GIL-free parts
+    of a slow CI minute).  With the messages taken only inside :meth:`wait`, one message per
+    executor wake-up, the reader's KEEP_LAST 2000 (2 s at 1 kHz) overflowed on a starved
+    2-core machine and the test saw samples "lost" that the simulator had published.  One
+    thread takes every topic's messages in order, so each topic's list keeps the publication
+    order.  They reach ``self.msgs`` only in the test's thread, in :meth:`spin` (so inside
+    :meth:`wait`): between two waits the lists the test reads stand still.  Services and
+    parameter clients run on ``self.node``, spun by :meth:`wait`.
+    """
+
+    TAKE_PERIOD_S = 0.005
 
     def __init__(self, ctx, *procs, name='collector'):
+        import threading
         self.procs = procs
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         self.node = Node(name, context=ctx)
+        self._sub_node = Node(f'{name}_subscriptions', context=ctx)
         self.executor = SingleThreadedExecutor(context=ctx)
         self.executor.add_node(self.node)
         self.msgs = collections.defaultdict(list)
+        self._subs: list = []                  # (subscription, type, topic, keep)
+        self._taken = collections.defaultdict(list)   # taken, not yet in self.msgs
+        self._lock = threading.Lock()          # the taking thread against sub() and spin()
+        self._ctx = ctx
+        self._taker = threading.Thread(target=self._take_forever, name=f'{name} taker',
+                                       daemon=True)
+        self._taker.start()
 
     def sub(self, msg_type, topic, depth=2000, keep=True):
-        def cb(msg, topic=topic):
-            self.msgs[topic].append(msg if keep else None)
-        self.node.create_subscription(msg_type, topic, cb, depth)
+        sub = self._sub_node.create_subscription(msg_type, topic, lambda msg: None, depth)
+        self.msgs[topic]                       # the topic's list exists from now on
+        with self._lock:
+            self._subs.append((sub, msg_type, topic, keep))
+
+    def _take_forever(self):
+        import time
+        while self._ctx.ok():
+            with self._lock:
+                subs = list(self._subs)
+            try:
+                for sub, msg_type, topic, keep in subs:
+                    got = []
+                    with sub.handle:
+                        take = sub.handle.take_message
+                        while (m := take(msg_type, False)) is not None:
+                            got.append(m[0] if keep else None)
+                    if got:
+                        with self._lock:
+                            self._taken[topic] += got
+            except Exception:                  # the context or node is going away
+                if self._ctx.ok():
+                    raise
+                return
+            time.sleep(self.TAKE_PERIOD_S)
 
     def spin(self):
         self.executor.spin_once(timeout_sec=0.05)
+        with self._lock:
+            taken, self._taken = self._taken, collections.defaultdict(list)
+        for topic, got in taken.items():
+            self.msgs[topic] += got
 
     def wait(self, predicate, timeout, what):
         try:

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import time
 
 import pytest
 
@@ -25,8 +24,12 @@ def _subscribe(rclpy_context, topics):
     qos = rclpy.qos.QoSProfile(depth=1000, reliability=rclpy.qos.ReliabilityPolicy.RELIABLE)
     for t in topics:
         typ = Clock if t == '/clock' else Vector3Stamped
-        node.create_subscription(typ, t, lambda m, t=t: got[t].append((time.monotonic(), m)),
-                                 qos)
+        # the publisher's own send time (DDS source timestamp, ns), not when this process got
+        # round to the message: a test process starved for a moment on a loaded machine takes
+        # the first messages late and the rest in a burst, which shortened the span it saw
+        node.create_subscription(
+            typ, t, lambda m, info, t=t: got[t].append((1e-9 * info['source_timestamp'], m)),
+            qos)
     ex = SingleThreadedExecutor(context=rclpy_context)
     ex.add_node(node)
     return node, ex, got
@@ -48,7 +51,8 @@ def test_replay_keeps_scaled_timing_and_publishes_clock(spawn, rclpy_context, tm
     assert rc == 0, out
     xs = [m.vector.x for _, m in got[TOPIC]]
     assert xs == [float(i) for i in range(200)]
-    # rate 0.5 stretches 0.199 s of log to >= 0.398 s of wall time (lower bound only)
+    # rate 0.5 stretches 0.199 s of log to >= 0.398 s of wall time (lower bound only), as
+    # the replay sent them
     span = got[TOPIC][-1][0] - got[TOPIC][0][0]
     assert span >= 0.9 * 0.398, span
     clocks = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in got['/clock']]
