@@ -135,6 +135,55 @@ def test_analyzer_handles_dropped_late_and_speed_changed_blocks(nodes):
     assert values['gaps'] == '1' and values['late_blocks'] == '1'
 
 
+def test_analyzer_works_a_waveform_backlog_off_in_batches_with_the_same_results(
+        nodes, rclpy_context):
+    """Blocks that wait in the subscription's queue (a starved analyzer) are taken and
+    analysed together (push_waveforms); the Poincaré points are those of one-by-one feeding.
+    """
+    import time
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
+    from rod_rotor_sim.nodes.analyzer import AnalyzerNode
+    sim, ana = nodes
+    blocks = waveform_blocks(sim, 40)
+    ref = AnalyzerNode(context=rclpy_context, namespace='/one_by_one')
+    ref_points, points, batches = [], [], []
+    capture(ref.pub_poincare, ref_points)
+    capture(ana.pub_poincare, points)
+    for b in blocks:
+        ref._on_waveform(b)
+    push = ana.sa.push_waveforms
+    ana.sa.push_waveforms = lambda bl: (batches.append(len(bl)), push(bl))[1]
+
+    pub = sim.create_publisher(PointCloud2, '/rotor/waveform_backlog', QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    ana.destroy_subscription(ana.wave_sub)
+    ana.wave_sub = ana.create_subscription(PointCloud2, '/rotor/waveform_backlog',
+                                           ana._on_waveform, QoSProfile(
+                                               depth=100,
+                                               reliability=ReliabilityPolicy.RELIABLE))
+    deadline = time.monotonic() + 10
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for b in blocks:
+        pub.publish(b)
+    time.sleep(0.5)                           # all 40 delivered, none taken yet
+    ex = SingleThreadedExecutor(context=rclpy_context)
+    ex.add_node(ana)
+    deadline = time.monotonic() + 10
+    while sum(batches) < 40 and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.1)
+    ex.remove_node(ana)
+    assert sum(batches) == 40 and max(batches) > 1, batches
+    assert ana.stats['revolutions'] == 40 and ana.stats['gaps'] == 0
+    key = [(p.header.frame_id, p.header.stamp.sec, p.header.stamp.nanosec, p.point.x,
+            p.point.y) for p in points]
+    assert key == [(p.header.frame_id, p.header.stamp.sec, p.header.stamp.nanosec, p.point.x,
+                    p.point.y) for p in ref_points]
+    ref.destroy_node()
+
+
 def test_bearing_wall_contact_is_reported_on_diagnostics(rclpy_context):
     """A wall moved in to eps = 0.5 (rub.clearance_ratio) and a large unbalance: the core's
     contact events become a WARN contact status and the waveform's contact channel.

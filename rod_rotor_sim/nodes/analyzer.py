@@ -43,6 +43,13 @@ from rod_rotor_sim.params.vocabulary import DOF_NAMES
 NODE_NAME = 'rotor_analyzer'
 # waveform blocks the subscription queues while the analyzer is busy
 WAVEFORM_QUEUE = 1000
+# at most this many waveform blocks waiting in the subscription's queue are analysed together
+# (StreamAnalyzer.push_waveforms, the offline engine's batch path: the same results as one by
+# one, at a fraction of the cost per block).  An analyzer that keeps up sees one block per
+# callback as before; one starved by a loaded machine works its backlog off in batches
+# instead of falling further behind until the queue overflows (a CI run at 2x real time
+# lost 973 of 2572 blocks one at a time, 2026-12-21)
+WAVEFORM_BATCH = 64
 # history of the result publishers (Poincare points, spectra, orders, trends), messages
 OUTPUT_DEPTH = 8000
 PROBE_QUEUE_DRAIN = 4096         # probe messages queued before they are decoded anyway
@@ -114,7 +121,8 @@ class AnalyzerNode(Node):
         # restarts the windows (CI: 124 gaps at 3x real time left a plateau without a class).
         # 1000 blocks: 28 s at 2141.8 rpm, 6 s at 3x that; at most ~32 MB queued
         qos = QoSProfile(depth=WAVEFORM_QUEUE, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(PointCloud2, 'waveform', self._on_waveform, qos)
+        self.wave_sub = self.create_subscription(PointCloud2, 'waveform', self._on_waveform,
+                                                 qos)
         # like the simulator's: a recorder stalled ~2 s loses nothing. Reliable KEEP_LAST
         # overwrites what a slow reader has not acknowledged once the history is full; 4
         # Poincare points per revolution at 20000 rpm x 3 real time is ~4,000 messages/s
@@ -179,19 +187,26 @@ class AnalyzerNode(Node):
 
     # ------------------------------------------------------------------ input
     def _on_waveform(self, msg: PointCloud2) -> None:
+        """A waveform block, and those waiting behind it (up to :data:`WAVEFORM_BATCH`),
+        analysed in one :meth:`StreamAnalyzer.push_waveforms`.
+        """
         t0 = time.perf_counter()
-        try:
-            cols = parse_waveform(msg)
-            t, angle, rpm = cols['t'], cols['angle'], cols['speed_rpm']
-            q = np.column_stack([cols[n] for n in DOF_NAMES])
-            contact = cols.get('contact', np.zeros(len(t)))
-            block = stream.check_block(t, angle, rpm, q, contact)
-        except (KeyError, ValueError) as exc:
-            self.sa.stats['malformed'] += 1
-            self.get_logger().warning(f'malformed waveform block: {exc}', throttle_duration_sec=5)
-            return
+        msgs = [msg] + self._take_waiting_waveforms(WAVEFORM_BATCH - 1)
+        blocks = []
+        for m in msgs:
+            try:
+                cols = parse_waveform(m)
+                t, angle, rpm = cols['t'], cols['angle'], cols['speed_rpm']
+                q = np.column_stack([cols[n] for n in DOF_NAMES])
+                contact = cols.get('contact', np.zeros(len(t)))
+                blocks.append(stream.check_block(t, angle, rpm, q, contact))
+            except (KeyError, ValueError) as exc:
+                self.sa.stats['malformed'] += 1
+                self.get_logger().warning(f'malformed waveform block: {exc}',
+                                          throttle_duration_sec=5)
         self.sa.compute_s += time.perf_counter() - t0
-        self._publish(self.sa.push_waveform(*block))
+        if blocks:
+            self._publish(self.sa.push_waveforms(blocks))
         # then the probe samples that came in meanwhile: windows the block closed may be
         # complete now
         self._poll_probes()
@@ -209,6 +224,20 @@ class AnalyzerNode(Node):
         due = end is not None and (stamp is None or stamp >= end)
         if due or len(ps.queue) >= PROBE_QUEUE_DRAIN:
             self._trend_probes(bearing)
+
+    def _take_waiting_waveforms(self, at_most: int) -> list:
+        """Up to ``at_most`` waveform messages already waiting in the middleware (taken in
+        order, deserialised, without a trip through the executor).
+        """
+        got = []
+        try:
+            with self.wave_sub.handle:
+                take = self.wave_sub.handle.take_message
+                while len(got) < at_most and (m := take(PointCloud2, False)) is not None:
+                    got.append(m[0])
+        except InvalidHandle:               # shutting down
+            pass
+        return got
 
     def _poll_probes(self) -> None:
         """Move every probe message waiting in the middleware into the streams' queues."""
