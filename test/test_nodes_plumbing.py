@@ -236,3 +236,38 @@ def test_resamplers_take_a_first_block_of_one_sample():
     assert tj.tolist() == [0.0] and yw.tolist() == [[1.0, 2.0, 3.0]]
     tg, yg = Resampler(1000.0).push(np.array([0.0]), np.array([[5.0, -6.0]]))
     assert tg.tolist() == [0.0] and yg.tolist() == [[5.0, -6.0]]
+
+
+def test_the_namespace_lock_names_its_holder_and_dies_with_it(monkeypatch, tmp_path):
+    """One simulator per namespace and domain on this host, decided by a lock file: another
+    process sees the holder's pid; a killed holder frees it; other domains and namespaces and
+    the holder's own process are not refused.
+    """
+    import os
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+
+    from rod_rotor_sim.nodes import isolation
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    holder = subprocess.Popen([sys.executable, '-c', (
+        'import sys, tempfile, time; tempfile.tempdir = sys.argv[1]\n'
+        'from rod_rotor_sim.nodes.isolation import claim_simulator_namespace as c\n'
+        'fh, who = c(7, "/rig"); print("held" if fh else who, flush=True); time.sleep(60)'),
+        str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == 'held'
+        assert isolation.claim_simulator_namespace(7, '/rig') == (None, holder.pid)
+        fh, who = isolation.claim_simulator_namespace(8, '/rig')          # another domain
+        assert fh is not None and who is None
+        fh2, who2 = isolation.claim_simulator_namespace(7, '/rig/b')      # another namespace
+        assert fh2 is not None and who2 is None
+        assert isolation.claim_simulator_namespace(7, '/rig/b') == (None, None)   # this process's
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    fh3, who3 = isolation.claim_simulator_namespace(7, '/rig')
+    assert fh3 is not None and who3 is None and os.path.exists(fh3.name)
+    for f in (fh, fh2, fh3):
+        f.close()

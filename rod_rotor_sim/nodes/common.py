@@ -17,6 +17,7 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 
 from rod_rotor_sim._stamps import stamp_parts
+from rod_rotor_sim.nodes.isolation import claim_simulator_namespace
 from rod_rotor_sim.params import ConfigError
 
 DEFAULT_NAMESPACE = 'rotor'
@@ -381,6 +382,17 @@ def guard_clock_source(node, probe_topic: str = 'speed') -> None:
     node.add_on_set_parameters_callback(refuse_sim_time)
 
     topic = node.resolve_topic_name(probe_topic)
+    # this host first: a lock file decides at once, whatever discovery's latency on a loaded
+    # machine (a newcomer that had not seen the older node within CLASH_WAIT_S and its first
+    # check ran on; 3 of 8 runs of the test beside another in a slow minute, 2026-12-21)
+    lock, holder = claim_simulator_namespace(node.context.get_domain_id(),
+                                             node.get_namespace())
+    if holder is not None:
+        raise StartupError(
+            f'another simulator already runs in namespace {node.get_namespace()} '
+            f'({node.get_fully_qualified_name()}, process {holder} on this host); start this '
+            'one in its own namespace, e.g. --ros-args -r __ns:=/rig2')
+    node.namespace_lock = lock          # held for the process's life (None: not taken)
     deadline = time.monotonic() + CLASH_WAIT_S
     while True:
         others = _clash(node, topic)

@@ -455,8 +455,7 @@ def use_writer_profile() -> str | None:
     or no writable directory).
     """
     import os
-    import tempfile
-    from pathlib import Path
+    from rod_rotor_sim.nodes.isolation import user_runtime_dir
     if os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') or os.environ.get(
             'FASTDDS_DEFAULT_PROFILES_FILE'):
         return None
@@ -467,15 +466,16 @@ def use_writer_profile() -> str | None:
            f'    <times><heartbeatPeriod><sec>{ns // 10**9}</sec>'
            f'<nanosec>{ns % 10**9}</nanosec></heartbeatPeriod></times>\n'
            '  </data_writer>\n</profiles>\n')
-    path = Path(tempfile.gettempdir()) / f'rod_rotor_sim-{os.getuid()}' / (
-        'fastdds_simulator_writers.xml')
+    base = user_runtime_dir()
+    if base is None:                  # no writable temporary directory: Fast DDS's defaults
+        return None
+    path = base / 'fastdds_simulator_writers.xml'
     try:
-        path.parent.mkdir(mode=0o700, exist_ok=True)
         if not path.is_file() or path.read_text() != xml:
             part = path.with_name(f'{path.name}.{os.getpid()}')
             part.write_text(xml)
             os.replace(part, path)                  # whole, whoever else starts now
-    except OSError:                   # no writable temporary directory: Fast DDS's defaults
+    except OSError:
         return None
     os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
     return str(path)
