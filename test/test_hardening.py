@@ -631,9 +631,6 @@ class _GuardedNode:
         self.errors = []
         self.check = None
         self._ns = SimpleNamespace
-        # a domain of its own: the host lock (held by this process once taken) never meets
-        # a simulator that another test runs
-        self.context = SimpleNamespace(get_domain_id=lambda: 231)
 
     def get_parameter(self, name):
         return self._ns(value=False)

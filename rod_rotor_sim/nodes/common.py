@@ -350,12 +350,16 @@ def _named_clash(node, topic: str, others: list[str], wait_s: float = 2.0) -> li
                    else o for o in others})
 
 
-def guard_clock_source(node, probe_topic: str = 'speed') -> None:
+def guard_clock_source(node, probe_topic: str = 'speed', host_lock: bool = False) -> None:
     """Start-up guard of the simulator: refuse ``use_sim_time`` and a second simulator.
 
     * ``use_sim_time:=true`` would make the simulator's timers wait for a ``/clock`` that only
       it publishes (a silent stall): refused at start (:class:`StartupError`, exit 2) and at
       run time (the parameter change is rejected with the reason).
+    * ``host_lock`` (the executable's node): the namespace's lock file on this host
+      (:func:`~rod_rotor_sim.nodes.isolation.claim_simulator_namespace`) held by another
+      process: refused at once.  The node keeps the lock in ``namespace_lock`` (None: not
+      taken); whoever destroys the node closes it.
     * Another publisher of ``<namespace>/<probe_topic>`` (a simulator already running in this
       namespace): refused at start, after up to :data:`CLASH_WAIT_S` of discovery, or at a
       later check within :data:`CLASH_YOUNG_S` of the start if no check of this node has yet
@@ -385,14 +389,15 @@ def guard_clock_source(node, probe_topic: str = 'speed') -> None:
     # this host first: a lock file decides at once, whatever discovery's latency on a loaded
     # machine (a newcomer that had not seen the older node within CLASH_WAIT_S and its first
     # check ran on; 3 of 8 runs of the test beside another in a slow minute, 2026-12-21)
-    lock, holder = claim_simulator_namespace(node.context.get_domain_id(),
-                                             node.get_namespace())
+    lock, holder = (claim_simulator_namespace(node.context.get_domain_id(),
+                                              node.get_namespace())
+                    if host_lock else (None, None))
     if holder is not None:
         raise StartupError(
             f'another simulator already runs in namespace {node.get_namespace()} '
             f'({node.get_fully_qualified_name()}, process {holder} on this host); start this '
             'one in its own namespace, e.g. --ros-args -r __ns:=/rig2')
-    node.namespace_lock = lock          # held for the process's life (None: not taken)
+    node.namespace_lock = lock          # held until the node is destroyed (None: not taken)
     deadline = time.monotonic() + CLASH_WAIT_S
     while True:
         others = _clash(node, topic)

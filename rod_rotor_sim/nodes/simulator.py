@@ -87,6 +87,10 @@ def _locked(method):
 class SimulatorNode(Node):
     """ROS adapter of :class:`SimulatorCore`: parameters, pacing, publishing, services."""
 
+    # the executable (main) claims its namespace on this host with a lock file; a node built
+    # inside another process (tests, tools) relies on the discovery check alone
+    HOST_LOCK = False
+
     def __init__(self, **kwargs):
         kwargs.setdefault('namespace', DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, **kwargs)
@@ -97,7 +101,8 @@ class SimulatorNode(Node):
         config = load_config(cfg_name)                 # ConfigError -> main() exits with 2
         values = RP.declare_all(self, self.specs, defaults=config.values)
         # before any publisher: a second simulator that refuses is never seen by the first
-        guard_clock_source(self)      # use_sim_time refused, one simulator per namespace
+        # use_sim_time refused, one simulator per namespace
+        guard_clock_source(self, host_lock=self.HOST_LOCK)
         self.core = SimulatorCore(values, log=self._log)
         self._last_event_diag = 0.0
 
@@ -163,6 +168,13 @@ class SimulatorNode(Node):
             f'{self.values["integration.steps_per_rev"]} steps/rev, publishing at '
             f'{self.values["publish_rate_hz"]:g} Hz, real-time factor '
             f'{self.values["real_time_factor"]:g}')
+
+    def destroy_node(self):
+        lock = getattr(self, 'namespace_lock', None)
+        if lock is not None:                  # the namespace is free for the next simulator
+            lock.close()
+            self.namespace_lock = None
+        return super().destroy_node()
 
     # what the core holds, under the names the node has always had
     values = property(lambda self: self.core.values)
@@ -484,6 +496,7 @@ def use_writer_profile() -> str | None:
 def main(args=None) -> int:
     """Entry point of ``simulator`` / ``ros2 run rod_rotor_sim simulator`` (argv incl. name)."""
     use_writer_profile()
+    SimulatorNode.HOST_LOCK = True
     return run_node(SimulatorNode, args)
 
 
