@@ -121,8 +121,12 @@ def test_rigid_supports_publish_no_housing_topic(spawn, rclpy_context):
               'bearing_b/housing_velocity'):
         node.create_subscription(Vector3Stamped, f'/rotor/{t}',
                                  lambda m, t=t: seen[t].append(m), 100)
-    wait_for(lambda: len(seen['bearing_a/displacement']) >= 200, timeout=STARTUP_S,
-             what='displacement samples', spin=lambda: ex.spin_once(timeout_sec=0.05))
+    try:
+        wait_for(lambda: len(seen['bearing_a/displacement']) >= 200, timeout=STARTUP_S,
+                 what='displacement samples', spin=lambda: ex.spin_once(timeout_sec=0.05))
+    except AssertionError as exc:             # say why: the simulator's own words
+        rc, out = sim.stop(signal.SIGINT, timeout=20)
+        raise AssertionError(f'{exc}; simulator (rc {rc}):\n{out}') from None
     # the node's publishers are discovered (its displacements arrive): none for the housings
     assert node.count_publishers('/rotor/bearing_a/displacement') == 1
     assert node.count_publishers('/rotor/bearing_a/housing_velocity') == 0
