@@ -493,9 +493,27 @@ def use_writer_profile() -> str | None:
     return str(path)
 
 
+def use_async_publishing() -> bool:
+    """Have rmw_fastrtps send this process's samples from Fast DDS's own thread
+    (``RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS``; its default since Humble is synchronous:
+    the publishing thread does the sending too): before the process's first participant, so
+    from ``main``; a mode the user sets is left alone.  Then the tick's thread only hands the
+    samples over, and the sending runs on the second core: the achievable real-time factor
+    with one subscriber of a 1 kHz topic went from 33-37x to 45-58x, at the same CPU share
+    and latency at 1x (docs/NODES.md).  History, depth and reliability are unchanged.
+    Returns True if this call set it.
+    """
+    import os
+    if os.environ.get('RMW_FASTRTPS_PUBLICATION_MODE'):
+        return False
+    os.environ['RMW_FASTRTPS_PUBLICATION_MODE'] = 'ASYNCHRONOUS'
+    return True
+
+
 def main(args=None) -> int:
     """Entry point of ``simulator`` / ``ros2 run rod_rotor_sim simulator`` (argv incl. name)."""
     use_writer_profile()
+    use_async_publishing()
     SimulatorNode.HOST_LOCK = True
     return run_node(SimulatorNode, args)
 
