@@ -271,3 +271,29 @@ def test_the_namespace_lock_names_its_holder_and_dies_with_it(monkeypatch, tmp_p
     assert fh3 is not None and who3 is None and os.path.exists(fh3.name)
     for f in (fh, fh2, fh3):
         f.close()
+
+
+def test_a_signal_during_the_tick_loop_only_sets_its_stop_event():
+    """SIGINT/SIGTERM while the simulator's tick loop runs: the stop event, no
+    KeyboardInterrupt wherever the main thread is (one inside Event.wait broke its lock:
+    a traceback and exit code 1); the former handlers come back afterwards.
+    """
+    import os
+    import signal
+    import threading
+    import time
+
+    from rod_rotor_sim.nodes.simulator import _stop_on_signals
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        stop = threading.Event()
+        restore = _stop_on_signals(stop)
+        try:
+            os.kill(os.getpid(), sig)
+            deadline = time.monotonic() + 5
+            while not stop.is_set() and time.monotonic() < deadline:
+                stop.wait(0.01)           # where the loop sleeps between its ticks
+        finally:
+            restore()
+        assert stop.is_set()
+    assert {s: signal.getsignal(s) for s in before} == before

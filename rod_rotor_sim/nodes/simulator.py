@@ -70,6 +70,7 @@ MATCH_CHECK_S = 0.05           # the data topics' subscriber counts are read thi
 # in Fast DDS's receive thread; 3 k with 20 ms).  The history, depth and reliability are the
 # same: a stalled reader is repaired from up to 2000 unacknowledged samples as before.
 WRITER_HEARTBEAT_S = 0.020
+EXECUTOR_STOP_S = 10.0         # at a stop, how long the executor's thread may take to leave
 __all__ = ['BEARINGS', 'DISPLACEMENT', 'SWING', 'WAVEFORM_FIELDS', 'SimulatorNode', 'main']
 
 
@@ -263,6 +264,7 @@ class SimulatorNode(Node):
                 stop.set()
         thread = threading.Thread(target=serve, name='rotor_simulator executor', daemon=True)
         thread.start()
+        restore = _stop_on_signals(stop)
         try:
             due = time.monotonic()
             while self.context.ok() and not stop.is_set():
@@ -276,8 +278,11 @@ class SimulatorNode(Node):
                     if self.context.ok():
                         self._tick()
         finally:
-            executor.shutdown(timeout_sec=2.0)
-            thread.join(timeout=2.0)
+            restore()
+            # the executor's thread out of its callbacks before run_node destroys the node
+            # (a loaded machine can hold it in one for a while)
+            executor.shutdown(timeout_sec=EXECUTOR_STOP_S)
+            thread.join(timeout=EXECUTOR_STOP_S)
         if failed:
             raise failed[0]
 
@@ -452,6 +457,29 @@ class SimulatorNode(Node):
             self.pacer.set_rtf(self.values['real_time_factor'], time.monotonic(), self.sim_time)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{k} = {v}' for k, v in changes.items()))
+
+
+def _stop_on_signals(stop: threading.Event):
+    """SIGINT and SIGTERM set ``stop`` while the tick loop runs (main thread only); returns
+    the function that puts the former handlers back.
+
+    rclpy's own handler chains to Python's, which raises KeyboardInterrupt wherever the main
+    thread is: inside ``Event.wait`` it broke the condition's lock (``RuntimeError: release
+    unlocked lock``, a traceback and exit code 1 in 1 of 15 SIGINTs on a loaded machine).  A
+    handler that only sets the event lets the loop finish its tick and leave; run_node then
+    destroys the node and shuts rclpy down as after any other stop.
+    """
+    import signal
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    former = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        former[sig] = signal.signal(sig, lambda signum, frame: stop.set())
+
+    def restore():
+        for sig, handler in former.items():
+            signal.signal(sig, handler)
+    return restore
 
 
 def _native(publisher) -> bool:
