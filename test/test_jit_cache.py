@@ -96,12 +96,19 @@ print(json.dumps({'value': value, 'hits': kern.twice.stats.cache_hits[sig],
 '''
 
 
-def _probe(folder: Path, cache: Path) -> dict:
+def _run_script(script: str, folder: Path, cache: Path):
+    """``script`` in a fresh interpreter on ``folder`` with numba's cache in ``cache``:
+    its last line of output, decoded as JSON.
+    """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
-    res = subprocess.run([sys.executable, '-c', PROBE, str(folder)], capture_output=True,
+    res = subprocess.run([sys.executable, '-c', script, str(folder)], capture_output=True,
                          text=True, env=env, cwd=folder, timeout=120)
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _probe(folder: Path, cache: Path) -> dict:
+    return _run_script(PROBE, folder, cache)
 
 
 @pytest.mark.timeout(300)
@@ -213,11 +220,7 @@ def test_a_warm_up_claims_only_what_is_not_compiled_nor_held(tmp_path):
     src.mkdir()
     (src / 'kern.py').write_text(textwrap.dedent(MODULE))
     (src / 'dep.py').write_text('# dependency\n')
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'cache'), PYTHONPATH=str(ROOT))
-    res = subprocess.run([sys.executable, '-c', CLAIM, str(src)], capture_output=True,
-                         text=True, env=env, cwd=src, timeout=120)
-    assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout.strip().splitlines()[-1]) == [True, False, True, False, False]
+    assert _run_script(CLAIM, src, tmp_path / 'cache') == [True, False, True, False, False]
 
 
 def test_a_released_compile_marker_is_free_again(tmp_path):
