@@ -393,9 +393,10 @@ def guard_clock_source(node, probe_topic: str = 'speed', host_lock: bool = False
                                               node.get_namespace())
                     if host_lock else (None, None))
     if holder is not None:
+        who = f'process {holder}' if holder > 0 else 'another process'   # pid not written yet
         raise StartupError(
             f'another simulator already runs in namespace {node.get_namespace()} '
-            f'({node.get_fully_qualified_name()}, process {holder} on this host); start this '
+            f'({node.get_fully_qualified_name()}, {who} on this host); start this '
             'one in its own namespace, e.g. --ros-args -r __ns:=/rig2')
     node.namespace_lock = lock          # held until the node is destroyed (None: not taken)
     deadline = time.monotonic() + CLASH_WAIT_S
