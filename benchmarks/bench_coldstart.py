@@ -37,6 +37,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks._host import host_line
+
 
 def _proc_cpu(pid: int) -> float:
     """User + system CPU seconds of a live process (``/proc/PID/stat``), NaN if gone."""
@@ -222,13 +224,20 @@ def main(argv=None) -> None:
         print(json.dumps(start_once(sc, out, Path(args.cache))))
         return
     print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; scenario '
-          f'{sc.name}, bearing {sc.bearing or "(config)"}')
+          f'{sc.name}, bearing {sc.bearing or "(config)"}; {host_line()}')
     if args.warmups:
         _warmups(args)
         return
     if args.before:
         _compare(args)
         return
+    try:
+        _rows(args, sc)
+    finally:    # (the memory probe after the runs: it frees what it touched, see _host)
+        print(f'after the runs: {host_line(memory=True)}')
+
+
+def _rows(args, sc) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cache = tmp / 'numba_cache'

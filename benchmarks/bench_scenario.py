@@ -40,6 +40,11 @@ import tempfile
 import time
 from pathlib import Path
 
+try:
+    from benchmarks._host import host_line
+except ImportError:            # run as a file: python benchmarks/bench_scenario.py
+    from _host import host_line
+
 
 def _children_cpu() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -134,7 +139,14 @@ def main(argv=None) -> None:
         out.mkdir(parents=True, exist_ok=True)
         print(*(f'{x:.4f}' for x in offline_play(args.play_once[0], out)))
         return
-    print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}')
+    print(f'machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}; {host_line()}')
+    try:
+        _rows(args)
+    finally:    # (the memory probe after the runs: it frees what it touched, see _host)
+        print(f'after the runs: {host_line(memory=True)}')
+
+
+def _rows(args) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         if args.before:

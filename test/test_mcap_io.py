@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import subprocess
 
+import numpy as np
 import pytest
 import yaml
 
@@ -427,3 +428,19 @@ def test_streamed_record_draws_the_per_revolution_displays_only(tmp_path):
         assert [f.suffix for f in files] == ['.png', '.csv'] and files[0].stat().st_size
     with pytest.raises(DisplayError, match='streamed record gives trend, bode, polar only'):
         render(rec, 'orbit', 'bearing_a', tmp_path / 'out')
+
+
+def test_row_gather_equals_slicing_each_row_and_refuses_a_row_past_the_end():
+    from rod_rotor_sim.recording.reader import _rows_at
+    raw = np.random.default_rng(3).integers(0, 256, 1000, dtype=np.uint8)
+    starts = np.array([0, 7, 500, 938], np.int64)             # the last row ends at the end
+    got = _rows_at(raw, starts, 62)
+    assert got.shape == (4, 62) and got.flags.writeable
+    for row, s in zip(got, starts):
+        assert np.array_equal(row, raw[s:s + 62])
+    assert _rows_at(raw, starts[:0], 62).shape == (0, 62)
+    assert _rows_at(raw, starts, 0).shape == (4, 0)
+    with pytest.raises(IndexError):
+        _rows_at(raw, np.array([939]), 62)
+    with pytest.raises(IndexError):
+        _rows_at(raw[:10], np.array([0]), 62)

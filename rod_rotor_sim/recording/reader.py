@@ -438,7 +438,7 @@ class McapLog:
                     except _Bad:
                         return None
                     self.chunks_unpacked += 1
-                    lens = raw[off[:, None] + np.arange(1, 9)].copy().view('<u8')[:, 0]
+                    lens = _rows_at(raw, off + 1, 8).view('<u8')[:, 0]
                     size = lens.astype(np.int64) - (HEAD_SIZE - 9)
                     del raw
                 else:
@@ -494,7 +494,7 @@ class McapLog:
         if ok:
             order = np.lexsort((entries[:, 1], entries[:, 0]))     # log time, file order
             times, offs = entries[order, 0].copy(), entries[order, 1].astype(np.int64)
-            heads = raw[offs[:, None] + np.arange(HEAD_SIZE)].copy().view(_HEAD_DTYPE)[:, 0]
+            heads = _rows_at(raw, offs, HEAD_SIZE).view(_HEAD_DTYPE)[:, 0]
             sizes = heads['length'].astype(np.int64) - (HEAD_SIZE - 9)
             starts = offs + HEAD_SIZE
             ok = not len(offs) or not (
@@ -508,7 +508,7 @@ class McapLog:
         if len(sizes) and np.all(sizes == sizes[0]):
             size = int(sizes[0])
             if size <= 512:             # small rows: one gather
-                payloads = raw[starts[:, None] + np.arange(size)]
+                payloads = _rows_at(raw, starts, size)
             else:                       # large rows (waveform blocks): row copies
                 payloads = np.empty((len(starts), size), np.uint8)
                 for i, a in enumerate(starts.tolist()):
@@ -820,6 +820,19 @@ class _PRead:
         a = max(sl.start or 0, 0)
         b = min(self._size if sl.stop is None else sl.stop, self._size)
         return os.pread(self._fd, b - a, a) if b > a else b''
+
+
+def _rows_at(raw: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """``raw[s:s + width]`` for each ``s`` of ``starts``: one (n, width) uint8 array.  Whole
+    rows are gathered from a sliding-window view (a copy per row), not byte by byte through a
+    2-D index (7x the time for the rig's 62-byte probe messages; a summary's read-back of the
+    demo spent 11 % of its instructions there).  IndexError as indexing for a row past the end.
+    """
+    if width <= 0 or not len(starts):
+        return np.empty((len(starts), max(width, 0)), np.uint8)
+    if width > len(raw):
+        raise IndexError(f'rows of {width} bytes in a buffer of {len(raw)}')
+    return np.lib.stride_tricks.sliding_window_view(raw, width)[starts]
 
 
 def _message_index(mm, pos: int, cid: int, limit: int) -> np.ndarray | None:
