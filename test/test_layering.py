@@ -16,7 +16,7 @@ PKG = ROOT / 'rod_rotor_sim'
 LAYERS = ('params', 'bearing', 'rotor', 'analysis', 'recording', 'nodes', 'scenario', 'cli')
 #: private utilities of the bottom layer (no project imports of their own)
 BASE_MODULES = {'rod_rotor_sim', 'rod_rotor_sim._jit', 'rod_rotor_sim._lazy',
-                'rod_rotor_sim._threads', 'rod_rotor_sim._stamps'}
+                'rod_rotor_sim._threads', 'rod_rotor_sim._stamps', 'rod_rotor_sim._gc'}
 ROS_FREE = ('params', 'bearing', 'rotor', 'analysis', 'recording')
 ROS_MODULES = re.compile(r'^(rclpy|ament_index_python|\w+_msgs|\w+_srvs|\w+_interfaces)$')
 #: what 'no ROS' means for the core: no rclpy/DDS, no message types (the ament index is a file

@@ -148,3 +148,45 @@ def test_analyzer_child_and_one_process_write_the_same_recording(tmp_path):
     assert a.keys() == b.keys()
     for topic in a:
         assert a[topic] == b[topic], topic
+
+
+def test_the_collector_is_paused_inside_and_what_was_frozen_comes_back():
+    import gc
+    from rod_rotor_sim._gc import collect_frozen_again, collector_paused
+    collect_frozen_again()
+    assert gc.isenabled()
+    with collector_paused():
+        assert not gc.isenabled()
+        kept = [[] for _ in range(1000)]        # noqa: F841  alive at the block's end
+    assert gc.isenabled() and gc.get_freeze_count() >= 1000
+    collect_frozen_again()
+    assert gc.get_freeze_count() == 0
+    gc.disable()
+    try:
+        with collector_paused(freeze=False):
+            pass
+        assert not gc.isenabled() and gc.get_freeze_count() == 0     # the former state
+    finally:
+        gc.enable()
+
+
+def test_the_engine_starts_its_rig_with_the_collector_paused_and_unfreezes_after(tmp_path,
+                                                                                  monkeypatch):
+    import gc
+    from rod_rotor_sim.scenario import engine
+    seen = {}
+
+    class Rig:
+        def start(self):
+            seen['collecting'] = gc.isenabled()
+            raise RuntimeError('no rig here')
+
+        def stop(self):
+            seen['frozen at stop'] = gc.get_freeze_count()
+            return 0
+
+    monkeypatch.setattr(engine, 'make_backend', lambda *a, **k: Rig())
+    code = engine.run_scenario('demo', tmp_path / 'out', backend='offline', log=lambda m: None)
+    assert code == 1 and seen['collecting'] is False
+    assert seen['frozen at stop'] > 0               # the start-up's objects, frozen
+    assert gc.isenabled() and gc.get_freeze_count() == 0

@@ -18,6 +18,7 @@ import sys
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 
+from rod_rotor_sim._gc import collector_paused
 from rod_rotor_sim.params.vocabulary import (ANALYZER_NODE, LABEL_STATUS, LABEL_TOPIC,
                                              RIG_NAMESPACE as NAMESPACE, SESSION_STATUS,
                                              SIMULATOR_NODE as SIM_NODE)
@@ -185,6 +186,13 @@ def contents(path) -> Contents:
 
 @functools.lru_cache(maxsize=2)
 def _contents(key) -> Contents:
+    # the decoded messages are kept: collections while they are built find no garbage (full
+    # ones walked them all, ~0.1 s each on the demo), nor later ones (rod_rotor_sim/_gc.py)
+    with collector_paused():
+        return _read_contents(key)
+
+
+def _read_contents(key) -> Contents:
     import numpy as np
     path = key[0]
     c = Contents()

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 from typing import Callable, Protocol
 
+from rod_rotor_sim._gc import collect_frozen_again, collector_paused
 from rod_rotor_sim.scenario.timeline import Phase, Scenario, ScenarioError, load_scenario
 
 BACKENDS = ('live', 'offline')
@@ -128,6 +129,15 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
     """Validate, play on ``backend``, stop, and summarise from the recording alone.  Returns
     the exit code (module docstring); a bad file raises :class:`ScenarioError`.
     """
+    try:
+        return _run_scenario(path_or_scenario, out, backend=backend,
+                             startup_timeout=startup_timeout, plots=plots, log=log)
+    finally:
+        collect_frozen_again()          # what the start-up and the summary froze (_gc)
+
+
+def _run_scenario(path_or_scenario, out, *, backend: str, startup_timeout: float,
+                  plots: bool, log: Callable[[str], None]) -> int:
     scenario = (path_or_scenario if isinstance(path_or_scenario, Scenario)
                 else load_scenario(path_or_scenario))
     if backend not in BACKENDS:
@@ -147,7 +157,10 @@ def run_scenario(path_or_scenario, out, *, backend: str = 'live',
     interrupted = False
     wall_up = wall0
     try:
-        rig.start()
+        # the start-up's imports and kernels (~150,000 objects alive for the whole run): no
+        # collections walking them now or later (rod_rotor_sim/_gc.py)
+        with collector_paused():
+            rig.start()
         wall_up = time.monotonic()
         log(f'scenario: rig up after {wall_up - wall0:.1f} s')
         records = play(rig, scenario, log=log)
