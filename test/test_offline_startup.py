@@ -170,8 +170,8 @@ def test_the_collector_is_paused_inside_and_what_was_frozen_comes_back():
         gc.enable()
 
 
-def test_the_engine_starts_its_rig_with_the_collector_paused_and_unfreezes_after(tmp_path,
-                                                                                  monkeypatch):
+def test_the_engine_starts_its_rig_with_the_collector_paused_and_unfreezes_after(
+        tmp_path, monkeypatch):
     import gc
     from rod_rotor_sim.scenario import engine
     seen = {}
