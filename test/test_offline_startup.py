@@ -190,3 +190,20 @@ def test_the_engine_starts_its_rig_with_the_collector_paused_and_unfreezes_after
     assert code == 1 and seen['collecting'] is False
     assert seen['frozen at stop'] > 0               # the start-up's objects, frozen
     assert gc.isenabled() and gc.get_freeze_count() == 0
+
+
+def test_a_first_offline_run_says_it_compiles_before_the_silent_wait(tmp_path, monkeypatch):
+    from rod_rotor_sim.scenario import live
+    from rod_rotor_sim.scenario.offline import OfflineBackend
+    from rod_rotor_sim.scenario.timeline import load_scenario
+
+    class Said(Exception):
+        pass
+
+    def log(text):
+        if 'compiling the simulator kernels' in text:
+            raise Said(text)            # (the start goes no further: nothing to compile here)
+    monkeypatch.setattr(live, 'kernels_cached', lambda *a, **k: False)
+    backend = OfflineBackend(load_scenario('demo'), tmp_path / 'demo.mcap', log=log)
+    with pytest.raises(Said, match='rod-rotor-sim warmup'):
+        backend.start()

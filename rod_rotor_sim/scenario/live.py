@@ -273,8 +273,7 @@ class Rig:
         # group and the step, one per core: rod_rotor_sim._jit shares the compiles), so the
         # simulator process itself only loads them
         # (cached: no warm-up at all; one that only loads would take CPU from the nodes)
-        if not _kernels_cached(self.support() == 'pedestal', self.bearing_model(),
-                               self.faults):
+        if not kernels_cached(self.support() == 'pedestal', self.bearing_model(), self.faults):
             self.warm = {'warmup-film': launch('warmup-film', self.warmup_command('film')),
                          'warmup': launch('warmup', self.warmup_command())}
         stage('starting the recorder, the analyzer and the alarm monitor' + (
@@ -572,7 +571,7 @@ def _family_signatures(model: str, faulted: bool = False):
     return lambda types: pack in types and (numba.types.none not in types) == faulted
 
 
-def _kernels_cached(pedestal: bool = False, model: str = 'fast', faults: str = 'off') -> bool:
+def kernels_cached(pedestal: bool = False, model: str = 'fast', faults: str = 'off') -> bool:
     """True if the simulator's step (on ``pedestal`` supports, else rigid) for bearing
     ``model``'s pack family, with or without the fault terms as ``faults`` (one of
     :data:`FAULT_PLANS`) needs, has been compiled into this environment's cache before (then

@@ -114,6 +114,13 @@ class OfflineBackend:
             self.specs, values = self._values()
         except ConfigError as exc:
             raise RuntimeError(f'the simulator would not start: {exc}') from exc
+        from rod_rotor_sim.scenario.live import fault_plan, kernels_cached
+        if not kernels_cached(values.get('support.model') == 'pedestal', values['bearing.model'],
+                              fault_plan(self.scenario)):
+            # else a fresh install's first run sits silent for its compile (issue 18)
+            self.log('scenario: compiling the simulator kernels into the cache (the first run '
+                     'after an install: ~20 s; later runs load them in about a second; '
+                     '`rod-rotor-sim warmup` compiles them ahead)')
         self.analyzer_values = {name: spec.default for name, spec in RP.ANALYZER_SCHEMA.items()}
         # the probe model's settings the analyzer reads (the rig starts both from one config)
         for k in ('keyphasor.mark_deg', 'probes.sensitivity_v_per_mm', 'probes.x_angle_deg',
