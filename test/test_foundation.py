@@ -39,6 +39,7 @@ def test_yaml_is_a_ros2_params_file_with_every_schema_key():
 
 @pytest.mark.parametrize('text, message', [
     ('rotor: [1, 2', 'malformed YAML'),
+    ('rotor: [1, 2', r"but got '<stream end>' \(line 1, column 13\)$"),    # one line: where
     ('- 1\n- 2\n', 'expected a ROS 2 params file'),
     ('node:\n  foo: 1\n', 'ros__parameters'),
     ('n:\n  ros__parameters:\n    bearing:\n      clearance: -1.0\n', 'below the minimum'),

@@ -207,3 +207,32 @@ def test_a_first_offline_run_says_it_compiles_before_the_silent_wait(tmp_path, m
     backend = OfflineBackend(load_scenario('demo'), tmp_path / 'demo.mcap', log=log)
     with pytest.raises(Said, match='rod-rotor-sim warmup'):
         backend.start()
+
+
+def test_offline_applies_the_node_settings_of_a_config_as_the_live_node_and_names_the_unknown(
+        tmp_path):
+    from rod_rotor_sim.scenario.offline import OfflineBackend
+    from rod_rotor_sim.scenario.timeline import scenario_from_doc
+    cfg = tmp_path / 'node.yaml'
+    cfg.write_text('/**/rotor_simulator:\n  ros__parameters:\n    publish_rate_hz: 500.0\n'
+                   '    disk_1.mass: 20.0\n    disk.mass: 3.0\n')
+    sc = scenario_from_doc({'scenario': {'name': 'rate', 'config': str(cfg),
+                                         'phases': [{'label': 'x', 'hold_s': 1.0}]}},
+                           tmp_path / 'rate.yaml')
+    said = []
+    _specs, vals = OfflineBackend(sc, tmp_path / 'x.mcap', log=said.append)._values()
+    assert vals['publish_rate_hz'] == 500.0 and vals['disk_1.mass'] == 20.0
+    assert 'disk.mass' not in vals
+    assert any("'disk.mass' is not a parameter" in s and 'disk_' in s for s in said), said
+
+
+def test_the_rotor_commands_warn_of_a_config_name_nothing_knows(tmp_path, capsys):
+    from rod_rotor_sim.cli import warn_unknown_config_names
+    from rod_rotor_sim.params import load_config
+    cfg = tmp_path / 'typo.yaml'
+    cfg.write_text('/**/rotor_simulator:\n  ros__parameters:\n    contact.kbb: 1.0e7\n'
+                   '    publish_rate_hz: 500.0\n')
+    warn_unknown_config_names(load_config(cfg), cfg, 'simulate')
+    err = capsys.readouterr().err
+    assert "'contact.kbb' is not a parameter, ignored; closest known name: 'contact.kb'" in err
+    assert 'publish_rate_hz' not in err         # a node setting: known, no warning

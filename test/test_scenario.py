@@ -56,6 +56,8 @@ def test_the_required_scenarios_are_shipped():
      "      hold_s: 1\n", "did you mean 'real_time_factor'"),
     ("just a string\n", 'expected a mapping "scenario:"'),
     ("scenario: [unclosed\n", 'not a YAML scenario file'),
+    # PyYAML's several lines (the source quoted, escaped as '\\n' on one line): what and where
+    ("scenario: [unclosed\n", "expected ',' or ']', but got '<stream end>' (line 2, column 1)"),
 ])
 def test_bad_scenario_files_are_refused_with_the_reason(tmp_path, body, message):
     with pytest.raises(S.ScenarioError, match=None) as exc:

@@ -121,6 +121,17 @@ def _exit_at_once(code: int) -> None:
     os._exit(code)
 
 
+def warn_unknown_config_names(params, config, command: str) -> None:
+    """A warning on stderr for each name of a config file that no node or tool knows (it is
+    ignored): a misspelt ``disk.mass`` would otherwise leave the default in force silently.
+    """
+    from rod_rotor_sim.nodes.ros_params import simulator_specs, unknown_names
+    for name, close in unknown_names(sorted(params.extra), simulator_specs()):
+        hint = f'; closest known name: {close!r}' if close else ''
+        print(f'rod-rotor-sim {command}: warning: {config}: {name!r} is not a parameter, '
+              f'ignored{hint}', file=sys.stderr)
+
+
 def check_output(path, force: bool = False, flag: str = '--out', folder: bool = False):
     """Check an output path before any computation; raise ConfigError with one clear line.
 

@@ -61,7 +61,9 @@ def add_arguments(parser) -> None:
 
 def spec_from_args(args) -> sweep.SweepSpec:
     overrides = parse_set_options(args.set)
-    load_config(args.config, overrides or None)      # validate early, before any worker starts
+    params = load_config(args.config, overrides or None)     # validated before any worker
+    from . import warn_unknown_config_names
+    warn_unknown_config_names(params, args.config, 'bifurcation')
     return sweep.SweepSpec(
         param=args.param, values=np.linspace(args.start, args.stop, args.num).tolist(),
         config=args.config, overrides=overrides,

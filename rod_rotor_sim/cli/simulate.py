@@ -73,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
     revs = args.revs if args.revs is not None else (0.0 if ramp is not None else 100.0)
     overrides = parse_set_options(args.set)
     params = load_config(args.config, overrides)
+    from . import warn_unknown_config_names
+    warn_unknown_config_names(params, args.config, 'simulate')
     scales = to_dimensionless(params).scales
     if args.speed is not None:
         params = params.with_updates({'speed_rpm': scales.rpm_from_wbar(args.speed)})

@@ -19,6 +19,7 @@ from rclpy.executors import ExternalShutdownException
 from rod_rotor_sim._stamps import stamp_parts
 from rod_rotor_sim.nodes.isolation import claim_simulator_namespace
 from rod_rotor_sim.params import ConfigError
+from rod_rotor_sim.params.files import yaml_problem
 
 DEFAULT_NAMESPACE = 'rotor'
 
@@ -151,10 +152,8 @@ def check_ros_args(args) -> None:
         try:
             yaml.safe_load(raw)
         except yaml.YAMLError as exc:
-            mark = getattr(exc, 'problem_mark', None)
-            where = f' (line {mark.line + 1})' if mark is not None else ''
-            raise StartupError(f'--params-file {name}: malformed YAML{where}: '
-                               f'{getattr(exc, "problem", None) or exc}') from None
+            raise StartupError(f'--params-file {name}: malformed YAML: '
+                               f'{yaml_problem(exc)}') from None
         try:
             load_params_file(path)
         except ConfigError as exc:

@@ -20,6 +20,21 @@ DEFAULT_CONFIG = 'paper_rotor.yaml'
 NODE_KEY = '/**/rotor_simulator'
 
 
+def yaml_problem(exc) -> str:
+    """A YAML parse error on one line: what is wrong and where ('expected ',' or ']', but got
+    '<stream end>' (line 2, column 1)'), not PyYAML's several lines with the source quoted.
+    """
+    if isinstance(exc, UnicodeDecodeError):
+        return f'not text (UTF-8) at byte {exc.start}'
+    problem = getattr(exc, 'problem', None) if isinstance(exc, yaml.MarkedYAMLError) else None
+    if not problem:
+        return ' '.join(str(exc).split())
+    mark = exc.problem_mark
+    where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark is not None else ''
+    context = f'{exc.context}: ' if getattr(exc, 'context', None) else ''
+    return f'{context}{problem}{where}'
+
+
 def find_config(name: str = DEFAULT_CONFIG) -> Path:
     """Locate a config file: a path as given, else the installed share dir, else the source tree.
 
@@ -71,7 +86,7 @@ def load_params_file(path: str | os.PathLike, node: str | None = None) -> dict[s
     except OSError as exc:
         raise ConfigError(f'{path}: cannot read ({exc.strerror})') from exc
     except yaml.YAMLError as exc:
-        raise ConfigError(f'{path}: malformed YAML: {exc}') from exc
+        raise ConfigError(f'{path}: malformed YAML: {yaml_problem(exc)}') from exc
     except UnicodeDecodeError as exc:       # a binary file named as the config
         raise ConfigError(f'{path}: not a text (UTF-8) YAML file (byte {exc.start})') from None
     if not isinstance(doc, Mapping):
@@ -96,8 +111,9 @@ def load_config(name: str | os.PathLike = DEFAULT_CONFIG,
                 overrides: Mapping[str, Any] | None = None) -> RotorParams:
     """Load a rotor config by file name or path, apply ``overrides`` and validate everything."""
     path = find_config(str(name))
+    values = load_params_file(path)         # (its errors name the file already)
     try:
-        params = RotorParams.from_mapping(load_params_file(path))
+        params = RotorParams.from_mapping(values)
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from exc
     return params.with_updates(overrides) if overrides else params
@@ -126,5 +142,5 @@ def parse_set_options(items: list[str] | None) -> dict[str, Any]:
         try:
             out[key.strip()] = float(raw) if _looks_float(raw) else yaml.safe_load(raw)
         except yaml.YAMLError as exc:
-            raise ConfigError(f'--set {item!r}: {exc}') from exc
+            raise ConfigError(f'--set {item!r}: {yaml_problem(exc)}') from exc
     return out

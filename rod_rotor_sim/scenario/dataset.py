@@ -44,6 +44,7 @@ import numpy as np
 import yaml
 
 from rod_rotor_sim.params import ConfigError
+from rod_rotor_sim.params.files import yaml_problem
 from rod_rotor_sim.scenario.timeline import (NAME_RE, Phase, Scenario, ScenarioError,
                                              _closest, _NoAliasLoader, printable,
                                              scenario_from_doc)
@@ -194,7 +195,8 @@ def load_spec(path) -> DatasetSpec:
     except OSError as exc:
         raise ScenarioError(f'{path}: cannot read ({exc.strerror or exc})') from exc
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f'{path}: not a YAML dataset spec: {printable(exc)}') from exc
+        raise ScenarioError(f'{path}: not a YAML dataset spec: '
+                            f'{printable(yaml_problem(exc))}') from exc
     except RecursionError as exc:
         raise ScenarioError(f'{path}: nested too deeply') from exc
     return spec_from_doc(doc, path)

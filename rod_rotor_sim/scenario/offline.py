@@ -93,7 +93,13 @@ class OfflineBackend:
         config_name = self.scenario.config or 'paper_rotor.yaml'
         config = load_config(config_name)
         values = {name: spec.default for name, spec in specs.items()}
-        values.update({k: v for k, v in config.values.items() if k in specs})
+        # the node's own settings a config may hold too (publish_rate_hz, ...: ``extra``),
+        # applied as the live node applies its params file; what neither knows is said
+        values.update({k: v for k, v in {**config.extra, **config.values}.items()
+                       if k in specs})
+        for name, close in RP.unknown_names(sorted(config.extra), specs):
+            self.log(f'scenario: warning: {config_name}: {name!r} is not a parameter, ignored; '
+                     f'closest known name: {close!r}')
         if self.scenario.bearing:
             values['bearing.model'] = self.scenario.bearing
         values.update(self.scenario.simulator)

@@ -38,6 +38,7 @@ from typing import Any
 import yaml
 
 from rod_rotor_sim.params import ConfigError
+from rod_rotor_sim.params.files import yaml_problem
 from rod_rotor_sim.params.vocabulary import BEARING_MODELS, LABEL_STATUS, LABEL_TOPIC  # noqa: F401
 
 PHASE_KEYS = {'label', 'fault', 'set', 'scale', 'wait_speed', 'hold_s'}
@@ -185,7 +186,7 @@ def load_scenario(path) -> Scenario:
         raise ScenarioError(f'{path}: cannot read ({exc.strerror or exc})') from exc
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise ScenarioError(f'{path}: not a YAML scenario file: '
-                            f'{printable(exc)}') from exc
+                            f'{printable(yaml_problem(exc))}') from exc
     except RecursionError as exc:
         raise ScenarioError(f'{path}: nested more than {MAX_DEPTH} levels deep') from exc
     return scenario_from_doc(doc, path)
