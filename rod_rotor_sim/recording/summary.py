@@ -541,7 +541,10 @@ def print_summary(path, plot_dir, bearing=None, phases=()) -> bool:
         print(f'  [{i}] {p.rpm:.1f} rpm{_wbar_text(p.rpm, w1)}, {p.label}: sim '
               f'{p.t0:.1f}-{p.t1:.1f} s, {(p.t1 - p.t0) * f:.0f} rev')
         if not per:
-            print(f'      motion: no settled report (settles from {settle:.1f} s)')
+            why = (f'it ends at {p.t1:.1f} s, before it settles at {settle:.1f} s: the second '
+                   f'half and >= {SETTLE_REVS} rev in' if settle > p.t1 + 1e-6 else
+                   f'none after it settled at {settle:.1f} s')
+            print(f'      motion: no settled report ({why})')
         else:
             n_rep = max(sum(c.values()) for c in per.values())
             cls = {st: c.most_common(1)[0] for st, c in per.items()}
