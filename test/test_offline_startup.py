@@ -236,3 +236,61 @@ def test_the_rotor_commands_warn_of_a_config_name_nothing_knows(tmp_path, capsys
     err = capsys.readouterr().err
     assert "'contact.kbb' is not a parameter, ignored; closest known name: 'contact.kb'" in err
     assert 'publish_rate_hz' not in err         # a node setting: known, no warning
+
+
+def test_a_cold_offline_start_compiles_beside_a_film_warm_up_with_the_scenarios_kernels(
+        tmp_path, monkeypatch):
+    import subprocess as sp
+    from rod_rotor_sim.scenario import live
+    from rod_rotor_sim.scenario.offline import OfflineBackend
+    from rod_rotor_sim.scenario.timeline import load_scenario
+    calls = {}
+
+    class Film:
+        returncode = 0
+
+        def __init__(self, cmd, **kw):
+            calls['film'] = cmd
+
+        def wait(self):
+            return 0
+
+    def warm_up(config, bearing, support, *, faults, progress):
+        calls['warm_up'] = (config, bearing, support, faults)
+        progress('the step')
+        raise RuntimeError('stop here')     # (nothing to compile in this test)
+    monkeypatch.setattr(sp, 'Popen', Film)
+    monkeypatch.setattr(live, 'warm_up', warm_up)
+    monkeypatch.setattr(live, 'kernels_cached', lambda *a, **k: False)
+    said = []
+    sc = load_scenario('demo')
+    backend = OfflineBackend(sc, tmp_path / 'demo.mcap', log=said.append, parallel=True)
+    with pytest.raises(RuntimeError, match='stop here'):
+        backend.start()
+    film = calls['film']
+    assert film[film.index('warmup') + 1:film.index('warmup') + 3] == ['--group', 'film']
+    plan = live.fault_plan(sc)
+    assert film[film.index('--faults') + 1] == plan
+    config, bearing, _support, faults = calls['warm_up']
+    assert film[film.index('--bearing') + 1] == bearing == 'fast' and faults == plan
+    assert film[film.index('--config') + 1] == config
+    assert 'scenario: compiled or loaded: the step' in said
+
+
+@pytest.mark.slow
+def test_the_first_offline_run_after_an_install_compiles_and_says_each_stage(tmp_path):
+    body = ("scenario:\n  name: cold\n  bearing: fast\n  phases:\n    - label: a\n"
+            "      hold_s: 1.0\n")
+    (tmp_path / 'cold.yaml').write_text(body)
+    env = dict(__import__('os').environ, NUMBA_CACHE_DIR=str(tmp_path / 'numba_cache'))
+    res = subprocess.run([sys.executable, '-c', 'import sys; from rod_rotor_sim.cli import '
+                          'main; sys.exit(main())', 'scenario', 'run', 'cold.yaml', '--offline',
+                          '--no-plots', '--out', 'out'], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    lines = res.stdout.splitlines()
+    first = next(i for i, line in enumerate(lines) if 'compiling the simulator kernels' in line)
+    up = next(i for i, line in enumerate(lines) if 'rig up after' in line)
+    stages = [line for line in lines[first:up] if 'compiled or loaded:' in line]
+    assert first < up and len(stages) >= 2, res.stdout[:3000]
+    assert 'film warm-up process failed' not in res.stdout

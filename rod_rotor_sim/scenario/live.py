@@ -392,14 +392,8 @@ class Rig:
         return bool(self.warm)
 
     def warmup_command(self, group: str = 'all') -> list[str]:
-        exe = Path(sys.executable).parent / 'rod-rotor-sim'
-        cmd = ([str(exe)] if exe.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli'])
-        cmd += ['warmup', '--group', group, '--config', str(_config_path(self.config))]
-        cmd += ['--bearing', self.bearing_model()]    # its pack family's kernels
-        if self.support():        # the scenario's support model: its own step kernels
-            cmd += ['--support', self.support()]
-        cmd += ['--faults', self.faults]    # the step with the fault terms: now, later, never
-        return cmd
+        return warmup_command(group, self.config, self.bearing_model(), self.support(),
+                              self.faults)
 
     def _drain_analyzer(self, quiet_s: float = 1.5, limit_s: float = 30.0) -> None:
         """After the source stopped: let the analyzer work off its queue (a loaded machine
@@ -521,6 +515,22 @@ def warm_up(config=None, bearing: str | None = None, support: str | None = None,
     classify.warm_up()
     progress("the analyzer's 0-1 test")
     return str(model)
+
+
+def warmup_command(group: str, config, bearing: str, support: str | None,
+                   faults: str) -> list[str]:
+    """The ``rod-rotor-sim warmup`` command line of a warm-up process (``group``: all, film)
+    for the simulator's kernels: the ``config``'s, bearing model ``bearing`` (its pack
+    family's), ``support`` (support.model: its own step kernels; None: the config's) and the
+    fault terms as ``faults`` (:data:`FAULT_PLANS`) needs them.
+    """
+    exe = Path(sys.executable).parent / 'rod-rotor-sim'
+    cmd = ([str(exe)] if exe.exists() else [sys.executable, '-m', 'rod_rotor_sim.cli'])
+    cmd += ['warmup', '--group', group, '--config', str(_config_path(config)),
+            '--bearing', bearing]
+    if support:
+        cmd += ['--support', support]
+    return cmd + ['--faults', faults]
 
 
 def fault_plan(scenario) -> str:

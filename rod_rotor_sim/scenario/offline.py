@@ -121,8 +121,10 @@ class OfflineBackend:
         except ConfigError as exc:
             raise RuntimeError(f'the simulator would not start: {exc}') from exc
         from rod_rotor_sim.scenario.live import fault_plan, kernels_cached
-        if not kernels_cached(values.get('support.model') == 'pedestal', values['bearing.model'],
-                              fault_plan(self.scenario)):
+        plan = fault_plan(self.scenario)
+        cold = not kernels_cached(values.get('support.model') == 'pedestal',
+                                  values['bearing.model'], plan)
+        if cold:
             # else a fresh install's first run sits silent for its compile (issue 18)
             self.log('scenario: compiling the simulator kernels into the cache (the first run '
                      'after an install: ~20 s; later runs load them in about a second; '
@@ -153,6 +155,8 @@ class OfflineBackend:
             # inherited by the child), then the child computes the core's static equilibrium
             # (SciPy's optimize and the force's kernel, ~0.15 s) while this process opens the
             # file and declares the parameters; the same q as computed here
+            if cold:
+                self._compile_kernels(values, plan)
             SimulatorCore.warm_step(values)
             self.encoder = ResultEncoder(self.monitor_values)     # its monitor runs here
             self.analyzer = AnalyzerProcess(
@@ -188,6 +192,31 @@ class OfflineBackend:
         self._session_status('session started')
         self._defer_sigint()
         self._advance_to(0.0)
+
+    def _compile_kernels(self, values: dict, plan: str) -> None:
+        """The first run after an install: the simulator's kernels compiled on both cores, as
+        the live rig compiles them -- the film group in a ``rod-rotor-sim warmup --group film``
+        process beside this process's :func:`~rod_rotor_sim.scenario.live.warm_up` (the step
+        and the rest; ``rod_rotor_sim._jit`` shares the work: each kernel is compiled once,
+        the other process loads it), a line per stage.  ``plan``: the fault terms'
+        (:data:`~rod_rotor_sim.scenario.live.FAULT_PLANS`).
+        """
+        import subprocess
+        from rod_rotor_sim.scenario.live import warm_up, warmup_command
+        support = values.get('support.model')
+        film = subprocess.Popen(warmup_command('film', self.config_file, values['bearing.model'],
+                                               support, plan) + ['--quiet'],
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        try:
+            warm_up(self.config_file, values['bearing.model'], support, faults=plan,
+                    progress=lambda text: self.log(f'scenario: compiled or loaded: {text}'))
+        finally:
+            # (what it still compiles would be loaded from the cache; a failed one leaves
+            # its kernels to this process: its compile markers go with it)
+            if film.wait() != 0:
+                self.log('scenario: the film warm-up process failed (exit '
+                         f'{film.returncode}); this process compiled what it needed')
 
     def _defer_sigint(self) -> None:
         """Ctrl-C (SIGINT) and SIGTERM from here on end the run at the next chunk boundary
