@@ -12,16 +12,22 @@ import time
 
 #: iterations of the CPU probe: ~0.35-0.45 s in this VM's fast phases, 0.8-1.2 s in its slow
 CPU_PROBE_ITERATIONS = 5_000_000
+# the loop as module-level code (its variables in a dict, as in a script): the same loop with
+# local variables took 0.22-0.43 s in slow and fast minutes alike, this one 0.77-0.94 s in a
+# slow phase and 0.35-0.40 s in a fast one (2026-12-21), and the earlier figures in the docs
+# are of this form
+_PROBE = compile('s = 0\nfor i in range(n):\n    s += i\n', '<cpu probe>', 'exec')
 #: megabytes the memory probe touches (the size of the demo's recording)
 MEMORY_PROBE_MB = 64
 
 
 def cpu_probe_s() -> float:
-    """Wall seconds of a plain Python loop (:data:`CPU_PROBE_ITERATIONS` additions)."""
+    """Wall seconds of a plain Python loop (:data:`CPU_PROBE_ITERATIONS` additions to a
+    module-level variable).
+    """
+    namespace = {'n': CPU_PROBE_ITERATIONS}
     t = time.perf_counter()
-    s = 0
-    for i in range(CPU_PROBE_ITERATIONS):
-        s += i
+    exec(_PROBE, namespace)             # noqa: S102  (our own constant code)
     return time.perf_counter() - t
 
 
