@@ -40,8 +40,11 @@ def test_replay_keeps_scaled_timing_and_publishes_clock(spawn, rclpy_context, tm
     t0 = write_log(path, n=200, per_chunk=50, extra=False)       # 200 msgs over 0.199 s
     node, ex, got = _subscribe(rclpy_context, [TOPIC, '/clock'])
     try:
+        # 2 s after the match, not 0.5: on a loaded CI machine the subscriber's side of the
+        # match (of the data topic and /clock) can take longer, and the log lasts only 0.4 s
+        # (one rerun in a fresh-clone CI, cause not seen: rerunfailures keeps no trace)
         rep = spawn(console_script('replay'), path, '--rate', '0.5', '--ros-args',
-                    '-p', 'wait_for_subscribers:=1')
+                    '-p', 'wait_for_subscribers:=1', '-p', 'start_delay:=2.0')
         wait_for(lambda: len(got[TOPIC]) >= 200, timeout=60,
                  spin=lambda: ex.spin_once(timeout_sec=0.05), what='200 replayed messages')
         rc, out = rep.stop(signal.SIGINT, timeout=20)
