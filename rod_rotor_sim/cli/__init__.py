@@ -125,11 +125,9 @@ def warn_unknown_config_names(params, config, command: str) -> None:
     """A warning on stderr for each name of a config file that no node or tool knows (it is
     ignored): a misspelt ``disk.mass`` would otherwise leave the default in force silently.
     """
-    from rod_rotor_sim.nodes.ros_params import simulator_specs, unknown_names
-    for name, close in unknown_names(sorted(params.extra), simulator_specs()):
-        hint = f'; closest known name: {close!r}' if close else ''
-        print(f'rod-rotor-sim {command}: warning: {config}: {name!r} is not a parameter, '
-              f'ignored{hint}', file=sys.stderr)
+    from rod_rotor_sim.nodes.ros_params import config_name_warnings
+    for text in config_name_warnings(config, params.extra):
+        print(f'rod-rotor-sim {command}: warning: {text}', file=sys.stderr)
 
 
 def check_output(path, force: bool = False, flag: str = '--out', folder: bool = False):

@@ -215,6 +215,18 @@ def unknown_names(given: Iterable[str], known: Iterable[str]) -> list[tuple[str,
     return out
 
 
+def config_name_warnings(config, extra: Iterable[str]) -> list[str]:
+    """One line per name of config file ``config`` (its :attr:`RotorParams.extra`) that the
+    simulator node does not know either, with the closest known name: what the tools that read
+    a config without the node (``simulate``, ``bifurcation``, the offline engine) warn of.
+    """
+    out = []
+    for name, close in unknown_names(sorted(extra), simulator_specs()):
+        hint = f'; closest known name: {close!r}' if close else ''
+        out.append(f'{config}: {name!r} is not a parameter, ignored{hint}')
+    return out
+
+
 # ----------------------------------------------------------------------------------------------
 # README / docs/NODES.md tables
 # ----------------------------------------------------------------------------------------------

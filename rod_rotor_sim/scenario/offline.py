@@ -97,9 +97,8 @@ class OfflineBackend:
         # applied as the live node applies its params file; what neither knows is said
         values.update({k: v for k, v in {**config.extra, **config.values}.items()
                        if k in specs})
-        for name, close in RP.unknown_names(sorted(config.extra), specs):
-            self.log(f'scenario: warning: {config_name}: {name!r} is not a parameter, ignored; '
-                     f'closest known name: {close!r}')
+        for text in RP.config_name_warnings(config_name, config.extra):
+            self.log(f'scenario: warning: {text}')
         if self.scenario.bearing:
             values['bearing.model'] = self.scenario.bearing
         values.update(self.scenario.simulator)
